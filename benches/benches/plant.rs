@@ -1,0 +1,26 @@
+//! One RK4 plant integration step (DESIGN §3), nominal and rig parameter sets.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use pm_core::params::PlantParams;
+use pm_core::plant::Plant;
+use std::hint::black_box;
+
+fn plant_step(c: &mut Criterion) {
+    for (name, params) in [("nominal", PlantParams::NOMINAL), ("rig", PlantParams::RIG)] {
+        let mut plant = Plant::new(params).expect("valid parameters");
+        let h = params.integration_step;
+        let mut k = 0u64;
+        c.bench_function(&format!("plant_rk4_step/{name}"), |b| {
+            b.iter(|| {
+                k += 1;
+                let s = if (k / 2000) % 2 == 0 { 0.3 } else { -0.3 };
+                plant
+                    .step(black_box(s), black_box(-s), black_box(h))
+                    .expect("valid step");
+            })
+        });
+    }
+}
+
+criterion_group!(benches, plant_step);
+criterion_main!(benches);

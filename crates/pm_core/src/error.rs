@@ -1,0 +1,91 @@
+//! Errors as values. Nothing in a controller step allocates, so an error carries static strings and the
+//! offending number; the Python binding turns it into `pm_axis.InvalidInput` / `pm_axis.SolverError`.
+
+use std::fmt;
+
+/// Every error pm_core returns.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Error {
+    /// A bad argument, configuration value or measurement. `field` names it (scenario key path where
+    /// there is one, e.g. `plant.mass`), `reason` says what is wrong, `value` is the offending number.
+    InvalidInput {
+        /// The field or argument name.
+        field: &'static str,
+        /// What is wrong with it.
+        reason: &'static str,
+        /// The offending value (NaN where no single number applies).
+        value: f64,
+    },
+    /// A numerical failure that valid input should not produce.
+    Solver {
+        /// What failed.
+        reason: &'static str,
+    },
+}
+
+/// `Result` with [`Error`].
+pub type Result<T> = std::result::Result<T, Error>;
+
+impl Error {
+    /// Shorthand for [`Error::InvalidInput`].
+    pub const fn invalid(field: &'static str, reason: &'static str, value: f64) -> Self {
+        Error::InvalidInput {
+            field,
+            reason,
+            value,
+        }
+    }
+}
+
+impl fmt::Display for Error {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Error::InvalidInput {
+                field,
+                reason,
+                value,
+            } => {
+                if value.is_nan() {
+                    write!(f, "{field}: {reason}")
+                } else {
+                    write!(f, "{field}: {reason} (got {value})")
+                }
+            }
+            Error::Solver { reason } => write!(f, "solver error: {reason}"),
+        }
+    }
+}
+
+impl std::error::Error for Error {}
+
+/// `Ok(x)` if `x` is finite, else an [`Error::InvalidInput`] naming `field`.
+#[inline]
+pub fn finite(field: &'static str, x: f64) -> Result<f64> {
+    if x.is_finite() {
+        Ok(x)
+    } else {
+        Err(Error::invalid(field, "must be finite", x))
+    }
+}
+
+/// `Ok(x)` if `x` is finite and strictly positive.
+#[inline]
+pub fn positive(field: &'static str, x: f64) -> Result<f64> {
+    finite(field, x)?;
+    if x > 0.0 {
+        Ok(x)
+    } else {
+        Err(Error::invalid(field, "must be > 0", x))
+    }
+}
+
+/// `Ok(x)` if `x` is finite and not negative.
+#[inline]
+pub fn non_negative(field: &'static str, x: f64) -> Result<f64> {
+    finite(field, x)?;
+    if x >= 0.0 {
+        Ok(x)
+    } else {
+        Err(Error::invalid(field, "must be >= 0", x))
+    }
+}

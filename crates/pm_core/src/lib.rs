@@ -1,0 +1,16 @@
+//! pm_core: the pure-Rust core of pm-axis.
+//!
+//! Implements the cascaded controller of Aschemann & Schindele, "Nonlinear model predictive control of a
+//! linear axis based on pneumatic muscles": the muscle model (1)-(5), the ISO 6358 valve, the plant
+//! simulator, Lukes' power-series pressure law (6)-(16), the NMPC (17)-(47), the disturbance observer
+//! and the closed loop. SI units and absolute pressures in Pa everywhere in the public interface.
+
+pub mod error;
+pub mod model;
+pub mod params;
+pub mod plant;
+pub mod poly;
+pub mod sensors;
+pub mod valve;
+
+pub use error::{Error, Result};

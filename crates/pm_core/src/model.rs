@@ -1,0 +1,126 @@
+//! The muscle and carriage model: contraction geometry (1), volume (2), pressure dynamics (3) with
+//! theta = T0, force (4), motion (5), guideway friction and end stops (DESIGN §3).
+
+use crate::params::{AxisModel, FrictionParams};
+
+/// Which muscle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Side {
+    /// Left muscle: `dl_l = x_S`.
+    Left,
+    /// Right muscle: `dl_r = dl_max - x_S`.
+    Right,
+}
+
+impl Side {
+    /// Both sides, left first (the order of every pair in pm-axis).
+    pub const BOTH: [Side; 2] = [Side::Left, Side::Right];
+
+    /// `d(dl)/d(x_S)` of (1): +1 left, -1 right.
+    #[inline(always)]
+    pub fn ddl_dx(self) -> f64 {
+        match self {
+            Side::Left => 1.0,
+            Side::Right => -1.0,
+        }
+    }
+}
+
+impl AxisModel {
+    /// Contraction length (1) of muscle `side` at carriage position `x`.
+    #[inline(always)]
+    pub fn contraction(&self, side: Side, x: f64) -> f64 {
+        match side {
+            Side::Left => x,
+            Side::Right => self.dl_max - x,
+        }
+    }
+
+    /// Unclipped force (4) of muscle `side` (the controller's model).
+    #[inline(always)]
+    pub fn muscle_force(&self, side: Side, x: f64, p: f64) -> f64 {
+        self.force_map.force(self.contraction(side, x), p)
+    }
+
+    /// Net unclipped model force `F_l - F_r` at position `x`.
+    #[inline(always)]
+    pub fn net_force(&self, x: f64, p_l: f64, p_r: f64) -> f64 {
+        self.muscle_force(Side::Left, x, p_l) - self.muscle_force(Side::Right, x, p_r)
+    }
+
+    /// Volume (2) at contraction `dl` and pressure `p`.
+    #[inline(always)]
+    pub fn volume(&self, dl: f64, p: f64) -> f64 {
+        self.volume.a.eval(dl) * (self.volume.b0 + self.volume.b1 * p)
+    }
+
+    /// `(V, dV/d(dl), dV/dp)` at contraction `dl` and pressure `p`.
+    #[inline(always)]
+    pub fn volume_partials(&self, dl: f64, p: f64) -> (f64, f64, f64) {
+        let (a, da) = self.volume.a.eval_deriv(dl);
+        let bp = self.volume.b0 + self.volume.b1 * p;
+        (a * bp, da * bp, a * self.volume.b1)
+    }
+
+    /// Pressure dynamics (3) with theta = T0: `dp/dt` of muscle `side` at position `x`, velocity `v`,
+    /// pressure `p` and mass flow `mdot` (kg/s, positive into the muscle).
+    #[inline(always)]
+    pub fn pressure_rate(&self, side: Side, x: f64, v: f64, p: f64, mdot: f64) -> f64 {
+        let dl = self.contraction(side, x);
+        let (vol, dv_ddl, dv_dp) = self.volume_partials(dl, p);
+        self.n / (vol + self.n * dv_dp * p) * (self.rt0 * mdot - dv_ddl * side.ddl_dx() * p * v)
+    }
+}
+
+impl FrictionParams {
+    /// Guideway friction force at velocity `v` (acts against the motion).
+    #[inline(always)]
+    pub fn force(&self, v: f64) -> f64 {
+        let r = v / self.stribeck_velocity;
+        self.viscous * v
+            + (self.coulomb + (self.static_force - self.coulomb) * (-r * r).exp())
+                * (v / 1e-3).tanh()
+    }
+}
+
+/// Force of the end stops (positive pushes toward +x) for position `x` and velocity `v` on a stroke of
+/// `dl_max`: a stiff spring-damper that only pushes, never pulls.
+#[inline(always)]
+pub fn end_stop_force(x: f64, v: f64, dl_max: f64, stiffness: f64, damping: f64) -> f64 {
+    if x < 0.0 {
+        (-stiffness * x - damping * v).max(0.0)
+    } else if x > dl_max {
+        (-stiffness * (x - dl_max) - damping * v).min(0.0)
+    } else {
+        0.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn datasheet_sanity_figures() {
+        let m = AxisModel::NOMINAL;
+        assert!((m.net_force(0.02, 4e5, 4e5) - 618.8).abs() < 0.05);
+        assert!(m.net_force(0.155, 4e5, 4e5).abs() < 1e-9);
+        assert!((m.net_force(0.29, 4e5, 4e5) + 618.8).abs() < 0.05);
+    }
+
+    #[test]
+    fn friction_is_odd_and_has_a_breakaway_peak() {
+        let f = FrictionParams::RIG;
+        assert!((f.force(0.01) + f.force(-0.01)).abs() < 1e-12);
+        assert!(f.force(0.005) > f.force(0.1) - 50.0 * 0.1);
+        assert!(f.force(0.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn end_stops_push_out_and_never_pull() {
+        assert!(end_stop_force(-1e-3, 0.0, 0.31, 1e6, 2e3) > 0.0);
+        assert_eq!(end_stop_force(-1e-4, 1.0, 0.31, 1e6, 2e3), 0.0);
+        assert!(end_stop_force(0.311, 0.0, 0.31, 1e6, 2e3) < 0.0);
+        assert_eq!(end_stop_force(0.1, 5.0, 0.31, 1e6, 2e3), 0.0);
+    }
+}

@@ -1,0 +1,365 @@
+//! Parameter sets of DESIGN.md §3, validated at construction.
+//!
+//! The axis model (volume (2), force (4), mass and gas constants) is shared by the truth plant and the
+//! controller; the plant adds the valve (ISO 6358), friction on the guideways and the end stops.
+//! Field names in errors are the scenario key paths (`plant.mass`, `plant.force_map.fbar`, ...).
+
+use crate::error::{finite, non_negative, positive, Error, Result};
+use crate::poly::Cubic;
+
+/// Force characteristic (4): `F = Fbar(dl) * p - f(dl)`, p absolute in Pa, dl in m.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ForceMap {
+    /// `Fbar(dl)`, coefficients in m^(2-k).
+    pub fbar: Cubic,
+    /// `f(dl)`, coefficients in N/m^k.
+    pub f: Cubic,
+}
+
+impl ForceMap {
+    /// The datasheet map: the controller's model.
+    pub const DATASHEET: ForceMap = ForceMap {
+        fbar: Cubic([2.5386e-3, -3.2732e-3, -1.9008e-2, 3.8435e-2]),
+        f: Cubic([267.9, 3646.5, -23010.0, 38763.0]),
+    };
+    /// The `martens` map: a measured map of another muscle of the same class (the "rig").
+    pub const MARTENS: ForceMap = ForceMap {
+        fbar: Cubic([2.73691e-3, -6.08237e-3, -1.012903e-2, 3.714008e-2]),
+        f: Cubic([283.774, 5621.918, -41205.699, 84176.565]),
+    };
+
+    /// Unclipped force (4) at contraction `dl` and absolute pressure `p`.
+    #[inline(always)]
+    pub fn force(&self, dl: f64, p: f64) -> f64 {
+        self.fbar.eval(dl) * p - self.f.eval(dl)
+    }
+
+    /// Checks finiteness and `Fbar > 0` on `[0, dl_max]`.
+    pub fn validate(&self, dl_max: f64) -> Result<()> {
+        if !self.fbar.is_finite() {
+            return Err(Error::invalid(
+                "plant.force_map.fbar",
+                "coefficients must be finite",
+                f64::NAN,
+            ));
+        }
+        if !self.f.is_finite() {
+            return Err(Error::invalid(
+                "plant.force_map.f",
+                "coefficients must be finite",
+                f64::NAN,
+            ));
+        }
+        let m = self.fbar.min_on(0.0, dl_max);
+        if m <= 0.0 {
+            return Err(Error::invalid(
+                "plant.force_map.fbar",
+                "Fbar must be > 0 on [0, dl_max]",
+                m,
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Volume characteristic (2): `V = A(dl) * (b0 + b1 p)`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VolumeMap {
+    /// `A(dl)`, coefficients a0..a3 in m^3, m^2, m, 1.
+    pub a: Cubic,
+    /// Dimensionless constant part.
+    pub b0: f64,
+    /// Pressure dependence, 1/Pa.
+    pub b1: f64,
+}
+
+impl VolumeMap {
+    /// The identified volume map of DESIGN §3.
+    pub const NOMINAL: VolumeMap = VolumeMap {
+        a: Cubic([4.886e-4, 2.620e-3, -2.822e-3, -3.786e-4]),
+        b0: 0.99,
+        b1: 1.0e-7,
+    };
+
+    fn validate(&self, dl_max: f64, p_max: f64) -> Result<()> {
+        if !self.a.is_finite() {
+            return Err(Error::invalid(
+                "volume.a",
+                "coefficients must be finite",
+                f64::NAN,
+            ));
+        }
+        finite("volume.b0", self.b0)?;
+        non_negative("volume.b1", self.b1)?;
+        let amin = self.a.min_on(0.0, dl_max);
+        if amin <= 0.0 {
+            return Err(Error::invalid(
+                "volume.a",
+                "A(dl) must be > 0 on [0, dl_max]",
+                amin,
+            ));
+        }
+        if self.b0 <= 0.0 {
+            return Err(Error::invalid("volume.b0", "must be > 0", self.b0));
+        }
+        let _ = p_max;
+        Ok(())
+    }
+}
+
+/// The axis model shared by plant and controller: geometry (1), volume (2), gas (3), force (4), mass (5).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AxisModel {
+    /// Carriage mass, kg.
+    pub mass: f64,
+    /// Polytropic exponent n.
+    pub n: f64,
+    /// Gas constant R times temperature T0, J/kg.
+    pub rt0: f64,
+    /// Maximum contraction length (stroke), m.
+    pub dl_max: f64,
+    /// Volume map (2).
+    pub volume: VolumeMap,
+    /// Force map (4).
+    pub force_map: ForceMap,
+}
+
+/// Gas constant of air, J/(kg K).
+pub const GAS_CONSTANT: f64 = 287.0;
+/// Ambient temperature T0, K.
+pub const T0: f64 = 293.15;
+/// Reference density of ISO 6358, kg/m^3.
+pub const RHO0: f64 = 1.185;
+/// Atmospheric pressure, Pa.
+pub const P_ATM: f64 = 1e5;
+/// Nominal supply pressure, Pa.
+pub const P_SUP: f64 = 7e5;
+/// Stroke dl_max, m.
+pub const DL_MAX: f64 = 0.31;
+
+impl AxisModel {
+    /// The controller's model: datasheet map, nominal volume and gas, mass 30 kg.
+    pub const NOMINAL: AxisModel = AxisModel {
+        mass: 30.0,
+        n: 1.26,
+        rt0: GAS_CONSTANT * T0,
+        dl_max: DL_MAX,
+        volume: VolumeMap::NOMINAL,
+        force_map: ForceMap::DATASHEET,
+    };
+
+    /// The nominal model with another mass (the controller's `model_mass`).
+    pub fn nominal_with_mass(mass: f64) -> Result<Self> {
+        let m = AxisModel {
+            mass,
+            ..Self::NOMINAL
+        };
+        m.validate()?;
+        Ok(m)
+    }
+
+    /// Checks every field.
+    pub fn validate(&self) -> Result<()> {
+        positive("plant.mass", self.mass)?;
+        positive("polytropic_exponent", self.n)?;
+        positive("gas_constant_times_temperature", self.rt0)?;
+        positive("dl_max", self.dl_max)?;
+        self.volume.validate(self.dl_max, P_SUP)?;
+        self.force_map.validate(self.dl_max)
+    }
+}
+
+/// ISO 6358 valve parameters (the spool lag included).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ValveParams {
+    /// Sonic conductance C, m^3/(s Pa).
+    pub sonic_conductance: f64,
+    /// Critical pressure ratio b, in (0, 1).
+    pub critical_ratio: f64,
+    /// Spool time constant tau, s (0: no lag).
+    pub time_constant: f64,
+}
+
+impl ValveParams {
+    /// The nominal valve of DESIGN §3, without lag.
+    pub const NOMINAL: ValveParams = ValveParams {
+        sonic_conductance: 2.75e-8,
+        critical_ratio: 0.3,
+        time_constant: 0.0,
+    };
+
+    /// Checks every field.
+    pub fn validate(&self) -> Result<()> {
+        positive("plant.valve.sonic_conductance", self.sonic_conductance)?;
+        let b = finite("plant.valve.critical_ratio", self.critical_ratio)?;
+        if !(b > 0.0 && b < 0.999) {
+            return Err(Error::invalid(
+                "plant.valve.critical_ratio",
+                "must be in (0, 0.999)",
+                b,
+            ));
+        }
+        non_negative("plant.valve.time_constant", self.time_constant)?;
+        Ok(())
+    }
+}
+
+/// Guideway friction `F_R = d_v v + (F_C + (F_S - F_C) exp(-(v/v_s)^2)) tanh(v/1e-3)`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FrictionParams {
+    /// Coulomb force F_C, N.
+    pub coulomb: f64,
+    /// Static (breakaway) force F_S, N.
+    pub static_force: f64,
+    /// Stribeck velocity v_s, m/s.
+    pub stribeck_velocity: f64,
+    /// Viscous coefficient d_v, N s/m.
+    pub viscous: f64,
+}
+
+impl FrictionParams {
+    /// The rig's friction of DESIGN §3.
+    pub const RIG: FrictionParams = FrictionParams {
+        coulomb: 15.0,
+        static_force: 20.0,
+        stribeck_velocity: 0.02,
+        viscous: 50.0,
+    };
+
+    /// Checks every field.
+    pub fn validate(&self) -> Result<()> {
+        non_negative("plant.friction.coulomb", self.coulomb)?;
+        non_negative("plant.friction.static", self.static_force)?;
+        positive("plant.friction.stribeck_velocity", self.stribeck_velocity)?;
+        non_negative("plant.friction.viscous", self.viscous)?;
+        Ok(())
+    }
+}
+
+/// The truth plant's parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlantParams {
+    /// Geometry, volume, gas, force map and mass of the true axis.
+    pub axis: AxisModel,
+    /// The two valves.
+    pub valve: ValveParams,
+    /// Guideway friction (None: frictionless).
+    pub friction: Option<FrictionParams>,
+    /// Supply pressure, Pa (absolute).
+    pub supply_pressure: f64,
+    /// Atmospheric pressure, Pa (absolute).
+    pub atmospheric_pressure: f64,
+    /// ISO 6358 reference density, kg/m^3.
+    pub rho0: f64,
+    /// End-stop spring, N/m.
+    pub end_stop_stiffness: f64,
+    /// End-stop damper, N s/m.
+    pub end_stop_damping: f64,
+    /// Fixed RK4 step, s.
+    pub integration_step: f64,
+}
+
+impl PlantParams {
+    /// The `nominal` plant: the controller's model, no friction, no lag.
+    pub const NOMINAL: PlantParams = PlantParams {
+        axis: AxisModel::NOMINAL,
+        valve: ValveParams::NOMINAL,
+        friction: None,
+        supply_pressure: P_SUP,
+        atmospheric_pressure: P_ATM,
+        rho0: RHO0,
+        end_stop_stiffness: 1e6,
+        end_stop_damping: 2e3,
+        integration_step: 1e-4,
+    };
+
+    /// The `rig` plant: martens map, friction, 3 ms spool lag.
+    pub const RIG: PlantParams = PlantParams {
+        axis: AxisModel {
+            force_map: ForceMap::MARTENS,
+            ..AxisModel::NOMINAL
+        },
+        valve: ValveParams {
+            time_constant: 3e-3,
+            ..ValveParams::NOMINAL
+        },
+        friction: Some(FrictionParams::RIG),
+        ..PlantParams::NOMINAL
+    };
+
+    /// Checks every field; returns the parameters unchanged if they are valid.
+    pub fn validated(self) -> Result<Self> {
+        self.axis.validate()?;
+        self.valve.validate()?;
+        if let Some(fr) = &self.friction {
+            fr.validate()?;
+        }
+        positive("plant.atmospheric_pressure", self.atmospheric_pressure)?;
+        let ps = finite("plant.supply_pressure", self.supply_pressure)?;
+        if ps <= self.atmospheric_pressure {
+            return Err(Error::invalid(
+                "plant.supply_pressure",
+                "must be above the atmospheric pressure 1e5 Pa",
+                ps,
+            ));
+        }
+        positive("rho0", self.rho0)?;
+        positive("end_stop_stiffness", self.end_stop_stiffness)?;
+        non_negative("end_stop_damping", self.end_stop_damping)?;
+        let h = positive("plant.integration_step", self.integration_step)?;
+        if h > 1e-2 {
+            return Err(Error::invalid(
+                "plant.integration_step",
+                "must be <= 1e-2 s",
+                h,
+            ));
+        }
+        Ok(self)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn builtin_sets_are_valid() {
+        assert!(PlantParams::NOMINAL.validated().is_ok());
+        assert!(PlantParams::RIG.validated().is_ok());
+    }
+
+    fn field_of(r: Result<PlantParams>) -> &'static str {
+        match r {
+            Err(Error::InvalidInput { field, .. }) => field,
+            other => panic!("expected InvalidInput, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn impossible_values_name_their_field() {
+        let mut p = PlantParams::NOMINAL;
+        p.axis.mass = 0.0;
+        assert_eq!(field_of(p.validated()), "plant.mass");
+        let mut p = PlantParams::NOMINAL;
+        p.axis.dl_max = -0.1;
+        assert_eq!(field_of(p.validated()), "dl_max");
+        let mut p = PlantParams::NOMINAL;
+        p.supply_pressure = 1e5;
+        assert_eq!(field_of(p.validated()), "plant.supply_pressure");
+        let mut p = PlantParams::NOMINAL;
+        p.valve.time_constant = -1e-3;
+        assert_eq!(field_of(p.validated()), "plant.valve.time_constant");
+        let mut p = PlantParams::NOMINAL;
+        p.axis.force_map.fbar = Cubic([1e-3, -1e-2, 0.0, 0.0]); // zero at dl = 0.1
+        assert_eq!(field_of(p.validated()), "plant.force_map.fbar");
+        let mut p = PlantParams::NOMINAL;
+        p.integration_step = f64::NAN;
+        assert_eq!(field_of(p.validated()), "plant.integration_step");
+        let mut p = PlantParams::NOMINAL;
+        p.friction = Some(FrictionParams {
+            stribeck_velocity: 0.0,
+            ..FrictionParams::RIG
+        });
+        assert_eq!(field_of(p.validated()), "plant.friction.stribeck_velocity");
+    }
+}

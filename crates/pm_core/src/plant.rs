@@ -1,0 +1,345 @@
+//! The truth plant: carriage (5) with friction and end stops, muscle pressures (3) fed by ISO 6358
+//! valves, first-order spool lag; integrated by fixed-step RK4 (DESIGN §3).
+//!
+//! State `[x_S, v_S, p_l, p_r, s_l, s_r]`. The carriage can also be held at a position or moved along a
+//! prescribed path (a test bench for the pressure side): the pressures then see the prescribed motion.
+
+use crate::error::{finite, positive, Error, Result};
+use crate::model::{end_stop_force, Side};
+use crate::params::PlantParams;
+use crate::valve::Valve;
+
+/// Number of plant states.
+pub const NX: usize = 6;
+/// Largest number of RK4 steps one call may take (bounded work).
+pub const MAX_SUBSTEPS: usize = 10_000_000;
+
+/// How the carriage moves.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Motion {
+    /// Newton's law (5) with friction and end stops.
+    Free,
+    /// Held at a position (velocity zero).
+    Held(f64),
+    /// Moved along a path: samples `t`, `x`, `v`, cubic Hermite between them (held past the end).
+    Path(Path),
+}
+
+/// A prescribed carriage path, C1 (cubic Hermite on position and velocity samples).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Path {
+    t: Vec<f64>,
+    x: Vec<f64>,
+    v: Vec<f64>,
+}
+
+impl Path {
+    /// A path through the samples `(t, x, v)`; `t` strictly increasing, at least two samples.
+    pub fn new(t: Vec<f64>, x: Vec<f64>, v: Vec<f64>) -> Result<Self> {
+        if t.len() < 2 {
+            return Err(Error::invalid(
+                "t",
+                "a path needs at least two samples",
+                t.len() as f64,
+            ));
+        }
+        if x.len() != t.len() {
+            return Err(Error::invalid(
+                "x",
+                "must have the length of t",
+                x.len() as f64,
+            ));
+        }
+        if v.len() != t.len() {
+            return Err(Error::invalid(
+                "v",
+                "must have the length of t",
+                v.len() as f64,
+            ));
+        }
+        for w in t.windows(2) {
+            finite("t", w[1])?;
+            if !(w[1] > w[0]) {
+                return Err(Error::invalid("t", "must be strictly increasing", w[1]));
+            }
+        }
+        for (&xi, &vi) in x.iter().zip(&v) {
+            finite("x", xi)?;
+            finite("v", vi)?;
+        }
+        Ok(Path { t, x, v })
+    }
+
+    /// Position and velocity at time `t` (end samples held outside, velocity zero there).
+    pub fn eval(&self, t: f64) -> (f64, f64) {
+        let n = self.t.len();
+        if t <= self.t[0] {
+            return (self.x[0], if t == self.t[0] { self.v[0] } else { 0.0 });
+        }
+        if t >= self.t[n - 1] {
+            return (
+                self.x[n - 1],
+                if t == self.t[n - 1] {
+                    self.v[n - 1]
+                } else {
+                    0.0
+                },
+            );
+        }
+        let i = self.t.partition_point(|&ti| ti <= t) - 1;
+        let (t0, t1) = (self.t[i], self.t[i + 1]);
+        let h = t1 - t0;
+        let s = (t - t0) / h;
+        let (x0, x1, m0, m1) = (self.x[i], self.x[i + 1], self.v[i] * h, self.v[i + 1] * h);
+        let s2 = s * s;
+        let s3 = s2 * s;
+        let x = (2.0 * s3 - 3.0 * s2 + 1.0) * x0
+            + (s3 - 2.0 * s2 + s) * m0
+            + (-2.0 * s3 + 3.0 * s2) * x1
+            + (s3 - s2) * m1;
+        let dx = (6.0 * s2 - 6.0 * s) * x0
+            + (3.0 * s2 - 4.0 * s + 1.0) * m0
+            + (-6.0 * s2 + 6.0 * s) * x1
+            + (3.0 * s2 - 2.0 * s) * m1;
+        (x, dx / h)
+    }
+}
+
+/// The simulated test rig.
+#[derive(Debug, Clone)]
+pub struct Plant {
+    params: PlantParams,
+    valve: Valve,
+    state: [f64; NX],
+    time: f64,
+    motion: Motion,
+    end_stop_hit: bool,
+}
+
+impl Plant {
+    /// A plant at rest at mid-stroke with both muscles at 4 bar and closed spools.
+    pub fn new(params: PlantParams) -> Result<Self> {
+        let params = params.validated()?;
+        let mid = 0.5 * params.axis.dl_max;
+        Ok(Plant {
+            valve: Valve::of_plant(&params),
+            params,
+            state: [mid, 0.0, 4e5, 4e5, 0.0, 0.0],
+            time: 0.0,
+            motion: Motion::Free,
+            end_stop_hit: false,
+        })
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &PlantParams {
+        &self.params
+    }
+
+    /// The valve model the plant uses.
+    pub fn valve(&self) -> &Valve {
+        &self.valve
+    }
+
+    /// The state `[x_S, v_S, p_l, p_r, s_l, s_r]`.
+    pub fn state(&self) -> [f64; NX] {
+        self.state
+    }
+
+    /// Simulated time, s.
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// Sets the simulated time (the clock a prescribed path is read against).
+    pub fn set_time(&mut self, t: f64) -> Result<()> {
+        self.time = finite("t", t)?;
+        Ok(())
+    }
+
+    /// True once the carriage has touched an end stop (sticky until [`Plant::clear_end_stop`]).
+    pub fn end_stop_hit(&self) -> bool {
+        self.end_stop_hit
+    }
+
+    /// Clears the end-stop flag.
+    pub fn clear_end_stop(&mut self) {
+        self.end_stop_hit = false;
+    }
+
+    /// The current motion mode.
+    pub fn motion(&self) -> &Motion {
+        &self.motion
+    }
+
+    /// Sets the state after checking it: finite, pressures positive, spools within [-1, 1]. On error the
+    /// state is unchanged.
+    pub fn set_state(&mut self, s: [f64; NX]) -> Result<()> {
+        const NAMES: [&str; NX] = ["x_S", "v_S", "p_l", "p_r", "s_l", "s_r"];
+        for (name, &v) in NAMES.iter().zip(&s) {
+            finite(name, v)?;
+        }
+        positive("p_l", s[2])?;
+        positive("p_r", s[3])?;
+        check_command("s_l", s[4])?;
+        check_command("s_r", s[5])?;
+        self.state = s;
+        self.apply_motion(self.time);
+        Ok(())
+    }
+
+    /// Sets how the carriage moves; a held or prescribed carriage is put on its path at once.
+    pub fn set_motion(&mut self, motion: Motion) -> Result<()> {
+        if let Motion::Held(x) = motion {
+            finite("x_S", x)?;
+        }
+        self.motion = motion;
+        self.apply_motion(self.time);
+        Ok(())
+    }
+
+    fn apply_motion(&mut self, t: f64) {
+        match &self.motion {
+            Motion::Free => {}
+            Motion::Held(x) => {
+                self.state[0] = *x;
+                self.state[1] = 0.0;
+            }
+            Motion::Path(p) => {
+                let (x, v) = p.eval(t);
+                self.state[0] = x;
+                self.state[1] = v;
+            }
+        }
+    }
+
+    /// The true mass flows into both muscles for the current state.
+    pub fn mass_flows(&self) -> [f64; 2] {
+        [
+            self.valve.mass_flow(self.state[4], self.state[2]),
+            self.valve.mass_flow(self.state[5], self.state[3]),
+        ]
+    }
+
+    /// The true (clipped) muscle forces `[F_l, F_r]` at the current state.
+    pub fn muscle_forces(&self) -> [f64; 2] {
+        let a = &self.params.axis;
+        let x = self.state[0];
+        [
+            a.muscle_force(Side::Left, x, self.state[2]).max(0.0),
+            a.muscle_force(Side::Right, x, self.state[3]).max(0.0),
+        ]
+    }
+
+    /// Right-hand side of the plant ODE at time `t`, state `y`, spool commands `cmd`, into `dy`.
+    /// With a spool lag of 0 the spools are algebraic (`s = cmd`) and their derivatives are 0.
+    pub fn derivatives(&self, t: f64, y: &[f64; NX], cmd: &[f64; 2], dy: &mut [f64; NX]) {
+        let p = &self.params;
+        let a = &p.axis;
+        let (x, v) = match &self.motion {
+            Motion::Free => (y[0], y[1]),
+            Motion::Held(x) => (*x, 0.0),
+            Motion::Path(path) => path.eval(t),
+        };
+        let tau = p.valve.time_constant;
+        let (s_l, s_r) = if tau > 0.0 {
+            (y[4], y[5])
+        } else {
+            (cmd[0], cmd[1])
+        };
+        let (p_l, p_r) = (y[2], y[3]);
+        let mdot_l = self.valve.mass_flow(s_l, p_l);
+        let mdot_r = self.valve.mass_flow(s_r, p_r);
+        dy[2] = a.pressure_rate(Side::Left, x, v, p_l, mdot_l);
+        dy[3] = a.pressure_rate(Side::Right, x, v, p_r, mdot_r);
+        if tau > 0.0 {
+            dy[4] = (cmd[0] - y[4]) / tau;
+            dy[5] = (cmd[1] - y[5]) / tau;
+        } else {
+            dy[4] = 0.0;
+            dy[5] = 0.0;
+        }
+        if let Motion::Free = self.motion {
+            let f_l = a.muscle_force(Side::Left, x, p_l).max(0.0);
+            let f_r = a.muscle_force(Side::Right, x, p_r).max(0.0);
+            let f_fric = p.friction.map_or(0.0, |f| f.force(v));
+            let f_stop = end_stop_force(x, v, a.dl_max, p.end_stop_stiffness, p.end_stop_damping);
+            dy[0] = v;
+            dy[1] = (f_l - f_r - f_fric + f_stop) / a.mass;
+        } else {
+            dy[0] = 0.0;
+            dy[1] = 0.0;
+        }
+    }
+
+    /// Advances by `dt` with the spool commands `(s_l, s_r)` held, in RK4 steps no longer than the
+    /// integration step. Checks its input first; on error the state is unchanged. Allocation-free.
+    pub fn step(&mut self, s_l: f64, s_r: f64, dt: f64) -> Result<()> {
+        check_command("s_l", s_l)?;
+        check_command("s_r", s_r)?;
+        let dt = positive("dt", dt)?;
+        let n = (dt / self.params.integration_step - 1e-9).ceil().max(1.0);
+        if n > MAX_SUBSTEPS as f64 {
+            return Err(Error::invalid(
+                "dt",
+                "needs more than 1e7 integration steps",
+                dt,
+            ));
+        }
+        let n = n as usize;
+        let h = dt / n as f64;
+        let cmd = [s_l, s_r];
+        if self.params.valve.time_constant <= 0.0 {
+            self.state[4] = s_l;
+            self.state[5] = s_r;
+        }
+        let t0 = self.time;
+        for i in 0..n {
+            self.rk4(t0 + i as f64 * h, h, &cmd);
+        }
+        self.time = t0 + dt;
+        self.apply_motion(self.time);
+        Ok(())
+    }
+
+    fn rk4(&mut self, t: f64, h: f64, cmd: &[f64; 2]) {
+        let y = self.state;
+        let mut k1 = [0.0; NX];
+        let mut k2 = [0.0; NX];
+        let mut k3 = [0.0; NX];
+        let mut k4 = [0.0; NX];
+        let mut tmp = [0.0; NX];
+        self.derivatives(t, &y, cmd, &mut k1);
+        axpy(&y, 0.5 * h, &k1, &mut tmp);
+        self.derivatives(t + 0.5 * h, &tmp, cmd, &mut k2);
+        axpy(&y, 0.5 * h, &k2, &mut tmp);
+        self.derivatives(t + 0.5 * h, &tmp, cmd, &mut k3);
+        axpy(&y, h, &k3, &mut tmp);
+        self.derivatives(t + h, &tmp, cmd, &mut k4);
+        for i in 0..NX {
+            self.state[i] = y[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        }
+        if let Motion::Free = self.motion {
+            let x = self.state[0];
+            if !(0.0..=self.params.axis.dl_max).contains(&x) {
+                self.end_stop_hit = true;
+            }
+        }
+    }
+}
+
+#[inline(always)]
+fn axpy(y: &[f64; NX], a: f64, k: &[f64; NX], out: &mut [f64; NX]) {
+    for i in 0..NX {
+        out[i] = y[i] + a * k[i];
+    }
+}
+
+/// Checks a spool command: finite and within [-1, 1].
+pub fn check_command(field: &'static str, s: f64) -> Result<f64> {
+    finite(field, s)?;
+    if !(-1.0..=1.0).contains(&s) {
+        return Err(Error::invalid(field, "must be within [-1, 1]", s));
+    }
+    Ok(s)
+}

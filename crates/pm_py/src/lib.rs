@@ -1,0 +1,1 @@
+//! pm_axis._core: placeholder
