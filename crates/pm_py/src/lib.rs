@@ -1,1 +1,31 @@
-//! pm_axis._core: placeholder
+//! `pm_axis._core`: the thin pyo3 binding of pm_core. Conversions and error mapping only; every formula
+//! lives in pm_core.
+
+mod config;
+mod errors;
+mod plant;
+
+use pyo3::prelude::*;
+
+/// The compiled core of pm-axis.
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add_class::<plant::PyPlant>()?;
+    m.add_function(wrap_pyfunction!(check_plant, m)?)?;
+    m.add_function(wrap_pyfunction!(check_sensors, m)?)?;
+    // Further modules register here, one line each.
+    Ok(())
+}
+
+/// Validates a normalised `[plant]` table (raises `InvalidInput` naming the key).
+#[pyfunction]
+fn check_plant(config: &Bound<'_, pyo3::types::PyDict>) -> PyResult<()> {
+    config::plant_params(config).map(|_| ())
+}
+
+/// Validates a normalised `[sensors]` table (raises `InvalidInput` naming the key).
+#[pyfunction]
+fn check_sensors(config: &Bound<'_, pyo3::types::PyDict>) -> PyResult<()> {
+    config::sensor_params(config).map(|_| ())
+}

@@ -1,0 +1,25 @@
+"""pm-axis: nonlinear model predictive control of a linear axis driven by pneumatic muscles.
+
+The reference implementation of Aschemann & Schindele's cascaded controller (NMPC of position and mean
+pressure, Lukes' H2-optimal pressure loops, flatness feedforward, disturbance observer) with a Rust core.
+SI units everywhere, pressures absolute in Pa.
+"""
+
+from . import _core
+from .errors import InvalidInput, PmAxisError, SolverError
+from .plant import Plant
+from .scenario import BUILTIN_NAMES, Scenario
+from .trajectory import Trajectory
+
+__version__ = _core.__version__
+
+__all__ = [
+    "BUILTIN_NAMES",
+    "InvalidInput",
+    "Plant",
+    "PmAxisError",
+    "Scenario",
+    "SolverError",
+    "Trajectory",
+    "__version__",
+]

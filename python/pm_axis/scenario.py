@@ -1,0 +1,395 @@
+"""Scenarios: one closed-loop experiment each (truth plant, sensors, controller settings, trajectory).
+
+Read from TOML or a dict of the same structure (DESIGN.md §6). Every key is optional; an empty scenario
+is ``nominal``. An unknown key, a wrong type or a bad value raises `InvalidInput` naming the key, so that a
+typo is never silently ignored. Plant and sensor values are checked by the Rust core (one validation).
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import tomllib
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any
+
+from . import _core
+from .errors import InvalidInput
+from .trajectory import PRESETS, check_moves, trajectory_end
+
+__all__ = ["Scenario", "BUILTIN_NAMES", "RIG_FRICTION"]
+
+RIG_FRICTION = {"coulomb": 15.0, "static": 20.0, "stribeck_velocity": 0.02, "viscous": 50.0}
+NOMINAL_VALVE = {"sonic_conductance": 2.75e-8, "critical_ratio": 0.3, "time_constant": 0.0}
+
+DEFAULTS: dict[str, Any] = {
+    "name": "nominal",
+    "plant": {
+        "force_map": "datasheet",
+        "mass": 30.0,
+        "supply_pressure": 7e5,
+        "friction": False,
+        "valve": dict(NOMINAL_VALVE),
+        "integration_step": 1e-4,
+    },
+    "sensors": {"position_noise": 0.0, "velocity_noise": 0.0, "pressure_noise": 0.0, "seed": 0},
+    "controller": {
+        "model_mass": 30.0,
+        "horizon": 15,
+        "sample_time": 5e-3,
+        "inner_sample_time": 1e-3,
+        "discretisation": "euler",
+        "iterations": 1,
+        "mu_relative": 1e-9,
+        "armijo": True,
+        "pressure_limits": [1.2e5, 6.8e5],
+        "constraint_penalty": False,
+        "intermediate_points": [],
+        "mean_pressure_weight": 0.0,
+        "initialisation": "shift",
+        "lukes_degree": 3,
+        "pressure_bandwidth": 80.0,
+        "observer": True,
+        "observer_bandwidth": 60.0,
+    },
+    "trajectory": {"preset": "paper"},
+}
+
+_RIG_OVERRIDES: dict[str, Any] = {
+    "name": "rig",
+    "plant": {"force_map": "martens", "friction": dict(RIG_FRICTION), "valve": {"time_constant": 3e-3}},
+    "sensors": {"position_noise": 2e-6, "velocity_noise": 1e-3, "pressure_noise": 500.0},
+}
+
+BUILTINS: dict[str, dict[str, Any]] = {
+    "nominal": {"name": "nominal"},
+    "rig": _RIG_OVERRIDES,
+    "rig_no_observer": {**_RIG_OVERRIDES, "name": "rig_no_observer", "controller": {"observer": False}},
+}
+BUILTIN_NAMES = tuple(BUILTINS)
+
+
+# ---- type checks -------------------------------------------------------------------------------------
+
+
+def _num(v: Any, key: str) -> float:
+    if isinstance(v, bool) or not isinstance(v, int | float):
+        raise InvalidInput(f"{key}: must be a number, got {type(v).__name__} {v!r}")
+    f = float(v)
+    if not math.isfinite(f):
+        raise InvalidInput(f"{key}: must be finite, got {v!r}")
+    return f
+
+
+def _pos(v: Any, key: str) -> float:
+    f = _num(v, key)
+    if f <= 0:
+        raise InvalidInput(f"{key}: must be > 0, got {v!r}")
+    return f
+
+
+def _nonneg(v: Any, key: str) -> float:
+    f = _num(v, key)
+    if f < 0:
+        raise InvalidInput(f"{key}: must be >= 0, got {v!r}")
+    return f
+
+
+def _int(v: Any, key: str, lo: int | None = None, hi: int | None = None) -> int:
+    if isinstance(v, bool) or not isinstance(v, int):
+        raise InvalidInput(f"{key}: must be an integer, got {type(v).__name__} {v!r}")
+    if lo is not None and v < lo:
+        raise InvalidInput(f"{key}: must be >= {lo}, got {v}")
+    if hi is not None and v > hi:
+        raise InvalidInput(f"{key}: must be <= {hi}, got {v}")
+    return v
+
+
+def _bool(v: Any, key: str) -> bool:
+    if not isinstance(v, bool):
+        raise InvalidInput(f"{key}: must be true or false, got {v!r}")
+    return v
+
+
+def _choice(*options: str) -> Callable[[Any, str], str]:
+    def check(v: Any, key: str) -> str:
+        if v not in options:
+            raise InvalidInput(f"{key}: must be one of {', '.join(map(repr, options))}, got {v!r}")
+        return v
+
+    return check
+
+
+def _str(v: Any, key: str) -> str:
+    if not isinstance(v, str):
+        raise InvalidInput(f"{key}: must be a string, got {v!r}")
+    return v
+
+
+def _table(v: Any, key: str, allowed: Mapping[str, Any]) -> dict[str, Any]:
+    if not isinstance(v, Mapping):
+        raise InvalidInput(f"{key}: must be a table, got {type(v).__name__}")
+    for k in v:
+        if k not in allowed:
+            raise InvalidInput(f"{key}.{k}: unknown key (known: {', '.join(allowed)})")
+    return dict(v)
+
+
+def _coeffs(v: Any, key: str) -> list[float]:
+    if not isinstance(v, list | tuple) or len(v) != 4:
+        raise InvalidInput(f"{key}: must be a list of 4 numbers c0..c3")
+    return [_num(c, f"{key}[{i}]") for i, c in enumerate(v)]
+
+
+# ---- sections ------------------------------------------------------------------------------------------
+
+
+def _force_map(v: Any, key: str) -> str | dict[str, list[float]]:
+    if isinstance(v, str):
+        return _choice("datasheet", "martens")(v, key)
+    t = _table(v, key, {"fbar": 0, "f": 0})
+    for k in ("fbar", "f"):
+        if k not in t:
+            raise InvalidInput(f"{key}.{k}: missing (a custom map needs fbar and f)")
+    return {"fbar": _coeffs(t["fbar"], f"{key}.fbar"), "f": _coeffs(t["f"], f"{key}.f")}
+
+
+def _friction(v: Any, key: str) -> bool | dict[str, float]:
+    if isinstance(v, bool):
+        return dict(RIG_FRICTION) if v else False
+    t = _table(v, key, RIG_FRICTION)
+    return {k: _num(t.get(k, d), f"{key}.{k}") for k, d in RIG_FRICTION.items()}
+
+
+def _valve(v: Any, key: str) -> dict[str, float]:
+    t = _table(v, key, NOMINAL_VALVE)
+    return {k: _num(t.get(k, d), f"{key}.{k}") for k, d in NOMINAL_VALVE.items()}
+
+
+_PLANT: dict[str, Callable[[Any, str], Any]] = {
+    "force_map": _force_map,
+    "mass": _num,
+    "supply_pressure": _num,
+    "friction": _friction,
+    "valve": _valve,
+    "integration_step": _num,
+}
+
+_SENSORS: dict[str, Callable[[Any, str], Any]] = {
+    "position_noise": _num,
+    "velocity_noise": _num,
+    "pressure_noise": _num,
+    "seed": lambda v, k: _int(v, k, 0, 2**63 - 1),
+}
+
+
+def _limits(v: Any, key: str) -> list[float]:
+    if not isinstance(v, list | tuple) or len(v) != 2:
+        raise InvalidInput(f"{key}: must be [p_min, p_max] in Pa")
+    lo, hi = _pos(v[0], f"{key}[0]"), _pos(v[1], f"{key}[1]")
+    if lo >= hi:
+        raise InvalidInput(f"{key}: p_min must be below p_max, got [{lo}, {hi}]")
+    return [lo, hi]
+
+
+def _penalty(v: Any, key: str) -> bool | float:
+    if v is False:
+        return False
+    if v is True:
+        raise InvalidInput(f"{key}: give the penalty weight w (a number > 0) or false")
+    return _pos(v, key)
+
+
+def _points(v: Any, key: str) -> list[int]:
+    if not isinstance(v, list | tuple):
+        raise InvalidInput(f"{key}: must be a list of horizon indices")
+    return [_int(i, f"{key}[{j}]") for j, i in enumerate(v)]
+
+
+def _weights(v: Any, key: str) -> dict[str, float]:
+    t = _table(v, key, {"q": 0, "r": 0})
+    for k in ("q", "r"):
+        if k not in t:
+            raise InvalidInput(f"{key}.{k}: missing")
+    return {"q": _nonneg(t["q"], f"{key}.q"), "r": _pos(t["r"], f"{key}.r")}
+
+
+_CONTROLLER: dict[str, Callable[[Any, str], Any]] = {
+    "model_mass": _pos,
+    "horizon": lambda v, k: _int(v, k, 1, 10_000),
+    "sample_time": _pos,
+    "inner_sample_time": _pos,
+    "discretisation": _choice("euler", "heun"),
+    "iterations": lambda v, k: _int(v, k, 1, 100),
+    "mu_relative": _nonneg,
+    "armijo": _bool,
+    "pressure_limits": _limits,
+    "constraint_penalty": _penalty,
+    "intermediate_points": _points,
+    "mean_pressure_weight": _nonneg,
+    "initialisation": _choice("shift", "inverse_model"),
+    "lukes_degree": lambda v, k: _int(v, k, 1, 8),
+    "pressure_bandwidth": _pos,
+    "pressure_weights": _weights,
+    "observer": _bool,
+    "observer_bandwidth": _pos,
+}
+
+
+def _check_controller(c: dict[str, Any]) -> None:
+    ts, dt = c["sample_time"], c["inner_sample_time"]
+    ratio = ts / dt
+    if ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-6:
+        raise InvalidInput(
+            f"controller.sample_time: must be a whole multiple of inner_sample_time ({ts} vs {dt})"
+        )
+    m = c["horizon"]
+    pts = c["intermediate_points"]
+    for j, i in enumerate(pts):
+        if not 1 <= i <= m - 1:
+            raise InvalidInput(f"controller.intermediate_points[{j}]: must be in 1..{m - 1}, got {i}")
+        if j and i <= pts[j - 1]:
+            raise InvalidInput(f"controller.intermediate_points[{j}]: must be strictly increasing, got {pts}")
+    lo, hi = c["pressure_limits"]
+    if lo < 1e5 or hi > 7e5:
+        raise InvalidInput(f"controller.pressure_limits: must lie within [1e5, 7e5] Pa, got [{lo}, {hi}]")
+    if c["observer_bandwidth"] * dt >= 1.0:
+        raise InvalidInput(
+            "controller.observer_bandwidth: observer_bandwidth * inner_sample_time must be below 1, got "
+            f"{c['observer_bandwidth'] * dt}"
+        )
+
+
+def _trajectory(v: Any, key: str) -> dict[str, Any]:
+    t = _table(v, key, {"preset": 0, "x0": 0, "p_mean0": 0, "moves": 0})
+    if "preset" in t:
+        if len(t) > 1:
+            other = next(k for k in t if k != "preset")
+            raise InvalidInput(f"{key}.{other}: a preset trajectory takes no other keys")
+        return {"preset": _choice(*PRESETS)(t["preset"], f"{key}.preset")}
+    out: dict[str, Any] = {
+        "x0": _num(t.get("x0", 0.155), f"{key}.x0"),
+        "p_mean0": _num(t.get("p_mean0", 4e5), f"{key}.p_mean0"),
+    }
+    moves = t.get("moves", [])
+    if not isinstance(moves, list | tuple):
+        raise InvalidInput(f"{key}.moves: must be a list of moves")
+    norm = []
+    for i, mv in enumerate(moves):
+        k = f"{key}.moves[{i}]"
+        m = _table(mv, k, {"start": 0, "duration": 0, "x": 0, "p_mean": 0})
+        for req in ("start", "duration"):
+            if req not in m:
+                raise InvalidInput(f"{k}.{req}: missing")
+        targets = [c for c in ("x", "p_mean") if c in m]
+        if len(targets) != 1:
+            raise InvalidInput(f"{k}: a move takes exactly one target, x or p_mean")
+        c = targets[0]
+        norm.append({"start": _nonneg(m["start"], f"{k}.start"),
+                     "duration": _pos(m["duration"], f"{k}.duration"),
+                     c: _num(m[c], f"{k}.{c}")})
+    out["moves"] = norm
+    check_moves(out, key)
+    return out
+
+
+def _section(d: Mapping[str, Any], name: str, spec: Mapping[str, Callable[[Any, str], Any]]) -> dict[str, Any]:
+    base = copy.deepcopy(DEFAULTS[name])
+    if name not in d:
+        return base
+    given = _table(d[name], name, spec)
+    for k, v in given.items():
+        base[k] = spec[k](v, f"{name}.{k}")
+    return base
+
+
+class Scenario:
+    """One closed-loop experiment; see DESIGN.md §6 for every key and its default."""
+
+    def __init__(self, data: Mapping[str, Any] | None = None) -> None:
+        self._d = self._normalise(data or {})
+
+    # -- constructors --------------------------------------------------------------------------------
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> Scenario:
+        """A scenario from a dict of the TOML structure; missing keys take their defaults."""
+        return cls(data)
+
+    @classmethod
+    def from_toml(cls, path: str | Path) -> Scenario:
+        """A scenario from a TOML file."""
+        p = Path(path)
+        try:
+            with p.open("rb") as f:
+                data = tomllib.load(f)
+        except tomllib.TOMLDecodeError as e:
+            raise InvalidInput(f"{p}: not valid TOML ({e})") from None
+        except OSError as e:
+            raise InvalidInput(f"{p}: cannot read ({e.strerror})") from None
+        return cls(data)
+
+    @classmethod
+    def builtin(cls, name: str) -> Scenario:
+        """One of the built-in scenarios: ``nominal``, ``rig``, ``rig_no_observer``."""
+        if name not in BUILTINS:
+            raise InvalidInput(f"scenario: unknown built-in {name!r} (known: {', '.join(BUILTINS)})")
+        return cls(BUILTINS[name])
+
+    # -- access --------------------------------------------------------------------------------------
+
+    def to_dict(self) -> dict[str, Any]:
+        """The full scenario with every default filled in (``from_dict(s.to_dict())`` gives ``s`` back)."""
+        return copy.deepcopy(self._d)
+
+    @property
+    def name(self) -> str:
+        return self._d["name"]
+
+    @property
+    def duration(self) -> float:
+        return self._d["duration"]
+
+    def __getitem__(self, key: str) -> Any:
+        return copy.deepcopy(self._d[key])
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, Scenario) and other._d == self._d
+
+    def __repr__(self) -> str:
+        return f"Scenario(name={self.name!r}, duration={self.duration})"
+
+    def replace(self, **sections: Mapping[str, Any]) -> Scenario:
+        """A copy with some keys changed, e.g. ``s.replace(controller={"horizon": 8})``."""
+        d = self.to_dict()
+        for sec, vals in sections.items():
+            if isinstance(vals, Mapping) and isinstance(d.get(sec), dict) and sec != "trajectory":
+                d[sec].update(vals)
+            else:
+                d[sec] = vals
+        return Scenario(d)
+
+    # -- validation ----------------------------------------------------------------------------------
+
+    @staticmethod
+    def _normalise(data: Mapping[str, Any]) -> dict[str, Any]:
+        top = {"name": 0, "duration": 0, "plant": 0, "sensors": 0, "controller": 0, "trajectory": 0}
+        d = _table(data, "scenario", top)
+        out: dict[str, Any] = {"name": _str(d.get("name", DEFAULTS["name"]), "name")}
+        out["plant"] = _section(d, "plant", _PLANT)
+        out["sensors"] = _section(d, "sensors", _SENSORS)
+        out["controller"] = _section(d, "controller", _CONTROLLER)
+        c = d.get("controller", {})
+        if isinstance(c, Mapping) and "pressure_weights" in c and "pressure_bandwidth" in c:
+            raise InvalidInput("controller.pressure_weights: give either pressure_weights or pressure_bandwidth")
+        if "pressure_weights" in out["controller"]:
+            out["controller"].pop("pressure_bandwidth")
+        _check_controller(out["controller"])
+        out["trajectory"] = _trajectory(d.get("trajectory", DEFAULTS["trajectory"]), "trajectory")
+        end = trajectory_end(out["trajectory"])
+        out["duration"] = _pos(d["duration"], "duration") if "duration" in d else round(end + 2.0, 9)
+        # Plant and sensor values: the Rust core validates them and names the key.
+        _core.check_plant(out["plant"])
+        _core.check_sensors(out["sensors"])
+        return out

@@ -1,0 +1,163 @@
+"""Reference trajectories for position and mean pressure (DESIGN.md §5).
+
+A trajectory is a start ``(x0, p_mean0)`` and a list of moves; a move takes one channel (``x`` or
+``p_mean``) from its current value to a target with the rest-to-rest polynomial
+``35 s^4 - 84 s^5 + 70 s^6 - 20 s^7`` (s = normalised time), so that velocity, acceleration and jerk are
+continuous. Moves of one channel may not overlap. Sampling is vectorised over numpy arrays.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .errors import InvalidInput
+
+__all__ = ["PRESETS", "Trajectory", "Reference", "check_moves", "trajectory_end", "X_RANGE"]
+
+#: Positions a trajectory may visit, m.
+X_RANGE = (0.02, 0.29)
+
+PRESETS: dict[str, dict[str, Any]] = {
+    "paper": {
+        "x0": 0.155,
+        "p_mean0": 4e5,
+        "moves": [
+            {"start": 1.0, "duration": 1.0, "x": 0.02},
+            {"start": 3.0, "duration": 1.5, "x": 0.29},
+            {"start": 5.5, "duration": 1.5, "x": 0.02},
+            {"start": 8.0, "duration": 1.0, "x": 0.155},
+            {"start": 10.0, "duration": 1.0, "p_mean": 5e5},
+            {"start": 12.0, "duration": 0.3, "x": 0.135},
+            {"start": 13.0, "duration": 0.3, "x": 0.115},
+            {"start": 14.0, "duration": 0.3, "x": 0.095},
+            {"start": 15.0, "duration": 0.6, "x": 0.155},
+            {"start": 16.6, "duration": 1.0, "p_mean": 4e5},
+            {"start": 18.6, "duration": 1.0, "x": 0.05},
+            {"start": 20.6, "duration": 1.0, "x": 0.25},
+            {"start": 22.6, "duration": 1.0, "x": 0.08},
+            {"start": 24.6, "duration": 1.0, "x": 0.2},
+            {"start": 26.6, "duration": 0.8, "x": 0.155},
+        ],
+    }
+}
+
+
+def _resolve(spec: Mapping[str, Any]) -> dict[str, Any]:
+    if "preset" in spec:
+        return PRESETS[spec["preset"]]
+    return dict(spec)
+
+
+def trajectory_end(spec: Mapping[str, Any]) -> float:
+    """End time of the last move (0 for a trajectory without moves)."""
+    moves = _resolve(spec)["moves"]
+    return max((m["start"] + m["duration"] for m in moves), default=0.0)
+
+
+def check_moves(spec: Mapping[str, Any], key: str = "trajectory") -> None:
+    """Raise `InvalidInput` naming the move for overlapping moves or positions outside 0.02..0.29 m."""
+    s = _resolve(spec)
+    lo, hi = X_RANGE
+    if not lo <= s["x0"] <= hi:
+        raise InvalidInput(f"{key}.x0: must be within {lo}..{hi} m, got {s['x0']}")
+    if not 1e5 < s["p_mean0"] < 7e5:
+        raise InvalidInput(f"{key}.p_mean0: must be within 1e5..7e5 Pa, got {s['p_mean0']}")
+    last_end = {"x": -np.inf, "p_mean": -np.inf}
+    order = sorted(range(len(s["moves"])), key=lambda i: s["moves"][i]["start"])
+    for i in order:
+        m = s["moves"][i]
+        ch = "x" if "x" in m else "p_mean"
+        if ch == "x" and not lo <= m["x"] <= hi:
+            raise InvalidInput(f"{key}.moves[{i}].x: must be within {lo}..{hi} m, got {m['x']}")
+        if ch == "p_mean" and not 1e5 < m["p_mean"] < 7e5:
+            raise InvalidInput(f"{key}.moves[{i}].p_mean: must be within 1e5..7e5 Pa, got {m['p_mean']}")
+        if m["start"] < last_end[ch] - 1e-12:
+            raise InvalidInput(f"{key}.moves[{i}]: overlaps the previous {ch} move")
+        last_end[ch] = m["start"] + m["duration"]
+
+
+def _shape(s: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
+    """The polynomial 35s^4-84s^5+70s^6-20s^7 and its first three derivatives in s, for s in [0, 1]."""
+    s2 = s * s
+    s3 = s2 * s
+    q = 35 * s3 * s - 84 * s3 * s2 + 70 * s3 * s3 - 20 * s3 * s3 * s
+    dq = 140 * s3 - 420 * s2 * s2 + 420 * s3 * s2 - 140 * s3 * s3
+    ddq = 420 * s2 - 1680 * s3 + 2100 * s2 * s2 - 840 * s3 * s2
+    dddq = 840 * s - 5040 * s2 + 8400 * s3 - 4200 * s2 * s2
+    return q, dq, ddq, dddq
+
+
+@dataclass(frozen=True)
+class Reference:
+    """Sampled reference: time and, per channel, value and its first three derivatives."""
+
+    t: NDArray[np.float64]
+    x: NDArray[np.float64]
+    v: NDArray[np.float64]
+    a: NDArray[np.float64]
+    jerk: NDArray[np.float64]
+    p_mean: NDArray[np.float64]
+    dp_mean: NDArray[np.float64]
+
+
+class Trajectory:
+    """A validated trajectory; sample it with `sample(t)` or `on_grid(dt, duration)`."""
+
+    def __init__(self, spec: Mapping[str, Any] | None = None) -> None:
+        spec = {"preset": "paper"} if spec is None else spec
+        if "preset" in spec and spec["preset"] not in PRESETS:
+            raise InvalidInput(f"trajectory.preset: unknown preset {spec['preset']!r}")
+        check_moves(spec)
+        s = _resolve(spec)
+        self.x0 = float(s["x0"])
+        self.p_mean0 = float(s["p_mean0"])
+        self.moves = [dict(m) for m in s["moves"]]
+
+    @classmethod
+    def preset(cls, name: str) -> Trajectory:
+        """A named preset (``paper``: shaped like the paper's Fig. 4)."""
+        return cls({"preset": name})
+
+    @property
+    def end(self) -> float:
+        """End of the last move, s."""
+        return trajectory_end({"moves": self.moves})
+
+    def sample(self, t: ArrayLike) -> Reference:
+        """The reference at times ``t`` (vectorised); before the first move the start values hold."""
+        tt = np.asarray(t, dtype=np.float64)
+        out = {}
+        for ch, start in (("x", self.x0), ("p_mean", self.p_mean0)):
+            val = np.full_like(tt, start)
+            d1 = np.zeros_like(tt)
+            d2 = np.zeros_like(tt)
+            d3 = np.zeros_like(tt)
+            cur = start
+            for m in sorted((m for m in self.moves if ch in m), key=lambda m: m["start"]):
+                t0, T, target = m["start"], m["duration"], m[ch]
+                h = target - cur
+                after = tt >= t0 + T
+                inside = (tt > t0) & ~after
+                s = (tt[inside] - t0) / T
+                q, dq, ddq, dddq = _shape(s)
+                val[inside] = cur + h * q
+                d1[inside] = h * dq / T
+                d2[inside] = h * ddq / T**2
+                d3[inside] = h * dddq / T**3
+                val[after] = target
+                d1[after] = d2[after] = d3[after] = 0.0
+                cur = target
+            out[ch] = (val, d1, d2, d3)
+        x, v, a, j = out["x"]
+        p, dp, _, _ = out["p_mean"]
+        return Reference(t=tt, x=x, v=v, a=a, jerk=j, p_mean=p, dp_mean=dp)
+
+    def on_grid(self, dt: float, duration: float) -> Reference:
+        """The reference on the grid ``0, dt, 2 dt, ...`` up to ``duration`` (the inner grid for Rust)."""
+        n = int(round(duration / dt))
+        return self.sample(np.arange(n + 1) * dt)
