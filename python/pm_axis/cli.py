@@ -21,7 +21,10 @@ def _scenario(arg: str) -> Scenario:
 def _table(rows: list[tuple[str, ...]], header: tuple[str, ...]) -> str:
     w = [max(len(r[i]) for r in [header, *rows]) for i in range(len(header))]
     line = "  ".join("-" * n for n in w)
-    fmt = lambda r: "  ".join(c.rjust(n) if i else c.ljust(n) for i, (c, n) in enumerate(zip(r, w)))  # noqa: E731
+
+    def fmt(r: tuple[str, ...]) -> str:
+        return "  ".join(c.rjust(n) if i else c.ljust(n) for i, (c, n) in enumerate(zip(r, w, strict=True)))
+
     return "\n".join([fmt(header), line, *map(fmt, rows)])
 
 
@@ -36,14 +39,26 @@ def cmd_demo(args: argparse.Namespace) -> int:
     tt = np.arange(n + 1) * dt
     every = max(1, int(round(0.25 / dt)))
     rows = [
-        (f"{tt[i]:.2f}", f"{states[i, 0] * 1e3:.1f}", f"{states[i, 1]:.3f}", f"{states[i, 2] / 1e5:.3f}",
-         f"{states[i, 3] / 1e5:.3f}")
+        (
+            f"{tt[i]:.2f}",
+            f"{states[i, 0] * 1e3:.1f}",
+            f"{states[i, 1]:.3f}",
+            f"{states[i, 2] / 1e5:.3f}",
+            f"{states[i, 3] / 1e5:.3f}",
+        )
         for i in range(0, n + 1, every)
     ]
     if args.json:
-        json.dump({"t": tt[::every].tolist(), "x": states[::every, 0].tolist(),
-                   "p_l": states[::every, 2].tolist(), "p_r": states[::every, 3].tolist(),
-                   "end_stop_hit": plant.end_stop_hit}, sys.stdout)
+        json.dump(
+            {
+                "t": tt[::every].tolist(),
+                "x": states[::every, 0].tolist(),
+                "p_l": states[::every, 2].tolist(),
+                "p_r": states[::every, 3].tolist(),
+                "end_stop_hit": plant.end_stop_hit,
+            },
+            sys.stdout,
+        )
         print()
     else:
         print(f"open-loop demo on '{plant.scenario.name}': spools +-{args.opening}, reversing every 1 s")

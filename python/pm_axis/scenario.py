@@ -241,9 +241,7 @@ def _check_controller(c: dict[str, Any]) -> None:
     ts, dt = c["sample_time"], c["inner_sample_time"]
     ratio = ts / dt
     if ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-6:
-        raise InvalidInput(
-            f"controller.sample_time: must be a whole multiple of inner_sample_time ({ts} vs {dt})"
-        )
+        raise InvalidInput(f"controller.sample_time: must be a whole multiple of inner_sample_time ({ts} vs {dt})")
     m = c["horizon"]
     pts = c["intermediate_points"]
     for j, i in enumerate(pts):
@@ -286,9 +284,13 @@ def _trajectory(v: Any, key: str) -> dict[str, Any]:
         if len(targets) != 1:
             raise InvalidInput(f"{k}: a move takes exactly one target, x or p_mean")
         c = targets[0]
-        norm.append({"start": _nonneg(m["start"], f"{k}.start"),
-                     "duration": _pos(m["duration"], f"{k}.duration"),
-                     c: _num(m[c], f"{k}.{c}")})
+        norm.append(
+            {
+                "start": _nonneg(m["start"], f"{k}.start"),
+                "duration": _pos(m["duration"], f"{k}.duration"),
+                c: _num(m[c], f"{k}.{c}"),
+            }
+        )
     out["moves"] = norm
     check_moves(out, key)
     return out
@@ -365,6 +367,10 @@ class Scenario:
         d = self.to_dict()
         for sec, vals in sections.items():
             if isinstance(vals, Mapping) and isinstance(d.get(sec), dict) and sec != "trajectory":
+                if sec == "controller" and "pressure_weights" in vals:
+                    d[sec].pop("pressure_bandwidth", None)
+                if sec == "controller" and "pressure_bandwidth" in vals:
+                    d[sec].pop("pressure_weights", None)
                 d[sec].update(vals)
             else:
                 d[sec] = vals

@@ -97,6 +97,7 @@ pub fn end_stop_force(x: f64, v: f64, dl_max: f64, stiffness: f64, damping: f64)
 }
 
 #[cfg(test)]
+#[allow(clippy::panic, clippy::unwrap_used, clippy::expect_used)]
 mod tests {
     use super::*;
 

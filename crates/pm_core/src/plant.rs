@@ -57,9 +57,11 @@ impl Path {
                 v.len() as f64,
             ));
         }
+        for &ti in &t {
+            finite("t", ti)?;
+        }
         for w in t.windows(2) {
-            finite("t", w[1])?;
-            if !(w[1] > w[0]) {
+            if w[1] <= w[0] {
                 return Err(Error::invalid("t", "must be strictly increasing", w[1]));
             }
         }
