@@ -1,12 +1,13 @@
 """Type stubs of the compiled core `pm_axis._core` (checked with mypy.stubtest)."""
 
-from typing import Any
+from typing import Any, final
 
 import numpy as np
 from numpy.typing import NDArray
 
 __version__: str
 
+@final
 class Plant:
     def __new__(cls, config: dict[str, Any]) -> Plant: ...
     @property
