@@ -7,6 +7,7 @@
 
 pub mod error;
 pub mod model;
+pub mod observer;
 pub mod params;
 pub mod plant;
 pub mod poly;

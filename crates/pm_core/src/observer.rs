@@ -1,0 +1,120 @@
+//! Reduced-order disturbance observer of paper §5.2 with an integrator disturbance model.
+//!
+//! From the equation of motion (5), `m dv/dt = F - F_U` with `F = F_l - F_r` from the measured pressures
+//! and the controller's (datasheet, unclipped) force map, and `dF_U/dt = 0`: the estimate
+//! `F_U_hat = z - lambda m v` with `dz/dt = lambda (F - F_U_hat)` has the error dynamics
+//! `d(F_U - F_U_hat)/dt = -lambda (F_U - F_U_hat)`. Discretised by Euler at the inner sample Dt
+//! (DESIGN §4); `lambda Dt < 1` is required. The estimate starts at 0.
+
+use crate::error::{finite, positive, Error, Result};
+use crate::params::AxisModel;
+
+/// The disturbance observer.
+#[derive(Debug, Clone)]
+pub struct DisturbanceObserver {
+    model: AxisModel,
+    lambda: f64,
+    dt: f64,
+    z: f64,
+    f_hat: f64,
+    started: bool,
+}
+
+impl DisturbanceObserver {
+    /// An observer of bandwidth `lambda` (1/s) updated every `dt` (s) on the controller's model.
+    pub fn new(model: AxisModel, lambda: f64, dt: f64) -> Result<Self> {
+        positive("controller.observer_bandwidth", lambda)?;
+        positive("controller.inner_sample_time", dt)?;
+        if lambda * dt >= 1.0 {
+            return Err(Error::invalid(
+                "controller.observer_bandwidth",
+                "observer_bandwidth * inner_sample_time must be below 1",
+                lambda * dt,
+            ));
+        }
+        Ok(DisturbanceObserver {
+            model,
+            lambda,
+            dt,
+            z: 0.0,
+            f_hat: 0.0,
+            started: false,
+        })
+    }
+
+    /// Restarts with the estimate 0.
+    pub fn reset(&mut self) {
+        self.z = 0.0;
+        self.f_hat = 0.0;
+        self.started = false;
+    }
+
+    /// The current estimate of F_U, N.
+    pub fn estimate(&self) -> f64 {
+        self.f_hat
+    }
+
+    /// One inner sample with the measured `(x_S, v_S, p_l, p_r)`; returns the estimate for this sample.
+    /// Non-finite input is rejected and leaves the observer unchanged.
+    pub fn update(&mut self, meas: [f64; 4]) -> Result<f64> {
+        let [x, v, p_l, p_r] = meas;
+        finite("x_S", x)?;
+        finite("v_S", v)?;
+        finite("p_l", p_l)?;
+        finite("p_r", p_r)?;
+        let mv = self.lambda * self.model.mass * v;
+        if !self.started {
+            // F_U_hat = 0 at the start.
+            self.z = mv;
+            self.started = true;
+        }
+        let f_hat = self.z - mv;
+        let force = self.model.net_force(x, p_l, p_r);
+        self.z += self.dt * self.lambda * (force - f_hat);
+        self.f_hat = f_hat;
+        Ok(f_hat)
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::panic, clippy::unwrap_used, clippy::expect_used)]
+mod tests {
+    use super::*;
+
+    /// A carriage driven by a known force with a constant disturbance: the estimate converges to it at
+    /// the observer's rate.
+    #[test]
+    fn estimates_a_constant_disturbance_at_its_bandwidth() {
+        let model = AxisModel::NOMINAL;
+        let (lambda, dt) = (60.0, 1e-3);
+        let mut obs = DisturbanceObserver::new(model, lambda, dt).unwrap();
+        let f_u = 40.0;
+        let (mut x, mut v) = (0.155, 0.0);
+        let (p_l, p_r) = (4.2e5, 4e5);
+        let mut est = Vec::new();
+        for _ in 0..200 {
+            est.push(obs.update([x, v, p_l, p_r]).unwrap());
+            let a = (model.net_force(x, p_l, p_r) - f_u) / model.mass;
+            // Exact integration over dt for constant acceleration.
+            x += v * dt + 0.5 * a * dt * dt;
+            v += a * dt;
+        }
+        assert_eq!(est[0], 0.0);
+        // After one time constant (1/60 s = ~17 samples) the error is about e^-1 of the initial.
+        let e17 = (f_u - est[17]) / f_u;
+        assert!((e17 - (-1.0f64).exp()).abs() < 0.05, "{e17}");
+        assert!((est[199] - f_u).abs() < 1e-3, "{}", est[199]);
+    }
+
+    #[test]
+    fn rejects_bad_settings_and_input_without_changing_state() {
+        let m = AxisModel::NOMINAL;
+        assert!(DisturbanceObserver::new(m, 1000.0, 1e-3).is_err());
+        assert!(DisturbanceObserver::new(m, -1.0, 1e-3).is_err());
+        let mut obs = DisturbanceObserver::new(m, 60.0, 1e-3).unwrap();
+        obs.update([0.1, 0.01, 4e5, 4e5]).unwrap();
+        let before = (obs.z, obs.f_hat);
+        assert!(obs.update([0.1, f64::NAN, 4e5, 4e5]).is_err());
+        assert_eq!((obs.z, obs.f_hat), before);
+    }
+}
