@@ -6,7 +6,9 @@
 //! and the closed loop. SI units and absolute pressures in Pa everywhere in the public interface.
 
 pub mod error;
+pub mod flat;
 pub mod model;
+pub mod nmpc;
 pub mod params;
 pub mod plant;
 pub mod poly;

@@ -1,0 +1,417 @@
+//! The outer loop: nonlinear model predictive control of the carriage position, paper §4-§5.1,
+//! eqs. (17)-(47).
+//!
+//! Each sample ([`Nmpc::step`]): rollout (19) of the model (44) discretised by Euler (45) or Heun, the
+//! error rows (20) (plus the intermediate points (40), the input-constraint penalty (38)-(39) and an
+//! optional mean-pressure row), the Jacobian (37) by the chain rule (34) with the analytic A_i, B_i
+//! (35)-(36), `S = J J^T` regularised by (28) with `mu = max(mu_relative * trace(S), mu_min)`, Cholesky,
+//! the minimum-norm step (29) with the Armijo width of (30), clamping to the pressure limits, the applied
+//! input (33) and the shift with the appended desired input (31). With the inverse-model initialisation
+//! (41)-(43) the caller passes the (47) vector over the horizon instead of the shifted one.
+//!
+//! Every buffer is allocated in [`Nmpc::new`]; `step`, `predict`, `jacobian` and `reset` allocate
+//! nothing, never panic and do bounded work. Invalid input is rejected before anything changes.
+
+mod config;
+mod rollout;
+mod solver;
+
+pub use config::{Discretisation, Initialisation, NmpcConfig, MAX_HORIZON, MAX_ITERATIONS};
+pub use rollout::{Dynamics, Stage};
+pub use solver::{ARMIJO_C, ARMIJO_HALVINGS};
+
+use crate::error::{Error, Result};
+use crate::params::AxisModel;
+use solver::{Layout, Linear};
+
+/// Diagnostics of one sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepInfo {
+    /// The applied input u_k (33), `[p_l, p_r]` in Pa.
+    pub u_apply: [f64; 2],
+    /// The second input of the improved vector (the `u_2` the inner loops interpolate toward); for M = 1
+    /// the appended `u_d`.
+    pub u_next: [f64; 2],
+    /// `|e|` at the initial vector (all rows, penalty and mean-pressure rows included).
+    pub error_norm_before: f64,
+    /// `|e|` at the final improved (clamped) vector.
+    pub error_norm_after: f64,
+    /// Step width eta of the last iteration.
+    pub step_width: f64,
+    /// Norm of the last iteration's applied step `eta |du|` (before clamping).
+    pub step_norm: f64,
+    /// Regularisation mu of the last iteration.
+    pub mu: f64,
+    /// Iterations done (fewer than configured only if the error was exactly zero).
+    pub iterations: usize,
+}
+
+/// The NMPC with its horizon and all work buffers.
+#[derive(Debug, Clone)]
+pub struct Nmpc {
+    cfg: NmpcConfig,
+    model: AxisModel,
+    dynamics: Dynamics,
+    lay: Layout,
+    lin: Linear,
+    /// Horizon `u_{k,M}` (2M), the initial vector of the next sample.
+    u: Vec<f64>,
+    has_horizon: bool,
+    /// Working / improved vector `v_{k,M}`.
+    v: Vec<f64>,
+    v_try: Vec<f64>,
+    du: Vec<f64>,
+    xs: Vec<[f64; 2]>,
+    stages: Vec<Stage>,
+    jac: Vec<f64>,
+    e: Vec<f64>,
+    e_try: Vec<f64>,
+}
+
+fn check_pair(field: &'static str, p: [f64; 2]) -> Result<()> {
+    for v in p {
+        if !v.is_finite() {
+            return Err(Error::invalid(field, "must be finite", v));
+        }
+    }
+    Ok(())
+}
+
+fn check_slice(field: &'static str, u: &[f64], len: usize) -> Result<()> {
+    if u.len() != len {
+        return Err(Error::invalid(field, "must have length 2M", u.len() as f64));
+    }
+    if let Some(v) = u.iter().find(|v| !v.is_finite()) {
+        return Err(Error::invalid(field, "must be finite", *v));
+    }
+    Ok(())
+}
+
+impl Nmpc {
+    /// A controller on the datasheet model with mass `cfg.model_mass`; validates `cfg`.
+    pub fn new(cfg: NmpcConfig) -> Result<Self> {
+        cfg.validate()?;
+        let model = AxisModel::nominal_with_mass(cfg.model_mass)
+            .map_err(|_| Error::invalid("controller.model_mass", "must be > 0", cfg.model_mass))?;
+        Self::with_model(cfg, model)
+    }
+
+    /// A controller on another axis model (tests, studies); `cfg.model_mass` is ignored, the model's mass
+    /// is used.
+    pub fn with_model(cfg: NmpcConfig, model: AxisModel) -> Result<Self> {
+        cfg.validate()?;
+        model.validate()?;
+        let m = cfg.horizon;
+        let dynamics = Dynamics::new(&model, cfg.sample_time, cfg.discretisation);
+        let lay = Layout::new(
+            m,
+            &cfg.intermediate_points,
+            cfg.constraint_penalty,
+            cfg.pressure_limits,
+            cfg.mean_pressure_weight,
+        );
+        let rows = lay.rows;
+        Ok(Nmpc {
+            lin: Linear::new(rows),
+            u: vec![0.0; 2 * m],
+            has_horizon: false,
+            v: vec![0.0; 2 * m],
+            v_try: vec![0.0; 2 * m],
+            du: vec![0.0; 2 * m],
+            xs: vec![[0.0; 2]; m + 1],
+            stages: vec![Stage::default(); m],
+            jac: vec![0.0; rows * 2 * m],
+            e: vec![0.0; rows],
+            e_try: vec![0.0; rows],
+            cfg,
+            model,
+            dynamics,
+            lay,
+        })
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &NmpcConfig {
+        &self.cfg
+    }
+
+    /// The controller's axis model.
+    pub fn model(&self) -> &AxisModel {
+        &self.model
+    }
+
+    /// Horizon M.
+    pub fn horizon(&self) -> usize {
+        self.cfg.horizon
+    }
+
+    /// Number of error rows of `J` and `e`.
+    pub fn rows(&self) -> usize {
+        self.lay.rows
+    }
+
+    /// Number of error points (targets per step): the intermediate points plus M.
+    pub fn error_points(&self) -> usize {
+        self.lay.points.len()
+    }
+
+    /// The horizon vector the next sample starts from (2M, stacked `p_l, p_r`).
+    pub fn horizon_inputs(&self) -> &[f64] {
+        &self.u
+    }
+
+    /// The improved vector `v_{k,M}` of the last successful step (clamped, before the shift).
+    pub fn improved(&self) -> &[f64] {
+        &self.v
+    }
+
+    /// Sets the horizon (2M stacked inputs), e.g. to the inverse model (47) at start-up.
+    pub fn reset(&mut self, u: &[f64]) -> Result<()> {
+        check_slice("u", u, 2 * self.cfg.horizon)?;
+        self.u.copy_from_slice(u);
+        self.has_horizon = true;
+        Ok(())
+    }
+
+    /// Predicted state `phi_M(x0, u)` (19) for 2M stacked inputs `u` and the disturbance `f_hat`.
+    pub fn predict(&self, x0: [f64; 2], u: &[f64], f_hat: f64) -> Result<[f64; 2]> {
+        check_pair("x0", x0)?;
+        check_slice("u", u, 2 * self.cfg.horizon)?;
+        crate::error::finite("f_hat", f_hat)?;
+        let fu = self.dynamics.disturbance_acc(f_hat);
+        let mut s = x0;
+        for p in u.chunks_exact(2) {
+            s = if self.dynamics.is_heun() {
+                self.dynamics.step_heun(s, [p[0], p[1]], fu)
+            } else {
+                self.dynamics.step_euler(s, [p[0], p[1]], fu)
+            };
+        }
+        Ok(s)
+    }
+
+    /// Jacobian (37) of all error rows at `(x0, u, f_hat)` into `out`, row-major `rows x 2M`.
+    pub fn jacobian(&mut self, x0: [f64; 2], u: &[f64], f_hat: f64, out: &mut [f64]) -> Result<()> {
+        let n2 = 2 * self.cfg.horizon;
+        check_pair("x0", x0)?;
+        check_slice("u", u, n2)?;
+        crate::error::finite("f_hat", f_hat)?;
+        if out.len() != self.lay.rows * n2 {
+            return Err(Error::invalid(
+                "out",
+                "must have length rows * 2M",
+                out.len() as f64,
+            ));
+        }
+        let fu = self.dynamics.disturbance_acc(f_hat);
+        self.dynamics
+            .rollout_d(x0, u, fu, &mut self.xs, &mut self.stages);
+        out.fill(0.0);
+        self.lay.jacobian(&self.stages, u, out);
+        Ok(())
+    }
+
+    /// Error rows `e` (layout of [`Nmpc::jacobian`]) at `(x0, u, f_hat)` into `out` (length `rows`), with
+    /// `targets` and `u_append` as in [`Nmpc::step`]; returns `|e|`.
+    pub fn errors(
+        &mut self,
+        x0: [f64; 2],
+        u: &[f64],
+        targets: &[[f64; 2]],
+        u_append: [f64; 2],
+        f_hat: f64,
+        out: &mut [f64],
+    ) -> Result<f64> {
+        check_pair("x0", x0)?;
+        check_slice("u", u, 2 * self.cfg.horizon)?;
+        self.check_targets(targets)?;
+        check_pair("u_append", u_append)?;
+        crate::error::finite("f_hat", f_hat)?;
+        if out.len() != self.lay.rows {
+            return Err(Error::invalid(
+                "out",
+                "must have length rows",
+                out.len() as f64,
+            ));
+        }
+        let fu = self.dynamics.disturbance_acc(f_hat);
+        self.dynamics.rollout(x0, u, fu, &mut self.xs);
+        let pm = 0.5 * (u_append[0] + u_append[1]);
+        Ok((2.0 * self.lay.errors(&self.xs, u, targets, pm, out)).sqrt())
+    }
+
+    fn check_targets(&self, targets: &[[f64; 2]]) -> Result<()> {
+        if targets.len() != self.lay.points.len() {
+            return Err(Error::invalid(
+                "x_target",
+                "needs one target per error point (intermediate points, then M)",
+                targets.len() as f64,
+            ));
+        }
+        for t in targets {
+            check_pair("x_target", *t)?;
+        }
+        Ok(())
+    }
+
+    /// One sample: iterate on the initial vector (the shifted horizon, or `u_init`), clamp, apply the first
+    /// input and shift in `u_append` (31).
+    ///
+    /// `x0` the measured state, `targets` the reference states at the error points (intermediate points in
+    /// order, then `t_k + M t_s`), `u_append` the desired input (47) at `t_k + M t_s` (its mean is the
+    /// target of the mean-pressure row), `f_hat` the disturbance estimate held over the horizon, `u_init`
+    /// the inverse-model vector (required with `Initialisation::InverseModel`, else optional).
+    pub fn step(
+        &mut self,
+        x0: [f64; 2],
+        targets: &[[f64; 2]],
+        u_append: [f64; 2],
+        f_hat: f64,
+        u_init: Option<&[f64]>,
+    ) -> Result<StepInfo> {
+        let m = self.cfg.horizon;
+        let n2 = 2 * m;
+        // Check everything before touching any state.
+        check_pair("x0", x0)?;
+        self.check_targets(targets)?;
+        check_pair("u_append", u_append)?;
+        crate::error::finite("f_hat", f_hat)?;
+        match u_init {
+            Some(ui) => check_slice("u_init", ui, n2)?,
+            None if self.cfg.initialisation == Initialisation::InverseModel => {
+                return Err(Error::invalid(
+                    "u_init",
+                    "is required with controller.initialisation = \"inverse_model\"",
+                    f64::NAN,
+                ))
+            }
+            None if !self.has_horizon => {
+                return Err(Error::invalid(
+                    "u",
+                    "horizon not set: call reset(u) with the inverse-model inputs (47) first",
+                    f64::NAN,
+                ))
+            }
+            None => {}
+        }
+        let init: &[f64] = match u_init {
+            Some(ui) => ui,
+            None => &self.u,
+        };
+        self.v.copy_from_slice(init);
+        let info = self.iterate(x0, targets, u_append, f_hat)?;
+        // Commit: shift by one stage and append u_d (31).
+        self.u[..n2 - 2].copy_from_slice(&self.v[2..]);
+        self.u[n2 - 2] = u_append[0];
+        self.u[n2 - 1] = u_append[1];
+        self.has_horizon = true;
+        Ok(info)
+    }
+
+    /// The iterations on `self.v`; touches only work buffers. Errors leave the horizon as it was.
+    fn iterate(
+        &mut self,
+        x0: [f64; 2],
+        targets: &[[f64; 2]],
+        u_append: [f64; 2],
+        f_hat: f64,
+    ) -> Result<StepInfo> {
+        let n2 = 2 * self.cfg.horizon;
+        let fu = self.dynamics.disturbance_acc(f_hat);
+        let pm_target = 0.5 * (u_append[0] + u_append[1]);
+        let [lo, hi] = self.cfg.pressure_limits;
+        let mut info = StepInfo {
+            u_apply: [0.0; 2],
+            u_next: [0.0; 2],
+            error_norm_before: f64::NAN,
+            error_norm_after: f64::NAN,
+            step_width: 0.0,
+            step_norm: 0.0,
+            mu: 0.0,
+            iterations: 0,
+        };
+        let mut phi_after = f64::NAN;
+        let mut clamped = false;
+        for it in 0..self.cfg.iterations {
+            self.dynamics
+                .rollout_d(x0, &self.v, fu, &mut self.xs, &mut self.stages);
+            let phi0 = self
+                .lay
+                .errors(&self.xs, &self.v, targets, pm_target, &mut self.e);
+            if !phi0.is_finite() {
+                return Err(Error::Solver {
+                    reason: "non-finite prediction error",
+                });
+            }
+            if it == 0 {
+                info.error_norm_before = (2.0 * phi0).sqrt();
+            }
+            phi_after = phi0;
+            clamped = false;
+            if phi0 == 0.0 {
+                break;
+            }
+            self.lay.jacobian(&self.stages, &self.v, &mut self.jac);
+            let (mu, d) = self.lin.min_norm_step(
+                &self.lay,
+                &self.jac,
+                &self.e,
+                self.cfg.mu_relative,
+                self.cfg.mu_min,
+                &mut self.du,
+            );
+            let du_sq: f64 = self.du.iter().map(|x| x * x).sum();
+            if !(du_sq.is_finite() && d.is_finite()) {
+                return Err(Error::Solver {
+                    reason: "non-finite Gauss-Newton step",
+                });
+            }
+            // Armijo on 1/2 |e|^2: halve at most ARMIJO_HALVINGS times, then take the last width.
+            let mut eta = 1.0;
+            let mut phi = f64::NAN;
+            for h in 0..=ARMIJO_HALVINGS {
+                for ((t, v), d) in self.v_try.iter_mut().zip(&self.v).zip(&self.du) {
+                    *t = v + eta * d;
+                }
+                self.dynamics.rollout(x0, &self.v_try, fu, &mut self.xs);
+                phi = self
+                    .lay
+                    .errors(&self.xs, &self.v_try, targets, pm_target, &mut self.e_try);
+                if !self.cfg.armijo || h == ARMIJO_HALVINGS || phi <= phi0 + ARMIJO_C * eta * d {
+                    break;
+                }
+                eta *= 0.5;
+            }
+            if !phi.is_finite() {
+                return Err(Error::Solver {
+                    reason: "non-finite error after the step",
+                });
+            }
+            std::mem::swap(&mut self.v, &mut self.v_try);
+            for x in self.v.iter_mut() {
+                let c = x.clamp(lo, hi);
+                clamped |= c != *x;
+                *x = c;
+            }
+            phi_after = phi;
+            info.step_width = eta;
+            info.step_norm = eta * du_sq.sqrt();
+            info.mu = mu;
+            info.iterations = it + 1;
+        }
+        if clamped {
+            self.dynamics.rollout(x0, &self.v, fu, &mut self.xs);
+            phi_after = self
+                .lay
+                .errors(&self.xs, &self.v, targets, pm_target, &mut self.e_try);
+        }
+        info.error_norm_after = (2.0 * phi_after).sqrt();
+        info.u_apply = [self.v[0], self.v[1]];
+        info.u_next = if n2 >= 4 {
+            [self.v[2], self.v[3]]
+        } else {
+            u_append
+        };
+        Ok(info)
+    }
+}

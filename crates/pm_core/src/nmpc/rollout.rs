@@ -1,0 +1,248 @@
+//! Prediction model of the NMPC: the carriage (44) with the held disturbance estimate, discretised by
+//! Euler (45) or Heun, the rollout (19) and the analytic stage Jacobians A_i, B_i (35)-(36).
+//!
+//! State `[x_S, v_S]`, input `[p_l, p_r]`; acceleration
+//! `a = (Fbar(x) p_l - f(x) - Fbar(dl_max - x) p_r + f(dl_max - x) - F_U_hat) / m` on the unclipped
+//! datasheet polynomials. The coefficients are divided by m once, at construction.
+
+use super::config::Discretisation;
+use crate::params::AxisModel;
+
+/// A 2x2 matrix, row-major `[m00, m01, m10, m11]`.
+pub type M2 = [f64; 4];
+
+/// `a * b` for 2x2 matrices.
+#[inline(always)]
+pub fn mul2(a: &M2, b: &M2) -> M2 {
+    [
+        a[0] * b[0] + a[1] * b[2],
+        a[0] * b[1] + a[1] * b[3],
+        a[2] * b[0] + a[3] * b[2],
+        a[2] * b[1] + a[3] * b[3],
+    ]
+}
+
+/// A_i and B_i of one stage (35)-(36).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Stage {
+    /// `d x_{i+1} / d x_i`.
+    pub a: M2,
+    /// `d x_{i+1} / d u_{i+1}`.
+    pub b: M2,
+}
+
+#[inline(always)]
+fn horner(c: &[f64; 4], x: f64) -> f64 {
+    ((c[3] * x + c[2]) * x + c[1]) * x + c[0]
+}
+
+#[inline(always)]
+fn horner_d(c: &[f64; 4], x: f64) -> (f64, f64) {
+    let v = ((c[3] * x + c[2]) * x + c[1]) * x + c[0];
+    let d = (3.0 * c[3] * x + 2.0 * c[2]) * x + c[1];
+    (v, d)
+}
+
+/// Acceleration and its partials `(a, da/dx, da/dp_l, da/dp_r)`.
+#[derive(Debug, Clone, Copy)]
+struct AccD {
+    a: f64,
+    ax: f64,
+    al: f64,
+    ar: f64,
+}
+
+/// The discretised prediction model (44)-(45).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Dynamics {
+    /// `Fbar / m`.
+    fb: [f64; 4],
+    /// `f / m`.
+    ff: [f64; 4],
+    dl_max: f64,
+    inv_mass: f64,
+    ts: f64,
+    heun: bool,
+}
+
+impl Dynamics {
+    /// The model of `model` (force map, stroke, mass) sampled with `ts` by `disc`.
+    pub fn new(model: &AxisModel, ts: f64, disc: Discretisation) -> Self {
+        let inv_mass = 1.0 / model.mass;
+        let s = |c: [f64; 4]| c.map(|v| v * inv_mass);
+        Dynamics {
+            fb: s(model.force_map.fbar.0),
+            ff: s(model.force_map.f.0),
+            dl_max: model.dl_max,
+            inv_mass,
+            ts,
+            heun: disc == Discretisation::Heun,
+        }
+    }
+
+    /// `F_U_hat / m`, the form the stage functions take the disturbance in.
+    #[inline(always)]
+    pub fn disturbance_acc(&self, f_hat: f64) -> f64 {
+        f_hat * self.inv_mass
+    }
+
+    /// True for Heun.
+    #[inline(always)]
+    pub fn is_heun(&self) -> bool {
+        self.heun
+    }
+
+    #[inline(always)]
+    fn acc(&self, x: f64, pl: f64, pr: f64, fu: f64) -> f64 {
+        let dr = self.dl_max - x;
+        horner(&self.fb, x) * pl - horner(&self.ff, x) - horner(&self.fb, dr) * pr
+            + horner(&self.ff, dr)
+            - fu
+    }
+
+    #[inline(always)]
+    fn acc_d(&self, x: f64, pl: f64, pr: f64, fu: f64) -> AccD {
+        let dr = self.dl_max - x;
+        let (bl, dbl) = horner_d(&self.fb, x);
+        let (fl, dfl) = horner_d(&self.ff, x);
+        let (br, dbr) = horner_d(&self.fb, dr);
+        let (fr, dfr) = horner_d(&self.ff, dr);
+        AccD {
+            a: bl * pl - fl - br * pr + fr - fu,
+            // d(dl_r)/dx = -1.
+            ax: dbl * pl - dfl + dbr * pr - dfr,
+            al: bl,
+            ar: -br,
+        }
+    }
+
+    /// One Euler step (45), state only.
+    #[inline(always)]
+    pub fn step_euler(&self, s: [f64; 2], u: [f64; 2], fu: f64) -> [f64; 2] {
+        let a = self.acc(s[0], u[0], u[1], fu);
+        [s[0] + self.ts * s[1], s[1] + self.ts * a]
+    }
+
+    /// One Heun step, state only: `k1 = f(x, u)`, `k2 = f(x + t_s k1, u)`, `x+ = x + t_s/2 (k1 + k2)`.
+    #[inline(always)]
+    pub fn step_heun(&self, s: [f64; 2], u: [f64; 2], fu: f64) -> [f64; 2] {
+        let ts = self.ts;
+        let a1 = self.acc(s[0], u[0], u[1], fu);
+        let (xp, vp) = (s[0] + ts * s[1], s[1] + ts * a1);
+        let a2 = self.acc(xp, u[0], u[1], fu);
+        [s[0] + 0.5 * ts * (s[1] + vp), s[1] + 0.5 * ts * (a1 + a2)]
+    }
+
+    /// One Euler step with `A = [[1, t_s], [t_s a_x, 1]]`, `B = [[0, 0], [t_s a_l, t_s a_r]]`.
+    #[inline(always)]
+    pub fn step_euler_d(&self, s: [f64; 2], u: [f64; 2], fu: f64) -> ([f64; 2], Stage) {
+        let ts = self.ts;
+        let d = self.acc_d(s[0], u[0], u[1], fu);
+        let next = [s[0] + ts * s[1], s[1] + ts * d.a];
+        let st = Stage {
+            a: [1.0, ts, ts * d.ax, 1.0],
+            b: [0.0, 0.0, ts * d.al, ts * d.ar],
+        };
+        (next, st)
+    }
+
+    /// One Heun step with its A, B by the chain rule through the predictor (the predicted position
+    /// `x + t_s v` does not depend on the input, so `B = t_s/2 [[t_s a_l1, t_s a_r1], [a_l1 + a_l2, a_r1 + a_r2]]`).
+    #[inline(always)]
+    pub fn step_heun_d(&self, s: [f64; 2], u: [f64; 2], fu: f64) -> ([f64; 2], Stage) {
+        let ts = self.ts;
+        let h = 0.5 * ts;
+        let d1 = self.acc_d(s[0], u[0], u[1], fu);
+        let (xp, vp) = (s[0] + ts * s[1], s[1] + ts * d1.a);
+        let d2 = self.acc_d(xp, u[0], u[1], fu);
+        let next = [s[0] + h * (s[1] + vp), s[1] + h * (d1.a + d2.a)];
+        let st = Stage {
+            a: [
+                1.0 + h * ts * d1.ax,
+                ts,
+                h * (d1.ax + d2.ax),
+                1.0 + h * ts * d2.ax,
+            ],
+            b: [
+                h * ts * d1.al,
+                h * ts * d1.ar,
+                h * (d1.al + d2.al),
+                h * (d1.ar + d2.ar),
+            ],
+        };
+        (next, st)
+    }
+
+    /// Rollout (19): `xs[0] = x0`, `xs[i+1] = f(xs[i], u_{i+1})`; `u` holds `M` stacked pairs and
+    /// `xs` has `M + 1` entries.
+    #[inline]
+    pub fn rollout(&self, x0: [f64; 2], u: &[f64], fu: f64, xs: &mut [[f64; 2]]) {
+        if self.heun {
+            self.rollout_with(x0, u, fu, xs, Self::step_heun)
+        } else {
+            self.rollout_with(x0, u, fu, xs, Self::step_euler)
+        }
+    }
+
+    #[inline(always)]
+    fn rollout_with(
+        &self,
+        x0: [f64; 2],
+        u: &[f64],
+        fu: f64,
+        xs: &mut [[f64; 2]],
+        f: impl Fn(&Self, [f64; 2], [f64; 2], f64) -> [f64; 2],
+    ) {
+        let mut s = x0;
+        if let Some(first) = xs.first_mut() {
+            *first = s;
+        }
+        for (ui, xo) in u.chunks_exact(2).zip(xs.iter_mut().skip(1)) {
+            s = f(self, s, [ui[0], ui[1]], fu);
+            *xo = s;
+        }
+    }
+
+    /// Rollout (19) storing A_i, B_i of every stage (`stages` has `M` entries).
+    #[inline]
+    pub fn rollout_d(
+        &self,
+        x0: [f64; 2],
+        u: &[f64],
+        fu: f64,
+        xs: &mut [[f64; 2]],
+        stages: &mut [Stage],
+    ) {
+        if self.heun {
+            self.rollout_d_with(x0, u, fu, xs, stages, Self::step_heun_d)
+        } else {
+            self.rollout_d_with(x0, u, fu, xs, stages, Self::step_euler_d)
+        }
+    }
+
+    #[inline(always)]
+    fn rollout_d_with(
+        &self,
+        x0: [f64; 2],
+        u: &[f64],
+        fu: f64,
+        xs: &mut [[f64; 2]],
+        stages: &mut [Stage],
+        f: impl Fn(&Self, [f64; 2], [f64; 2], f64) -> ([f64; 2], Stage),
+    ) {
+        let mut s = x0;
+        if let Some(first) = xs.first_mut() {
+            *first = s;
+        }
+        for ((ui, xo), st) in u
+            .chunks_exact(2)
+            .zip(xs.iter_mut().skip(1))
+            .zip(stages.iter_mut())
+        {
+            let (n, d) = f(self, s, [ui[0], ui[1]], fu);
+            s = n;
+            *xo = s;
+            *st = d;
+        }
+    }
+}
