@@ -6,10 +6,12 @@
 //! and the closed loop. SI units and absolute pressures in Pa everywhere in the public interface.
 
 pub mod error;
+pub mod lukes;
 pub mod model;
 pub mod params;
 pub mod plant;
 pub mod poly;
+
 pub mod sensors;
 pub mod valve;
 

@@ -1,0 +1,298 @@
+//! Lukes' (1969) / Al'brekht's power-series solution of the HJB equation (9)-(12) for a scalar,
+//! input-affine system, as used for the inner pressure loops (paper §3, eqs. (13)-(15)).
+//!
+//! System `dx/dt = f(x) + g(x) u` with `f(x) = f_1 x + f_2 x^2 + ...` (`f(0) = 0`) and
+//! `g(x) = g_0 + g_1 x + ...` (`g(0) != 0`), cost `1/2 int (q x^2 + r u^2) dt` (`l = 0`, `N = 0`).
+//! With `p(x) = J_x(x) = p_1 x + p_2 x^2 + ...` the stationarity condition (12) gives
+//! `u(x) = -g(x) p(x) / r` and the HJB equation (11) becomes
+//!
+//! `p(x) f(x) - (g(x) p(x))^2 / (2 r) + q x^2 / 2 = 0`.
+//!
+//! Degree 2 of this identity is the Riccati equation `g_0^2 p_1^2 - 2 r f_1 p_1 - q r = 0` (positive,
+//! stabilising root). Degree `m + 1` is linear in `p_m`, with the closed-loop pole
+//! `lambda = f_1 - g_0^2 p_1 / r = -sqrt(f_1^2 + q g_0^2 / r)` as its coefficient:
+//!
+//! `lambda p_m = -sum_{i=1}^{m-1} p_i f_{m+1-i} + (2 w_1 w'_m + sum_{a=2}^{m-1} w_a w_{m+1-a}) / (2 r)`,
+//!
+//! where `w = g p` (`w_k = sum_{i+j=k} g_j p_i`) and `w'_m = w_m - g_0 p_m` holds only known terms. The
+//! feedback coefficients are `u_k = -w_k / r`. Everything lives in fixed-size stack arrays: no heap.
+
+use crate::error::{Error, Result};
+
+/// Largest supported degree K of the feedback law (and of the value-function gradient).
+pub const MAX_DEGREE: usize = 12;
+
+/// Length of the coefficient arrays: indices `0..=MAX_DEGREE`.
+pub const N_COEFF: usize = MAX_DEGREE + 1;
+
+/// A solved scalar law of degree K: gradient coefficients `p_0..p_K` (`p_0 = 0`) and feedback
+/// coefficients `u_0..u_K` (`u_0 = 0`). Entries above the degree are zero.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ScalarLaw {
+    degree: usize,
+    grad: [f64; N_COEFF],
+    u: [f64; N_COEFF],
+}
+
+/// Coefficient `k` of a power series given by its leading coefficients (missing ones are 0).
+#[inline(always)]
+fn coeff(s: &[f64], k: usize) -> f64 {
+    s.get(k).copied().unwrap_or(0.0)
+}
+
+impl ScalarLaw {
+    /// Solves the law of degree `degree` for `dx/dt = f(x) + g(x) u`, cost `1/2 int (q x^2 + r u^2)`.
+    ///
+    /// `f`, `g` are the power-series coefficients `f[0], f[1], ...` and `g[0], g[1], ...`; missing higher
+    /// coefficients are 0, coefficients beyond what degree `K` needs (`f_1..f_K`, `g_0..g_{K-1}`) are
+    /// ignored but must still be finite. Errors ([`Error::InvalidInput`], naming the argument): `degree`
+    /// outside `1..=MAX_DEGREE`; non-finite coefficients; `f[0] != 0`; `g` empty or `g[0] = 0`; `q < 0`
+    /// or non-finite; `r <= 0` or non-finite; `q = 0` together with `f_1 = 0` (no stabilising solution:
+    /// the recursion would divide by zero).
+    pub fn solve(f: &[f64], g: &[f64], q: f64, r: f64, degree: usize) -> Result<Self> {
+        Self::solve_named(f, g, q, r, degree, &NAMES_PLAIN)
+    }
+
+    /// As [`ScalarLaw::solve`], with the field names reported in errors given by `names`
+    /// (`[f, g, q, r, degree]`).
+    pub(crate) fn solve_named(
+        f: &[f64],
+        g: &[f64],
+        q: f64,
+        r: f64,
+        degree: usize,
+        names: &Names,
+    ) -> Result<Self> {
+        let [nf, ng, nq, nr, nd] = *names;
+        if degree < 1 {
+            return Err(Error::invalid(nd, "must be >= 1", degree as f64));
+        }
+        if degree > MAX_DEGREE {
+            return Err(Error::invalid(
+                nd,
+                "must be <= MAX_DEGREE (12)",
+                degree as f64,
+            ));
+        }
+        if let Some(&bad) = f.iter().find(|c| !c.is_finite()) {
+            return Err(Error::invalid(nf, "coefficients must be finite", bad));
+        }
+        if let Some(&bad) = g.iter().find(|c| !c.is_finite()) {
+            return Err(Error::invalid(ng, "coefficients must be finite", bad));
+        }
+        if coeff(f, 0) != 0.0 {
+            return Err(Error::invalid(nf, "f[0] must be 0 (f(0) = 0)", coeff(f, 0)));
+        }
+        let g0 = coeff(g, 0);
+        if g0 == 0.0 {
+            return Err(Error::invalid(
+                ng,
+                "g[0] must be nonzero (the input must act at x = 0)",
+                g0,
+            ));
+        }
+        if !q.is_finite() {
+            return Err(Error::invalid(nq, "must be finite", q));
+        }
+        if q < 0.0 {
+            return Err(Error::invalid(nq, "must be >= 0", q));
+        }
+        if !r.is_finite() {
+            return Err(Error::invalid(nr, "must be finite", r));
+        }
+        if r <= 0.0 {
+            return Err(Error::invalid(nr, "must be > 0", r));
+        }
+        let f1 = coeff(f, 1);
+        if q == 0.0 && f1 == 0.0 {
+            return Err(Error::invalid(
+                nq,
+                "q = 0 together with f[1] = 0 has no stabilising solution",
+                q,
+            ));
+        }
+
+        // Series of f (1..=K) and g (0..=K-1) into fixed arrays.
+        let mut fs = [0.0; N_COEFF];
+        let mut gs = [0.0; N_COEFF];
+        for k in 1..=degree {
+            fs[k] = coeff(f, k);
+            gs[k - 1] = coeff(g, k - 1);
+        }
+
+        // Degree 1: Riccati. p_1 = (r f_1 + sqrt(r^2 f_1^2 + q r g_0^2)) / g_0^2, written without
+        // cancellation for f_1 < 0: p_1 = q r / (sqrt(...) - r f_1).
+        let disc = (r * r * f1 * f1 + q * r * g0 * g0).sqrt();
+        let p1 = if f1 >= 0.0 {
+            (r * f1 + disc) / (g0 * g0)
+        } else {
+            q * r / (disc - r * f1)
+        };
+        // Closed-loop pole f_1 - g_0^2 p_1 / r = -sqrt(f_1^2 + q g_0^2 / r).
+        let lambda = -disc / r;
+        if lambda.is_nan() || lambda >= 0.0 || !p1.is_finite() {
+            return Err(Error::invalid(
+                nq,
+                "no stabilising Riccati solution for these weights",
+                q,
+            ));
+        }
+
+        let mut p = [0.0; N_COEFF];
+        let mut w = [0.0; N_COEFF];
+        p[1] = p1;
+        w[1] = g0 * p1;
+        for m in 2..=degree {
+            // Known part of w_m = sum_{i=1}^{m-1} g_{m-i} p_i (i = m would be g_0 p_m).
+            let mut w_known = 0.0;
+            for i in 1..m {
+                w_known += gs[m - i] * p[i];
+            }
+            let mut pf = 0.0;
+            for i in 1..m {
+                pf += p[i] * fs[m + 1 - i];
+            }
+            let mut ww = 0.0;
+            for a in 2..m {
+                ww += w[a] * w[m + 1 - a];
+            }
+            let pm = (-pf + (2.0 * w[1] * w_known + ww) / (2.0 * r)) / lambda;
+            p[m] = pm;
+            w[m] = w_known + g0 * pm;
+        }
+
+        let mut u = [0.0; N_COEFF];
+        for k in 1..=degree {
+            u[k] = -w[k] / r;
+        }
+        if p.iter().chain(u.iter()).any(|c| !c.is_finite()) {
+            return Err(Error::Solver {
+                reason: "Lukes recursion overflowed: rescale the series",
+            });
+        }
+        Ok(ScalarLaw { degree, grad: p, u })
+    }
+
+    /// The degree K.
+    pub fn degree(&self) -> usize {
+        self.degree
+    }
+
+    /// Feedback coefficients `u_0..u_K` (`u_0 = 0`, `u_1` the LQR gain).
+    pub fn feedback(&self) -> &[f64] {
+        &self.u[..=self.degree]
+    }
+
+    /// Value-function gradient coefficients `p_0..p_K` of `J_x(x) = sum p_k x^k` (`p_0 = 0`, `p_1` the
+    /// Riccati solution).
+    pub fn gradient(&self) -> &[f64] {
+        &self.grad[..=self.degree]
+    }
+
+    /// The feedback `u(x) = sum_{k=1}^K u_k x^k` (Horner).
+    #[inline]
+    pub fn eval(&self, x: f64) -> f64 {
+        horner(self.feedback(), x)
+    }
+
+    /// The part of `u(x)` of degree 2 and above (the nonlinear terms).
+    #[inline]
+    pub fn eval_nonlinear(&self, x: f64) -> f64 {
+        self.eval(x) - self.u[1] * x
+    }
+}
+
+/// Value of the polynomial with coefficients `c[0], c[1], ...` at `x` (Horner).
+#[inline]
+pub fn horner(c: &[f64], x: f64) -> f64 {
+    c.iter().rev().fold(0.0, |acc, &ck| acc * x + ck)
+}
+
+/// Field names for errors: `[f, g, q, r, degree]`.
+pub(crate) type Names = [&'static str; 5];
+
+const NAMES_PLAIN: Names = ["f", "g", "q", "r", "degree"];
+
+/// Writes the feedback coefficients `u_0..u_degree` (`u_0 = 0`) of the degree-`degree` law into
+/// `out[..=degree]` (the rest of `out` is left as it is). `out` must hold at least `degree + 1` values.
+/// See [`ScalarLaw::solve`] for the arguments and errors. Allocation-free; on error `out` is unchanged.
+pub fn scalar_law(
+    f: &[f64],
+    g: &[f64],
+    q: f64,
+    r: f64,
+    degree: usize,
+    out: &mut [f64],
+) -> Result<()> {
+    let law = ScalarLaw::solve(f, g, q, r, degree)?;
+    if out.len() < degree + 1 {
+        return Err(Error::invalid(
+            "out",
+            "must hold degree + 1 coefficients",
+            out.len() as f64,
+        ));
+    }
+    out[..=degree].copy_from_slice(law.feedback());
+    Ok(())
+}
+
+/// Writes the value-function gradient coefficients `p_0..p_degree` (`p_0 = 0`) into `out[..=degree]`.
+/// Same arguments and errors as [`scalar_law`].
+pub fn value_gradient(
+    f: &[f64],
+    g: &[f64],
+    q: f64,
+    r: f64,
+    degree: usize,
+    out: &mut [f64],
+) -> Result<()> {
+    let law = ScalarLaw::solve(f, g, q, r, degree)?;
+    if out.len() < degree + 1 {
+        return Err(Error::invalid(
+            "out",
+            "must hold degree + 1 coefficients",
+            out.len() as f64,
+        ));
+    }
+    out[..=degree].copy_from_slice(law.gradient());
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn linear_system_gives_lqr_and_no_higher_terms() {
+        // dx/dt = -x + 2 u, q = 3, r = 1: p1 = (-1 + sqrt(1 + 12)) / 4.
+        let law = ScalarLaw::solve(&[0.0, -1.0], &[2.0], 3.0, 1.0, 5).unwrap_or_else(|e| {
+            unreachable!("{e}");
+        });
+        let p1 = (-1.0 + 13f64.sqrt()) / 4.0;
+        assert!((law.gradient()[1] - p1).abs() < 1e-15);
+        assert!((law.feedback()[1] + 2.0 * p1).abs() < 1e-15);
+        for k in 2..=5 {
+            assert_eq!(law.feedback()[k], 0.0);
+        }
+    }
+
+    #[test]
+    fn hjb_residual_vanishes_to_the_solved_degree() {
+        let f = [0.0, 0.7, -0.4, 0.3, 0.1];
+        let g = [1.5, 0.2, -0.3];
+        let (q, r) = (2.0, 0.5);
+        let k = 4;
+        let law = ScalarLaw::solve(&f, &g, q, r, k).unwrap_or_else(|e| unreachable!("{e}"));
+        // Residual p f - (g p)^2/(2r) + q x^2/2 is O(x^{k+2}); check at small x.
+        let res = |x: f64| {
+            let p = horner(law.gradient(), x);
+            let fx = horner(&f, x);
+            let gx = horner(&g, x);
+            p * fx - (gx * p).powi(2) / (2.0 * r) + q * x * x / 2.0
+        };
+        let r1 = res(1e-2).abs();
+        let r2 = res(5e-3).abs();
+        // Ratio ~ 2^(k+2) = 64.
+        assert!(r1 / r2 > 40.0, "{r1} {r2}");
+    }
+}
