@@ -11,7 +11,7 @@ pub mod model;
 pub mod params;
 pub mod plant;
 pub mod poly;
-
+pub mod pressure;
 pub mod sensors;
 pub mod valve;
 

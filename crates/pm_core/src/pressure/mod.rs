@@ -1,0 +1,377 @@
+//! Inner pressure loops (paper §3.1, §3.2, §5.2; DESIGN §4): per muscle, the gain-scheduled
+//! nonlinear H2-optimal feedback (13)-(15) from Lukes' power series, the flatness feedforward (16) and
+//! the compensation of the valve characteristic by its inverse.
+//!
+//! Each step: the coefficients k1..k4 of (13) at the measured `x_S`, `v_S` ([`Schedule`]); the expansion
+//! (14) about the absolute pressure 0; the weights (15) from the bandwidth sigma of the linearised loop
+//! (`r_p = 1`, `q_p = (sigma^2 - f_1^2) / g_0^2`) or given; the Lukes law `u_FB` of degree K
+//! ([`crate::lukes`]); then `u = u_FF + u_FB(p)` with
+//! `u_FF = (V/n + dV/dp p_d) dp_d/dt + dV/ddl ddl/dx v_S p_d - u_FB(p_d)` (16), `mdot = u / (R T0)` and the
+//! spool command from the inverse valve characteristic at the measured pressure, saturated to [-1, 1].
+//! Nothing here allocates; errors are values and leave the controller as it was.
+
+mod schedule;
+
+pub use schedule::{Schedule, PRESSURE_SCALE};
+
+use crate::error::{finite, Error, Result};
+use crate::lukes::{horner, Names, ScalarLaw, MAX_DEGREE, N_COEFF};
+use crate::model::Side;
+use crate::params::{AxisModel, P_ATM, P_SUP};
+use crate::valve::Valve;
+
+/// Default degree of the Lukes law (the paper: 3).
+pub const DEFAULT_LUKES_DEGREE: usize = 3;
+/// Default bandwidth of the linearised pressure loop, 1/s.
+pub const DEFAULT_PRESSURE_BANDWIDTH: f64 = 80.0;
+
+const WEIGHT_NAMES: Names = [
+    "controller.pressure_law.f",
+    "controller.pressure_law.g",
+    "controller.pressure_weights.q",
+    "controller.pressure_weights.r",
+    "controller.lukes_degree",
+];
+const BANDWIDTH_NAMES: Names = [
+    "controller.pressure_law.f",
+    "controller.pressure_law.g",
+    "controller.pressure_bandwidth",
+    "controller.pressure_bandwidth",
+    "controller.lukes_degree",
+];
+
+/// How the weights (15) are chosen.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum PressureTuning {
+    /// Bandwidth sigma (1/s) of the linearised loop at every operating point:
+    /// `r_p = 1`, `q_p = (sigma^2 - f_1^2) / g_0^2`.
+    Bandwidth(f64),
+    /// Constant weights for pressure in bar and `u` in bar m^3/s.
+    Weights {
+        /// State weight q_p (> 0).
+        q: f64,
+        /// Input weight r_p (> 0).
+        r: f64,
+    },
+}
+
+/// Options of the pressure controller (the `[controller]` keys `lukes_degree`, `pressure_bandwidth`,
+/// `pressure_weights`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PressureOptions {
+    /// Degree K of the Lukes law, `1..=MAX_DEGREE` (default 3).
+    pub lukes_degree: usize,
+    /// Weights of (15) (default: bandwidth 80 1/s).
+    pub tuning: PressureTuning,
+    /// Use the measured velocity in the scheduling and the motion term of (16) (default true). Off:
+    /// scheduling at `v_S = 0` and no motion term (for comparisons).
+    pub motion_terms: bool,
+    /// Supply pressure of the controller's valve model, Pa (default 7e5).
+    pub supply_pressure: f64,
+}
+
+impl Default for PressureOptions {
+    fn default() -> Self {
+        PressureOptions {
+            lukes_degree: DEFAULT_LUKES_DEGREE,
+            tuning: PressureTuning::Bandwidth(DEFAULT_PRESSURE_BANDWIDTH),
+            motion_terms: true,
+            supply_pressure: P_SUP,
+        }
+    }
+}
+
+impl PressureOptions {
+    /// Checks every field.
+    pub fn validate(&self) -> Result<()> {
+        let k = self.lukes_degree;
+        if !(1..=MAX_DEGREE).contains(&k) {
+            return Err(Error::invalid(
+                "controller.lukes_degree",
+                "must be within 1..=12",
+                k as f64,
+            ));
+        }
+        match self.tuning {
+            PressureTuning::Bandwidth(s) => {
+                finite("controller.pressure_bandwidth", s)?;
+                if s <= 0.0 {
+                    return Err(Error::invalid(
+                        "controller.pressure_bandwidth",
+                        "must be > 0",
+                        s,
+                    ));
+                }
+            }
+            PressureTuning::Weights { q, r } => {
+                finite("controller.pressure_weights.q", q)?;
+                if q <= 0.0 {
+                    return Err(Error::invalid(
+                        "controller.pressure_weights.q",
+                        "must be > 0 (at rest f_1 = 0, and q = 0 has no stabilising law)",
+                        q,
+                    ));
+                }
+                finite("controller.pressure_weights.r", r)?;
+                if r <= 0.0 {
+                    return Err(Error::invalid(
+                        "controller.pressure_weights.r",
+                        "must be > 0",
+                        r,
+                    ));
+                }
+            }
+        }
+        let ps = finite("plant.supply_pressure", self.supply_pressure)?;
+        if ps <= P_ATM {
+            return Err(Error::invalid(
+                "plant.supply_pressure",
+                "must be above the atmospheric pressure 1e5 Pa",
+                ps,
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The feedback law at one operating point: the schedule, the weights and the Lukes coefficients.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ScheduledLaw {
+    /// Coefficients k1..k4 of (13).
+    pub schedule: Schedule,
+    /// State weight q_p used (pressure in bar, u in bar m^3/s).
+    pub q: f64,
+    /// Input weight r_p used.
+    pub r: f64,
+    law: ScalarLaw,
+}
+
+impl ScheduledLaw {
+    /// Schedules and solves the law for muscle `side` at `x_s`, `v_s`: (13), (14), weights, Lukes.
+    pub fn new(
+        model: &AxisModel,
+        side: Side,
+        x_s: f64,
+        v_s: f64,
+        tuning: PressureTuning,
+        degree: usize,
+    ) -> Result<Self> {
+        let schedule = Schedule::at(model, side, x_s, v_s)?;
+        let mut f = [0.0; N_COEFF];
+        let mut g = [0.0; N_COEFF];
+        schedule.expand(degree, &mut f, &mut g);
+        let (q, r, names) = match tuning {
+            PressureTuning::Bandwidth(sigma) => {
+                let (f1, g0) = (f[1], g[0]);
+                if sigma.is_nan() || sigma <= f1.abs() {
+                    return Err(Error::invalid(
+                        "controller.pressure_bandwidth",
+                        "must exceed |f_1| of the scheduled expansion",
+                        sigma,
+                    ));
+                }
+                ((sigma * sigma - f1 * f1) / (g0 * g0), 1.0, &BANDWIDTH_NAMES)
+            }
+            PressureTuning::Weights { q, r } => (q, r, &WEIGHT_NAMES),
+        };
+        let law = ScalarLaw::solve_named(&f, &g, q, r, degree, names)?;
+        Ok(ScheduledLaw {
+            schedule,
+            q,
+            r,
+            law,
+        })
+    }
+
+    /// The Lukes law in the internal units (x in bar, u in bar m^3/s).
+    pub fn scaled_law(&self) -> &ScalarLaw {
+        &self.law
+    }
+
+    /// `u_FB(p)` in W (`R T0 mdot`), `p` absolute in Pa.
+    #[inline]
+    pub fn feedback(&self, p: f64) -> f64 {
+        PRESSURE_SCALE * self.law.eval(p / PRESSURE_SCALE)
+    }
+
+    /// The linear part `u_1 p` of `u_FB(p)`, W.
+    #[inline]
+    pub fn feedback_linear(&self, p: f64) -> f64 {
+        self.law.feedback()[1] * p
+    }
+
+    /// The nonlinear part (degree 2 and above) of `u_FB(p)`, W.
+    #[inline]
+    pub fn feedback_nonlinear(&self, p: f64) -> f64 {
+        let c = self.law.feedback();
+        let x = p / PRESSURE_SCALE;
+        PRESSURE_SCALE * x * x * horner(&c[2..], x)
+    }
+}
+
+/// What one step of a pressure controller produced.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PressureOutput {
+    /// Spool command in [-1, 1].
+    pub spool: f64,
+    /// `u = u_FF + u_FB(p)`, W (`R T0 mdot`).
+    pub u: f64,
+    /// Feedforward (16) including `-u_FB(p_d)`, W.
+    pub u_ff: f64,
+    /// Feedback `u_FB(p)`, W.
+    pub u_fb: f64,
+    /// Demanded mass flow `u / (R T0)`, kg/s.
+    pub mass_flow: f64,
+    /// True where the valve cannot deliver the demanded flow at the measured pressure.
+    pub capped: bool,
+}
+
+/// The pressure controller of one muscle.
+#[derive(Debug, Clone)]
+pub struct PressureController {
+    model: AxisModel,
+    side: Side,
+    valve: Valve,
+    options: PressureOptions,
+    last_law: Option<ScheduledLaw>,
+    last: PressureOutput,
+    names: [&'static str; 3],
+}
+
+impl PressureController {
+    /// A controller for muscle `side` on the axis `model` (the controller's model: normally
+    /// [`AxisModel::NOMINAL`]); the valve model is [`Valve::NOMINAL`] on `options.supply_pressure`.
+    pub fn new(model: AxisModel, side: Side, options: PressureOptions) -> Result<Self> {
+        model.validate()?;
+        options.validate()?;
+        let valve = Valve {
+            p_sup: options.supply_pressure,
+            ..Valve::NOMINAL
+        };
+        let names = match side {
+            Side::Left => ["p_l", "p_ld", "dp_ld"],
+            Side::Right => ["p_r", "p_rd", "dp_rd"],
+        };
+        Ok(PressureController {
+            model,
+            side,
+            valve,
+            options,
+            last_law: None,
+            last: PressureOutput::default(),
+            names,
+        })
+    }
+
+    /// The muscle this controller drives.
+    pub fn side(&self) -> Side {
+        self.side
+    }
+
+    /// The options.
+    pub fn options(&self) -> &PressureOptions {
+        &self.options
+    }
+
+    /// The controller's valve model.
+    pub fn valve(&self) -> &Valve {
+        &self.valve
+    }
+
+    /// The law of the last successful step (None before the first).
+    pub fn last_law(&self) -> Option<&ScheduledLaw> {
+        self.last_law.as_ref()
+    }
+
+    /// The output of the last successful step.
+    pub fn last_output(&self) -> &PressureOutput {
+        &self.last
+    }
+
+    /// The scheduled law at `x_s`, `v_s` with this controller's options (the velocity is used as given,
+    /// whatever `motion_terms` says).
+    pub fn law_at(&self, x_s: f64, v_s: f64) -> Result<ScheduledLaw> {
+        finite("x_S", x_s)?;
+        finite("v_S", v_s)?;
+        ScheduledLaw::new(
+            &self.model,
+            self.side,
+            x_s,
+            v_s,
+            self.options.tuning,
+            self.options.lukes_degree,
+        )
+    }
+
+    /// The flatness feedforward (16) without the `-u_FB(p_d)` term, W: what (13) needs to follow
+    /// `p_d`, `dp_d` at `x_s`, `v_s` exactly.
+    #[inline]
+    pub fn flat_input(&self, x_s: f64, v_s: f64, p_d: f64, dp_d: f64) -> f64 {
+        let dl = self.model.contraction(self.side, x_s);
+        let (vol, dv_ddl, dv_dp) = self.model.volume_partials(dl, p_d);
+        (vol / self.model.n + dv_dp * p_d) * dp_d + dv_ddl * self.side.ddl_dx() * v_s * p_d
+    }
+
+    /// One inner sample: measured carriage position `x_s` (m), velocity `v_s` (m/s) and muscle pressure
+    /// `p` (Pa), desired pressure `p_d` (Pa) and its rate `dp_d` (Pa/s). Returns the spool command and
+    /// diagnostics. Non-finite or non-positive pressures, non-finite position/velocity/rate are
+    /// [`Error::InvalidInput`] and leave the controller unchanged. Allocation-free.
+    pub fn step(
+        &mut self,
+        x_s: f64,
+        v_s: f64,
+        p: f64,
+        p_d: f64,
+        dp_d: f64,
+    ) -> Result<PressureOutput> {
+        let [np, npd, ndpd] = self.names;
+        finite("x_S", x_s)?;
+        finite("v_S", v_s)?;
+        check_pressure(np, p)?;
+        check_pressure(npd, p_d)?;
+        finite(ndpd, dp_d)?;
+        let v = if self.options.motion_terms { v_s } else { 0.0 };
+        let law = ScheduledLaw::new(
+            &self.model,
+            self.side,
+            x_s,
+            v,
+            self.options.tuning,
+            self.options.lukes_degree,
+        )?;
+        let u_ff = self.flat_input(x_s, v, p_d, dp_d) - law.feedback(p_d);
+        let u_fb = law.feedback(p);
+        let u = u_ff + u_fb;
+        let mdot = u / self.model.rt0;
+        if !mdot.is_finite() {
+            return Err(Error::Solver {
+                reason: "pressure law produced a non-finite mass flow",
+            });
+        }
+        let (spool, capped) = self.valve.inverse(mdot, p);
+        let out = PressureOutput {
+            spool: spool.clamp(-1.0, 1.0),
+            u,
+            u_ff,
+            u_fb,
+            mass_flow: mdot,
+            capped,
+        };
+        self.last_law = Some(law);
+        self.last = out;
+        Ok(out)
+    }
+}
+
+#[inline]
+fn check_pressure(field: &'static str, p: f64) -> Result<f64> {
+    finite(field, p)?;
+    if p <= 0.0 {
+        return Err(Error::invalid(
+            field,
+            "must be > 0 (absolute pressure, Pa)",
+            p,
+        ));
+    }
+    Ok(p)
+}
