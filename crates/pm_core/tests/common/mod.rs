@@ -1,6 +1,7 @@
 //! Closed pressure loop on the real plant for the integration tests: two pressure controllers, inner
 //! sample Dt = 1 ms, the plant stepped 1 ms per sample with the command held.
 #![allow(dead_code, clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+#![allow(clippy::needless_range_loop)]
 
 use pm_core::model::Side;
 use pm_core::params::{AxisModel, PlantParams};
