@@ -174,7 +174,8 @@ impl ScheduledLaw {
             }
             PressureTuning::Weights { q, r } => (q, r, &WEIGHT_NAMES),
         };
-        let law = ScalarLaw::solve_named(&f, &g, q, r, degree, names)?;
+        let d = degree.min(MAX_DEGREE);
+        let law = ScalarLaw::solve_named(&f[..=d], &g[..d.max(1)], q, r, degree, names)?;
         Ok(ScheduledLaw {
             schedule,
             q,
