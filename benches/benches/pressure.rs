@@ -1,5 +1,6 @@
 //! One inner-loop step of one muscle (paper §3, §5.2): gain scheduling (13), expansion (14), Lukes
 //! recursion, feedforward (16) and the inverse valve characteristic. Degree 3 (the paper) and 1.
+#![allow(clippy::expect_used, missing_docs)]
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use pm_core::lukes::ScalarLaw;
