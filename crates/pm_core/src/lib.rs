@@ -7,12 +7,14 @@
 
 pub mod error;
 pub mod flat;
+pub mod lukes;
 pub mod model;
 pub mod nmpc;
 pub mod observer;
 pub mod params;
 pub mod plant;
 pub mod poly;
+pub mod pressure;
 pub mod sensors;
 pub mod valve;
 
