@@ -9,17 +9,21 @@ from . import _core
 from .errors import InvalidInput, PmAxisError, SolverError
 from .plant import Plant
 from .scenario import BUILTIN_NAMES, Scenario
+from .simulation import AxisController, SimResult, simulate
 from .trajectory import Trajectory
 
 __version__ = _core.__version__
 
 __all__ = [
+    "AxisController",
     "BUILTIN_NAMES",
     "InvalidInput",
     "Plant",
     "PmAxisError",
     "Scenario",
+    "SimResult",
     "SolverError",
     "Trajectory",
+    "simulate",
     "__version__",
 ]

@@ -2,9 +2,13 @@
 //! structs. Python checks keys and types; the core validates values and names the offending key.
 
 use crate::errors::invalid;
+use pm_core::cascade::CascadeConfig;
+use pm_core::nmpc::{Discretisation, Initialisation, NmpcConfig};
 use pm_core::params::{ForceMap, FrictionParams, PlantParams, ValveParams};
 use pm_core::poly::Cubic;
+use pm_core::pressure::{PressureOptions, PressureTuning};
 use pm_core::sensors::SensorParams;
+use pm_core::simulation::SimConfig;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -121,4 +125,136 @@ pub fn sensor_params(d: &Bound<'_, PyDict>) -> PyResult<SensorParams> {
     }
     .validated()
     .map_err(crate::errors::to_py)
+}
+
+fn str_of(d: &Bound<'_, PyDict>, key: &str, path: &str) -> PyResult<String> {
+    match d.get_item(key)? {
+        Some(v) => v
+            .extract::<String>()
+            .map_err(|_| invalid(format!("{path}: must be a string"))),
+        None => Err(invalid(format!("{path}: missing"))),
+    }
+}
+
+fn usize_of(d: &Bound<'_, PyDict>, key: &str, path: &str) -> PyResult<usize> {
+    match d.get_item(key)? {
+        Some(v) => v
+            .extract::<usize>()
+            .map_err(|_| invalid(format!("{path}: must be a non-negative integer"))),
+        None => Err(invalid(format!("{path}: missing"))),
+    }
+}
+
+fn bool_of(d: &Bound<'_, PyDict>, key: &str, path: &str) -> PyResult<bool> {
+    match d.get_item(key)? {
+        Some(v) => v
+            .extract::<bool>()
+            .map_err(|_| invalid(format!("{path}: must be true or false"))),
+        None => Err(invalid(format!("{path}: missing"))),
+    }
+}
+
+/// NMPC settings from the normalised `[controller]` table (not yet validated).
+pub fn nmpc_config(d: &Bound<'_, PyDict>) -> PyResult<NmpcConfig> {
+    let limits: Vec<f64> = d
+        .get_item("pressure_limits")?
+        .ok_or_else(|| invalid("controller.pressure_limits: missing"))?
+        .extract()
+        .map_err(|_| invalid("controller.pressure_limits: must be [p_min, p_max]"))?;
+    let limits: [f64; 2] = limits
+        .try_into()
+        .map_err(|_| invalid("controller.pressure_limits: must be [p_min, p_max]"))?;
+    let penalty = match d.get_item("constraint_penalty")? {
+        None => None,
+        Some(v) if v.extract::<bool>().is_ok_and(|b| !b) => None,
+        Some(v) => Some(
+            v.extract::<f64>()
+                .map_err(|_| invalid("controller.constraint_penalty: must be false or a weight"))?,
+        ),
+    };
+    let points: Vec<usize> = match d.get_item("intermediate_points")? {
+        None => Vec::new(),
+        Some(v) => v.extract().map_err(|_| {
+            invalid("controller.intermediate_points: must be a list of horizon indices")
+        })?,
+    };
+    Ok(NmpcConfig {
+        horizon: usize_of(d, "horizon", "controller.horizon")?,
+        sample_time: f64_of(d, "sample_time", "controller.sample_time")?,
+        discretisation: match str_of(d, "discretisation", "controller.discretisation")?.as_str() {
+            "euler" => Discretisation::Euler,
+            "heun" => Discretisation::Heun,
+            other => {
+                return Err(invalid(format!(
+                    "controller.discretisation: unknown {other:?}"
+                )))
+            }
+        },
+        iterations: usize_of(d, "iterations", "controller.iterations")?,
+        mu_relative: f64_of(d, "mu_relative", "controller.mu_relative")?,
+        armijo: bool_of(d, "armijo", "controller.armijo")?,
+        pressure_limits: limits,
+        constraint_penalty: penalty,
+        intermediate_points: points,
+        mean_pressure_weight: f64_of(d, "mean_pressure_weight", "controller.mean_pressure_weight")?,
+        initialisation: match str_of(d, "initialisation", "controller.initialisation")?.as_str() {
+            "shift" => Initialisation::Shift,
+            "inverse_model" => Initialisation::InverseModel,
+            other => {
+                return Err(invalid(format!(
+                    "controller.initialisation: unknown {other:?}"
+                )))
+            }
+        },
+        model_mass: f64_of(d, "model_mass", "controller.model_mass")?,
+        ..NmpcConfig::default()
+    })
+}
+
+/// Cascade settings from the normalised `[controller]` table and the plant's supply pressure, validated.
+pub fn cascade_config(d: &Bound<'_, PyDict>, supply_pressure: f64) -> PyResult<CascadeConfig> {
+    let tuning = match d.get_item("pressure_weights")? {
+        Some(w) => {
+            let w = w
+                .cast_into::<PyDict>()
+                .map_err(|_| invalid("controller.pressure_weights: must be a table {q, r}"))?;
+            PressureTuning::Weights {
+                q: f64_of(&w, "q", "controller.pressure_weights.q")?,
+                r: f64_of(&w, "r", "controller.pressure_weights.r")?,
+            }
+        }
+        None => PressureTuning::Bandwidth(f64_of(
+            d,
+            "pressure_bandwidth",
+            "controller.pressure_bandwidth",
+        )?),
+    };
+    let cfg = CascadeConfig {
+        nmpc: nmpc_config(d)?,
+        inner_sample_time: f64_of(d, "inner_sample_time", "controller.inner_sample_time")?,
+        pressure: PressureOptions {
+            lukes_degree: usize_of(d, "lukes_degree", "controller.lukes_degree")?,
+            tuning,
+            supply_pressure,
+            ..PressureOptions::default()
+        },
+        observer: bool_of(d, "observer", "controller.observer")?,
+        observer_bandwidth: f64_of(d, "observer_bandwidth", "controller.observer_bandwidth")?,
+    };
+    cfg.validate().map_err(crate::errors::to_py)?;
+    Ok(cfg)
+}
+
+/// The whole closed-loop configuration from a normalised scenario dict.
+pub fn sim_config(scenario: &Bound<'_, PyDict>) -> PyResult<SimConfig> {
+    let plant = plant_params(&table_of(scenario, "plant", "plant")?)?;
+    Ok(SimConfig {
+        sensors: sensor_params(&table_of(scenario, "sensors", "sensors")?)?,
+        controller: cascade_config(
+            &table_of(scenario, "controller", "controller")?,
+            plant.supply_pressure,
+        )?,
+        duration: f64_of(scenario, "duration", "duration")?,
+        plant,
+    })
 }

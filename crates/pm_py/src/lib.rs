@@ -4,6 +4,7 @@
 mod config;
 mod errors;
 mod plant;
+mod sim;
 
 use pyo3::prelude::*;
 
@@ -14,6 +15,9 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<plant::PyPlant>()?;
     m.add_function(wrap_pyfunction!(check_plant, m)?)?;
     m.add_function(wrap_pyfunction!(check_sensors, m)?)?;
+    m.add_class::<sim::PyAxisController>()?;
+    m.add_function(wrap_pyfunction!(sim::simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(sim::check_controller, m)?)?;
     // Further modules register here, one line each.
     Ok(())
 }

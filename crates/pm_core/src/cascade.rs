@@ -1,0 +1,419 @@
+//! The cascade controller of the paper (Fig. 3, §5): NMPC of position and mean pressure (17)-(47) every
+//! t_s, the Lukes pressure loops (13)-(16) with the inverse valve characteristic and the disturbance
+//! observer (§5.2) every inner sample Dt, the reference read from arrays sampled on the inner grid.
+//!
+//! Between two NMPC samples the desired pressures are interpolated from the applied input `u_1` toward the
+//! next one `u_2` of the improved horizon: `p_d(t) = u_1 + (t - t_k)(u_2 - u_1)/t_s` (DESIGN §4).
+//! Horizon stage `i` (1-based) of the sample at `t_k` belongs to the reference at `t_k + (i-1) t_s`; the
+//! appended input (31) is (47) at `t_k + M t_s`, the error points are the reference states at
+//! `t_k + i_j t_s`. A step allocates nothing, never panics and does bounded work.
+
+use crate::error::{finite, Error, Result};
+use crate::flat::desired_pressures;
+use crate::model::Side;
+use crate::nmpc::{Initialisation, Nmpc, NmpcConfig, StepInfo};
+use crate::observer::DisturbanceObserver;
+use crate::params::AxisModel;
+use crate::pressure::{PressureController, PressureOptions};
+
+/// Reference arrays on the inner grid `t = k Dt`, `k = 0..N-1`; past the end the last position and
+/// mean pressure hold with `v = a = 0`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Reference {
+    /// Position x_Sd, m.
+    pub x: Vec<f64>,
+    /// Velocity v_Sd, m/s.
+    pub v: Vec<f64>,
+    /// Acceleration a_Sd, m/s^2.
+    pub a: Vec<f64>,
+    /// Mean pressure p_Md, Pa.
+    pub p_mean: Vec<f64>,
+}
+
+/// One sample of the reference.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RefSample {
+    /// Position, m.
+    pub x: f64,
+    /// Velocity, m/s.
+    pub v: f64,
+    /// Acceleration, m/s^2.
+    pub a: f64,
+    /// Mean pressure, Pa.
+    pub p_mean: f64,
+}
+
+impl Reference {
+    /// Checks lengths (equal, at least 1) and finiteness.
+    pub fn new(x: Vec<f64>, v: Vec<f64>, a: Vec<f64>, p_mean: Vec<f64>) -> Result<Self> {
+        let n = x.len();
+        if n == 0 {
+            return Err(Error::invalid("reference.x", "must not be empty", 0.0));
+        }
+        for (name, s) in [
+            ("reference.v", &v),
+            ("reference.a", &a),
+            ("reference.p_mean", &p_mean),
+        ] {
+            if s.len() != n {
+                return Err(Error::invalid(
+                    name,
+                    "must have the length of reference.x",
+                    s.len() as f64,
+                ));
+            }
+        }
+        for (name, s) in [
+            ("reference.x", &x),
+            ("reference.v", &v),
+            ("reference.a", &a),
+            ("reference.p_mean", &p_mean),
+        ] {
+            for &e in s.iter() {
+                finite(name, e)?;
+            }
+        }
+        Ok(Reference { x, v, a, p_mean })
+    }
+
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.x.len()
+    }
+
+    /// True if empty (never, after [`Reference::new`]).
+    pub fn is_empty(&self) -> bool {
+        self.x.is_empty()
+    }
+
+    /// The sample at inner index `k` (held past the end with v = a = 0).
+    #[inline]
+    pub fn at(&self, k: usize) -> RefSample {
+        let n = self.x.len();
+        if k < n {
+            RefSample {
+                x: self.x[k],
+                v: self.v[k],
+                a: self.a[k],
+                p_mean: self.p_mean[k],
+            }
+        } else {
+            RefSample {
+                x: self.x[n - 1],
+                v: 0.0,
+                a: 0.0,
+                p_mean: self.p_mean[n - 1],
+            }
+        }
+    }
+}
+
+/// Settings of the whole cascade.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CascadeConfig {
+    /// The outer loop.
+    pub nmpc: NmpcConfig,
+    /// Inner sample time Dt, s (`controller.inner_sample_time`); t_s is a whole multiple of it.
+    pub inner_sample_time: f64,
+    /// The pressure loops.
+    pub pressure: PressureOptions,
+    /// Disturbance compensation on (`controller.observer`).
+    pub observer: bool,
+    /// Observer bandwidth lambda, 1/s (`controller.observer_bandwidth`).
+    pub observer_bandwidth: f64,
+}
+
+impl Default for CascadeConfig {
+    fn default() -> Self {
+        CascadeConfig {
+            nmpc: NmpcConfig::default(),
+            inner_sample_time: 1e-3,
+            pressure: PressureOptions::default(),
+            observer: true,
+            observer_bandwidth: 60.0,
+        }
+    }
+}
+
+impl CascadeConfig {
+    /// Number of inner samples per NMPC sample, after checking that t_s is a whole multiple of Dt.
+    pub fn ratio(&self) -> Result<usize> {
+        let dt = crate::error::positive("controller.inner_sample_time", self.inner_sample_time)?;
+        let ts = crate::error::positive("controller.sample_time", self.nmpc.sample_time)?;
+        let r = ts / dt;
+        if r < 1.0 - 1e-9 || (r - r.round()).abs() > 1e-6 {
+            return Err(Error::invalid(
+                "controller.sample_time",
+                "must be a whole multiple of controller.inner_sample_time",
+                ts,
+            ));
+        }
+        Ok(r.round() as usize)
+    }
+
+    /// Checks every setting by building the parts once.
+    pub fn validate(&self) -> Result<()> {
+        self.ratio()?;
+        self.nmpc.validate()?;
+        self.pressure.validate()?;
+        let model = AxisModel::nominal_with_mass(self.nmpc.model_mass)?;
+        DisturbanceObserver::new(model, self.observer_bandwidth, self.inner_sample_time)?;
+        Ok(())
+    }
+}
+
+/// What one controller step did (for logging and plots).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Diagnostics {
+    /// Inner sample index of the step.
+    pub index: u64,
+    /// Disturbance estimate used (0 with the observer off), N.
+    pub f_hat: f64,
+    /// Observer estimate even when compensation is off, N.
+    pub f_hat_observer: f64,
+    /// True if the NMPC ran in this step.
+    pub nmpc_ran: bool,
+    /// Diagnostics of the last NMPC sample (None before the first).
+    pub nmpc: Option<StepInfo>,
+    /// Desired pressures handed to the pressure loops, Pa.
+    pub p_desired: [f64; 2],
+    /// Their rates, Pa/s.
+    pub dp_desired: [f64; 2],
+    /// True where a valve could not deliver the demanded flow.
+    pub capped: [bool; 2],
+    /// The spool commands returned.
+    pub spool: [f64; 2],
+}
+
+/// Largest |v_S| accepted as a measurement, m/s (gross range check).
+pub const MAX_SPEED: f64 = 20.0;
+/// Largest pressure accepted as a measurement, Pa.
+pub const MAX_PRESSURE: f64 = 2e6;
+
+/// The embedded-style cascade controller: call [`AxisController::reset`] once, then
+/// [`AxisController::step`] every inner sample with the measurement `(x_S, v_S, p_l, p_r)`.
+#[derive(Debug, Clone)]
+pub struct AxisController {
+    cfg: CascadeConfig,
+    model: AxisModel,
+    ratio: usize,
+    reference: Reference,
+    nmpc: Nmpc,
+    loops: [PressureController; 2],
+    observer: DisturbanceObserver,
+    targets: Vec<[f64; 2]>,
+    u_init: Vec<f64>,
+    points: Vec<usize>,
+    next: u64,
+    started: bool,
+    u1: [f64; 2],
+    u2: [f64; 2],
+    k_nmpc: u64,
+    diag: Diagnostics,
+}
+
+impl AxisController {
+    /// A controller for `reference` (arrays on the inner grid). All buffers are allocated here.
+    pub fn new(cfg: CascadeConfig, reference: Reference) -> Result<Self> {
+        cfg.validate()?;
+        let ratio = cfg.ratio()?;
+        let model = AxisModel::nominal_with_mass(cfg.nmpc.model_mass)?;
+        let nmpc = Nmpc::with_model(cfg.nmpc.clone(), model)?;
+        let loops = [
+            PressureController::new(model, Side::Left, cfg.pressure)?,
+            PressureController::new(model, Side::Right, cfg.pressure)?,
+        ];
+        let observer =
+            DisturbanceObserver::new(model, cfg.observer_bandwidth, cfg.inner_sample_time)?;
+        let m = cfg.nmpc.horizon;
+        let mut points = cfg.nmpc.intermediate_points.clone();
+        points.push(m);
+        Ok(AxisController {
+            targets: vec![[0.0; 2]; points.len()],
+            u_init: vec![0.0; 2 * m],
+            points,
+            ratio,
+            model,
+            reference,
+            nmpc,
+            loops,
+            observer,
+            next: 0,
+            started: false,
+            u1: [0.0; 2],
+            u2: [0.0; 2],
+            k_nmpc: 0,
+            diag: Diagnostics::default(),
+            cfg,
+        })
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &CascadeConfig {
+        &self.cfg
+    }
+
+    /// The controller's model (datasheet map, model mass).
+    pub fn model(&self) -> &AxisModel {
+        &self.model
+    }
+
+    /// The reference arrays.
+    pub fn reference(&self) -> &Reference {
+        &self.reference
+    }
+
+    /// Inner samples per NMPC sample.
+    pub fn ratio(&self) -> usize {
+        self.ratio
+    }
+
+    /// What the last step did.
+    pub fn diagnostics(&self) -> &Diagnostics {
+        &self.diag
+    }
+
+    /// The inner sample index the next step expects.
+    pub fn next_index(&self) -> u64 {
+        self.next
+    }
+
+    /// Desired pressures (47) at inner index `k` with disturbance estimate `f_hat`.
+    #[inline]
+    fn flat(&self, k: usize, f_hat: f64) -> [f64; 2] {
+        let r = self.reference.at(k);
+        desired_pressures(&self.model, r.x, r.a, r.p_mean, f_hat)
+    }
+
+    /// Fills `u_init` with (47) over the horizon of the NMPC sample at inner index `k`.
+    fn fill_inverse_model(&mut self, k: usize, f_hat: f64) {
+        for i in 0..self.cfg.nmpc.horizon {
+            let u = self.flat(k + i * self.ratio, f_hat);
+            self.u_init[2 * i] = u[0];
+            self.u_init[2 * i + 1] = u[1];
+        }
+    }
+
+    /// Restarts at time 0 with the measurement `meas`: observer estimate 0, NMPC horizon from (47), the
+    /// next step expected at t = 0. On error nothing changes.
+    pub fn reset(&mut self, meas: [f64; 4]) -> Result<()> {
+        check_measurement(&meas, self.model.dl_max)?;
+        self.fill_inverse_model(0, 0.0);
+        self.nmpc.reset(&self.u_init)?;
+        self.observer.reset();
+        self.next = 0;
+        self.started = true;
+        self.u1 = [self.u_init[0], self.u_init[1]];
+        self.u2 = self.u1;
+        self.k_nmpc = 0;
+        self.diag = Diagnostics::default();
+        Ok(())
+    }
+
+    /// One inner sample at time `t` (s, `t = k Dt` for the expected next `k`) with the measurement
+    /// `(x_S, v_S, p_l, p_r)`; returns the spool commands `(s_l, s_r)` in [-1, 1].
+    ///
+    /// A non-finite or grossly out-of-range measurement, a time that is not the next inner sample (out of
+    /// order, repeated or skipped), or a step before `reset` is `InvalidInput`, and the controller is left
+    /// as it was.
+    pub fn step(&mut self, t: f64, meas: [f64; 4]) -> Result<[f64; 2]> {
+        if !self.started {
+            return Err(Error::invalid(
+                "reset",
+                "call reset(measurement) before the first step",
+                f64::NAN,
+            ));
+        }
+        finite("t", t)?;
+        let dt = self.cfg.inner_sample_time;
+        let expected = self.next as f64 * dt;
+        if (t - expected).abs() > 1e-6 * dt.max(1e-12) + 1e-9 * expected.abs() {
+            return Err(Error::invalid(
+                "t",
+                "is not the next inner sample (steps must come every inner_sample_time, in order, none skipped)",
+                t,
+            ));
+        }
+        check_measurement(&meas, self.model.dl_max)?;
+        let [x, v, p_l, p_r] = meas;
+        let k = self.next as usize;
+
+        let f_obs = self.observer.update(meas)?;
+        let f_hat = if self.cfg.observer { f_obs } else { 0.0 };
+
+        let nmpc_ran = k % self.ratio == 0;
+        if nmpc_ran {
+            let m = self.cfg.nmpc.horizon;
+            for (j, &i) in self.points.iter().enumerate() {
+                let r = self.reference.at(k + i * self.ratio);
+                self.targets[j] = [r.x, r.v];
+            }
+            let u_append = self.flat(k + m * self.ratio, f_hat);
+            let info = if self.cfg.nmpc.initialisation == Initialisation::InverseModel {
+                self.fill_inverse_model(k, f_hat);
+                self.nmpc
+                    .step([x, v], &self.targets, u_append, f_hat, Some(&self.u_init))?
+            } else {
+                self.nmpc
+                    .step([x, v], &self.targets, u_append, f_hat, None)?
+            };
+            self.u1 = info.u_apply;
+            self.u2 = info.u_next;
+            self.k_nmpc = self.next;
+            self.diag.nmpc = Some(info);
+        }
+        let ts = self.cfg.nmpc.sample_time;
+        let tau = (self.next - self.k_nmpc) as f64 * dt;
+        let mut p_d = [0.0; 2];
+        let mut dp_d = [0.0; 2];
+        let mut spool = [0.0; 2];
+        let mut capped = [false; 2];
+        let p_meas = [p_l, p_r];
+        for i in 0..2 {
+            dp_d[i] = (self.u2[i] - self.u1[i]) / ts;
+            p_d[i] = self.u1[i] + tau * dp_d[i];
+            let out = self.loops[i].step(x, v, p_meas[i], p_d[i], dp_d[i])?;
+            spool[i] = out.spool;
+            capped[i] = out.capped;
+        }
+        self.diag = Diagnostics {
+            index: self.next,
+            f_hat,
+            f_hat_observer: f_obs,
+            nmpc_ran,
+            nmpc: self.diag.nmpc,
+            p_desired: p_d,
+            dp_desired: dp_d,
+            capped,
+            spool,
+        };
+        self.next += 1;
+        Ok(spool)
+    }
+}
+
+/// Finiteness and gross range of a measurement `(x_S, v_S, p_l, p_r)`: noise near the stroke ends is
+/// normal, so positions up to 0.1 m beyond them pass.
+pub fn check_measurement(meas: &[f64; 4], dl_max: f64) -> Result<()> {
+    let [x, v, p_l, p_r] = *meas;
+    finite("measurement.x_S", x)?;
+    finite("measurement.v_S", v)?;
+    finite("measurement.p_l", p_l)?;
+    finite("measurement.p_r", p_r)?;
+    if !(-0.1..=dl_max + 0.1).contains(&x) {
+        return Err(Error::invalid(
+            "measurement.x_S",
+            "is outside the stroke by more than 0.1 m",
+            x,
+        ));
+    }
+    if v.abs() > MAX_SPEED {
+        return Err(Error::invalid("measurement.v_S", "exceeds 20 m/s", v));
+    }
+    for (name, p) in [("measurement.p_l", p_l), ("measurement.p_r", p_r)] {
+        if !(p > 0.0 && p <= MAX_PRESSURE) {
+            return Err(Error::invalid(name, "must be within (0, 2e6] Pa", p));
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,162 @@
+//! Python access to the closed loop: `simulate(scenario, reference...)` (GIL released) and the
+//! embedded-style `AxisController`.
+
+use crate::config::{cascade_config, plant_params, sim_config, table_of};
+use crate::errors::IntoPy;
+use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1};
+use pm_core::cascade::{AxisController, Reference};
+use pm_core::simulation::{simulate as run, SimOutput};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+fn reference(
+    x: PyReadonlyArray1<'_, f64>,
+    v: PyReadonlyArray1<'_, f64>,
+    a: PyReadonlyArray1<'_, f64>,
+    p_mean: PyReadonlyArray1<'_, f64>,
+) -> PyResult<Reference> {
+    Reference::new(x.to_vec()?, v.to_vec()?, a.to_vec()?, p_mean.to_vec()?).py_err()
+}
+
+fn output_dict<'py>(py: Python<'py>, out: SimOutput) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    let arrays = [
+        ("t", out.t),
+        ("x", out.x),
+        ("v", out.v),
+        ("p_l", out.p_l),
+        ("p_r", out.p_r),
+        ("x_ref", out.x_ref),
+        ("p_mean_ref", out.p_mean_ref),
+        ("f_hat", out.f_hat),
+        ("valve_l", out.valve_l),
+        ("valve_r", out.valve_r),
+        ("nmpc_error", out.nmpc_error),
+        ("p_l_des", out.p_l_des),
+        ("p_r_des", out.p_r_des),
+    ];
+    for (k, v) in arrays {
+        d.set_item(k, PyArray1::from_vec(py, v))?;
+    }
+    let m = out.metrics;
+    let md = PyDict::new(py);
+    md.set_item("max_abs_ex_mm", m.max_abs_ex_mm)?;
+    md.set_item("rms_ex_mm", m.rms_ex_mm)?;
+    md.set_item("max_abs_ep_bar", m.max_abs_ep_bar)?;
+    md.set_item("ss_abs_ex_mm", m.ss_abs_ex_mm)?;
+    md.set_item("ss_abs_ep_bar", m.ss_abs_ep_bar)?;
+    md.set_item("end_stop_hit", m.end_stop_hit)?;
+    d.set_item("metrics", md)?;
+    let t = out.timing;
+    let td = PyDict::new(py);
+    td.set_item("wall_s", t.wall_s)?;
+    td.set_item("real_time_factor", t.real_time_factor)?;
+    td.set_item("step_p50_us", t.step_p50_us)?;
+    td.set_item("step_p99_us", t.step_p99_us)?;
+    td.set_item("step_max_us", t.step_max_us)?;
+    td.set_item("nmpc_step_p50_us", t.nmpc_step_p50_us)?;
+    d.set_item("timing", td)?;
+    Ok(d)
+}
+
+/// Runs the closed loop of a normalised scenario on reference arrays sampled on the inner grid.
+#[pyfunction]
+pub fn simulate<'py>(
+    py: Python<'py>,
+    scenario: &Bound<'py, PyDict>,
+    x: PyReadonlyArray1<'py, f64>,
+    v: PyReadonlyArray1<'py, f64>,
+    a: PyReadonlyArray1<'py, f64>,
+    p_mean: PyReadonlyArray1<'py, f64>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let cfg = sim_config(scenario)?;
+    let r = reference(x, v, a, p_mean)?;
+    let out = py.detach(move || run(&cfg, r)).py_err()?;
+    output_dict(py, out)
+}
+
+/// Validates a normalised `[controller]` table (with the plant's supply pressure).
+#[pyfunction]
+pub fn check_controller(controller: &Bound<'_, PyDict>, plant: &Bound<'_, PyDict>) -> PyResult<()> {
+    let p = plant_params(plant)?;
+    cascade_config(controller, p.supply_pressure).map(|_| ())
+}
+
+/// The embedded-style cascade controller.
+#[pyclass(name = "AxisController", module = "pm_axis._core", subclass)]
+pub struct PyAxisController {
+    inner: AxisController,
+}
+
+#[pymethods]
+impl PyAxisController {
+    #[new]
+    fn new(
+        scenario: &Bound<'_, PyDict>,
+        x: PyReadonlyArray1<'_, f64>,
+        v: PyReadonlyArray1<'_, f64>,
+        a: PyReadonlyArray1<'_, f64>,
+        p_mean: PyReadonlyArray1<'_, f64>,
+    ) -> PyResult<Self> {
+        let plant = plant_params(&table_of(scenario, "plant", "plant")?)?;
+        let cfg = cascade_config(
+            &table_of(scenario, "controller", "controller")?,
+            plant.supply_pressure,
+        )?;
+        let r = reference(x, v, a, p_mean)?;
+        Ok(PyAxisController {
+            inner: AxisController::new(cfg, r).py_err()?,
+        })
+    }
+
+    /// Restarts at t = 0 with the measurement `(x_S, v_S, p_l, p_r)`.
+    fn reset(&mut self, measurement: [f64; 4]) -> PyResult<()> {
+        self.inner.reset(measurement).py_err()
+    }
+
+    /// One inner sample at time `t`: returns the spool commands `(s_l, s_r)`.
+    fn step(&mut self, t: f64, measurement: [f64; 4]) -> PyResult<(f64, f64)> {
+        let s = self.inner.step(t, measurement).py_err()?;
+        Ok((s[0], s[1]))
+    }
+
+    /// Inner sample time, s.
+    #[getter]
+    fn inner_sample_time(&self) -> f64 {
+        self.inner.config().inner_sample_time
+    }
+
+    /// NMPC sample time, s.
+    #[getter]
+    fn sample_time(&self) -> f64 {
+        self.inner.config().nmpc.sample_time
+    }
+
+    /// The time the next step expects, s.
+    #[getter]
+    fn next_time(&self) -> f64 {
+        self.inner.next_index() as f64 * self.inner.config().inner_sample_time
+    }
+
+    /// What the last step did.
+    fn diagnostics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = self.inner.diagnostics();
+        let out = PyDict::new(py);
+        out.set_item("index", d.index)?;
+        out.set_item("f_hat", d.f_hat)?;
+        out.set_item("f_hat_observer", d.f_hat_observer)?;
+        out.set_item("nmpc_ran", d.nmpc_ran)?;
+        out.set_item("p_desired", (d.p_desired[0], d.p_desired[1]))?;
+        out.set_item("dp_desired", (d.dp_desired[0], d.dp_desired[1]))?;
+        out.set_item("capped", (d.capped[0], d.capped[1]))?;
+        out.set_item("spool", (d.spool[0], d.spool[1]))?;
+        if let Some(i) = d.nmpc {
+            out.set_item("nmpc_error_before", i.error_norm_before)?;
+            out.set_item("nmpc_error_after", i.error_norm_after)?;
+            out.set_item("nmpc_step_width", i.step_width)?;
+            out.set_item("nmpc_mu", i.mu)?;
+            out.set_item("nmpc_iterations", i.iterations)?;
+        }
+        Ok(out)
+    }
+}
