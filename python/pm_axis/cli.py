@@ -6,6 +6,8 @@ import argparse
 import json
 import sys
 from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -67,6 +69,138 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+METRIC_ROWS = (
+    ("max_abs_ex_mm", "max |e_x| [mm]", "{:.3f}"),
+    ("rms_ex_mm", "rms e_x [mm]", "{:.3f}"),
+    ("max_abs_ep_bar", "max |e_p| [bar]", "{:.4f}"),
+    ("ss_abs_ex_mm", "steady |e_x| [mm]", "{:.4f}"),
+    ("ss_abs_ep_bar", "steady |e_p| [bar]", "{:.5f}"),
+    ("end_stop_hit", "end stop hit", "{}"),
+)
+
+
+PAPER_COLUMN = {
+    "max_abs_ex_mm": "~4 / ~7",
+    "max_abs_ep_bar": "~0.12",
+    "ss_abs_ex_mm": "negligible",
+    "ss_abs_ep_bar": "< 0.02",
+}
+
+
+def _metrics_table(results: dict[str, Any]) -> str:
+    names = list(results)
+    rows = [
+        (label, *(fmt.format(results[n].metrics[key]) for n in names), PAPER_COLUMN.get(key, ""))
+        for key, label, fmt in METRIC_ROWS
+    ]
+    return _table(rows, ("metric", *names, "paper: rig / no observer"))
+
+
+def _timing_line(name: str, r: Any) -> str:
+    t = r.timing
+    return (
+        f"{name}: {r.scenario.duration:g} s simulated in {t['wall_s'] * 1e3:.0f} ms "
+        f"({t['real_time_factor']:.0f}x real time); controller step median {t['step_p50_us']:.2f} us, "
+        f"p99 {t['step_p99_us']:.2f} us, NMPC samples median {t['nmpc_step_p50_us']:.2f} us"
+    )
+
+
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    """The three built-in scenarios: table or JSON, optional figures like the paper's Figs. 4 and 5."""
+    from .analysis import reproduce
+
+    results = reproduce(progress=None if args.quiet else _progress)
+    if args.json:
+        json.dump(
+            {
+                "scenarios": {n: r.metrics for n, r in results.items()},
+                "timing": {n: r.timing for n, r in results.items()},
+            },
+            sys.stdout,
+            indent=2,
+        )
+        print()
+    else:
+        print("pm-axis reproduce: the paper's experiment (Fig. 4 trajectory, 29.4 s) in simulation\n")
+        print(_metrics_table(results))
+        print()
+        for n, r in results.items():
+            print(_timing_line(n, r))
+    if args.out:
+        from . import plots
+
+        out = Path(args.out)
+        files = [plots.fig4(r, out / f"fig4_{n}.png") for n, r in results.items()]
+        files.append(plots.fig5(results["rig"], results["rig_no_observer"], out / "fig5_observer.png"))
+        _progress("figures: " + ", ".join(str(f) for f in files))
+    return 0
+
+
+def cmd_findings(args: argparse.Namespace) -> int:
+    """The paper's findings measured on the rig scenario."""
+    from .analysis import findings
+
+    fs = findings(progress=None if args.quiet else _progress)
+    if args.json:
+        json.dump(
+            {"findings": [{"title": f.title, "paper": f.paper, "verdict": f.verdict, "runs": f.rows()} for f in fs]},
+            sys.stdout,
+            indent=2,
+        )
+        print()
+    else:
+        for f in fs:
+            print(f"== {f.title}\n   paper:    {f.paper}\n   measured: {f.verdict}")
+            rows = [
+                (
+                    r["case"],
+                    f"{r['max_abs_ex_mm']:.3f}",
+                    f"{r['max_abs_ep_bar']:.4f}",
+                    f"{r['ss_abs_ex_mm']:.4f}",
+                    "yes" if r["diverged"] else "no",
+                    "yes" if r["end_stop_hit"] else "no",
+                    "yes" if r["meets_rig_bounds"] else "no",
+                )
+                for r in f.rows()
+            ]
+            header = ("case", "max|e_x| mm", "max|e_p| bar", "ss|e_x| mm", "diverged", "end stop", "meets bounds")
+            print(_table(rows, header))
+            print()
+    if args.out:
+        from . import plots
+
+        out = Path(args.out)
+        files = [plots.finding_figure(f, out / f"finding_{f.title.split()[0].lower()}.png") for f in fs]
+        _progress("figures: " + ", ".join(str(f) for f in files))
+    return 0
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    """One scenario: metrics table or JSON, optional Fig. 4-like plot."""
+    from .simulation import simulate
+
+    sc = _scenario(args.scenario)
+    if not args.quiet:
+        _progress(f"simulating {sc.name} ({sc.duration:g} s) ...")
+    r = simulate(sc)
+    if args.json:
+        json.dump({"scenario": sc.name, "metrics": r.metrics, "timing": r.timing}, sys.stdout, indent=2)
+        print()
+    else:
+        rows = [(label, fmt.format(r.metrics[k])) for k, label, fmt in METRIC_ROWS]
+        print(_table(rows, (sc.name, "value")))
+        print(_timing_line(sc.name, r))
+    if args.plot:
+        from . import plots
+
+        _progress(f"figure: {plots.fig4(r, args.plot)}")
+    return 0
+
+
+def _progress(msg: str) -> None:
+    print(msg, file=sys.stderr, flush=True)
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="pm-axis",
@@ -79,6 +213,25 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--opening", type=float, default=0.05, help="spool opening in [0, 1]")
     d.add_argument("--json", action="store_true", help="machine-readable output")
     d.set_defaults(func=cmd_demo)
+
+    r = sub.add_parser("reproduce", help="the paper's experiment: the three built-in scenarios")
+    r.add_argument("--json", action="store_true", help='machine-readable: {"scenarios": {name: metrics}}')
+    r.add_argument("--out", metavar="DIR", help="write figures like the paper's Figs. 4 and 5 (PNG) to DIR")
+    r.add_argument("--quiet", action="store_true", help="no progress messages")
+    r.set_defaults(func=cmd_reproduce)
+
+    f = sub.add_parser("findings", help="the paper's findings measured: observer, horizon, Lukes degree, Heun")
+    f.add_argument("--json", action="store_true", help="machine-readable output")
+    f.add_argument("--out", metavar="DIR", help="write one figure per finding (PNG) to DIR")
+    f.add_argument("--quiet", action="store_true", help="no progress messages")
+    f.set_defaults(func=cmd_findings)
+
+    s = sub.add_parser("simulate", help="one scenario (built-in name or TOML file)")
+    s.add_argument("scenario", help=f"one of {', '.join(BUILTIN_NAMES)} or a TOML path")
+    s.add_argument("--json", action="store_true", help="machine-readable output")
+    s.add_argument("--plot", metavar="FILE", help="write a Fig. 4-like PNG")
+    s.add_argument("--quiet", action="store_true", help="no progress messages")
+    s.set_defaults(func=cmd_simulate)
     return p
 
 
