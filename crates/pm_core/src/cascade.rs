@@ -278,6 +278,14 @@ impl AxisController {
         self.next
     }
 
+    /// The start-up state of the plant (DESIGN §4): at rest at the reference's first position, the
+    /// pressures at the flat equilibrium (47) of the nominal model with F_U = 0, spools closed.
+    pub fn start_state(&self) -> [f64; 6] {
+        let r = self.reference.at(0);
+        let p = desired_pressures(&AxisModel::NOMINAL, r.x, 0.0, r.p_mean, 0.0);
+        [r.x, 0.0, p[0], p[1], 0.0, 0.0]
+    }
+
     /// Desired pressures (47) at inner index `k` with disturbance estimate `f_hat`.
     #[inline]
     fn flat(&self, k: usize, f_hat: f64) -> [f64; 2] {

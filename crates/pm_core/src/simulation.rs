@@ -6,8 +6,7 @@
 
 use crate::cascade::{AxisController, CascadeConfig, Reference};
 use crate::error::{positive, Error, Result};
-use crate::flat::desired_pressures;
-use crate::params::{AxisModel, PlantParams};
+use crate::params::PlantParams;
 use crate::plant::Plant;
 use crate::sensors::{SensorParams, Sensors};
 use std::time::Instant;
@@ -116,13 +115,10 @@ pub fn simulate(cfg: &SimConfig, reference: Reference) -> Result<SimOutput> {
         ));
     }
     let n = n as usize;
-    let r0 = reference.at(0);
-    let nominal = AxisModel::NOMINAL;
-    let p0 = desired_pressures(&nominal, r0.x, 0.0, r0.p_mean, 0.0);
-    let mut plant = Plant::new(cfg.plant)?;
-    plant.set_state([r0.x, 0.0, p0[0], p0[1], 0.0, 0.0])?;
-    let mut sensors = Sensors::new(cfg.sensors)?;
     let mut ctrl = AxisController::new(cfg.controller.clone(), reference)?;
+    let mut plant = Plant::new(cfg.plant)?;
+    plant.set_state(ctrl.start_state())?;
+    let mut sensors = Sensors::new(cfg.sensors)?;
 
     let n_rec = n.div_ceil(ratio);
     let mut out = SimOutput::default();

@@ -120,6 +120,12 @@ impl PyAxisController {
         Ok((s[0], s[1]))
     }
 
+    /// The plant's start-up state (x_S, v_S, p_l, p_r, s_l, s_r): at rest at the reference's start, the
+    /// pressures at the flat equilibrium (47), spools closed.
+    fn start_state<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &self.inner.start_state())
+    }
+
     /// Inner sample time, s.
     #[getter]
     fn inner_sample_time(&self) -> f64 {
