@@ -1,9 +1,11 @@
 """Type stubs of the compiled core `pm_axis._core` (checked with mypy.stubtest)."""
 
+from collections.abc import Sequence
 from typing import Any, final
 
 import numpy as np
 from numpy.typing import NDArray
+from typing_extensions import disjoint_base
 
 __version__: str
 
@@ -31,3 +33,32 @@ class Plant:
 
 def check_plant(config: dict[str, Any]) -> None: ...
 def check_sensors(config: dict[str, Any]) -> None: ...
+def check_controller(controller: dict[str, Any], plant: dict[str, Any]) -> None: ...
+def simulate(
+    scenario: dict[str, Any],
+    x: NDArray[np.float64],
+    v: NDArray[np.float64],
+    a: NDArray[np.float64],
+    p_mean: NDArray[np.float64],
+) -> dict[str, Any]: ...
+
+@disjoint_base
+class AxisController:
+    def __new__(
+        cls,
+        scenario: dict[str, Any],
+        x: NDArray[np.float64],
+        v: NDArray[np.float64],
+        a: NDArray[np.float64],
+        p_mean: NDArray[np.float64],
+    ) -> AxisController: ...
+    def reset(self, measurement: Sequence[float]) -> None: ...
+    def step(self, t: float, measurement: Sequence[float]) -> tuple[float, float]: ...
+    def start_state(self) -> NDArray[np.float64]: ...
+    def diagnostics(self) -> dict[str, Any]: ...
+    @property
+    def inner_sample_time(self) -> float: ...
+    @property
+    def sample_time(self) -> float: ...
+    @property
+    def next_time(self) -> float: ...

@@ -107,7 +107,7 @@ def findings(progress: Progress | None = _stderr) -> list[Finding]:
     stable = [k for k, r in hz.items() if not diverged(r.metrics)]
     meets = [k for k, r in hz.items() if meets_rig_bounds(r.metrics)]
     d1, d3 = ex("lukes", "degree 1"), ex("lukes", "degree 3")
-    disc = runs["discretisation"]
+    disc_runs = runs["discretisation"]
 
     def disc_line(ts: int, m: int) -> str:
         e = ex("discretisation", f"euler, t_s = {ts} ms, M = {m}")
@@ -137,7 +137,7 @@ def findings(progress: Progress | None = _stderr) -> list[Finding]:
         Finding(
             "Euler versus Heun",
             "no gain from Heun at t_s = 5 ms; it pays off only for long samples (> 20 ms)",
-            disc,
+            disc_runs,
             "; ".join(disc_line(ts, m) for ts, m in ((5, 15), (25, 3), (25, 4))),
         ),
     ]

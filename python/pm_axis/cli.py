@@ -20,11 +20,11 @@ def _scenario(arg: str) -> Scenario:
     return Scenario.builtin(arg) if arg in BUILTIN_NAMES else Scenario.from_toml(arg)
 
 
-def _table(rows: list[tuple[str, ...]], header: tuple[str, ...]) -> str:
+def _table(rows: Sequence[Sequence[str]], header: Sequence[str]) -> str:
     w = [max(len(r[i]) for r in [header, *rows]) for i in range(len(header))]
     line = "  ".join("-" * n for n in w)
 
-    def fmt(r: tuple[str, ...]) -> str:
+    def fmt(r: Sequence[str]) -> str:
         return "  ".join(c.rjust(n) if i else c.ljust(n) for i, (c, n) in enumerate(zip(r, w, strict=True)))
 
     return "\n".join([fmt(header), line, *map(fmt, rows)])

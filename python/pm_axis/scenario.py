@@ -212,7 +212,7 @@ def _weights(v: Any, key: str) -> dict[str, float]:
     for k in ("q", "r"):
         if k not in t:
             raise InvalidInput(f"{key}.{k}: missing")
-    return {"q": _nonneg(t["q"], f"{key}.q"), "r": _pos(t["r"], f"{key}.r")}
+    return {"q": _num(t["q"], f"{key}.q"), "r": _num(t["r"], f"{key}.r")}
 
 
 _CONTROLLER: dict[str, Callable[[Any, str], Any]] = {
@@ -229,7 +229,7 @@ _CONTROLLER: dict[str, Callable[[Any, str], Any]] = {
     "intermediate_points": _points,
     "mean_pressure_weight": _nonneg,
     "initialisation": _choice("shift", "inverse_model"),
-    "lukes_degree": lambda v, k: _int(v, k, 1, 8),
+    "lukes_degree": lambda v, k: _int(v, k, 1),
     "pressure_bandwidth": _pos,
     "pressure_weights": _weights,
     "observer": _bool,
@@ -398,4 +398,5 @@ class Scenario:
         # Plant and sensor values: the Rust core validates them and names the key.
         _core.check_plant(out["plant"])
         _core.check_sensors(out["sensors"])
+        _core.check_controller(out["controller"], out["plant"])
         return out

@@ -7,7 +7,7 @@ the cascade controller then run in Rust in one call, with the GIL released.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -87,9 +87,11 @@ class AxisController(_core.AxisController):
     def __new__(cls, scenario: Scenario | str | dict[str, Any] | None = None) -> AxisController:
         sc = _scenario("nominal" if scenario is None else scenario)
         ref = reference_for(sc)
-        self = super().__new__(cls, sc.to_dict(), ref.x, ref.v, ref.a, ref.p_mean)
+        self = cast("AxisController", super().__new__(cls, sc.to_dict(), ref.x, ref.v, ref.a, ref.p_mean))
         self.scenario = sc
         return self
+
+    scenario: Scenario
 
     def __init__(self, scenario: Scenario | str | dict[str, Any] | None = None) -> None:
         pass

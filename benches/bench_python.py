@@ -1,0 +1,70 @@
+"""Python-side speed figures of pm-axis (wall clock; medians over repeats).
+
+- `AxisController.step` called from Python: the average over 1,000 consecutive inner samples (NMPC
+  samples included, every 5th), the plant stepped alongside but outside the timed region;
+- `pm_axis.simulate` of the `rig` scenario (29.4 s simulated): wall time and real-time factor.
+
+Run: python benches/bench_python.py [--repeats N] [--json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import time
+
+import pm_axis
+
+
+def controller_step_us(scenario: str, samples: int = 1000) -> float:
+    """Average wall time of AxisController.step over `samples` consecutive inner samples, microseconds."""
+    sc = pm_axis.Scenario.builtin(scenario)
+    ctrl = pm_axis.AxisController(sc)
+    plant = pm_axis.Plant(sc)
+    plant.set_state(ctrl.start_state())
+    dt = ctrl.inner_sample_time
+    meas = [tuple(plant.state[:4])]
+    ctrl.reset(meas[0])
+    # Record the measurements of a closed loop first, then time the controller alone on them.
+    for k in range(samples):
+        s = ctrl.step(k * dt, meas[-1])
+        plant.step(s[0], s[1], dt)
+        meas.append(tuple(plant.state[:4]))
+    ctrl.reset(meas[0])
+    step = ctrl.step
+    t0 = time.perf_counter()
+    for k in range(samples):
+        step(k * dt, meas[k])
+    return (time.perf_counter() - t0) / samples * 1e6
+
+
+def simulate_rig() -> tuple[float, float]:
+    t0 = time.perf_counter()
+    r = pm_axis.simulate("rig")
+    wall = time.perf_counter() - t0
+    return wall, r.scenario.duration / wall
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=21)
+    ap.add_argument("--json", action="store_true")
+    a = ap.parse_args()
+    step = statistics.median(controller_step_us("rig") for _ in range(a.repeats))
+    sims = [simulate_rig() for _ in range(max(3, a.repeats // 3))]
+    wall = statistics.median(w for w, _ in sims)
+    out = {
+        "axis_controller_step_from_python_us": step,
+        "simulate_rig_wall_s": wall,
+        "simulate_rig_real_time_factor": 29.4 / wall,
+    }
+    if a.json:
+        print(json.dumps(out, indent=2))
+    else:
+        print(f"AxisController.step from Python (rig, mean of 1000 samples, median of {a.repeats}): {step:.2f} us")
+        print(f"simulate('rig'), 29.4 s simulated: {wall * 1e3:.1f} ms wall, {29.4 / wall:.0f}x real time")
+
+
+if __name__ == "__main__":
+    main()
