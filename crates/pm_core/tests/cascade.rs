@@ -70,6 +70,15 @@ fn warm(
     (c, plant)
 }
 
+/// `a` and `b` agree in every field, work buffers included, bit for bit (Debug prints every f64 so
+/// that it reads back exactly): the strongest form of "the call changed nothing".
+fn assert_same_state(a: &AxisController, b: &AxisController) {
+    assert!(
+        format!("{a:?}") == format!("{b:?}"),
+        "the controller's state changed"
+    );
+}
+
 /// Runs `a` and `b` (which must be in the same state) `n` more closed-loop samples, each with its own copy
 /// of `plant`, and asserts bit-identical commands and diagnostics throughout.
 fn assert_same_future(a: &mut AxisController, b: &mut AxisController, plant: &Plant, n: usize) {
@@ -201,6 +210,7 @@ fn bad_measurements_are_rejected_and_change_nothing() {
             let mut c = ctrl.clone();
             let mut twin = ctrl.clone();
             assert_eq!(invalid_field(c.step(t, *bad)), *field, "{bad:?}");
+            assert_same_state(&c, &twin);
             assert_same_future(&mut c, &mut twin, &plant, 12);
         }
         println!(
@@ -247,6 +257,7 @@ fn bad_reset_measurement_changes_nothing() {
         let mut c = ctrl.clone();
         let mut twin = ctrl.clone();
         assert_eq!(invalid_field(c.reset(bad)), field, "{bad:?}");
+        assert_same_state(&c, &twin);
         assert_same_future(&mut c, &mut twin, &plant, 7);
     }
 }
@@ -263,6 +274,7 @@ fn step_before_reset_is_an_error() {
         assert_eq!(invalid_field(c.step(t, meas)), "reset");
     }
     assert_eq!(c.next_index(), 0);
+    assert_same_state(&c, &twin);
     c.reset(meas).unwrap();
     twin.reset(meas).unwrap();
     assert_same_future(&mut c, &mut twin, &plant, 30);
@@ -305,6 +317,7 @@ fn times_out_of_order_repeated_or_skipping_are_rejected() {
                 "t",
                 "{name}: t = {t}"
             );
+            assert_same_state(&c, &twin);
             assert_same_future(&mut c, &mut twin, &plant, 6);
         }
     }
@@ -457,4 +470,52 @@ fn integration_step_is_converged() {
         worst = worst.max(rel);
     }
     println!("largest relative change of a metric: {worst:.2e}");
+}
+
+/// (b) A measurement that passes the gross range check must either be controlled or be rejected
+/// without any change. KNOWN BUG (reported, not fixed here): near the stroke ends with a large but
+/// accepted speed (|v_S| >= 3.98 m/s at x_S = -0.1 or 0.41, >= 11.8 m/s at x_S = 0 or 0.31, while
+/// MAX_SPEED is 20 m/s) the scheduled pressure law fails with InvalidInput on
+/// "controller.pressure_bandwidth" (sigma = 80 1/s below |f_1|) *after* the observer has been updated
+/// and, at an NMPC sample, the NMPC horizon shifted: the controller is left changed. Run with
+/// `cargo test -p pm_core --test cascade -- --ignored`.
+#[test]
+#[ignore = "exposes a bug in AxisController::step: a late error leaves the controller changed"]
+fn accepted_measurements_are_controlled_or_rejected_atomically() {
+    let (ctrl, plant) = warm(
+        CascadeConfig::default(),
+        PlantParams::NOMINAL,
+        one_move(3.0),
+        1200,
+    );
+    let mut failures = Vec::new();
+    for at_nmpc_sample in [true, false] {
+        let mut base = ctrl.clone();
+        if !at_nmpc_sample {
+            base.step(1200.0 * DT, measure(&plant)).unwrap();
+        }
+        let t = base.next_index() as f64 * DT;
+        for x in [-0.1, 0.0, 0.155, 0.31, 0.41] {
+            for v in [-20.0, -5.0, 0.0, 5.0, 20.0] {
+                for p in [1.0f64, 1e5, 4e5, 2e6] {
+                    let mut c = base.clone();
+                    let meas = [x, v, p, 8e5 - p.min(7e5)];
+                    match c.step(t, meas) {
+                        Ok(s) => assert!(s.iter().all(|u| u.abs() <= 1.0), "{s:?}"),
+                        Err(e) => {
+                            if format!("{c:?}") != format!("{base:?}") {
+                                failures.push(format!("{meas:?}: {e}"));
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+    assert!(
+        failures.is_empty(),
+        "{} accepted measurements failed after changing the controller, e.g. {}",
+        failures.len(),
+        failures[0]
+    );
 }
