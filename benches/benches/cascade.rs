@@ -1,0 +1,245 @@
+//! The cascade controller (paper Fig. 3, DESIGN §4): one `AxisController::step` at an inner sample
+//! (pressure loops and observer only), one at an NMPC sample (plus the NMPC iteration), one NMPC period
+//! of 5 consecutive steps, and the whole rig closed loop of 1 s (1000 inner samples, plant included).
+//!
+//! The single-step benches replay measurements recorded once from the rig closed loop (rig plant, rig
+//! sensor noise): the controller is deterministic, so fed the recorded measurements in order it goes
+//! through exactly the states of the closed loop, without the plant's cost in the measurement. Only
+//! the steps of the kind being measured are timed; the others run untimed in between, and so does the
+//! `reset` at the end of the 4 s recording.
+#![allow(clippy::expect_used, missing_docs)]
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use pm_core::cascade::{AxisController, CascadeConfig, Reference};
+use pm_core::flat::desired_pressures;
+use pm_core::nmpc::{Discretisation, Initialisation, NmpcConfig};
+use pm_core::params::{AxisModel, PlantParams};
+use pm_core::plant::{Plant, NX};
+use pm_core::pressure::{PressureOptions, PressureTuning};
+use pm_core::sensors::{SensorParams, Sensors};
+use std::hint::black_box;
+use std::time::{Duration, Instant};
+
+/// Inner sample time, s.
+const DT: f64 = 1e-3;
+/// Inner samples per NMPC sample.
+const RATIO: usize = 5;
+
+/// The rest-to-rest polynomial 35s^4 - 84s^5 + 70s^6 - 20s^7 and its derivatives in s.
+fn rest_to_rest(s: f64) -> (f64, f64, f64) {
+    let s = s.clamp(0.0, 1.0);
+    let p = 35.0 * s.powi(4) - 84.0 * s.powi(5) + 70.0 * s.powi(6) - 20.0 * s.powi(7);
+    let dp = 140.0 * s.powi(3) - 420.0 * s.powi(4) + 420.0 * s.powi(5) - 140.0 * s.powi(6);
+    let ddp = 420.0 * s.powi(2) - 1680.0 * s.powi(3) + 2100.0 * s.powi(4) - 840.0 * s.powi(5);
+    (p, dp, ddp)
+}
+
+/// `duration` s on the 1 ms grid from rest at `x0` (mean pressure 4 bar) through the position moves
+/// `(start, duration, target)`, in order and not overlapping.
+fn reference(x0: f64, moves: &[(f64, f64, f64)], duration: f64) -> Reference {
+    let n = (duration / DT).round() as usize + 1;
+    let (mut x, mut v, mut a) = (Vec::new(), Vec::new(), Vec::new());
+    for k in 0..n {
+        let t = k as f64 * DT;
+        let (mut from, mut s) = (x0, (x0, 0.0, 0.0));
+        for &(start, dur, target) in moves {
+            if t < start {
+                break;
+            }
+            let h = target - from;
+            if t < start + dur {
+                let (p, dp, ddp) = rest_to_rest((t - start) / dur);
+                s = (from + h * p, h * dp / dur, h * ddp / (dur * dur));
+                break;
+            }
+            from = target;
+            s = (from, 0.0, 0.0);
+        }
+        x.push(s.0);
+        v.push(s.1);
+        a.push(s.2);
+    }
+    Reference::new(x, v, a, vec![4e5; n]).expect("valid reference")
+}
+
+/// 4 s over most of the stroke.
+fn workout() -> Reference {
+    reference(
+        0.155,
+        &[(0.3, 1.0, 0.06), (1.6, 1.0, 0.24), (2.9, 0.8, 0.155)],
+        4.0,
+    )
+}
+
+/// The plant state `simulate` starts from: at rest at the reference's start, pressures (47).
+fn start_state(r: &Reference) -> [f64; NX] {
+    let r0 = r.at(0);
+    let p0 = desired_pressures(&AxisModel::NOMINAL, r0.x, 0.0, r0.p_mean, 0.0);
+    [r0.x, 0.0, p0[0], p0[1], 0.0, 0.0]
+}
+
+/// The measurements of one rig closed-loop run over the whole reference (sensor noise of the `rig`
+/// scenario).
+fn record(cfg: &CascadeConfig, r: &Reference) -> Vec<[f64; 4]> {
+    let mut plant = Plant::new(PlantParams::RIG).expect("valid plant");
+    plant.set_state(start_state(r)).expect("valid state");
+    let mut sensors = Sensors::new(SensorParams {
+        position_noise: 2e-6,
+        velocity_noise: 1e-3,
+        pressure_noise: 500.0,
+        seed: 1,
+    })
+    .expect("valid sensors");
+    let mut ctrl = AxisController::new(cfg.clone(), r.clone()).expect("valid controller");
+    let mut out = Vec::with_capacity(r.len());
+    for k in 0..r.len() {
+        let m = sensors.measure(&plant.state());
+        if k == 0 {
+            ctrl.reset(m).expect("valid reset");
+        }
+        out.push(m);
+        let s = ctrl.step(k as f64 * DT, m).expect("valid step");
+        plant.step(s[0], s[1], DT).expect("valid plant step");
+    }
+    out
+}
+
+/// A controller replaying recorded closed-loop measurements, restarting at the end.
+struct Replay {
+    ctrl: AxisController,
+    meas: Vec<[f64; 4]>,
+    k: usize,
+}
+
+impl Replay {
+    fn new(cfg: CascadeConfig, r: Reference) -> Self {
+        let mut meas = record(&cfg, &r);
+        // Whole NMPC periods only, so that a 5-step block never runs past the end.
+        meas.truncate(meas.len() - meas.len() % RATIO);
+        let mut ctrl = AxisController::new(cfg, r).expect("valid controller");
+        ctrl.reset(meas[0]).expect("valid reset");
+        Replay { ctrl, meas, k: 0 }
+    }
+
+    /// Restarts at the end of the recording.
+    #[inline]
+    fn restart_if_done(&mut self) {
+        if self.k == self.meas.len() {
+            self.ctrl.reset(self.meas[0]).expect("valid reset");
+            self.k = 0;
+        }
+    }
+
+    #[inline]
+    fn step(&mut self) -> [f64; 2] {
+        let s = self
+            .ctrl
+            .step(black_box(self.k as f64 * DT), black_box(self.meas[self.k]))
+            .expect("valid step");
+        self.k += 1;
+        s
+    }
+
+    /// Advances untimed until the next step is (`nmpc`) or is not (`!nmpc`) an NMPC sample.
+    fn skip_to(&mut self, nmpc: bool) {
+        loop {
+            self.restart_if_done();
+            if (self.k % RATIO == 0) == nmpc {
+                return;
+            }
+            black_box(self.step());
+        }
+    }
+
+    /// Total time of `iters` steps of one kind.
+    fn time_steps(&mut self, iters: u64, nmpc: bool) -> Duration {
+        let mut total = Duration::ZERO;
+        for _ in 0..iters {
+            self.skip_to(nmpc);
+            let t0 = Instant::now();
+            black_box(self.step());
+            total += t0.elapsed();
+        }
+        total
+    }
+
+    /// Total time of `iters` NMPC periods (5 consecutive steps from an NMPC sample).
+    fn time_periods(&mut self, iters: u64) -> Duration {
+        let mut total = Duration::ZERO;
+        for _ in 0..iters {
+            self.skip_to(true);
+            let t0 = Instant::now();
+            for _ in 0..RATIO {
+                black_box(self.step());
+            }
+            total += t0.elapsed();
+        }
+        total
+    }
+}
+
+fn every_option() -> CascadeConfig {
+    CascadeConfig {
+        nmpc: NmpcConfig {
+            constraint_penalty: Some(1e-6),
+            intermediate_points: vec![5, 10],
+            discretisation: Discretisation::Heun,
+            initialisation: Initialisation::InverseModel,
+            mean_pressure_weight: 1e-7,
+            iterations: 3,
+            ..NmpcConfig::default()
+        },
+        // The 80 1/s default loops are unstable with intermediate error points (see the tests).
+        pressure: PressureOptions {
+            tuning: PressureTuning::Bandwidth(400.0),
+            ..PressureOptions::default()
+        },
+        ..CascadeConfig::default()
+    }
+}
+
+fn cascade_step(c: &mut Criterion) {
+    let r = workout();
+    let mut g = c.benchmark_group("cascade_step");
+    let mut rp = Replay::new(CascadeConfig::default(), r.clone());
+    g.bench_function("inner_sample", |b| {
+        b.iter_custom(|iters| rp.time_steps(iters, false))
+    });
+    g.bench_function("nmpc_sample", |b| {
+        b.iter_custom(|iters| rp.time_steps(iters, true))
+    });
+    g.bench_function("nmpc_period_5_steps", |b| {
+        b.iter_custom(|iters| rp.time_periods(iters))
+    });
+    let mut all = Replay::new(every_option(), r);
+    g.bench_function("nmpc_sample_every_option", |b| {
+        b.iter_custom(|iters| all.time_steps(iters, true))
+    });
+    g.finish();
+}
+
+fn closed_loop(c: &mut Criterion) {
+    let r = workout();
+    let s0 = start_state(&r);
+    let mut plant = Plant::new(PlantParams::RIG).expect("valid plant");
+    let mut ctrl = AxisController::new(CascadeConfig::default(), r).expect("valid controller");
+    c.bench_function("cascade_closed_loop_1s/rig", |b| {
+        b.iter(|| {
+            plant.set_state(s0).expect("valid state");
+            plant.set_time(0.0).expect("valid time");
+            let m0 = [s0[0], s0[1], s0[2], s0[3]];
+            ctrl.reset(m0).expect("valid reset");
+            for k in 0..1000 {
+                let st = plant.state();
+                let s = ctrl
+                    .step(k as f64 * DT, [st[0], st[1], st[2], st[3]])
+                    .expect("valid step");
+                plant.step(s[0], s[1], DT).expect("valid plant step");
+            }
+            black_box(plant.state())
+        })
+    });
+}
+
+criterion_group!(benches, cascade_step, closed_loop);
+criterion_main!(benches);
