@@ -6,6 +6,7 @@
 mod cascade_common;
 use cascade_common::{five_seconds, measure, one_move, start_plant, DT};
 use pm_core::cascade::{AxisController, CascadeConfig, Reference};
+use pm_core::nmpc::NmpcConfig;
 use pm_core::params::PlantParams;
 use pm_core::plant::Plant;
 use pm_core::sensors::SensorParams;
@@ -518,4 +519,37 @@ fn accepted_measurements_are_controlled_or_rejected_atomically() {
         failures.len(),
         failures[0]
     );
+}
+
+/// Intermediate error points (40) must not destabilise the default cascade. KNOWN PROBLEM (reported,
+/// not fixed here): with the default 80 1/s pressure loops, points [1], [5, 10] or [4, 8, 12] make the
+/// nominal closed loop diverge into the end stops (max |ex| 206, 188, 169 mm; [12]: 10.6 mm). The
+/// minimum-norm correction then sits in the first stages, so `u_2 - u_1` points against the correction
+/// of `u_1`; the ramp `p_d = u_1 + (t - t_k)(u_2 - u_1)/t_s` and its rate, fed to the feedforward (16),
+/// drive the valves the wrong way (measured p_l rises while the applied p_l falls to the 1.2 bar clamp).
+/// At 400 1/s the same points track (max |ex| 0.04 mm). Run with `-- --ignored`.
+#[test]
+#[ignore = "exposes an instability of the cascade with intermediate error points at the default pressure bandwidth"]
+fn intermediate_points_keep_the_default_cascade_stable() {
+    let mut failures = Vec::new();
+    for points in [vec![1], vec![5, 10], vec![4, 8, 12], vec![12]] {
+        let cfg = CascadeConfig {
+            nmpc: NmpcConfig {
+                intermediate_points: points.clone(),
+                ..NmpcConfig::default()
+            },
+            ..CascadeConfig::default()
+        };
+        let o = sim(
+            PlantParams::NOMINAL,
+            SensorParams::default(),
+            cfg,
+            five_seconds(),
+        );
+        print_metrics(&format!("nominal, points {points:?}"), &o.metrics);
+        if o.metrics.max_abs_ex_mm.is_nan() || o.metrics.max_abs_ex_mm >= 1.0 {
+            failures.push(format!("{points:?}: {:.1} mm", o.metrics.max_abs_ex_mm));
+        }
+    }
+    assert!(failures.is_empty(), "{failures:?}");
 }
