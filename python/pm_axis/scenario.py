@@ -52,6 +52,7 @@ DEFAULTS: dict[str, Any] = {
         "pressure_bandwidth": 80.0,
         "observer": True,
         "observer_bandwidth": 60.0,
+        "pressure_reference": "ramp",
     },
     "trajectory": {"preset": "paper"},
 }
@@ -234,6 +235,7 @@ _CONTROLLER: dict[str, Callable[[Any, str], Any]] = {
     "pressure_weights": _weights,
     "observer": _bool,
     "observer_bandwidth": _pos,
+    "pressure_reference": _choice("ramp", "hold"),
 }
 
 

@@ -108,6 +108,18 @@ impl Reference {
     }
 }
 
+/// How the desired pressures of the inner loops are formed between two NMPC samples.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum PressureReference {
+    /// DESIGN §4: from the applied input `u_1` toward the next one `u_2` of the improved horizon,
+    /// `p_d(t) = u_1 + (t - t_k)(u_2 - u_1)/t_s`, with the rate `(u_2 - u_1)/t_s` in the feedforward (16).
+    #[default]
+    Ramp,
+    /// The applied input held over the sample, `p_d = u_1`, `dp_d/dt = 0`: exactly what the NMPC model's
+    /// zero-order hold assumes (an option of pm-axis; better for long samples).
+    Hold,
+}
+
 /// Settings of the whole cascade.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CascadeConfig {
@@ -121,6 +133,8 @@ pub struct CascadeConfig {
     pub observer: bool,
     /// Observer bandwidth lambda, 1/s (`controller.observer_bandwidth`).
     pub observer_bandwidth: f64,
+    /// Desired pressures between NMPC samples (`controller.pressure_reference`).
+    pub pressure_reference: PressureReference,
 }
 
 impl Default for CascadeConfig {
@@ -131,6 +145,7 @@ impl Default for CascadeConfig {
             pressure: PressureOptions::default(),
             observer: true,
             observer_bandwidth: 60.0,
+            pressure_reference: PressureReference::Ramp,
         }
     }
 }
@@ -377,8 +392,13 @@ impl AxisController {
         let mut spool = [0.0; 2];
         let mut capped = [false; 2];
         let p_meas = [p_l, p_r];
+        let ramp = self.cfg.pressure_reference == PressureReference::Ramp;
         for i in 0..2 {
-            dp_d[i] = (self.u2[i] - self.u1[i]) / ts;
+            dp_d[i] = if ramp {
+                (self.u2[i] - self.u1[i]) / ts
+            } else {
+                0.0
+            };
             p_d[i] = self.u1[i] + tau * dp_d[i];
             let out = self.loops[i].step(x, v, p_meas[i], p_d[i], dp_d[i])?;
             spool[i] = out.spool;

@@ -2,7 +2,7 @@
 //! structs. Python checks keys and types; the core validates values and names the offending key.
 
 use crate::errors::invalid;
-use pm_core::cascade::CascadeConfig;
+use pm_core::cascade::{CascadeConfig, PressureReference};
 use pm_core::nmpc::{Discretisation, Initialisation, NmpcConfig};
 use pm_core::params::{ForceMap, FrictionParams, PlantParams, ValveParams};
 use pm_core::poly::Cubic;
@@ -240,6 +240,18 @@ pub fn cascade_config(d: &Bound<'_, PyDict>, supply_pressure: f64) -> PyResult<C
         },
         observer: bool_of(d, "observer", "controller.observer")?,
         observer_bandwidth: f64_of(d, "observer_bandwidth", "controller.observer_bandwidth")?,
+        pressure_reference: match d.get_item("pressure_reference")? {
+            None => PressureReference::Ramp,
+            Some(v) => match v.extract::<String>().as_deref() {
+                Ok("ramp") => PressureReference::Ramp,
+                Ok("hold") => PressureReference::Hold,
+                _ => {
+                    return Err(invalid(
+                        "controller.pressure_reference: must be \"ramp\" or \"hold\"",
+                    ))
+                }
+            },
+        },
     };
     cfg.validate().map_err(crate::errors::to_py)?;
     Ok(cfg)
