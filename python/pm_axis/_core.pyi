@@ -1,5 +1,6 @@
 """Type stubs of the compiled core `pm_axis._core` (checked with mypy.stubtest)."""
 
+from collections.abc import Sequence
 from typing import Any, final
 
 import numpy as np
@@ -31,3 +32,15 @@ class Plant:
 
 def check_plant(config: dict[str, Any]) -> None: ...
 def check_sensors(config: dict[str, Any]) -> None: ...
+def scalar_law(
+    f: Sequence[float] | NDArray[np.float64], g: Sequence[float] | NDArray[np.float64], q: float, r: float, degree: int
+) -> NDArray[np.float64]: ...
+def pressure_feedback_law(
+    p: NDArray[np.float64],
+    x_s: NDArray[np.float64],
+    v_s: float,
+    side: str = "left",
+    lukes_degree: int = 3,
+    pressure_bandwidth: float = 80.0,
+    pressure_weights: tuple[float, float] | None = None,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]: ...

@@ -3,6 +3,7 @@
 
 mod config;
 mod errors;
+mod lukes;
 mod plant;
 
 use pyo3::prelude::*;
@@ -14,6 +15,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<plant::PyPlant>()?;
     m.add_function(wrap_pyfunction!(check_plant, m)?)?;
     m.add_function(wrap_pyfunction!(check_sensors, m)?)?;
+    m.add_function(wrap_pyfunction!(lukes::scalar_law, m)?)?;
+    m.add_function(wrap_pyfunction!(lukes::pressure_feedback_law, m)?)?;
     // Further modules register here, one line each.
     Ok(())
 }
