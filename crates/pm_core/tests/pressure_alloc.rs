@@ -6,7 +6,7 @@
 use pm_core::lukes::{scalar_law, ScalarLaw, MAX_DEGREE};
 use pm_core::model::Side;
 use pm_core::params::AxisModel;
-use pm_core::pressure::{PressureController, PressureOptions};
+use pm_core::pressure::{PressureController, PressureLoops, PressureOptions};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -53,6 +53,7 @@ fn controller_step_and_recursion_do_not_allocate() {
     ];
     let f = [0.0, -0.3, 0.1, 0.02];
     let g = [1.26, -0.5, 0.2];
+    let mut pair = PressureLoops::new(AxisModel::NOMINAL, PressureOptions::default()).unwrap();
     let mut out = [0.0; MAX_DEGREE + 1];
     let mut acc = 0.0;
     let before = ALLOCS.load(Ordering::SeqCst);
@@ -67,6 +68,13 @@ fn controller_step_and_recursion_do_not_allocate() {
             // Errors are values too: no allocation on the error path.
             assert!(c.step(f64::NAN, 0.0, 4e5, 4e5, 0.0).is_err());
         }
+        let o = pair
+            .step([x, 0.1, 4.1e5, 3.9e5], [4e5, 4e5], [0.0, 1e3])
+            .unwrap();
+        acc += o[0].spool + o[1].spool;
+        assert!(pair
+            .step([x, 0.1, 4.1e5, -1.0], [4e5, 4e5], [0.0, 1e3])
+            .is_err());
         scalar_law(&f, &g, 2.0, 0.5, 1 + k % MAX_DEGREE, &mut out).unwrap();
         acc += ScalarLaw::solve(&f, &g, 2.0, 0.5, 3).unwrap().eval(0.2) + out[1];
     }

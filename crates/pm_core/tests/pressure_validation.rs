@@ -299,3 +299,24 @@ fn spool_is_always_within_bounds() {
         }
     }
 }
+
+#[test]
+fn both_loops_step_together_and_fail_together() {
+    use pm_core::pressure::PressureLoops;
+    let mut pair = PressureLoops::new(M, PressureOptions::default()).unwrap();
+    let out = pair
+        .step([0.155, 0.1, 4e5, 4.1e5], [4e5, 4e5], [0.0, 0.0])
+        .unwrap();
+    assert!(out[0].u_fb.abs() > 1e3);
+    assert_eq!(pair.get(Side::Left).last_output(), &out[0]);
+    assert_eq!(pair.get(Side::Right).last_output(), &out[1]);
+    // Right pressure above its reference, left on it: the right loop vents relative to the left.
+    assert!(out[1].u < out[0].u);
+    // A bad right pressure: neither loop changes (the left would have succeeded).
+    assert_eq!(
+        field(pair.step([0.2, 0.0, 3e5, f64::NAN], [3e5, 3e5], [0.0, 0.0])),
+        "p_r"
+    );
+    assert_eq!(pair.get(Side::Left).last_output(), &out[0]);
+    assert_eq!(pair.get(Side::Right).last_output(), &out[1]);
+}

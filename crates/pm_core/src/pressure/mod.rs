@@ -10,8 +10,10 @@
 //! spool command from the inverse valve characteristic at the measured pressure, saturated to [-1, 1].
 //! Nothing here allocates; errors are values and leave the controller as it was.
 
+mod pair;
 mod schedule;
 
+pub use pair::PressureLoops;
 pub use schedule::{Schedule, PRESSURE_SCALE};
 
 use crate::error::{finite, Error, Result};

@@ -1,0 +1,50 @@
+//! Both inner pressure loops of the axis together, as the cascade calls them every inner sample.
+
+use super::{PressureController, PressureOptions, PressureOutput};
+use crate::error::Result;
+use crate::model::Side;
+use crate::params::AxisModel;
+
+/// The left and right pressure controllers. A step checks and computes both before it commits
+/// either, so an error leaves both as they were.
+#[derive(Debug, Clone)]
+pub struct PressureLoops {
+    loops: [PressureController; 2],
+}
+
+impl PressureLoops {
+    /// Both loops on `model` with the same options.
+    pub fn new(model: AxisModel, options: PressureOptions) -> Result<Self> {
+        Ok(PressureLoops {
+            loops: [
+                PressureController::new(model, Side::Left, options)?,
+                PressureController::new(model, Side::Right, options)?,
+            ],
+        })
+    }
+
+    /// The controller of muscle `side`.
+    pub fn get(&self, side: Side) -> &PressureController {
+        match side {
+            Side::Left => &self.loops[0],
+            Side::Right => &self.loops[1],
+        }
+    }
+
+    /// One inner sample: measurement `(x_S, v_S, p_l, p_r)`, desired pressures `p_d = (p_ld, p_rd)` and
+    /// rates `dp_d`. Returns the outputs (spool commands `s_l`, `s_r` in `[0].spool`, `[1].spool`).
+    /// Allocation-free; on error neither loop changes.
+    pub fn step(
+        &mut self,
+        measurement: [f64; 4],
+        p_d: [f64; 2],
+        dp_d: [f64; 2],
+    ) -> Result<[PressureOutput; 2]> {
+        let [x, v, p_l, p_r] = measurement;
+        let mut trial = [self.loops[0].clone(), self.loops[1].clone()];
+        let left = trial[0].step(x, v, p_l, p_d[0], dp_d[0])?;
+        let right = trial[1].step(x, v, p_r, p_d[1], dp_d[1])?;
+        self.loops = trial;
+        Ok([left, right])
+    }
+}
