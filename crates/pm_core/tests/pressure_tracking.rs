@@ -7,6 +7,7 @@ mod common;
 
 use common::*;
 use pm_core::pressure::PressureOptions;
+use pm_core::sensors::SensorParams;
 use std::f64::consts::PI;
 
 const W_REF: f64 = 2.0 * PI * 2.0;
@@ -20,12 +21,12 @@ fn sine_ref(t: f64) -> [(f64, f64); 2] {
     ]
 }
 
-fn sine_response(degree: usize) -> [(f64, f64, f64); 2] {
+fn sine_response(degree: usize, sensors: SensorParams) -> [(f64, f64, f64); 2] {
     let opts = PressureOptions {
         lukes_degree: degree,
         ..PressureOptions::default()
     };
-    let samples = run(opts, held(), 2.5, sine_ref);
+    let samples = run_measured(opts, held(), 2.5, sine_ref, sensors);
     // Fit after 0.5 s over 4 whole periods.
     let win: Vec<_> = samples.iter().filter(|s| s.t >= 0.5 - 1e-9).collect();
     let t: Vec<f64> = win.iter().map(|s| s.t).collect();
@@ -43,7 +44,7 @@ fn sine_response(degree: usize) -> [(f64, f64, f64); 2] {
 #[test]
 fn sine_tracking_amplitude_and_phase() {
     for degree in [3, 1] {
-        let r = sine_response(degree);
+        let r = sine_response(degree, SensorParams::default());
         for (i, (ratio, lag, emax)) in r.iter().enumerate() {
             println!(
                 "sine 2 Hz, degree {degree}, muscle {i}: amplitude ratio {ratio:.5}, phase lag \
@@ -53,6 +54,27 @@ fn sine_tracking_amplitude_and_phase() {
             assert!((0.95..=1.05).contains(ratio), "amplitude ratio {ratio}");
             assert!(*lag < 10.0 && *lag > -10.0, "phase lag {lag} deg");
         }
+    }
+}
+
+#[test]
+fn sine_tracking_with_the_rig_sensor_noise() {
+    // The rig's sensors (DESIGN §6): 2e-6 m, 1e-3 m/s, 500 Pa.
+    let noise = SensorParams {
+        position_noise: 2e-6,
+        velocity_noise: 1e-3,
+        pressure_noise: 500.0,
+        seed: 7,
+    };
+    let r = sine_response(3, noise);
+    for (i, (ratio, lag, emax)) in r.iter().enumerate() {
+        println!(
+            "sine 2 Hz with sensor noise, muscle {i}: amplitude ratio {ratio:.5}, phase lag {lag:.3} deg, \
+             max error {:.5} bar",
+            emax / 1e5
+        );
+        assert!((0.95..=1.05).contains(ratio), "amplitude ratio {ratio}");
+        assert!(*lag < 10.0 && *lag > -10.0, "phase lag {lag} deg");
     }
 }
 

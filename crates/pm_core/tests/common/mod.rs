@@ -7,6 +7,7 @@ use pm_core::model::Side;
 use pm_core::params::{AxisModel, PlantParams};
 use pm_core::plant::{Motion, Path, Plant};
 use pm_core::pressure::{PressureController, PressureOptions};
+use pm_core::sensors::{SensorParams, Sensors};
 
 /// Inner sample time, s.
 pub const DT: f64 = 1e-3;
@@ -36,6 +37,25 @@ pub fn run(
     duration: f64,
     reference: impl Fn(f64) -> [(f64, f64); 2],
 ) -> Vec<Sample> {
+    run_measured(
+        options,
+        motion,
+        duration,
+        reference,
+        SensorParams::default(),
+    )
+}
+
+/// As [`run`], the controllers seeing the plant through noisy sensors. Samples record the true
+/// pressures.
+pub fn run_measured(
+    options: PressureOptions,
+    motion: Motion,
+    duration: f64,
+    reference: impl Fn(f64) -> [(f64, f64); 2],
+    sensors: SensorParams,
+) -> Vec<Sample> {
+    let mut sensors = Sensors::new(sensors).unwrap();
     let mut plant = Plant::new(plant_params()).unwrap();
     plant.set_motion(motion).unwrap();
     let s0 = plant.state();
@@ -52,11 +72,12 @@ pub fn run(
     for k in 0..n {
         let t = k as f64 * DT;
         let s = plant.state();
+        let y = sensors.measure(&s);
         let r = reference(t);
         let mut spool = [0.0; 2];
         let mut capped = [false; 2];
         for i in 0..2 {
-            let o = ctl[i].step(s[0], s[1], s[2 + i], r[i].0, r[i].1).unwrap();
+            let o = ctl[i].step(y[0], y[1], y[2 + i], r[i].0, r[i].1).unwrap();
             spool[i] = o.spool;
             capped[i] = o.capped;
         }
