@@ -5,6 +5,7 @@ from typing import Any, final
 
 import numpy as np
 from numpy.typing import NDArray
+from typing_extensions import disjoint_base
 
 __version__: str
 
@@ -44,3 +45,32 @@ def pressure_feedback_law(
     pressure_bandwidth: float = 80.0,
     pressure_weights: tuple[float, float] | None = None,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]: ...
+def check_controller(controller: dict[str, Any], plant: dict[str, Any]) -> None: ...
+def simulate(
+    scenario: dict[str, Any],
+    x: NDArray[np.float64],
+    v: NDArray[np.float64],
+    a: NDArray[np.float64],
+    p_mean: NDArray[np.float64],
+) -> dict[str, Any]: ...
+
+@disjoint_base
+class AxisController:
+    def __new__(
+        cls,
+        scenario: dict[str, Any],
+        x: NDArray[np.float64],
+        v: NDArray[np.float64],
+        a: NDArray[np.float64],
+        p_mean: NDArray[np.float64],
+    ) -> AxisController: ...
+    def reset(self, measurement: Sequence[float]) -> None: ...
+    def step(self, t: float, measurement: Sequence[float]) -> tuple[float, float]: ...
+    def start_state(self) -> NDArray[np.float64]: ...
+    def diagnostics(self) -> dict[str, Any]: ...
+    @property
+    def inner_sample_time(self) -> float: ...
+    @property
+    def sample_time(self) -> float: ...
+    @property
+    def next_time(self) -> float: ...

@@ -5,6 +5,7 @@ mod config;
 mod errors;
 mod lukes;
 mod plant;
+mod sim;
 
 use pyo3::prelude::*;
 
@@ -17,6 +18,9 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(check_sensors, m)?)?;
     m.add_function(wrap_pyfunction!(lukes::scalar_law, m)?)?;
     m.add_function(wrap_pyfunction!(lukes::pressure_feedback_law, m)?)?;
+    m.add_class::<sim::PyAxisController>()?;
+    m.add_function(wrap_pyfunction!(sim::simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(sim::check_controller, m)?)?;
     // Further modules register here, one line each.
     Ok(())
 }
