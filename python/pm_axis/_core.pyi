@@ -33,6 +33,18 @@ class Plant:
 
 def check_plant(config: dict[str, Any]) -> None: ...
 def check_sensors(config: dict[str, Any]) -> None: ...
+def scalar_law(
+    f: Sequence[float] | NDArray[np.float64], g: Sequence[float] | NDArray[np.float64], q: float, r: float, degree: int
+) -> NDArray[np.float64]: ...
+def pressure_feedback_law(
+    p: NDArray[np.float64],
+    x_s: NDArray[np.float64],
+    v_s: float,
+    side: str = "left",
+    lukes_degree: int = 3,
+    pressure_bandwidth: float = 80.0,
+    pressure_weights: tuple[float, float] | None = None,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]: ...
 def check_controller(controller: dict[str, Any], plant: dict[str, Any]) -> None: ...
 def simulate(
     scenario: dict[str, Any],

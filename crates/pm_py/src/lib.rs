@@ -3,6 +3,7 @@
 
 mod config;
 mod errors;
+mod lukes;
 mod plant;
 mod sim;
 
@@ -15,6 +16,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<plant::PyPlant>()?;
     m.add_function(wrap_pyfunction!(check_plant, m)?)?;
     m.add_function(wrap_pyfunction!(check_sensors, m)?)?;
+    m.add_function(wrap_pyfunction!(lukes::scalar_law, m)?)?;
+    m.add_function(wrap_pyfunction!(lukes::pressure_feedback_law, m)?)?;
     m.add_class::<sim::PyAxisController>()?;
     m.add_function(wrap_pyfunction!(sim::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(sim::check_controller, m)?)?;
