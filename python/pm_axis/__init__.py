@@ -5,7 +5,7 @@ pressure, Lukes' H2-optimal pressure loops, flatness feedforward, disturbance ob
 SI units everywhere, pressures absolute in Pa.
 """
 
-from . import _core
+from . import _core, lukes
 from .errors import InvalidInput, PmAxisError, SolverError
 from .plant import Plant
 from .scenario import BUILTIN_NAMES, Scenario

@@ -10,11 +10,10 @@
 
 use crate::error::{finite, Error, Result};
 use crate::flat::desired_pressures;
-use crate::model::Side;
 use crate::nmpc::{Initialisation, Nmpc, NmpcConfig, StepInfo};
 use crate::observer::DisturbanceObserver;
 use crate::params::AxisModel;
-use crate::pressure::{PressureController, PressureOptions};
+use crate::pressure::{PressureLoops, PressureOptions};
 
 /// Reference arrays on the inner grid `t = k Dt`, `k = 0..N-1`; past the end the last position and
 /// mean pressure hold with `v = a = 0`.
@@ -214,7 +213,7 @@ pub struct AxisController {
     ratio: usize,
     reference: Reference,
     nmpc: Nmpc,
-    loops: [PressureController; 2],
+    loops: PressureLoops,
     observer: DisturbanceObserver,
     targets: Vec<[f64; 2]>,
     u_init: Vec<f64>,
@@ -234,10 +233,7 @@ impl AxisController {
         let ratio = cfg.ratio()?;
         let model = AxisModel::nominal_with_mass(cfg.nmpc.model_mass)?;
         let nmpc = Nmpc::with_model(cfg.nmpc.clone(), model)?;
-        let loops = [
-            PressureController::new(model, Side::Left, cfg.pressure)?,
-            PressureController::new(model, Side::Right, cfg.pressure)?,
-        ];
+        let loops = PressureLoops::new(model, cfg.pressure)?;
         let observer =
             DisturbanceObserver::new(model, cfg.observer_bandwidth, cfg.inner_sample_time)?;
         let m = cfg.nmpc.horizon;
@@ -358,8 +354,25 @@ impl AxisController {
             ));
         }
         check_measurement(&meas, self.model.dl_max)?;
-        let [x, v, p_l, p_r] = meas;
+        let [x, v, _, _] = meas;
         let k = self.next as usize;
+        // The one fallible part that depends on the measurement beyond its range check: the scheduled
+        // pressure laws (a bandwidth below the scheduled drift at extreme speeds). Done before anything
+        // changes, so that an error leaves the controller as it was.
+        let laws = self.loops.schedule(meas).map_err(|e| match e {
+            Error::InvalidInput {
+                field: "controller.pressure_bandwidth",
+                ..
+            } => Error::invalid(
+                "measurement.v_S",
+                "is too fast for the pressure loops: the scheduled drift exceeds pressure_bandwidth",
+                v,
+            ),
+            Error::InvalidInput { field: "x_S", .. } => {
+                Error::invalid("measurement.x_S", "is outside the volume map's range", x)
+            }
+            other => other,
+        })?;
 
         let f_obs = self.observer.update(meas)?;
         let f_hat = if self.cfg.observer { f_obs } else { 0.0 };
@@ -389,9 +402,6 @@ impl AxisController {
         let tau = (self.next - self.k_nmpc) as f64 * dt;
         let mut p_d = [0.0; 2];
         let mut dp_d = [0.0; 2];
-        let mut spool = [0.0; 2];
-        let mut capped = [false; 2];
-        let p_meas = [p_l, p_r];
         let ramp = self.cfg.pressure_reference == PressureReference::Ramp;
         for i in 0..2 {
             dp_d[i] = if ramp {
@@ -400,10 +410,10 @@ impl AxisController {
                 0.0
             };
             p_d[i] = self.u1[i] + tau * dp_d[i];
-            let out = self.loops[i].step(x, v, p_meas[i], p_d[i], dp_d[i])?;
-            spool[i] = out.spool;
-            capped[i] = out.capped;
         }
+        let out = self.loops.step_scheduled(&laws, meas, p_d, dp_d)?;
+        let spool = [out[0].spool, out[1].spool];
+        let capped = [out[0].capped, out[1].capped];
         self.diag = Diagnostics {
             index: self.next,
             f_hat,

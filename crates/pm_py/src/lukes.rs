@@ -45,6 +45,9 @@ pub fn scalar_law<'py>(
     Ok(PyArray1::from_vec(py, out))
 }
 
+/// Two arrays of the same length (total feedback, nonlinear part).
+type ArrayPair<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>);
+
 /// The scheduled feedback law `u_FB(p; x_S, v_S)` of one muscle (W, `R T0 mdot`) at the points
 /// `(p[i], x_s[i])` (equal lengths) and velocity `v_s`; returns `(u_fb, u_fb_linear)`. Tuning as the
 /// `[controller]` keys: `pressure_bandwidth`, or `pressure_weights = (q, r)` when given.
@@ -60,7 +63,7 @@ pub fn pressure_feedback_law<'py>(
     lukes_degree: i64,
     pressure_bandwidth: f64,
     pressure_weights: Option<(f64, f64)>,
-) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
+) -> PyResult<ArrayPair<'py>> {
     let side = match side {
         "left" => Side::Left,
         "right" => Side::Right,

@@ -327,21 +327,45 @@ impl PressureController {
         p_d: f64,
         dp_d: f64,
     ) -> Result<PressureOutput> {
+        self.check(x_s, v_s, p, p_d, dp_d)?;
+        let law = self.schedule(x_s, v_s)?;
+        self.step_scheduled(&law, x_s, v_s, p, p_d, dp_d)
+    }
+
+    /// The law this controller uses at the measured `x_s`, `v_s` (scheduled at `v_S = 0` with the motion
+    /// terms off). Changes nothing: a caller that must not change state on error schedules first.
+    #[inline]
+    pub fn schedule(&self, x_s: f64, v_s: f64) -> Result<ScheduledLaw> {
+        let v = if self.options.motion_terms { v_s } else { 0.0 };
+        self.law_at(x_s, v)
+    }
+
+    /// Checks the inputs of a step (finite, pressures positive) without changing anything.
+    #[inline]
+    pub fn check(&self, x_s: f64, v_s: f64, p: f64, p_d: f64, dp_d: f64) -> Result<()> {
         let [np, npd, ndpd] = self.names;
         finite("x_S", x_s)?;
         finite("v_S", v_s)?;
         check_pressure(np, p)?;
         check_pressure(npd, p_d)?;
         finite(ndpd, dp_d)?;
+        Ok(())
+    }
+
+    /// The step with a law from [`PressureController::schedule`] at the same `x_s`, `v_s`: feedforward
+    /// (16) plus feedback, mass flow, inverse valve. Errors only on input that [`PressureController::check`]
+    /// rejects (then nothing changes).
+    pub fn step_scheduled(
+        &mut self,
+        law: &ScheduledLaw,
+        x_s: f64,
+        v_s: f64,
+        p: f64,
+        p_d: f64,
+        dp_d: f64,
+    ) -> Result<PressureOutput> {
+        self.check(x_s, v_s, p, p_d, dp_d)?;
         let v = if self.options.motion_terms { v_s } else { 0.0 };
-        let law = ScheduledLaw::new(
-            &self.model,
-            self.side,
-            x_s,
-            v,
-            self.options.tuning,
-            self.options.lukes_degree,
-        )?;
         let u_ff = self.flat_input(x_s, v, p_d, dp_d) - law.feedback(p_d);
         let u_fb = law.feedback(p);
         let u = u_ff + u_fb;
@@ -360,7 +384,7 @@ impl PressureController {
             mass_flow: mdot,
             capped,
         };
-        self.last_law = Some(law);
+        self.last_law = Some(*law);
         self.last = out;
         Ok(out)
     }

@@ -1,6 +1,6 @@
 //! Both inner pressure loops of the axis together, as the cascade calls them every inner sample.
 
-use super::{PressureController, PressureOptions, PressureOutput};
+use super::{PressureController, PressureOptions, PressureOutput, ScheduledLaw};
 use crate::error::Result;
 use crate::model::Side;
 use crate::params::AxisModel;
@@ -41,10 +41,32 @@ impl PressureLoops {
         dp_d: [f64; 2],
     ) -> Result<[PressureOutput; 2]> {
         let [x, v, p_l, p_r] = measurement;
-        let mut trial = [self.loops[0].clone(), self.loops[1].clone()];
-        let left = trial[0].step(x, v, p_l, p_d[0], dp_d[0])?;
-        let right = trial[1].step(x, v, p_r, p_d[1], dp_d[1])?;
-        self.loops = trial;
+        self.loops[0].check(x, v, p_l, p_d[0], dp_d[0])?;
+        self.loops[1].check(x, v, p_r, p_d[1], dp_d[1])?;
+        let laws = self.schedule(measurement)?;
+        self.step_scheduled(&laws, measurement, p_d, dp_d)
+    }
+
+    /// Both laws at the measured `x_S`, `v_S`, changing nothing (the first, fallible half of a step).
+    pub fn schedule(&self, measurement: [f64; 4]) -> Result<[ScheduledLaw; 2]> {
+        let [x, v, _, _] = measurement;
+        Ok([self.loops[0].schedule(x, v)?, self.loops[1].schedule(x, v)?])
+    }
+
+    /// The second half of a step with the laws of [`PressureLoops::schedule`]: checks every input of both
+    /// loops first, so an error changes neither.
+    pub fn step_scheduled(
+        &mut self,
+        laws: &[ScheduledLaw; 2],
+        measurement: [f64; 4],
+        p_d: [f64; 2],
+        dp_d: [f64; 2],
+    ) -> Result<[PressureOutput; 2]> {
+        let [x, v, p_l, p_r] = measurement;
+        self.loops[0].check(x, v, p_l, p_d[0], dp_d[0])?;
+        self.loops[1].check(x, v, p_r, p_d[1], dp_d[1])?;
+        let left = self.loops[0].step_scheduled(&laws[0], x, v, p_l, p_d[0], dp_d[0])?;
+        let right = self.loops[1].step_scheduled(&laws[1], x, v, p_r, p_d[1], dp_d[1])?;
         Ok([left, right])
     }
 }
