@@ -24,6 +24,7 @@ __all__ = [
     "SimResult",
     "SolverError",
     "Trajectory",
+    "lukes",
     "simulate",
     "__version__",
 ]
