@@ -145,3 +145,17 @@ def test_cli_simulate_table_and_toml(tmp_path, capsys):
     assert main(["simulate", "nominal", "--json", "--quiet"]) == 0
     assert json.loads(capsys.readouterr().out)["metrics"]["max_abs_ex_mm"] <= 1.0
     assert main(["simulate", str(tmp_path / "missing.toml"), "--quiet"]) == 2
+
+
+def test_findings_table_json_and_figures(tmp_path, capsys):
+    assert main(["findings", "--json", "--quiet", "--out", str(tmp_path)]) == 0
+    out = json.loads(capsys.readouterr().out)["findings"]
+    by_title = {f["title"]: {r["case"]: r for r in f["runs"]} for f in out}
+    hz = by_title["Prediction horizon (t_s = 5 ms)"]
+    assert hz["M = 15"]["meets_rig_bounds"] and not hz["M = 8"]["meets_rig_bounds"]
+    assert hz["M = 8"]["diverged"]
+    obs = by_title["Disturbance observer"]
+    assert obs["off"]["max_abs_ex_mm"] >= 2 * obs["on"]["max_abs_ex_mm"]
+    beyond = list(by_title["Beyond the paper's tuning"].values())
+    assert beyond[-1]["max_abs_ex_mm"] < beyond[0]["max_abs_ex_mm"] and beyond[-1]["meets_rig_bounds"]
+    assert len(list(tmp_path.glob("finding_*.png"))) == len(out)

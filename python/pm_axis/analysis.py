@@ -64,6 +64,11 @@ class Finding:
     runs: dict[str, SimResult]
     verdict: str
 
+    @property
+    def slug(self) -> str:
+        """A file-name-friendly short name."""
+        return "_".join(self.title.lower().replace("(", "").replace(")", "").split()[:2])
+
     def rows(self) -> list[dict[str, Any]]:
         return [
             {"case": k, **r.metrics, "diverged": diverged(r.metrics), "meets_rig_bounds": meets_rig_bounds(r.metrics)}
@@ -73,26 +78,49 @@ class Finding:
 
 HORIZONS = (8, 10, 12, 15, 20, 30)
 
+#: Steps beyond the paper's tuning on the rig, each adding to the previous one.
+BEYOND: tuple[tuple[str, dict[str, Any]], ...] = (
+    ("paper's settings", {}),
+    ("+ inverse-model initialisation", {"initialisation": "inverse_model"}),
+    ("+ 200 1/s pressure loops", {"initialisation": "inverse_model", "pressure_bandwidth": 200.0}),
+    ("+ M = 10", {"initialisation": "inverse_model", "pressure_bandwidth": 200.0, "horizon": 10}),
+)
 
-def findings(progress: Progress | None = _stderr) -> list[Finding]:
-    """Measure the paper's findings on the `rig` scenario."""
-    rig = Scenario.builtin("rig")
+
+def _cases(rig: Scenario) -> list[tuple[str, str, Scenario]]:
     cases: list[tuple[str, str, Scenario]] = [
         ("observer", "on", rig),
         ("observer", "off", Scenario.builtin("rig_no_observer")),
     ]
     cases += [("horizon", f"M = {m}", rig.replace(controller={"horizon": m})) for m in HORIZONS]
     cases += [("lukes", f"degree {d}", rig.replace(controller={"lukes_degree": d})) for d in (1, 3)]
-    for ts, m in ((5e-3, 15), (25e-3, 3), (25e-3, 4)):
+    for ts, m, ref in DISCRETISATION_CASES:
         for disc in ("euler", "heun"):
-            label = f"{disc}, t_s = {ts * 1e3:g} ms, M = {m}"
-            cases.append(
-                (
-                    "discretisation",
-                    label,
-                    rig.replace(controller={"sample_time": ts, "horizon": m, "discretisation": disc}),
-                )
-            )
+            dc: dict[str, Any] = {"sample_time": ts * 1e-3, "horizon": m, "discretisation": disc}
+            dc["pressure_reference"] = ref
+            cases.append(("discretisation", _disc_label(disc, ts, m, ref), rig.replace(controller=dc)))
+    for sigma in (80.0, 200.0, 400.0):
+        inner: tuple[tuple[str, dict[str, Any]], ...] = (
+            (f"M = 8, {sigma:g} 1/s", {"horizon": 8}),
+            (f"points [5, 10], {sigma:g} 1/s", {"intermediate_points": [5, 10]}),
+        )
+        for label, c in inner:
+            cases.append(("inner", label, rig.replace(controller={**c, "pressure_bandwidth": sigma})))
+    cases += [("beyond", label, rig.replace(controller=c)) for label, c in BEYOND]
+    return cases
+
+
+#: (t_s in ms, M, pressure_reference) of the Euler/Heun comparison; T_P = 75 ms in the first three.
+DISCRETISATION_CASES = ((5, 15, "ramp"), (25, 3, "ramp"), (25, 3, "hold"), (25, 4, "hold"))
+
+
+def _disc_label(disc: str, ts: int, m: int, ref: str) -> str:
+    return f"{disc}, t_s = {ts} ms, M = {m}, {ref}"
+
+
+def findings(progress: Progress | None = _stderr) -> list[Finding]:
+    """Measure the paper's findings on the `rig` scenario, and what lies beyond them."""
+    cases = _cases(Scenario.builtin("rig"))
     runs: dict[str, dict[str, SimResult]] = {}
     for i, (study, label, sc) in enumerate(cases, 1):
         if progress:
@@ -102,18 +130,18 @@ def findings(progress: Progress | None = _stderr) -> list[Finding]:
     def ex(study: str, label: str) -> float:
         return float(runs[study][label].metrics["max_abs_ex_mm"])
 
+    def ok(study: str, test: Callable[[dict[str, Any]], bool]) -> str:
+        return "; ".join(k for k, r in runs[study].items() if test(r.metrics)) or "none"
+
     obs_ratio = ex("observer", "off") / ex("observer", "on")
-    hz = runs["horizon"]
-    stable = [k for k, r in hz.items() if not diverged(r.metrics)]
-    meets = [k for k, r in hz.items() if meets_rig_bounds(r.metrics)]
     d1, d3 = ex("lukes", "degree 1"), ex("lukes", "degree 3")
-    disc_runs = runs["discretisation"]
-
-    def disc_line(ts: int, m: int) -> str:
-        e = ex("discretisation", f"euler, t_s = {ts} ms, M = {m}")
-        h = ex("discretisation", f"heun, t_s = {ts} ms, M = {m}")
-        return f"t_s = {ts} ms, M = {m}: Euler {e:.3g} mm, Heun {h:.3g} mm"
-
+    disc = "; ".join(
+        f"t_s = {ts} ms, M = {m}, {ref}: Euler {ex('discretisation', _disc_label('euler', ts, m, ref)):.3g} mm, "
+        f"Heun {ex('discretisation', _disc_label('heun', ts, m, ref)):.3g} mm"
+        for ts, m, ref in DISCRETISATION_CASES
+    )
+    first, last = BEYOND[0][0], BEYOND[-1][0]
+    best = runs["beyond"][last].metrics
     return [
         Finding(
             "Disturbance observer",
@@ -125,8 +153,9 @@ def findings(progress: Progress | None = _stderr) -> list[Finding]:
         Finding(
             "Prediction horizon (t_s = 5 ms)",
             "smaller horizons oscillate and finally go unstable; M = 15 works",
-            hz,
-            f"stable: {', '.join(stable) or 'none'}; meeting the rig bounds: {', '.join(meets) or 'none'}",
+            runs["horizon"],
+            f"stable: {ok('horizon', lambda m: not diverged(m))}; meeting the rig bounds: "
+            f"{ok('horizon', meets_rig_bounds)}",
         ),
         Finding(
             "Lukes degree",
@@ -137,7 +166,23 @@ def findings(progress: Progress | None = _stderr) -> list[Finding]:
         Finding(
             "Euler versus Heun",
             "no gain from Heun at t_s = 5 ms; it pays off only for long samples (> 20 ms)",
-            disc_runs,
-            "; ".join(disc_line(ts, m) for ts, m in ((5, 15), (25, 3), (25, 4))),
+            runs["discretisation"],
+            f"{disc}. With DESIGN's ramp of the desired pressures (u_1 toward u_2) both diverge at 25 ms; "
+            "holding u_1 over the sample (pressure_reference = hold, what the NMPC model assumes) makes "
+            "25 ms work, and there Heun beats Euler",
+        ),
+        Finding(
+            "Inner-loop bandwidth (beyond the paper)",
+            "not studied: the horizon limit and the intermediate error points (40) depend on the pressure loops",
+            runs["inner"],
+            f"meeting the rig bounds: {ok('inner', meets_rig_bounds)}; a short horizon and intermediate "
+            "points need fast pressure loops",
+        ),
+        Finding(
+            "Beyond the paper's tuning",
+            "about 4 mm maximum position error on the rig",
+            runs["beyond"],
+            f"{first}: {ex('beyond', first):.3g} mm; {last}: {best['max_abs_ex_mm']:.3g} mm max, "
+            f"{best['max_abs_ep_bar']:.3g} bar",
         ),
     ]

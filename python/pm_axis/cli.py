@@ -170,7 +170,7 @@ def cmd_findings(args: argparse.Namespace) -> int:
         from . import plots
 
         out = Path(args.out)
-        files = [plots.finding_figure(f, out / f"finding_{f.title.split()[0].lower()}.png") for f in fs]
+        files = [plots.finding_figure(f, out / f"finding_{f.slug}.png") for f in fs]
         _progress("figures: " + ", ".join(str(f) for f in files))
     return 0
 
