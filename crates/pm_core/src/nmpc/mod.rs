@@ -109,6 +109,7 @@ impl Nmpc {
             cfg.constraint_penalty,
             cfg.pressure_limits,
             cfg.mean_pressure_weight,
+            (cfg.discretisation == Discretisation::Euler).then_some(cfg.sample_time),
         );
         let rows = lay.rows;
         Ok(Nmpc {
@@ -360,7 +361,7 @@ impl Nmpc {
                 self.cfg.mu_min,
                 &mut self.du,
             );
-            let du_sq: f64 = self.du.iter().map(|x| x * x).sum();
+            let du_sq = solver::dot(&self.du, &self.du);
             if !(du_sq.is_finite() && d.is_finite()) {
                 return Err(Error::Solver {
                     reason: "non-finite Gauss-Newton step",

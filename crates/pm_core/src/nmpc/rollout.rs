@@ -31,16 +31,22 @@ pub struct Stage {
     pub b: M2,
 }
 
-#[inline(always)]
-fn horner(c: &[f64; 4], x: f64) -> f64 {
-    ((c[3] * x + c[2]) * x + c[1]) * x + c[0]
+/// Coefficients of `p(d - x)` as a cubic in `x`.
+fn reflect(c: [f64; 4], d: f64) -> [f64; 4] {
+    // p(d - x) = sum_k c_k (d - x)^k, expanded binomially.
+    [
+        c[0] + c[1] * d + c[2] * d * d + c[3] * d * d * d,
+        -(c[1] + 2.0 * c[2] * d + 3.0 * c[3] * d * d),
+        c[2] + 3.0 * c[3] * d,
+        -c[3],
+    ]
 }
 
+/// Cubic by Estrin's scheme (shorter dependency chain than Horner).
 #[inline(always)]
-fn horner_d(c: &[f64; 4], x: f64) -> (f64, f64) {
-    let v = ((c[3] * x + c[2]) * x + c[1]) * x + c[0];
-    let d = (3.0 * c[3] * x + 2.0 * c[2]) * x + c[1];
-    (v, d)
+fn estrin(c: &[f64; 4], x: f64) -> f64 {
+    let x2 = x * x;
+    (c[0] + c[1] * x) + x2 * (c[2] + c[3] * x)
 }
 
 /// Acceleration and its partials `(a, da/dx, da/dp_l, da/dp_r)`.
@@ -53,13 +59,16 @@ struct AccD {
 }
 
 /// The discretised prediction model (44)-(45).
+///
+/// For a fixed input the acceleration is one cubic in `x`,
+/// `a(x) = L(x) p_l - R(x) p_r + G(x) - F_U/m` with `L = Fbar(x)/m`, `R = Fbar(dl_max - x)/m` and
+/// `G = (f(dl_max - x) - f(x))/m` expanded in powers of `x` once; its coefficients depend on the input only,
+/// which keeps them off the state's dependency chain.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Dynamics {
-    /// `Fbar / m`.
-    fb: [f64; 4],
-    /// `f / m`.
-    ff: [f64; 4],
-    dl_max: f64,
+    l: [f64; 4],
+    r: [f64; 4],
+    g: [f64; 4],
     inv_mass: f64,
     ts: f64,
     heun: bool,
@@ -70,10 +79,14 @@ impl Dynamics {
     pub fn new(model: &AxisModel, ts: f64, disc: Discretisation) -> Self {
         let inv_mass = 1.0 / model.mass;
         let s = |c: [f64; 4]| c.map(|v| v * inv_mass);
+        let d = model.dl_max;
+        let fb = model.force_map.fbar.0;
+        let f = model.force_map.f.0;
+        let fr = reflect(f, d);
         Dynamics {
-            fb: s(model.force_map.fbar.0),
-            ff: s(model.force_map.f.0),
-            dl_max: model.dl_max,
+            l: s(fb),
+            r: s(reflect(fb, d)),
+            g: s([fr[0] - f[0], fr[1] - f[1], fr[2] - f[2], fr[3] - f[3]]),
             inv_mass,
             ts,
             heun: disc == Discretisation::Heun,
@@ -92,27 +105,31 @@ impl Dynamics {
         self.heun
     }
 
+    /// Coefficients of the acceleration cubic `a(x)` for the input `(pl, pr)`.
+    #[inline(always)]
+    fn coeffs(&self, pl: f64, pr: f64, fu: f64) -> [f64; 4] {
+        let (l, r, g) = (&self.l, &self.r, &self.g);
+        [
+            l[0] * pl - r[0] * pr + (g[0] - fu),
+            l[1] * pl - r[1] * pr + g[1],
+            l[2] * pl - r[2] * pr + g[2],
+            l[3] * pl - r[3] * pr + g[3],
+        ]
+    }
+
     #[inline(always)]
     fn acc(&self, x: f64, pl: f64, pr: f64, fu: f64) -> f64 {
-        let dr = self.dl_max - x;
-        horner(&self.fb, x) * pl - horner(&self.ff, x) - horner(&self.fb, dr) * pr
-            + horner(&self.ff, dr)
-            - fu
+        estrin(&self.coeffs(pl, pr, fu), x)
     }
 
     #[inline(always)]
     fn acc_d(&self, x: f64, pl: f64, pr: f64, fu: f64) -> AccD {
-        let dr = self.dl_max - x;
-        let (bl, dbl) = horner_d(&self.fb, x);
-        let (fl, dfl) = horner_d(&self.ff, x);
-        let (br, dbr) = horner_d(&self.fb, dr);
-        let (fr, dfr) = horner_d(&self.ff, dr);
+        let c = self.coeffs(pl, pr, fu);
         AccD {
-            a: bl * pl - fl - br * pr + fr - fu,
-            // d(dl_r)/dx = -1.
-            ax: dbl * pl - dfl + dbr * pr - dfr,
-            al: bl,
-            ar: -br,
+            a: estrin(&c, x),
+            ax: c[1] + x * (2.0 * c[2] + 3.0 * c[3] * x),
+            al: estrin(&self.l, x),
+            ar: -estrin(&self.r, x),
         }
     }
 

@@ -7,7 +7,7 @@
 //! last), then the penalty rows `z_l, z_r` (39) if on, then the mean-pressure row if on.
 
 use super::rollout::{mul2, Stage, M2};
-use nalgebra::{Cholesky, DMatrix, DVector};
+use nalgebra::{Cholesky, DMatrix, DVector, Matrix2, Vector2};
 
 /// Armijo constant c of DESIGN §4.
 pub const ARMIJO_C: f64 = 1e-4;
@@ -31,6 +31,8 @@ pub(crate) struct Layout {
     pub rows: usize,
     /// Half-open column range `[lo, hi)` holding the nonzeros of each row.
     pub ranges: Vec<(usize, usize)>,
+    /// `Some(t_s)` for Euler: `A = [[1, t_s], [*, 1]]`, `B = [[0, 0], [*, *]]` are exploited.
+    pub euler_ts: Option<f64>,
 }
 
 impl Layout {
@@ -40,6 +42,7 @@ impl Layout {
         penalty: Option<f64>,
         limits: [f64; 2],
         mean_w: f64,
+        euler_ts: Option<f64>,
     ) -> Self {
         let mut points = Vec::with_capacity(intermediate.len() + 1);
         points.extend_from_slice(intermediate);
@@ -64,6 +67,7 @@ impl Layout {
             limits,
             mean_w,
             ranges,
+            euler_ts,
         }
     }
 
@@ -144,18 +148,35 @@ impl Layout {
             let mut p: M2 = [1.0, 0.0, 0.0, 1.0];
             let k = k.min(stages.len());
             // Backward chain rule: column block i is A_{k-1} ... A_{i+1} B_i.
-            for ((st, c0), c1) in stages[..k]
+            let blocks = stages[..k]
                 .iter()
                 .zip(r0[..2 * k].chunks_exact_mut(2))
                 .zip(r1[..2 * k].chunks_exact_mut(2))
-                .rev()
-            {
-                let c = mul2(&p, &st.b);
-                c0[0] = c[0];
-                c0[1] = c[1];
-                c1[0] = c[2];
-                c1[1] = c[3];
-                p = mul2(&p, &st.a);
+                .rev();
+            if let Some(ts) = self.euler_ts {
+                // B = [[0, 0], [b2, b3]], A = [[1, t_s], [a2, 1]].
+                for ((st, c0), c1) in blocks {
+                    let (a2, b2, b3) = (st.a[2], st.b[2], st.b[3]);
+                    c0[0] = p[1] * b2;
+                    c0[1] = p[1] * b3;
+                    c1[0] = p[3] * b2;
+                    c1[1] = p[3] * b3;
+                    p = [
+                        p[0] + p[1] * a2,
+                        p[0] * ts + p[1],
+                        p[2] + p[3] * a2,
+                        p[2] * ts + p[3],
+                    ];
+                }
+            } else {
+                for ((st, c0), c1) in blocks {
+                    let c = mul2(&p, &st.b);
+                    c0[0] = c[0];
+                    c0[1] = c[1];
+                    c1[0] = c[2];
+                    c1[1] = c[3];
+                    p = mul2(&p, &st.a);
+                }
             }
         }
         if let Some(w) = self.penalty {
@@ -180,15 +201,33 @@ impl Layout {
     }
 }
 
+/// Dot product with four independent accumulators (breaks the add latency chain).
 #[inline(always)]
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
+pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut acc = [0.0; 4];
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        acc[0] += x[0] * y[0];
+        acc[1] += x[1] * y[1];
+        acc[2] += x[2] * y[2];
+        acc[3] += x[3] * y[3];
+    }
+    let mut tail = 0.0;
+    for (x, y) in ra.iter().zip(rb) {
+        tail += x * y;
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
 /// Work buffers of the linear algebra, allocated once.
 #[derive(Debug, Clone)]
 pub(crate) struct Linear {
-    /// `S + mu I`, then its Cholesky factor (lower triangle).
+    /// `S = J J^T`, row-major `rows x rows` (both triangles).
+    sm: Vec<f64>,
+    /// `S + mu I`, then its Cholesky factor (lower triangle); used for more than two rows.
     s: DMatrix<f64>,
     /// Right-hand side `e`, then `lambda` (28).
     lam: DVector<f64>,
@@ -197,13 +236,14 @@ pub(crate) struct Linear {
 impl Linear {
     pub fn new(rows: usize) -> Self {
         Linear {
+            sm: vec![0.0; rows * rows],
             s: DMatrix::zeros(rows, rows),
             lam: DVector::zeros(rows),
         }
     }
 
     /// Minimum-norm step (29) with (28): `du = -J^T (S + mu I)^{-1} e`. Returns `(mu, d)`, `d` the
-    /// directional derivative `e^T J du` of the merit `1/2 |e|^2`.
+    /// directional derivative `e^T J du = -e^T S lambda` of the merit `1/2 |e|^2`.
     pub fn min_norm_step(
         &mut self,
         lay: &Layout,
@@ -219,7 +259,7 @@ impl Linear {
             let (lo, hi) = lay.ranges[a];
             (lo, &jac[a * n2 + lo..a * n2 + hi])
         };
-        // Lower triangle of S = J J^T over the intersections of the nonzero ranges.
+        // S = J J^T over the intersections of the nonzero ranges.
         let mut trace = 0.0;
         for a in 0..rows {
             let (la, ja) = row(a);
@@ -233,20 +273,34 @@ impl Linear {
                 } else {
                     0.0
                 };
-                self.s[(a, b)] = v;
+                self.sm[a * rows + b] = v;
+                self.sm[b * rows + a] = v;
             }
-            trace += self.s[(a, a)];
+            trace += self.sm[a * rows + a];
         }
         let mu = (mu_relative * trace).max(mu_min);
-        for (a, &ea) in e.iter().enumerate().take(rows) {
-            self.s[(a, a)] += mu;
-            self.lam[a] = ea;
+        if rows == 2 {
+            // Fixed-size Cholesky on the stack.
+            let sm = &self.sm;
+            let mat = Matrix2::new(sm[0] + mu, sm[1], sm[2], sm[3] + mu);
+            let mut rhs = Vector2::new(e[0], e[1]);
+            Cholesky::new_unchecked(mat).solve_mut(&mut rhs);
+            self.lam[0] = rhs[0];
+            self.lam[1] = rhs[1];
+        } else {
+            for (a, &ea) in e.iter().enumerate().take(rows) {
+                for b in 0..=a {
+                    self.s[(a, b)] = self.sm[a * rows + b];
+                }
+                self.s[(a, a)] += mu;
+                self.lam[a] = ea;
+            }
+            // Cholesky in place: the buffer goes into the factorisation and comes back, no allocation.
+            let mat = std::mem::replace(&mut self.s, DMatrix::zeros(0, 0));
+            let chol = Cholesky::new_unchecked(mat);
+            chol.solve_mut(&mut self.lam);
+            self.s = chol.unpack_dirty();
         }
-        // Cholesky in place: the buffer goes into the factorisation and comes back, no allocation.
-        let mat = std::mem::replace(&mut self.s, DMatrix::zeros(0, 0));
-        let chol = Cholesky::new_unchecked(mat);
-        chol.solve_mut(&mut self.lam);
-        self.s = chol.unpack_dirty();
         // du = -J^T lambda.
         du.fill(0.0);
         for a in 0..rows {
@@ -256,10 +310,11 @@ impl Linear {
                 *d -= l * j;
             }
         }
+        // d = -e^T S lambda.
         let mut dd = 0.0;
         for (a, &ea) in e.iter().enumerate().take(rows) {
-            let (lo, ja) = row(a);
-            dd += ea * dot(ja, &du[lo..lo + ja.len()]);
+            let srow = &self.sm[a * rows..(a + 1) * rows];
+            dd -= ea * dot(srow, self.lam.as_slice());
         }
         (mu, dd)
     }
