@@ -3,7 +3,7 @@
 from typing import Any, final
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 __version__: str
 
@@ -31,3 +31,47 @@ class Plant:
 
 def check_plant(config: dict[str, Any]) -> None: ...
 def check_sensors(config: dict[str, Any]) -> None: ...
+
+@final
+class Nmpc:
+    def __new__(
+        cls,
+        *,
+        horizon: int = 15,
+        sample_time: float = 5e-3,
+        discretisation: str = "euler",
+        iterations: int = 1,
+        mu_relative: float = 1e-9,
+        armijo: bool = True,
+        pressure_limits: tuple[float, float] = ...,
+        constraint_penalty: float | bool | None = None,
+        intermediate_points: list[int] = ...,
+        mean_pressure_weight: float = 0.0,
+        initialisation: str = "shift",
+        model_mass: float = 30.0,
+        mu_min: float = 1e-30,
+    ) -> Nmpc: ...
+    @property
+    def horizon(self) -> int: ...
+    @property
+    def rows(self) -> int: ...
+    @property
+    def error_points(self) -> int: ...
+    @property
+    def u(self) -> NDArray[np.float64]: ...
+    def config(self) -> dict[str, Any]: ...
+    def predict(self, x0: ArrayLike, u: ArrayLike, f_hat: float = 0.0) -> NDArray[np.float64]: ...
+    def jacobian(self, x0: ArrayLike, u: ArrayLike, f_hat: float = 0.0) -> NDArray[np.float64]: ...
+    def reset(self, u: ArrayLike) -> None: ...
+    def step(
+        self,
+        x0: ArrayLike,
+        x_target: ArrayLike,
+        u_append: ArrayLike,
+        f_hat: float = 0.0,
+        u_init: ArrayLike | None = None,
+    ) -> tuple[NDArray[np.float64], dict[str, Any]]: ...
+
+def desired_pressures(
+    x: ArrayLike, a: ArrayLike, p_mean: ArrayLike, f_hat: ArrayLike | None = None, model_mass: float = 30.0
+) -> NDArray[np.float64]: ...

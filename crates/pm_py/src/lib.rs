@@ -3,6 +3,7 @@
 
 mod config;
 mod errors;
+mod nmpc;
 mod plant;
 mod sim;
 
@@ -18,6 +19,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<sim::PyAxisController>()?;
     m.add_function(wrap_pyfunction!(sim::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(sim::check_controller, m)?)?;
+    m.add_class::<nmpc::PyNmpc>()?;
+    m.add_function(wrap_pyfunction!(nmpc::desired_pressures, m)?)?;
     // Further modules register here, one line each.
     Ok(())
 }

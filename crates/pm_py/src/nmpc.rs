@@ -1,0 +1,343 @@
+//! Python access to the outer loop (`pm_axis._core.Nmpc`, paper (17)-(45)) and the vectorised flat
+//! inverse model (47) (`pm_axis._core.desired_pressures`). Conversions and error mapping only.
+
+use crate::errors::{invalid, IntoPy};
+use numpy::{
+    AllowTypeChange, PyArray1, PyArray2, PyArrayLikeDyn, PyArrayMethods, PyUntypedArrayMethods,
+};
+use pm_core::flat::desired_pressures_into;
+use pm_core::nmpc::{Discretisation, Initialisation, Nmpc, NmpcConfig};
+use pm_core::params::AxisModel;
+use pyo3::prelude::*;
+use pyo3::types::{PyBool, PyDict};
+
+type ArrayIn<'py> = PyArrayLikeDyn<'py, f64, AllowTypeChange>;
+
+/// The elements of an array-like in C order (any layout accepted).
+fn flat(a: &ArrayIn<'_>) -> Vec<f64> {
+    a.as_array().iter().copied().collect()
+}
+
+fn pair(a: &ArrayIn<'_>, name: &str) -> PyResult<[f64; 2]> {
+    let v = flat(a);
+    if a.ndim() != 1 || v.len() != 2 {
+        return Err(invalid(format!(
+            "{name}: must have shape (2,), got {:?}",
+            a.shape()
+        )));
+    }
+    Ok([v[0], v[1]])
+}
+
+fn horizon_vec(a: &ArrayIn<'_>, name: &str, n2: usize) -> PyResult<Vec<f64>> {
+    let v = flat(a);
+    if a.ndim() != 1 || v.len() != n2 {
+        return Err(invalid(format!(
+            "{name}: must have shape ({n2},) (p_l, p_r per stage), got {:?}",
+            a.shape()
+        )));
+    }
+    Ok(v)
+}
+
+fn non_negative_int(v: i64, field: &str) -> PyResult<usize> {
+    usize::try_from(v).map_err(|_| invalid(format!("{field}: must be >= 0 (got {v})")))
+}
+
+/// The NMPC of the carriage position and mean pressure on the datasheet model.
+#[pyclass(name = "Nmpc", module = "pm_axis._core")]
+pub struct PyNmpc {
+    inner: Nmpc,
+    targets: Vec<[f64; 2]>,
+}
+
+#[pymethods]
+impl PyNmpc {
+    /// Keywords as the `[controller]` keys of a scenario.
+    #[new]
+    #[pyo3(signature = (
+        *,
+        horizon = 15,
+        sample_time = 5e-3,
+        discretisation = "euler",
+        iterations = 1,
+        mu_relative = 1e-9,
+        armijo = true,
+        pressure_limits = (1.2e5, 6.8e5),
+        constraint_penalty = None,
+        intermediate_points = Vec::new(),
+        mean_pressure_weight = 0.0,
+        initialisation = "shift",
+        model_mass = 30.0,
+        mu_min = 1e-30
+    ))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        horizon: i64,
+        sample_time: f64,
+        discretisation: &str,
+        iterations: i64,
+        mu_relative: f64,
+        armijo: bool,
+        pressure_limits: (f64, f64),
+        constraint_penalty: Option<&Bound<'_, PyAny>>,
+        intermediate_points: Vec<i64>,
+        mean_pressure_weight: f64,
+        initialisation: &str,
+        model_mass: f64,
+        mu_min: f64,
+    ) -> PyResult<Self> {
+        let discretisation = match discretisation {
+            "euler" => Discretisation::Euler,
+            "heun" => Discretisation::Heun,
+            other => {
+                return Err(invalid(format!(
+                    "controller.discretisation: must be \"euler\" or \"heun\" (got {other:?})"
+                )))
+            }
+        };
+        let initialisation = match initialisation {
+            "shift" => Initialisation::Shift,
+            "inverse_model" => Initialisation::InverseModel,
+            other => {
+                let allowed = "\"shift\" or \"inverse_model\"";
+                return Err(invalid(format!(
+                    "controller.initialisation: must be {allowed} (got {other:?})"
+                )));
+            }
+        };
+        let constraint_penalty = match constraint_penalty {
+            None => None,
+            Some(v) if v.is_none() => None,
+            Some(v) if v.is_instance_of::<PyBool>() => {
+                if v.extract::<bool>()? {
+                    return Err(invalid(
+                        "controller.constraint_penalty: must be None/false or a weight, not true",
+                    ));
+                }
+                None
+            }
+            Some(v) => Some(v.extract::<f64>().map_err(|_| {
+                invalid("controller.constraint_penalty: must be None/false or a weight (float)")
+            })?),
+        };
+        let intermediate_points = intermediate_points
+            .into_iter()
+            .map(|i| non_negative_int(i, "controller.intermediate_points"))
+            .collect::<PyResult<Vec<_>>>()?;
+        let cfg = NmpcConfig {
+            horizon: non_negative_int(horizon, "controller.horizon")?,
+            sample_time,
+            discretisation,
+            iterations: non_negative_int(iterations, "controller.iterations")?,
+            mu_relative,
+            mu_min,
+            armijo,
+            pressure_limits: [pressure_limits.0, pressure_limits.1],
+            constraint_penalty,
+            intermediate_points,
+            mean_pressure_weight,
+            initialisation,
+            model_mass,
+        };
+        let inner = Nmpc::new(cfg).py_err()?;
+        let targets = vec![[0.0; 2]; inner.error_points()];
+        Ok(PyNmpc { inner, targets })
+    }
+
+    /// Horizon M.
+    #[getter]
+    fn horizon(&self) -> usize {
+        self.inner.horizon()
+    }
+
+    /// Rows of the Jacobian / error vector.
+    #[getter]
+    fn rows(&self) -> usize {
+        self.inner.rows()
+    }
+
+    /// Error points per step (intermediate points plus M): the rows of `x_target`.
+    #[getter]
+    fn error_points(&self) -> usize {
+        self.inner.error_points()
+    }
+
+    /// The settings as a dict of `[controller]` keys.
+    fn config<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let c = self.inner.config();
+        let d = PyDict::new(py);
+        d.set_item("horizon", c.horizon)?;
+        d.set_item("sample_time", c.sample_time)?;
+        d.set_item(
+            "discretisation",
+            match c.discretisation {
+                Discretisation::Euler => "euler",
+                Discretisation::Heun => "heun",
+            },
+        )?;
+        d.set_item("iterations", c.iterations)?;
+        d.set_item("mu_relative", c.mu_relative)?;
+        d.set_item("mu_min", c.mu_min)?;
+        d.set_item("armijo", c.armijo)?;
+        d.set_item(
+            "pressure_limits",
+            (c.pressure_limits[0], c.pressure_limits[1]),
+        )?;
+        d.set_item("constraint_penalty", c.constraint_penalty)?;
+        d.set_item("intermediate_points", c.intermediate_points.clone())?;
+        d.set_item("mean_pressure_weight", c.mean_pressure_weight)?;
+        d.set_item(
+            "initialisation",
+            match c.initialisation {
+                Initialisation::Shift => "shift",
+                Initialisation::InverseModel => "inverse_model",
+            },
+        )?;
+        d.set_item("model_mass", c.model_mass)?;
+        Ok(d)
+    }
+
+    /// The horizon the next step starts from, shape (2M,).
+    #[getter]
+    fn u<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, self.inner.horizon_inputs())
+    }
+
+    /// Predicted state `phi_M(x0, u)` (19), shape (2,).
+    #[pyo3(signature = (x0, u, f_hat = 0.0))]
+    fn predict<'py>(
+        &self,
+        py: Python<'py>,
+        x0: ArrayIn<'py>,
+        u: ArrayIn<'py>,
+        f_hat: f64,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let x0 = pair(&x0, "x0")?;
+        let u = horizon_vec(&u, "u", 2 * self.inner.horizon())?;
+        let x = self.inner.predict(x0, &u, f_hat).py_err()?;
+        Ok(PyArray1::from_slice(py, &x))
+    }
+
+    /// Jacobian (37) of all error rows, shape (rows, 2M).
+    #[pyo3(signature = (x0, u, f_hat = 0.0))]
+    fn jacobian<'py>(
+        &mut self,
+        py: Python<'py>,
+        x0: ArrayIn<'py>,
+        u: ArrayIn<'py>,
+        f_hat: f64,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let n2 = 2 * self.inner.horizon();
+        let x0 = pair(&x0, "x0")?;
+        let u = horizon_vec(&u, "u", n2)?;
+        let rows = self.inner.rows();
+        let mut out = vec![0.0; rows * n2];
+        self.inner.jacobian(x0, &u, f_hat, &mut out).py_err()?;
+        PyArray1::from_vec(py, out).reshape([rows, n2])
+    }
+
+    /// Sets the horizon, shape (2M,) (e.g. the inverse model (47) at start-up).
+    fn reset(&mut self, u: ArrayIn<'_>) -> PyResult<()> {
+        let u = horizon_vec(&u, "u", 2 * self.inner.horizon())?;
+        self.inner.reset(&u).py_err()
+    }
+
+    /// One sample: returns the applied `(p_l, p_r)` and a dict of diagnostics.
+    #[pyo3(signature = (x0, x_target, u_append, f_hat = 0.0, u_init = None))]
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        x0: ArrayIn<'py>,
+        x_target: ArrayIn<'py>,
+        u_append: ArrayIn<'py>,
+        f_hat: f64,
+        u_init: Option<ArrayIn<'py>>,
+    ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyDict>)> {
+        let n2 = 2 * self.inner.horizon();
+        let points = self.inner.error_points();
+        let x0 = pair(&x0, "x0")?;
+        let t = flat(&x_target);
+        let shape_ok = match x_target.ndim() {
+            1 => points == 1 && t.len() == 2,
+            2 => x_target.shape() == [points, 2],
+            _ => false,
+        };
+        if !shape_ok {
+            return Err(invalid(format!(
+                "x_target: must have shape ({points}, 2){}, got {:?}",
+                if points == 1 { " or (2,)" } else { "" },
+                x_target.shape()
+            )));
+        }
+        for (dst, src) in self.targets.iter_mut().zip(t.chunks_exact(2)) {
+            *dst = [src[0], src[1]];
+        }
+        let u_append = pair(&u_append, "u_append")?;
+        let u_init = match &u_init {
+            Some(a) => Some(horizon_vec(a, "u_init", n2)?),
+            None => None,
+        };
+        let info = self
+            .inner
+            .step(x0, &self.targets, u_append, f_hat, u_init.as_deref())
+            .py_err()?;
+        let d = PyDict::new(py);
+        d.set_item("error_norm_before", info.error_norm_before)?;
+        d.set_item("error_norm_after", info.error_norm_after)?;
+        d.set_item("step_width", info.step_width)?;
+        d.set_item("step_norm", info.step_norm)?;
+        d.set_item("mu", info.mu)?;
+        d.set_item("iterations", info.iterations)?;
+        d.set_item("u_next", PyArray1::from_slice(py, &info.u_next))?;
+        d.set_item(
+            "u_improved",
+            PyArray1::from_slice(py, self.inner.improved()),
+        )?;
+        Ok((PyArray1::from_slice(py, &info.u_apply), d))
+    }
+}
+
+/// The flat inverse model (47) with `m a + F_U_hat`, vectorised: `x`, `a`, `p_mean`, `f_hat` are arrays of
+/// one length N or scalars (broadcast); returns `(N, 2)` desired pressures `(p_l, p_r)` in Pa.
+#[pyfunction]
+#[pyo3(signature = (x, a, p_mean, f_hat = None, model_mass = 30.0))]
+pub fn desired_pressures<'py>(
+    py: Python<'py>,
+    x: ArrayIn<'py>,
+    a: ArrayIn<'py>,
+    p_mean: ArrayIn<'py>,
+    f_hat: Option<ArrayIn<'py>>,
+    model_mass: f64,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let model = AxisModel::nominal_with_mass(model_mass)
+        .map_err(|_| invalid(format!("model_mass: must be > 0 (got {model_mass})")))?;
+    let mut cols = [
+        flat(&x),
+        flat(&a),
+        flat(&p_mean),
+        f_hat.as_ref().map_or(vec![0.0], flat),
+    ];
+    let names = ["x", "a", "p_mean", "f_hat"];
+    let n = cols.iter().map(Vec::len).max().unwrap_or(0);
+    for (c, name) in cols.iter().zip(names) {
+        if c.len() != n && c.len() != 1 {
+            return Err(invalid(format!(
+                "{name}: must be a scalar or have length {n}, got {}",
+                c.len()
+            )));
+        }
+    }
+    if cols[0].len() == 1 && n > 1 {
+        cols[0] = vec![cols[0][0]; n];
+    }
+    let [xs, as_, ps, fs] = cols;
+    let out = py
+        .detach(move || -> pm_core::Result<Vec<f64>> {
+            let mut out = vec![0.0; 2 * xs.len()];
+            desired_pressures_into(&model, &xs, &as_, &ps, &fs, &mut out)?;
+            Ok(out)
+        })
+        .py_err()?;
+    PyArray1::from_vec(py, out).reshape([n, 2])
+}

@@ -1,0 +1,171 @@
+"""Python access to the NMPC (DESIGN §8 `pm_axis.Nmpc`) and the vectorised flat inverse model (47)."""
+
+import numpy as np
+import pytest
+
+import pm_axis
+from pm_axis import InvalidInput, _core
+
+Nmpc = getattr(pm_axis, "Nmpc", _core.Nmpc)
+desired_pressures = getattr(pm_axis, "desired_pressures", _core.desired_pressures)
+
+
+def rest_horizon(x: float = 0.155, p_mean: float = 4e5, m: int = 15) -> np.ndarray:
+    return np.tile(desired_pressures(x, 0.0, p_mean)[0], m)
+
+
+def test_defaults_and_config():
+    c = Nmpc()
+    assert c.horizon == 15 and c.rows == 2 and c.error_points == 1
+    cfg = c.config()
+    assert cfg["sample_time"] == 5e-3 and cfg["discretisation"] == "euler" and cfg["iterations"] == 1
+    assert cfg["pressure_limits"] == (1.2e5, 6.8e5) and cfg["constraint_penalty"] is None
+    c = Nmpc(horizon=20, intermediate_points=[5, 10], constraint_penalty=1e-12, mean_pressure_weight=1e-7)
+    assert c.rows == 2 * 3 + 2 + 1 and c.error_points == 3
+
+
+def test_predict_and_jacobian_shapes_and_values():
+    c = Nmpc()
+    u = rest_horizon()
+    x = c.predict([0.155, 0.0], u)
+    assert x.shape == (2,) and abs(x[0] - 0.155) < 1e-12 and abs(x[1]) < 1e-10
+    j = c.jacobian([0.155, 0.0], u)
+    assert j.shape == (2, 30)
+    # Central differences of predict (1 Pa).
+    fd = np.empty_like(j)
+    for k in range(30):
+        du = np.zeros(30)
+        du[k] = 1.0
+        fd[:, k] = (c.predict([0.155, 0.0], u + du) - c.predict([0.155, 0.0], u - du)) / 2.0
+    assert np.linalg.norm(j - fd) <= 1e-6 * np.linalg.norm(j)
+    # A push from the left muscle accelerates to +x.
+    assert j[1, 0] > 0 and j[1, 1] < 0
+    # f_hat acts against the motion.
+    assert c.predict([0.155, 0.0], u, f_hat=30.0)[1] < 0
+
+
+def test_step_applies_shifts_and_reports():
+    c = Nmpc()
+    u0 = rest_horizon()
+    c.reset(u0)
+    ua = desired_pressures(0.16, 0.0, 4e5)[0]
+    u_apply, info = c.step([0.155, 0.0], [0.16, 0.0], ua)
+    assert u_apply.shape == (2,)
+    for k in ("error_norm_before", "error_norm_after", "step_width", "step_norm", "mu", "iterations"):
+        assert k in info
+    assert info["iterations"] == 1 and info["step_width"] == 1.0 and info["mu"] > 0
+    assert info["error_norm_after"] < 1e-3 * info["error_norm_before"]
+    v = info["u_improved"]
+    np.testing.assert_array_equal(u_apply, v[:2])
+    np.testing.assert_array_equal(info["u_next"], v[2:4])
+    np.testing.assert_array_equal(c.u, np.concatenate([v[2:], ua]))
+    # The improved vector reaches the target on the model.
+    x = c.predict([0.155, 0.0], v)
+    assert abs(x[0] - 0.16) < 1e-6 and abs(x[1]) < 1e-5
+    # The pressure's mean follows (47): the minimum-norm step moves p_l and p_r in opposite directions.
+    assert abs(np.mean(v.reshape(-1, 2).sum(axis=1) / 2) - 4e5) < 2e3
+
+
+def test_iterations_converge():
+    c = Nmpc(iterations=4)
+    c.reset(rest_horizon())
+    ua = desired_pressures(0.16, 0.0, 4e5)[0]
+    _, info = c.step([0.155, 0.0], [0.16, 0.0], ua)
+    assert info["iterations"] == 4 and info["error_norm_after"] < 1e-10
+
+
+def test_intermediate_points_need_one_target_each():
+    c = Nmpc(intermediate_points=[5, 10])
+    c.reset(rest_horizon())
+    t = np.array([[0.155, 0.0], [0.156, 0.0], [0.158, 0.0]])
+    u_apply, info = c.step([0.155, 0.0], t, [4e5, 4e5])
+    assert np.all(np.isfinite(u_apply))
+    with pytest.raises(InvalidInput, match="x_target"):
+        c.step([0.155, 0.0], [0.158, 0.0], [4e5, 4e5])
+    assert c.jacobian([0.155, 0.0], rest_horizon()).shape == (6, 30)
+
+
+def test_inverse_model_initialisation():
+    c = Nmpc(initialisation="inverse_model")
+    u_init = rest_horizon()
+    with pytest.raises(InvalidInput, match="u_init"):
+        c.step([0.155, 0.0], [0.156, 0.0], [4e5, 4e5])
+    u_apply, info = c.step([0.155, 0.0], [0.156, 0.0], [4e5, 4e5], u_init=u_init)
+    assert info["error_norm_after"] < 1e-2 * info["error_norm_before"]
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "key"),
+    [
+        ({"horizon": 0}, "controller.horizon"),
+        ({"horizon": -3}, "controller.horizon"),
+        ({"sample_time": 0.0}, "controller.sample_time"),
+        ({"sample_time": float("nan")}, "controller.sample_time"),
+        ({"iterations": 0}, "controller.iterations"),
+        ({"mu_relative": -1.0}, "controller.mu_relative"),
+        ({"pressure_limits": (6.8e5, 1.2e5)}, "controller.pressure_limits"),
+        ({"constraint_penalty": -1.0}, "controller.constraint_penalty"),
+        ({"constraint_penalty": True}, "controller.constraint_penalty"),
+        ({"intermediate_points": [0]}, "controller.intermediate_points"),
+        ({"intermediate_points": [15]}, "controller.intermediate_points"),
+        ({"intermediate_points": [5, 5]}, "controller.intermediate_points"),
+        ({"intermediate_points": [-1]}, "controller.intermediate_points"),
+        ({"mean_pressure_weight": -1.0}, "controller.mean_pressure_weight"),
+        ({"model_mass": 0.0}, "controller.model_mass"),
+        ({"discretisation": "rk4"}, "controller.discretisation"),
+        ({"initialisation": "zero"}, "controller.initialisation"),
+    ],
+)
+def test_invalid_settings_name_their_key(kwargs, key):
+    with pytest.raises(InvalidInput, match=key.replace(".", r"\.")):
+        Nmpc(**kwargs)
+
+
+def test_non_finite_input_leaves_the_horizon_unchanged():
+    c = Nmpc()
+    c.reset(rest_horizon())
+    c.step([0.155, 0.0], [0.156, 0.0], [4e5, 4e5])
+    before = c.u.copy()
+    bad = rest_horizon()
+    bad[3] = np.nan
+    for call, name in [
+        (lambda: c.step([np.nan, 0.0], [0.156, 0.0], [4e5, 4e5]), "x0"),
+        (lambda: c.step([0.155, 0.0], [np.inf, 0.0], [4e5, 4e5]), "x_target"),
+        (lambda: c.step([0.155, 0.0], [0.156, 0.0], [4e5, np.nan]), "u_append"),
+        (lambda: c.step([0.155, 0.0], [0.156, 0.0], [4e5, 4e5], f_hat=np.nan), "f_hat"),
+        (lambda: c.step([0.155, 0.0], [0.156, 0.0], [4e5, 4e5], u_init=bad), "u_init"),
+        (lambda: c.step([0.155, 0.0], [0.156, 0.0], [4e5, 4e5], u_init=bad[:10]), "u_init"),
+        (lambda: c.reset(bad), "u"),
+        (lambda: c.predict([0.155, 0.0], bad), "u"),
+        (lambda: c.jacobian([0.155, 0.0], rest_horizon(), f_hat=np.inf), "f_hat"),
+    ]:
+        with pytest.raises(InvalidInput, match=name):
+            call()
+        np.testing.assert_array_equal(c.u, before)
+    assert issubclass(InvalidInput, ValueError)
+
+
+def test_desired_pressures_vectorised():
+    # DESIGN §3: holding x = 0.02 m at mean 4 bar needs p_l = 2.177 bar.
+    p = desired_pressures(0.02, 0.0, 4e5)
+    assert p.shape == (1, 2) and abs(p[0, 0] - 2.177e5) < 100
+    x = np.linspace(0.02, 0.29, 50)
+    a = np.sin(x * 40)
+    pm = np.full(50, 4.5e5)
+    p = desired_pressures(x, a, pm, f_hat=np.full(50, 12.0))
+    assert p.shape == (50, 2)
+    np.testing.assert_allclose(p.sum(axis=1), 2 * pm, rtol=1e-15)
+    q = desired_pressures(x, a, 4.5e5, f_hat=12.0)
+    np.testing.assert_array_equal(p, q)
+    for k in (0, 17, 49):
+        np.testing.assert_array_equal(p[k], desired_pressures(x[k], a[k], 4.5e5, 12.0)[0])
+    # A disturbance force F_U > 0 (against +x) needs more left pressure.
+    assert np.all(desired_pressures(x, a, pm, f_hat=50.0)[:, 0] > p[:, 0])
+    # Mass: more acceleration force with a heavier model.
+    heavy = desired_pressures(x, np.ones(50), pm, model_mass=60.0)
+    light = desired_pressures(x, np.ones(50), pm)
+    assert np.all(heavy[:, 0] > light[:, 0])
+    with pytest.raises(InvalidInput, match=r"^a: "):
+        desired_pressures(x, np.ones(3), pm)
+    with pytest.raises(InvalidInput, match=r"^p_mean: "):
+        desired_pressures(x, a, np.full(50, np.nan))
