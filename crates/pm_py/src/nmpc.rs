@@ -296,6 +296,56 @@ impl PyNmpc {
         )?;
         Ok((PyArray1::from_slice(py, &info.u_apply), d))
     }
+
+    /// Wall-clock seconds per `step` measured inside Rust (no Python overhead): `repeats` samples with
+    /// the same inputs, the horizon restored before each; returns the median over 11 batches of the mean
+    /// time per step. The controller's horizon is left as it was. For benchmark scripts only.
+    #[pyo3(signature = (x0, x_target, u_append, f_hat = 0.0, u_init = None, repeats = 10_000))]
+    #[allow(clippy::too_many_arguments)]
+    fn benchmark_step(
+        &mut self,
+        x0: ArrayIn<'_>,
+        x_target: ArrayIn<'_>,
+        u_append: ArrayIn<'_>,
+        f_hat: f64,
+        u_init: Option<ArrayIn<'_>>,
+        repeats: usize,
+    ) -> PyResult<f64> {
+        let n2 = 2 * self.inner.horizon();
+        let points = self.inner.error_points();
+        let x0 = pair(&x0, "x0")?;
+        let t = flat(&x_target);
+        if t.len() != 2 * points {
+            return Err(invalid(format!("x_target: must have {points} rows of 2")));
+        }
+        let targets: Vec<[f64; 2]> = t.chunks_exact(2).map(|c| [c[0], c[1]]).collect();
+        let u_append = pair(&u_append, "u_append")?;
+        let u_init = match &u_init {
+            Some(a) => Some(horizon_vec(a, "u_init", n2)?),
+            None => None,
+        };
+        let saved = self.inner.horizon_inputs().to_vec();
+        // The first step surfaces any error (and leaves the horizon unchanged if there is one).
+        self.inner
+            .step(x0, &targets, u_append, f_hat, u_init.as_deref())
+            .py_err()?;
+        let batch = (repeats / 11).max(1);
+        let mut times = Vec::with_capacity(11);
+        for _ in 0..11 {
+            let start = std::time::Instant::now();
+            for _ in 0..batch {
+                self.inner.reset(&saved).py_err()?;
+                let r = self
+                    .inner
+                    .step(x0, &targets, u_append, f_hat, u_init.as_deref());
+                std::hint::black_box(r).py_err()?;
+            }
+            times.push(start.elapsed().as_secs_f64() / batch as f64);
+        }
+        self.inner.reset(&saved).py_err()?;
+        times.sort_by(f64::total_cmp);
+        Ok(times[5])
+    }
 }
 
 /// The flat inverse model (47) with `m a + F_U_hat`, vectorised: `x`, `a`, `p_mean`, `f_hat` are arrays of
