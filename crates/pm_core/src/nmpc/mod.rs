@@ -9,6 +9,12 @@
 //! input (33) and the shift with the appended desired input (31). With the inverse-model initialisation
 //! (41)-(43) the caller passes the (47) vector over the horizon instead of the shifted one.
 //!
+//! Choices where the paper is silent: the improved vector is clamped after every iteration (so each
+//! linearisation point is feasible; the penalty rows then act through the Armijo trials and on an appended
+//! `u_d` outside the limits); the appended `u_d` itself is not clamped; the mean-pressure row's target is
+//! the mean of `u_d`, which equals `p_Md(t_k + M t_s)` by (47); with `iterations > 1` the loop stops early
+//! only if the error is exactly zero.
+//!
 //! Every buffer is allocated in [`Nmpc::new`]; `step`, `predict`, `jacobian` and `reset` allocate
 //! nothing, never panic and do bounded work. Invalid input is rejected before anything changes.
 
@@ -161,7 +167,8 @@ impl Nmpc {
         &self.u
     }
 
-    /// The improved vector `v_{k,M}` of the last successful step (clamped, before the shift).
+    /// The improved vector `v_{k,M}` of the last step (clamped, before the shift); unspecified after a
+    /// step that returned an error (the horizon itself is then unchanged).
     pub fn improved(&self) -> &[f64] {
         &self.v
     }
