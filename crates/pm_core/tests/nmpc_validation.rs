@@ -422,3 +422,23 @@ fn predict_is_the_rollout_and_flat_is_vectorised() {
         "p_mean"
     );
 }
+
+#[test]
+fn penalty_rows_shorten_a_step_that_leaves_the_limits() {
+    let run = |penalty: Option<f64>| {
+        let cfg = NmpcConfig {
+            constraint_penalty: penalty,
+            ..NmpcConfig::default()
+        };
+        let mut c = Nmpc::new(cfg).unwrap();
+        c.reset(&rest_horizon(0.155, 4e5, 15)).unwrap();
+        // Unreachable in 75 ms: the full step drives the inputs far outside [1.2e5, 6.8e5].
+        c.step([0.155, 0.0], &[[0.25, 0.0]], [4e5, 4e5], 0.0, None)
+            .unwrap()
+    };
+    let free = run(None);
+    let pen = run(Some(1e-12));
+    println!("without penalty: {free:?}\nwith penalty:    {pen:?}");
+    assert_eq!(free.step_width, 1.0);
+    assert!(pen.step_width < 1.0, "{pen:?}");
+}
