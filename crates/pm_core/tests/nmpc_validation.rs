@@ -442,3 +442,27 @@ fn penalty_rows_shorten_a_step_that_leaves_the_limits() {
     assert_eq!(free.step_width, 1.0);
     assert!(pen.step_width < 1.0, "{pen:?}");
 }
+
+#[test]
+fn rank_deficient_mixed_scale_s_still_gives_a_finite_step() {
+    // M = 1 with penalty rows: J is 4 x 2, S = J J^T has rank 2, entries from 1e-14 (velocity row) to 1e10
+    // (penalty rows), mu only the 1e-30 floor. Rounding can make S + mu I indefinite; mu is raised then.
+    for (w, p) in [(1.0, 7.5e5), (1e3, 9e5), (1e-3, 1.0e5), (1e6, 6.9e5)] {
+        let cfg = NmpcConfig {
+            horizon: 1,
+            mu_relative: 0.0,
+            constraint_penalty: Some(w),
+            ..NmpcConfig::default()
+        };
+        let mut c = Nmpc::new(cfg).unwrap();
+        c.reset(&[p, 2.0 * 4e5 - p]).unwrap();
+        let info = c
+            .step([0.155, 0.01], &[[0.155, 0.0]], [4e5, 4e5], 0.0, None)
+            .unwrap();
+        println!("w={w:e} p={p:e}: {info:?}");
+        assert!(
+            info.error_norm_after.is_finite() && info.mu.is_finite() && info.step_norm.is_finite()
+        );
+        assert!(c.improved().iter().all(|v| v.is_finite()));
+    }
+}

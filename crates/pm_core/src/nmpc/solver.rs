@@ -233,7 +233,38 @@ pub(crate) struct Linear {
     lam: DVector<f64>,
 }
 
+/// Increases of mu after a failed factorisation (each x1e4).
+const MU_RETRIES: usize = 4;
+
 impl Linear {
+    /// `lambda = (S + mu I)^{-1} e` by Cholesky; false if the result is not finite.
+    fn solve(&mut self, e: &[f64], mu: f64) -> bool {
+        let rows = self.lam.len();
+        if rows == 2 {
+            // Fixed-size Cholesky on the stack.
+            let sm = &self.sm;
+            let mat = Matrix2::new(sm[0] + mu, sm[1], sm[2], sm[3] + mu);
+            let mut rhs = Vector2::new(e[0], e[1]);
+            Cholesky::new_unchecked(mat).solve_mut(&mut rhs);
+            self.lam[0] = rhs[0];
+            self.lam[1] = rhs[1];
+        } else {
+            for (a, &ea) in e.iter().enumerate().take(rows) {
+                for b in 0..=a {
+                    self.s[(a, b)] = self.sm[a * rows + b];
+                }
+                self.s[(a, a)] += mu;
+                self.lam[a] = ea;
+            }
+            // Cholesky in place: the buffer goes into the factorisation and comes back, no allocation.
+            let mat = std::mem::replace(&mut self.s, DMatrix::zeros(0, 0));
+            let chol = Cholesky::new_unchecked(mat);
+            chol.solve_mut(&mut self.lam);
+            self.s = chol.unpack_dirty();
+        }
+        self.lam.iter().all(|l| l.is_finite())
+    }
+
     pub fn new(rows: usize) -> Self {
         Linear {
             sm: vec![0.0; rows * rows],
@@ -278,28 +309,14 @@ impl Linear {
             }
             trace += self.sm[a * rows + a];
         }
-        let mu = (mu_relative * trace).max(mu_min);
-        if rows == 2 {
-            // Fixed-size Cholesky on the stack.
-            let sm = &self.sm;
-            let mat = Matrix2::new(sm[0] + mu, sm[1], sm[2], sm[3] + mu);
-            let mut rhs = Vector2::new(e[0], e[1]);
-            Cholesky::new_unchecked(mat).solve_mut(&mut rhs);
-            self.lam[0] = rhs[0];
-            self.lam[1] = rhs[1];
-        } else {
-            for (a, &ea) in e.iter().enumerate().take(rows) {
-                for b in 0..=a {
-                    self.s[(a, b)] = self.sm[a * rows + b];
-                }
-                self.s[(a, a)] += mu;
-                self.lam[a] = ea;
+        let mut mu = (mu_relative * trace).max(mu_min);
+        // If rounding makes S + mu I indefinite (only possible with rows of very different scales and a
+        // tiny mu), the factor has a non-finite entry: raise mu and factorise again (bounded).
+        for _ in 0..=MU_RETRIES {
+            if self.solve(e, mu) {
+                break;
             }
-            // Cholesky in place: the buffer goes into the factorisation and comes back, no allocation.
-            let mat = std::mem::replace(&mut self.s, DMatrix::zeros(0, 0));
-            let chol = Cholesky::new_unchecked(mat);
-            chol.solve_mut(&mut self.lam);
-            self.s = chol.unpack_dirty();
+            mu = (mu * 1e4).max(1e-12 * trace);
         }
         // du = -J^T lambda.
         du.fill(0.0);
