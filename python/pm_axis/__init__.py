@@ -6,6 +6,7 @@ SI units everywhere, pressures absolute in Pa.
 """
 
 from . import _core, lukes
+from ._core import Nmpc, desired_pressures
 from .errors import InvalidInput, PmAxisError, SolverError
 from .plant import Plant
 from .scenario import BUILTIN_NAMES, Scenario
@@ -18,6 +19,7 @@ __all__ = [
     "AxisController",
     "BUILTIN_NAMES",
     "InvalidInput",
+    "Nmpc",
     "Plant",
     "PmAxisError",
     "Scenario",
@@ -27,4 +29,5 @@ __all__ = [
     "lukes",
     "simulate",
     "__version__",
+    "desired_pressures",
 ]

@@ -16,7 +16,7 @@ from typing import Any
 
 from . import _core
 from .errors import InvalidInput
-from .trajectory import PRESETS, check_moves, trajectory_end
+from .trajectory import PRESETS, Trajectory, check_moves, trajectory_end
 
 __all__ = ["Scenario", "BUILTIN_NAMES", "RIG_FRICTION"]
 
@@ -401,4 +401,6 @@ class Scenario:
         _core.check_plant(out["plant"])
         _core.check_sensors(out["sensors"])
         _core.check_controller(out["controller"], out["plant"])
+        c = out["controller"]
+        Trajectory(out["trajectory"]).check_pressures(tuple(c["pressure_limits"]), c["model_mass"])
         return out

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from . import _core
 from .errors import InvalidInput
 
 __all__ = ["PRESETS", "Trajectory", "Reference", "check_moves", "trajectory_end", "X_RANGE"]
@@ -156,6 +157,40 @@ class Trajectory:
         x, v, a, j = out["x"]
         p, dp, _, _ = out["p_mean"]
         return Reference(t=tt, x=x, v=v, a=a, jerk=j, p_mean=p, dp_mean=dp)
+
+    def desired_pressures(
+        self, ref: Reference, f_hat: ArrayLike = 0.0, model_mass: float = 30.0
+    ) -> NDArray[np.float64]:
+        """The flat feedforward (47): the muscle pressures ``(p_l, p_r)`` that produce ``ref`` on the nominal
+        model with the disturbance ``f_hat`` (N), as an (N, 2) array in Pa (the Rust kernel, vectorised)."""
+        return _core.desired_pressures(ref.x, ref.a, ref.p_mean, np.atleast_1d(np.asarray(f_hat, float)), model_mass)
+
+    def check_pressures(
+        self,
+        limits: tuple[float, float] = (1.2e5, 6.8e5),
+        model_mass: float = 30.0,
+        dt: float = 1e-3,
+        key: str = "trajectory",
+    ) -> None:
+        """Raise `InvalidInput` naming the move if the pressures (47) it needs (F_U = 0) leave ``limits``."""
+        ref = self.on_grid(dt, self.end + dt)
+        p = self.desired_pressures(ref, 0.0, model_mass)
+        lo, hi = limits
+        bad = np.flatnonzero((p < lo).any(axis=1) | (p > hi).any(axis=1))
+        if bad.size == 0:
+            return
+        k = int(bad[0])
+        t = float(ref.t[k])
+        side = "p_l" if not lo <= p[k, 0] <= hi else "p_r"
+        value = p[k, 0] if side == "p_l" else p[k, 1]
+        # The move responsible: the one running at t, else the last one finished before t.
+        active = [i for i, m in enumerate(self.moves) if m["start"] <= t <= m["start"] + m["duration"]]
+        earlier = [i for i, m in enumerate(self.moves) if m["start"] <= t]
+        where = f"{key}.moves[{(active or earlier)[-1]}]" if (active or earlier) else f"{key}.x0"
+        raise InvalidInput(
+            f"{where}: needs {side} = {value:.4g} Pa at t = {t:.3f} s (flat inverse model (47)), outside the "
+            f"pressure limits [{lo:g}, {hi:g}] Pa"
+        )
 
     def on_grid(self, dt: float, duration: float) -> Reference:
         """The reference on the grid ``0, dt, 2 dt, ...`` up to ``duration`` (the inner grid for Rust)."""
