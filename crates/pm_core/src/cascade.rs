@@ -119,6 +119,21 @@ pub enum PressureReference {
     Hold,
 }
 
+impl PressureReference {
+    /// From the scenario name (`"ramp"` | `"hold"`).
+    pub fn from_name(name: &str) -> Result<Self> {
+        match name {
+            "ramp" => Ok(PressureReference::Ramp),
+            "hold" => Ok(PressureReference::Hold),
+            _ => Err(Error::invalid(
+                "controller.pressure_reference",
+                "must be \"ramp\" or \"hold\"",
+                f64::NAN,
+            )),
+        }
+    }
+}
+
 /// Settings of the whole cascade.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CascadeConfig {

@@ -1,7 +1,7 @@
 //! Conversion of the normalised scenario tables (dicts made by `pm_axis.Scenario`) into core parameter
 //! structs. Python checks keys and types; the core validates values and names the offending key.
 
-use crate::errors::invalid;
+use crate::errors::{invalid, to_py};
 use pm_core::cascade::{CascadeConfig, PressureReference};
 use pm_core::nmpc::{Discretisation, Initialisation, NmpcConfig};
 use pm_core::params::{ForceMap, FrictionParams, PlantParams, ValveParams};
@@ -154,6 +154,24 @@ fn bool_of(d: &Bound<'_, PyDict>, key: &str, path: &str) -> PyResult<bool> {
     }
 }
 
+/// The `constraint_penalty` value: `None`/`false` (off) or a weight; `true` is an error (no weight).
+pub fn penalty_of(v: &Bound<'_, PyAny>) -> PyResult<Option<f64>> {
+    if v.is_none() {
+        return Ok(None);
+    }
+    if let Ok(b) = v.extract::<bool>() {
+        if b {
+            return Err(invalid(
+                "controller.constraint_penalty: must be None/false or a weight, not true",
+            ));
+        }
+        return Ok(None);
+    }
+    v.extract::<f64>().map(Some).map_err(|_| {
+        invalid("controller.constraint_penalty: must be None/false or a weight (float)")
+    })
+}
+
 /// NMPC settings from the normalised `[controller]` table (not yet validated).
 pub fn nmpc_config(d: &Bound<'_, PyDict>) -> PyResult<NmpcConfig> {
     let limits: Vec<f64> = d
@@ -166,11 +184,7 @@ pub fn nmpc_config(d: &Bound<'_, PyDict>) -> PyResult<NmpcConfig> {
         .map_err(|_| invalid("controller.pressure_limits: must be [p_min, p_max]"))?;
     let penalty = match d.get_item("constraint_penalty")? {
         None => None,
-        Some(v) if v.extract::<bool>().is_ok_and(|b| !b) => None,
-        Some(v) => Some(
-            v.extract::<f64>()
-                .map_err(|_| invalid("controller.constraint_penalty: must be false or a weight"))?,
-        ),
+        Some(v) => penalty_of(&v)?,
     };
     let points: Vec<usize> = match d.get_item("intermediate_points")? {
         None => Vec::new(),
@@ -181,15 +195,12 @@ pub fn nmpc_config(d: &Bound<'_, PyDict>) -> PyResult<NmpcConfig> {
     Ok(NmpcConfig {
         horizon: usize_of(d, "horizon", "controller.horizon")?,
         sample_time: f64_of(d, "sample_time", "controller.sample_time")?,
-        discretisation: match str_of(d, "discretisation", "controller.discretisation")?.as_str() {
-            "euler" => Discretisation::Euler,
-            "heun" => Discretisation::Heun,
-            other => {
-                return Err(invalid(format!(
-                    "controller.discretisation: unknown {other:?}"
-                )))
-            }
-        },
+        discretisation: Discretisation::from_name(&str_of(
+            d,
+            "discretisation",
+            "controller.discretisation",
+        )?)
+        .map_err(to_py)?,
         iterations: usize_of(d, "iterations", "controller.iterations")?,
         mu_relative: f64_of(d, "mu_relative", "controller.mu_relative")?,
         armijo: bool_of(d, "armijo", "controller.armijo")?,
@@ -197,15 +208,12 @@ pub fn nmpc_config(d: &Bound<'_, PyDict>) -> PyResult<NmpcConfig> {
         constraint_penalty: penalty,
         intermediate_points: points,
         mean_pressure_weight: f64_of(d, "mean_pressure_weight", "controller.mean_pressure_weight")?,
-        initialisation: match str_of(d, "initialisation", "controller.initialisation")?.as_str() {
-            "shift" => Initialisation::Shift,
-            "inverse_model" => Initialisation::InverseModel,
-            other => {
-                return Err(invalid(format!(
-                    "controller.initialisation: unknown {other:?}"
-                )))
-            }
-        },
+        initialisation: Initialisation::from_name(&str_of(
+            d,
+            "initialisation",
+            "controller.initialisation",
+        )?)
+        .map_err(to_py)?,
         model_mass: f64_of(d, "model_mass", "controller.model_mass")?,
         ..NmpcConfig::default()
     })
@@ -242,18 +250,15 @@ pub fn cascade_config(d: &Bound<'_, PyDict>, supply_pressure: f64) -> PyResult<C
         observer_bandwidth: f64_of(d, "observer_bandwidth", "controller.observer_bandwidth")?,
         pressure_reference: match d.get_item("pressure_reference")? {
             None => PressureReference::Ramp,
-            Some(v) => match v.extract::<String>().as_deref() {
-                Ok("ramp") => PressureReference::Ramp,
-                Ok("hold") => PressureReference::Hold,
-                _ => {
-                    return Err(invalid(
-                        "controller.pressure_reference: must be \"ramp\" or \"hold\"",
-                    ))
-                }
-            },
+            Some(_) => PressureReference::from_name(&str_of(
+                d,
+                "pressure_reference",
+                "controller.pressure_reference",
+            )?)
+            .map_err(to_py)?,
         },
     };
-    cfg.validate().map_err(crate::errors::to_py)?;
+    cfg.validate().map_err(to_py)?;
     Ok(cfg)
 }
 

@@ -1,6 +1,7 @@
 //! Python access to the outer loop (`pm_axis._core.Nmpc`, paper (17)-(45)) and the vectorised flat
 //! inverse model (47) (`pm_axis._core.desired_pressures`). Conversions and error mapping only.
 
+use crate::config::penalty_of;
 use crate::errors::{invalid, IntoPy};
 use numpy::{
     AllowTypeChange, PyArray1, PyArray2, PyArrayLikeDyn, PyArrayMethods, PyUntypedArrayMethods,
@@ -9,7 +10,7 @@ use pm_core::flat::desired_pressures_into;
 use pm_core::nmpc::{Discretisation, Initialisation, Nmpc, NmpcConfig};
 use pm_core::params::AxisModel;
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyDict};
+use pyo3::types::PyDict;
 
 type ArrayIn<'py> = PyArrayLikeDyn<'py, f64, AllowTypeChange>;
 
@@ -87,39 +88,11 @@ impl PyNmpc {
         model_mass: f64,
         mu_min: f64,
     ) -> PyResult<Self> {
-        let discretisation = match discretisation {
-            "euler" => Discretisation::Euler,
-            "heun" => Discretisation::Heun,
-            other => {
-                return Err(invalid(format!(
-                    "controller.discretisation: must be \"euler\" or \"heun\" (got {other:?})"
-                )))
-            }
-        };
-        let initialisation = match initialisation {
-            "shift" => Initialisation::Shift,
-            "inverse_model" => Initialisation::InverseModel,
-            other => {
-                let allowed = "\"shift\" or \"inverse_model\"";
-                return Err(invalid(format!(
-                    "controller.initialisation: must be {allowed} (got {other:?})"
-                )));
-            }
-        };
+        let discretisation = Discretisation::from_name(discretisation).py_err()?;
+        let initialisation = Initialisation::from_name(initialisation).py_err()?;
         let constraint_penalty = match constraint_penalty {
             None => None,
-            Some(v) if v.is_none() => None,
-            Some(v) if v.is_instance_of::<PyBool>() => {
-                if v.extract::<bool>()? {
-                    return Err(invalid(
-                        "controller.constraint_penalty: must be None/false or a weight, not true",
-                    ));
-                }
-                None
-            }
-            Some(v) => Some(v.extract::<f64>().map_err(|_| {
-                invalid("controller.constraint_penalty: must be None/false or a weight (float)")
-            })?),
+            Some(v) => penalty_of(v)?,
         };
         let intermediate_points = intermediate_points
             .into_iter()

@@ -28,6 +28,36 @@ pub enum Initialisation {
     InverseModel,
 }
 
+impl Discretisation {
+    /// From the scenario name (`"euler"` | `"heun"`).
+    pub fn from_name(name: &str) -> Result<Self> {
+        match name {
+            "euler" => Ok(Discretisation::Euler),
+            "heun" => Ok(Discretisation::Heun),
+            _ => Err(Error::invalid(
+                "controller.discretisation",
+                "must be \"euler\" or \"heun\"",
+                f64::NAN,
+            )),
+        }
+    }
+}
+
+impl Initialisation {
+    /// From the scenario name (`"shift"` | `"inverse_model"`).
+    pub fn from_name(name: &str) -> Result<Self> {
+        match name {
+            "shift" => Ok(Initialisation::Shift),
+            "inverse_model" => Ok(Initialisation::InverseModel),
+            _ => Err(Error::invalid(
+                "controller.initialisation",
+                "must be \"shift\" or \"inverse_model\"",
+                f64::NAN,
+            )),
+        }
+    }
+}
+
 /// Settings of the NMPC (DESIGN §4, §6 `[controller]`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct NmpcConfig {
