@@ -128,7 +128,13 @@ def test_cli_reproduce_json_and_figures(tmp_path, capsys):
     out = json.loads(capsys.readouterr().out)
     assert set(out["scenarios"]) == {"nominal", "rig", "rig_no_observer"}
     assert out["scenarios"]["rig"]["max_abs_ex_mm"] <= 1.5
-    for f in ("fig4_nominal.png", "fig4_rig.png", "fig4_rig_no_observer.png", "fig5_observer.png"):
+    for f in (
+        "fig4_nominal.png",
+        "fig4_rig.png",
+        "fig4_rig_no_observer.png",
+        "fig5_observer.png",
+        "fig2_lukes_law.png",
+    ):
         assert (tmp_path / f).stat().st_size > 10_000, f
 
 

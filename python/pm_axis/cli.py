@@ -132,6 +132,11 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         out = Path(args.out)
         files = [plots.fig4(r, out / f"fig4_{n}.png") for n, r in results.items()]
         files.append(plots.fig5(results["rig"], results["rig_no_observer"], out / "fig5_observer.png"))
+        from .figures_lukes import plot_feedback_law
+
+        out.mkdir(parents=True, exist_ok=True)
+        plot_feedback_law(path=out / "fig2_lukes_law.png")
+        files.append(out / "fig2_lukes_law.png")
         _progress("figures: " + ", ".join(str(f) for f in files))
     return 0
 
@@ -216,7 +221,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     r = sub.add_parser("reproduce", help="the paper's experiment: the three built-in scenarios")
     r.add_argument("--json", action="store_true", help='machine-readable: {"scenarios": {name: metrics}}')
-    r.add_argument("--out", metavar="DIR", help="write figures like the paper's Figs. 4 and 5 (PNG) to DIR")
+    r.add_argument("--out", metavar="DIR", help="write figures like the paper's Figs. 2, 4 and 5 (PNG) to DIR")
     r.add_argument("--quiet", action="store_true", help="no progress messages")
     r.set_defaults(func=cmd_reproduce)
 
