@@ -1,0 +1,20 @@
+"""The README's Python example runs as written, and its first screen gives the two commands."""
+
+import re
+from pathlib import Path
+
+README = Path(__file__).resolve().parents[1] / "README.md"
+
+
+def test_readme_example_runs():
+    blocks = re.findall(r"```python\n(.*?)```", README.read_text(), re.S)
+    assert blocks
+    for code in blocks:
+        exec(compile(code, "README.md", "exec"), {})
+
+
+def test_first_screen_has_the_two_commands_and_ci_calls_the_test_one():
+    first = "\n".join(README.read_text().splitlines()[:20])
+    assert "pm-axis reproduce" in first and "bash scripts/test.sh" in first
+    ci = (README.parent / ".ci" / "run").read_text()
+    assert "bash scripts/test.sh" in ci
