@@ -1,73 +1,16 @@
 //! A counting global allocator: 100,000 closed-loop samples of `AxisController::step` (and of the plant
 //! stepped alongside) allocate, reallocate and free nothing, with the default settings and with every
 //! NMPC option on (DESIGN §9: no heap allocation in a controller step).
-#![allow(unsafe_code)]
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
 
+mod alloc_counter;
 mod cascade_common;
 use cascade_common::{measure, mv_p, mv_x, reference, start_plant, Move, DT};
 use pm_core::cascade::{AxisController, CascadeConfig, Reference};
 use pm_core::nmpc::{Discretisation, Initialisation, NmpcConfig};
 use pm_core::params::PlantParams;
 use pm_core::pressure::{PressureOptions, PressureTuning};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-
-struct Counting;
-
-static ACTIVE: AtomicBool = AtomicBool::new(false);
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-static REALLOCS: AtomicUsize = AtomicUsize::new(0);
-static FREES: AtomicUsize = AtomicUsize::new(0);
-
-// SAFETY: forwards every call to the system allocator unchanged; only counts.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if ACTIVE.load(Ordering::Relaxed) {
-            ALLOCS.fetch_add(1, Ordering::Relaxed);
-        }
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        if ACTIVE.load(Ordering::Relaxed) {
-            ALLOCS.fetch_add(1, Ordering::Relaxed);
-        }
-        unsafe { System.alloc_zeroed(layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        if ACTIVE.load(Ordering::Relaxed) {
-            REALLOCS.fetch_add(1, Ordering::Relaxed);
-        }
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        if ACTIVE.load(Ordering::Relaxed) {
-            FREES.fetch_add(1, Ordering::Relaxed);
-        }
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
-
 const SAMPLES: usize = 100_000;
-
-fn start_counting() {
-    ALLOCS.store(0, Ordering::SeqCst);
-    REALLOCS.store(0, Ordering::SeqCst);
-    FREES.store(0, Ordering::SeqCst);
-    ACTIVE.store(true, Ordering::SeqCst);
-}
-
-fn stop_counting() -> (usize, usize, usize) {
-    ACTIVE.store(false, Ordering::SeqCst);
-    (
-        ALLOCS.load(Ordering::SeqCst),
-        REALLOCS.load(Ordering::SeqCst),
-        FREES.load(Ordering::SeqCst),
-    )
-}
 
 /// 100 s of work: a position move every 2 s between 0.06 and 0.24 m, and mean-pressure moves between
 /// 4 and 4.6 bar every 10 s, so that every part of the controller is busy all along.
@@ -90,31 +33,29 @@ fn run(cfg: CascadeConfig, r: &Reference) -> ((usize, usize, usize), f64) {
     let mut plant = start_plant(PlantParams::RIG, r);
     let mut ctrl = AxisController::new(cfg, r.clone()).unwrap();
     ctrl.reset(measure(&plant)).unwrap();
-    let mut worst: f64 = 0.0;
-    let mut nmpc_samples = 0usize;
-    start_counting();
-    for k in 0..SAMPLES {
-        let s = ctrl.step(k as f64 * DT, measure(&plant)).unwrap();
-        nmpc_samples += usize::from(ctrl.diagnostics().nmpc_ran);
-        plant.step(s[0], s[1], DT).unwrap();
-        if k >= 500 {
-            worst = worst.max((plant.state()[0] - ctrl.reference().at(k + 1).x).abs());
+    let ((worst, nmpc_samples), counts) = alloc_counter::measure(|| {
+        let mut worst: f64 = 0.0;
+        let mut nmpc_samples = 0usize;
+        for k in 0..SAMPLES {
+            let s = ctrl.step(k as f64 * DT, measure(&plant)).unwrap();
+            nmpc_samples += usize::from(ctrl.diagnostics().nmpc_ran);
+            plant.step(s[0], s[1], DT).unwrap();
+            if k >= 500 {
+                worst = worst.max((plant.state()[0] - ctrl.reference().at(k + 1).x).abs());
+            }
         }
-    }
-    let counts = stop_counting();
+        (worst, nmpc_samples)
+    });
     assert_eq!(nmpc_samples, SAMPLES / 5);
-    (counts, worst)
+    (counts.tuple(), worst)
 }
 
 #[test]
 fn no_allocation_in_closed_loop_steps() {
     // Control: the counter does see an allocation, a reallocation and a free.
-    start_counting();
-    let mut v = std::hint::black_box(Vec::<f64>::with_capacity(4));
-    v.extend_from_slice(&[1.0; 64]);
-    drop(std::hint::black_box(v));
+    let ((), counted) = alloc_counter::measure(alloc_counter::alloc_realloc_free);
     assert_eq!(
-        stop_counting(),
+        counted.tuple(),
         (1, 1, 1),
         "the counting allocator does not count"
     );

@@ -1,54 +1,13 @@
 //! A counting global allocator: 100,000 NMPC samples in every option configuration allocate, reallocate
 //! and free nothing.
-#![allow(unsafe_code)]
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
 
+mod alloc_counter;
 mod nmpc_common;
 use nmpc_common::{move_horizon, move_ref};
 use pm_core::flat::desired_pressures;
 use pm_core::nmpc::{Discretisation, Initialisation, Nmpc, NmpcConfig};
 use pm_core::params::AxisModel;
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-
-struct Counting;
-
-static ACTIVE: AtomicBool = AtomicBool::new(false);
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-static REALLOCS: AtomicUsize = AtomicUsize::new(0);
-static FREES: AtomicUsize = AtomicUsize::new(0);
-
-// SAFETY: forwards every call to the system allocator unchanged; only counts.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if ACTIVE.load(Ordering::Relaxed) {
-            ALLOCS.fetch_add(1, Ordering::Relaxed);
-        }
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        if ACTIVE.load(Ordering::Relaxed) {
-            ALLOCS.fetch_add(1, Ordering::Relaxed);
-        }
-        unsafe { System.alloc_zeroed(layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        if ACTIVE.load(Ordering::Relaxed) {
-            REALLOCS.fetch_add(1, Ordering::Relaxed);
-        }
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        if ACTIVE.load(Ordering::Relaxed) {
-            FREES.fetch_add(1, Ordering::Relaxed);
-        }
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
-
 const SAMPLES: usize = 100_000;
 
 /// Runs `SAMPLES` steps along a back-and-forth reference; returns (allocs, reallocs, frees) counted
@@ -73,65 +32,51 @@ fn run(cfg: NmpcConfig) -> (usize, usize, usize) {
             move_ref(0.02, 0.155, 1.0, tt - 1.0)
         }
     };
-    let mut worst: f64 = 0.0;
-    ALLOCS.store(0, Ordering::SeqCst);
-    REALLOCS.store(0, Ordering::SeqCst);
-    FREES.store(0, Ordering::SeqCst);
-    ACTIVE.store(true, Ordering::SeqCst);
-    for k in 0..SAMPLES {
-        let t = k as f64 * ts;
-        for (tg, &i) in targets.iter_mut().zip(&points) {
-            let (x, v, _) = reference(t + i as f64 * ts);
-            *tg = [x, v];
-        }
-        let (_, _, am) = reference(t + m as f64 * ts);
-        let ua = desired_pressures(&model, targets[points.len() - 1][0], am, 4e5, 0.0);
-        if inverse {
-            for (i, p) in u_init.chunks_exact_mut(2).enumerate() {
-                let (x, _, a) = reference(t + i as f64 * ts);
-                p.copy_from_slice(&desired_pressures(&model, x, a, 4e5, 0.0));
+    let (worst, counts) = alloc_counter::measure(|| {
+        let mut worst: f64 = 0.0;
+        for k in 0..SAMPLES {
+            let t = k as f64 * ts;
+            for (tg, &i) in targets.iter_mut().zip(&points) {
+                let (x, v, _) = reference(t + i as f64 * ts);
+                *tg = [x, v];
             }
+            let (_, _, am) = reference(t + m as f64 * ts);
+            let ua = desired_pressures(&model, targets[points.len() - 1][0], am, 4e5, 0.0);
+            if inverse {
+                for (i, p) in u_init.chunks_exact_mut(2).enumerate() {
+                    let (x, _, a) = reference(t + i as f64 * ts);
+                    p.copy_from_slice(&desired_pressures(&model, x, a, 4e5, 0.0));
+                }
+            }
+            let info = c
+                .step(
+                    s,
+                    &targets,
+                    ua,
+                    0.0,
+                    if inverse { Some(&u_init) } else { None },
+                )
+                .unwrap();
+            let u = info.u_apply;
+            let a = model.net_force(s[0], u[0], u[1]) / model.mass;
+            s = [s[0] + ts * s[1], s[1] + ts * a];
+            worst = worst.max((s[0] - reference(t + ts).0).abs());
         }
-        let info = c
-            .step(
-                s,
-                &targets,
-                ua,
-                0.0,
-                if inverse { Some(&u_init) } else { None },
-            )
-            .unwrap();
-        let u = info.u_apply;
-        let a = model.net_force(s[0], u[0], u[1]) / model.mass;
-        s = [s[0] + ts * s[1], s[1] + ts * a];
-        worst = worst.max((s[0] - reference(t + ts).0).abs());
-    }
-    ACTIVE.store(false, Ordering::SeqCst);
+        worst
+    });
     assert!(worst < 5e-3, "closed loop diverged: {worst}");
-    (
-        ALLOCS.load(Ordering::SeqCst),
-        REALLOCS.load(Ordering::SeqCst),
-        FREES.load(Ordering::SeqCst),
-    )
+    counts.tuple()
 }
 
 #[test]
 fn no_allocation_in_any_configuration() {
     // Control: the counter does see an allocation, a reallocation and a free.
-    ALLOCS.store(0, Ordering::SeqCst);
-    REALLOCS.store(0, Ordering::SeqCst);
-    FREES.store(0, Ordering::SeqCst);
-    ACTIVE.store(true, Ordering::SeqCst);
-    let mut v = std::hint::black_box(Vec::<f64>::with_capacity(4));
-    v.extend_from_slice(&[1.0; 64]);
-    drop(std::hint::black_box(v));
-    ACTIVE.store(false, Ordering::SeqCst);
-    let counted = (
-        ALLOCS.load(Ordering::SeqCst),
-        REALLOCS.load(Ordering::SeqCst),
-        FREES.load(Ordering::SeqCst),
+    let ((), counted) = alloc_counter::measure(alloc_counter::alloc_realloc_free);
+    assert_eq!(
+        counted.tuple(),
+        (1, 1, 1),
+        "the counting allocator does not count"
     );
-    assert_eq!(counted, (1, 1, 1), "the counting allocator does not count");
     let d = NmpcConfig::default;
     let configs: Vec<(&str, NmpcConfig)> = vec![
         ("default", d()),

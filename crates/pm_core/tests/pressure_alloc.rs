@@ -1,40 +1,13 @@
 //! Real-time rule of DESIGN §9: the Lukes recursion and a pressure-controller step never allocate.
-//! A counting global allocator (this test binary only) checks it.
-#![allow(unsafe_code)]
+//! A counting global allocator (`alloc_counter`, this test binary only) checks it.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+mod alloc_counter;
 
 use pm_core::lukes::{scalar_law, ScalarLaw, MAX_DEGREE};
 use pm_core::model::Side;
 use pm_core::params::AxisModel;
 use pm_core::pressure::{PressureController, PressureLoops, PressureOptions};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
-
-struct Counting;
-
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
-// SAFETY: forwards to the system allocator unchanged and only counts the calls.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
-
 // One test function only: the test harness itself allocates in other threads otherwise.
 #[test]
 fn controller_step_and_recursion_do_not_allocate() {
@@ -56,32 +29,36 @@ fn controller_step_and_recursion_do_not_allocate() {
     let mut pair = PressureLoops::new(AxisModel::NOMINAL, PressureOptions::default()).unwrap();
     let mut out = [0.0; MAX_DEGREE + 1];
     let mut acc = 0.0;
-    let before = ALLOCS.load(Ordering::SeqCst);
-    for k in 0..2000 {
-        let t = k as f64 * 1e-3;
-        let x = 0.155 + 0.1 * t.sin();
-        for c in ctl.iter_mut() {
-            let o = c
-                .step(x, 0.1 * t.cos(), 4e5 + 1e4 * t.sin(), 4e5, 1e4)
+    let ((), counts) = alloc_counter::measure(|| {
+        for k in 0..2000 {
+            let t = k as f64 * 1e-3;
+            let x = 0.155 + 0.1 * t.sin();
+            for c in ctl.iter_mut() {
+                let o = c
+                    .step(x, 0.1 * t.cos(), 4e5 + 1e4 * t.sin(), 4e5, 1e4)
+                    .unwrap();
+                acc += o.spool;
+                // Errors are values too: no allocation on the error path.
+                assert!(c.step(f64::NAN, 0.0, 4e5, 4e5, 0.0).is_err());
+            }
+            let o = pair
+                .step([x, 0.1, 4.1e5, 3.9e5], [4e5, 4e5], [0.0, 1e3])
                 .unwrap();
-            acc += o.spool;
-            // Errors are values too: no allocation on the error path.
-            assert!(c.step(f64::NAN, 0.0, 4e5, 4e5, 0.0).is_err());
+            acc += o[0].spool + o[1].spool;
+            assert!(pair
+                .step([x, 0.1, 4.1e5, -1.0], [4e5, 4e5], [0.0, 1e3])
+                .is_err());
+            scalar_law(&f, &g, 2.0, 0.5, 1 + k % MAX_DEGREE, &mut out).unwrap();
+            acc += ScalarLaw::solve(&f, &g, 2.0, 0.5, 3).unwrap().eval(0.2) + out[1];
         }
-        let o = pair
-            .step([x, 0.1, 4.1e5, 3.9e5], [4e5, 4e5], [0.0, 1e3])
-            .unwrap();
-        acc += o[0].spool + o[1].spool;
-        assert!(pair
-            .step([x, 0.1, 4.1e5, -1.0], [4e5, 4e5], [0.0, 1e3])
-            .is_err());
-        scalar_law(&f, &g, 2.0, 0.5, 1 + k % MAX_DEGREE, &mut out).unwrap();
-        acc += ScalarLaw::solve(&f, &g, 2.0, 0.5, 3).unwrap().eval(0.2) + out[1];
-    }
-    let after = ALLOCS.load(Ordering::SeqCst);
+    });
     assert!(acc.is_finite());
-    assert_eq!(after - before, 0, "allocations during controller steps");
+    assert_eq!(
+        counts.allocs + counts.reallocs,
+        0,
+        "allocations during controller steps"
+    );
     // The counter does count.
-    let v = std::hint::black_box(vec![1u8; 16]);
-    assert!(ALLOCS.load(Ordering::SeqCst) > after && v.len() == 16);
+    let (v, counted) = alloc_counter::measure(|| std::hint::black_box(vec![1u8; 16]));
+    assert!(counted.allocs + counted.reallocs > 0 && v.len() == 16);
 }
