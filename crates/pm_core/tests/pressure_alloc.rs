@@ -54,9 +54,9 @@ fn controller_step_and_recursion_do_not_allocate() {
     });
     assert!(acc.is_finite());
     assert_eq!(
-        counts.allocs + counts.reallocs,
-        0,
-        "allocations during controller steps"
+        counts.tuple(),
+        (0, 0, 0),
+        "allocations, reallocations, frees during controller steps"
     );
     // The counter does count.
     let (v, counted) = alloc_counter::measure(|| std::hint::black_box(vec![1u8; 16]));
