@@ -14,6 +14,7 @@ use crate::nmpc::{Initialisation, Nmpc, NmpcConfig, StepInfo};
 use crate::observer::DisturbanceObserver;
 use crate::params::AxisModel;
 use crate::pressure::{PressureLoops, PressureOptions};
+use std::time::Instant;
 
 /// Reference arrays on the inner grid `t = k Dt`, `k = 0..N-1`; past the end the last position and
 /// mean pressure hold with `v = a = 0`.
@@ -239,6 +240,7 @@ pub struct AxisController {
     u2: [f64; 2],
     k_nmpc: u64,
     diag: Diagnostics,
+    last_step_ns: u64,
 }
 
 impl AxisController {
@@ -270,6 +272,7 @@ impl AxisController {
             u2: [0.0; 2],
             k_nmpc: 0,
             diag: Diagnostics::default(),
+            last_step_ns: 0,
             cfg,
         })
     }
@@ -297,6 +300,12 @@ impl AxisController {
     /// What the last step did.
     pub fn diagnostics(&self) -> &Diagnostics {
         &self.diag
+    }
+
+    /// Wall-clock duration of the last successful step, ns (monotonic clock; kept apart from the
+    /// deterministic [`Diagnostics`]).
+    pub fn last_step_ns(&self) -> u64 {
+        self.last_step_ns
     }
 
     /// The inner sample index the next step expects.
@@ -351,6 +360,7 @@ impl AxisController {
     /// order, repeated or skipped), or a step before `reset` is `InvalidInput`, and the controller is left
     /// as it was.
     pub fn step(&mut self, t: f64, meas: [f64; 4]) -> Result<[f64; 2]> {
+        let clock = Instant::now();
         if !self.started {
             return Err(Error::invalid(
                 "reset",
@@ -441,6 +451,7 @@ impl AxisController {
             spool,
         };
         self.next += 1;
+        self.last_step_ns = clock.elapsed().as_nanos() as u64;
         Ok(spool)
     }
 }

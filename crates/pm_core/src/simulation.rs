@@ -148,9 +148,8 @@ pub fn simulate(cfg: &SimConfig, reference: Reference) -> Result<SimOutput> {
         let t = k as f64 * dt;
         let s = plant.state();
         let meas = if k == 0 { meas0 } else { sensors.measure(&s) };
-        let t0 = Instant::now();
         let cmd = ctrl.step(t, meas)?;
-        let el = t0.elapsed().as_nanos() as f64;
+        let el = ctrl.last_step_ns() as f64;
         step_ns.push(el);
         if k % ratio == 0 {
             nmpc_ns.push(el);
