@@ -94,8 +94,8 @@ BAD = [
     ({"controller": {"armijo": 1}}, "controller.armijo"),
     ({"controller": {"pressure_limits": [6e5, 2e5]}}, "controller.pressure_limits"),
     ({"controller": {"constraint_penalty": True}}, "controller.constraint_penalty"),
-    ({"controller": {"intermediate_points": [5, 15]}}, "controller.intermediate_points[1]"),
-    ({"controller": {"intermediate_points": [10, 5]}}, "controller.intermediate_points[1]"),
+    ({"controller": {"intermediate_points": [5, 15]}}, "controller.intermediate_points"),
+    ({"controller": {"intermediate_points": [10, 5]}}, "controller.intermediate_points"),
     ({"controller": {"initialisation": "zero"}}, "controller.initialisation"),
     ({"controller": {"lukes_degree": 0}}, "controller.lukes_degree"),
     ({"controller": {"lukes_degree": 40}}, "controller.lukes_degree"),
@@ -150,3 +150,29 @@ def test_bad_toml_is_invalid_input(tmp_path):
         Scenario.from_toml(tmp_path / "missing.toml")
     with pytest.raises(InvalidInput, match="unknown built-in"):
         Scenario.builtin("rigg")
+
+
+def test_replace_merges_tables_at_every_depth():
+    rig = Scenario.builtin("rig")
+    s = rig.replace(plant={"valve": {"sonic_conductance": 3e-8}}, controller={"horizon": 20})
+    d = s.to_dict()
+    assert d["plant"]["valve"] == {"sonic_conductance": 3e-8, "critical_ratio": 0.3, "time_constant": 3e-3}
+    assert d["plant"]["force_map"] == "martens" and d["controller"]["horizon"] == 20
+    w = rig.replace(controller={"pressure_weights": {"q": 1.0, "r": 1.0}}).to_dict()["controller"]
+    assert "pressure_bandwidth" not in w and w["pressure_weights"] == {"q": 1.0, "r": 1.0}
+    assert rig.to_dict()["plant"]["valve"]["sonic_conductance"] == 2.75e-8, "the original is unchanged"
+
+
+def test_scenario_inputs_of_the_wrong_kind():
+    from pm_axis.scenario import as_scenario
+
+    with pytest.raises(InvalidInput, match="scenario"):
+        Scenario.from_dict([])  # type: ignore[arg-type]
+    with pytest.raises(InvalidInput, match="scenario"):
+        as_scenario(3)  # type: ignore[arg-type]
+    assert as_scenario({"name": "x"}).name == "x" and as_scenario(None).name == "nominal"
+    with pytest.raises(InvalidInput, match="^duration"):
+        Scenario.from_dict({"duration": 1e9})
+    with pytest.raises(InvalidInput, match=r"trajectory.moves\[0\].duration"):
+        pm_axis.Trajectory({"x0": 0.1, "moves": [{"start": 1.0, "duration": -1.0, "x": 0.2}]})
+    assert pm_axis.Trajectory({"x0": 0.1}).p_mean0 == 4e5

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -11,13 +12,30 @@ from typing import Any
 
 import numpy as np
 
+from .analysis import PAPER
 from .errors import PmAxisError
 from .plant import Plant
-from .scenario import BUILTIN_NAMES, Scenario
+from .scenario import BUILTIN_NAMES, Scenario, as_scenario
 
 
 def _scenario(arg: str) -> Scenario:
-    return Scenario.builtin(arg) if arg in BUILTIN_NAMES else Scenario.from_toml(arg)
+    return as_scenario(arg)
+
+
+def _dump(obj: Any) -> None:
+    """JSON to stdout; non-finite numbers (a diverged run) become null, so the output stays valid JSON."""
+
+    def clean(o: Any) -> Any:
+        if isinstance(o, float) and not math.isfinite(o):
+            return None
+        if isinstance(o, dict):
+            return {k: clean(v) for k, v in o.items()}
+        if isinstance(o, list | tuple):
+            return [clean(v) for v in o]
+        return o
+
+    json.dump(clean(obj), sys.stdout, indent=2, allow_nan=False)
+    print()
 
 
 def _table(rows: Sequence[Sequence[str]], header: Sequence[str]) -> str:
@@ -51,7 +69,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
         for i in range(0, n + 1, every)
     ]
     if args.json:
-        json.dump(
+        _dump(
             {
                 "t": tt[::every].tolist(),
                 "x": states[::every, 0].tolist(),
@@ -59,9 +77,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
                 "p_r": states[::every, 3].tolist(),
                 "end_stop_hit": plant.end_stop_hit,
             },
-            sys.stdout,
         )
-        print()
     else:
         print(f"open-loop demo on '{plant.scenario.name}': spools +-{args.opening}, reversing every 1 s")
         print(_table(rows, ("t [s]", "x_S [mm]", "v_S [m/s]", "p_l [bar]", "p_r [bar]")))
@@ -80,10 +96,10 @@ METRIC_ROWS = (
 
 
 PAPER_COLUMN = {
-    "max_abs_ex_mm": "~4 / ~7",
-    "max_abs_ep_bar": "~0.12",
+    "max_abs_ex_mm": f"~{PAPER['max_abs_ex_mm']:g} / ~{PAPER['max_abs_ex_mm_no_observer']:g}",
+    "max_abs_ep_bar": f"~{PAPER['max_abs_ep_bar']:g}",
     "ss_abs_ex_mm": "negligible",
-    "ss_abs_ep_bar": "< 0.02",
+    "ss_abs_ep_bar": f"< {PAPER['ss_abs_ep_bar']:g}",
 }
 
 
@@ -111,15 +127,12 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
     results = reproduce(progress=None if args.quiet else _progress)
     if args.json:
-        json.dump(
+        _dump(
             {
                 "scenarios": {n: r.metrics for n, r in results.items()},
                 "timing": {n: r.timing for n, r in results.items()},
             },
-            sys.stdout,
-            indent=2,
         )
-        print()
     else:
         print("pm-axis reproduce: the paper's experiment (Fig. 4 trajectory, 29.4 s) in simulation\n")
         print(_metrics_table(results))
@@ -147,12 +160,9 @@ def cmd_findings(args: argparse.Namespace) -> int:
 
     fs = findings(progress=None if args.quiet else _progress)
     if args.json:
-        json.dump(
+        _dump(
             {"findings": [{"title": f.title, "paper": f.paper, "verdict": f.verdict, "runs": f.rows()} for f in fs]},
-            sys.stdout,
-            indent=2,
         )
-        print()
     else:
         for f in fs:
             print(f"== {f.title}\n   paper:    {f.paper}\n   measured: {f.verdict}")
@@ -189,8 +199,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         _progress(f"simulating {sc.name} ({sc.duration:g} s) ...")
     r = simulate(sc)
     if args.json:
-        json.dump({"scenario": sc.name, "metrics": r.metrics, "timing": r.timing}, sys.stdout, indent=2)
-        print()
+        _dump({"scenario": sc.name, "metrics": r.metrics, "timing": r.timing})
     else:
         rows = [(label, fmt.format(r.metrics[k])) for k, label, fmt in METRIC_ROWS]
         print(_table(rows, (sc.name, "value")))

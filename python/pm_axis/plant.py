@@ -5,12 +5,14 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import _core
 from .errors import InvalidInput
-from .scenario import Scenario
+from .scenario import Scenario, as_scenario
 
 __all__ = ["Plant"]
 
@@ -23,11 +25,8 @@ class Plant:
     pressure side); `release()` returns to Newton's law.
     """
 
-    def __init__(self, scenario: Scenario | str | None = None) -> None:
-        if scenario is None:
-            scenario = Scenario.builtin("nominal")
-        elif isinstance(scenario, str):
-            scenario = Scenario.builtin(scenario)
+    def __init__(self, scenario: Scenario | str | dict[str, Any] | None = None) -> None:
+        scenario = as_scenario(scenario)
         self.scenario = scenario
         self._p = _core.Plant(scenario.to_dict()["plant"])
 
@@ -82,6 +81,8 @@ class Plant:
         """
         t_ = _vector(t, "t")
         x_ = _vector(x, "x")
+        if len(t_) < 2 or len(x_) != len(t_):
+            raise InvalidInput(f"x: a path needs at least two samples and x as long as t, got {len(x_)} and {len(t_)}")
         v_ = np.gradient(x_, t_) if v is None else _vector(v, "v")
         self._p.prescribe(t_, x_, v_)
 

@@ -8,17 +8,27 @@ typo is never silently ignored. Plant and sensor values are checked by the Rust 
 from __future__ import annotations
 
 import copy
-import math
 import tomllib
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
 from . import _core
+from .checks import bool_ as _bool
+from .checks import choice as _choice
+from .checks import int_ as _int
+from .checks import nonneg as _nonneg
+from .checks import num as _num
+from .checks import pos as _pos
+from .checks import str_ as _str
+from .checks import table as _table
 from .errors import InvalidInput
-from .trajectory import PRESETS, Trajectory, check_moves, trajectory_end
+from .trajectory import Trajectory, normalise_trajectory, trajectory_end
 
-__all__ = ["Scenario", "BUILTIN_NAMES", "RIG_FRICTION"]
+__all__ = ["Scenario", "BUILTIN_NAMES", "RIG_FRICTION", "as_scenario"]
+
+#: Largest number of inner samples of one simulation (as the core's `simulation::MAX_SAMPLES`).
+MAX_SAMPLES = 100_000_000
 
 RIG_FRICTION = {"coulomb": 15.0, "static": 20.0, "stribeck_velocity": 0.02, "viscous": 50.0}
 NOMINAL_VALVE = {"sonic_conductance": 2.75e-8, "critical_ratio": 0.3, "time_constant": 0.0}
@@ -69,72 +79,6 @@ BUILTINS: dict[str, dict[str, Any]] = {
     "rig_no_observer": {**_RIG_OVERRIDES, "name": "rig_no_observer", "controller": {"observer": False}},
 }
 BUILTIN_NAMES = tuple(BUILTINS)
-
-
-# ---- type checks -------------------------------------------------------------------------------------
-
-
-def _num(v: Any, key: str) -> float:
-    if isinstance(v, bool) or not isinstance(v, int | float):
-        raise InvalidInput(f"{key}: must be a number, got {type(v).__name__} {v!r}")
-    f = float(v)
-    if not math.isfinite(f):
-        raise InvalidInput(f"{key}: must be finite, got {v!r}")
-    return f
-
-
-def _pos(v: Any, key: str) -> float:
-    f = _num(v, key)
-    if f <= 0:
-        raise InvalidInput(f"{key}: must be > 0, got {v!r}")
-    return f
-
-
-def _nonneg(v: Any, key: str) -> float:
-    f = _num(v, key)
-    if f < 0:
-        raise InvalidInput(f"{key}: must be >= 0, got {v!r}")
-    return f
-
-
-def _int(v: Any, key: str, lo: int | None = None, hi: int | None = None) -> int:
-    if isinstance(v, bool) or not isinstance(v, int):
-        raise InvalidInput(f"{key}: must be an integer, got {type(v).__name__} {v!r}")
-    if lo is not None and v < lo:
-        raise InvalidInput(f"{key}: must be >= {lo}, got {v}")
-    if hi is not None and v > hi:
-        raise InvalidInput(f"{key}: must be <= {hi}, got {v}")
-    return v
-
-
-def _bool(v: Any, key: str) -> bool:
-    if not isinstance(v, bool):
-        raise InvalidInput(f"{key}: must be true or false, got {v!r}")
-    return v
-
-
-def _choice(*options: str) -> Callable[[Any, str], str]:
-    def check(v: Any, key: str) -> str:
-        if v not in options:
-            raise InvalidInput(f"{key}: must be one of {', '.join(map(repr, options))}, got {v!r}")
-        return v
-
-    return check
-
-
-def _str(v: Any, key: str) -> str:
-    if not isinstance(v, str):
-        raise InvalidInput(f"{key}: must be a string, got {v!r}")
-    return v
-
-
-def _table(v: Any, key: str, allowed: Mapping[str, Any]) -> dict[str, Any]:
-    if not isinstance(v, Mapping):
-        raise InvalidInput(f"{key}: must be a table, got {type(v).__name__}")
-    for k in v:
-        if k not in allowed:
-            raise InvalidInput(f"{key}.{k}: unknown key (known: {', '.join(allowed)})")
-    return dict(v)
 
 
 def _coeffs(v: Any, key: str) -> list[float]:
@@ -239,63 +183,30 @@ _CONTROLLER: dict[str, Callable[[Any, str], Any]] = {
 }
 
 
-def _check_controller(c: dict[str, Any]) -> None:
-    ts, dt = c["sample_time"], c["inner_sample_time"]
-    ratio = ts / dt
-    if ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-6:
-        raise InvalidInput(f"controller.sample_time: must be a whole multiple of inner_sample_time ({ts} vs {dt})")
-    m = c["horizon"]
-    pts = c["intermediate_points"]
-    for j, i in enumerate(pts):
-        if not 1 <= i <= m - 1:
-            raise InvalidInput(f"controller.intermediate_points[{j}]: must be in 1..{m - 1}, got {i}")
-        if j and i <= pts[j - 1]:
-            raise InvalidInput(f"controller.intermediate_points[{j}]: must be strictly increasing, got {pts}")
-    lo, hi = c["pressure_limits"]
-    if lo < 1e5 or hi > 7e5:
-        raise InvalidInput(f"controller.pressure_limits: must lie within [1e5, 7e5] Pa, got [{lo}, {hi}]")
-    if c["observer_bandwidth"] * dt >= 1.0:
-        raise InvalidInput(
-            "controller.observer_bandwidth: observer_bandwidth * inner_sample_time must be below 1, got "
-            f"{c['observer_bandwidth'] * dt}"
-        )
+_REPLACED_WHOLE = ("trajectory", "force_map")
 
 
-def _trajectory(v: Any, key: str) -> dict[str, Any]:
-    t = _table(v, key, {"preset": 0, "x0": 0, "p_mean0": 0, "moves": 0})
-    if "preset" in t:
-        if len(t) > 1:
-            other = next(k for k in t if k != "preset")
-            raise InvalidInput(f"{key}.{other}: a preset trajectory takes no other keys")
-        return {"preset": _choice(*PRESETS)(t["preset"], f"{key}.preset")}
-    out: dict[str, Any] = {
-        "x0": _num(t.get("x0", 0.155), f"{key}.x0"),
-        "p_mean0": _num(t.get("p_mean0", 4e5), f"{key}.p_mean0"),
-    }
-    moves = t.get("moves", [])
-    if not isinstance(moves, list | tuple):
-        raise InvalidInput(f"{key}.moves: must be a list of moves")
-    norm = []
-    for i, mv in enumerate(moves):
-        k = f"{key}.moves[{i}]"
-        m = _table(mv, k, {"start": 0, "duration": 0, "x": 0, "p_mean": 0})
-        for req in ("start", "duration"):
-            if req not in m:
-                raise InvalidInput(f"{k}.{req}: missing")
-        targets = [c for c in ("x", "p_mean") if c in m]
-        if len(targets) != 1:
-            raise InvalidInput(f"{k}: a move takes exactly one target, x or p_mean")
-        c = targets[0]
-        norm.append(
-            {
-                "start": _nonneg(m["start"], f"{k}.start"),
-                "duration": _pos(m["duration"], f"{k}.duration"),
-                c: _num(m[c], f"{k}.{c}"),
-            }
-        )
-    out["moves"] = norm
-    check_moves(out, key)
+def _merge(base: dict[str, Any], new: Mapping[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    for k, v in new.items():
+        if isinstance(v, Mapping) and isinstance(out.get(k), dict) and k not in _REPLACED_WHOLE:
+            out[k] = _merge(out[k], v)
+        else:
+            out[k] = copy.deepcopy(v)
     return out
+
+
+def as_scenario(s: Scenario | str | Mapping[str, Any] | None) -> Scenario:
+    """A scenario from a `Scenario`, a built-in name, a TOML path or a dict (None: ``nominal``)."""
+    if s is None:
+        return Scenario.builtin("nominal")
+    if isinstance(s, Scenario):
+        return s
+    if isinstance(s, str | Path):
+        return Scenario.builtin(str(s)) if str(s) in BUILTINS else Scenario.from_toml(s)
+    if isinstance(s, Mapping):
+        return Scenario.from_dict(s)
+    raise InvalidInput(f"scenario: must be a Scenario, a built-in name, a TOML path or a dict, got {type(s).__name__}")
 
 
 def _section(d: Mapping[str, Any], name: str, spec: Mapping[str, Callable[[Any, str], Any]]) -> dict[str, Any]:
@@ -312,7 +223,7 @@ class Scenario:
     """One closed-loop experiment; see DESIGN.md §6 for every key and its default."""
 
     def __init__(self, data: Mapping[str, Any] | None = None) -> None:
-        self._d = self._normalise(data or {})
+        self._d = self._normalise({} if data is None else data)
 
     # -- constructors --------------------------------------------------------------------------------
 
@@ -364,19 +275,21 @@ class Scenario:
     def __repr__(self) -> str:
         return f"Scenario(name={self.name!r}, duration={self.duration})"
 
-    def replace(self, **sections: Mapping[str, Any]) -> Scenario:
-        """A copy with some keys changed, e.g. ``s.replace(controller={"horizon": 8})``."""
+    def replace(self, **sections: Any) -> Scenario:
+        """A copy with some keys changed, e.g. ``s.replace(controller={"horizon": 8})``.
+
+        Tables merge key by key at every depth (``plant={"valve": {"sonic_conductance": 3e-8}}`` keeps the
+        valve's other keys); ``trajectory`` and ``force_map`` are replaced whole, as are plain values.
+        ``pressure_weights`` and ``pressure_bandwidth`` replace each other.
+        """
         d = self.to_dict()
-        for sec, vals in sections.items():
-            if isinstance(vals, Mapping) and isinstance(d.get(sec), dict) and sec != "trajectory":
-                if sec == "controller" and "pressure_weights" in vals:
-                    d[sec].pop("pressure_bandwidth", None)
-                if sec == "controller" and "pressure_bandwidth" in vals:
-                    d[sec].pop("pressure_weights", None)
-                d[sec].update(vals)
-            else:
-                d[sec] = vals
-        return Scenario(d)
+        c = sections.get("controller")
+        if isinstance(c, Mapping):
+            if "pressure_weights" in c:
+                d["controller"].pop("pressure_bandwidth", None)
+            if "pressure_bandwidth" in c:
+                d["controller"].pop("pressure_weights", None)
+        return Scenario(_merge(d, sections))
 
     # -- validation ----------------------------------------------------------------------------------
 
@@ -393,10 +306,12 @@ class Scenario:
             raise InvalidInput("controller.pressure_weights: give either pressure_weights or pressure_bandwidth")
         if "pressure_weights" in out["controller"]:
             out["controller"].pop("pressure_bandwidth")
-        _check_controller(out["controller"])
-        out["trajectory"] = _trajectory(d.get("trajectory", DEFAULTS["trajectory"]), "trajectory")
+        out["trajectory"] = normalise_trajectory(d.get("trajectory", DEFAULTS["trajectory"]), "trajectory")
         end = trajectory_end(out["trajectory"])
         out["duration"] = _pos(d["duration"], "duration") if "duration" in d else round(end + 2.0, 9)
+        n = out["duration"] / out["controller"]["inner_sample_time"]
+        if n > MAX_SAMPLES:
+            raise InvalidInput(f"duration: needs {n:.3g} inner samples, more than {MAX_SAMPLES:.0e}")
         # Plant and sensor values: the Rust core validates them and names the key.
         _core.check_plant(out["plant"])
         _core.check_sensors(out["sensors"])

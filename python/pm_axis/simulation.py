@@ -13,20 +13,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import _core
-from .scenario import BUILTIN_NAMES, Scenario
+from .scenario import Scenario, as_scenario
 from .trajectory import Reference, Trajectory
 
 __all__ = ["AxisController", "SimResult", "simulate", "reference_for"]
 
 ARRAYS = ("t", "x", "v", "p_l", "p_r", "x_ref", "p_mean_ref", "f_hat", "valve_l", "valve_r")
-
-
-def _scenario(s: Scenario | str | dict[str, Any]) -> Scenario:
-    if isinstance(s, Scenario):
-        return s
-    if isinstance(s, str):
-        return Scenario.builtin(s) if s in BUILTIN_NAMES else Scenario.from_toml(s)
-    return Scenario.from_dict(s)
 
 
 def reference_for(scenario: Scenario) -> Reference:
@@ -68,7 +60,7 @@ class SimResult:
 
 def simulate(scenario: Scenario | str | dict[str, Any]) -> SimResult:
     """Run a scenario's closed loop (truth plant, sensors, controller) in Rust; see DESIGN §7 for metrics."""
-    sc = _scenario(scenario)
+    sc = as_scenario(scenario)
     ref = reference_for(sc)
     out = _core.simulate(sc.to_dict(), ref.x, ref.v, ref.a, ref.p_mean)
     arrays = {k: out.pop(k) for k in ARRAYS}
@@ -85,7 +77,7 @@ class AxisController(_core.AxisController):
     """
 
     def __new__(cls, scenario: Scenario | str | dict[str, Any] | None = None) -> AxisController:
-        sc = _scenario("nominal" if scenario is None else scenario)
+        sc = as_scenario(scenario)
         ref = reference_for(sc)
         self = cast("AxisController", super().__new__(cls, sc.to_dict(), ref.x, ref.v, ref.a, ref.p_mean))
         self.scenario = sc

@@ -16,9 +16,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import _core
+from .checks import choice, nonneg, num, pos, table
 from .errors import InvalidInput
 
-__all__ = ["PRESETS", "Trajectory", "Reference", "check_moves", "trajectory_end", "X_RANGE"]
+__all__ = ["PRESETS", "Trajectory", "Reference", "check_moves", "normalise_trajectory", "trajectory_end", "X_RANGE"]
 
 #: Positions a trajectory may visit, m.
 X_RANGE = (0.02, 0.29)
@@ -82,6 +83,45 @@ def check_moves(spec: Mapping[str, Any], key: str = "trajectory") -> None:
         last_end[ch] = m["start"] + m["duration"]
 
 
+def normalise_trajectory(v: Any, key: str = "trajectory") -> dict[str, Any]:
+    """A trajectory table checked key by key (types, a known preset, exactly one target per move, no
+    overlap, positions within 0.02..0.29 m), with defaults filled in; raises `InvalidInput` naming the key."""
+    t = table(v, key, {"preset": 0, "x0": 0, "p_mean0": 0, "moves": 0})
+    if "preset" in t:
+        if len(t) > 1:
+            other = next(k for k in t if k != "preset")
+            raise InvalidInput(f"{key}.{other}: a preset trajectory takes no other keys")
+        return {"preset": choice(*PRESETS)(t["preset"], f"{key}.preset")}
+    out: dict[str, Any] = {
+        "x0": num(t.get("x0", 0.155), f"{key}.x0"),
+        "p_mean0": num(t.get("p_mean0", 4e5), f"{key}.p_mean0"),
+    }
+    moves = t.get("moves", [])
+    if not isinstance(moves, list | tuple):
+        raise InvalidInput(f"{key}.moves: must be a list of moves")
+    norm = []
+    for i, mv in enumerate(moves):
+        k = f"{key}.moves[{i}]"
+        m = table(mv, k, {"start": 0, "duration": 0, "x": 0, "p_mean": 0})
+        for req in ("start", "duration"):
+            if req not in m:
+                raise InvalidInput(f"{k}.{req}: missing")
+        targets = [c for c in ("x", "p_mean") if c in m]
+        if len(targets) != 1:
+            raise InvalidInput(f"{k}: a move takes exactly one target, x or p_mean")
+        c = targets[0]
+        norm.append(
+            {
+                "start": nonneg(m["start"], f"{k}.start"),
+                "duration": pos(m["duration"], f"{k}.duration"),
+                c: num(m[c], f"{k}.{c}"),
+            }
+        )
+    out["moves"] = norm
+    check_moves(out, key)
+    return out
+
+
 def _shape(s: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
     """The polynomial 35s^4-84s^5+70s^6-20s^7 and its first three derivatives in s, for s in [0, 1]."""
     s2 = s * s
@@ -110,10 +150,7 @@ class Trajectory:
     """A validated trajectory; sample it with `sample(t)` or `on_grid(dt, duration)`."""
 
     def __init__(self, spec: Mapping[str, Any] | None = None) -> None:
-        spec = {"preset": "paper"} if spec is None else spec
-        if "preset" in spec and spec["preset"] not in PRESETS:
-            raise InvalidInput(f"trajectory.preset: unknown preset {spec['preset']!r}")
-        check_moves(spec)
+        spec = normalise_trajectory({"preset": "paper"} if spec is None else spec)
         s = _resolve(spec)
         self.x0 = float(s["x0"])
         self.p_mean0 = float(s["p_mean0"])
