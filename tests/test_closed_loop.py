@@ -165,3 +165,21 @@ def test_findings_table_json_and_figures(tmp_path, capsys):
     beyond = list(by_title["Beyond the paper's tuning"].values())
     assert beyond[-1]["max_abs_ex_mm"] < beyond[0]["max_abs_ex_mm"] and beyond[-1]["meets_rig_bounds"]
     assert len(list(tmp_path.glob("finding_*.png"))) == len(out)
+
+
+def test_measurement_of_the_wrong_shape_is_invalid_input():
+    c = AxisController("nominal")
+    with pytest.raises(InvalidInput, match="^measurement"):
+        c.reset((0.155, 0.0, 4e5))
+    c.reset(np.array([0.155, 0.0, 4e5, 4e5]))
+    with pytest.raises(InvalidInput, match="^measurement"):
+        c.step(0.0, "abcd")
+    assert len(c.step(0.0, [0.155, 0.0, 4e5, 4e5])) == 2
+
+
+def test_horizon_of_one_and_the_nominal_valve_model():
+    r = simulate(Scenario.from_dict({"duration": 3.0, "controller": {"horizon": 1}}))
+    assert len(r.t) == 600 and np.all(np.isfinite(r.x))
+    # The controller's valve model is the nominal one: a lower supply changes the plant, not the controller.
+    low = simulate(Scenario.from_dict({"duration": 3.0, "plant": {"supply_pressure": 6e5}}))
+    assert np.all(np.isfinite(low.x)) and low.metrics["max_abs_ex_mm"] < 5.0

@@ -63,10 +63,9 @@ def test_degree_one_is_the_lqr_gain() -> None:
     ],
 )
 def test_bad_input_raises_invalid_input(f: object, g: object, q: float, r: float, degree: int, name: str) -> None:
-    with pytest.raises(pm_axis.InvalidInput, match=f"^{name}"):
+    with pytest.raises(pm_axis.InvalidInput, match=f"^{name}") as e:
         scalar_law(f, g, q, r, degree)  # type: ignore[arg-type]
-    with pytest.raises(ValueError):
-        scalar_law(f, g, q, r, degree)  # type: ignore[arg-type]
+    assert isinstance(e.value, ValueError)
 
 
 def test_pressure_feedback_is_linear_at_rest_and_nearly_linear_in_motion() -> None:

@@ -3,11 +3,7 @@
 import numpy as np
 import pytest
 
-import pm_axis
-from pm_axis import InvalidInput, _core
-
-Nmpc = getattr(pm_axis, "Nmpc", _core.Nmpc)
-desired_pressures = getattr(pm_axis, "desired_pressures", _core.desired_pressures)
+from pm_axis import InvalidInput, Nmpc, desired_pressures
 
 
 def rest_horizon(x: float = 0.155, p_mean: float = 4e5, m: int = 15) -> np.ndarray:
@@ -169,3 +165,13 @@ def test_desired_pressures_vectorised():
         desired_pressures(x, np.ones(3), pm)
     with pytest.raises(InvalidInput, match=r"^p_mean: "):
         desired_pressures(x, a, np.full(50, np.nan))
+
+
+def test_pressure_limits_as_a_list_and_within_the_port_pressures():
+    assert Nmpc(pressure_limits=[1.5e5, 6.5e5]).config()["pressure_limits"] == (1.5e5, 6.5e5)
+    with pytest.raises(InvalidInput, match="^controller.pressure_limits"):
+        Nmpc(pressure_limits=[5e4, 6.5e5])
+    with pytest.raises(InvalidInput, match="^controller.pressure_limits"):
+        Nmpc(pressure_limits=[1.5e5, 9e5])
+    with pytest.raises(InvalidInput, match="^controller.pressure_limits"):
+        Nmpc(pressure_limits=[1.5e5])

@@ -315,7 +315,7 @@ class Scenario:
         # Plant and sensor values: the Rust core validates them and names the key.
         _core.check_plant(out["plant"])
         _core.check_sensors(out["sensors"])
-        _core.check_controller(out["controller"], out["plant"])
+        _core.check_controller(out["controller"])
         c = out["controller"]
         Trajectory(out["trajectory"]).check_pressures(tuple(c["pressure_limits"]), c["model_mass"])
         return out

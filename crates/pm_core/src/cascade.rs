@@ -1,4 +1,4 @@
-//! The cascade controller of the paper (Fig. 3, §5): NMPC of position and mean pressure (17)-(47) every
+//! The cascade controller of the paper (§3-§5): NMPC of position and mean pressure (17)-(47) every
 //! t_s, the Lukes pressure loops (13)-(16) with the inverse valve characteristic and the disturbance
 //! observer (§5.2) every inner sample Dt, the reference read from arrays sampled on the inner grid.
 //!
@@ -399,7 +399,8 @@ impl AxisController {
             other => other,
         })?;
 
-        let f_obs = self.observer.update(meas)?;
+        let obs = self.observer.peek(meas)?;
+        let f_obs = obs.f_hat;
         let f_hat = if self.cfg.observer { f_obs } else { 0.0 };
 
         let nmpc_ran = k % self.ratio == 0;
@@ -418,8 +419,11 @@ impl AxisController {
                 self.nmpc
                     .step([x, v], &self.targets, u_append, f_hat, None)?
             };
+            // u_2 is the next input of the improved horizon; with M = 1 it is the appended (47) input,
+            // which the NMPC does not clamp: the inner loops only ever see pressures within the limits.
+            let [lo, hi] = self.cfg.nmpc.pressure_limits;
             self.u1 = info.u_apply;
-            self.u2 = info.u_next;
+            self.u2 = [info.u_next[0].clamp(lo, hi), info.u_next[1].clamp(lo, hi)];
             self.k_nmpc = self.next;
             self.diag.nmpc = Some(info);
         }
@@ -437,6 +441,7 @@ impl AxisController {
             p_d[i] = self.u1[i] + tau * dp_d[i];
         }
         let out = self.loops.step_scheduled(&laws, meas, p_d, dp_d)?;
+        self.observer.commit(obs);
         let spool = [out[0].spool, out[1].spool];
         let capped = [out[0].capped, out[1].capped];
         self.diag = Diagnostics {

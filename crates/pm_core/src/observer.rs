@@ -9,6 +9,15 @@
 use crate::error::{finite, positive, Error, Result};
 use crate::params::AxisModel;
 
+/// One observer update, computed but not yet stored.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ObserverUpdate {
+    /// The estimate for this sample, N.
+    pub f_hat: f64,
+    /// The integrator state after this sample.
+    z_next: f64,
+}
+
 /// The disturbance observer.
 #[derive(Debug, Clone)]
 pub struct DisturbanceObserver {
@@ -57,22 +66,35 @@ impl DisturbanceObserver {
     /// One inner sample with the measured `(x_S, v_S, p_l, p_r)`; returns the estimate for this sample.
     /// Non-finite input is rejected and leaves the observer unchanged.
     pub fn update(&mut self, meas: [f64; 4]) -> Result<f64> {
+        let next = self.peek(meas)?;
+        self.commit(next);
+        Ok(next.f_hat)
+    }
+
+    /// The update of [`DisturbanceObserver::update`] computed without storing it (for callers that must
+    /// leave everything unchanged when a later part of their step fails); store it with `commit`.
+    pub fn peek(&self, meas: [f64; 4]) -> Result<ObserverUpdate> {
         let [x, v, p_l, p_r] = meas;
         finite("x_S", x)?;
         finite("v_S", v)?;
         finite("p_l", p_l)?;
         finite("p_r", p_r)?;
         let mv = self.lambda * self.model.mass * v;
-        if !self.started {
-            // F_U_hat = 0 at the start.
-            self.z = mv;
-            self.started = true;
-        }
-        let f_hat = self.z - mv;
+        // F_U_hat = 0 at the start.
+        let z = if self.started { self.z } else { mv };
+        let f_hat = z - mv;
         let force = self.model.net_force(x, p_l, p_r);
-        self.z += self.dt * self.lambda * (force - f_hat);
-        self.f_hat = f_hat;
-        Ok(f_hat)
+        Ok(ObserverUpdate {
+            f_hat,
+            z_next: z + self.dt * self.lambda * (force - f_hat),
+        })
+    }
+
+    /// Stores an update computed by [`DisturbanceObserver::peek`].
+    pub fn commit(&mut self, u: ObserverUpdate) {
+        self.z = u.z_next;
+        self.f_hat = u.f_hat;
+        self.started = true;
     }
 }
 

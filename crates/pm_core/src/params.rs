@@ -81,7 +81,7 @@ impl VolumeMap {
         b1: 1.0e-7,
     };
 
-    fn validate(&self, dl_max: f64, p_max: f64) -> Result<()> {
+    fn validate(&self, dl_max: f64) -> Result<()> {
         if !self.a.is_finite() {
             return Err(Error::invalid(
                 "volume.a",
@@ -102,7 +102,6 @@ impl VolumeMap {
         if self.b0 <= 0.0 {
             return Err(Error::invalid("volume.b0", "must be > 0", self.b0));
         }
-        let _ = p_max;
         Ok(())
     }
 }
@@ -164,7 +163,7 @@ impl AxisModel {
         positive("polytropic_exponent", self.n)?;
         positive("gas_constant_times_temperature", self.rt0)?;
         positive("dl_max", self.dl_max)?;
-        self.volume.validate(self.dl_max, P_SUP)?;
+        self.volume.validate(self.dl_max)?;
         self.force_map.validate(self.dl_max)
     }
 }
@@ -312,6 +311,14 @@ impl PlantParams {
                 "plant.integration_step",
                 "must be <= 1e-2 s",
                 h,
+            ));
+        }
+        let tau = self.valve.time_constant;
+        if tau > 0.0 && tau < 0.5 * h {
+            return Err(Error::invalid(
+                "plant.valve.time_constant",
+                "must be 0 (no lag) or at least half the integration step (RK4 stability)",
+                tau,
             ));
         }
         Ok(self)

@@ -295,9 +295,18 @@ impl Plant {
             self.state[4] = s_l;
             self.state[5] = s_r;
         }
-        let t0 = self.time;
+        let (t0, before, hit_before) = (self.time, self.state, self.end_stop_hit);
         for i in 0..n {
             self.rk4(t0 + i as f64 * h, h, &cmd);
+        }
+        if !self.state.iter().all(|v| v.is_finite()) || self.state[2] <= 0.0 || self.state[3] <= 0.0
+        {
+            self.state = before;
+            self.end_stop_hit = hit_before;
+            return Err(Error::Solver {
+                reason: "plant integration diverged (non-finite or non-positive pressure); \
+                         try a smaller plant.integration_step",
+            });
         }
         self.time = t0 + dt;
         self.apply_motion(self.time);

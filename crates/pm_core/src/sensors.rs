@@ -99,7 +99,7 @@ impl Sensors {
     }
 
     /// A noisy measurement of the plant state `[x, v, p_l, p_r, ..]`.
-    pub fn measure(&mut self, state: &[f64]) -> [f64; 4] {
+    pub fn measure(&mut self, state: &[f64; 6]) -> [f64; 4] {
         let sd = [
             self.params.position_noise,
             self.params.velocity_noise,

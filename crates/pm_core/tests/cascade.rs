@@ -553,3 +553,23 @@ fn intermediate_points_track_with_fast_pressure_loops() {
     }
     assert!(failures.is_empty(), "{failures:?}");
 }
+
+/// M = 1: the next input of the horizon is the appended (47) input itself, which the NMPC does not
+/// clamp; the cascade keeps the inner loops' desired pressures within the limits, so the run completes.
+#[test]
+fn horizon_of_one_runs_with_desired_pressures_within_the_limits() {
+    let cfg = CascadeConfig {
+        nmpc: NmpcConfig {
+            horizon: 1,
+            ..NmpcConfig::default()
+        },
+        ..CascadeConfig::default()
+    };
+    let (lo, hi) = (cfg.nmpc.pressure_limits[0], cfg.nmpc.pressure_limits[1]);
+    let o = sim(PlantParams::RIG, SensorParams::default(), cfg, five_seconds());
+    print_metrics("rig, M = 1", &o.metrics);
+    assert_eq!(o.t.len(), 1000);
+    for (&a, &b) in o.p_l_des.iter().zip(&o.p_r_des) {
+        assert!((lo..=hi).contains(&a) && (lo..=hi).contains(&b), "{a} {b}");
+    }
+}

@@ -280,3 +280,15 @@ fn non_finite_or_out_of_range_input_leaves_the_state_unchanged() {
     assert_eq!(field(p.set_state([0.1, 0.0, -3e5, 3e5, 0.0, 0.0])), "p_l");
     assert_eq!(p.state(), before);
 }
+
+#[test]
+fn a_spool_lag_too_short_for_the_integration_step_is_rejected() {
+    let mut p = PlantParams::RIG;
+    p.valve.time_constant = 1e-5; // h / tau = 10: explicit RK4 would blow up
+    match p.validated() {
+        Err(Error::InvalidInput { field, .. }) => assert_eq!(field, "plant.valve.time_constant"),
+        other => panic!("expected InvalidInput, got {other:?}"),
+    }
+    p.valve.time_constant = 0.0; // no lag at all is fine
+    assert!(p.validated().is_ok());
+}

@@ -219,8 +219,9 @@ pub fn nmpc_config(d: &Bound<'_, PyDict>) -> PyResult<NmpcConfig> {
     })
 }
 
-/// Cascade settings from the normalised `[controller]` table and the plant's supply pressure, validated.
-pub fn cascade_config(d: &Bound<'_, PyDict>, supply_pressure: f64) -> PyResult<CascadeConfig> {
+/// Cascade settings from the normalised `[controller]` table, validated. The controller's valve model is
+/// the nominal one on the nominal 7 bar supply, whatever the plant's (DESIGN §3).
+pub fn cascade_config(d: &Bound<'_, PyDict>) -> PyResult<CascadeConfig> {
     let tuning = match d.get_item("pressure_weights")? {
         Some(w) => {
             let w = w
@@ -243,7 +244,6 @@ pub fn cascade_config(d: &Bound<'_, PyDict>, supply_pressure: f64) -> PyResult<C
         pressure: PressureOptions {
             lukes_degree: usize_of(d, "lukes_degree", "controller.lukes_degree")?,
             tuning,
-            supply_pressure,
             ..PressureOptions::default()
         },
         observer: bool_of(d, "observer", "controller.observer")?,
@@ -267,10 +267,7 @@ pub fn sim_config(scenario: &Bound<'_, PyDict>) -> PyResult<SimConfig> {
     let plant = plant_params(&table_of(scenario, "plant", "plant")?)?;
     Ok(SimConfig {
         sensors: sensor_params(&table_of(scenario, "sensors", "sensors")?)?,
-        controller: cascade_config(
-            &table_of(scenario, "controller", "controller")?,
-            plant.supply_pressure,
-        )?,
+        controller: cascade_config(&table_of(scenario, "controller", "controller")?)?,
         duration: f64_of(scenario, "duration", "duration")?,
         plant,
     })

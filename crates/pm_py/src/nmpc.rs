@@ -64,7 +64,7 @@ impl PyNmpc {
         iterations = 1,
         mu_relative = 1e-9,
         armijo = true,
-        pressure_limits = (1.2e5, 6.8e5),
+        pressure_limits = vec![1.2e5, 6.8e5],
         constraint_penalty = None,
         intermediate_points = Vec::new(),
         mean_pressure_weight = 0.0,
@@ -80,7 +80,7 @@ impl PyNmpc {
         iterations: i64,
         mu_relative: f64,
         armijo: bool,
-        pressure_limits: (f64, f64),
+        pressure_limits: Vec<f64>,
         constraint_penalty: Option<&Bound<'_, PyAny>>,
         intermediate_points: Vec<i64>,
         mean_pressure_weight: f64,
@@ -106,7 +106,9 @@ impl PyNmpc {
             mu_relative,
             mu_min,
             armijo,
-            pressure_limits: [pressure_limits.0, pressure_limits.1],
+            pressure_limits: <[f64; 2]>::try_from(pressure_limits.as_slice()).map_err(|_| {
+                invalid("controller.pressure_limits: must be [p_min, p_max] (two numbers, Pa)")
+            })?,
             constraint_penalty,
             intermediate_points,
             mean_pressure_weight,

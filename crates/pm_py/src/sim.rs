@@ -1,8 +1,8 @@
 //! Python access to the closed loop: `simulate(scenario, reference...)` (GIL released) and the
 //! embedded-style `AxisController`.
 
-use crate::config::{cascade_config, plant_params, sim_config, table_of};
-use crate::errors::IntoPy;
+use crate::config::{cascade_config, sim_config, table_of};
+use crate::errors::{invalid, IntoPy};
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1};
 use pm_core::cascade::{AxisController, Reference};
 use pm_core::simulation::{simulate as run, SimOutput};
@@ -75,11 +75,16 @@ pub fn simulate<'py>(
     output_dict(py, out)
 }
 
-/// Validates a normalised `[controller]` table (with the plant's supply pressure).
+/// Validates a normalised `[controller]` table.
 #[pyfunction]
-pub fn check_controller(controller: &Bound<'_, PyDict>, plant: &Bound<'_, PyDict>) -> PyResult<()> {
-    let p = plant_params(plant)?;
-    cascade_config(controller, p.supply_pressure).map(|_| ())
+pub fn check_controller(controller: &Bound<'_, PyDict>) -> PyResult<()> {
+    cascade_config(controller).map(|_| ())
+}
+
+/// A measurement `(x_S, v_S, p_l, p_r)` from any sequence of four numbers.
+fn measurement_of(m: &Bound<'_, PyAny>) -> PyResult<[f64; 4]> {
+    m.extract::<[f64; 4]>()
+        .map_err(|_| invalid("measurement: must be four numbers (x_S, v_S, p_l, p_r)"))
 }
 
 /// The embedded-style cascade controller.
@@ -98,11 +103,7 @@ impl PyAxisController {
         a: PyReadonlyArray1<'_, f64>,
         p_mean: PyReadonlyArray1<'_, f64>,
     ) -> PyResult<Self> {
-        let plant = plant_params(&table_of(scenario, "plant", "plant")?)?;
-        let cfg = cascade_config(
-            &table_of(scenario, "controller", "controller")?,
-            plant.supply_pressure,
-        )?;
+        let cfg = cascade_config(&table_of(scenario, "controller", "controller")?)?;
         let r = reference(x, v, a, p_mean)?;
         Ok(PyAxisController {
             inner: AxisController::new(cfg, r).py_err()?,
@@ -110,13 +111,13 @@ impl PyAxisController {
     }
 
     /// Restarts at t = 0 with the measurement `(x_S, v_S, p_l, p_r)`.
-    fn reset(&mut self, measurement: [f64; 4]) -> PyResult<()> {
-        self.inner.reset(measurement).py_err()
+    fn reset(&mut self, measurement: &Bound<'_, PyAny>) -> PyResult<()> {
+        self.inner.reset(measurement_of(measurement)?).py_err()
     }
 
     /// One inner sample at time `t`: returns the spool commands `(s_l, s_r)`.
-    fn step(&mut self, t: f64, measurement: [f64; 4]) -> PyResult<(f64, f64)> {
-        let s = self.inner.step(t, measurement).py_err()?;
+    fn step(&mut self, t: f64, measurement: &Bound<'_, PyAny>) -> PyResult<(f64, f64)> {
+        let s = self.inner.step(t, measurement_of(measurement)?).py_err()?;
         Ok((s[0], s[1]))
     }
 

@@ -2,6 +2,7 @@
 //! construction. Error fields are the scenario key paths (`controller.horizon`, ...).
 
 use crate::error::{finite, non_negative, positive, Error, Result};
+use crate::params::{P_ATM, P_SUP};
 
 /// Largest horizon accepted (bounded work and memory).
 pub const MAX_HORIZON: usize = 10_000;
@@ -139,6 +140,13 @@ impl NmpcConfig {
                 "controller.pressure_limits",
                 "p_min must be below p_max",
                 hi,
+            ));
+        }
+        if lo < P_ATM || hi > P_SUP {
+            return Err(Error::invalid(
+                "controller.pressure_limits",
+                "must lie within the atmospheric and the supply pressure [1e5, 7e5] Pa",
+                if lo < P_ATM { lo } else { hi },
             ));
         }
         if let Some(w) = self.constraint_penalty {

@@ -1,5 +1,5 @@
 //! The outer loop: nonlinear model predictive control of the carriage position, paper §4-§5.1,
-//! eqs. (17)-(47).
+//! eqs. (17)-(45); the desired inputs (47) it appends come from [`crate::flat`].
 //!
 //! Each sample ([`Nmpc::step`]): rollout (19) of the model (44) discretised by Euler (45) or Heun, the
 //! error rows (20) (plus the intermediate points (40), the input-constraint penalty (38)-(39) and an

@@ -364,6 +364,28 @@ impl PressureController {
         p_d: f64,
         dp_d: f64,
     ) -> Result<PressureOutput> {
+        let out = self.output(law, x_s, v_s, p, p_d, dp_d)?;
+        self.store(law, out);
+        Ok(out)
+    }
+
+    /// Stores a law and the output computed with it (the commit half of a step).
+    #[inline]
+    pub fn store(&mut self, law: &ScheduledLaw, out: PressureOutput) {
+        self.last_law = Some(*law);
+        self.last = out;
+    }
+
+    /// The output of a step with `law`, computed without changing anything.
+    pub fn output(
+        &self,
+        law: &ScheduledLaw,
+        x_s: f64,
+        v_s: f64,
+        p: f64,
+        p_d: f64,
+        dp_d: f64,
+    ) -> Result<PressureOutput> {
         self.check(x_s, v_s, p, p_d, dp_d)?;
         let v = if self.options.motion_terms { v_s } else { 0.0 };
         let u_ff = self.flat_input(x_s, v, p_d, dp_d) - law.feedback(p_d);
@@ -376,17 +398,14 @@ impl PressureController {
             });
         }
         let (spool, capped) = self.valve.inverse(mdot, p);
-        let out = PressureOutput {
+        Ok(PressureOutput {
             spool: spool.clamp(-1.0, 1.0),
             u,
             u_ff,
             u_fb,
             mass_flow: mdot,
             capped,
-        };
-        self.last_law = Some(*law);
-        self.last = out;
-        Ok(out)
+        })
     }
 }
 

@@ -63,10 +63,10 @@ impl PressureLoops {
         dp_d: [f64; 2],
     ) -> Result<[PressureOutput; 2]> {
         let [x, v, p_l, p_r] = measurement;
-        self.loops[0].check(x, v, p_l, p_d[0], dp_d[0])?;
-        self.loops[1].check(x, v, p_r, p_d[1], dp_d[1])?;
-        let left = self.loops[0].step_scheduled(&laws[0], x, v, p_l, p_d[0], dp_d[0])?;
-        let right = self.loops[1].step_scheduled(&laws[1], x, v, p_r, p_d[1], dp_d[1])?;
+        let left = self.loops[0].output(&laws[0], x, v, p_l, p_d[0], dp_d[0])?;
+        let right = self.loops[1].output(&laws[1], x, v, p_r, p_d[1], dp_d[1])?;
+        self.loops[0].store(&laws[0], left);
+        self.loops[1].store(&laws[1], right);
         Ok([left, right])
     }
 }
