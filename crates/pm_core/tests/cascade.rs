@@ -566,7 +566,12 @@ fn horizon_of_one_runs_with_desired_pressures_within_the_limits() {
         ..CascadeConfig::default()
     };
     let (lo, hi) = (cfg.nmpc.pressure_limits[0], cfg.nmpc.pressure_limits[1]);
-    let o = sim(PlantParams::RIG, SensorParams::default(), cfg, five_seconds());
+    let o = sim(
+        PlantParams::RIG,
+        SensorParams::default(),
+        cfg,
+        five_seconds(),
+    );
     print_metrics("rig, M = 1", &o.metrics);
     assert_eq!(o.t.len(), 1000);
     for (&a, &b) in o.p_l_des.iter().zip(&o.p_r_des) {
