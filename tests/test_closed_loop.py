@@ -45,12 +45,15 @@ def test_result_arrays(reproduced):
     assert 5.0 < np.max(np.abs(r.f_hat)) < 500.0
     assert np.all(reproduced["rig_no_observer"].f_hat == 0.0)
     # The metrics follow from the arrays (DESIGN §7).
+    np.testing.assert_allclose(r.ex_mm, (r.x - r.x_ref) * 1e3, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(r.ep_bar, (0.5 * (r.p_l + r.p_r) - r.p_mean_ref) * 1e-5, rtol=1e-12, atol=1e-12)
     late = r.t >= 0.5
     assert r.metrics["max_abs_ex_mm"] == pytest.approx(np.max(np.abs(r.ex_mm[late])))
     assert r.metrics["rms_ex_mm"] == pytest.approx(np.sqrt(np.mean(r.ex_mm[late] ** 2)))
     assert r.metrics["max_abs_ep_bar"] == pytest.approx(np.max(np.abs(r.ep_bar[late])))
     ss = r.t >= r.t[-1] + 5e-3 - 1.0 - 1e-9
     assert r.metrics["ss_abs_ex_mm"] == pytest.approx(np.mean(np.abs(r.ex_mm[ss])))
+    assert r.metrics["ss_abs_ep_bar"] == pytest.approx(np.mean(np.abs(r.ep_bar[ss])))
 
 
 def test_same_scenario_and_seed_give_identical_results(reproduced):

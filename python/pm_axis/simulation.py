@@ -49,13 +49,13 @@ class SimResult:
 
     @property
     def ex_mm(self) -> NDArray[np.float64]:
-        """Position error x_S - x_Sd, mm."""
-        return (self.x - self.x_ref) * 1e3
+        """Position error x_S - x_Sd, mm (computed in Rust with the metrics)."""
+        return self.extra["ex_mm"]
 
     @property
     def ep_bar(self) -> NDArray[np.float64]:
-        """Mean-pressure error (p_l + p_r)/2 - p_Md, bar."""
-        return (0.5 * (self.p_l + self.p_r) - self.p_mean_ref) * 1e-5
+        """Mean-pressure error (p_l + p_r)/2 - p_Md, bar (computed in Rust with the metrics)."""
+        return self.extra["ep_bar"]
 
 
 def simulate(scenario: Scenario | str | dict[str, Any]) -> SimResult:

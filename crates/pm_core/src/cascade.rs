@@ -6,7 +6,9 @@
 //! next one `u_2` of the improved horizon: `p_d(t) = u_1 + (t - t_k)(u_2 - u_1)/t_s` (DESIGN §4).
 //! Horizon stage `i` (1-based) of the sample at `t_k` belongs to the reference at `t_k + (i-1) t_s`; the
 //! appended input (31) is (47) at `t_k + M t_s`, the error points are the reference states at
-//! `t_k + i_j t_s`. A step allocates nothing, never panics and does bounded work.
+//! `t_k + i_j t_s`. The optional mean-pressure row targets the mean of the appended input, p_Md at
+//! `t_k + M t_s`, one sample after the stage it weights (no extra argument; one sample of a smooth
+//! reference). A step allocates nothing, never panics and does bounded work.
 
 use crate::error::{finite, Error, Result};
 use crate::flat::desired_pressures;

@@ -94,6 +94,10 @@ pub struct SimOutput {
     pub p_l_des: Vec<f64>,
     /// Desired right pressure from the NMPC, Pa.
     pub p_r_des: Vec<f64>,
+    /// Position error x_S - x_Sd, mm.
+    pub ex_mm: Vec<f64>,
+    /// Mean-pressure error (p_l + p_r)/2 - p_Md, bar.
+    pub ep_bar: Vec<f64>,
     /// Metrics of DESIGN §7.
     pub metrics: Metrics,
     /// Wall-clock figures.
@@ -172,6 +176,7 @@ pub fn simulate(cfg: &SimConfig, reference: Reference) -> Result<SimOutput> {
         }
         plant.step(cmd[0], cmd[1], dt)?;
     }
+    (out.ex_mm, out.ep_bar) = (0..out.t.len()).map(|i| tracking_errors(&out, i)).unzip();
     out.metrics = metrics(&out, duration, plant.end_stop_hit());
     let wall_s = wall.elapsed().as_secs_f64();
     out.timing = Timing {
@@ -185,6 +190,15 @@ pub fn simulate(cfg: &SimConfig, reference: Reference) -> Result<SimOutput> {
     Ok(out)
 }
 
+/// The tracking errors of DESIGN §7 at record `i`: position in mm, mean pressure in bar.
+#[inline]
+pub fn tracking_errors(out: &SimOutput, i: usize) -> (f64, f64) {
+    (
+        (out.x[i] - out.x_ref[i]) * 1e3,
+        (0.5 * (out.p_l[i] + out.p_r[i]) - out.p_mean_ref[i]) * 1e-5,
+    )
+}
+
 /// The metrics of DESIGN §7 from a recorded run.
 pub fn metrics(out: &SimOutput, duration: f64, end_stop_hit: bool) -> Metrics {
     let mut m = Metrics {
@@ -195,8 +209,7 @@ pub fn metrics(out: &SimOutput, duration: f64, end_stop_hit: bool) -> Metrics {
     let (mut ss_x, mut ss_p, mut ss_n) = (0.0, 0.0, 0usize);
     for i in 0..out.t.len() {
         let t = out.t[i];
-        let ex = (out.x[i] - out.x_ref[i]) * 1e3;
-        let ep = (0.5 * (out.p_l[i] + out.p_r[i]) - out.p_mean_ref[i]) * 1e-5;
+        let (ex, ep) = tracking_errors(out, i);
         if !ex.is_finite() || !ep.is_finite() {
             m.max_abs_ex_mm = f64::INFINITY;
             m.max_abs_ep_bar = f64::INFINITY;

@@ -34,6 +34,8 @@ fn output_dict<'py>(py: Python<'py>, out: SimOutput) -> PyResult<Bound<'py, PyDi
         ("nmpc_error", out.nmpc_error),
         ("p_l_des", out.p_l_des),
         ("p_r_des", out.p_r_des),
+        ("ex_mm", out.ex_mm),
+        ("ep_bar", out.ep_bar),
     ];
     for (k, v) in arrays {
         d.set_item(k, PyArray1::from_vec(py, v))?;
