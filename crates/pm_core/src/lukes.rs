@@ -225,14 +225,20 @@ pub fn scalar_law(
     out: &mut [f64],
 ) -> Result<()> {
     let law = ScalarLaw::solve(f, g, q, r, degree)?;
-    if out.len() < degree + 1 {
+    write_coefficients(law.feedback(), out)
+}
+
+/// Copies `coeffs` into the front of `out` (an error if `out` is too short, `out` then unchanged).
+fn write_coefficients(coeffs: &[f64], out: &mut [f64]) -> Result<()> {
+    let n = coeffs.len();
+    if out.len() < n {
         return Err(Error::invalid(
             "out",
             "must hold degree + 1 coefficients",
             out.len() as f64,
         ));
     }
-    out[..=degree].copy_from_slice(law.feedback());
+    out[..n].copy_from_slice(coeffs);
     Ok(())
 }
 
@@ -247,15 +253,7 @@ pub fn value_gradient(
     out: &mut [f64],
 ) -> Result<()> {
     let law = ScalarLaw::solve(f, g, q, r, degree)?;
-    if out.len() < degree + 1 {
-        return Err(Error::invalid(
-            "out",
-            "must hold degree + 1 coefficients",
-            out.len() as f64,
-        ));
-    }
-    out[..=degree].copy_from_slice(law.gradient());
-    Ok(())
+    write_coefficients(law.gradient(), out)
 }
 
 #[cfg(test)]
