@@ -16,5 +16,5 @@ cargo clippy --workspace --all-targets --quiet -- -D warnings
 cargo test --workspace --quiet
 ruff check python tests benches
 python -m mypy python/pm_axis
-python -m mypy.stubtest pm_axis._core --ignore-missing-stub
+python -m mypy.stubtest pm_axis._core
 python -m pytest -q -p no:cacheprovider

@@ -7,6 +7,20 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from typing_extensions import disjoint_base
 
+__all__ = [
+    "__version__",
+    "Plant",
+    "check_plant",
+    "check_sensors",
+    "scalar_law",
+    "pressure_feedback_law",
+    "AxisController",
+    "simulate",
+    "check_controller",
+    "Nmpc",
+    "desired_pressures",
+]
+
 __version__: str
 
 @final
@@ -114,6 +128,15 @@ class Nmpc:
         f_hat: float = 0.0,
         u_init: ArrayLike | None = None,
     ) -> tuple[NDArray[np.float64], dict[str, Any]]: ...
+    def benchmark_step(
+        self,
+        x0: ArrayLike,
+        x_target: ArrayLike,
+        u_append: ArrayLike,
+        f_hat: float = 0.0,
+        u_init: ArrayLike | None = None,
+        repeats: int = 10_000,
+    ) -> float: ...
 
 def desired_pressures(
     x: ArrayLike, a: ArrayLike, p_mean: ArrayLike, f_hat: ArrayLike | None = None, model_mass: float = 30.0
