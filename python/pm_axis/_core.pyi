@@ -19,6 +19,7 @@ __all__ = [
     "check_controller",
     "Nmpc",
     "desired_pressures",
+    "defaults",
 ]
 
 __version__: str
@@ -46,6 +47,7 @@ class Plant:
     def simulate(self, commands: NDArray[np.float64], dt: float) -> NDArray[np.float64]: ...
 
 def check_plant(config: dict[str, Any]) -> None: ...
+def defaults() -> dict[str, Any]: ...
 def check_sensors(config: dict[str, Any]) -> None: ...
 def scalar_law(
     f: Sequence[float] | NDArray[np.float64], g: Sequence[float] | NDArray[np.float64], q: float, r: float, degree: int

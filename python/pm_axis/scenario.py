@@ -30,40 +30,15 @@ __all__ = ["Scenario", "BUILTIN_NAMES", "RIG_FRICTION", "as_scenario"]
 #: Largest number of inner samples of one simulation (as the core's `simulation::MAX_SAMPLES`).
 MAX_SAMPLES = 100_000_000
 
-RIG_FRICTION = {"coulomb": 15.0, "static": 20.0, "stribeck_velocity": 0.02, "viscous": 50.0}
-NOMINAL_VALVE = {"sonic_conductance": 2.75e-8, "critical_ratio": 0.3, "time_constant": 0.0}
+_CORE = _core.defaults()  # the Rust core's own defaults: one source for every number below
+RIG_FRICTION: dict[str, float] = _CORE["rig_friction"]
+NOMINAL_VALVE: dict[str, float] = _CORE["plant"]["valve"]
 
 DEFAULTS: dict[str, Any] = {
     "name": "nominal",
-    "plant": {
-        "force_map": "datasheet",
-        "mass": 30.0,
-        "supply_pressure": 7e5,
-        "friction": False,
-        "valve": dict(NOMINAL_VALVE),
-        "integration_step": 1e-4,
-    },
+    "plant": {"force_map": "datasheet", "friction": False, **_CORE["plant"]},
     "sensors": {"position_noise": 0.0, "velocity_noise": 0.0, "pressure_noise": 0.0, "seed": 0},
-    "controller": {
-        "model_mass": 30.0,
-        "horizon": 15,
-        "sample_time": 5e-3,
-        "inner_sample_time": 1e-3,
-        "discretisation": "euler",
-        "iterations": 1,
-        "mu_relative": 1e-9,
-        "armijo": True,
-        "pressure_limits": [1.2e5, 6.8e5],
-        "constraint_penalty": False,
-        "intermediate_points": [],
-        "mean_pressure_weight": 0.0,
-        "initialisation": "shift",
-        "lukes_degree": 3,
-        "pressure_bandwidth": 80.0,
-        "observer": True,
-        "observer_bandwidth": 60.0,
-        "pressure_reference": "ramp",
-    },
+    "controller": _CORE["controller"],
     "trajectory": {"preset": "paper"},
 }
 

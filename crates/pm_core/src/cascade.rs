@@ -123,6 +123,14 @@ pub enum PressureReference {
 }
 
 impl PressureReference {
+    /// The scenario name.
+    pub fn name(self) -> &'static str {
+        match self {
+            PressureReference::Ramp => "ramp",
+            PressureReference::Hold => "hold",
+        }
+    }
+
     /// From the scenario name (`"ramp"` | `"hold"`).
     pub fn from_name(name: &str) -> Result<Self> {
         match name {

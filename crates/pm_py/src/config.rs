@@ -272,3 +272,62 @@ pub fn sim_config(scenario: &Bound<'_, PyDict>) -> PyResult<SimConfig> {
         plant,
     })
 }
+
+/// The core's defaults as scenario tables: `plant` (nominal), `rig_friction` and `controller`, so that
+/// `pm_axis.Scenario` fills in the very values the core uses.
+#[pyfunction]
+pub fn defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+    let p = PlantParams::NOMINAL;
+    let plant = PyDict::new(py);
+    plant.set_item("mass", p.axis.mass)?;
+    plant.set_item("supply_pressure", p.supply_pressure)?;
+    let valve = PyDict::new(py);
+    valve.set_item("sonic_conductance", p.valve.sonic_conductance)?;
+    valve.set_item("critical_ratio", p.valve.critical_ratio)?;
+    valve.set_item("time_constant", p.valve.time_constant)?;
+    plant.set_item("valve", valve)?;
+    plant.set_item("integration_step", p.integration_step)?;
+    let f = FrictionParams::RIG;
+    let friction = PyDict::new(py);
+    friction.set_item("coulomb", f.coulomb)?;
+    friction.set_item("static", f.static_force)?;
+    friction.set_item("stribeck_velocity", f.stribeck_velocity)?;
+    friction.set_item("viscous", f.viscous)?;
+    let c = CascadeConfig::default();
+    let n = &c.nmpc;
+    let ctrl = PyDict::new(py);
+    ctrl.set_item("model_mass", n.model_mass)?;
+    ctrl.set_item("horizon", n.horizon)?;
+    ctrl.set_item("sample_time", n.sample_time)?;
+    ctrl.set_item("inner_sample_time", c.inner_sample_time)?;
+    ctrl.set_item("discretisation", n.discretisation.name())?;
+    ctrl.set_item("iterations", n.iterations)?;
+    ctrl.set_item("mu_relative", n.mu_relative)?;
+    ctrl.set_item("armijo", n.armijo)?;
+    ctrl.set_item("pressure_limits", n.pressure_limits.to_vec())?;
+    match n.constraint_penalty {
+        Some(w) => ctrl.set_item("constraint_penalty", w)?,
+        None => ctrl.set_item("constraint_penalty", false)?,
+    }
+    ctrl.set_item("intermediate_points", n.intermediate_points.clone())?;
+    ctrl.set_item("mean_pressure_weight", n.mean_pressure_weight)?;
+    ctrl.set_item("initialisation", n.initialisation.name())?;
+    ctrl.set_item("lukes_degree", c.pressure.lukes_degree)?;
+    match c.pressure.tuning {
+        PressureTuning::Bandwidth(s) => ctrl.set_item("pressure_bandwidth", s)?,
+        PressureTuning::Weights { q, r } => {
+            let w = PyDict::new(py);
+            w.set_item("q", q)?;
+            w.set_item("r", r)?;
+            ctrl.set_item("pressure_weights", w)?
+        }
+    }
+    ctrl.set_item("observer", c.observer)?;
+    ctrl.set_item("observer_bandwidth", c.observer_bandwidth)?;
+    ctrl.set_item("pressure_reference", c.pressure_reference.name())?;
+    let out = PyDict::new(py);
+    out.set_item("plant", plant)?;
+    out.set_item("rig_friction", friction)?;
+    out.set_item("controller", ctrl)?;
+    Ok(out)
+}

@@ -30,6 +30,14 @@ pub enum Initialisation {
 }
 
 impl Discretisation {
+    /// The scenario name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Discretisation::Euler => "euler",
+            Discretisation::Heun => "heun",
+        }
+    }
+
     /// From the scenario name (`"euler"` | `"heun"`).
     pub fn from_name(name: &str) -> Result<Self> {
         match name {
@@ -45,6 +53,14 @@ impl Discretisation {
 }
 
 impl Initialisation {
+    /// The scenario name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Initialisation::Shift => "shift",
+            Initialisation::InverseModel => "inverse_model",
+        }
+    }
+
     /// From the scenario name (`"shift"` | `"inverse_model"`).
     pub fn from_name(name: &str) -> Result<Self> {
         match name {
