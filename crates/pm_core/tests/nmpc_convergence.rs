@@ -116,5 +116,5 @@ fn closed_loop_on_its_own_model_tracks_the_move() {
         "closed loop on the model: max |x - x_d| = {:.3} mm",
         worst * 1e3
     );
-    assert!(worst < 2e-3, "{worst}");
+    assert!(worst < 0.5e-3, "{worst}"); // measured 0.232 mm
 }
