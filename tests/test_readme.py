@@ -13,8 +13,8 @@ def test_readme_example_runs():
         exec(compile(code, "README.md", "exec"), {})
 
 
-def test_first_screen_has_the_two_commands_and_ci_calls_the_test_one():
+def test_first_screen_has_the_two_commands_and_the_test_one_is_ci():
     first = "\n".join(README.read_text().splitlines()[:20])
-    assert "pm-axis reproduce" in first and "bash scripts/test.sh" in first
+    assert "pm-axis reproduce" in first and "bash .ci/run" in first
     ci = (README.parent / ".ci" / "run").read_text()
-    assert "bash scripts/test.sh" in ci
+    assert "cargo test" in ci and "pytest" in ci
