@@ -256,6 +256,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except PmAxisError as e:
         print(f"pm-axis: error: {e}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # output piped into `head` and the like
+        sys.stderr.close()
+        return 0
 
 
 if __name__ == "__main__":
