@@ -10,13 +10,13 @@
 #![allow(clippy::expect_used, missing_docs)]
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use pm_core::cascade::{AxisController, CascadeConfig, Reference};
-use pm_core::flat::desired_pressures;
+use pm_core::cascade::{start_state, AxisController, CascadeConfig, Reference};
 use pm_core::nmpc::{Discretisation, Initialisation, NmpcConfig};
-use pm_core::params::{AxisModel, PlantParams};
-use pm_core::plant::{Plant, NX};
+use pm_core::params::PlantParams;
+use pm_core::plant::Plant;
 use pm_core::pressure::{PressureOptions, PressureTuning};
 use pm_core::sensors::{SensorParams, Sensors};
+use pm_core::trajectory::{Move, Moves};
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 
@@ -25,41 +25,17 @@ const DT: f64 = 1e-3;
 /// Inner samples per NMPC sample.
 const RATIO: usize = 5;
 
-/// The rest-to-rest polynomial 35s^4 - 84s^5 + 70s^6 - 20s^7 and its derivatives in s.
-fn rest_to_rest(s: f64) -> (f64, f64, f64) {
-    let s = s.clamp(0.0, 1.0);
-    let p = 35.0 * s.powi(4) - 84.0 * s.powi(5) + 70.0 * s.powi(6) - 20.0 * s.powi(7);
-    let dp = 140.0 * s.powi(3) - 420.0 * s.powi(4) + 420.0 * s.powi(5) - 140.0 * s.powi(6);
-    let ddp = 420.0 * s.powi(2) - 1680.0 * s.powi(3) + 2100.0 * s.powi(4) - 840.0 * s.powi(5);
-    (p, dp, ddp)
-}
-
 /// `duration` s on the 1 ms grid from rest at `x0` (mean pressure 4 bar) through the position moves
-/// `(start, duration, target)`, in order and not overlapping.
+/// `(start, duration, target)`.
 fn reference(x0: f64, moves: &[(f64, f64, f64)], duration: f64) -> Reference {
-    let n = (duration / DT).round() as usize + 1;
-    let (mut x, mut v, mut a) = (Vec::new(), Vec::new(), Vec::new());
-    for k in 0..n {
-        let t = k as f64 * DT;
-        let (mut from, mut s) = (x0, (x0, 0.0, 0.0));
-        for &(start, dur, target) in moves {
-            if t < start {
-                break;
-            }
-            let h = target - from;
-            if t < start + dur {
-                let (p, dp, ddp) = rest_to_rest((t - start) / dur);
-                s = (from + h * p, h * dp / dur, h * ddp / (dur * dur));
-                break;
-            }
-            from = target;
-            s = (from, 0.0, 0.0);
-        }
-        x.push(s.0);
-        v.push(s.1);
-        a.push(s.2);
-    }
-    Reference::new(x, v, a, vec![4e5; n]).expect("valid reference")
+    let moves = moves
+        .iter()
+        .map(|&(s, d, x)| Move::position(s, d, x))
+        .collect();
+    Moves::new(x0, 4e5, moves)
+        .expect("valid moves")
+        .reference(DT, (duration / DT).round() as usize + 1)
+        .expect("valid reference")
 }
 
 /// 4 s over most of the stroke.
@@ -69,13 +45,6 @@ fn workout() -> Reference {
         &[(0.3, 1.0, 0.06), (1.6, 1.0, 0.24), (2.9, 0.8, 0.155)],
         4.0,
     )
-}
-
-/// The plant state `simulate` starts from: at rest at the reference's start, pressures (47).
-fn start_state(r: &Reference) -> [f64; NX] {
-    let r0 = r.at(0);
-    let p0 = desired_pressures(&AxisModel::NOMINAL, r0.x, 0.0, r0.p_mean, 0.0);
-    [r0.x, 0.0, p0[0], p0[1], 0.0, 0.0]
 }
 
 /// The measurements of one rig closed-loop run over the whole reference (sensor noise of the `rig`

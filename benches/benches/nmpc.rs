@@ -8,15 +8,13 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use pm_core::flat::desired_pressures;
 use pm_core::nmpc::{Discretisation, Initialisation, Nmpc, NmpcConfig};
 use pm_core::params::AxisModel;
+use pm_core::trajectory::rest_to_rest;
 use std::hint::black_box;
 
 /// Rest-to-rest move 0.155 -> 0.02 m in 1 s: (x, v, a) at time t.
 fn reference(t: f64) -> (f64, f64, f64) {
-    let s = t.clamp(0.0, 1.0);
+    let [p, dp, ddp, _] = rest_to_rest(t);
     let h = 0.02 - 0.155;
-    let p = 35.0 * s.powi(4) - 84.0 * s.powi(5) + 70.0 * s.powi(6) - 20.0 * s.powi(7);
-    let dp = 140.0 * s.powi(3) - 420.0 * s.powi(4) + 420.0 * s.powi(5) - 140.0 * s.powi(6);
-    let ddp = 420.0 * s.powi(2) - 1680.0 * s.powi(3) + 2100.0 * s.powi(4) - 840.0 * s.powi(5);
     (0.155 + h * p, h * dp, h * ddp)
 }
 

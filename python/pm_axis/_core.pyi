@@ -20,6 +20,7 @@ __all__ = [
     "Nmpc",
     "desired_pressures",
     "defaults",
+    "sample_moves",
 ]
 
 __version__: str
@@ -48,6 +49,15 @@ class Plant:
 
 def check_plant(config: dict[str, Any]) -> None: ...
 def defaults() -> dict[str, Any]: ...
+def sample_moves(
+    x0: float,
+    p_mean0: float,
+    channels: NDArray[np.int64],
+    starts: NDArray[np.float64],
+    durations: NDArray[np.float64],
+    targets: NDArray[np.float64],
+    t: NDArray[np.float64],
+) -> NDArray[np.float64]: ...
 def check_sensors(config: dict[str, Any]) -> None: ...
 def scalar_law(
     f: Sequence[float] | NDArray[np.float64], g: Sequence[float] | NDArray[np.float64], q: float, r: float, degree: int

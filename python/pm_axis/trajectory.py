@@ -3,7 +3,8 @@
 A trajectory is a start ``(x0, p_mean0)`` and a list of moves; a move takes one channel (``x`` or
 ``p_mean``) from its current value to a target with the rest-to-rest polynomial
 ``35 s^4 - 84 s^5 + 70 s^6 - 20 s^7`` (s = normalised time), so that velocity, acceleration and jerk are
-continuous. Moves of one channel may not overlap. Sampling is vectorised over numpy arrays.
+continuous. Moves of one channel may not overlap. This module defines, validates and names the moves;
+the polynomial itself is evaluated by the Rust kernel (`pm_core::trajectory`), vectorised over arrays.
 """
 
 from __future__ import annotations
@@ -122,17 +123,6 @@ def normalise_trajectory(v: Any, key: str = "trajectory") -> dict[str, Any]:
     return out
 
 
-def _shape(s: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
-    """The polynomial 35s^4-84s^5+70s^6-20s^7 and its first three derivatives in s, for s in [0, 1]."""
-    s2 = s * s
-    s3 = s2 * s
-    q = 35 * s3 * s - 84 * s3 * s2 + 70 * s3 * s3 - 20 * s3 * s3 * s
-    dq = 140 * s3 - 420 * s2 * s2 + 420 * s3 * s2 - 140 * s3 * s3
-    ddq = 420 * s2 - 1680 * s3 + 2100 * s2 * s2 - 840 * s3 * s2
-    dddq = 840 * s - 5040 * s2 + 8400 * s3 - 4200 * s2 * s2
-    return q, dq, ddq, dddq
-
-
 @dataclass(frozen=True)
 class Reference:
     """Sampled reference: time and, per channel, value and its first three derivatives."""
@@ -167,32 +157,21 @@ class Trajectory:
         return trajectory_end({"moves": self.moves})
 
     def sample(self, t: ArrayLike) -> Reference:
-        """The reference at times ``t`` (vectorised); before the first move the start values hold."""
-        tt = np.asarray(t, dtype=np.float64)
-        out = {}
-        for ch, start in (("x", self.x0), ("p_mean", self.p_mean0)):
-            val = np.full_like(tt, start)
-            d1 = np.zeros_like(tt)
-            d2 = np.zeros_like(tt)
-            d3 = np.zeros_like(tt)
-            cur = start
-            for m in sorted((m for m in self.moves if ch in m), key=lambda m: m["start"]):
-                t0, T, target = m["start"], m["duration"], m[ch]
-                h = target - cur
-                after = tt >= t0 + T
-                inside = (tt > t0) & ~after
-                s = (tt[inside] - t0) / T
-                q, dq, ddq, dddq = _shape(s)
-                val[inside] = cur + h * q
-                d1[inside] = h * dq / T
-                d2[inside] = h * ddq / T**2
-                d3[inside] = h * dddq / T**3
-                val[after] = target
-                d1[after] = d2[after] = d3[after] = 0.0
-                cur = target
-            out[ch] = (val, d1, d2, d3)
-        x, v, a, j = out["x"]
-        p, dp, _, _ = out["p_mean"]
+        """The reference at times ``t`` (vectorised, evaluated by the Rust kernel); before the first move the
+        start values hold, after a move its target."""
+        tt = np.ascontiguousarray(t, dtype=np.float64)
+        ms = self.moves
+        out = _core.sample_moves(
+            self.x0,
+            self.p_mean0,
+            np.array([0 if "x" in m else 1 for m in ms], dtype=np.int64),
+            np.array([m["start"] for m in ms], dtype=np.float64),
+            np.array([m["duration"] for m in ms], dtype=np.float64),
+            np.array([m["x"] if "x" in m else m["p_mean"] for m in ms], dtype=np.float64),
+            tt.ravel(),
+        ).reshape(*tt.shape, 8)
+        cols = np.ascontiguousarray(np.moveaxis(out, -1, 0))  # each channel contiguous, for the Rust side
+        x, v, a, j, p, dp = cols[:6]
         return Reference(t=tt, x=x, v=v, a=a, jerk=j, p_mean=p, dp_mean=dp)
 
     def desired_pressures(

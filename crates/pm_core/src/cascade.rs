@@ -323,12 +323,9 @@ impl AxisController {
         self.next
     }
 
-    /// The start-up state of the plant (DESIGN §4): at rest at the reference's first position, the
-    /// pressures at the flat equilibrium (47) of the nominal model with F_U = 0, spools closed.
+    /// The start-up state of the plant for this controller's reference (see [`start_state`]).
     pub fn start_state(&self) -> [f64; 6] {
-        let r = self.reference.at(0);
-        let p = desired_pressures(&AxisModel::NOMINAL, r.x, 0.0, r.p_mean, 0.0);
-        [r.x, 0.0, p[0], p[1], 0.0, 0.0]
+        start_state(&self.reference)
     }
 
     /// Desired pressures (47) at inner index `k` with disturbance estimate `f_hat`.
@@ -469,6 +466,14 @@ impl AxisController {
         self.last_step_ns = clock.elapsed().as_nanos() as u64;
         Ok(spool)
     }
+}
+
+/// The start-up state of the plant (DESIGN §4): at rest at the reference's first position, the pressures
+/// at the flat equilibrium (47) of the nominal model with F_U = 0, spools closed.
+pub fn start_state(reference: &Reference) -> [f64; 6] {
+    let r = reference.at(0);
+    let p = desired_pressures(&AxisModel::NOMINAL, r.x, 0.0, r.p_mean, 0.0);
+    [r.x, 0.0, p[0], p[1], 0.0, 0.0]
 }
 
 /// Finiteness and gross range of a measurement `(x_S, v_S, p_l, p_r)`: noise near the stroke ends is

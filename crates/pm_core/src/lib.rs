@@ -18,6 +18,7 @@ pub mod poly;
 pub mod pressure;
 pub mod sensors;
 pub mod simulation;
+pub mod trajectory;
 pub mod valve;
 
 pub use error::{Error, Result};

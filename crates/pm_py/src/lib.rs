@@ -7,6 +7,7 @@ mod lukes;
 mod nmpc;
 mod plant;
 mod sim;
+mod trajectory;
 
 use pyo3::prelude::*;
 
@@ -25,6 +26,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<nmpc::PyNmpc>()?;
     m.add_function(wrap_pyfunction!(nmpc::desired_pressures, m)?)?;
     m.add_function(wrap_pyfunction!(config::defaults, m)?)?;
+    m.add_function(wrap_pyfunction!(trajectory::sample_moves, m)?)?;
     // Further modules register here, one line each.
     Ok(())
 }

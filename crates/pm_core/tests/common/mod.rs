@@ -124,10 +124,7 @@ pub fn sine_path(t_end: f64) -> Motion {
 
 /// Rest-to-rest polynomial 35s^4 - 84s^5 + 70s^6 - 20s^7 and its derivative in s.
 pub fn rest_to_rest(s: f64) -> (f64, f64) {
-    let s = s.clamp(0.0, 1.0);
-    let s3 = s * s * s;
-    let y = s3 * s * (35.0 + s * (-84.0 + s * (70.0 - 20.0 * s)));
-    let dy = s3 * (140.0 + s * (-420.0 + s * (420.0 - 140.0 * s)));
+    let [y, dy, _, _] = pm_core::trajectory::rest_to_rest(s);
     (y, dy)
 }
 

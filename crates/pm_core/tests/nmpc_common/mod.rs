@@ -3,15 +3,13 @@
 
 use pm_core::flat::desired_pressures;
 use pm_core::params::AxisModel;
+use pm_core::trajectory::rest_to_rest;
 
 /// The rest-to-rest polynomial 35s^4 - 84s^5 + 70s^6 - 20s^7 and its first two time derivatives for a
 /// move from `x0` to `x1` in `dur` seconds, at time `t` from the move's start.
 pub fn move_ref(x0: f64, x1: f64, dur: f64, t: f64) -> (f64, f64, f64) {
-    let s = (t / dur).clamp(0.0, 1.0);
+    let [p, dp, ddp, _] = rest_to_rest(t / dur);
     let h = x1 - x0;
-    let p = 35.0 * s.powi(4) - 84.0 * s.powi(5) + 70.0 * s.powi(6) - 20.0 * s.powi(7);
-    let dp = 140.0 * s.powi(3) - 420.0 * s.powi(4) + 420.0 * s.powi(5) - 140.0 * s.powi(6);
-    let ddp = 420.0 * s.powi(2) - 1680.0 * s.powi(3) + 2100.0 * s.powi(4) - 840.0 * s.powi(5);
     (x0 + h * p, h * dp / dur, h * ddp / (dur * dur))
 }
 
