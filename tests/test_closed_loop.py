@@ -96,7 +96,7 @@ def test_axis_controller_from_python_matches_simulate():
     ref = simulate(sc)
     np.testing.assert_array_equal(np.array(xs), ref.x)
     d = ctrl.diagnostics()
-    assert d["index"] == 1499 and not d["nmpc_ran"] and d["nmpc_error_after"] >= 0.0
+    assert d["index"] == 1499 and not d["nmpc_ran"] and d["nmpc"]["error_norm_after"] >= 0.0
 
 
 def test_axis_controller_rejects_bad_measurements_and_times_without_changing_state():

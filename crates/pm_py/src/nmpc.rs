@@ -7,7 +7,7 @@ use numpy::{
     AllowTypeChange, PyArray1, PyArray2, PyArrayLikeDyn, PyArrayMethods, PyUntypedArrayMethods,
 };
 use pm_core::flat::desired_pressures_into;
-use pm_core::nmpc::{Discretisation, Initialisation, Nmpc, NmpcConfig};
+use pm_core::nmpc::{Discretisation, Initialisation, Nmpc, NmpcConfig, StepInfo};
 use pm_core::params::AxisModel;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -43,6 +43,19 @@ fn horizon_vec(a: &ArrayIn<'_>, name: &str, n2: usize) -> PyResult<Vec<f64>> {
 
 fn non_negative_int(v: i64, field: &str) -> PyResult<usize> {
     usize::try_from(v).map_err(|_| invalid(format!("{field}: must be >= 0 (got {v})")))
+}
+
+/// The diagnostics of one NMPC sample as a dict (`Nmpc.step`'s `info`, `AxisController.diagnostics()["nmpc"]`).
+pub fn step_info_dict<'py>(py: Python<'py>, info: &StepInfo) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("error_norm_before", info.error_norm_before)?;
+    d.set_item("error_norm_after", info.error_norm_after)?;
+    d.set_item("step_width", info.step_width)?;
+    d.set_item("step_norm", info.step_norm)?;
+    d.set_item("mu", info.mu)?;
+    d.set_item("iterations", info.iterations)?;
+    d.set_item("u_next", PyArray1::from_slice(py, &info.u_next))?;
+    Ok(d)
 }
 
 /// The NMPC of the carriage position and mean pressure on the datasheet model.
@@ -257,14 +270,7 @@ impl PyNmpc {
             .inner
             .step(x0, &self.targets, u_append, f_hat, u_init.as_deref())
             .py_err()?;
-        let d = PyDict::new(py);
-        d.set_item("error_norm_before", info.error_norm_before)?;
-        d.set_item("error_norm_after", info.error_norm_after)?;
-        d.set_item("step_width", info.step_width)?;
-        d.set_item("step_norm", info.step_norm)?;
-        d.set_item("mu", info.mu)?;
-        d.set_item("iterations", info.iterations)?;
-        d.set_item("u_next", PyArray1::from_slice(py, &info.u_next))?;
+        let d = step_info_dict(py, &info)?;
         d.set_item(
             "u_improved",
             PyArray1::from_slice(py, self.inner.improved()),

@@ -147,7 +147,7 @@ impl PyAxisController {
         self.inner.next_index() as f64 * self.inner.config().inner_sample_time
     }
 
-    /// What the last step did.
+    /// What the last step did; `nmpc` holds the last NMPC sample's diagnostics (as `Nmpc.step`'s info).
     fn diagnostics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = self.inner.diagnostics();
         let out = PyDict::new(py);
@@ -160,12 +160,8 @@ impl PyAxisController {
         out.set_item("capped", (d.capped[0], d.capped[1]))?;
         out.set_item("spool", (d.spool[0], d.spool[1]))?;
         out.set_item("step_time_us", self.inner.last_step_ns() as f64 * 1e-3)?;
-        if let Some(i) = d.nmpc {
-            out.set_item("nmpc_error_before", i.error_norm_before)?;
-            out.set_item("nmpc_error_after", i.error_norm_after)?;
-            out.set_item("nmpc_step_width", i.step_width)?;
-            out.set_item("nmpc_mu", i.mu)?;
-            out.set_item("nmpc_iterations", i.iterations)?;
+        if let Some(i) = &d.nmpc {
+            out.set_item("nmpc", crate::nmpc::step_info_dict(py, i)?)?;
         }
         Ok(out)
     }

@@ -327,9 +327,10 @@ impl PressureController {
         p_d: f64,
         dp_d: f64,
     ) -> Result<PressureOutput> {
-        self.check(x_s, v_s, p, p_d, dp_d)?;
         let law = self.schedule(x_s, v_s)?;
-        self.step_scheduled(&law, x_s, v_s, p, p_d, dp_d)
+        let out = self.output(&law, x_s, v_s, p, p_d, dp_d)?;
+        self.store(&law, out);
+        Ok(out)
     }
 
     /// The law this controller uses at the measured `x_s`, `v_s` (scheduled at `v_S = 0` with the motion
@@ -352,23 +353,6 @@ impl PressureController {
         Ok(())
     }
 
-    /// The step with a law from [`PressureController::schedule`] at the same `x_s`, `v_s`: feedforward
-    /// (16) plus feedback, mass flow, inverse valve. Errors only on input that [`PressureController::check`]
-    /// rejects (then nothing changes).
-    pub fn step_scheduled(
-        &mut self,
-        law: &ScheduledLaw,
-        x_s: f64,
-        v_s: f64,
-        p: f64,
-        p_d: f64,
-        dp_d: f64,
-    ) -> Result<PressureOutput> {
-        let out = self.output(law, x_s, v_s, p, p_d, dp_d)?;
-        self.store(law, out);
-        Ok(out)
-    }
-
     /// Stores a law and the output computed with it (the commit half of a step).
     #[inline]
     pub fn store(&mut self, law: &ScheduledLaw, out: PressureOutput) {
@@ -376,7 +360,8 @@ impl PressureController {
         self.last = out;
     }
 
-    /// The output of a step with `law`, computed without changing anything.
+    /// The output of a step with a law from [`PressureController::schedule`] at the same `x_s`, `v_s`:
+    /// feedforward (16) plus feedback, mass flow, inverse valve; computed without changing anything.
     pub fn output(
         &self,
         law: &ScheduledLaw,

@@ -40,9 +40,6 @@ impl PressureLoops {
         p_d: [f64; 2],
         dp_d: [f64; 2],
     ) -> Result<[PressureOutput; 2]> {
-        let [x, v, p_l, p_r] = measurement;
-        self.loops[0].check(x, v, p_l, p_d[0], dp_d[0])?;
-        self.loops[1].check(x, v, p_r, p_d[1], dp_d[1])?;
         let laws = self.schedule(measurement)?;
         self.step_scheduled(&laws, measurement, p_d, dp_d)
     }
@@ -53,8 +50,8 @@ impl PressureLoops {
         Ok([self.loops[0].schedule(x, v)?, self.loops[1].schedule(x, v)?])
     }
 
-    /// The second half of a step with the laws of [`PressureLoops::schedule`]: checks every input of both
-    /// loops first, so an error changes neither.
+    /// The second half of a step with the laws of [`PressureLoops::schedule`]: both outputs are computed
+    /// (and their inputs checked) before either loop stores anything, so an error changes neither.
     pub fn step_scheduled(
         &mut self,
         laws: &[ScheduledLaw; 2],
