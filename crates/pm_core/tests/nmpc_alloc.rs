@@ -136,3 +136,30 @@ fn no_allocation_in_any_configuration() {
         assert_eq!((a, r, f), (0, 0, 0), "{name}");
     }
 }
+
+/// The counters are per thread: allocations that other threads make meanwhile (the test harness, other
+/// tests, a loaded machine) are never blamed on the code under test.
+#[test]
+fn other_threads_allocations_are_not_counted() {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    let done = AtomicUsize::new(0);
+    std::thread::scope(|s| {
+        s.spawn(|| {
+            for _ in 0..1000 {
+                alloc_counter::alloc_realloc_free();
+                done.fetch_add(1, Ordering::SeqCst);
+            }
+        });
+        // This thread allocates nothing while it waits for the other one's 1000 allocation cycles.
+        let ((), counted) = alloc_counter::measure(|| {
+            while done.load(Ordering::SeqCst) < 1000 {
+                std::hint::spin_loop();
+            }
+        });
+        assert_eq!(
+            counted.tuple(),
+            (0, 0, 0),
+            "another thread's allocations were counted"
+        );
+    });
+}

@@ -8,7 +8,6 @@ use pm_core::lukes::{scalar_law, ScalarLaw, MAX_DEGREE};
 use pm_core::model::Side;
 use pm_core::params::AxisModel;
 use pm_core::pressure::{PressureController, PressureLoops, PressureOptions};
-// One test function only: the test harness itself allocates in other threads otherwise.
 #[test]
 fn controller_step_and_recursion_do_not_allocate() {
     let mut ctl = [

@@ -1,24 +1,44 @@
 //! Shared counting global allocator of the allocation tests (included with `mod`). Including this
 //! module installs [`Counting`] as the test binary's global allocator; [`measure`] counts the
-//! allocations, reallocations and frees made while a closure runs (on any thread: keep one test
-//! function a binary, the test harness allocates in other threads otherwise).
+//! allocations, reallocations and frees that the calling thread makes while a closure runs. The counters
+//! are thread-local, so the test harness's other threads (and other tests running in parallel) are never
+//! counted: the counts do not depend on the machine's load.
 #![allow(dead_code)]
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::cell::Cell;
 
-/// The system allocator, counting its calls while [`measure`] runs.
+/// The system allocator, counting the calls of the thread inside [`measure`].
 pub struct Counting;
 
-static ACTIVE: AtomicBool = AtomicBool::new(false);
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-static REALLOCS: AtomicUsize = AtomicUsize::new(0);
-static FREES: AtomicUsize = AtomicUsize::new(0);
+/// Per-thread counters: (active, allocs, reallocs, frees). `const`-initialised `Cell`s: touching them
+/// never allocates, so the allocator may use them.
+struct Counters {
+    active: Cell<bool>,
+    allocs: Cell<usize>,
+    reallocs: Cell<usize>,
+    frees: Cell<usize>,
+}
 
-fn count(counter: &AtomicUsize) {
-    if ACTIVE.load(Ordering::Relaxed) {
-        counter.fetch_add(1, Ordering::Relaxed);
-    }
+thread_local! {
+    static COUNTERS: Counters = const {
+        Counters {
+            active: Cell::new(false),
+            allocs: Cell::new(0),
+            reallocs: Cell::new(0),
+            frees: Cell::new(0),
+        }
+    };
+}
+
+fn count(pick: fn(&Counters) -> &Cell<usize>) {
+    // `try_with`: during thread teardown the thread-local may be gone; such calls are not counted.
+    let _ = COUNTERS.try_with(|c| {
+        if c.active.get() {
+            let n = pick(c);
+            n.set(n.get() + 1);
+        }
+    });
 }
 
 // SAFETY: every method forwards its arguments unchanged to the system allocator and returns its result,
@@ -26,22 +46,22 @@ fn count(counter: &AtomicUsize) {
 #[allow(unsafe_code)]
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        count(&ALLOCS);
+        count(|c| &c.allocs);
         // SAFETY: same contract as the caller's.
         unsafe { System.alloc(layout) }
     }
     unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        count(&ALLOCS);
+        count(|c| &c.allocs);
         // SAFETY: same contract as the caller's.
         unsafe { System.alloc_zeroed(layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        count(&REALLOCS);
+        count(|c| &c.reallocs);
         // SAFETY: same contract as the caller's.
         unsafe { System.realloc(ptr, layout, new_size) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        count(&FREES);
+        count(|c| &c.frees);
         // SAFETY: same contract as the caller's.
         unsafe { System.dealloc(ptr, layout) }
     }
@@ -68,19 +88,24 @@ impl Counts {
     }
 }
 
-/// Runs `f` and returns its result with the allocator calls counted while it ran (only then).
+/// Runs `f` and returns its result with the calling thread's allocator calls counted while it ran (only
+/// then, and only on this thread).
 pub fn measure<R>(f: impl FnOnce() -> R) -> (R, Counts) {
-    ALLOCS.store(0, Ordering::SeqCst);
-    REALLOCS.store(0, Ordering::SeqCst);
-    FREES.store(0, Ordering::SeqCst);
-    ACTIVE.store(true, Ordering::SeqCst);
+    COUNTERS.with(|c| {
+        c.allocs.set(0);
+        c.reallocs.set(0);
+        c.frees.set(0);
+        c.active.set(true);
+    });
     let r = f();
-    ACTIVE.store(false, Ordering::SeqCst);
-    let counts = Counts {
-        allocs: ALLOCS.load(Ordering::SeqCst),
-        reallocs: REALLOCS.load(Ordering::SeqCst),
-        frees: FREES.load(Ordering::SeqCst),
-    };
+    let counts = COUNTERS.with(|c| {
+        c.active.set(false);
+        Counts {
+            allocs: c.allocs.get(),
+            reallocs: c.reallocs.get(),
+            frees: c.frees.get(),
+        }
+    });
     (r, counts)
 }
 
