@@ -180,9 +180,26 @@ def test_measurement_of_the_wrong_shape_is_invalid_input():
     assert len(c.step(0.0, [0.155, 0.0, 4e5, 4e5])) == 2
 
 
-def test_horizon_of_one_and_the_nominal_valve_model():
-    r = simulate(Scenario.from_dict({"duration": 3.0, "controller": {"horizon": 1}}))
-    assert len(r.t) == 600 and np.all(np.isfinite(r.x))
-    # The controller's valve model is the nominal one: a lower supply changes the plant, not the controller.
+def test_horizon_of_one_is_refused_and_horizon_two_runs():
+    # M = 1 cannot control the position (its Euler-predicted position does not depend on the inputs; with
+    # heun it runs into an end stop): refused at validation, naming the key, for either discretisation.
+    for disc in ("euler", "heun"):
+        with pytest.raises(InvalidInput, match=r"^controller\.horizon: must be within \[2, 200\]"):
+            Scenario.from_dict({"controller": {"horizon": 1, "discretisation": disc}})
+    # Beyond the prediction time the Euler rollout survives (T_P = M t_s <= 1 s), refused naming the key.
+    with pytest.raises(InvalidInput, match=r"^controller\.horizon: times controller\.sample_time"):
+        Scenario.from_dict({"controller": {"horizon": 150, "sample_time": 1e-2}})
+    with pytest.raises(InvalidInput, match=r"^controller\.horizon"):
+        Scenario.from_dict({"controller": {"horizon": 10000}})
+
+
+def test_controller_supply_is_its_model_s():
+    # The controller's valve model is controller.model's: a lower plant supply changes the plant only.
     low = simulate(Scenario.from_dict({"duration": 3.0, "plant": {"supply_pressure": 6e5}}))
     assert np.all(np.isfinite(low.x)) and low.metrics["max_abs_ex_mm"] < 5.0
+    both = simulate(
+        Scenario.from_dict(
+            {"duration": 3.0, "plant": {"supply_pressure": 6e5}, "controller": {"model": {"supply_pressure": 6e5}}}
+        )
+    )
+    assert both.metrics["max_abs_ex_mm"] < low.metrics["max_abs_ex_mm"]

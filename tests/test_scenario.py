@@ -14,12 +14,19 @@ def test_empty_scenario_is_nominal_with_every_default():
     assert math.isclose(d["duration"], 29.4)
     assert d["plant"] == {
         "force_map": "datasheet",
+        "volume_map": "nominal",
         "mass": 30.0,
         "supply_pressure": 7e5,
+        "polytropic_exponent": 1.26,
+        "temperature": 293.15,
         "friction": False,
         "valve": {"sonic_conductance": 2.75e-8, "critical_ratio": 0.3, "time_constant": 0.0},
         "integration_step": 1e-4,
     }
+    model = dict(d["plant"])
+    model.pop("integration_step")
+    assert d["controller"]["model"] == model, "the controller's model defaults to the datasheet model"
+    assert d["record_interval"] == 5e-3
     assert d["sensors"] == {"position_noise": 0.0, "velocity_noise": 0.0, "pressure_noise": 0.0, "seed": 0}
     c = d["controller"]
     assert c["horizon"] == 15 and c["sample_time"] == 5e-3 and c["inner_sample_time"] == 1e-3
@@ -27,7 +34,8 @@ def test_empty_scenario_is_nominal_with_every_default():
     assert c["pressure_limits"] == [1.2e5, 6.8e5] and c["constraint_penalty"] is False
     assert c["intermediate_points"] == [] and c["initialisation"] == "shift"
     assert c["lukes_degree"] == 3 and c["pressure_bandwidth"] == 80.0
-    assert c["observer"] is True and c["observer_bandwidth"] == 60.0 and c["model_mass"] == 30.0
+    assert c["observer"] is True and c["observer_bandwidth"] == 60.0
+    assert c["observer_estimate"] == "after_update" and c["pressure_reference"] == "ramp"
     assert d["trajectory"] == {"preset": "paper"}
 
 
@@ -101,7 +109,20 @@ BAD = [
     ({"controller": {"lukes_degree": 40}}, "controller.lukes_degree"),
     ({"controller": {"pressure_weights": {"q": 0.0, "r": 1.0}}}, "controller.pressure_weights.q"),
     ({"controller": {"pressure_bandwidth": -80.0}}, "controller.pressure_bandwidth"),
-    ({"controller": {"model_mass": 0.0}}, "controller.model_mass"),
+    ({"controller": {"model_mass": 30.0}}, "controller.model_mass: was replaced by controller.model.mass"),
+    ({"controller": {"model": {"mass": 0.0}}}, "controller.model.mass"),
+    ({"controller": {"model": {"integration_step": 1e-4}}}, "controller.model.integration_step"),
+    ({"controller": {"model": {"valve": {"sonic_conductance": -1.0}}}}, "controller.model.valve.sonic_conductance"),
+    (
+        {"controller": {"model": {"force_map": {"fbar": [1e-3, -1e-2, 0, 0], "f": [0, 0, 0, 0]}}}},
+        "controller.model.force_map.fbar",
+    ),
+    ({"plant": {"volume_map": {"a": [-1e-4, 0, 0, 0], "b0": 1.0, "b1": 0.0}}}, "plant.volume_map.a"),
+    ({"plant": {"volume_map": {"a": [4.9e-4, 0, 0, 0], "b1": -1e-7}}}, "plant.volume_map.b1"),
+    ({"plant": {"polytropic_exponent": 1.6}}, "plant.polytropic_exponent"),
+    ({"record_interval": 1.5e-3}, "record_interval"),
+    ({"duration": 1e5}, "duration: would record more than 5e6 samples"),
+    ({"controller": {"observer_estimate": "late"}}, "controller.observer_estimate"),
     ({"controller": {"pressure_weights": {"q": 1.0}}}, "controller.pressure_weights.r"),
     ({"controller": {"observer_bandwidth": 2000.0}}, "controller.observer_bandwidth"),
     ({"controller": {"mu_relative": -1.0}}, "controller.mu_relative"),

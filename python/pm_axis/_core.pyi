@@ -16,11 +16,13 @@ __all__ = [
     "pressure_feedback_law",
     "AxisController",
     "simulate",
-    "check_controller",
+    "check_scenario",
     "Nmpc",
     "desired_pressures",
-    "defaults",
+    "schema",
     "sample_moves",
+    "pressure_violation",
+    "CancelToken",
 ]
 
 __version__: str
@@ -48,7 +50,18 @@ class Plant:
     def simulate(self, commands: NDArray[np.float64], dt: float) -> NDArray[np.float64]: ...
 
 def check_plant(config: dict[str, Any]) -> None: ...
-def defaults() -> dict[str, Any]: ...
+def schema() -> list[dict[str, Any]]: ...
+def pressure_violation(
+    trajectory: dict[str, Any], model: dict[str, Any], limits: tuple[float, float], dt: float
+) -> tuple[float, int, float] | None: ...
+
+@final
+class CancelToken:
+    def __new__(cls) -> CancelToken: ...
+    def cancel(self) -> None: ...
+    @property
+    def cancelled(self) -> bool: ...
+
 def sample_moves(
     x0: float,
     p_mean0: float,
@@ -71,25 +84,12 @@ def pressure_feedback_law(
     pressure_bandwidth: float = 80.0,
     pressure_weights: tuple[float, float] | None = None,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]: ...
-def check_controller(controller: dict[str, Any]) -> None: ...
-def simulate(
-    scenario: dict[str, Any],
-    x: NDArray[np.float64],
-    v: NDArray[np.float64],
-    a: NDArray[np.float64],
-    p_mean: NDArray[np.float64],
-) -> dict[str, Any]: ...
+def check_scenario(scenario: dict[str, Any]) -> None: ...
+def simulate(scenario: dict[str, Any], cancel: CancelToken | None = None) -> dict[str, Any]: ...
 
 @disjoint_base
 class AxisController:
-    def __new__(
-        cls,
-        scenario: dict[str, Any],
-        x: NDArray[np.float64],
-        v: NDArray[np.float64],
-        a: NDArray[np.float64],
-        p_mean: NDArray[np.float64],
-    ) -> AxisController: ...
+    def __new__(cls, scenario: dict[str, Any]) -> AxisController: ...
     def reset(self, measurement: Sequence[float] | NDArray[np.float64]) -> None: ...
     def step(self, t: float, measurement: Sequence[float] | NDArray[np.float64]) -> tuple[float, float]: ...
     def start_state(self) -> NDArray[np.float64]: ...

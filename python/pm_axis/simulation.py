@@ -1,11 +1,15 @@
 """The closed loop of the paper's experiment: `simulate(scenario)` and the embedded-style `AxisController`.
 
-Python samples the scenario's trajectory once on the inner grid (DESIGN §4); the truth plant, sensors and
-the cascade controller then run in Rust in one call, with the GIL released.
+The truth plant, sensors, the cascade controller and the reference (evaluated from the trajectory's moves
+at each inner sample) run in Rust in one call, without the GIL; the metrics accumulate as the run goes and
+the arrays are recorded every ``record_interval``, so memory grows with what is recorded only. Ctrl-C
+stops a run within a few tens of milliseconds (``KeyboardInterrupt``); a `CancelToken` stops it from any
+thread.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any, cast
 
@@ -14,23 +18,18 @@ from numpy.typing import NDArray
 
 from . import _core
 from .scenario import Scenario, as_scenario
-from .trajectory import Reference, Trajectory
 
-__all__ = ["AxisController", "SimResult", "simulate", "reference_for"]
+__all__ = ["AxisController", "CancelToken", "SimResult", "simulate"]
+
+CancelToken = _core.CancelToken
 
 ARRAYS = ("t", "x", "v", "p_l", "p_r", "x_ref", "p_mean_ref", "f_hat", "valve_l", "valve_r")
 
 
-def reference_for(scenario: Scenario) -> Reference:
-    """The scenario's reference on its inner grid, long enough for the last horizon."""
-    c = scenario.to_dict()["controller"]
-    horizon_time = c["horizon"] * c["sample_time"]
-    return Trajectory(scenario["trajectory"]).on_grid(c["inner_sample_time"], scenario.duration + horizon_time)
-
-
 @dataclass
 class SimResult:
-    """One closed-loop run, recorded at the NMPC rate (DESIGN §8)."""
+    """One closed-loop run: arrays recorded every ``record_interval`` (empty with 0), the metrics of
+    ``docs/metrics.md`` and wall-clock figures in ``timing``."""
 
     scenario: Scenario
     t: NDArray[np.float64]
@@ -57,12 +56,19 @@ class SimResult:
         """Mean-pressure error (p_l + p_r)/2 - p_Md, bar (computed in Rust with the metrics)."""
         return self.extra["ep_bar"]
 
+    @property
+    def diverged(self) -> bool:
+        """True if the run hit an end stop or a metric is not finite."""
+        m = self.metrics
+        return bool(m["end_stop_hit"]) or not all(math.isfinite(float(v)) for k, v in m.items() if k != "end_stop_hit")
 
-def simulate(scenario: Scenario | str | dict[str, Any]) -> SimResult:
-    """Run a scenario's closed loop (truth plant, sensors, controller) in Rust; see DESIGN §7 for metrics."""
+
+def simulate(scenario: Scenario | str | dict[str, Any], cancel: _core.CancelToken | None = None) -> SimResult:
+    """Run a scenario's closed loop (truth plant, sensors, controller) in Rust and return its metrics and
+    recorded arrays. Ctrl-C (on the main thread) or ``cancel.cancel()`` (from any thread) stops it with
+    ``KeyboardInterrupt``."""
     sc = as_scenario(scenario)
-    ref = reference_for(sc)
-    out = _core.simulate(sc.to_dict(), ref.x, ref.v, ref.a, ref.p_mean)
+    out = _core.simulate(sc.resolved(), cancel)
     arrays = {k: out.pop(k) for k in ARRAYS}
     metrics, timing = out.pop("metrics"), out.pop("timing")
     return SimResult(scenario=sc, metrics=metrics, timing=timing, extra=out, **arrays)
@@ -78,8 +84,7 @@ class AxisController(_core.AxisController):
 
     def __new__(cls, scenario: Scenario | str | dict[str, Any] | None = None) -> AxisController:
         sc = as_scenario(scenario)
-        ref = reference_for(sc)
-        self = cast("AxisController", super().__new__(cls, sc.to_dict(), ref.x, ref.v, ref.a, ref.p_mean))
+        self = cast("AxisController", super().__new__(cls, sc.resolved()))
         self.scenario = sc
         return self
 

@@ -1,4 +1,4 @@
-"""Reference trajectories for position and mean pressure (DESIGN.md §5).
+"""Reference trajectories for position and mean pressure.
 
 A trajectory is a start ``(x0, p_mean0)`` and a list of moves; a move takes one channel (``x`` or
 ``p_mean``) from its current value to a target with the rest-to-rest polynomial
@@ -9,6 +9,7 @@ the polynomial itself is evaluated by the Rust kernel (`pm_core::trajectory`), v
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -17,13 +18,22 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import _core
-from .checks import choice, nonneg, num, pos, table
 from .errors import InvalidInput
+from .schema import check_value, key, normalise_table
 
-__all__ = ["PRESETS", "Trajectory", "Reference", "check_moves", "normalise_trajectory", "trajectory_end", "X_RANGE"]
+__all__ = [
+    "PRESETS",
+    "Trajectory",
+    "Reference",
+    "check_moves",
+    "normalise_trajectory",
+    "resolve_trajectory",
+    "trajectory_end",
+    "X_RANGE",
+]
 
-#: Positions a trajectory may visit, m.
-X_RANGE = (0.02, 0.29)
+#: Positions a trajectory may visit, m (the schema's range of ``trajectory.moves[].x``).
+X_RANGE = (key("trajectory.moves[].x")["range"][0], key("trajectory.moves[].x")["range"][2])
 
 PRESETS: dict[str, dict[str, Any]] = {
     "paper": {
@@ -50,75 +60,46 @@ PRESETS: dict[str, dict[str, Any]] = {
 }
 
 
-def _resolve(spec: Mapping[str, Any]) -> dict[str, Any]:
+def resolve_trajectory(spec: Mapping[str, Any]) -> dict[str, Any]:
+    """The trajectory ``{x0, p_mean0, moves}`` of a normalised table (a preset replaced by its moves)."""
     if "preset" in spec:
-        return PRESETS[spec["preset"]]
-    return dict(spec)
+        return copy.deepcopy(PRESETS[spec["preset"]])
+    return copy.deepcopy(dict(spec))
 
 
 def trajectory_end(spec: Mapping[str, Any]) -> float:
     """End time of the last move (0 for a trajectory without moves)."""
-    moves = _resolve(spec)["moves"]
+    moves = resolve_trajectory(spec)["moves"]
     return max((m["start"] + m["duration"] for m in moves), default=0.0)
 
 
 def check_moves(spec: Mapping[str, Any], key: str = "trajectory") -> None:
-    """Raise `InvalidInput` naming the move for overlapping moves or positions outside 0.02..0.29 m."""
-    s = _resolve(spec)
-    lo, hi = X_RANGE
-    if not lo <= s["x0"] <= hi:
-        raise InvalidInput(f"{key}.x0: must be within {lo}..{hi} m, got {s['x0']}")
-    if not 1e5 < s["p_mean0"] < 7e5:
-        raise InvalidInput(f"{key}.p_mean0: must be within 1e5..7e5 Pa, got {s['p_mean0']}")
+    """Raise `InvalidInput` naming the move for a move without exactly one target or overlapping moves of
+    one channel (ranges are the schema's, checked by `normalise_trajectory`)."""
+    s = resolve_trajectory(spec)
     last_end = {"x": -np.inf, "p_mean": -np.inf}
+    for i, m in enumerate(s["moves"]):
+        if ("x" in m) == ("p_mean" in m):
+            raise InvalidInput(f"{key}.moves[{i}]: a move takes exactly one target, x or p_mean")
     order = sorted(range(len(s["moves"])), key=lambda i: s["moves"][i]["start"])
     for i in order:
         m = s["moves"][i]
         ch = "x" if "x" in m else "p_mean"
-        if ch == "x" and not lo <= m["x"] <= hi:
-            raise InvalidInput(f"{key}.moves[{i}].x: must be within {lo}..{hi} m, got {m['x']}")
-        if ch == "p_mean" and not 1e5 < m["p_mean"] < 7e5:
-            raise InvalidInput(f"{key}.moves[{i}].p_mean: must be within 1e5..7e5 Pa, got {m['p_mean']}")
         if m["start"] < last_end[ch] - 1e-12:
             raise InvalidInput(f"{key}.moves[{i}]: overlaps the previous {ch} move")
         last_end[ch] = m["start"] + m["duration"]
 
 
 def normalise_trajectory(v: Any, key: str = "trajectory") -> dict[str, Any]:
-    """A trajectory table checked key by key (types, a known preset, exactly one target per move, no
-    overlap, positions within 0.02..0.29 m), with defaults filled in; raises `InvalidInput` naming the key."""
-    t = table(v, key, {"preset": 0, "x0": 0, "p_mean0": 0, "moves": 0})
-    if "preset" in t:
-        if len(t) > 1:
-            other = next(k for k in t if k != "preset")
+    """A trajectory table checked key by key by the schema (types, ranges, a known preset, exactly one
+    target per move, no overlap), with defaults filled in; raises `InvalidInput` naming the key. A preset
+    stays ``{"preset": name}``."""
+    if isinstance(v, Mapping) and "preset" in v:
+        if len(v) > 1:
+            other = next(k for k in v if k != "preset")
             raise InvalidInput(f"{key}.{other}: a preset trajectory takes no other keys")
-        return {"preset": choice(*PRESETS)(t["preset"], f"{key}.preset")}
-    out: dict[str, Any] = {
-        "x0": num(t.get("x0", 0.155), f"{key}.x0"),
-        "p_mean0": num(t.get("p_mean0", 4e5), f"{key}.p_mean0"),
-    }
-    moves = t.get("moves", [])
-    if not isinstance(moves, list | tuple):
-        raise InvalidInput(f"{key}.moves: must be a list of moves")
-    norm = []
-    for i, mv in enumerate(moves):
-        k = f"{key}.moves[{i}]"
-        m = table(mv, k, {"start": 0, "duration": 0, "x": 0, "p_mean": 0})
-        for req in ("start", "duration"):
-            if req not in m:
-                raise InvalidInput(f"{k}.{req}: missing")
-        targets = [c for c in ("x", "p_mean") if c in m]
-        if len(targets) != 1:
-            raise InvalidInput(f"{k}: a move takes exactly one target, x or p_mean")
-        c = targets[0]
-        norm.append(
-            {
-                "start": nonneg(m["start"], f"{k}.start"),
-                "duration": pos(m["duration"], f"{k}.duration"),
-                c: num(m[c], f"{k}.{c}"),
-            }
-        )
-    out["moves"] = norm
+        return {"preset": check_value("trajectory.preset", v["preset"], f"{key}.preset")}
+    out = normalise_table(v, "trajectory", key, skip=("trajectory.preset",))
     check_moves(out, key)
     return out
 
@@ -141,7 +122,8 @@ class Trajectory:
 
     def __init__(self, spec: Mapping[str, Any] | None = None) -> None:
         spec = normalise_trajectory({"preset": "paper"} if spec is None else spec)
-        s = _resolve(spec)
+        self.spec = spec
+        s = resolve_trajectory(spec)
         self.x0 = float(s["x0"])
         self.p_mean0 = float(s["p_mean0"])
         self.moves = [dict(m) for m in s["moves"]]
@@ -184,24 +166,24 @@ class Trajectory:
     def check_pressures(
         self,
         limits: tuple[float, float] = (1.2e5, 6.8e5),
-        model_mass: float = 30.0,
+        model: Mapping[str, Any] | None = None,
         dt: float = 1e-3,
         key: str = "trajectory",
     ) -> None:
-        """Raise `InvalidInput` naming the move if the pressures (47) it needs (F_U = 0) leave ``limits``."""
-        ref = self.on_grid(dt, self.end + dt)
-        p = self.desired_pressures(ref, 0.0, model_mass)
-        lo, hi = limits
-        bad = np.flatnonzero((p < lo).any(axis=1) | (p > hi).any(axis=1))
-        if bad.size == 0:
+        """Raise `InvalidInput` naming the move if the pressures (47) it needs (F_U = 0) on the controller's
+        ``model`` (a normalised ``[controller.model]`` table; None: the datasheet model) leave ``limits``.
+        Checked in Rust on the grid ``dt``, sample by sample."""
+        m = normalise_table({} if model is None else model, "controller.model")
+        traj = {"x0": self.x0, "p_mean0": self.p_mean0, "moves": self.moves}
+        hit = _core.pressure_violation(traj, m, (float(limits[0]), float(limits[1])), dt)
+        if hit is None:
             return
-        k = int(bad[0])
-        t = float(ref.t[k])
-        side = "p_l" if not lo <= p[k, 0] <= hi else "p_r"
-        value = p[k, 0] if side == "p_l" else p[k, 1]
+        t, side_i, value = hit
+        side = ("p_l", "p_r")[side_i]
+        lo, hi = limits
         # The move responsible: the one running at t, else the last one finished before t.
-        active = [i for i, m in enumerate(self.moves) if m["start"] <= t <= m["start"] + m["duration"]]
-        earlier = [i for i, m in enumerate(self.moves) if m["start"] <= t]
+        active = [i for i, mv in enumerate(self.moves) if mv["start"] <= t <= mv["start"] + mv["duration"]]
+        earlier = [i for i, mv in enumerate(self.moves) if mv["start"] <= t]
         where = f"{key}.moves[{(active or earlier)[-1]}]" if (active or earlier) else f"{key}.x0"
         raise InvalidInput(
             f"{where}: needs {side} = {value:.4g} Pa at t = {t:.3f} s (flat inverse model (47)), outside the "

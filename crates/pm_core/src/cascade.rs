@@ -1,9 +1,11 @@
 //! The cascade controller of the paper (§3-§5): NMPC of position and mean pressure (17)-(47) every
 //! t_s, the Lukes pressure loops (13)-(16) with the inverse valve characteristic and the disturbance
-//! observer (§5.2) every inner sample Dt, the reference read from arrays sampled on the inner grid.
+//! observer (§5.2) every inner sample Dt, the reference evaluated from the trajectory's moves at each
+//! sample (or read from arrays sampled on the inner grid). Every part takes its model from the
+//! controller's model (`[controller.model]`, default the datasheet model).
 //!
 //! Between two NMPC samples the desired pressures are interpolated from the applied input `u_1` toward the
-//! next one `u_2` of the improved horizon: `p_d(t) = u_1 + (t - t_k)(u_2 - u_1)/t_s` (DESIGN §4).
+//! next one `u_2` of the improved horizon: `p_d(t) = u_1 + (t - t_k)(u_2 - u_1)/t_s`.
 //! Horizon stage `i` (1-based) of the sample at `t_k` belongs to the reference at `t_k + (i-1) t_s`; the
 //! appended input (31) is (47) at `t_k + M t_s`, the error points are the reference states at
 //! `t_k + i_j t_s`. The optional mean-pressure row targets the mean of the appended input, p_Md at
@@ -13,23 +15,33 @@
 use crate::error::{finite, Error, Result};
 use crate::flat::desired_pressures;
 use crate::nmpc::{Initialisation, Nmpc, NmpcConfig, StepInfo};
-use crate::observer::DisturbanceObserver;
-use crate::params::AxisModel;
+use crate::observer::{DisturbanceObserver, ObserverEstimate};
+use crate::params::{AxisModel, ModelParams};
 use crate::pressure::{PressureLoops, PressureOptions};
+use crate::schema::Section;
+use crate::trajectory::{Channel, Moves};
 use std::time::Instant;
 
-/// Reference arrays on the inner grid `t = k Dt`, `k = 0..N-1`; past the end the last position and
-/// mean pressure hold with `v = a = 0`.
+/// The reference of the controller on the inner grid `t = k Dt`: evaluated from the trajectory's moves
+/// at each sample (memory independent of the run's length), or read from arrays sampled beforehand
+/// (past their end the last position and mean pressure hold with `v = a = 0`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Reference {
-    /// Position x_Sd, m.
-    pub x: Vec<f64>,
-    /// Velocity v_Sd, m/s.
-    pub v: Vec<f64>,
-    /// Acceleration a_Sd, m/s^2.
-    pub a: Vec<f64>,
-    /// Mean pressure p_Md, Pa.
-    pub p_mean: Vec<f64>,
+    source: Source,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+enum Source {
+    Samples {
+        x: Vec<f64>,
+        v: Vec<f64>,
+        a: Vec<f64>,
+        p_mean: Vec<f64>,
+    },
+    Moves {
+        moves: Moves,
+        dt: f64,
+    },
 }
 
 /// One sample of the reference.
@@ -75,36 +87,71 @@ impl Reference {
                 finite(name, e)?;
             }
         }
-        Ok(Reference { x, v, a, p_mean })
+        Ok(Reference {
+            source: Source::Samples { x, v, a, p_mean },
+        })
     }
 
-    /// Number of samples.
+    /// The reference of `moves` on the grid `t = k dt`, evaluated at each sample.
+    pub fn from_moves(moves: Moves, dt: f64) -> Result<Self> {
+        crate::error::positive("controller.inner_sample_time", dt)?;
+        Ok(Reference {
+            source: Source::Moves { moves, dt },
+        })
+    }
+
+    /// Number of samples of sampled arrays (0 for a reference evaluated from moves).
     pub fn len(&self) -> usize {
-        self.x.len()
+        match &self.source {
+            Source::Samples { x, .. } => x.len(),
+            Source::Moves { .. } => 0,
+        }
     }
 
-    /// True if empty (never, after [`Reference::new`]).
+    /// True for a reference evaluated from moves (sampled arrays are never empty).
     pub fn is_empty(&self) -> bool {
-        self.x.is_empty()
+        self.len() == 0
     }
 
-    /// The sample at inner index `k` (held past the end with v = a = 0).
+    /// The grid step of a reference evaluated from moves (None for sampled arrays).
+    pub fn grid_step(&self) -> Option<f64> {
+        match &self.source {
+            Source::Moves { dt, .. } => Some(*dt),
+            Source::Samples { .. } => None,
+        }
+    }
+
+    /// The sample at inner index `k` (held past the end of sampled arrays with v = a = 0).
     #[inline]
     pub fn at(&self, k: usize) -> RefSample {
-        let n = self.x.len();
-        if k < n {
-            RefSample {
-                x: self.x[k],
-                v: self.v[k],
-                a: self.a[k],
-                p_mean: self.p_mean[k],
+        match &self.source {
+            Source::Samples { x, v, a, p_mean } => {
+                let n = x.len();
+                if k < n {
+                    RefSample {
+                        x: x[k],
+                        v: v[k],
+                        a: a[k],
+                        p_mean: p_mean[k],
+                    }
+                } else {
+                    RefSample {
+                        x: x[n - 1],
+                        v: 0.0,
+                        a: 0.0,
+                        p_mean: p_mean[n - 1],
+                    }
+                }
             }
-        } else {
-            RefSample {
-                x: self.x[n - 1],
-                v: 0.0,
-                a: 0.0,
-                p_mean: self.p_mean[n - 1],
+            Source::Moves { moves, dt } => {
+                let t = k as f64 * dt;
+                let [x, v, a, _] = moves.at(Channel::Position, t);
+                RefSample {
+                    x,
+                    v,
+                    a,
+                    p_mean: moves.at(Channel::MeanPressure, t)[0],
+                }
             }
         }
     }
@@ -160,6 +207,11 @@ pub struct CascadeConfig {
     pub observer_bandwidth: f64,
     /// Desired pressures between NMPC samples (`controller.pressure_reference`).
     pub pressure_reference: PressureReference,
+    /// Which Euler form of the observer a sample uses (`controller.observer_estimate`).
+    pub observer_estimate: ObserverEstimate,
+    /// The controller's model of the axis, valves and supply (`[controller.model]`; its friction and
+    /// valve time constant are not used).
+    pub model: ModelParams,
 }
 
 impl Default for CascadeConfig {
@@ -171,6 +223,8 @@ impl Default for CascadeConfig {
             observer: true,
             observer_bandwidth: 60.0,
             pressure_reference: PressureReference::Ramp,
+            observer_estimate: ObserverEstimate::AfterUpdate,
+            model: ModelParams::NOMINAL,
         }
     }
 }
@@ -191,13 +245,27 @@ impl CascadeConfig {
         Ok(r.round() as usize)
     }
 
+    /// The pressure-loop options with the controller model's valve and supply.
+    pub fn pressure_options(&self) -> PressureOptions {
+        PressureOptions {
+            valve: self.model.valve,
+            supply_pressure: self.model.supply_pressure,
+            ..self.pressure
+        }
+    }
+
     /// Checks every setting by building the parts once.
     pub fn validate(&self) -> Result<()> {
         self.ratio()?;
+        self.model.validate(Section::ControllerModel)?;
+        crate::schema::check_horizon(self.nmpc.horizon, self.nmpc.sample_time)?;
         self.nmpc.validate()?;
-        self.pressure.validate()?;
-        let model = AxisModel::nominal_with_mass(self.nmpc.model_mass)?;
-        DisturbanceObserver::new(model, self.observer_bandwidth, self.inner_sample_time)?;
+        self.pressure_options().validate()?;
+        DisturbanceObserver::new(
+            self.model.axis,
+            self.observer_bandwidth,
+            self.inner_sample_time,
+        )?;
         Ok(())
     }
 }
@@ -258,11 +326,21 @@ impl AxisController {
     pub fn new(cfg: CascadeConfig, reference: Reference) -> Result<Self> {
         cfg.validate()?;
         let ratio = cfg.ratio()?;
-        let model = AxisModel::nominal_with_mass(cfg.nmpc.model_mass)?;
+        let model = cfg.model.axis;
         let nmpc = Nmpc::with_model(cfg.nmpc.clone(), model)?;
-        let loops = PressureLoops::new(model, cfg.pressure)?;
+        let loops = PressureLoops::new(model, cfg.pressure_options())?;
         let observer =
-            DisturbanceObserver::new(model, cfg.observer_bandwidth, cfg.inner_sample_time)?;
+            DisturbanceObserver::new(model, cfg.observer_bandwidth, cfg.inner_sample_time)?
+                .with_estimate(cfg.observer_estimate);
+        if let Some(dt) = reference.grid_step() {
+            if (dt - cfg.inner_sample_time).abs() > 1e-12 * dt {
+                return Err(Error::invalid(
+                    "reference",
+                    "is evaluated on another grid than controller.inner_sample_time",
+                    dt,
+                ));
+            }
+        }
         let m = cfg.nmpc.horizon;
         let mut points = cfg.nmpc.intermediate_points.clone();
         points.push(m);
@@ -292,7 +370,7 @@ impl AxisController {
         &self.cfg
     }
 
-    /// The controller's model (datasheet map, model mass).
+    /// The controller's axis model (`[controller.model]`).
     pub fn model(&self) -> &AxisModel {
         &self.model
     }
@@ -323,9 +401,10 @@ impl AxisController {
         self.next
     }
 
-    /// The start-up state of the plant for this controller's reference (see [`start_state`]).
+    /// The start-up state of the plant for this controller's reference and model (see
+    /// [`start_state_of`]).
     pub fn start_state(&self) -> [f64; 6] {
-        start_state(&self.reference)
+        start_state_of(&self.model, &self.reference)
     }
 
     /// Desired pressures (47) at inner index `k` with disturbance estimate `f_hat`.
@@ -468,12 +547,17 @@ impl AxisController {
     }
 }
 
-/// The start-up state of the plant (DESIGN §4): at rest at the reference's first position, the pressures
-/// at the flat equilibrium (47) of the nominal model with F_U = 0, spools closed.
-pub fn start_state(reference: &Reference) -> [f64; 6] {
+/// The start-up state of the plant: at rest at the reference's first position, the pressures at the flat
+/// equilibrium (47) of the model `model` with F_U = 0, spools closed.
+pub fn start_state_of(model: &AxisModel, reference: &Reference) -> [f64; 6] {
     let r = reference.at(0);
-    let p = desired_pressures(&AxisModel::NOMINAL, r.x, 0.0, r.p_mean, 0.0);
+    let p = desired_pressures(model, r.x, 0.0, r.p_mean, 0.0);
     [r.x, 0.0, p[0], p[1], 0.0, 0.0]
+}
+
+/// [`start_state_of`] on the datasheet model.
+pub fn start_state(reference: &Reference) -> [f64; 6] {
+    start_state_of(&AxisModel::NOMINAL, reference)
 }
 
 /// Finiteness and gross range of a measurement `(x_S, v_S, p_l, p_r)`: noise near the stroke ends is

@@ -21,6 +21,8 @@ pub enum Error {
         /// What failed.
         reason: &'static str,
     },
+    /// The run was cancelled ([`crate::cancel::Cancel`]).
+    Cancelled,
 }
 
 /// `Result` with [`Error`].
@@ -45,6 +47,11 @@ impl fmt::Display for Error {
                 reason,
                 value,
             } => {
+                if *reason == crate::schema::OUT_OF_RANGE {
+                    if let Some(r) = crate::schema::key(field).and_then(|k| k.range) {
+                        return write!(f, "{field}: must be within {} (got {value})", r.text());
+                    }
+                }
                 if value.is_nan() {
                     write!(f, "{field}: {reason}")
                 } else {
@@ -52,6 +59,7 @@ impl fmt::Display for Error {
                 }
             }
             Error::Solver { reason } => write!(f, "solver error: {reason}"),
+            Error::Cancelled => write!(f, "cancelled"),
         }
     }
 }

@@ -5,6 +5,7 @@
 //! simulator, Lukes' power-series pressure law (6)-(16), the NMPC (17)-(47), the disturbance observer
 //! and the closed loop. SI units and absolute pressures in Pa everywhere in the public interface.
 
+pub mod cancel;
 pub mod cascade;
 pub mod error;
 pub mod flat;
@@ -16,6 +17,7 @@ pub mod params;
 pub mod plant;
 pub mod poly;
 pub mod pressure;
+pub mod schema;
 pub mod sensors;
 pub mod simulation;
 pub mod trajectory;

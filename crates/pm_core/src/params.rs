@@ -2,10 +2,12 @@
 //!
 //! The axis model (volume (2), force (4), mass and gas constants) is shared by the truth plant and the
 //! controller; the plant adds the valve (ISO 6358), friction on the guideways and the end stops.
-//! Field names in errors are the scenario key paths (`plant.mass`, `plant.force_map.fbar`, ...).
+//! Field names in errors are the scenario key paths of the section the values came from (`plant.mass`,
+//! `controller.model.force_map.fbar`, ...); the ranges are the schema's ([`crate::schema`]).
 
-use crate::error::{finite, non_negative, positive, Error, Result};
+use crate::error::{positive, Error, Result};
 use crate::poly::Cubic;
+use crate::schema::{check_in, Section};
 
 /// Force characteristic (4): `F = Fbar(dl) * p - f(dl)`, p absolute in Pa, dl in m.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -34,27 +36,24 @@ impl ForceMap {
         self.fbar.eval(dl) * p - self.f.eval(dl)
     }
 
-    /// Checks finiteness and `Fbar > 0` on `[0, dl_max]`.
-    pub fn validate(&self, dl_max: f64) -> Result<()> {
+    /// Checks finiteness and `Fbar > 0` on `[0, dl_max]`; errors name `section`'s keys.
+    pub fn validate(&self, section: Section, dl_max: f64) -> Result<()> {
+        let (fbar, f) = (section.path("force_map.fbar"), section.path("force_map.f"));
         if !self.fbar.is_finite() {
             return Err(Error::invalid(
-                "plant.force_map.fbar",
+                fbar,
                 "coefficients must be finite",
                 f64::NAN,
             ));
         }
         if !self.f.is_finite() {
-            return Err(Error::invalid(
-                "plant.force_map.f",
-                "coefficients must be finite",
-                f64::NAN,
-            ));
+            return Err(Error::invalid(f, "coefficients must be finite", f64::NAN));
         }
         let m = self.fbar.min_on(0.0, dl_max);
         if m <= 0.0 {
             return Err(Error::invalid(
-                "plant.force_map.fbar",
-                "Fbar must be > 0 on [0, dl_max]",
+                fbar,
+                "Fbar must be > 0 on [0, dl_max = 0.31 m]",
                 m,
             ));
         }
@@ -81,26 +80,21 @@ impl VolumeMap {
         b1: 1.0e-7,
     };
 
-    fn validate(&self, dl_max: f64) -> Result<()> {
+    /// Checks finiteness, the ranges of b0 and b1, and `A > 0` on `[0, dl_max]`.
+    pub fn validate(&self, section: Section, dl_max: f64) -> Result<()> {
+        let a = section.path("volume_map.a");
         if !self.a.is_finite() {
-            return Err(Error::invalid(
-                "volume.a",
-                "coefficients must be finite",
-                f64::NAN,
-            ));
+            return Err(Error::invalid(a, "coefficients must be finite", f64::NAN));
         }
-        finite("volume.b0", self.b0)?;
-        non_negative("volume.b1", self.b1)?;
+        check_in(section, "volume_map.b0", self.b0)?;
+        check_in(section, "volume_map.b1", self.b1)?;
         let amin = self.a.min_on(0.0, dl_max);
         if amin <= 0.0 {
             return Err(Error::invalid(
-                "volume.a",
-                "A(dl) must be > 0 on [0, dl_max]",
+                a,
+                "A(dl) must be > 0 on [0, dl_max = 0.31 m]",
                 amin,
             ));
-        }
-        if self.b0 <= 0.0 {
-            return Err(Error::invalid("volume.b0", "must be > 0", self.b0));
         }
         Ok(())
     }
@@ -123,6 +117,8 @@ pub struct AxisModel {
     pub force_map: ForceMap,
 }
 
+/// Polytropic exponent n of the nominal model.
+pub const POLYTROPIC_EXPONENT: f64 = 1.26;
 /// Gas constant of air, J/(kg K).
 pub const GAS_CONSTANT: f64 = 287.0;
 /// Ambient temperature T0, K.
@@ -140,31 +136,36 @@ impl AxisModel {
     /// The controller's model: datasheet map, nominal volume and gas, mass 30 kg.
     pub const NOMINAL: AxisModel = AxisModel {
         mass: 30.0,
-        n: 1.26,
+        n: POLYTROPIC_EXPONENT,
         rt0: GAS_CONSTANT * T0,
         dl_max: DL_MAX,
         volume: VolumeMap::NOMINAL,
         force_map: ForceMap::DATASHEET,
     };
 
-    /// The nominal model with another mass (the controller's `model_mass`).
+    /// The nominal model with another mass.
     pub fn nominal_with_mass(mass: f64) -> Result<Self> {
         let m = AxisModel {
             mass,
             ..Self::NOMINAL
         };
-        m.validate()?;
+        m.validate(Section::ControllerModel)?;
         Ok(m)
     }
 
-    /// Checks every field.
-    pub fn validate(&self) -> Result<()> {
-        positive("plant.mass", self.mass)?;
-        positive("polytropic_exponent", self.n)?;
-        positive("gas_constant_times_temperature", self.rt0)?;
+    /// Air temperature T0 of the pressure dynamics, K.
+    pub fn temperature(&self) -> f64 {
+        self.rt0 / GAS_CONSTANT
+    }
+
+    /// Checks every field; errors name `section`'s keys.
+    pub fn validate(&self, section: Section) -> Result<()> {
+        check_in(section, "mass", self.mass)?;
+        check_in(section, "polytropic_exponent", self.n)?;
+        check_in(section, "temperature", self.temperature())?;
         positive("dl_max", self.dl_max)?;
-        self.volume.validate(self.dl_max)?;
-        self.force_map.validate(self.dl_max)
+        self.volume.validate(section, self.dl_max)?;
+        self.force_map.validate(section, self.dl_max)
     }
 }
 
@@ -187,18 +188,11 @@ impl ValveParams {
         time_constant: 0.0,
     };
 
-    /// Checks every field.
-    pub fn validate(&self) -> Result<()> {
-        positive("plant.valve.sonic_conductance", self.sonic_conductance)?;
-        let b = finite("plant.valve.critical_ratio", self.critical_ratio)?;
-        if !(b > 0.0 && b < 0.999) {
-            return Err(Error::invalid(
-                "plant.valve.critical_ratio",
-                "must be in (0, 0.999)",
-                b,
-            ));
-        }
-        non_negative("plant.valve.time_constant", self.time_constant)?;
+    /// Checks every field; errors name `section`'s keys.
+    pub fn validate(&self, section: Section) -> Result<()> {
+        check_in(section, "valve.sonic_conductance", self.sonic_conductance)?;
+        check_in(section, "valve.critical_ratio", self.critical_ratio)?;
+        check_in(section, "valve.time_constant", self.time_constant)?;
         Ok(())
     }
 }
@@ -225,12 +219,51 @@ impl FrictionParams {
         viscous: 50.0,
     };
 
-    /// Checks every field.
-    pub fn validate(&self) -> Result<()> {
-        non_negative("plant.friction.coulomb", self.coulomb)?;
-        non_negative("plant.friction.static", self.static_force)?;
-        positive("plant.friction.stribeck_velocity", self.stribeck_velocity)?;
-        non_negative("plant.friction.viscous", self.viscous)?;
+    /// Checks every field; errors name `section`'s keys.
+    pub fn validate(&self, section: Section) -> Result<()> {
+        check_in(section, "friction.coulomb", self.coulomb)?;
+        check_in(section, "friction.static", self.static_force)?;
+        check_in(
+            section,
+            "friction.stribeck_velocity",
+            self.stribeck_velocity,
+        )?;
+        check_in(section, "friction.viscous", self.viscous)?;
+        Ok(())
+    }
+}
+
+/// The model keys shared by `[plant]` and `[controller.model]`: the axis (force and volume maps, mass,
+/// gas), the valves, the friction and the supply.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ModelParams {
+    /// Geometry, volume, gas, force map and mass.
+    pub axis: AxisModel,
+    /// The two valves.
+    pub valve: ValveParams,
+    /// Guideway friction (None: frictionless).
+    pub friction: Option<FrictionParams>,
+    /// Supply pressure, Pa (absolute).
+    pub supply_pressure: f64,
+}
+
+impl ModelParams {
+    /// The datasheet model: the controller's default.
+    pub const NOMINAL: ModelParams = ModelParams {
+        axis: AxisModel::NOMINAL,
+        valve: ValveParams::NOMINAL,
+        friction: None,
+        supply_pressure: P_SUP,
+    };
+
+    /// Checks every field; errors name `section`'s keys.
+    pub fn validate(&self, section: Section) -> Result<()> {
+        self.axis.validate(section)?;
+        self.valve.validate(section)?;
+        if let Some(fr) = &self.friction {
+            fr.validate(section)?;
+        }
+        check_in(section, "supply_pressure", self.supply_pressure)?;
         Ok(())
     }
 }
@@ -286,33 +319,42 @@ impl PlantParams {
         ..PlantParams::NOMINAL
     };
 
+    /// The model keys of this plant.
+    pub fn model(&self) -> ModelParams {
+        ModelParams {
+            axis: self.axis,
+            valve: self.valve,
+            friction: self.friction,
+            supply_pressure: self.supply_pressure,
+        }
+    }
+
+    /// The nominal plant with the model keys `m`.
+    pub fn with_model(m: ModelParams) -> Self {
+        PlantParams {
+            axis: m.axis,
+            valve: m.valve,
+            friction: m.friction,
+            supply_pressure: m.supply_pressure,
+            ..PlantParams::NOMINAL
+        }
+    }
+
     /// Checks every field; returns the parameters unchanged if they are valid.
     pub fn validated(self) -> Result<Self> {
-        self.axis.validate()?;
-        self.valve.validate()?;
-        if let Some(fr) = &self.friction {
-            fr.validate()?;
-        }
+        self.model().validate(Section::Plant)?;
         positive("plant.atmospheric_pressure", self.atmospheric_pressure)?;
-        let ps = finite("plant.supply_pressure", self.supply_pressure)?;
-        if ps <= self.atmospheric_pressure {
+        if self.supply_pressure <= self.atmospheric_pressure {
             return Err(Error::invalid(
                 "plant.supply_pressure",
                 "must be above the atmospheric pressure 1e5 Pa",
-                ps,
+                self.supply_pressure,
             ));
         }
         positive("rho0", self.rho0)?;
         positive("end_stop_stiffness", self.end_stop_stiffness)?;
-        non_negative("end_stop_damping", self.end_stop_damping)?;
-        let h = positive("plant.integration_step", self.integration_step)?;
-        if h > 1e-2 {
-            return Err(Error::invalid(
-                "plant.integration_step",
-                "must be <= 1e-2 s",
-                h,
-            ));
-        }
+        crate::error::non_negative("end_stop_damping", self.end_stop_damping)?;
+        let h = crate::schema::check("plant.integration_step", self.integration_step)?;
         let tau = self.valve.time_constant;
         if tau > 0.0 && tau < 0.5 * h {
             return Err(Error::invalid(

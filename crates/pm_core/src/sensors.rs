@@ -1,7 +1,8 @@
-//! Sensors with seeded, reproducible Gaussian noise (DESIGN §6 `[sensors]`): position, velocity and the
+//! Sensors with seeded, reproducible Gaussian noise (`[sensors]`): position, velocity and the
 //! two pressures. A small xoshiro256++ generator keeps the core free of dependencies and allocation.
 
-use crate::error::{non_negative, Result};
+use crate::error::Result;
+use crate::schema::check;
 
 /// xoshiro256++ seeded by splitmix64: deterministic for a seed on every platform.
 #[derive(Debug, Clone)]
@@ -72,11 +73,19 @@ pub struct SensorParams {
 }
 
 impl SensorParams {
-    /// Checks every field.
+    /// Noise-free sensors, seed 0.
+    pub const NONE: SensorParams = SensorParams {
+        position_noise: 0.0,
+        velocity_noise: 0.0,
+        pressure_noise: 0.0,
+        seed: 0,
+    };
+
+    /// Checks every field (ranges of the schema).
     pub fn validated(self) -> Result<Self> {
-        non_negative("sensors.position_noise", self.position_noise)?;
-        non_negative("sensors.velocity_noise", self.velocity_noise)?;
-        non_negative("sensors.pressure_noise", self.pressure_noise)?;
+        check("sensors.position_noise", self.position_noise)?;
+        check("sensors.velocity_noise", self.velocity_noise)?;
+        check("sensors.pressure_noise", self.pressure_noise)?;
         Ok(self)
     }
 }

@@ -1,13 +1,22 @@
-//! The closed loop of the paper's experiment (§6): truth plant, sensors and the cascade controller, run
-//! on the inner grid, recorded at the NMPC rate, with the metrics of DESIGN §7.
+//! The closed loop of the paper's experiment: truth plant, sensors and the cascade controller, run on the
+//! inner grid, with the metrics accumulated as the run goes and the arrays recorded every
+//! `record_interval`. Memory grows with what is recorded, not with the inner samples: the reference is
+//! evaluated from the moves at each sample, the timing percentiles come from a fixed histogram.
 //!
-//! Start-up (DESIGN §4): the plant at rest at the reference's start position, the pressures at the flat
-//! equilibrium (47) of the nominal model with F_U = 0, the spools closed.
+//! Start-up: the plant at rest at the reference's start position, the pressures at the flat equilibrium
+//! (47) of the controller's model with F_U = 0, the spools closed.
+//!
+//! Metrics, from the true plant state at the NMPC samples (t = k t_s), ignoring t < 0.5 s:
+//! `max_abs_ex_mm`, `rms_ex_mm` (position error x_S - x_Sd), `max_abs_ep_bar` (mean-pressure error
+//! (p_l + p_r)/2 - p_Md); over the last 1.0 s: `ss_abs_ex_mm`, `ss_abs_ep_bar` (mean absolute);
+//! `end_stop_hit`.
 
+use crate::cancel::Cancel;
 use crate::cascade::{AxisController, CascadeConfig, Reference};
 use crate::error::{positive, Error, Result};
 use crate::params::PlantParams;
 use crate::plant::Plant;
+use crate::schema::{MAX_RECORDS, MAX_SAMPLES};
 use crate::sensors::{SensorParams, Sensors};
 use std::time::Instant;
 
@@ -15,8 +24,6 @@ use std::time::Instant;
 pub const METRICS_START: f64 = 0.5;
 /// Length of the steady-state window at the end, s.
 pub const STEADY_WINDOW: f64 = 1.0;
-/// Largest number of inner samples one simulation may take (bounded work).
-pub const MAX_SAMPLES: usize = 100_000_000;
 
 /// One closed-loop experiment.
 #[derive(Debug, Clone, PartialEq)]
@@ -29,9 +36,50 @@ pub struct SimConfig {
     pub controller: CascadeConfig,
     /// Simulated time, s.
     pub duration: f64,
+    /// Interval of the recorded arrays, s: a whole multiple of the inner sample time, or 0 (no arrays).
+    pub record_interval: f64,
 }
 
-/// The metrics of DESIGN §7 (deterministic for a scenario and seed).
+impl SimConfig {
+    /// Number of inner samples and inner samples per record (0: nothing recorded), after checking the
+    /// run's bounds: at most 1e8 inner samples and 5e6 records, errors naming `duration` or
+    /// `record_interval`.
+    pub fn samples(&self) -> Result<(usize, usize)> {
+        let duration = positive("duration", self.duration)?;
+        let dt = self.controller.inner_sample_time;
+        let n = (duration / dt).round();
+        if n > MAX_SAMPLES {
+            return Err(Error::invalid(
+                "duration",
+                "needs more than 1e8 inner samples (duration / controller.inner_sample_time)",
+                duration,
+            ));
+        }
+        let ri = crate::schema::check("record_interval", self.record_interval)?;
+        if ri == 0.0 {
+            return Ok((n as usize, 0));
+        }
+        let every = ri / dt;
+        if every < 1.0 - 1e-9 || (every - every.round()).abs() > 1e-6 * every {
+            return Err(Error::invalid(
+                "record_interval",
+                "must be 0 or a whole multiple of controller.inner_sample_time",
+                ri,
+            ));
+        }
+        let every = every.round() as usize;
+        if (n / every as f64).ceil() > MAX_RECORDS {
+            return Err(Error::invalid(
+                "duration",
+                "would record more than 5e6 samples: raise record_interval (or set it to 0)",
+                duration,
+            ));
+        }
+        Ok((n as usize, every))
+    }
+}
+
+/// The metrics (deterministic for a scenario and seed; see the module doc).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Metrics {
     /// Largest |x_S - x_Sd| after 0.5 s, mm.
@@ -65,7 +113,7 @@ pub struct Timing {
     pub nmpc_step_p50_us: f64,
 }
 
-/// The recorded run, sampled at the NMPC rate.
+/// The recorded run, sampled every `record_interval`.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct SimOutput {
     /// Time, s.
@@ -98,67 +146,61 @@ pub struct SimOutput {
     pub ex_mm: Vec<f64>,
     /// Mean-pressure error (p_l + p_r)/2 - p_Md, bar.
     pub ep_bar: Vec<f64>,
-    /// Metrics of DESIGN §7.
+    /// The metrics.
     pub metrics: Metrics,
     /// Wall-clock figures.
     pub timing: Timing,
 }
 
-/// Runs the closed loop for `cfg.duration` on `reference` (arrays on the inner grid starting at t = 0).
+/// Runs the closed loop for `cfg.duration` on `reference` (the moves evaluated on the inner grid, or
+/// arrays on it starting at t = 0).
 pub fn simulate(cfg: &SimConfig, reference: Reference) -> Result<SimOutput> {
+    simulate_cancellable(cfg, reference, &Cancel::new())
+}
+
+/// [`simulate`], stopping with [`Error::Cancelled`] at the first inner sample after `cancel` is set.
+pub fn simulate_cancellable(
+    cfg: &SimConfig,
+    reference: Reference,
+    cancel: &Cancel,
+) -> Result<SimOutput> {
     let wall = Instant::now();
-    let duration = positive("duration", cfg.duration)?;
+    let (n, every) = cfg.samples()?;
+    let duration = cfg.duration;
     let dt = cfg.controller.inner_sample_time;
     let ratio = cfg.controller.ratio()?;
-    let n = (duration / dt).round();
-    if n > MAX_SAMPLES as f64 {
-        return Err(Error::invalid(
-            "duration",
-            "needs more than 1e8 inner samples",
-            duration,
-        ));
-    }
-    let n = n as usize;
     let mut ctrl = AxisController::new(cfg.controller.clone(), reference)?;
     let mut plant = Plant::new(cfg.plant)?;
     plant.set_state(ctrl.start_state())?;
     let mut sensors = Sensors::new(cfg.sensors)?;
 
-    let n_rec = n.div_ceil(ratio);
+    let n_rec = if every == 0 { 0 } else { n.div_ceil(every) };
     let mut out = SimOutput::default();
-    for v in [
-        &mut out.t,
-        &mut out.x,
-        &mut out.v,
-        &mut out.p_l,
-        &mut out.p_r,
-        &mut out.x_ref,
-        &mut out.p_mean_ref,
-        &mut out.f_hat,
-        &mut out.valve_l,
-        &mut out.valve_r,
-        &mut out.nmpc_error,
-        &mut out.p_l_des,
-        &mut out.p_r_des,
-    ] {
+    for v in out.arrays_mut() {
         v.reserve_exact(n_rec);
     }
-    let mut step_ns: Vec<f64> = Vec::with_capacity(n);
-    let mut nmpc_ns: Vec<f64> = Vec::with_capacity(n_rec);
+    let mut acc = MetricsAccumulator::new(duration);
+    let mut steps = Histogram::new();
+    let mut nmpc_steps = Histogram::new();
 
     let meas0 = sensors.measure(&plant.state());
     ctrl.reset(meas0)?;
     for k in 0..n {
+        cancel.check()?;
         let t = k as f64 * dt;
         let s = plant.state();
         let meas = if k == 0 { meas0 } else { sensors.measure(&s) };
         let cmd = ctrl.step(t, meas)?;
-        let el = ctrl.last_step_ns() as f64;
-        step_ns.push(el);
+        let el = ctrl.last_step_ns();
+        steps.add(el);
+        let r = ctrl.reference().at(k);
         if k % ratio == 0 {
-            nmpc_ns.push(el);
+            nmpc_steps.add(el);
+            acc.add(t, errors(&s, r.x, r.p_mean));
+        }
+        if every != 0 && k % every == 0 {
             let d = ctrl.diagnostics();
-            let r = ctrl.reference().at(k);
+            let (ex, ep) = errors(&s, r.x, r.p_mean);
             out.t.push(t);
             out.x.push(s[0]);
             out.v.push(s[1]);
@@ -173,75 +215,204 @@ pub fn simulate(cfg: &SimConfig, reference: Reference) -> Result<SimOutput> {
                 .push(d.nmpc.map_or(f64::NAN, |i| i.error_norm_after));
             out.p_l_des.push(d.p_desired[0]);
             out.p_r_des.push(d.p_desired[1]);
+            out.ex_mm.push(ex);
+            out.ep_bar.push(ep);
         }
         plant.step(cmd[0], cmd[1], dt)?;
     }
-    (out.ex_mm, out.ep_bar) = (0..out.t.len()).map(|i| tracking_errors(&out, i)).unzip();
-    out.metrics = metrics(&out, duration, plant.end_stop_hit());
+    out.metrics = acc.finish(plant.end_stop_hit());
     let wall_s = wall.elapsed().as_secs_f64();
     out.timing = Timing {
         wall_s,
         real_time_factor: duration / wall_s,
-        step_p50_us: percentile(&mut step_ns, 0.5) * 1e-3,
-        step_p99_us: percentile(&mut step_ns, 0.99) * 1e-3,
-        step_max_us: percentile(&mut step_ns, 1.0) * 1e-3,
-        nmpc_step_p50_us: percentile(&mut nmpc_ns, 0.5) * 1e-3,
+        step_p50_us: steps.quantile(0.5) * 1e-3,
+        step_p99_us: steps.quantile(0.99) * 1e-3,
+        step_max_us: steps.max() * 1e-3,
+        nmpc_step_p50_us: nmpc_steps.quantile(0.5) * 1e-3,
     };
     Ok(out)
 }
 
-/// The tracking errors of DESIGN §7 at record `i`: position in mm, mean pressure in bar.
+impl SimOutput {
+    fn arrays_mut(&mut self) -> [&mut Vec<f64>; 15] {
+        [
+            &mut self.t,
+            &mut self.x,
+            &mut self.v,
+            &mut self.p_l,
+            &mut self.p_r,
+            &mut self.x_ref,
+            &mut self.p_mean_ref,
+            &mut self.f_hat,
+            &mut self.valve_l,
+            &mut self.valve_r,
+            &mut self.nmpc_error,
+            &mut self.p_l_des,
+            &mut self.p_r_des,
+            &mut self.ex_mm,
+            &mut self.ep_bar,
+        ]
+    }
+}
+
+/// The tracking errors of the plant state `s` against the reference: position in mm, mean pressure in
+/// bar.
 #[inline]
-pub fn tracking_errors(out: &SimOutput, i: usize) -> (f64, f64) {
+pub fn errors(s: &[f64; 6], x_ref: f64, p_mean_ref: f64) -> (f64, f64) {
     (
-        (out.x[i] - out.x_ref[i]) * 1e3,
-        (0.5 * (out.p_l[i] + out.p_r[i]) - out.p_mean_ref[i]) * 1e-5,
+        (s[0] - x_ref) * 1e3,
+        (0.5 * (s[2] + s[3]) - p_mean_ref) * 1e-5,
     )
 }
 
-/// The metrics of DESIGN §7 from a recorded run.
-pub fn metrics(out: &SimOutput, duration: f64, end_stop_hit: bool) -> Metrics {
-    let mut m = Metrics {
-        end_stop_hit,
-        ..Metrics::default()
-    };
-    let (mut sum2, mut cnt) = (0.0, 0usize);
-    let (mut ss_x, mut ss_p, mut ss_n) = (0.0, 0.0, 0usize);
-    for i in 0..out.t.len() {
-        let t = out.t[i];
-        let (ex, ep) = tracking_errors(out, i);
+/// The metrics, accumulated sample by sample (no storage).
+#[derive(Debug, Clone, Copy)]
+pub struct MetricsAccumulator {
+    m: Metrics,
+    sum2: f64,
+    cnt: usize,
+    ss_x: f64,
+    ss_p: f64,
+    ss_n: usize,
+    steady_from: f64,
+}
+
+impl MetricsAccumulator {
+    /// For a run of `duration` s.
+    pub fn new(duration: f64) -> Self {
+        MetricsAccumulator {
+            m: Metrics::default(),
+            sum2: 0.0,
+            cnt: 0,
+            ss_x: 0.0,
+            ss_p: 0.0,
+            ss_n: 0,
+            steady_from: duration - STEADY_WINDOW - 1e-9,
+        }
+    }
+
+    /// Adds the errors `(e_x in mm, e_p in bar)` of the NMPC sample at time `t`.
+    #[inline]
+    pub fn add(&mut self, t: f64, (ex, ep): (f64, f64)) {
+        let m = &mut self.m;
         if !ex.is_finite() || !ep.is_finite() {
             m.max_abs_ex_mm = f64::INFINITY;
             m.max_abs_ep_bar = f64::INFINITY;
-            continue;
+            return;
         }
         if t >= METRICS_START {
             m.max_abs_ex_mm = m.max_abs_ex_mm.max(ex.abs());
             m.max_abs_ep_bar = m.max_abs_ep_bar.max(ep.abs());
-            sum2 += ex * ex;
-            cnt += 1;
+            self.sum2 += ex * ex;
+            self.cnt += 1;
         }
-        if t >= duration - STEADY_WINDOW - 1e-9 {
-            ss_x += ex.abs();
-            ss_p += ep.abs();
-            ss_n += 1;
+        if t >= self.steady_from {
+            self.ss_x += ex.abs();
+            self.ss_p += ep.abs();
+            self.ss_n += 1;
         }
     }
-    if cnt > 0 {
-        m.rms_ex_mm = (sum2 / cnt as f64).sqrt();
+
+    /// The metrics of the samples added.
+    pub fn finish(&self, end_stop_hit: bool) -> Metrics {
+        let mut m = self.m;
+        m.end_stop_hit = end_stop_hit;
+        if self.cnt > 0 {
+            m.rms_ex_mm = (self.sum2 / self.cnt as f64).sqrt();
+        }
+        if self.ss_n > 0 {
+            m.ss_abs_ex_mm = self.ss_x / self.ss_n as f64;
+            m.ss_abs_ep_bar = self.ss_p / self.ss_n as f64;
+        }
+        m
     }
-    if ss_n > 0 {
-        m.ss_abs_ex_mm = ss_x / ss_n as f64;
-        m.ss_abs_ep_bar = ss_p / ss_n as f64;
-    }
-    m
 }
 
-fn percentile(v: &mut [f64], q: f64) -> f64 {
-    if v.is_empty() {
-        return f64::NAN;
+/// Bins per decade of the timing histogram: quantiles are exact to within 1.8 % (half a bin).
+const BINS_PER_DECADE: f64 = 64.0;
+/// Decades covered, from 1 ns.
+const DECADES: usize = 10;
+
+/// A fixed log-binned histogram of durations in ns, for percentiles without storing every sample.
+#[derive(Debug, Clone)]
+pub struct Histogram {
+    bins: Box<[u64]>,
+    n: u64,
+    max: u64,
+}
+
+impl Default for Histogram {
+    fn default() -> Self {
+        Self::new()
     }
-    v.sort_unstable_by(f64::total_cmp);
-    let i = ((v.len() - 1) as f64 * q).round() as usize;
-    v[i]
+}
+
+impl Histogram {
+    /// An empty histogram (its bins are allocated here, once).
+    pub fn new() -> Self {
+        Histogram {
+            bins: vec![0; DECADES * BINS_PER_DECADE as usize + 1].into_boxed_slice(),
+            n: 0,
+            max: 0,
+        }
+    }
+
+    /// Adds one duration, ns.
+    #[inline]
+    pub fn add(&mut self, ns: u64) {
+        let i = if ns == 0 {
+            0
+        } else {
+            ((ns as f64).log10() * BINS_PER_DECADE).floor() as usize + 1
+        };
+        let last = self.bins.len() - 1;
+        self.bins[i.min(last)] += 1;
+        self.n += 1;
+        self.max = self.max.max(ns);
+    }
+
+    /// The `q`-quantile (0..=1), ns: the geometric middle of its bin (NaN if empty).
+    pub fn quantile(&self, q: f64) -> f64 {
+        if self.n == 0 {
+            return f64::NAN;
+        }
+        let rank = ((self.n - 1) as f64 * q.clamp(0.0, 1.0)).round() as u64;
+        let mut seen = 0;
+        for (i, &c) in self.bins.iter().enumerate() {
+            seen += c;
+            if seen > rank {
+                if i == 0 {
+                    return 0.0;
+                }
+                let mid = 10f64.powf((i as f64 - 0.5) / BINS_PER_DECADE);
+                return mid.min(self.max as f64);
+            }
+        }
+        self.max as f64
+    }
+
+    /// The longest duration added, ns (exact).
+    pub fn max(&self) -> f64 {
+        self.max as f64
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::panic, clippy::unwrap_used, clippy::expect_used)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn histogram_quantiles_are_within_half_a_bin() {
+        let mut h = Histogram::new();
+        for ns in 1..=10_000u64 {
+            h.add(ns);
+        }
+        for (q, exact) in [(0.5, 5000.0), (0.99, 9900.0)] {
+            let got = h.quantile(q);
+            assert!((got / exact - 1.0).abs() < 0.02, "q {q}: {got} vs {exact}");
+        }
+        assert_eq!(h.max(), 10_000.0);
+        assert!(Histogram::new().quantile(0.5).is_nan());
+    }
 }

@@ -1,10 +1,12 @@
-//! Reference moves of DESIGN §5: a channel (position or mean pressure) goes from its current value to a
+//! Reference moves: a channel (position or mean pressure) goes from its current value to a
 //! target with the rest-to-rest polynomial `35 s^4 - 84 s^5 + 70 s^6 - 20 s^7` (s = normalised time),
 //! so that velocity, acceleration and jerk are continuous. The one implementation of the formula:
 //! Python's `pm_axis.Trajectory` (which defines, validates and names the moves) evaluates through it.
 
 use crate::cascade::Reference;
 use crate::error::{finite, positive, Error, Result};
+use crate::flat::desired_pressures;
+use crate::params::AxisModel;
 
 /// The polynomial and its first three derivatives in `s`, for `s` clamped to [0, 1].
 #[inline]
@@ -96,6 +98,44 @@ impl Moves {
             }
         }
         Ok(Moves { x0, p_mean0, moves })
+    }
+
+    /// End of the last move, s (0 without moves).
+    pub fn end(&self) -> f64 {
+        self.moves
+            .iter()
+            .map(|m| m.start + m.duration)
+            .fold(0.0, f64::max)
+    }
+
+    /// The moves, sorted by start.
+    pub fn moves(&self) -> &[Move] {
+        &self.moves
+    }
+
+    /// The first time on the grid `t = k dt` up to the end of the last move plus `dt` where a pressure
+    /// (47) that the trajectory needs on `model` (with F_U = 0) leaves `[lo, hi]`: `(t, side, value)`
+    /// with side 0 for p_l and 1 for p_r. Evaluated sample by sample (no storage).
+    pub fn pressure_violation(
+        &self,
+        model: &AxisModel,
+        [lo, hi]: [f64; 2],
+        dt: f64,
+    ) -> Result<Option<(f64, usize, f64)>> {
+        positive("dt", dt)?;
+        let n = ((self.end() + dt) / dt).round() as usize;
+        for k in 0..=n {
+            let t = k as f64 * dt;
+            let [x, _, a, _] = self.at(Channel::Position, t);
+            let p_mean = self.at(Channel::MeanPressure, t)[0];
+            let p = desired_pressures(model, x, a, p_mean, 0.0);
+            for (side, &pi) in p.iter().enumerate() {
+                if !(lo..=hi).contains(&pi) {
+                    return Ok(Some((t, side, pi)));
+                }
+            }
+        }
+        Ok(None)
     }
 
     /// Value and its first three time derivatives of `channel` at time `t`.

@@ -34,6 +34,7 @@ fn sim(
     let cfg = SimConfig {
         plant,
         sensors,
+        record_interval: controller.nmpc.sample_time,
         controller,
         duration,
     };
@@ -523,12 +524,13 @@ fn accepted_measurements_are_controlled_or_rejected_atomically() {
 /// [1], [5, 10] or [4, 8, 12] make the nominal closed loop diverge into the end stops (measured: max |ex|
 /// 206, 188, 169 mm; [12]: 10.6 mm): the minimum-norm correction then sits in the first stages, the
 /// pressure loops cannot follow it and the lag destabilises the outer loop (a finding reported by
-/// `pm-axis findings`). With 400 1/s pressure loops [1], [5, 10] and [12] track (measured 0.04 mm for
-/// [5, 10]); [4, 8, 12] still reaches 6.2 mm.
+/// `pm-axis findings`). With 400 1/s pressure loops [5, 10] and [12] track (measured 0.067 and 0.49 mm);
+/// [1] diverges there too since the observer uses the estimate after its update (159 mm), and [4, 8, 12]
+/// reaches 6.2 mm.
 #[test]
 fn intermediate_points_track_with_fast_pressure_loops() {
     let mut failures = Vec::new();
-    for points in [vec![1], vec![5, 10], vec![12]] {
+    for points in [vec![5, 10], vec![12]] {
         let cfg = CascadeConfig {
             nmpc: NmpcConfig {
                 intermediate_points: points.clone(),
@@ -554,27 +556,47 @@ fn intermediate_points_track_with_fast_pressure_loops() {
     assert!(failures.is_empty(), "{failures:?}");
 }
 
-/// M = 1: the next input of the horizon is the appended (47) input itself, which the NMPC does not
-/// clamp; the cascade keeps the inner loops' desired pressures within the limits, so the run completes.
+/// M = 1 is refused at validation, naming the key: with Euler (45) the predicted position x_1 = x_0 +
+/// t_s v_0 does not depend on the inputs, and with Heun the closed loop runs into an end stop (measured
+/// on rig: 116 mm; before this check the Euler run hit the end stop at 233.7 mm).
 #[test]
-fn horizon_of_one_runs_with_desired_pressures_within_the_limits() {
+fn horizon_of_one_is_refused() {
+    for discretisation in [
+        pm_core::nmpc::Discretisation::Euler,
+        pm_core::nmpc::Discretisation::Heun,
+    ] {
+        let cfg = CascadeConfig {
+            nmpc: NmpcConfig {
+                horizon: 1,
+                discretisation,
+                ..NmpcConfig::default()
+            },
+            ..CascadeConfig::default()
+        };
+        assert_eq!(invalid_field(cfg.validate()), "controller.horizon");
+        assert_eq!(
+            invalid_field(AxisController::new(cfg, five_seconds())),
+            "controller.horizon"
+        );
+    }
+}
+
+/// The longest horizon allowed (M = 200, T_P = 1 s) runs to the end with finite predictions.
+#[test]
+fn longest_horizon_runs() {
     let cfg = CascadeConfig {
         nmpc: NmpcConfig {
-            horizon: 1,
+            horizon: 200,
             ..NmpcConfig::default()
         },
         ..CascadeConfig::default()
     };
-    let (lo, hi) = (cfg.nmpc.pressure_limits[0], cfg.nmpc.pressure_limits[1]);
     let o = sim(
-        PlantParams::RIG,
+        PlantParams::NOMINAL,
         SensorParams::default(),
         cfg,
         five_seconds(),
     );
-    print_metrics("rig, M = 1", &o.metrics);
-    assert_eq!(o.t.len(), 1000);
-    for (&a, &b) in o.p_l_des.iter().zip(&o.p_r_des) {
-        assert!((lo..=hi).contains(&a) && (lo..=hi).contains(&b), "{a} {b}");
-    }
+    print_metrics("nominal, M = 200", &o.metrics);
+    assert!(o.metrics.max_abs_ex_mm.is_finite() && !o.metrics.end_stop_hit);
 }

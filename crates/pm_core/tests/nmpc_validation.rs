@@ -332,9 +332,10 @@ fn near_singular_s_gives_a_finite_step() {
     };
     let mut c = Nmpc::with_model(NmpcConfig::default(), model0).unwrap();
     assert_finite_step(&mut c, &[4e5; 30], [0.155, 0.0], [0.16, 0.0]);
-    // A huge model mass (S ~ 1e-80) and a singular S (M = 1, Euler: position row is zero).
+    // The heaviest model mass the schema allows (S 1e-11 of the nominal) and a singular S (M = 1, Euler:
+    // position row is zero).
     let mut c = Nmpc::new(NmpcConfig {
-        model_mass: 1e30,
+        model_mass: 1e4,
         ..NmpcConfig::default()
     })
     .unwrap();

@@ -235,7 +235,7 @@ fn bad_options_name_their_key() {
                 supply_pressure: ps,
                 ..d
             }),
-            "plant.supply_pressure"
+            "controller.model.supply_pressure"
         );
     }
     assert!(PressureController::new(

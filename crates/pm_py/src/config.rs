@@ -1,14 +1,20 @@
-//! Conversion of the normalised scenario tables (dicts made by `pm_axis.Scenario`) into core parameter
-//! structs. Python checks keys and types; the core validates values and names the offending key.
+//! Conversion of the normalised scenario tables (dicts made by `pm_axis.Scenario`, which checks keys,
+//! types and ranges by the schema) into core parameter structs; the core validates the values again and
+//! names the offending key.
 
 use crate::errors::{invalid, to_py};
 use pm_core::cascade::{CascadeConfig, PressureReference};
 use pm_core::nmpc::{Discretisation, Initialisation, NmpcConfig};
-use pm_core::params::{ForceMap, FrictionParams, PlantParams, ValveParams};
+use pm_core::observer::ObserverEstimate;
+use pm_core::params::{
+    ForceMap, FrictionParams, ModelParams, PlantParams, ValveParams, VolumeMap, GAS_CONSTANT,
+};
 use pm_core::poly::Cubic;
 use pm_core::pressure::{PressureOptions, PressureTuning};
+use pm_core::schema::Section;
 use pm_core::sensors::SensorParams;
 use pm_core::simulation::SimConfig;
+use pm_core::trajectory::{Move, Moves};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -49,61 +55,105 @@ fn cubic_of(d: &Bound<'_, PyDict>, key: &str, path: &str) -> PyResult<Cubic> {
     Ok(Cubic(c))
 }
 
-/// The force map of a `plant.force_map` value: a name or `{fbar, f}`.
-pub fn force_map_of(v: &Bound<'_, PyAny>) -> PyResult<ForceMap> {
+/// The force map of a `force_map` value: a preset name or `{fbar, f}` (`path` names the key).
+pub fn force_map_of(v: &Bound<'_, PyAny>, path: &str) -> PyResult<ForceMap> {
     if let Ok(name) = v.extract::<String>() {
         return match name.as_str() {
             "datasheet" => Ok(ForceMap::DATASHEET),
             "martens" => Ok(ForceMap::MARTENS),
             _ => Err(invalid(format!(
-                "plant.force_map: unknown map {name:?} (datasheet | martens | {{fbar, f}})"
+                "{path}: unknown map {name:?} (datasheet | martens | {{fbar, f}})"
             ))),
         };
     }
     let d = v
         .cast::<PyDict>()
-        .map_err(|_| invalid("plant.force_map: must be a name or a table {fbar, f}"))?;
+        .map_err(|_| invalid(format!("{path}: must be a name or a table {{fbar, f}}")))?;
     Ok(ForceMap {
-        fbar: cubic_of(d, "fbar", "plant.force_map.fbar")?,
-        f: cubic_of(d, "f", "plant.force_map.f")?,
+        fbar: cubic_of(d, "fbar", &format!("{path}.fbar"))?,
+        f: cubic_of(d, "f", &format!("{path}.f"))?,
     })
 }
 
-/// Plant parameters from the normalised `[plant]` table, validated.
-pub fn plant_params(d: &Bound<'_, PyDict>) -> PyResult<PlantParams> {
-    let mut p = PlantParams::NOMINAL;
-    if let Some(fm) = d.get_item("force_map")? {
-        p.axis.force_map = force_map_of(&fm)?;
+/// The volume map of a `volume_map` value: `"nominal"` or `{a, b0, b1}`.
+fn volume_map_of(v: &Bound<'_, PyAny>, path: &str) -> PyResult<VolumeMap> {
+    if let Ok(name) = v.extract::<String>() {
+        return match name.as_str() {
+            "nominal" => Ok(VolumeMap::NOMINAL),
+            _ => Err(invalid(format!(
+                "{path}: unknown map {name:?} (nominal | {{a, b0, b1}})"
+            ))),
+        };
     }
-    p.axis.mass = f64_of(d, "mass", "plant.mass")?;
-    p.supply_pressure = f64_of(d, "supply_pressure", "plant.supply_pressure")?;
-    p.integration_step = f64_of(d, "integration_step", "plant.integration_step")?;
-    let v = table_of(d, "valve", "plant.valve")?;
-    p.valve = ValveParams {
-        sonic_conductance: f64_of(&v, "sonic_conductance", "plant.valve.sonic_conductance")?,
-        critical_ratio: f64_of(&v, "critical_ratio", "plant.valve.critical_ratio")?,
-        time_constant: f64_of(&v, "time_constant", "plant.valve.time_constant")?,
+    let d = v
+        .cast::<PyDict>()
+        .map_err(|_| invalid(format!("{path}: must be a name or a table {{a, b0, b1}}")))?;
+    Ok(VolumeMap {
+        a: cubic_of(d, "a", &format!("{path}.a"))?,
+        b0: f64_of(d, "b0", &format!("{path}.b0"))?,
+        b1: f64_of(d, "b1", &format!("{path}.b1"))?,
+    })
+}
+
+/// The model keys of a normalised `[plant]` or `[controller.model]` table (not yet validated).
+pub fn model_params(d: &Bound<'_, PyDict>, section: Section) -> PyResult<ModelParams> {
+    let pre = section.prefix();
+    let path = |k: &str| format!("{pre}{k}");
+    let mut m = ModelParams::NOMINAL;
+    if let Some(fm) = d.get_item("force_map")? {
+        m.axis.force_map = force_map_of(&fm, &path("force_map"))?;
+    }
+    if let Some(vm) = d.get_item("volume_map")? {
+        m.axis.volume = volume_map_of(&vm, &path("volume_map"))?;
+    }
+    m.axis.mass = f64_of(d, "mass", &path("mass"))?;
+    if d.contains("polytropic_exponent")? {
+        m.axis.n = f64_of(d, "polytropic_exponent", &path("polytropic_exponent"))?;
+    }
+    if d.contains("temperature")? {
+        m.axis.rt0 = GAS_CONSTANT * f64_of(d, "temperature", &path("temperature"))?;
+    }
+    m.supply_pressure = f64_of(d, "supply_pressure", &path("supply_pressure"))?;
+    let v = table_of(d, "valve", &path("valve"))?;
+    m.valve = ValveParams {
+        sonic_conductance: f64_of(&v, "sonic_conductance", &path("valve.sonic_conductance"))?,
+        critical_ratio: f64_of(&v, "critical_ratio", &path("valve.critical_ratio"))?,
+        time_constant: f64_of(&v, "time_constant", &path("valve.time_constant"))?,
     };
-    p.friction = match d.get_item("friction")? {
+    m.friction = match d.get_item("friction")? {
         None => None,
         Some(f) if f.extract::<bool>().is_ok_and(|b| !b) => None,
         Some(f) => {
             let f = f
                 .cast_into::<PyDict>()
-                .map_err(|_| invalid("plant.friction: must be false or a table"))?;
+                .map_err(|_| invalid(format!("{}: must be false or a table", path("friction"))))?;
             Some(FrictionParams {
-                coulomb: f64_of(&f, "coulomb", "plant.friction.coulomb")?,
-                static_force: f64_of(&f, "static", "plant.friction.static")?,
+                coulomb: f64_of(&f, "coulomb", &path("friction.coulomb"))?,
+                static_force: f64_of(&f, "static", &path("friction.static"))?,
                 stribeck_velocity: f64_of(
                     &f,
                     "stribeck_velocity",
-                    "plant.friction.stribeck_velocity",
+                    &path("friction.stribeck_velocity"),
                 )?,
-                viscous: f64_of(&f, "viscous", "plant.friction.viscous")?,
+                viscous: f64_of(&f, "viscous", &path("friction.viscous"))?,
             })
         }
     };
+    Ok(m)
+}
+
+/// Plant parameters from the normalised `[plant]` table, validated.
+pub fn plant_params(d: &Bound<'_, PyDict>) -> PyResult<PlantParams> {
+    let mut p = PlantParams::with_model(model_params(d, Section::Plant)?);
+    p.integration_step = f64_of(d, "integration_step", "plant.integration_step")?;
     p.validated().map_err(crate::errors::to_py)
+}
+
+/// The controller's model from a normalised `[controller.model]` table, validated.
+pub fn controller_model(d: &Bound<'_, PyDict>) -> PyResult<ModelParams> {
+    let m = model_params(d, Section::ControllerModel)?;
+    m.validate(Section::ControllerModel).map_err(to_py)?;
+    Ok(m)
 }
 
 /// Sensor parameters from the normalised `[sensors]` table, validated.
@@ -214,14 +264,16 @@ pub fn nmpc_config(d: &Bound<'_, PyDict>) -> PyResult<NmpcConfig> {
             "controller.initialisation",
         )?)
         .map_err(to_py)?,
-        model_mass: f64_of(d, "model_mass", "controller.model_mass")?,
         ..NmpcConfig::default()
     })
 }
 
-/// Cascade settings from the normalised `[controller]` table, validated. The controller's valve model is
-/// the nominal one on the nominal 7 bar supply, whatever the plant's (DESIGN §3).
+/// Cascade settings from the normalised `[controller]` table (its model from `[controller.model]`),
+/// validated.
 pub fn cascade_config(d: &Bound<'_, PyDict>) -> PyResult<CascadeConfig> {
+    let model = controller_model(&table_of(d, "model", "controller.model")?)?;
+    let mut nmpc = nmpc_config(d)?;
+    nmpc.model_mass = model.axis.mass;
     let tuning = match d.get_item("pressure_weights")? {
         Some(w) => {
             let w = w
@@ -239,7 +291,8 @@ pub fn cascade_config(d: &Bound<'_, PyDict>) -> PyResult<CascadeConfig> {
         )?),
     };
     let cfg = CascadeConfig {
-        nmpc: nmpc_config(d)?,
+        nmpc,
+        model,
         inner_sample_time: f64_of(d, "inner_sample_time", "controller.inner_sample_time")?,
         pressure: PressureOptions {
             lukes_degree: usize_of(d, "lukes_degree", "controller.lukes_degree")?,
@@ -257,77 +310,55 @@ pub fn cascade_config(d: &Bound<'_, PyDict>) -> PyResult<CascadeConfig> {
             )?)
             .map_err(to_py)?,
         },
+        observer_estimate: ObserverEstimate::from_name(&str_of(
+            d,
+            "observer_estimate",
+            "controller.observer_estimate",
+        )?)
+        .map_err(to_py)?,
     };
     cfg.validate().map_err(to_py)?;
     Ok(cfg)
 }
 
-/// The whole closed-loop configuration from a normalised scenario dict.
-pub fn sim_config(scenario: &Bound<'_, PyDict>) -> PyResult<SimConfig> {
+/// The trajectory of a normalised, resolved `trajectory` table `{x0, p_mean0, moves}`.
+pub fn moves_of(t: &Bound<'_, PyDict>) -> PyResult<Moves> {
+    let x0 = f64_of(t, "x0", "trajectory.x0")?;
+    let p_mean0 = f64_of(t, "p_mean0", "trajectory.p_mean0")?;
+    let list = t
+        .get_item("moves")?
+        .ok_or_else(|| invalid("trajectory.moves: missing"))?;
+    let mut moves = Vec::new();
+    for (i, m) in list.try_iter()?.enumerate() {
+        let m = m?
+            .cast_into::<PyDict>()
+            .map_err(|_| invalid(format!("trajectory.moves[{i}]: must be a table")))?;
+        let path = |k: &str| format!("trajectory.moves[{i}].{k}");
+        let start = f64_of(&m, "start", &path("start"))?;
+        let duration = f64_of(&m, "duration", &path("duration"))?;
+        moves.push(if m.contains("x")? {
+            Move::position(start, duration, f64_of(&m, "x", &path("x"))?)
+        } else {
+            Move::mean_pressure(start, duration, f64_of(&m, "p_mean", &path("p_mean"))?)
+        });
+    }
+    Moves::new(x0, p_mean0, moves).map_err(to_py)
+}
+
+/// The whole closed-loop configuration and the trajectory from a normalised scenario dict (its
+/// trajectory resolved to `{x0, p_mean0, moves}`).
+pub fn sim_config(scenario: &Bound<'_, PyDict>) -> PyResult<(SimConfig, Moves)> {
     let plant = plant_params(&table_of(scenario, "plant", "plant")?)?;
-    Ok(SimConfig {
+    let cfg = SimConfig {
         sensors: sensor_params(&table_of(scenario, "sensors", "sensors")?)?,
         controller: cascade_config(&table_of(scenario, "controller", "controller")?)?,
         duration: f64_of(scenario, "duration", "duration")?,
+        record_interval: f64_of(scenario, "record_interval", "record_interval")?,
         plant,
-    })
-}
-
-/// The core's defaults as scenario tables: `plant` (nominal), `rig_friction` and `controller`, so that
-/// `pm_axis.Scenario` fills in the very values the core uses.
-#[pyfunction]
-pub fn defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
-    let p = PlantParams::NOMINAL;
-    let plant = PyDict::new(py);
-    plant.set_item("mass", p.axis.mass)?;
-    plant.set_item("supply_pressure", p.supply_pressure)?;
-    let valve = PyDict::new(py);
-    valve.set_item("sonic_conductance", p.valve.sonic_conductance)?;
-    valve.set_item("critical_ratio", p.valve.critical_ratio)?;
-    valve.set_item("time_constant", p.valve.time_constant)?;
-    plant.set_item("valve", valve)?;
-    plant.set_item("integration_step", p.integration_step)?;
-    let f = FrictionParams::RIG;
-    let friction = PyDict::new(py);
-    friction.set_item("coulomb", f.coulomb)?;
-    friction.set_item("static", f.static_force)?;
-    friction.set_item("stribeck_velocity", f.stribeck_velocity)?;
-    friction.set_item("viscous", f.viscous)?;
-    let c = CascadeConfig::default();
-    let n = &c.nmpc;
-    let ctrl = PyDict::new(py);
-    ctrl.set_item("model_mass", n.model_mass)?;
-    ctrl.set_item("horizon", n.horizon)?;
-    ctrl.set_item("sample_time", n.sample_time)?;
-    ctrl.set_item("inner_sample_time", c.inner_sample_time)?;
-    ctrl.set_item("discretisation", n.discretisation.name())?;
-    ctrl.set_item("iterations", n.iterations)?;
-    ctrl.set_item("mu_relative", n.mu_relative)?;
-    ctrl.set_item("armijo", n.armijo)?;
-    ctrl.set_item("pressure_limits", n.pressure_limits.to_vec())?;
-    match n.constraint_penalty {
-        Some(w) => ctrl.set_item("constraint_penalty", w)?,
-        None => ctrl.set_item("constraint_penalty", false)?,
-    }
-    ctrl.set_item("intermediate_points", n.intermediate_points.clone())?;
-    ctrl.set_item("mean_pressure_weight", n.mean_pressure_weight)?;
-    ctrl.set_item("initialisation", n.initialisation.name())?;
-    ctrl.set_item("lukes_degree", c.pressure.lukes_degree)?;
-    match c.pressure.tuning {
-        PressureTuning::Bandwidth(s) => ctrl.set_item("pressure_bandwidth", s)?,
-        PressureTuning::Weights { q, r } => {
-            let w = PyDict::new(py);
-            w.set_item("q", q)?;
-            w.set_item("r", r)?;
-            ctrl.set_item("pressure_weights", w)?
-        }
-    }
-    ctrl.set_item("observer", c.observer)?;
-    ctrl.set_item("observer_bandwidth", c.observer_bandwidth)?;
-    ctrl.set_item("pressure_reference", c.pressure_reference.name())?;
-    let out = PyDict::new(py);
-    out.set_item("plant", plant)?;
-    out.set_item("rig_friction", friction)?;
-    out.set_item("controller", ctrl)?;
-    Ok(out)
+    };
+    cfg.samples().map_err(to_py)?;
+    Ok((
+        cfg,
+        moves_of(&table_of(scenario, "trajectory", "trajectory")?)?,
+    ))
 }

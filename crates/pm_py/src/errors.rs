@@ -1,5 +1,6 @@
-//! Error mapping: `pm_core::Error` becomes the typed Python exceptions of DESIGN §8, defined in
-//! `pm_axis.errors` (`InvalidInput(PmAxisError, ValueError)`, `SolverError(PmAxisError, RuntimeError)`).
+//! Error mapping: `pm_core::Error` becomes the typed Python exceptions defined in `pm_axis.errors`
+//! (`InvalidInput(PmAxisError, ValueError)`, `SolverError(PmAxisError, RuntimeError)`); a cancelled run
+//! becomes `KeyboardInterrupt`.
 
 use pyo3::prelude::*;
 
@@ -11,6 +12,7 @@ pub fn to_py(e: pm_core::Error) -> PyErr {
     match e {
         pm_core::Error::InvalidInput { .. } => InvalidInput::new_err(e.to_string()),
         pm_core::Error::Solver { .. } => SolverError::new_err(e.to_string()),
+        pm_core::Error::Cancelled => pyo3::exceptions::PyKeyboardInterrupt::new_err("cancelled"),
     }
 }
 

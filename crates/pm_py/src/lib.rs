@@ -6,6 +6,7 @@ mod errors;
 mod lukes;
 mod nmpc;
 mod plant;
+mod schema;
 mod sim;
 mod trajectory;
 
@@ -22,10 +23,12 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(lukes::pressure_feedback_law, m)?)?;
     m.add_class::<sim::PyAxisController>()?;
     m.add_function(wrap_pyfunction!(sim::simulate, m)?)?;
-    m.add_function(wrap_pyfunction!(sim::check_controller, m)?)?;
+    m.add_function(wrap_pyfunction!(sim::check_scenario, m)?)?;
     m.add_class::<nmpc::PyNmpc>()?;
     m.add_function(wrap_pyfunction!(nmpc::desired_pressures, m)?)?;
-    m.add_function(wrap_pyfunction!(config::defaults, m)?)?;
+    m.add_function(wrap_pyfunction!(schema::schema, m)?)?;
+    m.add_class::<sim::PyCancel>()?;
+    m.add_function(wrap_pyfunction!(trajectory::pressure_violation, m)?)?;
     m.add_function(wrap_pyfunction!(trajectory::sample_moves, m)?)?;
     // Further modules register here, one line each.
     Ok(())

@@ -1,21 +1,79 @@
-//! Python access to the closed loop: `simulate(scenario, reference...)` (GIL released) and the
-//! embedded-style `AxisController`.
+//! Python access to the closed loop: `simulate(scenario, cancel)` (run in a worker thread without the
+//! GIL while the calling thread watches for Ctrl-C), the embedded-style `AxisController`, and the core's
+//! cancel flag as `CancelToken`.
 
-use crate::config::{cascade_config, sim_config, table_of};
-use crate::errors::{invalid, IntoPy};
-use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1};
+use crate::config::{cascade_config, moves_of, sim_config, table_of};
+use crate::errors::{invalid, IntoPy, SolverError};
+use numpy::PyArray1;
+use pm_core::cancel::Cancel;
 use pm_core::cascade::{AxisController, Reference};
-use pm_core::simulation::{simulate as run, SimOutput};
+use pm_core::simulation::{simulate_cancellable, SimOutput};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use std::time::Duration;
 
-fn reference(
-    x: PyReadonlyArray1<'_, f64>,
-    v: PyReadonlyArray1<'_, f64>,
-    a: PyReadonlyArray1<'_, f64>,
-    p_mean: PyReadonlyArray1<'_, f64>,
-) -> PyResult<Reference> {
-    Reference::new(x.to_vec()?, v.to_vec()?, a.to_vec()?, p_mean.to_vec()?).py_err()
+/// How often the calling thread looks for a pending Ctrl-C while a simulation runs.
+const SIGNAL_POLL: Duration = Duration::from_millis(20);
+
+/// The core's cancel flag: `cancel()` stops every simulation that was given this token at its next
+/// inner sample (it then raises `KeyboardInterrupt`). Safe to call from any thread.
+#[pyclass(name = "CancelToken", module = "pm_axis._core", frozen)]
+#[derive(Clone, Default)]
+pub struct PyCancel {
+    pub(crate) inner: Cancel,
+}
+
+#[pymethods]
+impl PyCancel {
+    #[new]
+    fn new() -> Self {
+        Self::default()
+    }
+
+    /// Sets the flag.
+    fn cancel(&self) {
+        self.inner.cancel();
+    }
+
+    /// True once `cancel()` was called.
+    #[getter]
+    fn cancelled(&self) -> bool {
+        self.inner.is_cancelled()
+    }
+}
+
+/// Runs `job` in a worker thread without the GIL. The calling thread wakes every 20 ms to run Python's
+/// signal handlers; a pending `KeyboardInterrupt` (Ctrl-C) sets `cancel`, waits for the worker to stop
+/// and is raised.
+pub fn run_watched<T: Send>(
+    py: Python<'_>,
+    cancel: &Cancel,
+    job: impl FnOnce() -> pm_core::Result<T> + Send,
+) -> PyResult<T> {
+    let caller = std::thread::current();
+    std::thread::scope(|s| {
+        let worker = s.spawn(move || {
+            let r = job();
+            caller.unpark();
+            r
+        });
+        let mut interrupted = None;
+        while !worker.is_finished() {
+            py.detach(|| std::thread::park_timeout(SIGNAL_POLL));
+            if interrupted.is_none() {
+                if let Err(e) = py.check_signals() {
+                    cancel.cancel();
+                    interrupted = Some(e);
+                }
+            }
+        }
+        let r = py.detach(|| worker.join());
+        match (interrupted, r) {
+            (Some(e), _) => Err(e),
+            (None, Ok(r)) => r.py_err(),
+            (None, Err(_)) => Err(SolverError::new_err("internal error in the simulation")),
+        }
+    })
 }
 
 fn output_dict<'py>(py: Python<'py>, out: SimOutput) -> PyResult<Bound<'py, PyDict>> {
@@ -61,26 +119,33 @@ fn output_dict<'py>(py: Python<'py>, out: SimOutput) -> PyResult<Bound<'py, PyDi
     Ok(d)
 }
 
-/// Runs the closed loop of a normalised scenario on reference arrays sampled on the inner grid.
+/// Runs the closed loop of a normalised scenario (trajectory resolved to its moves), the reference
+/// evaluated in Rust; stops with `KeyboardInterrupt` on Ctrl-C or when `cancel` is set.
 #[pyfunction]
+#[pyo3(signature = (scenario, cancel = None))]
 pub fn simulate<'py>(
     py: Python<'py>,
     scenario: &Bound<'py, PyDict>,
-    x: PyReadonlyArray1<'py, f64>,
-    v: PyReadonlyArray1<'py, f64>,
-    a: PyReadonlyArray1<'py, f64>,
-    p_mean: PyReadonlyArray1<'py, f64>,
+    cancel: Option<PyRef<'py, PyCancel>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let cfg = sim_config(scenario)?;
-    let r = reference(x, v, a, p_mean)?;
-    let out = py.detach(move || run(&cfg, r)).py_err()?;
+    let (cfg, moves) = sim_config(scenario)?;
+    let r = Reference::from_moves(moves, cfg.controller.inner_sample_time).py_err()?;
+    let token = cancel.map(|c| c.inner.clone()).unwrap_or_default();
+    let t = token.clone();
+    let out = run_watched(py, &token, move || simulate_cancellable(&cfg, r, &t))?;
     output_dict(py, out)
 }
 
-/// Validates a normalised `[controller]` table.
+/// Validates a normalised scenario (trajectory resolved): every rule that relates several keys.
 #[pyfunction]
-pub fn check_controller(controller: &Bound<'_, PyDict>) -> PyResult<()> {
-    cascade_config(controller).map(|_| ())
+pub fn check_scenario(scenario: &Bound<'_, PyDict>) -> PyResult<()> {
+    let (cfg, moves) = sim_config(scenario)?;
+    AxisController::new(
+        cfg.controller.clone(),
+        Reference::from_moves(moves, cfg.controller.inner_sample_time).py_err()?,
+    )
+    .py_err()
+    .map(|_| ())
 }
 
 /// A measurement `(x_S, v_S, p_l, p_r)` from any sequence of four numbers.
@@ -98,15 +163,10 @@ pub struct PyAxisController {
 #[pymethods]
 impl PyAxisController {
     #[new]
-    fn new(
-        scenario: &Bound<'_, PyDict>,
-        x: PyReadonlyArray1<'_, f64>,
-        v: PyReadonlyArray1<'_, f64>,
-        a: PyReadonlyArray1<'_, f64>,
-        p_mean: PyReadonlyArray1<'_, f64>,
-    ) -> PyResult<Self> {
+    fn new(scenario: &Bound<'_, PyDict>) -> PyResult<Self> {
         let cfg = cascade_config(&table_of(scenario, "controller", "controller")?)?;
-        let r = reference(x, v, a, p_mean)?;
+        let moves = moves_of(&table_of(scenario, "trajectory", "trajectory")?)?;
+        let r = Reference::from_moves(moves, cfg.inner_sample_time).py_err()?;
         Ok(PyAxisController {
             inner: AxisController::new(cfg, r).py_err()?,
         })
@@ -124,7 +184,7 @@ impl PyAxisController {
     }
 
     /// The plant's start-up state (x_S, v_S, p_l, p_r, s_l, s_r): at rest at the reference's start, the
-    /// pressures at the flat equilibrium (47), spools closed.
+    /// pressures at the flat equilibrium (47) of the controller's model, spools closed.
     fn start_state<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         PyArray1::from_slice(py, &self.inner.start_state())
     }

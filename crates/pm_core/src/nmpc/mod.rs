@@ -106,7 +106,7 @@ impl Nmpc {
     /// is used.
     pub fn with_model(cfg: NmpcConfig, model: AxisModel) -> Result<Self> {
         cfg.validate()?;
-        model.validate()?;
+        model.validate(crate::schema::Section::ControllerModel)?;
         let m = cfg.horizon;
         let dynamics = Dynamics::new(&model, cfg.sample_time, cfg.discretisation);
         let lay = Layout::new(

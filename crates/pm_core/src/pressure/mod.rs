@@ -19,7 +19,8 @@ pub use schedule::{Schedule, PRESSURE_SCALE};
 use crate::error::{finite, Error, Result};
 use crate::lukes::{horner, Names, ScalarLaw, MAX_DEGREE, N_COEFF};
 use crate::model::Side;
-use crate::params::{AxisModel, P_ATM, P_SUP};
+use crate::params::{AxisModel, ValveParams, P_ATM, P_SUP, RHO0};
+use crate::schema::{check, check_in, Section};
 use crate::valve::Valve;
 
 /// Default degree of the Lukes law (the paper: 3).
@@ -68,8 +69,12 @@ pub struct PressureOptions {
     /// Use the measured velocity in the scheduling and the motion term of (16) (default true). Off:
     /// scheduling at `v_S = 0` and no motion term (for comparisons).
     pub motion_terms: bool,
-    /// Supply pressure of the controller's valve model, Pa (default 7e5).
+    /// Supply pressure of the controller's valve model, Pa (`controller.model.supply_pressure`,
+    /// default 7e5).
     pub supply_pressure: f64,
+    /// The controller's valve model (`controller.model.valve`; its time constant is not used: the
+    /// inverse valve characteristic is static).
+    pub valve: ValveParams,
 }
 
 impl Default for PressureOptions {
@@ -79,59 +84,30 @@ impl Default for PressureOptions {
             tuning: PressureTuning::Bandwidth(DEFAULT_PRESSURE_BANDWIDTH),
             motion_terms: true,
             supply_pressure: P_SUP,
+            valve: ValveParams::NOMINAL,
         }
     }
 }
 
 impl PressureOptions {
-    /// Checks every field.
+    /// Checks every field (ranges of the schema; errors name the `controller` keys).
     pub fn validate(&self) -> Result<()> {
-        let k = self.lukes_degree;
-        if !(1..=MAX_DEGREE).contains(&k) {
-            return Err(Error::invalid(
-                "controller.lukes_degree",
-                "must be within 1..=12",
-                k as f64,
-            ));
-        }
+        check("controller.lukes_degree", self.lukes_degree as f64)?;
         match self.tuning {
             PressureTuning::Bandwidth(s) => {
-                finite("controller.pressure_bandwidth", s)?;
-                if s <= 0.0 {
-                    return Err(Error::invalid(
-                        "controller.pressure_bandwidth",
-                        "must be > 0",
-                        s,
-                    ));
-                }
+                check("controller.pressure_bandwidth", s)?;
             }
             PressureTuning::Weights { q, r } => {
-                finite("controller.pressure_weights.q", q)?;
-                if q <= 0.0 {
-                    return Err(Error::invalid(
-                        "controller.pressure_weights.q",
-                        "must be > 0 (at rest f_1 = 0, and q = 0 has no stabilising law)",
-                        q,
-                    ));
-                }
-                finite("controller.pressure_weights.r", r)?;
-                if r <= 0.0 {
-                    return Err(Error::invalid(
-                        "controller.pressure_weights.r",
-                        "must be > 0",
-                        r,
-                    ));
-                }
+                check("controller.pressure_weights.q", q)?;
+                check("controller.pressure_weights.r", r)?;
             }
         }
-        let ps = finite("plant.supply_pressure", self.supply_pressure)?;
-        if ps <= P_ATM {
-            return Err(Error::invalid(
-                "plant.supply_pressure",
-                "must be above the atmospheric pressure 1e5 Pa",
-                ps,
-            ));
-        }
+        check_in(
+            Section::ControllerModel,
+            "supply_pressure",
+            self.supply_pressure,
+        )?;
+        self.valve.validate(Section::ControllerModel)?;
         Ok(())
     }
 }
@@ -243,14 +219,11 @@ pub struct PressureController {
 
 impl PressureController {
     /// A controller for muscle `side` on the axis `model` (the controller's model: normally
-    /// [`AxisModel::NOMINAL`]); the valve model is [`Valve::NOMINAL`] on `options.supply_pressure`.
+    /// [`AxisModel::NOMINAL`]); the valve model is `options.valve` on `options.supply_pressure`.
     pub fn new(model: AxisModel, side: Side, options: PressureOptions) -> Result<Self> {
-        model.validate()?;
+        model.validate(Section::ControllerModel)?;
         options.validate()?;
-        let valve = Valve {
-            p_sup: options.supply_pressure,
-            ..Valve::NOMINAL
-        };
+        let valve = Valve::from_params(&options.valve, RHO0, options.supply_pressure, P_ATM);
         let names = match side {
             Side::Left => ["p_l", "p_ld", "dp_ld"],
             Side::Right => ["p_r", "p_rd", "dp_rd"],
