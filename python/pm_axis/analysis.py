@@ -7,25 +7,105 @@ degree 1 versus 3, and Euler versus Heun with the horizon T_P = 75 ms held fixed
 
 from __future__ import annotations
 
+import math
+import re
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from .scenario import BUILTIN_NAMES, Scenario
 from .simulation import SimResult, simulate
 
-__all__ = ["PAPER", "RIG_BOUNDS", "Finding", "reproduce", "findings", "diverged", "meets_rig_bounds"]
+__all__ = [
+    "METRICS",
+    "PAPER",
+    "RIG_BOUNDS",
+    "Finding",
+    "Metric",
+    "classify",
+    "diverged",
+    "divergence",
+    "failed_bounds",
+    "findings",
+    "fmt_ex",
+    "meets_rig_bounds",
+    "reproduce",
+]
 
 #: The paper's figures (§6, §7): position error during moves, without observer, mean-pressure error,
 #: steady-state pressure error.
 PAPER = {"max_abs_ex_mm": 4.0, "max_abs_ex_mm_no_observer": 7.0, "max_abs_ep_bar": 0.12, "ss_abs_ep_bar": 0.02}
 
-#: Bounds a `rig` run must meet (issue 5 acceptance).
+#: Bounds a `rig` run must meet: what the README and the findings call "the rig bounds".
 RIG_BOUNDS = {"max_abs_ex_mm": 1.5, "max_abs_ep_bar": 0.05, "ss_abs_ex_mm": 0.1, "ss_abs_ep_bar": 0.02}
 
-#: A run whose position error exceeds this is flagged as diverged, mm.
+#: A run whose position error exceeds this (without an end stop) is flagged as diverged, mm.
 DIVERGED_MM = 50.0
+
+
+@dataclass(frozen=True)
+class Metric:
+    """One entry of `SimResult.metrics`: its label, unit, table format and how the core computes it."""
+
+    name: str
+    label: str
+    unit: str
+    fmt: str
+    doc: str
+
+
+_ERRORS = (
+    "e_x = x_S - x_Sd (carriage position minus its reference) and e_p = (p_l + p_r)/2 - p_Md (mean muscle "
+    "pressure minus its reference), taken at every recorded sample (one per NMPC sample t_s)"
+)
+
+#: Every metric of a run, in table order: the one place their meaning is written down (the CLI tables,
+#: the README and docs/metrics.md read it from here).
+METRICS: tuple[Metric, ...] = (
+    Metric(
+        "max_abs_ex_mm",
+        "max |e_x|",
+        "mm",
+        "{:.3f}",
+        "largest |e_x| after the first 0.5 s (start-up excluded); infinite if the state became non-finite",
+    ),
+    Metric("rms_ex_mm", "rms e_x", "mm", "{:.3f}", "root mean square of e_x over the samples after the first 0.5 s"),
+    Metric(
+        "max_abs_ep_bar",
+        "max |e_p|",
+        "bar",
+        "{:.4f}",
+        "largest |e_p| after the first 0.5 s; infinite if the state became non-finite",
+    ),
+    Metric("ss_abs_ex_mm", "steady |e_x|", "mm", "{:.4f}", "mean |e_x| over the last 1 s of the run"),
+    Metric("ss_abs_ep_bar", "steady |e_p|", "bar", "{:.5f}", "mean |e_p| over the last 1 s of the run"),
+    Metric(
+        "end_stop_hit",
+        "end stop hit",
+        "",
+        "{}",
+        "true if the carriage touched either end stop of the truth plant at any time of the run",
+    ),
+)
+
+#: What the metric docs mean by e_x and e_p.
+ERRORS_DOC = _ERRORS
+
+#: Wall-clock figures of a run (`SimResult.timing`): never part of the metrics, they vary from run to run.
+TIMING_DOC: dict[str, str] = {
+    "wall_s": "wall-clock time of the whole closed-loop run, s",
+    "real_time_factor": "simulated time divided by wall-clock time",
+    "step_p50_us": "median wall-clock time of one controller step (every inner sample), us",
+    "step_p99_us": "99th percentile of the controller step, us",
+    "step_max_us": "longest controller step, us",
+    "nmpc_step_p50_us": "median controller step at the NMPC samples (where the NMPC iterates), us",
+}
+
+_UNITS = {m.name: m.unit for m in METRICS}
+_BOUND_LABEL = {m.name: m.label for m in METRICS}
 
 Progress = Callable[[str], None]
 
@@ -35,14 +115,45 @@ def _stderr(msg: str) -> None:
 
 
 def diverged(m: dict[str, Any]) -> bool:
-    """True for a run that went unstable: huge or non-finite error, or an end stop hit."""
-    e = m["max_abs_ex_mm"]
-    return bool(m["end_stop_hit"]) or not (e == e) or e > DIVERGED_MM
+    """True for a run that went unstable: an end stop hit, a non-finite metric or a position error above
+    `DIVERGED_MM`."""
+    return divergence(m) is not None
+
+
+def divergence(m: dict[str, Any]) -> str | None:
+    """``"diverged (end stop)"`` or ``"diverged"`` for a run that went unstable (see `diverged`), else None.
+
+    A diverged run's errors are chaotic (they move with any change in floating-point order), so tables
+    print this instead of its numbers.
+    """
+    if m["end_stop_hit"]:
+        return "diverged (end stop)"
+    values = [float(m[k.name]) for k in METRICS if k.name != "end_stop_hit"]
+    if not all(math.isfinite(v) for v in values) or m["max_abs_ex_mm"] > DIVERGED_MM:
+        return "diverged"
+    return None
+
+
+def failed_bounds(m: dict[str, Any]) -> list[str]:
+    """The bounds of `RIG_BOUNDS` a run fails, each as ``"max |e_p| 0.0519 > 0.05 bar"``."""
+    out = []
+    for k, bound in RIG_BOUNDS.items():
+        if not m[k] <= bound:
+            fmt = next(x.fmt for x in METRICS if x.name == k)
+            out.append(f"{_BOUND_LABEL[k]} {fmt.format(m[k])} > {bound:g} {_UNITS[k]}")
+    if m["end_stop_hit"]:
+        out.append("end stop hit")
+    return out
 
 
 def meets_rig_bounds(m: dict[str, Any]) -> bool:
     """True if a run meets every bound of `RIG_BOUNDS`."""
-    return all(m[k] <= v for k, v in RIG_BOUNDS.items()) and not m["end_stop_hit"]
+    return not failed_bounds(m)
+
+
+def fmt_ex(m: dict[str, Any], digits: int = 3) -> str:
+    """The maximum position error of a run as text: ``"1.09 mm"`` (`digits` significant), or its divergence."""
+    return divergence(m) or f"{m['max_abs_ex_mm']:#.{digits}g} mm"
 
 
 def reproduce(progress: Progress | None = _stderr) -> dict[str, SimResult]:
@@ -66,12 +177,18 @@ class Finding:
 
     @property
     def slug(self) -> str:
-        """A file-name-friendly short name."""
-        return "_".join(self.title.lower().replace("(", "").replace(")", "").split()[:2])
+        """The whole title as a file name: ``"Euler versus Heun"`` -> ``"euler_versus_heun"``."""
+        return re.sub(r"[^a-z0-9]+", "_", self.title.lower()).strip("_")
 
     def rows(self) -> list[dict[str, Any]]:
         return [
-            {"case": k, **r.metrics, "diverged": diverged(r.metrics), "meets_rig_bounds": meets_rig_bounds(r.metrics)}
+            {
+                "case": k,
+                **r.metrics,
+                "diverged": diverged(r.metrics),
+                "meets_rig_bounds": meets_rig_bounds(r.metrics),
+                "failed_bounds": failed_bounds(r.metrics),
+            }
             for k, r in self.runs.items()
         ]
 
@@ -118,8 +235,36 @@ def _disc_label(disc: str, ts: int, m: int, ref: str) -> str:
     return f"{disc}, t_s = {ts} ms, M = {m}, {ref}"
 
 
+def classify(runs: dict[str, SimResult]) -> str:
+    """Which runs diverged, which fail a rig bound (and which), which meet every one."""
+    div = [k for k, r in runs.items() if diverged(r.metrics)]
+    fail = [
+        f"{k} ({', '.join(failed_bounds(r.metrics))})"
+        for k, r in runs.items()
+        if not diverged(r.metrics) and not meets_rig_bounds(r.metrics)
+    ]
+    ok = [k for k, r in runs.items() if meets_rig_bounds(r.metrics)]
+    parts = [
+        ("diverged", div),
+        ("outside the rig bounds", fail),
+        ("meeting every rig bound", ok),
+    ]
+    return ". ".join(f"{what}: {'; '.join(ks)}" for what, ks in parts if ks)
+
+
+def _compare(a_name: str, a: SimResult, b_name: str, b: SimResult) -> str:
+    """``"Euler 1.09 mm, Heun 0.937 mm (Heun ahead)"`` from the two runs' data."""
+    ma, mb = a.metrics, b.metrics
+    text = f"{a_name} {fmt_ex(ma)}, {b_name} {fmt_ex(mb)}"
+    if diverged(ma) or diverged(mb):
+        return text
+    return f"{text} ({b_name if mb['max_abs_ex_mm'] < ma['max_abs_ex_mm'] else a_name} ahead)"
+
+
 def findings(progress: Progress | None = _stderr) -> list[Finding]:
     """Measure the paper's findings on the `rig` scenario, and what lies beyond them."""
+    from .figures_lukes import nonlinear_share
+
     cases = _cases(Scenario.builtin("rig"))
     runs: dict[str, dict[str, SimResult]] = {}
     for i, (study, label, sc) in enumerate(cases, 1):
@@ -127,62 +272,67 @@ def findings(progress: Progress | None = _stderr) -> list[Finding]:
             progress(f"[{i}/{len(cases)}] {study}: {label} ...")
         runs.setdefault(study, {})[label] = simulate(sc)
 
-    def ex(study: str, label: str) -> float:
-        return float(runs[study][label].metrics["max_abs_ex_mm"])
+    def m(study: str, label: str) -> dict[str, Any]:
+        return runs[study][label].metrics
 
-    def ok(study: str, test: Callable[[dict[str, Any]], bool]) -> str:
-        return "; ".join(k for k, r in runs[study].items() if test(r.metrics)) or "none"
-
-    obs_ratio = ex("observer", "off") / ex("observer", "on")
-    d1, d3 = ex("lukes", "degree 1"), ex("lukes", "degree 3")
+    on, off = m("observer", "on"), m("observer", "off")
+    if diverged(on) or diverged(off):
+        observer = f"with the observer {fmt_ex(on)}, without {fmt_ex(off)}"
+    else:
+        observer = (
+            f"without the observer the maximum position error is "
+            f"{off['max_abs_ex_mm'] / on['max_abs_ex_mm']:.1f}x larger ({fmt_ex(off)} vs {fmt_ex(on)})"
+        )
+    d1, d3 = m("lukes", "degree 1"), m("lukes", "degree 3")
+    lukes = f"degree 1: {fmt_ex(d1, 4)}, degree 3: {fmt_ex(d3, 4)}"
+    if not (diverged(d1) or diverged(d3)):
+        diff = abs(d1["max_abs_ex_mm"] - d3["max_abs_ex_mm"]) / d3["max_abs_ex_mm"] * 100
+        lukes += f" (difference {diff:.2f} %)"
+    share = nonlinear_share(velocities=np.array([0.1])) * 100
+    lukes += f"; the nonlinear terms are at most {share:.2f} % of u_FB over the operating range at v_S = 0.1 m/s"
     disc = "; ".join(
-        f"t_s = {ts} ms, M = {m}, {ref}: Euler {ex('discretisation', _disc_label('euler', ts, m, ref)):.3g} mm, "
-        f"Heun {ex('discretisation', _disc_label('heun', ts, m, ref)):.3g} mm"
-        for ts, m, ref in DISCRETISATION_CASES
+        f"t_s = {ts} ms, M = {mm} (T_P = {ts * mm} ms), {ref}: "
+        + _compare(
+            "Euler",
+            runs["discretisation"][_disc_label("euler", ts, mm, ref)],
+            "Heun",
+            runs["discretisation"][_disc_label("heun", ts, mm, ref)],
+        )
+        for ts, mm, ref in DISCRETISATION_CASES
     )
-    first, last = BEYOND[0][0], BEYOND[-1][0]
-    best = runs["beyond"][last].metrics
+    steps = " -> ".join(f"{label}: {fmt_ex(m('beyond', label))}" for label, _ in BEYOND)
+    last = m("beyond", BEYOND[-1][0])
     return [
         Finding(
             "Disturbance observer",
             "without it the maximum position error grows from 4 mm to 7 mm",
             runs["observer"],
-            f"without the observer the maximum position error is {obs_ratio:.1f}x larger "
-            f"({ex('observer', 'off'):.2f} mm vs {ex('observer', 'on'):.2f} mm)",
+            observer,
         ),
         Finding(
             "Prediction horizon (t_s = 5 ms)",
             "smaller horizons oscillate and finally go unstable; M = 15 works",
             runs["horizon"],
-            f"stable: {ok('horizon', lambda m: not diverged(m))}; meeting the rig bounds: "
-            f"{ok('horizon', meets_rig_bounds)}",
+            classify(runs["horizon"]),
         ),
-        Finding(
-            "Lukes degree",
-            "the linear part of the feedback law dominates",
-            runs["lukes"],
-            f"degree 1: {d1:.4g} mm, degree 3: {d3:.4g} mm (difference {abs(d1 - d3) / d3 * 100:.2f} %)",
-        ),
+        Finding("Lukes degree", "the linear part of the feedback law dominates", runs["lukes"], lukes),
         Finding(
             "Euler versus Heun",
             "no gain from Heun at t_s = 5 ms; it pays off only for long samples (> 20 ms)",
             runs["discretisation"],
-            f"{disc}. With DESIGN's ramp of the desired pressures (u_1 toward u_2) both diverge at 25 ms; "
-            "holding u_1 over the sample (pressure_reference = hold, what the NMPC model assumes) makes "
-            "25 ms work, and there Heun beats Euler",
+            f"{disc}. ramp: the desired pressures run from u_1 toward u_2 over a sample; hold: u_1 is held "
+            "over the sample, as the NMPC model assumes",
         ),
         Finding(
             "Inner-loop bandwidth (beyond the paper)",
             "not studied: the horizon limit and the intermediate error points (40) depend on the pressure loops",
             runs["inner"],
-            f"meeting the rig bounds: {ok('inner', meets_rig_bounds)}; a short horizon and intermediate "
-            "points need fast pressure loops",
+            classify(runs["inner"]),
         ),
         Finding(
             "Beyond the paper's tuning",
             "about 4 mm maximum position error on the rig",
             runs["beyond"],
-            f"{first}: {ex('beyond', first):.3g} mm; {last}: {best['max_abs_ex_mm']:.3g} mm max, "
-            f"{best['max_abs_ep_bar']:.3g} bar",
+            f"{steps}, with max |e_p| {last['max_abs_ep_bar']:.3g} bar. {classify(runs['beyond'])}",
         ),
     ]
