@@ -1,24 +1,103 @@
-"""The installed console script: `pm-axis --help` and the open-loop demo."""
+"""The installed console script: every input a user can type or give ends in one line and an exit code.
+
+Each case runs `pm-axis` as a subprocess (the script pip installed, found on PATH or next to this Python),
+so what is checked is what a user sees: the message on stderr, no traceback, and the documented exit code.
+"""
 
 import json
+import os
 import shutil
+import signal
 import subprocess
 import sys
+import time
+from pathlib import Path
 
 import pytest
 
-
-def _run(*args: str) -> subprocess.CompletedProcess[str]:
-    exe = shutil.which("pm-axis")
-    cmd = [exe, *args] if exe else [sys.executable, "-m", "pm_axis.cli", *args]
-    return subprocess.run(cmd, capture_output=True, text=True, timeout=120, check=False)
+import pm_axis
+from pm_axis import SolverError
+from pm_axis.cli import EXIT_CODES, main
 
 
-def test_help_lists_the_commands():
+def _exe() -> str:
+    exe = shutil.which("pm-axis") or str(Path(sys.executable).with_name("pm-axis"))
+    assert Path(exe).exists(), "the pm-axis console script is not installed"
+    return exe
+
+
+def _run(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([_exe(), *args], capture_output=True, text=True, timeout=300, check=False, cwd=cwd)
+
+
+def _one_error_line(r: subprocess.CompletedProcess[str]) -> str:
+    """The stderr of a failed command: exactly one line, `pm-axis: error: ...`, and no traceback."""
+    assert "Traceback" not in r.stderr, r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("pm-axis: error: "), r.stderr
+    return lines[0]
+
+
+# (arguments, files to create in the working folder, exit code, what the message must contain)
+BAD_INPUT = [
+    (["simulate", "latin1.toml"], {"latin1.toml": b'name = "x"\n# caf\xe9\n'}, "'latin1.toml': not UTF-8 text"),
+    (["simulate", "nominal", "--plot", "f.xyz"], {}, "--plot: 'f.xyz': unknown figure format 'xyz'"),
+    (["simulate", "nominal", "--plot", "f"], {}, "--plot: 'f': no extension"),
+    (
+        ["simulate", "nominal", "--plot", "missing/f.png"],
+        {},
+        "--plot: 'missing/f.png': folder 'missing' does not exist",
+    ),
+    (["reproduce", "--out", "/dev/null/x"], {}, "--out: cannot create directory '/dev/null/x' (Not a directory)"),
+    (["findings", "--out", "/dev/null/x"], {}, "--out: cannot create directory '/dev/null/x' (Not a directory)"),
+    (["reproduce", "--out", "afile"], {"afile": b"x"}, "--out: 'afile' exists and is not a directory"),
+    (["demo", "--duration", "nan"], {}, "argument --duration: must be in [0.001, 600] s (got nan)"),
+    (["demo", "--duration", "1e9"], {}, "argument --duration: must be in [0.001, 600] s (got 1e9)"),
+    (["demo", "--duration", "-1"], {}, "argument --duration: must be in [0.001, 600] s (got -1)"),
+    (["demo", "--duration", "abc"], {}, "argument --duration: not a number: 'abc'"),
+    (["demo", "--opening", "5"], {}, "argument --opening: must be in [0, 1] (got 5)"),
+    (["demo", "--opening", "inf"], {}, "argument --opening: must be in [0, 1] (got inf)"),
+    (["simulate", "rigg"], {}, "scenario 'rigg': neither a built-in (nominal, rig, rig_no_observer) nor a readable"),
+    (["demo", "rigg"], {}, "scenario 'rigg': neither a built-in (nominal, rig, rig_no_observer)"),
+    (["simulate", "d"], {"d/": b""}, "scenario 'd': neither a built-in"),
+    (["simulate", "bad.toml"], {"bad.toml": b"duration = \n"}, "scenario file 'bad.toml': not valid TOML"),
+    (
+        ["simulate", "key.toml"],
+        {"key.toml": b'[controller]\nhorizon = "a"\n'},
+        "scenario file 'key.toml': controller.horizon",
+    ),
+    (["simulate", "typo.toml"], {"typo.toml": b"[controler]\n"}, "scenario file 'typo.toml': "),
+    (["simulate"], {}, "simulate: the following arguments are required: scenario"),
+    (["no-such-command"], {}, "invalid choice: 'no-such-command'"),
+    (["reproduce", "--json", "--markdown"], {}, "argument --markdown: not allowed with argument --json"),
+]
+
+
+@pytest.mark.parametrize(("args", "files", "message"), BAD_INPUT, ids=[" ".join(c[0]) for c in BAD_INPUT])
+def test_bad_input_is_one_line_and_exit_code_2(tmp_path, args, files, message):
+    for name, content in files.items():
+        if name.endswith("/"):
+            (tmp_path / name).mkdir()
+        else:
+            (tmp_path / name).write_bytes(content)
+    r = _run(*args, cwd=tmp_path)
+    line = _one_error_line(r)
+    assert r.returncode == 2, (r.returncode, line)
+    assert message in line, line
+    assert r.stdout == ""
+
+
+def test_version_and_help_state_the_exit_codes():
+    r = _run("--version")
+    assert r.returncode == 0 and r.stdout.strip() == f"pm-axis {pm_axis.__version__}"
     r = _run("--help")
     assert r.returncode == 0
-    for c in ("reproduce", "findings", "simulate", "demo"):
+    for c in ("reproduce", "findings", "simulate", "demo", "schema", "--version"):
         assert c in r.stdout
+    for code, _ in EXIT_CODES:
+        assert f"  {code} " in r.stdout, code
+    r = _run("demo", "--help")
+    assert r.returncode == 0 and "simulated time in s, 0.001 to 600" in " ".join(r.stdout.split())
 
 
 def test_demo_runs_open_loop():
@@ -26,9 +105,61 @@ def test_demo_runs_open_loop():
     assert r.returncode == 0, r.stderr
     d = json.loads(r.stdout)
     assert len(d["t"]) == len(d["x"]) == 5 and not d["end_stop_hit"]
+    assert d["t"][-1] == pytest.approx(1.0)
+    assert d["p_l"][-1] > d["p_l"][0] and d["p_r"][-1] < d["p_r"][0], "left fills, right vents"
 
 
-@pytest.mark.parametrize("bad", [["simulate", "no-such.toml"], ["demo", "rigg"]])
-def test_errors_exit_2_with_a_message(bad):
-    r = _run(*bad)
-    assert r.returncode == 2 and "pm-axis: error:" in r.stderr
+def test_an_empty_scenario_file_gets_a_notice_and_runs_the_defaults(tmp_path):
+    (tmp_path / "empty.toml").write_text("# nothing here\n")
+    r = _run("simulate", "empty.toml", "--quiet", "--json", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert r.stderr.strip().splitlines() == [
+        "pm-axis: notice: scenario file 'empty.toml' is empty: every key takes its default (nominal)"
+    ]
+    nominal = pm_axis.simulate("nominal").metrics
+    assert json.loads(r.stdout)["metrics"] == pytest.approx(nominal)
+
+
+def test_a_diverged_run_exits_3_with_a_warning_and_no_number(tmp_path):
+    (tmp_path / "h8.toml").write_text('name = "h8"\n[controller]\nhorizon = 8\n')
+    r = _run("simulate", "h8.toml", "--quiet", cwd=tmp_path)
+    assert r.returncode == 3
+    assert "Traceback" not in r.stderr
+    assert r.stderr.strip().splitlines() == [
+        "pm-axis: warning: h8: the run diverged: the carriage hit an end stop (exit code 3)"
+    ]
+    row = next(line for line in r.stdout.splitlines() if line.startswith("max |e_x|"))
+    assert row.split()[-3:] == ["diverged", "(end", "stop)"], row
+    r = _run("simulate", "h8.toml", "--quiet", "--json", cwd=tmp_path)
+    assert r.returncode == 3 and json.loads(r.stdout)["diverged"] is True
+
+
+def test_a_figure_in_any_matplotlib_format(tmp_path):
+    r = _run("simulate", "nominal", "--quiet", "--plot", "f.svg", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "f.svg").read_text().lstrip().startswith("<?xml")
+
+
+def test_a_solver_error_exits_1(monkeypatch, capsys):
+    def fail(_scenario):
+        raise SolverError("non-finite prediction error")
+
+    monkeypatch.setattr("pm_axis.simulation.simulate", fail)
+    assert main(["simulate", "nominal", "--quiet"]) == 1
+    assert capsys.readouterr().err == "pm-axis: error: the run failed: non-finite prediction error\n"
+
+
+def test_ctrl_c_exits_130_with_interrupted_and_no_traceback(tmp_path):
+    (tmp_path / "long.toml").write_text('name = "long"\nduration = 1000.0\n')
+    p = subprocess.Popen(
+        [_exe(), "simulate", "long.toml"], cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    assert p.stderr is not None
+    first = p.stderr.readline()  # the progress line: the run has started
+    assert first.startswith("simulating long"), first
+    time.sleep(1.0)  # into the Rust call (not a threshold: any delay must give the same result)
+    os.kill(p.pid, signal.SIGINT)
+    out, err = p.communicate(timeout=300)
+    assert p.returncode == 130, (p.returncode, err)
+    assert err.strip().splitlines() == ["interrupted"], err
+    assert out == ""

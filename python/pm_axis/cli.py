@@ -18,7 +18,7 @@ from typing import Any, NoReturn
 
 import numpy as np
 
-from .analysis import METRICS, PAPER, RIG_BOUNDS, divergence, failed_bounds
+from .analysis import DIVERGED_MM, METRICS, PAPER, RIG_BOUNDS, divergence, failed_bounds
 from .errors import InvalidInput, PmAxisError, SolverError
 from .scenario import BUILTIN_NAMES, Scenario
 
@@ -82,17 +82,17 @@ def load_scenario(arg: str) -> Scenario:
         raise InvalidInput(f"scenario file {arg!r}: {e}") from None
 
 
-def _bounded_float(name: str, lo: float, hi: float, unit: str = "") -> Any:
-    """An argparse type: a finite number in [lo, hi], errors naming the option and its unit."""
+def _bounded_float(lo: float, hi: float, unit: str = "") -> Any:
+    """An argparse type: a finite number in [lo, hi]; argparse names the option in the error."""
     u = f" {unit}" if unit else ""
 
     def parse(text: str) -> float:
         try:
             v = float(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{name}: not a number: {text!r}") from None
+            raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
         if not math.isfinite(v) or not lo <= v <= hi:
-            raise argparse.ArgumentTypeError(f"{name}: must be in [{lo:g}, {hi:g}]{u} (got {text})")
+            raise argparse.ArgumentTypeError(f"must be in [{lo:g}, {hi:g}]{u} (got {text})")
         return v
 
     return parse
@@ -121,6 +121,8 @@ def plot_file(arg: str, option: str = "--plot") -> Path:
     p = Path(arg)
     formats = plots.formats()
     fmt = p.suffix.removeprefix(".").lower()
+    if not fmt:
+        raise CliError(f"{option}: {arg!r}: no extension to choose the figure format (e.g. .png, .pdf, .svg)")
     if fmt not in formats:
         raise CliError(f"{option}: {arg!r}: unknown figure format {fmt!r} (known: {', '.join(sorted(formats))})")
     parent = p.parent
@@ -416,8 +418,12 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
         _progress(f"figure: {_save('--plot', plot, lambda: plots.fig4(r, plot))}")
     if d:
-        why = "it hit an end stop" if r.metrics["end_stop_hit"] else "its error grew without bound"
-        _progress(f"pm-axis: warning: {sc.name}: the run {d}: {why} (exit code 3)")
+        why = (
+            "the carriage hit an end stop"
+            if r.metrics["end_stop_hit"]
+            else f"its position error is non-finite or above {DIVERGED_MM:g} mm"
+        )
+        _progress(f"pm-axis: warning: {sc.name}: the run diverged: {why} (exit code 3)")
         return 3
     return 0
 
@@ -510,14 +516,14 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("scenario", nargs="?", default="nominal", help=f"{scenario_help} (default: nominal)")
     d.add_argument(
         "--duration",
-        type=_bounded_float("--duration", lo, hi, "s"),
+        type=_bounded_float(lo, hi, "s"),
         default=4.0,
         metavar="S",
         help=f"simulated time in s, {lo:g} to {hi:g} (default: 4)",
     )
     d.add_argument(
         "--opening",
-        type=_bounded_float("--opening", 0.0, 1.0),
+        type=_bounded_float(0.0, 1.0),
         default=0.05,
         help="spool opening, a fraction of full opening in [0, 1] (default: 0.05)",
     )
