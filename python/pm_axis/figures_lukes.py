@@ -18,7 +18,7 @@ from .lukes import pressure_feedback
 
 __all__ = ["FeedbackLawGrid", "feedback_law_grid", "nonlinear_share", "plot_feedback_law"]
 
-#: Operating range of the figure: pressure limits of DESIGN §4 (Pa) and the used stroke (m).
+#: Operating range of the figure: the default `controller.pressure_limits` (Pa) and the used stroke (m).
 PRESSURE_RANGE = (1.2e5, 6.8e5)
 STROKE_RANGE = (0.02, 0.29)
 
