@@ -1,20 +1,105 @@
-"""The README's Python example runs as written, and its first screen gives the two commands."""
+"""The README's figures come from the commands that measure them, its example runs, its first screen holds
+the two commands and it states the toolchain `.ci/run` needs.
+
+The deterministic commands (`pm-axis reproduce --markdown`, `pm-axis findings --markdown`) run once per
+session through the installed console script; each generated section of the README (between
+``<!-- begin: pm-axis ... -->`` and ``<!-- end -->``) must be exactly their output. Outside those sections
+only the timing section (``## Speed``, which names its machine and date) may quote a measured figure.
+"""
 
 import re
+import shlex
+import shutil
+import subprocess
+import sys
+import tomllib
 from pathlib import Path
 
-README = Path(__file__).resolve().parents[1] / "README.md"
+import pytest
+
+from pm_axis.docgen import BLOCK
+
+ROOT = Path(__file__).resolve().parents[1]
+README = ROOT / "README.md"
+TEXT = README.read_text(encoding="utf-8")
+COMMANDS = sorted({m.group(2) for m in BLOCK.finditer(TEXT)})
+
+#: A figure a command measures: a number with the unit of a metric, a ratio or a percentage.
+MEASURED = re.compile(r"(?<![\w.])\d+(\.\d+)?\s*(mm|bar|%|x\b)")
+
+
+@pytest.fixture(scope="module")
+def outputs() -> dict[str, str]:
+    exe = shutil.which("pm-axis") or str(Path(sys.executable).with_name("pm-axis"))
+    out = {}
+    for command in COMMANDS:
+        r = subprocess.run(
+            [exe, *shlex.split(command)[1:], "--quiet"], capture_output=True, text=True, timeout=600, check=False
+        )
+        assert r.returncode == 0, (command, r.stderr)
+        out[command] = r.stdout
+    return out
+
+
+def test_the_generated_sections_are_the_commands_output(outputs):
+    assert COMMANDS == ["pm-axis findings --markdown", "pm-axis reproduce --markdown"]
+    for m in BLOCK.finditer(TEXT):
+        assert m.group(3) == outputs[m.group(2)], (
+            f"README section of `{m.group(2)}` differs from its output: run `python -m pm_axis.docgen`"
+        )
+
+
+def test_the_sections_say_what_the_runs_show(outputs):
+    findings = outputs["pm-axis findings --markdown"]
+    assert "diverged (end stop)" in findings  # M = 8 on rig: named, never a number
+    # the intermediate points at 400 1/s meet the position bounds but not the mean-pressure one
+    row = next(line for line in findings.splitlines() if "| points [5, 10], 400 1/s |" in line)
+    assert re.search(r"fails max \\\|e_p\\\| 0\.\d+ > 0\.05 bar", row), row
+
+
+def test_no_measured_figure_outside_the_generated_sections_and_the_timing_section():
+    text = BLOCK.sub("", TEXT)
+    text = re.sub(r"## Speed\n.*?(?=\n## )", "", text, flags=re.S)
+    text = re.sub(r"```.*?```", "", text, flags=re.S)  # code: the example, not a claim
+    typed = [m.group(0) for m in MEASURED.finditer(text)]
+    assert not typed, f"figures typed into the README (generate them instead): {typed}"
+
+
+def test_the_timing_section_names_its_machine_and_date():
+    speed = re.search(r"## Speed\n(.*?)\n## ", TEXT, re.S)
+    assert speed
+    head = " ".join(speed.group(1).split("\n\n")[0].split())
+    assert re.search(r"\b20\d\d-\d\d-\d\d\b", head) and "2-core" in head, head
 
 
 def test_readme_example_runs():
-    blocks = re.findall(r"```python\n(.*?)```", README.read_text(), re.S)
+    blocks = re.findall(r"```python\n(.*?)```", TEXT, re.S)
     assert blocks
     for code in blocks:
         exec(compile(code, "README.md", "exec"), {})
 
 
 def test_first_screen_has_the_two_commands_and_the_test_one_is_ci():
-    first = "\n".join(README.read_text().splitlines()[:20])
+    first = "\n".join(TEXT.splitlines()[:20])
     assert "pm-axis reproduce" in first and "bash .ci/run" in first
-    ci = (README.parent / ".ci" / "run").read_text()
+    ci = (ROOT / ".ci" / "run").read_text()
     assert "cargo test" in ci and "pytest" in ci
+
+
+def test_the_toolchain_of_ci_is_stated():
+    rust = tomllib.loads((ROOT / "Cargo.toml").read_text())["workspace"]["package"]["rust-version"]
+    py = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["requires-python"].removeprefix(">=")
+    first = " ".join("\n".join(TEXT.splitlines()[:20]).split())
+    assert f"Rust >= {rust}" in first and "rustfmt" in first and "clippy" in first
+    assert f"Python {py}" in first and "venv" in first and "pip" in first
+    ci = (ROOT / ".ci" / "run").read_text()
+    assert "cargo fmt" in ci and "cargo clippy" in ci and "python3 -m venv" in ci
+
+
+def test_the_main_jobs_output_folder_is_ignored():
+    out = re.search(r"pm-axis reproduce --out (\S+)", TEXT)
+    assert out
+    r = subprocess.run(
+        ["git", "check-ignore", "-q", f"{out.group(1)}/fig4_rig.png"], cwd=ROOT, check=False, capture_output=True
+    )
+    assert r.returncode == 0, f"{out.group(1)}/ is not git-ignored"
