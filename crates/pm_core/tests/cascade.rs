@@ -1,4 +1,4 @@
-//! The cascade controller in closed loop with the plant (DESIGN §4, §7, §8): tracking, input checks that
+//! The cascade controller (paper §5) in closed loop with the plant: tracking, input checks that
 //! leave the controller as it was, the time contract of `step`, determinism, the disturbance observer's
 //! effect on the rig and the accuracy of the plant integration.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
@@ -14,7 +14,7 @@ use pm_core::sensors::SensorParams;
 use pm_core::simulation::{simulate, Metrics, SimConfig, SimOutput};
 use pm_core::Error;
 
-/// The sensors of the `rig` scenario (DESIGN §6).
+/// The sensors of the `rig` scenario.
 fn rig_sensors(seed: u64) -> SensorParams {
     SensorParams {
         position_noise: 2e-6,
@@ -222,7 +222,7 @@ fn bad_measurements_are_rejected_and_change_nothing() {
     }
 }
 
-/// Positions a little outside the stroke are measurement noise, not errors (DESIGN §8).
+/// Positions a little outside the stroke are measurement noise, not errors.
 #[test]
 fn noise_near_the_stroke_ends_passes() {
     let (ctrl, plant) = warm(
@@ -527,15 +527,14 @@ fn accepted_measurements_are_controlled_or_rejected_atomically() {
 /// [5, 10]); [4, 8, 12] still reaches 6.2 mm.
 #[test]
 fn intermediate_points_track_with_fast_pressure_loops() {
-    let mut failures = Vec::new();
-    for points in [vec![1], vec![5, 10], vec![12]] {
+    let run = |points: &[usize], bandwidth: f64| {
         let cfg = CascadeConfig {
             nmpc: NmpcConfig {
-                intermediate_points: points.clone(),
+                intermediate_points: points.to_vec(),
                 ..NmpcConfig::default()
             },
             pressure: PressureOptions {
-                tuning: PressureTuning::Bandwidth(400.0),
+                tuning: PressureTuning::Bandwidth(bandwidth),
                 ..PressureOptions::default()
             },
             ..CascadeConfig::default()
@@ -546,12 +545,30 @@ fn intermediate_points_track_with_fast_pressure_loops() {
             cfg,
             five_seconds(),
         );
-        print_metrics(&format!("nominal, points {points:?}"), &o.metrics);
-        if o.metrics.max_abs_ex_mm.is_nan() || o.metrics.max_abs_ex_mm >= 1.0 {
-            failures.push(format!("{points:?}: {:.1} mm", o.metrics.max_abs_ex_mm));
+        print_metrics(
+            &format!("nominal, points {points:?}, {bandwidth} 1/s"),
+            &o.metrics,
+        );
+        o.metrics
+    };
+    let mut failures = Vec::new();
+    for points in [vec![1], vec![5, 10], vec![12]] {
+        let m = run(&points, 400.0);
+        if m.end_stop_hit || m.max_abs_ex_mm.is_nan() || m.max_abs_ex_mm >= 1.0 {
+            failures.push(format!(
+                "{points:?}: {:.1} mm, end stop {}",
+                m.max_abs_ex_mm, m.end_stop_hit
+            ));
         }
     }
     assert!(failures.is_empty(), "{failures:?}");
+    // The fast loops are what makes them track: with the default 80 1/s, [5, 10] diverges.
+    let slow = run(&[5, 10], 80.0);
+    assert!(
+        slow.end_stop_hit || slow.max_abs_ex_mm > 50.0,
+        "points [5, 10] at 80 1/s: {} mm",
+        slow.max_abs_ex_mm
+    );
 }
 
 /// M = 1: the next input of the horizon is the appended (47) input itself, which the NMPC does not
