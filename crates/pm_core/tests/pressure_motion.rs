@@ -85,11 +85,11 @@ fn degree_one_versus_degree_three() {
     // Moving, the nonlinear terms act: the runs are not the same (held, they are: pressure_tracking.rs).
     assert!(d13 > 1e-4, "degree 1 vs 3 differ by only {d13} Pa");
     // The linear part dominates: the tracking errors differ by under 1 %.
-    for i in 0..2 {
-        let rel = (e[1][i] - e[0][i]).abs() / e[0][i];
+    for (i, (e3, e1)) in e[1].iter().zip(&e[0]).enumerate() {
+        let rel = (e3 - e1).abs() / e1;
         println!(
             "muscle {i}: degree 3 vs 1 error difference {:.3e} Pa ({rel:.2e} relative)",
-            e[1][i] - e[0][i]
+            e3 - e1
         );
         assert!(rel < 0.01, "muscle {i}: relative difference {rel}");
     }
