@@ -163,3 +163,15 @@ def test_ctrl_c_exits_130_with_interrupted_and_no_traceback(tmp_path):
     assert p.returncode == 130, (p.returncode, err)
     assert err.strip().splitlines() == ["interrupted"], err
     assert out == ""
+
+
+def test_schema_prints_every_key_as_markdown_and_json():
+    md = _run("schema", "--markdown")
+    assert md.returncode == 0, md.stderr
+    assert "controller.horizon" in md.stdout and "trajectory.moves" in md.stdout
+    assert _run("schema").stdout == md.stdout
+    js = _run("schema", "--json")
+    assert js.returncode == 0, js.stderr
+    keys = json.loads(js.stdout)
+    assert isinstance(keys, list) and all(isinstance(k, dict) for k in keys)
+    assert any("controller.horizon" in json.dumps(k) for k in keys)

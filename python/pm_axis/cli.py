@@ -40,6 +40,15 @@ class CliError(PmAxisError):
     """Bad command-line input (exit code 2); the message names the argument or file."""
 
 
+class _Formatter(argparse.HelpFormatter):
+    """Wraps descriptions as usual; keeps the exit-code table of the epilog as written."""
+
+    def _fill_text(self, text: str, width: int, indent: str) -> str:
+        if text.startswith("exit codes:"):
+            return "".join(indent + line for line in text.splitlines(keepends=True))
+        return super()._fill_text(text, width, indent)
+
+
 class _Parser(argparse.ArgumentParser):
     """argparse with one-line errors: ``pm-axis: error: <command>: <message> (see --help)``."""
 
@@ -457,14 +466,16 @@ def build_parser() -> argparse.ArgumentParser:
         prog="pm-axis",
         description="NMPC of a pneumatic-muscle linear axis (Aschemann & Schindele), Rust core.",
         epilog=exit_codes_text(),
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+        formatter_class=_Formatter,
     )
     p.add_argument("--version", action="version", version=f"pm-axis {__version__}")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    common: dict[str, Any] = {"epilog": exit_codes_text(), "formatter_class": _Formatter}
     scenario_help = f"built-in name ({', '.join(BUILTIN_NAMES)}) or TOML file"
 
     r = sub.add_parser(
         "reproduce",
+        **common,
         help="the paper's experiment: the three built-in scenarios",
         description="Runs the built-in scenarios on the paper's trajectory and prints their metrics.",
     )
@@ -481,6 +492,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     f = sub.add_parser(
         "findings",
+        **common,
         help="the paper's findings measured: observer, horizon, Lukes degree, Euler/Heun",
         description="Measures the paper's findings on the rig scenario. Runs that diverge are reported in "
         "the table, and the exit code stays 0.",
@@ -494,6 +506,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser(
         "simulate",
+        **common,
         help="one scenario (built-in name or TOML file)",
         description="Runs one scenario's closed loop. Exit code 3 (with a warning) if the run diverged or "
         "hit an end stop.",
@@ -509,6 +522,7 @@ def build_parser() -> argparse.ArgumentParser:
     lo, hi = DEMO_DURATION
     d = sub.add_parser(
         "demo",
+        **common,
         help="open-loop plant demo (valves driven, no controller)",
         description="Drives both valves open loop (+-OPENING, reversing every 1 s) and prints the plant state "
         "every 0.25 s.",
@@ -532,6 +546,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     sc = sub.add_parser(
         "schema",
+        **common,
         help="every scenario key: type, unit, default, range, meaning",
         description="Prints the scenario schema: every key as a dotted path with its type, unit, default, "
         "allowed range or choices and what it does.",
