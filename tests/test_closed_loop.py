@@ -44,7 +44,7 @@ def test_result_arrays(reproduced):
     # The observer sees friction and the martens-vs-datasheet force error: tens of newtons.
     assert 5.0 < np.max(np.abs(r.f_hat)) < 500.0
     assert np.all(reproduced["rig_no_observer"].f_hat == 0.0)
-    # The metrics follow from the arrays (DESIGN §7).
+    # The metrics follow from the arrays.
     np.testing.assert_allclose(r.ex_mm, (r.x - r.x_ref) * 1e3, rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(r.ep_bar, (0.5 * (r.p_l + r.p_r) - r.p_mean_ref) * 1e-5, rtol=1e-12, atol=1e-12)
     late = r.t >= 0.5

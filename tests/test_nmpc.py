@@ -1,4 +1,4 @@
-"""Python access to the NMPC (DESIGN §8 `pm_axis.Nmpc`) and the vectorised flat inverse model (47)."""
+"""Python access to the NMPC (`pm_axis.Nmpc`) and the vectorised flat inverse model (47)."""
 
 import numpy as np
 import pytest
@@ -142,7 +142,7 @@ def test_non_finite_input_leaves_the_horizon_unchanged():
 
 
 def test_desired_pressures_vectorised():
-    # DESIGN §3: holding x = 0.02 m at mean 4 bar needs p_l = 2.177 bar.
+    # Holding x = 0.02 m at mean 4 bar needs p_l = 2.177 bar.
     p = desired_pressures(0.02, 0.0, 4e5)
     assert p.shape == (1, 2) and abs(p[0, 0] - 2.177e5) < 100
     x = np.linspace(0.02, 0.29, 50)

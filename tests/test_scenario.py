@@ -1,4 +1,4 @@
-"""Scenarios: every key of DESIGN §6 with its default, and a named InvalidInput for every mistake."""
+"""Scenarios: every key of the schema with its default, and a named InvalidInput for every mistake."""
 
 import math
 

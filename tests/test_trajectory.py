@@ -1,4 +1,4 @@
-"""Trajectories (DESIGN §5): the rest-to-rest moves, their derivatives, the preset, validation."""
+"""Trajectories: the rest-to-rest moves, their derivatives, the preset, validation."""
 
 import numpy as np
 import pytest
@@ -51,7 +51,7 @@ def test_flat_feedforward_keeps_the_mean_pressure_and_balances_the_force():
     r = tr.on_grid(1e-2, 29.4)
     p = tr.desired_pressures(r)
     np.testing.assert_allclose(p.mean(axis=1), r.p_mean, rtol=1e-12)
-    # At rest at 0.02 m and 4 bar the left muscle needs 2.177 bar (DESIGN §3).
+    # At rest at 0.02 m and 4 bar the left muscle needs 2.177 bar.
     i = int(round(2.5 / 1e-2))
     assert r.x[i] == pytest.approx(0.02) and p[i, 0] == pytest.approx(2.177e5, rel=1e-3)
     assert pm_axis.desired_pressures(np.array([0.02]), np.array([0.0]), np.array([4e5])).shape == (1, 2)

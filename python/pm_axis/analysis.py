@@ -59,7 +59,8 @@ class Metric:
 
 _ERRORS = (
     "e_x = x_S - x_Sd (carriage position minus its reference) and e_p = (p_l + p_r)/2 - p_Md (mean muscle "
-    "pressure minus its reference), taken at every recorded sample (one per NMPC sample t_s)"
+    "pressure minus its reference) of the true plant state, taken at every NMPC sample t = k t_s and accumulated "
+    "as the run goes (independent of record_interval)"
 )
 
 #: Every metric of a run, in table order: the one place their meaning is written down (the CLI tables,
@@ -98,7 +99,8 @@ ERRORS_DOC = _ERRORS
 TIMING_DOC: dict[str, str] = {
     "wall_s": "wall-clock time of the whole closed-loop run, s",
     "real_time_factor": "simulated time divided by wall-clock time",
-    "step_p50_us": "median wall-clock time of one controller step (every inner sample), us",
+    "step_p50_us": "median wall-clock time of one controller step (every inner sample), us; the percentiles come "
+    "from a log histogram with 64 bins per decade (within 1.8 %)",
     "step_p99_us": "99th percentile of the controller step, us",
     "step_max_us": "longest controller step, us",
     "nmpc_step_p50_us": "median controller step at the NMPC samples (where the NMPC iterates), us",

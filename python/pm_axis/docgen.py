@@ -266,7 +266,7 @@ def _value(v: Any) -> str:
 
 def scenarios_md() -> str:
     """docs/scenarios.md: each built-in scenario and every key it changes, from `BUILTINS`."""
-    from .scenario import BUILTINS, Scenario
+    from .scenario import BUILTIN_DOCS, BUILTINS, Scenario
 
     base = Scenario.builtin("nominal").to_dict()
     out = [HEADER, "# Built-in scenarios\n\n"]
@@ -278,7 +278,7 @@ def scenarios_md() -> str:
     for name, overrides in BUILTINS.items():
         rows = [r for r in _diff(base, Scenario.builtin(name).to_dict()) if r[0] != "name"]
         given = ", ".join(f"`{k}`" for k in overrides if k != "name") or "nothing"
-        out.append(f"## `{name}`\n\nOverrides: {given}.")
+        out.append(f"## `{name}`\n\n{BUILTIN_DOCS[name].capitalize()}. Overrides: {given}.")
         if not rows:
             out.append(" Every key at its default.\n\n")
             continue
@@ -294,7 +294,7 @@ def scenarios_md() -> str:
 
 def schema_md() -> str:
     """docs/schema.md: every scenario key, from `pm_axis.schema.markdown()` (also `pm-axis schema`)."""
-    from . import schema  # type: ignore[attr-defined, unused-ignore]
+    from . import schema
 
     return HEADER + "# Scenario keys\n\n" + str(schema.markdown()).rstrip() + "\n"
 
@@ -307,7 +307,7 @@ FILES: dict[str, tuple[str, Callable[[], str]]] = {
     "api.md": ("the Python API: every public name with its signature", api_md),
     "metrics.md": ("the metrics of a run and how each is computed", metrics_md),
     "scenarios.md": ("the built-in scenarios and what each changes", scenarios_md),
-    # "schema.md": ("every scenario key: type, unit, default, range, meaning", schema_md),
+    "schema.md": ("every scenario key: type, unit, default, range, meaning", schema_md),
 }
 
 

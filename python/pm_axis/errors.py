@@ -1,4 +1,4 @@
-"""The exceptions of pm-axis (DESIGN.md §8); the Rust core raises these through the binding."""
+"""The exceptions of pm-axis ; the Rust core raises these through the binding."""
 
 
 class PmAxisError(Exception):

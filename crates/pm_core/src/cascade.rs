@@ -160,7 +160,7 @@ impl Reference {
 /// How the desired pressures of the inner loops are formed between two NMPC samples.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum PressureReference {
-    /// DESIGN §4: from the applied input `u_1` toward the next one `u_2` of the improved horizon,
+    /// The default: from the applied input `u_1` toward the next one `u_2` of the improved horizon,
     /// `p_d(t) = u_1 + (t - t_k)(u_2 - u_1)/t_s`, with the rate `(u_2 - u_1)/t_s` in the feedforward (16).
     #[default]
     Ramp,

@@ -87,7 +87,7 @@ mod tests {
 
     #[test]
     fn holds_the_design_sanity_figure() {
-        // DESIGN §3: holding x_S = 0.02 m at mean 4 bar needs p_l = 2.177 bar.
+        // Holding x_S = 0.02 m at mean 4 bar needs p_l = 2.177 bar.
         let p = desired_pressures(&AxisModel::NOMINAL, 0.02, 0.0, 4e5, 0.0);
         assert!((p[0] - 2.177e5).abs() < 100.0, "{p:?}");
         assert!((p[0] + p[1] - 8e5).abs() <= 1e-9);

@@ -1,5 +1,5 @@
 //! The muscle and carriage model: contraction geometry (1), volume (2), pressure dynamics (3) with
-//! theta = T0, force (4), motion (5), guideway friction and end stops (DESIGN §3).
+//! theta = T0, force (4), motion (5), guideway friction and end stops.
 
 use crate::params::{AxisModel, FrictionParams};
 

@@ -1,4 +1,5 @@
-//! Parameter sets of DESIGN.md §3, validated at construction.
+//! Parameter sets of the model (1)-(5): the datasheet muscles, the martens map and the rig, validated at
+//! construction.
 //!
 //! The axis model (volume (2), force (4), mass and gas constants) is shared by the truth plant and the
 //! controller; the plant adds the valve (ISO 6358), friction on the guideways and the end stops.
@@ -73,7 +74,7 @@ pub struct VolumeMap {
 }
 
 impl VolumeMap {
-    /// The identified volume map of DESIGN §3.
+    /// The identified volume map of the paper's muscles.
     pub const NOMINAL: VolumeMap = VolumeMap {
         a: Cubic([4.886e-4, 2.620e-3, -2.822e-3, -3.786e-4]),
         b0: 0.99,
@@ -181,7 +182,7 @@ pub struct ValveParams {
 }
 
 impl ValveParams {
-    /// The nominal valve of DESIGN §3, without lag.
+    /// The nominal valve (ISO 6358 parameters of the paper's proportional valves), without lag.
     pub const NOMINAL: ValveParams = ValveParams {
         sonic_conductance: 2.75e-8,
         critical_ratio: 0.3,
@@ -211,7 +212,7 @@ pub struct FrictionParams {
 }
 
 impl FrictionParams {
-    /// The rig's friction of DESIGN §3.
+    /// The rig's guideway friction.
     pub const RIG: FrictionParams = FrictionParams {
         coulomb: 15.0,
         static_force: 20.0,

@@ -1,5 +1,5 @@
 //! The truth plant: carriage (5) with friction and end stops, muscle pressures (3) fed by ISO 6358
-//! valves, first-order spool lag; integrated by fixed-step RK4 (DESIGN §3).
+//! valves, first-order spool lag; integrated by fixed-step RK4.
 //!
 //! State `[x_S, v_S, p_l, p_r, s_l, s_r]`. The carriage can also be held at a position or moved along a
 //! prescribed path (a test bench for the pressure side): the pressures then see the prescribed motion.

@@ -1,6 +1,6 @@
 //! A counting global allocator: 100,000 closed-loop samples of `AxisController::step` (and of the plant
 //! stepped alongside) allocate, reallocate and free nothing, with the default settings and with every
-//! NMPC option on (DESIGN §9: no heap allocation in a controller step).
+//! NMPC option on (real-time rule: no heap allocation in a controller step).
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
 
 mod alloc_counter;

@@ -1,4 +1,4 @@
-//! Real-time rule of DESIGN §9: the Lukes recursion and a pressure-controller step never allocate.
+//! Real-time rule: the Lukes recursion and a pressure-controller step never allocate.
 //! A counting global allocator (`alloc_counter`, this test binary only) checks it.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 

@@ -1,4 +1,4 @@
-//! Inner pressure loops (paper §3.1, §3.2, §5.2; DESIGN §4): per muscle, the gain-scheduled
+//! Inner pressure loops (paper §3.1, §3.2, §5.2): per muscle, the gain-scheduled
 //! nonlinear H2-optimal feedback (13)-(15) from Lukes' power series, the flatness feedforward (16) and
 //! the compensation of the valve characteristic by its inverse.
 //!

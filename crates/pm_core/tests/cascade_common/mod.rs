@@ -1,5 +1,5 @@
 //! Shared helpers of the cascade integration tests (included with `mod`): references from rest-to-rest
-//! moves (DESIGN §5) on the inner grid, and a plant started the way `simulate` starts it.
+//! moves on the inner grid, and a plant started the way `simulate` starts it.
 #![allow(dead_code, clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use pm_core::cascade::{start_state, Reference};
