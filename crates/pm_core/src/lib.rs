@@ -8,6 +8,7 @@
 pub mod cascade;
 pub mod error;
 pub mod flat;
+pub mod identify;
 pub mod lukes;
 pub mod model;
 pub mod nmpc;

@@ -3,6 +3,7 @@
 
 mod config;
 mod errors;
+mod identify;
 mod lukes;
 mod nmpc;
 mod plant;
@@ -27,6 +28,11 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(nmpc::desired_pressures, m)?)?;
     m.add_function(wrap_pyfunction!(config::defaults, m)?)?;
     m.add_function(wrap_pyfunction!(trajectory::sample_moves, m)?)?;
+    m.add_function(wrap_pyfunction!(identify::model_presets, m)?)?;
+    m.add_function(wrap_pyfunction!(identify::force_map_eval, m)?)?;
+    m.add_function(wrap_pyfunction!(identify::volume_eval, m)?)?;
+    m.add_function(wrap_pyfunction!(identify::friction_eval, m)?)?;
+    m.add_function(wrap_pyfunction!(identify::held_pressure_response, m)?)?;
     // Further modules register here, one line each.
     Ok(())
 }
