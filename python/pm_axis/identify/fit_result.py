@@ -1,0 +1,112 @@
+"""`FitResult`: values, standard errors (with the uncertainty of the fits a fit depends on) and residuals.
+
+Propagation: a fit of parameters ``theta`` that uses the result ``phi`` of an earlier fit (covariance
+``C_phi``) minimises residuals ``r(theta; phi)``. To first order its optimum moves by
+``S dphi`` with ``S = -(J_t^T J_t)^-1 J_t^T J_p`` (``J_t``, ``J_p`` the Jacobians of ``r`` in ``theta`` and
+``phi``), so its covariance is ``C_theta + S C_phi S^T``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import InvalidInput
+
+__all__ = ["FitResult", "Trace", "propagate", "jacobian", "require_points"]
+
+
+@dataclass
+class Trace:
+    """Data against fitted model for one experiment (for the report): abscissa, measured, model."""
+
+    label: str
+    x: NDArray[np.float64]
+    data: NDArray[np.float64]
+    model: NDArray[np.float64]
+    xlabel: str
+    ylabel: str
+
+
+@dataclass
+class FitResult:
+    """One fit: parameter names and values, their covariance, the residual RMS and its unit."""
+
+    names: list[str]
+    values: NDArray[np.float64]
+    covariance: NDArray[np.float64]
+    rms: float
+    unit: str
+    n_points: int
+    traces: list[Trace] = field(default_factory=list)
+    fixed: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def std_errors(self) -> NDArray[np.float64]:
+        """Standard errors of the values (the square roots of the covariance's diagonal)."""
+        return np.sqrt(np.clip(np.diag(self.covariance), 0.0, None))
+
+    def value(self, name: str) -> float:
+        return float(self.values[self.names.index(name)])
+
+    def std_error(self, name: str) -> float:
+        return float(self.std_errors[self.names.index(name)])
+
+    def as_dict(self) -> dict[str, float]:
+        """Parameter name to value."""
+        return {n: float(v) for n, v in zip(self.names, self.values, strict=True)}
+
+    def summary(self) -> str:
+        rows = [f"  {n:<22} {v: .6g} +- {s:.3g}" for n, v, s in zip(self.names, self.values, self.std_errors, strict=True)]
+        return "\n".join(rows + [f"  residual RMS           {self.rms:.4g} {self.unit} ({self.n_points} points)"])
+
+
+def require_points(n: int, n_params: int, what: str) -> None:
+    """`InvalidInput` if fewer usable points than parameters."""
+    if n < n_params + 1:
+        raise InvalidInput(f"{what}: {n} usable points for {n_params} parameters; record more samples")
+
+
+def jacobian(
+    fun: Callable[[NDArray[np.float64]], NDArray[np.float64]], x: NDArray[np.float64], step: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """Central-difference Jacobian of ``fun`` at ``x`` with per-parameter steps."""
+    cols = []
+    for i in range(len(x)):
+        e = np.zeros_like(x)
+        e[i] = step[i]
+        cols.append((fun(x + e) - fun(x - e)) / (2 * step[i]))
+    return np.column_stack(cols)
+
+
+def propagate(
+    j_theta: NDArray[np.float64],
+    cov_theta: NDArray[np.float64],
+    j_deps: Sequence[NDArray[np.float64]],
+    cov_deps: Sequence[NDArray[np.float64]],
+) -> NDArray[np.float64]:
+    """``C_theta + sum S C_phi S^T`` over the dependencies (see the module doc)."""
+    jtj_inv = _inv_normal(j_theta)
+    cov = cov_theta.copy()
+    for jp, cp in zip(j_deps, cov_deps, strict=True):
+        s = -jtj_inv @ (j_theta.T @ jp)
+        cov = cov + s @ cp @ s.T
+    return cov
+
+
+def covariance(j: NDArray[np.float64], r: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``s^2 (J^T J)^-1`` with ``s^2 = |r|^2 / (n - p)``."""
+    n, p = j.shape
+    s2 = float(r @ r) / max(n - p, 1)
+    return s2 * _inv_normal(j)
+
+
+def _inv_normal(j: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``(J^T J)^-1`` computed with the columns normalised (parameters of very different scales)."""
+    d = np.linalg.norm(j, axis=0)
+    d = np.where(d > 0, d, 1.0)
+    js = j / d
+    return np.linalg.pinv(js.T @ js) / np.outer(d, d)

@@ -1,0 +1,236 @@
+"""The test programs of a rig identification, as data (`experiments`).
+
+A `Program` is one of three kinds:
+
+- ``valve``: valve commands over time with the carriage held (``x_held`` constant): fill and vent steps;
+- ``bench``: a drive bench prescribes the carriage position ``x_held(t)`` while valve commands run; a load
+  cell in series with the muscle under test reads its tension (force tests), or nothing is measured but
+  the pressures (closed-valve motions for the volume map);
+- ``closed_loop``: a reference run ``(x_ref, v_ref, a_ref, p_mean_ref)`` for the existing cascade controller.
+
+Valve and bench programs start with both muscles vented (atmospheric pressure), spools closed, the
+carriage at rest at ``x_held[0]``; closed-loop programs start at the controller's start state.
+Commands are applied from their sample to the next (zero-order hold) on a uniform grid.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .. import _core
+from ..errors import InvalidInput
+from ._model import DL_MAX
+from .rigdata import PURPOSES, read_table, write_table
+
+__all__ = ["Program", "experiments", "KINDS"]
+
+KINDS = ("valve", "bench", "closed_loop")
+_COLUMNS = {"valve": ("s_l", "s_r", "x_held"), "bench": ("s_l", "s_r", "x_held"),
+            "closed_loop": ("x_ref", "v_ref", "a_ref", "p_mean_ref")}  # fmt: skip
+
+
+@dataclass
+class Program:
+    """One test program: its kind, the fit it serves, a time grid and its input columns."""
+
+    name: str
+    purpose: str
+    kind: str
+    t: NDArray[np.float64]
+    columns: dict[str, NDArray[np.float64]]
+    muscle: str | None = None
+    meta: dict[str, str] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        where = f"program {self.name!r}"
+        if self.kind not in KINDS:
+            raise InvalidInput(f"{where}: kind must be one of {', '.join(KINDS)}, got {self.kind!r}")
+        if self.purpose not in PURPOSES:
+            raise InvalidInput(f"{where}: purpose must be one of {', '.join(PURPOSES)}, got {self.purpose!r}")
+        self.t = np.ascontiguousarray(self.t, dtype=np.float64)
+        for c in _COLUMNS[self.kind]:
+            if c not in self.columns:
+                raise InvalidInput(f"{where}: column {c}: missing")
+            a = np.ascontiguousarray(self.columns[c], dtype=np.float64)
+            if a.shape != self.t.shape or not np.all(np.isfinite(a)):
+                raise InvalidInput(f"{where}: column {c}: must be finite and as long as t")
+            self.columns[c] = a
+        dt = np.diff(self.t)
+        if len(self.t) < 2 or not np.allclose(dt, dt[0], rtol=1e-6, atol=0.0) or dt[0] <= 0:
+            raise InvalidInput(f"{where}: column t: must be a uniform, increasing grid")
+
+    @property
+    def dt(self) -> float:
+        """Sample interval, s."""
+        return float(self.t[1] - self.t[0])
+
+    @property
+    def duration(self) -> float:
+        return float(self.t[-1] - self.t[0])
+
+    def to_csv(self, path: str | Path) -> None:
+        """Write the program as CSV (``# key: value`` metadata, header, rows), the format of `RigData`."""
+        meta = {"name": self.name, "purpose": self.purpose, "kind": self.kind, **self.meta}
+        if self.muscle is not None:
+            meta["muscle"] = self.muscle
+        write_table(path, meta, {"t": self.t, **self.columns})
+
+    @classmethod
+    def from_csv(cls, path: str | Path) -> Program:
+        """Read a program written by `to_csv`."""
+        p = Path(path)
+        meta, cols = read_table(p)
+        try:
+            name, purpose, kind = meta.pop("name", p.stem), meta.pop("purpose"), meta.pop("kind")
+        except KeyError as e:
+            raise InvalidInput(f"{p}: {e.args[0]}: missing metadata line") from None
+        if "t" not in cols:
+            raise InvalidInput(f"{p}: column t: missing")
+        t = cols.pop("t")
+        return cls(name, purpose, kind, t, cols, muscle=meta.pop("muscle", None), meta=meta)
+
+
+# ---- building blocks ---------------------------------------------------------------------------------
+
+
+def _grid(duration: float, dt: float) -> NDArray[np.float64]:
+    return np.arange(int(round(duration / dt)) + 1) * dt
+
+
+def _steps(phases: Sequence[tuple[float, float]], dt: float) -> NDArray[np.float64]:
+    """A piecewise-constant command from (value, duration) phases, one sample per dt (last repeated)."""
+    out = np.concatenate([np.full(int(round(d / dt)), v, dtype=np.float64) for v, d in phases])
+    return np.append(out, out[-1])
+
+
+def _moves(x0: float, moves: Sequence[tuple[float, float, float]], t: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Rest-to-rest moves (start, duration, target) sampled at t by the core: columns value, d/dt, d2/dt2."""
+    ms = list(moves)
+    out = _core.sample_moves(
+        x0,
+        4e5,
+        np.zeros(len(ms), dtype=np.int64),
+        np.array([m[0] for m in ms], dtype=np.float64),
+        np.array([m[1] for m in ms], dtype=np.float64),
+        np.array([m[2] for m in ms], dtype=np.float64),
+        t,
+    )
+    return out[:, :3]
+
+
+def _position(muscle: str, contraction: float) -> float:
+    return contraction if muscle == "l" else DL_MAX - contraction
+
+
+def _force_test(muscle: str, contraction: float, fill: float, fill_time: float, vent_time: float, dt: float) -> Program:
+    s = _steps([(0.0, 0.05), (fill, fill_time), (0.0, 0.05), (-fill, vent_time)], dt)
+    t = _grid((len(s) - 1) * dt, dt)
+    zero = np.zeros_like(s)
+    cols = {"s_l": s if muscle == "l" else zero, "s_r": s if muscle == "r" else zero}
+    cols["x_held"] = np.full_like(s, _position(muscle, contraction))
+    return Program(f"force_{muscle}_{contraction * 1e3:03.0f}mm", "force_map", "bench", t, cols, muscle=muscle)
+
+
+def _valve_test(muscle: str, x: float, openings: Sequence[float], fill_time: float, vent_time: float, dt: float) -> Program:
+    phases: list[tuple[float, float]] = [(0.0, 0.05)]
+    for o in openings:
+        phases += [(o, fill_time / o), (0.0, 0.1), (-o, vent_time / o), (0.0, 0.1)]
+    s = _steps(phases, dt)
+    t = _grid((len(s) - 1) * dt, dt)
+    zero = np.zeros_like(s)
+    cols = {"s_l": s if muscle == "l" else zero, "s_r": s if muscle == "r" else zero, "x_held": np.full_like(s, x)}
+    return Program(f"valve_{muscle}_x{x * 1e3:03.0f}mm", "valve", "valve", t, cols, muscle=muscle)
+
+
+def _volume_test(name: str, fill_l: float, fill_r: float, move_time: float, dt: float) -> Program:
+    lo, hi = 0.02, 0.29
+    t_fill = 0.05 + max(fill_l, fill_r)
+    t0 = t_fill + 0.2
+    duration = t0 + 2 * move_time + 0.6
+    t = _grid(duration, dt)
+    n = len(t)
+    s_l = np.where((t >= 0.05) & (t < 0.05 + fill_l), 1.0, 0.0)
+    s_r = np.where((t >= 0.05) & (t < 0.05 + fill_r), 1.0, 0.0)
+    x = _moves(lo, [(t0, move_time, hi), (t0 + move_time + 0.3, move_time, lo)], t)[:, 0]
+    return Program(name, "volume_map", "bench", t, {"s_l": s_l[:n], "s_r": s_r[:n], "x_held": x})
+
+
+def _friction_test(speed: float, ramp: float, dt: float, centre: float = 0.155) -> Program:
+    dist = min(0.2, 4.0 * speed)
+    cruise = dist / speed - ramp
+    rest = 0.5
+    t_a = rest
+    t_b = t_a + ramp + cruise
+    t_c = t_b + ramp + rest
+    t_d = t_c + ramp + cruise
+    t = _grid(t_d + ramp + rest, dt)
+    vel = _moves(0.0, [(t_a, ramp, speed), (t_b, ramp, 0.0), (t_c, ramp, -speed), (t_d, ramp, 0.0)], t)
+    v, a = vel[:, 0], vel[:, 1]
+    x = centre - dist / 2 + np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * dt)])
+    cols = {"x_ref": x, "v_ref": v, "a_ref": a, "p_mean_ref": np.full_like(t, 4e5)}
+    return Program(f"friction_{speed * 1e3:03.0f}mm_s", "friction", "closed_loop", t, cols)
+
+
+def _mass_test(durations: Sequence[float], lo: float, hi: float, dt: float) -> Program:
+    moves = []
+    start = 0.5
+    for d in durations:
+        moves += [(start, d, hi), (start + d + 0.4, d, lo)]
+        start += 2 * d + 0.8
+    t = _grid(start + 0.2, dt)
+    r = _moves(lo, moves, t)
+    cols = {"x_ref": r[:, 0], "v_ref": r[:, 1], "a_ref": r[:, 2], "p_mean_ref": np.full_like(t, 4e5)}
+    return Program("mass", "mass", "closed_loop", t, cols)
+
+
+def experiments(
+    *,
+    dt: float = 1e-3,
+    force_contractions: Sequence[float] = (0.02, 0.06, 0.10, 0.14, 0.18, 0.22, 0.26, 0.29),
+    force_fill: float = 0.12,
+    force_fill_time: float = 2.5,
+    force_vent_time: float = 2.5,
+    valve_positions: Sequence[float] = (0.08, 0.23),
+    valve_openings: Sequence[float] = (1.0, 0.3),
+    valve_fill_time: float = 0.45,
+    valve_vent_time: float = 0.6,
+    volume_fills: Sequence[tuple[float, float]] = ((0.2, 0.06), (0.07, 0.025)),
+    volume_move_time: float = 5.0,
+    friction_speeds: Sequence[float] = (0.01, 0.02, 0.04, 0.08, 0.15, 0.3),
+    friction_ramp: float = 0.25,
+    mass_durations: Sequence[float] = (0.8, 0.6, 0.45),
+    mass_stroke: tuple[float, float] = (0.06, 0.25),
+) -> list[Program]:
+    """The identification programs for a rig like the paper's (stroke 0.31 m, 7 bar supply, ~30 kg).
+
+    - static force tests of each muscle at each of ``force_contractions`` (m): a slow fill with opening
+      ``force_fill`` sweeps the pressure from 1 bar to near the supply and a vent sweeps it back, the load
+      cell reading the muscle's tension;
+    - fill and vent steps of each muscle at each opening of ``valve_openings``, carriage held at each of
+      ``valve_positions`` (step lengths scaled by 1/opening);
+    - closed-valve slow motions over the stroke (0.02..0.29 m, ``volume_move_time`` s each way) after
+      filling the muscles from the vented state for the times of ``volume_fills`` ((left, right), s at full
+      opening), one run per pair: different pressure levels;
+    - constant-velocity moves in closed loop, a +v/-v pair at each of ``friction_speeds`` (m/s) over the
+      same positions around mid-stroke;
+    - acceleration runs in closed loop: moves over ``mass_stroke`` with the ``mass_durations`` (s).
+    """
+    progs: list[Program] = []
+    for m in ("l", "r"):
+        for c in force_contractions:
+            progs.append(_force_test(m, c, force_fill, force_fill_time, force_vent_time, dt))
+    for m in ("l", "r"):
+        for x in valve_positions:
+            progs.append(_valve_test(m, x, valve_openings, valve_fill_time, valve_vent_time, dt))
+    for i, (fl, fr) in enumerate(volume_fills):
+        progs.append(_volume_test(f"volume_{i + 1}", fl, fr, volume_move_time, dt))
+    for v in friction_speeds:
+        progs.append(_friction_test(v, friction_ramp, dt))
+    if mass_durations:
+        progs.append(_mass_test(mass_durations, *mass_stroke, dt))
+    return progs
