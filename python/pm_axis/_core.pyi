@@ -21,6 +21,11 @@ __all__ = [
     "desired_pressures",
     "defaults",
     "sample_moves",
+    "model_presets",
+    "force_map_eval",
+    "volume_eval",
+    "friction_eval",
+    "held_pressure_response",
 ]
 
 __version__: str
@@ -152,4 +157,29 @@ class Nmpc:
 
 def desired_pressures(
     x: ArrayLike, a: ArrayLike, p_mean: ArrayLike, f_hat: ArrayLike | None = None, model_mass: float = 30.0
+) -> NDArray[np.float64]: ...
+def model_presets() -> dict[str, Any]: ...
+def force_map_eval(
+    fbar: Sequence[float], f: Sequence[float], side: str, x: NDArray[np.float64], p: NDArray[np.float64]
+) -> NDArray[np.float64]: ...
+def volume_eval(
+    a: Sequence[float], b0: float, b1: float, side: str, x: NDArray[np.float64], p: NDArray[np.float64]
+) -> NDArray[np.float64]: ...
+def friction_eval(
+    coulomb: float, static_force: float, stribeck_velocity: float, viscous: float, v: NDArray[np.float64]
+) -> NDArray[np.float64]: ...
+def held_pressure_response(
+    a: Sequence[float],
+    b0: float,
+    b1: float,
+    polytropic_exponent: float,
+    temperature: float,
+    sonic_conductance: float,
+    critical_ratio: float,
+    time_constant: float,
+    supply_pressure: float,
+    x: float,
+    dt: float,
+    commands: NDArray[np.float64],
+    p0: tuple[float, float],
 ) -> NDArray[np.float64]: ...

@@ -3,7 +3,6 @@ friction, held-muscle pressure response (3) with the ISO 6358 valve). No formula
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -11,30 +10,36 @@ from numpy.typing import ArrayLike, NDArray
 
 from .. import _core
 
-__all__ = ["PRESETS", "force", "volume", "friction", "held_pressures", "plant_force_map", "side_of"]
+__all__ = ["PRESETS", "force", "volume", "friction", "held_pressures", "plant_force_map", "plant_volume_map"]
 
 PRESETS: dict[str, Any] = _core.model_presets()
 DL_MAX: float = PRESETS["dl_max"]
 P_ATM: float = PRESETS["atmospheric_pressure"]
 
 
+def _coeffs(c: ArrayLike) -> list[float]:
+    return [float(v) for v in np.asarray(c, dtype=np.float64).ravel()]
+
+
 def _f(a: ArrayLike) -> NDArray[np.float64]:
     return np.ascontiguousarray(a, dtype=np.float64).ravel()
 
 
-def force(fbar: Sequence[float], f: Sequence[float], side: str, x: ArrayLike, p: ArrayLike) -> NDArray[np.float64]:
+def force(fbar: ArrayLike, f: ArrayLike, side: str, x: ArrayLike, p: ArrayLike) -> NDArray[np.float64]:
     """Unclipped force (4) of muscle ``side`` at carriage positions ``x`` and pressures ``p``."""
     x_, p_ = np.broadcast_arrays(_f(x), _f(p))
-    return _core.force_map_eval(list(fbar), list(f), side, _f(x_), _f(p_))
+    return _core.force_map_eval(_coeffs(fbar), _coeffs(f), side, _f(x_), _f(p_))
 
 
-def volume(a: Sequence[float], b0: float, b1: float, side: str, x: ArrayLike, p: ArrayLike) -> NDArray[np.float64]:
+def volume(a: ArrayLike, b0: float, b1: float, side: str, x: ArrayLike, p: ArrayLike) -> NDArray[np.float64]:
     """Volume (2) of muscle ``side`` at carriage positions ``x`` and pressures ``p``, m^3."""
     x_, p_ = np.broadcast_arrays(_f(x), _f(p))
-    return _core.volume_eval(list(a), float(b0), float(b1), side, _f(x_), _f(p_))
+    return _core.volume_eval(_coeffs(a), float(b0), float(b1), side, _f(x_), _f(p_))
 
 
-def friction(coulomb: float, static: float, stribeck_velocity: float, viscous: float, v: ArrayLike) -> NDArray[np.float64]:
+def friction(
+    coulomb: float, static: float, stribeck_velocity: float, viscous: float, v: ArrayLike
+) -> NDArray[np.float64]:
     """Guideway friction force at velocities ``v``, N."""
     return _core.friction_eval(float(coulomb), float(static), float(stribeck_velocity), float(viscous), _f(v))
 
@@ -82,7 +87,3 @@ def plant_volume_map(volume_map: Any) -> dict[str, Any]:
         v = PRESETS["volume_map"]
         return {"a": list(v["a"]), "b0": v["b0"], "b1": v["b1"]}
     return {"a": list(volume_map["a"]), "b0": float(volume_map["b0"]), "b1": float(volume_map["b1"])}
-
-
-def side_of(muscle: str) -> str:
-    return "l" if muscle == "l" else "r"

@@ -60,7 +60,9 @@ class FitResult:
         return {n: float(v) for n, v in zip(self.names, self.values, strict=True)}
 
     def summary(self) -> str:
-        rows = [f"  {n:<22} {v: .6g} +- {s:.3g}" for n, v, s in zip(self.names, self.values, self.std_errors, strict=True)]
+        rows = [
+            f"  {n:<22} {v: .6g} +- {s:.3g}" for n, v, s in zip(self.names, self.values, self.std_errors, strict=True)
+        ]
         return "\n".join(rows + [f"  residual RMS           {self.rms:.4g} {self.unit} ({self.n_points} points)"])
 
 

@@ -125,6 +125,15 @@ def fit_valve(
         for k in tr.sides:
             m = len(tr.t)
             data = tr.p[:, k]
-            fit.traces.append(Trace(f"{tr.name} ({'lr'[k]})", tr.t, data / 1e5, (data + r[off : off + m]) / 1e5, "t (s)", "pressure (bar)"))
+            fit.traces.append(
+                Trace(
+                    f"{tr.name} ({'lr'[k]})",
+                    tr.t,
+                    data / 1e5,
+                    (data + r[off : off + m]) / 1e5,
+                    "t (s)",
+                    "pressure (bar)",
+                )
+            )
             off += m
     return fit

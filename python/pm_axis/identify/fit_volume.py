@@ -85,8 +85,8 @@ def fit_volume_map(
         found = _segments(d, settle, min_span)
         if not found:
             raise InvalidInput(
-                f"experiment {d.name!r}: does not excite the volume map (no closed-valve motion of {min_span} m or more "
-                "with both valve commands 0)"
+                f"experiment {d.name!r}: does not excite the volume map (no closed-valve motion of {min_span} m or "
+                "more with both valve commands 0)"
             )
         for side, idx in found:
             segs.append((side, d.x[idx], (d.p_l if side == "l" else d.p_r)[idx], d.name))
@@ -144,6 +144,8 @@ def fit_volume_map(
     off = 0
     for side, x, p, name in segs:
         k = len(x)
-        fit.traces.append(Trace(f"{name} ({side})", x, p / 1e5, (p - r[off : off + k]) / 1e5, "x_S (m)", "pressure (bar)"))
+        fit.traces.append(
+            Trace(f"{name} ({side})", x, p / 1e5, (p - r[off : off + k]) / 1e5, "x_S (m)", "pressure (bar)")
+        )
         off += k
     return fit

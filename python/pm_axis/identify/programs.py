@@ -99,7 +99,7 @@ class Program:
 
 
 def _grid(duration: float, dt: float) -> NDArray[np.float64]:
-    return np.arange(int(round(duration / dt)) + 1) * dt
+    return np.arange(int(round(duration / dt)) + 1, dtype=np.float64) * float(dt)
 
 
 def _steps(phases: Sequence[tuple[float, float]], dt: float) -> NDArray[np.float64]:
@@ -120,7 +120,7 @@ def _moves(x0: float, moves: Sequence[tuple[float, float, float]], t: NDArray[np
         np.array([m[2] for m in ms], dtype=np.float64),
         t,
     )
-    return out[:, :3]
+    return np.asarray(out[:, :3], dtype=np.float64)
 
 
 def _position(muscle: str, contraction: float) -> float:
@@ -136,7 +136,9 @@ def _force_test(muscle: str, contraction: float, fill: float, fill_time: float, 
     return Program(f"force_{muscle}_{contraction * 1e3:03.0f}mm", "force_map", "bench", t, cols, muscle=muscle)
 
 
-def _valve_test(muscle: str, x: float, openings: Sequence[float], fill_time: float, vent_time: float, dt: float) -> Program:
+def _valve_test(
+    muscle: str, x: float, openings: Sequence[float], fill_time: float, vent_time: float, dt: float
+) -> Program:
     phases: list[tuple[float, float]] = [(0.0, 0.05)]
     for o in openings:
         phases += [(o, fill_time / o), (0.0, 0.1), (-o, vent_time / o), (0.0, 0.1)]

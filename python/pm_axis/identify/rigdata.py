@@ -101,7 +101,9 @@ class RigData:
         dt = np.diff(t)
         if not np.all(dt > 0):
             k = int(np.flatnonzero(dt <= 0)[0]) + 1
-            raise InvalidInput(f"{where}: column t: time must be strictly increasing (row {k}: {t[k]} after {t[k - 1]})")
+            raise InvalidInput(
+                f"{where}: column t: time must be strictly increasing (row {k}: {t[k]} after {t[k - 1]})"
+            )
         if float(np.median(dt)) > 0.5:
             raise InvalidInput(
                 f"{where}: column t: median sample interval {np.median(dt):g} s; time must be in seconds "
@@ -115,8 +117,7 @@ class RigData:
             if bad.size:
                 k = int(bad[0])
                 raise InvalidInput(
-                    f"{where}: column {col}: value {a[k]:g} at row {k} is outside {lo:g}..{hi:g}; "
-                    f"units must be {unit}"
+                    f"{where}: column {col}: value {a[k]:g} at row {k} is outside {lo:g}..{hi:g}; units must be {unit}"
                 )
         if self.purpose == "force_map":
             if self.force is None:
@@ -156,7 +157,7 @@ class RigData:
             if c not in arrays:
                 raise InvalidInput(f"{where}: column {c}: missing")
         cols = {c: np.asarray(arrays[c], dtype=np.float64) for c in arrays}
-        return cls(name=name, purpose=purpose, muscle=muscle, meta=dict(meta or {}), **cols)  # type: ignore[arg-type]
+        return cls(name=name, purpose=purpose, muscle=muscle, meta=dict(meta or {}), **cols)
 
     def velocity(self) -> NDArray[np.float64]:
         """The measured velocity, or the derivative of the measured position where none was recorded."""

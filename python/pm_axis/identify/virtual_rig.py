@@ -45,7 +45,15 @@ def virtual_rig(
 
 
 def _record(prog: Program, y: np.ndarray, cmds: np.ndarray, **extra: np.ndarray) -> RigData:
-    cols = {"t": prog.t, "x": y[:, 0], "v": y[:, 1], "p_l": y[:, 2], "p_r": y[:, 3], "s_l": cmds[:, 0], "s_r": cmds[:, 1]}
+    cols = {
+        "t": prog.t,
+        "x": y[:, 0],
+        "v": y[:, 1],
+        "p_l": y[:, 2],
+        "p_r": y[:, 3],
+        "s_l": cmds[:, 0],
+        "s_r": cmds[:, 1],
+    }
     cols.update(extra)
     meta = {"source": "virtual rig", **prog.meta}
     return RigData.from_arrays(prog.name, prog.purpose, cols, muscle=prog.muscle, meta=meta)
@@ -81,7 +89,9 @@ def _closed_loop(sc: Scenario, prog: Program, rng: np.random.Generator, sd: np.n
     c = sc["controller"]
     dt = c["inner_sample_time"]
     if abs(prog.dt - dt) > 1e-12:
-        raise InvalidInput(f"program {prog.name!r}: sampled at {prog.dt} s, the controller's inner sample time is {dt} s")
+        raise InvalidInput(
+            f"program {prog.name!r}: sampled at {prog.dt} s, the controller's inner sample time is {dt} s"
+        )
     pad = int(np.ceil(c["horizon"] * c["sample_time"] / dt)) + 2
     ref = {k: prog.columns[k] for k in ("x_ref", "v_ref", "a_ref", "p_mean_ref")}
     x = np.append(ref["x_ref"], np.full(pad, ref["x_ref"][-1]))

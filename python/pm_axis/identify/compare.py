@@ -1,0 +1,88 @@
+"""Identified against true values: the truth of a scenario's plant and the accuracy measures of the fits
+(force map error relative to the largest muscle force on the working range, volume error relative to the
+volume), as the demo prints them and the tests check them."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ..scenario import Scenario, as_scenario
+from . import _model
+from .rig_model import RigModel
+
+__all__ = ["truth_of", "force_map_error", "volume_error", "comparison", "format_table", "WORKING_RANGE"]
+
+#: Contraction (m) and absolute pressure (Pa) ranges on which the maps are compared.
+WORKING_RANGE = ((0.02, 0.29), (1.2e5, 6.8e5))
+
+
+def truth_of(scenario: Scenario | str | dict[str, Any]) -> dict[str, Any]:
+    """The model keys of a scenario's plant, presets resolved to coefficients."""
+    p = as_scenario(scenario)["plant"]
+    pre = _model.PRESETS
+    fr = p.get("friction") or {"coulomb": 0.0, "static": 0.0, "stribeck_velocity": 0.02, "viscous": 0.0}
+    return {
+        "force_map": _model.plant_force_map(p["force_map"]),
+        "volume_map": _model.plant_volume_map(p.get("volume_map")),
+        "mass": p["mass"],
+        "valve": dict(p["valve"]),
+        "supply_pressure": p["supply_pressure"],
+        "friction": dict(fr),
+        "polytropic_exponent": p.get("polytropic_exponent", pre["polytropic_exponent"]),
+        "temperature": p.get("temperature", pre["temperature"]),
+    }
+
+
+def _grid(n: int = 60) -> tuple[np.ndarray, np.ndarray]:
+    (d0, d1), (p0, p1) = WORKING_RANGE
+    dl, p = np.meshgrid(np.linspace(d0, d1, n), np.linspace(p0, p1, n))
+    return dl.ravel(), p.ravel()
+
+
+def force_map_error(fitted: dict[str, list[float]], true: dict[str, list[float]]) -> float:
+    """Largest |F_fit - F_true| where F_true > 0 on the working range, relative to the largest true force."""
+    dl, p = _grid()
+    ft = _model.force(true["fbar"], true["f"], "l", dl, p)
+    ff = _model.force(fitted["fbar"], fitted["f"], "l", dl, p)
+    pos = ft > 0
+    return float(np.max(np.abs(ff - ft)[pos]) / np.max(ft))
+
+
+def volume_error(fitted: dict[str, Any], true: dict[str, Any]) -> float:
+    """Largest |V_fit - V_true| / V_true on the working range."""
+    dl, p = _grid()
+    vt = _model.volume(true["a"], true["b0"], true["b1"], "l", dl, p)
+    vf = _model.volume(fitted["a"], fitted["b0"], fitted["b1"], "l", dl, p)
+    return float(np.max(np.abs(vf - vt) / vt))
+
+
+def comparison(model: RigModel, truth: dict[str, Any]) -> list[tuple[str, float, float, float, str]]:
+    """Rows (quantity, true, fitted, standard error, unit); the maps as their largest relative error."""
+    d = model.to_dict()
+    se = model.std_errors()
+    rows: list[tuple[str, float, float, float, str]] = [
+        ("force map error (of max force)", 0.0, force_map_error(d["force_map"], truth["force_map"]), float("nan"), ""),
+        ("volume map error", 0.0, volume_error(d["volume_map"], truth["volume_map"]), float("nan"), ""),
+        ("mass", truth["mass"], d["mass"], se["mass"]["mass"], "kg"),
+    ]
+    for k, u in (("sonic_conductance", "m^3/(s Pa)"), ("critical_ratio", ""), ("time_constant", "s")):
+        rows.append((f"valve {k}", truth["valve"][k], d["valve"][k], se["valve"][k], u))
+    rows.append(
+        ("supply_pressure", truth["supply_pressure"], d["supply_pressure"], se["valve"]["supply_pressure"], "Pa")
+    )
+    for k, u in (("coulomb", "N"), ("static", "N"), ("stribeck_velocity", "m/s"), ("viscous", "N s/m")):
+        rows.append((f"friction {k}", truth["friction"][k], d["friction"][k], se["friction"][k], u))
+    return rows
+
+
+def format_table(rows: list[tuple[str, float, float, float, str]]) -> str:
+    """A plain-text table of `comparison` rows."""
+    out = [f"{'quantity':<32} {'true':>12} {'fitted':>12} {'std error':>10}  unit", "-" * 76]
+    for name, t, f, s, u in rows:
+        if name.endswith("error") or "error (" in name:
+            out.append(f"{name:<32} {'':>12} {f * 100:>11.3f}% {'':>10}")
+        else:
+            out.append(f"{name:<32} {t:>12.5g} {f:>12.5g} {s:>10.2g}  {u}")
+    return "\n".join(out)

@@ -1,0 +1,242 @@
+"""`fit_friction` and `fit_mass`: the carriage's guideway friction and mass from closed-loop runs, by the
+equation of motion (5), m dv/dt = F_l - F_r - F_R(v), integrated over short windows:
+
+    m (v(t1) - v(t0)) = integral (F_l - F_r) dt - integral F_R(v) dt,
+
+with the muscle forces from the fitted force map (4) at the measured positions and pressures and F_R the
+friction model F_R = d_v v + (F_C + (F_S - F_C) exp(-(v/v_s)^2)) tanh(v/1e-3). Integrating avoids
+differentiating a noisy velocity. Friction uses the constant-velocity windows (its +v/-v pairs cancel most
+of the force map's error), the mass the accelerating ones; the standard errors carry the force map's
+uncertainty (and, for the mass, the friction's).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import InvalidInput
+from . import _model
+from .fit_force import force_map_of
+from .fit_result import FitResult, Trace, covariance, jacobian, propagate, require_points
+from .rigdata import RigData
+
+__all__ = ["fit_friction", "fit_mass", "friction_of", "FRICTION_NAMES"]
+
+FRICTION_NAMES = ["coulomb", "static", "stribeck_velocity", "viscous"]
+_LOWER = np.array([0.0, 0.0, 1e-3, 0.0])
+_UPPER = np.array([1e4, 1e4, 1.0, 1e5])
+
+
+def friction_of(fit: FitResult) -> dict[str, float]:
+    """``{coulomb, static, stribeck_velocity, viscous}`` of a friction fit."""
+    return fit.as_dict()
+
+
+@dataclass
+class _Windows:
+    """Per window: velocity change, net-force integral, duration; per sample: velocity (for F_R)."""
+
+    names: list[str]
+    dv: NDArray[np.float64]
+    i_net: NDArray[np.float64]
+    dur: NDArray[np.float64]
+    v_mean: NDArray[np.float64]
+    v: list[NDArray[np.float64]]
+    t: list[NDArray[np.float64]]
+
+    def friction_integral(self, th: NDArray[np.float64]) -> NDArray[np.float64]:
+        return np.array(
+            [
+                np.trapezoid(_model.friction(th[0], th[1], th[2], th[3], v), t)
+                for v, t in zip(self.v, self.t, strict=True)
+            ]
+        )
+
+    def subset(self, keep: NDArray[np.bool_]) -> _Windows:
+        idx = np.flatnonzero(keep)
+        return _Windows(
+            [self.names[i] for i in idx],
+            self.dv[idx],
+            self.i_net[idx],
+            self.dur[idx],
+            self.v_mean[idx],
+            [self.v[i] for i in idx],
+            [self.t[i] for i in idx],
+        )
+
+
+def _windows(tests: Sequence[RigData], force_map: dict[str, list[float]], window: float, v_min: float) -> _Windows:
+    names, dv, i_net, dur, vm, vs, ts = [], [], [], [], [], [], []
+    for d in tests:
+        v = d.velocity()
+        f_l = _model.force(force_map["fbar"], force_map["f"], "l", d.x, d.p_l)
+        f_r = _model.force(force_map["fbar"], force_map["f"], "r", d.x, d.p_r)
+        ok = (f_l > 0) & (f_r > 0)
+        net = f_l - f_r
+        dt = float(np.median(np.diff(d.t)))
+        w = max(int(round(window / dt)), 2)
+        for k0 in range(0, len(d.t) - w, w):
+            sl = slice(k0, k0 + w + 1)
+            vv = v[sl]
+            if not ok[sl].all() or np.min(np.abs(vv)) < v_min or np.ptp(np.sign(vv)) != 0:
+                continue
+            names.append(d.name)
+            dv.append(vv[-1] - vv[0])
+            i_net.append(np.trapezoid(net[sl], d.t[sl]))
+            dur.append(d.t[sl][-1] - d.t[sl][0])
+            vm.append(float(np.mean(vv)))
+            vs.append(vv)
+            ts.append(d.t[sl])
+    return _Windows(names, np.array(dv), np.array(i_net), np.array(dur), np.array(vm), vs, ts)
+
+
+def _force_map(force_map: FitResult | dict[str, list[float]]) -> tuple[dict[str, list[float]], FitResult | None]:
+    if isinstance(force_map, FitResult):
+        return force_map_of(force_map), force_map
+    return {"fbar": list(force_map["fbar"]), "f": list(force_map["f"])}, None
+
+
+def fit_friction(
+    datasets: Sequence[RigData],
+    force_map: FitResult | dict[str, list[float]],
+    mass: FitResult | float = 30.0,
+    window: float = 0.05,
+    v_min: float = 0.005,
+    max_acceleration: float = 0.3,
+) -> FitResult:
+    """Fit Coulomb, static (breakaway) force, Stribeck velocity and viscous coefficient to the constant-velocity
+    runs among ``datasets`` (purpose ``friction``), windows of ``window`` s with ``|v| >= v_min`` and mean
+    acceleration below ``max_acceleration`` (m/s^2); the inertia uses ``mass`` (kg, or a mass fit)."""
+    from scipy.optimize import least_squares
+
+    tests = [d for d in datasets if d.purpose == "friction"]
+    if not tests:
+        raise InvalidInput("friction: no constant-velocity run among the experiments (purpose 'friction')")
+    fm, fm_fit = _force_map(force_map)
+    m = mass.value("mass") if isinstance(mass, FitResult) else float(mass)
+
+    def windows(fmap: dict[str, list[float]]) -> _Windows:
+        w = _windows(tests, fmap, window, v_min)
+        return w.subset(np.abs(w.dv / np.where(w.dur > 0, w.dur, 1.0)) <= max_acceleration)
+
+    win = windows(fm)
+    pos, neg = int(np.sum(win.v_mean > 0)), int(np.sum(win.v_mean < 0))
+    speeds = np.abs(win.v_mean)
+    if pos < 4 or neg < 4 or float(speeds.max()) < 3 * float(speeds.min()):
+        raise InvalidInput(
+            f"friction: the runs do not excite the friction ({pos} windows at +v, {neg} at -v, speeds "
+            f"{speeds.min() if len(speeds) else 0:.3g}..{speeds.max() if len(speeds) else 0:.3g} m/s; needs +v/-v "
+            "pairs at constant speeds spread over a factor 3 or more)"
+        )
+    require_points(len(win.dv), 4, "friction")
+
+    def resid(th: NDArray[np.float64], w: _Windows = win, mm: float = m) -> NDArray[np.float64]:
+        return (w.i_net - mm * w.dv - w.friction_integral(th)) / w.dur
+
+    th0 = np.array([10.0, 15.0, 0.02, 30.0])
+    res = least_squares(resid, th0, x_scale=np.array([10.0, 10.0, 0.01, 10.0]), bounds=(_LOWER, _UPPER), method="trf")
+    th = res.x
+    r = resid(th)
+    cov = covariance(res.jac, r)
+    deps_j, deps_c = [], []
+    if fm_fit is not None:
+
+        def by_map(c: NDArray[np.float64]) -> NDArray[np.float64]:
+            w = windows({"fbar": list(c[:4]), "f": list(c[4:])})
+            if len(w.dv) != len(win.dv):  # a step so small never moves the selection; guard all the same
+                return resid(th)
+            return resid(th, w)
+
+        deps_j.append(jacobian(by_map, fm_fit.values, np.maximum(np.abs(fm_fit.values), 1e-12) * 1e-3))
+        deps_c.append(fm_fit.covariance)
+    if isinstance(mass, FitResult):
+        deps_j.append(jacobian(lambda mv: resid(th, win, float(mv[0])), np.array([m]), np.array([1e-3 * m])))
+        deps_c.append(mass.covariance)
+    if deps_j:
+        cov = propagate(res.jac, cov, deps_j, deps_c)
+    fit = FitResult(list(FRICTION_NAMES), th, cov, float(np.sqrt(np.mean(r**2))), "N", len(r), fixed={"mass": m})
+    order = np.argsort(win.v_mean)
+    fit.traces.append(
+        Trace(
+            "friction force against velocity (window means)",
+            win.v_mean[order],
+            ((win.i_net - m * win.dv) / win.dur)[order],
+            (win.friction_integral(th) / win.dur)[order],
+            "v_S (m/s)",
+            "friction force (N)",
+        )
+    )
+    return fit
+
+
+def fit_mass(
+    datasets: Sequence[RigData],
+    force_map: FitResult | dict[str, list[float]],
+    friction: FitResult | dict[str, float],
+    window: float = 0.05,
+    v_min: float = 0.005,
+    min_acceleration: float = 1.0,
+) -> FitResult:
+    """Fit the carriage mass to the acceleration runs among ``datasets`` (purpose ``mass``): linear least
+    squares of ``m (v1 - v0)`` on the integrated net force minus friction, windows of ``window`` s."""
+    tests = [d for d in datasets if d.purpose == "mass"]
+    if not tests:
+        raise InvalidInput("mass: no acceleration run among the experiments (purpose 'mass')")
+    fm, fm_fit = _force_map(force_map)
+    fr_fit = friction if isinstance(friction, FitResult) else None
+    th_f = friction.values if isinstance(friction, FitResult) else np.array([friction[k] for k in FRICTION_NAMES])
+    win = _windows(tests, fm, window, v_min)
+    acc = np.abs(win.dv / win.dur) if len(win.dv) else np.zeros(1)
+    if float(acc.max()) < min_acceleration:
+        raise InvalidInput(
+            f"mass: the runs do not excite the mass (largest mean acceleration over a window {acc.max():.3g} m/s^2; "
+            f"needs {min_acceleration} m/s^2 or more)"
+        )
+    require_points(len(win.dv), 1, "mass")
+
+    def solve(w: _Windows, thf: NDArray[np.float64]) -> tuple[float, NDArray[np.float64], NDArray[np.float64]]:
+        y = (w.i_net - w.friction_integral(thf)) / w.dur
+        a = w.dv / w.dur
+        m = float(a @ y / (a @ a))
+        return m, y - m * a, -a[:, None]
+
+    m, r, j = solve(win, th_f)
+    cov = covariance(j, r)
+    deps_j, deps_c = [], []
+    if fm_fit is not None:
+
+        def by_map(c: NDArray[np.float64]) -> NDArray[np.float64]:
+            w = _windows(tests, {"fbar": list(c[:4]), "f": list(c[4:])}, window, v_min)
+            if len(w.dv) != len(win.dv):
+                return r
+            return (w.i_net - w.friction_integral(th_f)) / w.dur - m * w.dv / w.dur
+
+        deps_j.append(jacobian(by_map, fm_fit.values, np.maximum(np.abs(fm_fit.values), 1e-12) * 1e-3))
+        deps_c.append(fm_fit.covariance)
+    if fr_fit is not None:
+
+        def by_friction(thf: NDArray[np.float64]) -> NDArray[np.float64]:
+            return (win.i_net - win.friction_integral(thf)) / win.dur - m * win.dv / win.dur
+
+        deps_j.append(jacobian(by_friction, th_f, np.maximum(np.abs(th_f), 1e-6) * 1e-4))
+        deps_c.append(fr_fit.covariance)
+    if deps_j:
+        cov = propagate(j, cov, deps_j, deps_c)
+    fit = FitResult(["mass"], np.array([m]), cov, float(np.sqrt(np.mean(r**2))), "N", len(r))
+    a = win.dv / win.dur
+    order = np.argsort(a)
+    fit.traces.append(
+        Trace(
+            "m a against net force minus friction (window means)",
+            a[order],
+            (r + m * a)[order],
+            (m * a)[order],
+            "acceleration (m/s^2)",
+            "force (N)",
+        )
+    )
+    return fit
