@@ -59,9 +59,13 @@ class _Trace:
         n0 = int(quiet[0]) if quiet.size else 1
         self.p0 = (float(np.mean(self.p[: max(n0, 1), 0])), float(np.mean(self.p[: max(n0, 1), 1])))
 
-    def simulate(self, vol: dict[str, Any], th: NDArray[np.float64], n: float, temp: float) -> NDArray[np.float64]:
+    def simulate(
+        self, vol: dict[str, Any], th: NDArray[np.float64], p0: float, n: float, temp: float
+    ) -> NDArray[np.float64]:
+        """The pressures from the start pressure ``p0`` of the tested muscle (the other at its measured mean)."""
         valve = {"sonic_conductance": th[0], "critical_ratio": th[1], "time_constant": th[2]}
-        return _model.held_pressures(vol, valve, th[3], self.x, self.dt, self.cmds, self.p0, n, temp)
+        start = (p0, self.p0[1]) if self.sides[0] == 0 else (self.p0[0], p0)
+        return _model.held_pressures(vol, valve, th[3], self.x, self.dt, self.cmds, start, n, temp)
 
 
 def fit_valve(
@@ -77,6 +81,9 @@ def fit_valve(
     from scipy.optimize import least_squares
 
     tests = [_Trace(d) for d in datasets if d.purpose == "valve"]
+    for tr in tests:
+        if len(tr.sides) != 1:
+            raise InvalidInput(f"experiment {tr.name!r}: a valve test commands one muscle at a time (both commanded)")
     if not tests:
         raise InvalidInput("valve: no fill or vent test among the experiments (purpose 'valve')")
     vol_fit = volume if isinstance(volume, FitResult) else None
@@ -84,37 +91,45 @@ def fit_valve(
     n_pts = sum(len(tr.t) * len(tr.sides) for tr in tests)
     require_points(n_pts, 4, "valve")
 
+    # parameters: C, b, tau, supply pressure, then the start pressure of each test (a nuisance parameter:
+    # its uncertainty enters the others' standard errors)
     def residuals(th: NDArray[np.float64], vmap: dict[str, Any] = vol) -> NDArray[np.float64]:
         out = []
-        for tr in tests:
+        for i, tr in enumerate(tests):
             try:
-                sim = tr.simulate(vmap, th, polytropic_exponent, temperature)
+                sim = tr.simulate(vmap, th, th[4 + i], polytropic_exponent, temperature)
             except Exception:  # a trial far outside the physical range: a large residual, not a crash
                 return np.full(n_pts, 1e7)
             out += [sim[:, k] - tr.p[:, k] for k in tr.sides]
         return np.concatenate(out)
 
     p_max = max(float(tr.p.max()) for tr in tests)
-    th0 = np.array([2.75e-8, 0.3, 3e-3, max(p_max + 5e3, 1.5e5)])
-    th0 = np.clip(th0, _LOWER * 1.01, _UPPER * 0.99)
-    res = least_squares(residuals, th0, x_scale=_SCALE, bounds=(_LOWER, _UPPER), diff_step=1e-6, method="trf")
-    th = res.x
-    r = residuals(th)
+    th0 = np.clip(np.array([2.75e-8, 0.3, 3e-3, max(p_max + 5e3, 1.5e5)]), _LOWER * 1.01, _UPPER * 0.99)
+    p0s = np.array([tr.p0[tr.sides[0]] for tr in tests])
+    k = len(tests)
+    lower = np.concatenate([_LOWER, np.full(k, 2e4)])
+    upper = np.concatenate([_UPPER, np.full(k, 2e6)])
+    scale = np.concatenate([_SCALE, np.full(k, 1e3)])
+    res = least_squares(
+        residuals, np.concatenate([th0, p0s]), x_scale=scale, bounds=(lower, upper), diff_step=1e-6, method="trf"
+    )
+    th_all = res.x
+    r = residuals(th_all)
     j = res.jac
     cov = covariance(j, r)
     if vol_fit is not None:
 
         def by_volume(phi: NDArray[np.float64]) -> NDArray[np.float64]:
             vm = {"a": list(phi[:4]), "b0": vol["b0"], "b1": phi[4]}
-            return residuals(th, vm)
+            return residuals(th_all, vm)
 
         phi = vol_fit.values
         jp = jacobian(by_volume, phi, np.maximum(np.abs(phi), 1e-12) * 1e-4)
         cov = propagate(j, cov, [jp], [vol_fit.covariance])
     fit = FitResult(
         names=list(VALVE_NAMES),
-        values=th,
-        covariance=cov,
+        values=th_all[:4],
+        covariance=cov[:4, :4],
         rms=float(np.sqrt(np.mean(r**2))),
         unit="Pa",
         n_points=n_pts,
