@@ -555,6 +555,10 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--markdown", action="store_true", help="a markdown table (the default)")
     g.add_argument("--json", action="store_true", help="machine-readable: a list of keys")
     sc.set_defaults(func=cmd_schema)
+
+    from .identify import cli as identify_cli
+
+    identify_cli.add_parser(sub)
     return p
 
 
