@@ -162,11 +162,23 @@ pub struct PyAxisController {
 
 #[pymethods]
 impl PyAxisController {
+    /// A controller for a normalised scenario (trajectory resolved). Its reference is the trajectory's
+    /// moves, or `reference = (x, v, a, p_mean)`: arrays sampled on the inner grid from t = 0 (past their
+    /// end the last position and mean pressure hold with v = a = 0).
     #[new]
-    fn new(scenario: &Bound<'_, PyDict>) -> PyResult<Self> {
+    #[pyo3(signature = (scenario, reference = None))]
+    fn new(
+        scenario: &Bound<'_, PyDict>,
+        reference: Option<(Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>)>,
+    ) -> PyResult<Self> {
         let cfg = cascade_config(&table_of(scenario, "controller", "controller")?)?;
-        let moves = moves_of(&table_of(scenario, "trajectory", "trajectory")?)?;
-        let r = Reference::from_moves(moves, cfg.inner_sample_time).py_err()?;
+        let r = match reference {
+            Some((x, v, a, p)) => Reference::new(x, v, a, p).py_err()?,
+            None => {
+                let moves = moves_of(&table_of(scenario, "trajectory", "trajectory")?)?;
+                Reference::from_moves(moves, cfg.inner_sample_time).py_err()?
+            }
+        };
         Ok(PyAxisController {
             inner: AxisController::new(cfg, r).py_err()?,
         })

@@ -98,7 +98,7 @@ def _closed_loop(sc: Scenario, prog: Program, rng: np.random.Generator, sd: np.n
     v = np.append(ref["v_ref"], np.zeros(pad))
     a = np.append(ref["a_ref"], np.zeros(pad))
     pm = np.append(ref["p_mean_ref"], np.full(pad, ref["p_mean_ref"][-1]))
-    ctrl = _core.AxisController(sc.to_dict(), x, v, a, pm)
+    ctrl = _core.AxisController(sc.resolved(), (x.tolist(), v.tolist(), a.tolist(), pm.tolist()))
     plant = Plant(sc)
     plant.set_state(ctrl.start_state())
     n = len(prog.t)
