@@ -42,7 +42,11 @@ def outputs() -> dict[str, str]:
 
 
 def test_the_generated_sections_are_the_commands_output(outputs):
-    assert COMMANDS == ["pm-axis findings --markdown", "pm-axis reproduce --markdown"]
+    assert COMMANDS == [
+        "pm-axis findings --markdown",
+        "pm-axis identify demo --markdown",
+        "pm-axis reproduce --markdown",
+    ]
     for m in BLOCK.finditer(TEXT):
         assert m.group(3) == outputs[m.group(2)], (
             f"README section of `{m.group(2)}` differs from its output: run `python -m pm_axis.docgen`"

@@ -40,6 +40,10 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
     d.add_argument("--scenario", default="rig", help="built-in name or TOML path (default rig)")
     d.add_argument("--seed", type=int, default=0)
     d.add_argument("--out", type=Path, help="also write the fitted model TOML here")
+    d.add_argument(
+        "--markdown", action="store_true", help="markdown tables, with the closed loop of the identified model"
+    )
+    d.add_argument("--quiet", action="store_true", help="no progress messages")
     p.set_defaults(func=run)
     return p
 
@@ -56,35 +60,49 @@ def run(args: argparse.Namespace) -> int:
         truth_of,
         virtual_rig,
     )
+    from .compare import closed_loop, format_markdown
 
-    try:
-        if args.identify_command == "experiments":
-            args.out.mkdir(parents=True, exist_ok=True)
-            progs = experiments()
-            for prog in progs:
-                prog.to_csv(args.out / f"{prog.name}.csv")
-            print(f"wrote {len(progs)} programs to {args.out}")
-        elif args.identify_command == "fit":
-            files = sorted(args.dir.glob("*.csv"))
-            if not files:
-                raise InvalidInput(f"{args.dir}: no *.csv experiment files")
-            data = [RigData.from_csv(f) for f in files]
-            ref = tuple(args.reference_volume) if args.reference_volume else DATASHEET_VOLUME
-            model = identify_rig(data, reference_volume=ref)
-            model.to_toml(args.out, section=args.section)
-            print(model.summary())
-            print(f"wrote {args.out}")
-            if args.report:
-                model.report(args.report)
-                print(f"wrote {args.report}")
+    if args.identify_command == "experiments":
+        args.out.mkdir(parents=True, exist_ok=True)
+        progs = experiments()
+        for prog in progs:
+            prog.to_csv(args.out / f"{prog.name}.csv")
+        print(f"wrote {len(progs)} programs to {args.out}")
+    elif args.identify_command == "fit":
+        files = sorted(args.dir.glob("*.csv"))
+        if not files:
+            raise InvalidInput(f"{args.dir}: no *.csv experiment files")
+        data = [RigData.from_csv(f) for f in files]
+        ref = tuple(args.reference_volume) if args.reference_volume else DATASHEET_VOLUME
+        model = identify_rig(data, reference_volume=ref)
+        model.to_toml(args.out, section=args.section)
+        print(model.summary())
+        print(f"wrote {args.out}")
+        if args.report:
+            model.report(args.report)
+            print(f"wrote {args.report}")
+    else:
+        if not args.quiet:
+            print(f"identifying {args.scenario} on its virtual rig ...", file=sys.stderr, flush=True)
+        data = virtual_rig(args.scenario, experiments(), seed=args.seed)
+        model = identify_rig(data)
+        rows = comparison(model, truth_of(args.scenario))
+        loop = closed_loop(model)
+        if args.markdown:
+            print(
+                f"`{args.scenario}`'s plant identified from {len(data)} virtual-rig experiments (seed {args.seed}):\n"
+            )
+            print(format_markdown(rows))
+            print("\nThe paper's controller with the identified model as `[controller.model]` (max |e_x|, mm):\n")
+            print("| scenario | datasheet model | identified model |\n| --- | ---: | ---: |")
+            for name, before, after in loop:
+                print(f"| {name} | {before:.3f} | {after:.3f} |")
         else:
-            data = virtual_rig(args.scenario, experiments(), seed=args.seed)
-            model = identify_rig(data)
             print(f"scenario {args.scenario}: {len(data)} virtual-rig experiments, seed {args.seed}")
-            print(format_table(comparison(model, truth_of(args.scenario))))
-            if args.out:
-                model.to_toml(args.out)
-    except InvalidInput as e:
-        print(f"pm-axis identify: {e}", file=sys.stderr)
-        return 2
+            print(format_table(rows))
+            print()
+            for name, before, after in loop:
+                print(f"{name}: max |e_x| {before:.3f} mm with the datasheet model, {after:.3f} mm identified")
+        if args.out:
+            model.to_toml(args.out)
     return 0

@@ -86,3 +86,31 @@ def format_table(rows: list[tuple[str, float, float, float, str]]) -> str:
         else:
             out.append(f"{name:<32} {t:>12.5g} {f:>12.5g} {s:>10.2g}  {u}")
     return "\n".join(out)
+
+
+def format_markdown(rows: list[tuple[str, float, float, float, str]]) -> str:
+    """`comparison` rows as a markdown table (the README's "Your own rig" section)."""
+    out = ["| quantity | true | fitted | std error | unit |", "| --- | ---: | ---: | ---: | --- |"]
+    for name, t, f, s, u in rows:
+        if name.endswith("error") or "error (" in name:
+            out.append(f"| {name} | | {f * 100:.3f} % | | |")
+        else:
+            out.append(f"| {name} | {t:.5g} | {f:.5g} | {s:.2g} | {u} |")
+    return "\n".join(out)
+
+
+def closed_loop(
+    model: RigModel, scenarios: tuple[str, ...] = ("rig", "rig_no_observer")
+) -> list[tuple[str, float, float]]:
+    """For each built-in scenario: its max position error (mm) with the datasheet controller model and with
+    ``model`` as ``[controller.model]``, every other setting the paper's."""
+    from ..scenario import Scenario
+    from ..simulation import simulate
+
+    rows = []
+    for name in scenarios:
+        base = Scenario.builtin(name)
+        before = simulate(base).metrics["max_abs_ex_mm"]
+        after = simulate(base.replace(controller={"model": model.to_dict()})).metrics["max_abs_ex_mm"]
+        rows.append((name, float(before), float(after)))
+    return rows

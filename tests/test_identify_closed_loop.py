@@ -1,0 +1,21 @@
+"""The identified model pays in closed loop: on `rig`, with `[controller.model]` identified from `rig`'s own
+virtual-rig data and every other setting the paper's, the max position error is at most 0.65 mm (the datasheet
+model gets about 1.06 mm); without the observer the identified model helps as well."""
+
+import pytest
+
+pytest.importorskip("scipy")
+
+from pm_axis import identify  # noqa: E402
+from pm_axis.identify.compare import closed_loop  # noqa: E402
+
+
+def test_identified_controller_model_beats_the_datasheet_model_on_rig():
+    data = identify.virtual_rig("rig", identify.experiments(), seed=0)
+    model = identify.identify_rig(data)
+    rows = {name: (before, after) for name, before, after in closed_loop(model)}
+    before, after = rows["rig"]
+    assert after <= 0.65, f"rig with the identified model: {after:.3f} mm"
+    assert before > 1.0, f"rig with the datasheet model: {before:.3f} mm"
+    nob_before, nob_after = rows["rig_no_observer"]
+    assert nob_after < nob_before, (nob_before, nob_after)
