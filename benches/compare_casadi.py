@@ -55,6 +55,22 @@ def reference(t: float) -> tuple[float, float, float]:
     return 0.155 + h * p, h * dp, h * ddp
 
 
+def problem(m: int, ts: float = 5e-3, t_k: float = 0.3):
+    """A mid-move sample: the state slightly off the reference, u_prev from (47) over the horizon.
+
+    Returns ``(x0, x_d, u_append, u_prev)``.
+    """
+    times = t_k + ts * np.arange(m)
+    ref = np.array([reference(t) for t in times])
+    u_prev = desired_pressures(ref[:, 0], ref[:, 2], 4e5).reshape(-1)
+    xr, vr, _ = reference(t_k)
+    x0 = np.array([xr + 2e-4, vr - 1e-3])
+    xm, vm, am = reference(t_k + m * ts)
+    x_d = np.array([xm, vm])
+    u_append = desired_pressures(xm, am, 4e5)[0]
+    return x0, x_d, u_append, u_prev
+
+
 def rollout_casadi(m: int, ts: float):
     """phi_M(x0, u) as a CasADi expression graph (SX)."""
     u = ca.SX.sym("u", 2 * m)
@@ -68,44 +84,14 @@ def rollout_casadi(m: int, ts: float):
     return u, x0, ca.vertcat(x, v)
 
 
-def timed(fn, repeats: int) -> float:
-    """Median wall time of `fn()` in seconds over `repeats` calls (after one warm-up call)."""
-    fn()
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
+def build_solvers(m: int, ts: float):
+    """CasADi's sqpmethod (one iteration, exact Hessian, qrqp, no line search) and IPOPT on the NLP above.
 
-
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--horizon", type=int, default=15)
-    ap.add_argument("--repeats", type=int, default=300, help="timed calls per CasADi solver")
-    args = ap.parse_args()
-    m, ts, t_k = args.horizon, 5e-3, 0.3
-
-    # The problem: a mid-move sample, state slightly off the reference, u_prev from (47).
-    times = t_k + ts * np.arange(m)
-    ref = np.array([reference(t) for t in times])
-    u_prev = desired_pressures(ref[:, 0], ref[:, 2], 4e5).reshape(-1)
-    xr, vr, _ = reference(t_k)
-    x0 = np.array([xr + 2e-4, vr - 1e-3])
-    xm, vm, am = reference(t_k + m * ts)
-    x_d = np.array([xm, vm])
-    u_append = desired_pressures(xm, am, 4e5)[0]
-
-    # Ours: one iteration, mu off (only the 1e-30 floor), Armijo off; u_init = u_prev.
-    ours = Nmpc(horizon=m, mu_relative=0.0, armijo=False)
-    _, info = ours.step(x0, x_d, u_append, u_init=u_prev)
-    du_ours = info["u_improved"] - u_prev
-    # Ours as configured by default (mu_relative = 1e-9, Armijo on), for timing.
-    default = Nmpc(horizon=m)
-
-    # CasADi. Inputs in bar and the terminal rows in mm and cm/s: the scaling leaves the NLP's solution and
-    # the minimum-norm step unchanged (a constant factor on the objective, a row scaling of the
-    # constraints), but qrqp declares the KKT system of the unscaled problem (J ~ 1e-8 m/Pa) singular.
+    Inputs in bar and the terminal rows in mm and cm/s: the scaling leaves the NLP's solution and the
+    minimum-norm step unchanged (a constant factor on the objective, a row scaling of the constraints), but
+    qrqp declares the KKT system of the unscaled problem (J ~ 1e-8 m/Pa) singular. Parameters
+    ``p = [x0, x_d, u_prev / 1e5]``, start ``u_prev / 1e5``.
+    """
     u, xs0, phi = rollout_casadi(m, ts)
     w = ca.SX.sym("w", 2 * m)  # inputs in bar
     p = ca.SX.sym("p", 2 + 2 + 2 * m)  # x0, x_d, w_prev
@@ -137,6 +123,37 @@ def main() -> int:
         nlp,
         {"print_time": False, "ipopt": {"print_level": 0, "tol": 1e-12, "sb": "yes"}},
     )
+    return sqp, ipopt
+
+
+def timed(fn, repeats: int) -> float:
+    """Median wall time of `fn()` in seconds over `repeats` calls (after one warm-up call)."""
+    fn()
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--horizon", type=int, default=15)
+    ap.add_argument("--repeats", type=int, default=300, help="timed calls per CasADi solver")
+    args = ap.parse_args()
+    m, ts, t_k = args.horizon, 5e-3, 0.3
+
+    x0, x_d, u_append, u_prev = problem(m, ts, t_k)
+
+    # Ours: one iteration, mu off (only the 1e-30 floor), Armijo off; u_init = u_prev.
+    ours = Nmpc(horizon=m, mu_relative=0.0, armijo=False)
+    _, info = ours.step(x0, x_d, u_append, u_init=u_prev)
+    du_ours = info["u_improved"] - u_prev
+    # Ours as configured by default (mu_relative = 1e-9, Armijo on), for timing.
+    default = Nmpc(horizon=m)
+
+    sqp, ipopt = build_solvers(m, ts)
     w_prev = u_prev / 1e5
     pv = np.concatenate([x0, x_d, w_prev])
     r_sqp = sqp(x0=w_prev, p=pv, lbg=0, ubg=0)
