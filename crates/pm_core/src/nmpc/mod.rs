@@ -21,6 +21,7 @@
 mod config;
 mod rollout;
 mod solver;
+mod terminal;
 
 pub use config::{Discretisation, Initialisation, NmpcConfig, MAX_HORIZON, MAX_ITERATIONS};
 pub use rollout::{Dynamics, Stage};
@@ -52,6 +53,26 @@ pub struct StepInfo {
     pub iterations: usize,
 }
 
+const NON_FINITE_PREDICTION: Error = Error::Solver {
+    reason: "non-finite prediction error",
+};
+const NON_FINITE_STEP: Error = Error::Solver {
+    reason: "non-finite Gauss-Newton step",
+};
+
+/// What one linearisation gives the step-width search.
+struct Linearised {
+    /// `1/2 |e|^2` at the linearisation point.
+    phi0: f64,
+    /// `1/2 |e|^2` after the full step.
+    phi: f64,
+    mu: f64,
+    /// Directional derivative `e^T J du`.
+    d: f64,
+    /// `|du|^2`.
+    du_sq: f64,
+}
+
 /// The NMPC with its horizon and all work buffers.
 #[derive(Debug, Clone)]
 pub struct Nmpc {
@@ -72,6 +93,10 @@ pub struct Nmpc {
     jac: Vec<f64>,
     e: Vec<f64>,
     e_try: Vec<f64>,
+    /// The specialised terminal-rows path applies (Euler, two rows), see `terminal`.
+    terminal: bool,
+    /// Per-stage work of the terminal-rows path.
+    slots: Vec<terminal::Slot>,
 }
 
 fn check_pair(field: &'static str, p: [f64; 2]) -> Result<()> {
@@ -118,7 +143,10 @@ impl Nmpc {
             (cfg.discretisation == Discretisation::Euler).then_some(cfg.sample_time),
         );
         let rows = lay.rows;
+        let terminal = cfg.discretisation == Discretisation::Euler && rows == 2;
         Ok(Nmpc {
+            terminal,
+            slots: vec![[0.0; 4]; if terminal { m } else { 0 }],
             lin: Linear::new(rows),
             u: vec![0.0; 2 * m],
             has_horizon: false,
@@ -341,55 +369,45 @@ impl Nmpc {
         let mut phi_after = f64::NAN;
         let mut clamped = false;
         for it in 0..self.cfg.iterations {
-            self.dynamics
-                .rollout_d(x0, &self.v, fu, &mut self.xs, &mut self.stages);
-            let phi0 = self
-                .lay
-                .errors(&self.xs, &self.v, targets, pm_target, &mut self.e);
-            if !phi0.is_finite() {
-                return Err(Error::Solver {
-                    reason: "non-finite prediction error",
-                });
-            }
-            if it == 0 {
-                info.error_norm_before = (2.0 * phi0).sqrt();
-            }
-            phi_after = phi0;
-            clamped = false;
-            if phi0 == 0.0 {
+            // Linearise, solve (28)-(29) and roll out the full step (eta = 1).
+            let Some(lin) = self.linearise_and_try(x0, targets, pm_target, fu)? else {
+                // The error is exactly zero: nothing to improve.
+                phi_after = 0.0;
+                clamped = false;
+                if it == 0 {
+                    info.error_norm_before = 0.0;
+                }
                 break;
+            };
+            if it == 0 {
+                info.error_norm_before = (2.0 * lin.phi0).sqrt();
             }
-            self.lay.jacobian(&self.stages, &self.v, &mut self.jac);
-            let (mu, d) = self.lin.min_norm_step(
-                &self.lay,
-                &self.jac,
-                &self.e,
-                self.cfg.mu_relative,
-                self.cfg.mu_min,
-                &mut self.du,
-            );
-            let du_sq = solver::dot(&self.du, &self.du);
-            if !(du_sq.is_finite() && d.is_finite()) {
-                return Err(Error::Solver {
-                    reason: "non-finite Gauss-Newton step",
-                });
-            }
+            clamped = false;
+            let (phi0, d) = (lin.phi0, lin.d);
             // Armijo on 1/2 |e|^2: halve at most ARMIJO_HALVINGS times, then take the last width.
             let mut eta = 1.0;
-            let mut phi = f64::NAN;
-            for h in 0..=ARMIJO_HALVINGS {
-                for ((t, v), d) in self.v_try.iter_mut().zip(&self.v).zip(&self.du) {
-                    *t = v + eta * d;
+            let mut phi = lin.phi;
+            if self.cfg.armijo && !(phi <= phi0 + ARMIJO_C * eta * d) {
+                for h in 1..=ARMIJO_HALVINGS {
+                    eta *= 0.5;
+                    for ((t, v), d) in self.v_try.iter_mut().zip(&self.v).zip(&self.du) {
+                        *t = v + eta * d;
+                    }
+                    self.dynamics.rollout(x0, &self.v_try, fu, &mut self.xs);
+                    phi = self.lay.errors(
+                        &self.xs,
+                        &self.v_try,
+                        targets,
+                        pm_target,
+                        &mut self.e_try,
+                    );
+                    if h == ARMIJO_HALVINGS || phi <= phi0 + ARMIJO_C * eta * d {
+                        break;
+                    }
                 }
-                self.dynamics.rollout(x0, &self.v_try, fu, &mut self.xs);
-                phi = self
-                    .lay
-                    .errors(&self.xs, &self.v_try, targets, pm_target, &mut self.e_try);
-                if !self.cfg.armijo || h == ARMIJO_HALVINGS || phi <= phi0 + ARMIJO_C * eta * d {
-                    break;
-                }
-                eta *= 0.5;
             }
+            let du_sq = lin.du_sq;
+            let mu = lin.mu;
             if !phi.is_finite() {
                 return Err(Error::Solver {
                     reason: "non-finite error after the step",
@@ -421,5 +439,119 @@ impl Nmpc {
             u_append
         };
         Ok(info)
+    }
+
+    /// One linearisation at `self.v`: the error `phi0 = 1/2 |e|^2`, the regularised minimum-norm step
+    /// (28)-(29) into `self.du` and the full step `v + du` into `self.v_try` with its error `phi`.
+    /// `None` if the error is exactly zero (no step).
+    fn linearise_and_try(
+        &mut self,
+        x0: [f64; 2],
+        targets: &[[f64; 2]],
+        pm_target: f64,
+        fu: f64,
+    ) -> Result<Option<Linearised>> {
+        if self.terminal {
+            return self.linearise_terminal(x0, targets, fu);
+        }
+        self.dynamics
+            .rollout_d(x0, &self.v, fu, &mut self.xs, &mut self.stages);
+        let phi0 = self
+            .lay
+            .errors(&self.xs, &self.v, targets, pm_target, &mut self.e);
+        if !phi0.is_finite() {
+            return Err(NON_FINITE_PREDICTION);
+        }
+        if phi0 == 0.0 {
+            return Ok(None);
+        }
+        self.lay.jacobian(&self.stages, &self.v, &mut self.jac);
+        let (mu, d) = self.lin.min_norm_step(
+            &self.lay,
+            &self.jac,
+            &self.e,
+            self.cfg.mu_relative,
+            self.cfg.mu_min,
+            &mut self.du,
+        );
+        let du_sq = solver::dot(&self.du, &self.du);
+        if !(du_sq.is_finite() && d.is_finite()) {
+            return Err(NON_FINITE_STEP);
+        }
+        for ((t, v), d) in self.v_try.iter_mut().zip(&self.v).zip(&self.du) {
+            *t = v + d;
+        }
+        self.dynamics.rollout(x0, &self.v_try, fu, &mut self.xs);
+        let phi = self
+            .lay
+            .errors(&self.xs, &self.v_try, targets, pm_target, &mut self.e_try);
+        Ok(Some(Linearised {
+            phi0,
+            phi,
+            mu,
+            d,
+            du_sq,
+        }))
+    }
+
+    /// [`Nmpc::linearise_and_try`] on the terminal-rows path (module `terminal`).
+    fn linearise_terminal(
+        &mut self,
+        x0: [f64; 2],
+        targets: &[[f64; 2]],
+        fu: f64,
+    ) -> Result<Option<Linearised>> {
+        let Some(t) = targets.first() else {
+            return Err(Error::invalid(
+                "x_target",
+                "needs one target per error point",
+                0.0,
+            ));
+        };
+        let xm = terminal::linearise(&self.dynamics, x0, &self.v, fu, &mut self.slots);
+        let e = [xm[0] - t[0], xm[1] - t[1]];
+        let phi0 = 0.5 * (e[0] * e[0] + e[1] * e[1]);
+        if !phi0.is_finite() {
+            return Err(NON_FINITE_PREDICTION);
+        }
+        if phi0 == 0.0 {
+            return Ok(None);
+        }
+        let s = terminal::jacobian_gram(self.dynamics.sample_time(), &mut self.slots);
+        let trace = s[0] + s[2];
+        let mut mu = (self.cfg.mu_relative * trace).max(self.cfg.mu_min);
+        let mut lam = [f64::NAN; 2];
+        // As in the general path: if rounding makes S + mu I indefinite, raise mu (bounded).
+        for _ in 0..=solver::MU_RETRIES {
+            if let Some(l) = terminal::solve(s, mu, e) {
+                lam = l;
+                break;
+            }
+            mu = (mu * 1e4).max(1e-12 * trace);
+        }
+        // d = -e^T S lambda.
+        let d = -(e[0] * (s[0] * lam[0] + s[1] * lam[1]) + e[1] * (s[1] * lam[0] + s[2] * lam[1]));
+        let (xt, du_sq) = terminal::step_and_trial(
+            &self.dynamics,
+            x0,
+            &self.v,
+            fu,
+            &self.slots,
+            lam,
+            &mut self.du,
+            &mut self.v_try,
+        );
+        if !(du_sq.is_finite() && d.is_finite()) {
+            return Err(NON_FINITE_STEP);
+        }
+        let et = [xt[0] - t[0], xt[1] - t[1]];
+        let phi = 0.5 * (et[0] * et[0] + et[1] * et[1]);
+        Ok(Some(Linearised {
+            phi0,
+            phi,
+            mu,
+            d,
+            du_sq,
+        }))
     }
 }

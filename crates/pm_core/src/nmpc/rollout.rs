@@ -99,6 +99,12 @@ impl Dynamics {
         f_hat * self.inv_mass
     }
 
+    /// The sample time t_s.
+    #[inline(always)]
+    pub fn sample_time(&self) -> f64 {
+        self.ts
+    }
+
     /// True for Heun.
     #[inline(always)]
     pub fn is_heun(&self) -> bool {

@@ -234,7 +234,7 @@ pub(crate) struct Linear {
 }
 
 /// Increases of mu after a failed factorisation (each x1e4).
-const MU_RETRIES: usize = 4;
+pub(crate) const MU_RETRIES: usize = 4;
 
 impl Linear {
     /// `lambda = (S + mu I)^{-1} e` by Cholesky; false if the result is not finite.

@@ -1,0 +1,181 @@
+//! The iteration (29)-(30) specialised to the paper's own problem: the Euler model (45) and the terminal
+//! error rows (20) only (no intermediate points (40), no penalty rows (38)-(39), no mean-pressure row).
+//!
+//! Then `J` (37) has two rows and, with the Euler `A_i = [[1, t_s], [*, 1]]`, `B_i = [[0, 0], [*, *]]`
+//! (35)-(36), column block `i` of `J` is the second column of `P_i = A_{M-1} ... A_{i+1}` times the second
+//! row of `B_i`. Three passes over the stages replace the general path's rollout, Jacobian, `S = J J^T`,
+//! `du = -J^T lambda` and trial rollout:
+//!
+//! 1. forward: the rollout (19) with `A_i[1][0]` and `B_i[1]` of every stage;
+//! 2. backward: the chain rule (34), writing the four entries of `J`'s column block in place and
+//!    accumulating `S` (2x2) as it goes;
+//! 3. forward: `du = -J^T lambda` (29) and the full-step trial rollout `v + du` in one loop.
+//!
+//! The regularised 2x2 system `(S + mu I) lambda = e` (28) is solved in closed form. The results are the
+//! general path's to rounding (the sums run in another order).
+
+use super::rollout::Dynamics;
+
+/// One stage: after pass 1 `[a, b_l, b_r, 0]` (`A_i[1][0]`, `B_i[1][0]`, `B_i[1][1]`), after pass 2 the
+/// column block `[J_0,2i, J_0,2i+1, J_1,2i, J_1,2i+1]`.
+pub(super) type Slot = [f64; 4];
+
+/// Pass 1: the rollout from `x0` under the 2M inputs `v`, storing each stage's `[a, b_l, b_r]` in
+/// `slots`; returns the terminal state `x_M`.
+#[inline]
+pub(super) fn linearise(
+    dynamics: &Dynamics,
+    x0: [f64; 2],
+    v: &[f64],
+    fu: f64,
+    slots: &mut [Slot],
+) -> [f64; 2] {
+    let mut s = x0;
+    for (p, o) in v.chunks_exact(2).zip(slots.iter_mut()) {
+        let (next, st) = dynamics.step_euler_d(s, [p[0], p[1]], fu);
+        *o = [st.a[2], st.b[2], st.b[3], 0.0];
+        s = next;
+    }
+    s
+}
+
+/// Pass 2: the backward chain rule; turns `slots` into `J`'s column blocks and returns
+/// `S = J J^T` as `[S_00, S_01, S_11]`.
+#[inline]
+pub(super) fn jacobian_gram(ts: f64, slots: &mut [Slot]) -> [f64; 3] {
+    // Rows of P: (p0, p1) = P[0], (p2, p3) = P[1]; start at the identity.
+    let (mut p0, mut p1, mut p2, mut p3) = (1.0, 0.0, 0.0, 1.0);
+    // Separate sums for the p_l and p_r columns (two shorter dependency chains).
+    let mut acc = [0.0; 6];
+    for o in slots.iter_mut().rev() {
+        let [a, bl, br, _] = *o;
+        let j = [p1 * bl, p1 * br, p3 * bl, p3 * br];
+        acc[0] += j[0] * j[0];
+        acc[1] += j[1] * j[1];
+        acc[2] += j[0] * j[2];
+        acc[3] += j[1] * j[3];
+        acc[4] += j[2] * j[2];
+        acc[5] += j[3] * j[3];
+        *o = j;
+        (p0, p1, p2, p3) = (p0 + p1 * a, p0 * ts + p1, p2 + p3 * a, p2 * ts + p3);
+    }
+    [acc[0] + acc[1], acc[2] + acc[3], acc[4] + acc[5]]
+}
+
+/// `lambda = (S + mu I)^{-1} e` for the 2x2 `S = [S_00, S_01, S_11]`; `None` unless `S + mu I` is
+/// positive definite in floating point and the result finite.
+#[inline]
+pub(super) fn solve(s: [f64; 3], mu: f64, e: [f64; 2]) -> Option<[f64; 2]> {
+    let (a, b, c) = (s[0] + mu, s[1], s[2] + mu);
+    let det = a * c - b * b;
+    if !(a > 0.0 && det > 0.0) {
+        return None;
+    }
+    let inv = 1.0 / det;
+    let lam = [(c * e[0] - b * e[1]) * inv, (a * e[1] - b * e[0]) * inv];
+    (lam[0].is_finite() && lam[1].is_finite()).then_some(lam)
+}
+
+/// Pass 3: `du = -J^T lambda` into `du`, the full step `v + du` into `v_try` and its rollout; returns
+/// `(x_M, |du|^2)`.
+#[inline]
+#[allow(clippy::too_many_arguments)]
+pub(super) fn step_and_trial(
+    dynamics: &Dynamics,
+    x0: [f64; 2],
+    v: &[f64],
+    fu: f64,
+    slots: &[Slot],
+    lam: [f64; 2],
+    du: &mut [f64],
+    v_try: &mut [f64],
+) -> ([f64; 2], f64) {
+    let mut s = x0;
+    let (mut q0, mut q1) = (0.0, 0.0);
+    for (((p, j), d), t) in v
+        .chunks_exact(2)
+        .zip(slots)
+        .zip(du.chunks_exact_mut(2))
+        .zip(v_try.chunks_exact_mut(2))
+    {
+        let d0 = -(lam[0] * j[0] + lam[1] * j[2]);
+        let d1 = -(lam[0] * j[1] + lam[1] * j[3]);
+        d[0] = d0;
+        d[1] = d1;
+        q0 += d0 * d0;
+        q1 += d1 * d1;
+        t[0] = p[0] + d0;
+        t[1] = p[1] + d1;
+        s = dynamics.step_euler(s, [t[0], t[1]], fu);
+    }
+    (s, q0 + q1)
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+mod tests {
+    use crate::flat::desired_pressures;
+    use crate::nmpc::{Nmpc, NmpcConfig};
+    use crate::params::AxisModel;
+
+    /// The terminal-rows path and the general path give the same step to rounding, with and without
+    /// Armijo halvings, clamping and several iterations.
+    #[test]
+    fn matches_the_general_path() {
+        let model = AxisModel::NOMINAL;
+        for (m, armijo, iterations, x_goal, f_hat) in [
+            (5, true, 1, 0.16, 0.0),
+            (15, true, 1, 0.17, 12.0),
+            (15, false, 3, 0.16, -5.0),
+            (30, true, 2, 0.30, 0.0), // far target: inputs clamp at the limits
+            (60, false, 1, 0.15, 3.0),
+            (1, true, 1, 0.1551, 0.0),
+        ] {
+            let cfg = NmpcConfig {
+                horizon: m,
+                armijo,
+                iterations,
+                ..NmpcConfig::default()
+            };
+            let mut fast = Nmpc::new(cfg.clone()).unwrap();
+            let mut general = Nmpc::new(cfg).unwrap();
+            assert!(fast.terminal);
+            general.terminal = false;
+            let u0: Vec<f64> = (0..m)
+                .flat_map(|i| desired_pressures(&model, 0.155 + 1e-4 * i as f64, 0.3, 4e5, 0.0))
+                .collect();
+            let ua = desired_pressures(&model, x_goal, 0.0, 4e5, f_hat);
+            for c in [&mut fast, &mut general] {
+                c.reset(&u0).unwrap();
+            }
+            for k in 0..3 {
+                let x0 = [0.155 + 1e-3 * k as f64, 0.01];
+                let target = [[x_goal, 0.0]];
+                let a = fast.step(x0, &target, ua, f_hat, None).unwrap();
+                let b = general.step(x0, &target, ua, f_hat, None).unwrap();
+                let close = |x: f64, y: f64, tol: f64| (x - y).abs() <= tol * x.abs().max(y.abs());
+                assert_eq!(a.iterations, b.iterations);
+                assert_eq!(a.step_width, b.step_width, "M={m}");
+                assert!(close(a.error_norm_before, b.error_norm_before, 1e-12));
+                assert!(close(a.mu, b.mu, 1e-12));
+                let du2: f64 = fast
+                    .improved()
+                    .iter()
+                    .zip(general.improved())
+                    .map(|(x, y)| (x - y) * (x - y))
+                    .sum();
+                let n2: f64 = general
+                    .improved()
+                    .iter()
+                    .zip(&u0)
+                    .map(|(x, y)| (x - y) * (x - y))
+                    .sum();
+                // Values at rounding level after converged iterations: compared on the problem's scale.
+                let (e0, n) = (b.error_norm_before, n2.sqrt().max(1.0));
+                assert!((a.error_norm_after - b.error_norm_after).abs() <= 1e-9 * e0, "{a:?} {b:?}");
+                assert!((a.step_norm - b.step_norm).abs() <= 1e-9 * n, "{a:?} {b:?}");
+                assert!(du2.sqrt() <= 1e-9 * n, "M={m} k={k}");
+            }
+        }
+    }
+}
