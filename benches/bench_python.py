@@ -2,6 +2,8 @@
 
 - `AxisController.step` called from Python: the average over 1,000 consecutive inner samples (NMPC
   samples included, every 5th), the plant stepped alongside but outside the timed region;
+- `Nmpc.step` called from Python (default M = 15, one iteration, Armijo on, shift initialisation), the
+  arguments as float tuples and as small numpy arrays: mean per call over 20,000 consecutive calls;
 - `pm_axis.simulate` of the `rig` scenario (29.4 s simulated): wall time and real-time factor.
 
 Run: python benches/bench_python.py [--repeats N] [--json]
@@ -13,6 +15,8 @@ import argparse
 import json
 import statistics
 import time
+
+import numpy as np
 
 import pm_axis
 
@@ -39,6 +43,23 @@ def controller_step_us(scenario: str, samples: int = 1000) -> float:
     return (time.perf_counter() - t0) / samples * 1e6
 
 
+def nmpc_step_us(kind: str, calls: int = 20_000) -> float:
+    """Mean wall time of one Nmpc.step call from Python, microseconds; `kind` is "tuple" or "array"."""
+    c = pm_axis.Nmpc()
+    u0 = np.tile(pm_axis.desired_pressures(0.155, 0.0, 4e5)[0], 15)
+    ua = pm_axis.desired_pressures(0.1551, 0.0, 4e5)[0]
+    if kind == "tuple":
+        args = ((0.155, 0.0), (0.1551, 0.0), (float(ua[0]), float(ua[1])))
+    else:
+        args = (np.array([0.155, 0.0]), np.array([0.1551, 0.0]), ua)
+    c.reset(u0)
+    step = c.step
+    t0 = time.perf_counter()
+    for _ in range(calls):
+        step(*args)
+    return (time.perf_counter() - t0) / calls * 1e6
+
+
 def simulate_rig() -> tuple[float, float]:
     t0 = time.perf_counter()
     r = pm_axis.simulate("rig")
@@ -51,10 +72,14 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=21)
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args()
+    nmpc_t = statistics.median(nmpc_step_us("tuple") for _ in range(a.repeats))
+    nmpc_a = statistics.median(nmpc_step_us("array") for _ in range(a.repeats))
     step = statistics.median(controller_step_us("rig") for _ in range(a.repeats))
     sims = [simulate_rig() for _ in range(max(3, a.repeats // 3))]
     wall = statistics.median(w for w, _ in sims)
     out = {
+        "nmpc_step_tuples_us": nmpc_t,
+        "nmpc_step_arrays_us": nmpc_a,
         "axis_controller_step_from_python_us": step,
         "simulate_rig_wall_s": wall,
         "simulate_rig_real_time_factor": 29.4 / wall,
@@ -62,6 +87,8 @@ def main() -> None:
     if a.json:
         print(json.dumps(out, indent=2))
     else:
+        print(f"Nmpc.step from Python (M = 15, mean of 20000 calls, median of {a.repeats}):")
+        print(f"  float tuples {nmpc_t:.3f} us, numpy arrays {nmpc_a:.3f} us")
         print(f"AxisController.step from Python (rig, mean of 1000 samples, median of {a.repeats}): {step:.2f} us")
         print(f"simulate('rig'), 29.4 s simulated: {wall * 1e3:.1f} ms wall, {29.4 / wall:.0f}x real time")
 

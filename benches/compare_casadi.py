@@ -149,7 +149,7 @@ def main() -> int:
     # Ours: one iteration, mu off (only the 1e-30 floor), Armijo off; u_init = u_prev.
     ours = Nmpc(horizon=m, mu_relative=0.0, armijo=False)
     _, info = ours.step(x0, x_d, u_append, u_init=u_prev)
-    du_ours = info["u_improved"] - u_prev
+    du_ours = info.u_improved - u_prev
     # Ours as configured by default (mu_relative = 1e-9, Armijo on), for timing.
     default = Nmpc(horizon=m)
 
@@ -164,7 +164,7 @@ def main() -> int:
 
     agree = np.linalg.norm(du_ours - du_sqp) / np.linalg.norm(du_sqp)
     print(f"problem: M = {m}, t_s = {ts}, mid-move sample t_k = {t_k} s, 2M = {2 * m} inputs, 2 constraints")
-    print(f"terminal error at u_prev: |e| = {info['error_norm_before']:.3e}")
+    print(f"terminal error at u_prev: |e| = {info.error_norm_before:.3e}")
     n_ours, n_sqp = np.linalg.norm(du_ours), np.linalg.norm(du_sqp)
     print(f"step norm: ours {n_ours:.6e} Pa, CasADi sqpmethod (1 iteration) {n_sqp:.6e} Pa")
     print(f"  relative difference |du_ours - du_sqp| / |du_sqp| = {agree:.3e}  (required <= 1e-6)")
@@ -172,7 +172,7 @@ def main() -> int:
     print(
         f"IPOPT converged in {ip_iters} iterations: |e| = {np.linalg.norm(e_ip):.3e}, "
         f"|u* - u_prev| = {np.linalg.norm(u_ip - u_prev):.6e}; ours after 1 iteration: |e| = "
-        f"{info['error_norm_after']:.3e}, distance to u* {np.linalg.norm(info['u_improved'] - u_ip):.3e} Pa"
+        f"{info.error_norm_after:.3e}, distance to u* {np.linalg.norm(info.u_improved - u_ip):.3e} Pa"
     )
 
     # Timing, all in this run.

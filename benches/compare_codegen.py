@@ -169,7 +169,7 @@ def measure(pair: str, horizons: list[int], rounds: int, calls: int, solvers: bo
             binary, n_instr = build_c(m, work, pair == "native")
             ours = {a: _core.Nmpc(horizon=m, armijo=a) for a in (False, True)}
             _, info = ours[False].step(x0, x_d, u_append, u_init=u_prev)
-            v_ours = np.asarray(info.u_improved if hasattr(info, "u_improved") else info["u_improved"])
+            v_ours = info.u_improved
             v_c = c_output(binary)
             lo, hi = 1.2e5, 6.8e5
             inside = bool(np.all((u_prev > lo) & (u_prev < hi) & (v_c > lo) & (v_c < hi)))
@@ -197,8 +197,9 @@ def measure(pair: str, horizons: list[int], rounds: int, calls: int, solvers: bo
                 sqp, ipopt = cc.build_solvers(m, TS)
                 w_prev = u_prev / 1e5
                 pv = np.concatenate([x0, x_d, w_prev])
-                row["sqpmethod_1_iteration_ns"] = 1e9 * cc.timed(lambda: sqp(x0=w_prev, p=pv, lbg=0, ubg=0), 300)
-                row["ipopt_converged_ns"] = 1e9 * cc.timed(lambda: ipopt(x0=w_prev, p=pv, lbg=0, ubg=0), 30)
+                kw = {"x0": w_prev, "p": pv, "lbg": 0, "ubg": 0}
+                row["sqpmethod_1_iteration_ns"] = 1e9 * cc.timed(lambda s=sqp, k=kw: s(**k), 300)
+                row["ipopt_converged_ns"] = 1e9 * cc.timed(lambda s=ipopt, k=kw: s(**k), 30)
                 row["ipopt_iterations"] = ipopt.stats()["iter_count"]
             rows.append(row)
     finally:

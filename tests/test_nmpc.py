@@ -46,20 +46,65 @@ def test_step_applies_shifts_and_reports():
     c.reset(u0)
     ua = desired_pressures(0.16, 0.0, 4e5)[0]
     u_apply, info = c.step([0.155, 0.0], [0.16, 0.0], ua)
-    assert u_apply.shape == (2,)
-    for k in ("error_norm_before", "error_norm_after", "step_width", "step_norm", "mu", "iterations"):
-        assert k in info
-    assert info["iterations"] == 1 and info["step_width"] == 1.0 and info["mu"] > 0
-    assert info["error_norm_after"] < 1e-3 * info["error_norm_before"]
-    v = info["u_improved"]
-    np.testing.assert_array_equal(u_apply, v[:2])
-    np.testing.assert_array_equal(info["u_next"], v[2:4])
+    assert isinstance(u_apply, tuple) and len(u_apply) == 2
+    assert info.iterations == 1 and info.step_width == 1.0 and info.mu > 0
+    assert info.error_norm_after < 1e-3 * info.error_norm_before
+    v = info.u_improved
+    assert v.shape == (30,)
+    assert u_apply == info.u_apply == (v[0], v[1])
+    assert info.u_next == (v[2], v[3])
     np.testing.assert_array_equal(c.u, np.concatenate([v[2:], ua]))
     # The improved vector reaches the target on the model.
     x = c.predict([0.155, 0.0], v)
     assert abs(x[0] - 0.16) < 1e-6 and abs(x[1]) < 1e-5
     # The pressure's mean follows (47): the minimum-norm step moves p_l and p_r in opposite directions.
     assert abs(np.mean(v.reshape(-1, 2).sum(axis=1) / 2) - 4e5) < 2e3
+    # The dict form carries the keys of AxisController.diagnostics()["nmpc"] and the improved vector.
+    d = info.as_dict()
+    for k in ("error_norm_before", "error_norm_after", "step_width", "step_norm", "mu", "iterations", "u_next"):
+        assert k in d
+    assert d["iterations"] == 1 and d["error_norm_after"] == info.error_norm_after
+    np.testing.assert_array_equal(d["u_improved"], v)
+    assert "NmpcStepInfo(" in repr(info)
+
+
+def test_step_arguments_as_tuples_lists_and_arrays_agree():
+    """The fast paths (float tuples, lists, float64 arrays) and the general conversion give one result."""
+    ua = desired_pressures(0.16, 0.0, 4e5)[0]
+    results = []
+    for x0, target, u_append in [
+        ((0.155, 0.0), (0.16, 0.0), (float(ua[0]), float(ua[1]))),
+        ([0.155, 0.0], [0.16, 0.0], list(ua)),
+        (np.array([0.155, 0.0]), np.array([0.16, 0.0]), ua),
+        (np.array([0.155, 0.0], dtype=np.float32).astype(np.float64), [[0.16, 0.0]], ua.astype(np.float32)),
+        ((0.155, 0), (0.16, 0), tuple(ua)),
+        (np.array([[0.155], [0.0]])[:, 0], np.array([[0.16, 0.0]]), ua),
+    ]:
+        c = Nmpc()
+        c.reset(rest_horizon())
+        results.append(c.step(x0, target, u_append))
+    # Bit-identical, except the float32 u_append (row 3), which rounds the input: close.
+    for k in (1, 2, 4, 5):
+        assert results[k][0] == results[0][0]
+        np.testing.assert_array_equal(results[k][1].u_improved, results[0][1].u_improved)
+    np.testing.assert_allclose(results[3][0], results[0][0], rtol=1e-6)
+    c = Nmpc()
+    c.reset(rest_horizon())
+    with pytest.raises(InvalidInput, match="x0"):
+        c.step((0.155, 0.0, 1.0), (0.16, 0.0), (4e5, 4e5))
+    with pytest.raises(InvalidInput, match="u_append"):
+        c.step((0.155, 0.0), (0.16, 0.0), (4e5,))
+    with pytest.raises(InvalidInput, match="x0"):
+        c.step((float("nan"), 0.0), (0.16, 0.0), (4e5, 4e5))
+    # u_init as a float64 vector (read in place), a list, and a strided view agree.
+    c = Nmpc()
+    u_init = rest_horizon()
+    a = c.step((0.155, 0.0), (0.156, 0.0), (4e5, 4e5), u_init=u_init)
+    b = c.step((0.155, 0.0), (0.156, 0.0), (4e5, 4e5), u_init=list(u_init))
+    wide = np.zeros(60)
+    wide[::2] = u_init
+    d = c.step((0.155, 0.0), (0.156, 0.0), (4e5, 4e5), u_init=wide[::2])
+    assert a[0] == b[0] == d[0]
 
 
 def test_iterations_converge():
@@ -67,7 +112,7 @@ def test_iterations_converge():
     c.reset(rest_horizon())
     ua = desired_pressures(0.16, 0.0, 4e5)[0]
     _, info = c.step([0.155, 0.0], [0.16, 0.0], ua)
-    assert info["iterations"] == 4 and info["error_norm_after"] < 1e-10
+    assert info.iterations == 4 and info.error_norm_after < 1e-10
 
 
 def test_intermediate_points_need_one_target_each():
@@ -87,7 +132,7 @@ def test_inverse_model_initialisation():
     with pytest.raises(InvalidInput, match="u_init"):
         c.step([0.155, 0.0], [0.156, 0.0], [4e5, 4e5])
     u_apply, info = c.step([0.155, 0.0], [0.156, 0.0], [4e5, 4e5], u_init=u_init)
-    assert info["error_norm_after"] < 1e-2 * info["error_norm_before"]
+    assert info.error_norm_after < 1e-2 * info.error_norm_before
 
 
 @pytest.mark.parametrize(

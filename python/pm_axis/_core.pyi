@@ -18,6 +18,7 @@ __all__ = [
     "simulate",
     "check_controller",
     "Nmpc",
+    "NmpcStepInfo",
     "desired_pressures",
     "defaults",
     "sample_moves",
@@ -139,7 +140,7 @@ class Nmpc:
         u_append: ArrayLike,
         f_hat: float = 0.0,
         u_init: ArrayLike | None = None,
-    ) -> tuple[NDArray[np.float64], dict[str, Any]]: ...
+    ) -> tuple[tuple[float, float], NmpcStepInfo]: ...
     def benchmark_step(
         self,
         x0: ArrayLike,
@@ -149,6 +150,28 @@ class Nmpc:
         u_init: ArrayLike | None = None,
         repeats: int = 10_000,
     ) -> float: ...
+
+@final
+class NmpcStepInfo:
+    @property
+    def error_norm_before(self) -> float: ...
+    @property
+    def error_norm_after(self) -> float: ...
+    @property
+    def step_width(self) -> float: ...
+    @property
+    def step_norm(self) -> float: ...
+    @property
+    def mu(self) -> float: ...
+    @property
+    def iterations(self) -> int: ...
+    @property
+    def u_apply(self) -> tuple[float, float]: ...
+    @property
+    def u_next(self) -> tuple[float, float]: ...
+    @property
+    def u_improved(self) -> NDArray[np.float64]: ...
+    def as_dict(self) -> dict[str, Any]: ...
 
 def desired_pressures(
     x: ArrayLike, a: ArrayLike, p_mean: ArrayLike, f_hat: ArrayLike | None = None, model_mass: float = 30.0

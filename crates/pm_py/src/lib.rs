@@ -24,6 +24,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sim::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(sim::check_controller, m)?)?;
     m.add_class::<nmpc::PyNmpc>()?;
+    m.add_class::<nmpc::PyNmpcStepInfo>()?;
     m.add_function(wrap_pyfunction!(nmpc::desired_pressures, m)?)?;
     m.add_function(wrap_pyfunction!(config::defaults, m)?)?;
     m.add_function(wrap_pyfunction!(trajectory::sample_moves, m)?)?;

@@ -10,7 +10,7 @@ use pm_core::flat::desired_pressures_into;
 use pm_core::nmpc::{Discretisation, Initialisation, Nmpc, NmpcConfig, StepInfo};
 use pm_core::params::AxisModel;
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyDict, PyFloat, PyList, PyTuple};
 
 type ArrayIn<'py> = PyArrayLikeDyn<'py, f64, AllowTypeChange>;
 
@@ -45,6 +45,47 @@ fn non_negative_int(v: i64, field: &str) -> PyResult<usize> {
     usize::try_from(v).map_err(|_| invalid(format!("{field}: must be >= 0 (got {v})")))
 }
 
+/// Two floats from a tuple or list of two numbers, or a contiguous float64 array of shape (2,), without
+/// the general array conversion; `None` for anything else (the caller falls back to it).
+fn pair_fast(obj: &Bound<'_, PyAny>) -> Option<[f64; 2]> {
+    let num = |o: Borrowed<'_, '_, PyAny>| -> Option<f64> {
+        match o.cast::<PyFloat>() {
+            Ok(f) => Some(f.value()),
+            Err(_) => o.extract::<f64>().ok(),
+        }
+    };
+    if let Ok(t) = obj.cast::<PyTuple>() {
+        if t.len() != 2 {
+            return None;
+        }
+        return Some([
+            num(t.get_borrowed_item(0).ok()?)?,
+            num(t.get_borrowed_item(1).ok()?)?,
+        ]);
+    }
+    if let Ok(l) = obj.cast::<PyList>() {
+        if l.len() != 2 {
+            return None;
+        }
+        return Some([
+            num(l.get_item(0).ok()?.as_borrowed())?,
+            num(l.get_item(1).ok()?.as_borrowed())?,
+        ]);
+    }
+    if let Ok(a) = obj.cast::<PyArray1<f64>>() {
+        return Some([a.get_owned(0)?, a.get_owned(1)?]).filter(|_| a.len() == 2);
+    }
+    None
+}
+
+/// A pair argument: the fast path, else any array-like of shape (2,).
+fn pair_arg(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<[f64; 2]> {
+    match pair_fast(obj) {
+        Some(p) => Ok(p),
+        None => pair(&obj.extract::<ArrayIn<'_>>()?, name),
+    }
+}
+
 /// The diagnostics of one NMPC sample as a dict (`Nmpc.step`'s `info`, `AxisController.diagnostics()["nmpc"]`).
 pub fn step_info_dict<'py>(py: Python<'py>, info: &StepInfo) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
@@ -63,6 +104,38 @@ pub fn step_info_dict<'py>(py: Python<'py>, info: &StepInfo) -> PyResult<Bound<'
 pub struct PyNmpc {
     inner: Nmpc,
     targets: Vec<[f64; 2]>,
+}
+
+impl PyNmpc {
+    /// `x_target` into `self.targets`: one `(x, v)` pair when there is one error point (fast path for a
+    /// tuple), else an array-like of shape (points, 2).
+    fn read_targets(&mut self, x_target: &Bound<'_, PyAny>) -> PyResult<()> {
+        let points = self.inner.error_points();
+        if points == 1 {
+            if let Some(p) = pair_fast(x_target) {
+                self.targets[0] = p;
+                return Ok(());
+            }
+        }
+        let arr = x_target.extract::<ArrayIn<'_>>()?;
+        let t = flat(&arr);
+        let shape_ok = match arr.ndim() {
+            1 => points == 1 && t.len() == 2,
+            2 => arr.shape() == [points, 2],
+            _ => false,
+        };
+        if !shape_ok {
+            return Err(invalid(format!(
+                "x_target: must have shape ({points}, 2){}, got {:?}",
+                if points == 1 { " or (2,)" } else { "" },
+                arr.shape()
+            )));
+        }
+        for (dst, src) in self.targets.iter_mut().zip(t.chunks_exact(2)) {
+            *dst = [src[0], src[1]];
+        }
+        Ok(())
+    }
 }
 
 #[pymethods]
@@ -231,56 +304,54 @@ impl PyNmpc {
         self.inner.reset(&u).py_err()
     }
 
-    /// One sample: returns the applied `(p_l, p_r)` and a dict of diagnostics.
+    /// One sample: returns the applied `(p_l, p_r)` (33) as a tuple and the diagnostics as an
+    /// `NmpcStepInfo`. Pairs are fastest as tuples of floats.
     #[pyo3(signature = (x0, x_target, u_append, f_hat = 0.0, u_init = None))]
     fn step<'py>(
         &mut self,
         py: Python<'py>,
-        x0: ArrayIn<'py>,
-        x_target: ArrayIn<'py>,
-        u_append: ArrayIn<'py>,
+        x0: &Bound<'py, PyAny>,
+        x_target: &Bound<'py, PyAny>,
+        u_append: &Bound<'py, PyAny>,
         f_hat: f64,
-        u_init: Option<ArrayIn<'py>>,
-    ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyDict>)> {
-        let n2 = 2 * self.inner.horizon();
-        let points = self.inner.error_points();
-        let x0 = pair(&x0, "x0")?;
-        let t = flat(&x_target);
-        let shape_ok = match x_target.ndim() {
-            1 => points == 1 && t.len() == 2,
-            2 => x_target.shape() == [points, 2],
-            _ => false,
-        };
-        if !shape_ok {
-            return Err(invalid(format!(
-                "x_target: must have shape ({points}, 2){}, got {:?}",
-                if points == 1 { " or (2,)" } else { "" },
-                x_target.shape()
-            )));
+        u_init: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<((f64, f64), Bound<'py, PyNmpcStepInfo>)> {
+        let x0 = pair_arg(x0, "x0")?;
+        self.read_targets(x_target)?;
+        let u_append = pair_arg(u_append, "u_append")?;
+        let info = match u_init {
+            None => self.inner.step(x0, &self.targets, u_append, f_hat, None),
+            Some(obj) => {
+                let n2 = 2 * self.inner.horizon();
+                // A contiguous float64 vector is read in place; anything else is converted.
+                let fast = obj
+                    .cast::<PyArray1<f64>>()
+                    .ok()
+                    .and_then(|a| a.try_readonly().ok());
+                match fast.as_ref().and_then(|r| r.as_slice().ok()) {
+                    Some(ui) if ui.len() == n2 => {
+                        self.inner
+                            .step(x0, &self.targets, u_append, f_hat, Some(ui))
+                    }
+                    _ => {
+                        let ui = horizon_vec(&obj.extract::<ArrayIn<'_>>()?, "u_init", n2)?;
+                        self.inner
+                            .step(x0, &self.targets, u_append, f_hat, Some(&ui))
+                    }
+                }
+            }
         }
-        for (dst, src) in self.targets.iter_mut().zip(t.chunks_exact(2)) {
-            *dst = [src[0], src[1]];
-        }
-        let u_append = pair(&u_append, "u_append")?;
-        let u_init = match &u_init {
-            Some(a) => Some(horizon_vec(a, "u_init", n2)?),
-            None => None,
+        .py_err()?;
+        let out = PyNmpcStepInfo {
+            info,
+            u_improved: self.inner.improved().to_vec(),
         };
-        let info = self
-            .inner
-            .step(x0, &self.targets, u_append, f_hat, u_init.as_deref())
-            .py_err()?;
-        let d = step_info_dict(py, &info)?;
-        d.set_item(
-            "u_improved",
-            PyArray1::from_slice(py, self.inner.improved()),
-        )?;
-        Ok((PyArray1::from_slice(py, &info.u_apply), d))
+        Ok(((info.u_apply[0], info.u_apply[1]), Bound::new(py, out)?))
     }
 
     /// Wall-clock seconds per `step` measured inside Rust (no Python overhead): `repeats` samples with
-    /// the same inputs, the horizon restored before each; returns the median over 11 batches of the mean
-    /// time per step. The controller's horizon is left as it was. For benchmark scripts only.
+    /// the same inputs, each from the same initial vector (`u_init` if given, else the horizon, restored
+    /// before each step); returns the median over 11 batches of the mean time per step. The controller's horizon is left as it was. For benchmark scripts only.
     #[pyo3(signature = (x0, x_target, u_append, f_hat = 0.0, u_init = None, repeats = 10_000))]
     #[allow(clippy::too_many_arguments)]
     fn benchmark_step(
@@ -315,7 +386,9 @@ impl PyNmpc {
         for _ in 0..11 {
             let start = std::time::Instant::now();
             for _ in 0..batch {
-                self.inner.reset(&saved).py_err()?;
+                if u_init.is_none() {
+                    self.inner.reset(&saved).py_err()?;
+                }
                 let r = self
                     .inner
                     .step(x0, &targets, u_append, f_hat, u_init.as_deref());
@@ -326,6 +399,75 @@ impl PyNmpc {
         self.inner.reset(&saved).py_err()?;
         times.sort_by(f64::total_cmp);
         Ok(times[5])
+    }
+}
+
+/// Diagnostics of one `Nmpc.step`; arrays are built when read.
+#[pyclass(name = "NmpcStepInfo", module = "pm_axis._core", frozen)]
+pub struct PyNmpcStepInfo {
+    info: StepInfo,
+    u_improved: Vec<f64>,
+}
+
+#[pymethods]
+impl PyNmpcStepInfo {
+    /// `|e|` at the initial vector (all rows).
+    #[getter]
+    fn error_norm_before(&self) -> f64 {
+        self.info.error_norm_before
+    }
+    /// `|e|` at the improved (clamped) vector.
+    #[getter]
+    fn error_norm_after(&self) -> f64 {
+        self.info.error_norm_after
+    }
+    /// Step width eta of the last iteration (30).
+    #[getter]
+    fn step_width(&self) -> f64 {
+        self.info.step_width
+    }
+    /// Norm of the last iteration's step `eta |du|`, Pa.
+    #[getter]
+    fn step_norm(&self) -> f64 {
+        self.info.step_norm
+    }
+    /// Regularisation mu (28) of the last iteration.
+    #[getter]
+    fn mu(&self) -> f64 {
+        self.info.mu
+    }
+    /// Iterations done.
+    #[getter]
+    fn iterations(&self) -> usize {
+        self.info.iterations
+    }
+    /// The applied input `(p_l, p_r)` (33), Pa.
+    #[getter]
+    fn u_apply(&self) -> (f64, f64) {
+        (self.info.u_apply[0], self.info.u_apply[1])
+    }
+    /// The second input of the improved vector `(p_l, p_r)`, Pa.
+    #[getter]
+    fn u_next(&self) -> (f64, f64) {
+        (self.info.u_next[0], self.info.u_next[1])
+    }
+    /// The improved vector (clamped, before the shift), shape (2M,).
+    #[getter]
+    fn u_improved<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &self.u_improved)
+    }
+    /// Everything as a dict (the keys of `AxisController.diagnostics()["nmpc"]` plus `u_improved`).
+    fn as_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = step_info_dict(py, &self.info)?;
+        d.set_item("u_improved", self.u_improved(py))?;
+        Ok(d)
+    }
+    fn __repr__(&self) -> String {
+        let i = &self.info;
+        format!(
+            "NmpcStepInfo(error_norm_before={:e}, error_norm_after={:e}, step_width={}, step_norm={:e}, mu={:e}, iterations={})",
+            i.error_norm_before, i.error_norm_after, i.step_width, i.step_norm, i.mu, i.iterations
+        )
     }
 }
 

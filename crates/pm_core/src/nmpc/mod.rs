@@ -394,13 +394,9 @@ impl Nmpc {
                         *t = v + eta * d;
                     }
                     self.dynamics.rollout(x0, &self.v_try, fu, &mut self.xs);
-                    phi = self.lay.errors(
-                        &self.xs,
-                        &self.v_try,
-                        targets,
-                        pm_target,
-                        &mut self.e_try,
-                    );
+                    phi =
+                        self.lay
+                            .errors(&self.xs, &self.v_try, targets, pm_target, &mut self.e_try);
                     if h == ARMIJO_HALVINGS || phi <= phi0 + ARMIJO_C * eta * d {
                         break;
                     }
@@ -508,7 +504,8 @@ impl Nmpc {
                 0.0,
             ));
         };
-        let xm = terminal::linearise(&self.dynamics, x0, &self.v, fu, &mut self.slots);
+        let sc = terminal::Scaled::new(&self.dynamics, fu);
+        let xm = terminal::linearise(&sc, x0, &self.v, &mut self.slots);
         let e = [xm[0] - t[0], xm[1] - t[1]];
         let phi0 = 0.5 * (e[0] * e[0] + e[1] * e[1]);
         if !phi0.is_finite() {
@@ -517,7 +514,7 @@ impl Nmpc {
         if phi0 == 0.0 {
             return Ok(None);
         }
-        let s = terminal::jacobian_gram(self.dynamics.sample_time(), &mut self.slots);
+        let s = terminal::jacobian_gram(&sc, &mut self.slots);
         let trace = s[0] + s[2];
         let mut mu = (self.cfg.mu_relative * trace).max(self.cfg.mu_min);
         let mut lam = [f64::NAN; 2];
@@ -532,10 +529,9 @@ impl Nmpc {
         // d = -e^T S lambda.
         let d = -(e[0] * (s[0] * lam[0] + s[1] * lam[1]) + e[1] * (s[1] * lam[0] + s[2] * lam[1]));
         let (xt, du_sq) = terminal::step_and_trial(
-            &self.dynamics,
+            &sc,
             x0,
             &self.v,
-            fu,
             &self.slots,
             lam,
             &mut self.du,

@@ -105,6 +105,13 @@ impl Dynamics {
         self.ts
     }
 
+    /// The acceleration's coefficient cubics `(L, R, G)` in powers of `x` (divided by the mass):
+    /// `a(x) = L(x) p_l - R(x) p_r + G(x) - F_U/m`.
+    #[inline(always)]
+    pub fn cubics(&self) -> ([f64; 4], [f64; 4], [f64; 4]) {
+        (self.l, self.r, self.g)
+    }
+
     /// True for Heun.
     #[inline(always)]
     pub fn is_heun(&self) -> bool {

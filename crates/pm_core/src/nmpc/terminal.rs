@@ -20,29 +20,83 @@ use super::rollout::Dynamics;
 /// column block `[J_0,2i, J_0,2i+1, J_1,2i, J_1,2i+1]`.
 pub(super) type Slot = [f64; 4];
 
+/// The Euler model (45) in the scaled state `(x, w = t_s v)`: `x+ = x + w`, `w+ = w + t_s^2 a(x, u)`, which
+/// takes the multiplications by `t_s` off the state's dependency chain. The cubic coefficients of
+/// `t_s^2 a` are `lh p_l - rh p_r + gh` (the disturbance in `gh[0]`).
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Scaled {
+    lh: [f64; 4],
+    rh: [f64; 4],
+    gh: [f64; 4],
+    /// `t_s L` and `t_s R` (the entries of B).
+    lt: [f64; 4],
+    rt: [f64; 4],
+    /// `[1, 2, 3] / t_s`: `t_s da/dx` from the coefficients of `t_s^2 a`.
+    dk: [f64; 3],
+    ts: f64,
+    inv_ts: f64,
+}
+
+impl Scaled {
+    pub fn new(dynamics: &Dynamics, fu: f64) -> Self {
+        let ts = dynamics.sample_time();
+        let (l, r, mut g) = dynamics.cubics();
+        g[0] -= fu;
+        let t2 = ts * ts;
+        let inv_ts = 1.0 / ts;
+        Scaled {
+            lh: l.map(|c| c * t2),
+            rh: r.map(|c| c * t2),
+            gh: g.map(|c| c * t2),
+            lt: l.map(|c| c * ts),
+            rt: r.map(|c| c * ts),
+            dk: [inv_ts, 2.0 * inv_ts, 3.0 * inv_ts],
+            ts,
+            inv_ts,
+        }
+    }
+
+    /// Coefficients of `t_s^2 a(x)` for the input `(pl, pr)`.
+    #[inline(always)]
+    fn coeffs(&self, pl: f64, pr: f64) -> [f64; 4] {
+        let (l, r, g) = (&self.lh, &self.rh, &self.gh);
+        [
+            l[0] * pl - r[0] * pr + g[0],
+            l[1] * pl - r[1] * pr + g[1],
+            l[2] * pl - r[2] * pr + g[2],
+            l[3] * pl - r[3] * pr + g[3],
+        ]
+    }
+}
+
+#[inline(always)]
+fn estrin(c: &[f64; 4], x: f64, x2: f64) -> f64 {
+    (c[0] + c[1] * x) + x2 * (c[2] + c[3] * x)
+}
+
 /// Pass 1: the rollout from `x0` under the 2M inputs `v`, storing each stage's `[a, b_l, b_r]` in
 /// `slots`; returns the terminal state `x_M`.
 #[inline]
-pub(super) fn linearise(
-    dynamics: &Dynamics,
-    x0: [f64; 2],
-    v: &[f64],
-    fu: f64,
-    slots: &mut [Slot],
-) -> [f64; 2] {
-    let mut s = x0;
+pub(super) fn linearise(sc: &Scaled, x0: [f64; 2], v: &[f64], slots: &mut [Slot]) -> [f64; 2] {
+    let (mut x, mut w) = (x0[0], sc.ts * x0[1]);
     for (p, o) in v.chunks_exact(2).zip(slots.iter_mut()) {
-        let (next, st) = dynamics.step_euler_d(s, [p[0], p[1]], fu);
-        *o = [st.a[2], st.b[2], st.b[3], 0.0];
-        s = next;
+        let c = sc.coeffs(p[0], p[1]);
+        let x2 = x * x;
+        let acc = estrin(&c, x, x2);
+        let ax = (sc.dk[0] * c[1]) + x * ((sc.dk[1] * c[2]) + (sc.dk[2] * c[3]) * x);
+        *o = [ax, estrin(&sc.lt, x, x2), -estrin(&sc.rt, x, x2), 0.0];
+        let xn = x + w;
+        w += acc;
+        x = xn;
     }
-    s
+    [x, w * sc.inv_ts]
 }
 
 /// Pass 2: the backward chain rule; turns `slots` into `J`'s column blocks and returns
 /// `S = J J^T` as `[S_00, S_01, S_11]`.
 #[inline]
-pub(super) fn jacobian_gram(ts: f64, slots: &mut [Slot]) -> [f64; 3] {
+pub(super) fn jacobian_gram(sc: &Scaled, slots: &mut [Slot]) -> [f64; 3] {
+    let ts = sc.ts;
     // Rows of P: (p0, p1) = P[0], (p2, p3) = P[1]; start at the identity.
     let (mut p0, mut p1, mut p2, mut p3) = (1.0, 0.0, 0.0, 1.0);
     // Separate sums for the p_l and p_r columns (two shorter dependency chains).
@@ -79,18 +133,16 @@ pub(super) fn solve(s: [f64; 3], mu: f64, e: [f64; 2]) -> Option<[f64; 2]> {
 /// Pass 3: `du = -J^T lambda` into `du`, the full step `v + du` into `v_try` and its rollout; returns
 /// `(x_M, |du|^2)`.
 #[inline]
-#[allow(clippy::too_many_arguments)]
 pub(super) fn step_and_trial(
-    dynamics: &Dynamics,
+    sc: &Scaled,
     x0: [f64; 2],
     v: &[f64],
-    fu: f64,
     slots: &[Slot],
     lam: [f64; 2],
     du: &mut [f64],
     v_try: &mut [f64],
 ) -> ([f64; 2], f64) {
-    let mut s = x0;
+    let (mut x, mut w) = (x0[0], sc.ts * x0[1]);
     let (mut q0, mut q1) = (0.0, 0.0);
     for (((p, j), d), t) in v
         .chunks_exact(2)
@@ -104,11 +156,16 @@ pub(super) fn step_and_trial(
         d[1] = d1;
         q0 += d0 * d0;
         q1 += d1 * d1;
-        t[0] = p[0] + d0;
-        t[1] = p[1] + d1;
-        s = dynamics.step_euler(s, [t[0], t[1]], fu);
+        let (t0, t1) = (p[0] + d0, p[1] + d1);
+        t[0] = t0;
+        t[1] = t1;
+        let c = sc.coeffs(t0, t1);
+        let acc = estrin(&c, x, x * x);
+        let xn = x + w;
+        w += acc;
+        x = xn;
     }
-    (s, q0 + q1)
+    ([x, w * sc.inv_ts], q0 + q1)
 }
 
 #[cfg(test)]
@@ -172,7 +229,10 @@ mod tests {
                     .sum();
                 // Values at rounding level after converged iterations: compared on the problem's scale.
                 let (e0, n) = (b.error_norm_before, n2.sqrt().max(1.0));
-                assert!((a.error_norm_after - b.error_norm_after).abs() <= 1e-9 * e0, "{a:?} {b:?}");
+                assert!(
+                    (a.error_norm_after - b.error_norm_after).abs() <= 1e-9 * e0,
+                    "{a:?} {b:?}"
+                );
                 assert!((a.step_norm - b.step_norm).abs() <= 1e-9 * n, "{a:?} {b:?}");
                 assert!(du2.sqrt() <= 1e-9 * n, "M={m} k={k}");
             }
