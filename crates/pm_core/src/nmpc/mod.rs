@@ -387,7 +387,8 @@ impl Nmpc {
             // Armijo on 1/2 |e|^2: halve at most ARMIJO_HALVINGS times, then take the last width.
             let mut eta = 1.0;
             let mut phi = lin.phi;
-            if self.cfg.armijo && !(phi <= phi0 + ARMIJO_C * eta * d) {
+            let accepted = phi <= phi0 + ARMIJO_C * eta * d;
+            if self.cfg.armijo && !accepted {
                 for h in 1..=ARMIJO_HALVINGS {
                     eta *= 0.5;
                     for ((t, v), d) in self.v_try.iter_mut().zip(&self.v).zip(&self.du) {
