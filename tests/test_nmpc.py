@@ -220,3 +220,20 @@ def test_pressure_limits_as_a_list_and_within_the_port_pressures():
         Nmpc(pressure_limits=[1.5e5, 9e5])
     with pytest.raises(InvalidInput, match="^controller.pressure_limits"):
         Nmpc(pressure_limits=[1.5e5])
+
+
+def test_nmpc_takes_the_controller_model_like_a_scenario():
+    x0, u = [0.155, 0.0], np.tile([4.2e5, 4e5], 15)
+    datasheet = Nmpc().predict(x0, u)
+    martens = Nmpc(model={"force_map": "martens"}).predict(x0, u)
+    assert not np.allclose(datasheet, martens)
+    # Twice the mass: half the velocity gained from rest (Euler, M = 2: both stages at x0).
+    u2 = np.tile([4.2e5, 4e5], 2)
+    light = Nmpc(horizon=2).predict(x0, u2)
+    heavy = Nmpc(horizon=2, model={"mass": 60.0}).predict(x0, u2)
+    assert heavy[1] == pytest.approx(light[1] / 2, rel=1e-12)
+    assert np.allclose(Nmpc(model={}).predict(x0, u), datasheet, rtol=0, atol=0)
+    with pytest.raises(InvalidInput, match=r"^controller\.model\.mass"):
+        Nmpc(model={"mass": -1.0})
+    with pytest.raises(InvalidInput, match=r"^controller\.model\.integration_step"):
+        Nmpc(model={"integration_step": 1e-4})

@@ -129,6 +129,7 @@ class Nmpc:
         initialisation: str = "shift",
         model_mass: float = 30.0,
         mu_min: float = 1e-30,
+        model: dict[str, Any] | None = None,
     ) -> Nmpc: ...
     @property
     def horizon(self) -> int: ...

@@ -140,7 +140,8 @@ impl PyNmpc {
 
 #[pymethods]
 impl PyNmpc {
-    /// Keywords as the `[controller]` keys of a scenario.
+    /// Keywords as the `[controller]` keys of a scenario; `model` is a `[controller.model]` table (the
+    /// datasheet model when None; its mass replaces `model_mass`).
     #[new]
     #[pyo3(signature = (
         *,
@@ -156,7 +157,8 @@ impl PyNmpc {
         mean_pressure_weight = 0.0,
         initialisation = "shift",
         model_mass = 30.0,
-        mu_min = 1e-30
+        mu_min = 1e-30,
+        model = None
     ))]
     #[allow(clippy::too_many_arguments)]
     fn new(
@@ -173,6 +175,7 @@ impl PyNmpc {
         initialisation: &str,
         model_mass: f64,
         mu_min: f64,
+        model: Option<&Bound<'_, pyo3::types::PyDict>>,
     ) -> PyResult<Self> {
         let discretisation = Discretisation::from_name(discretisation).py_err()?;
         let initialisation = Initialisation::from_name(initialisation).py_err()?;
@@ -201,7 +204,26 @@ impl PyNmpc {
             initialisation,
             model_mass,
         };
-        let inner = Nmpc::new(cfg).py_err()?;
+        let inner = match model {
+            None => Nmpc::new(cfg).py_err()?,
+            Some(m) => {
+                let py = m.py();
+                let table = py
+                    .import("pm_axis.schema")?
+                    .getattr("normalise_table")?
+                    .call1((m, "controller.model"))?
+                    .cast_into::<pyo3::types::PyDict>()?;
+                let model = crate::config::controller_model(&table)?;
+                Nmpc::with_model(
+                    NmpcConfig {
+                        model_mass: model.axis.mass,
+                        ..cfg
+                    },
+                    model.axis,
+                )
+                .py_err()?
+            }
+        };
         let targets = vec![[0.0; 2]; inner.error_points()];
         Ok(PyNmpc { inner, targets })
     }

@@ -12,6 +12,9 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::time::Duration;
 
+/// A reference sampled on the inner grid: (x, v, a, p_mean).
+type SampledReference = (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>);
+
 /// How often the calling thread looks for a pending Ctrl-C while a simulation runs.
 const SIGNAL_POLL: Duration = Duration::from_millis(20);
 
@@ -169,7 +172,7 @@ impl PyAxisController {
     #[pyo3(signature = (scenario, reference = None))]
     fn new(
         scenario: &Bound<'_, PyDict>,
-        reference: Option<(Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>)>,
+        reference: Option<SampledReference>,
     ) -> PyResult<Self> {
         let cfg = cascade_config(&table_of(scenario, "controller", "controller")?)?;
         let r = match reference {

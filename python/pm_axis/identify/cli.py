@@ -12,13 +12,14 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import Any
 
 from ..errors import InvalidInput
 
 __all__ = ["add_parser", "run"]
 
 
-def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> argparse.ArgumentParser:
+def add_parser(subparsers: argparse._SubParsersAction[Any]) -> argparse.ArgumentParser:
     """Register ``identify`` and its three commands on ``subparsers``."""
     p = subparsers.add_parser("identify", help="identify a rig: test programs, fits, demo", description=__doc__)
     sub = p.add_subparsers(dest="identify_command", required=True)
