@@ -33,7 +33,7 @@ from pm_axis import _core
 Nmpc = _core.Nmpc
 desired_pressures = _core.desired_pressures
 
-# The controller's model, DESIGN §3 (datasheet map, 30 kg, stroke 0.31 m).
+# The controller's model (datasheet map, 30 kg, stroke 0.31 m).
 FBAR = (2.5386e-3, -3.2732e-3, -1.9008e-2, 3.8435e-2)
 FOFF = (267.9, 3646.5, -23010.0, 38763.0)
 MASS = 30.0
@@ -46,7 +46,7 @@ def cubic(c, x):
 
 
 def reference(t: float) -> tuple[float, float, float]:
-    """Rest-to-rest move 0.155 -> 0.02 m in 1 s (DESIGN §5 polynomial): (x, v, a)."""
+    """Rest-to-rest move 0.155 -> 0.02 m in 1 s (the rest-to-rest polynomial): (x, v, a)."""
     s = min(max(t, 0.0), 1.0)
     h = 0.02 - 0.155
     p = 35 * s**4 - 84 * s**5 + 70 * s**6 - 20 * s**7

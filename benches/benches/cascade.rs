@@ -1,4 +1,4 @@
-//! The cascade controller (paper Fig. 3, DESIGN §4): one `AxisController::step` at an inner sample
+//! The cascade controller (paper Fig. 3): one `AxisController::step` at an inner sample
 //! (pressure loops and observer only), one at an NMPC sample (plus the NMPC iteration), one NMPC period
 //! of 5 consecutive steps, and the whole rig closed loop of 1 s (1000 inner samples, plant included).
 //!

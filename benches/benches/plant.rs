@@ -1,4 +1,4 @@
-//! One RK4 plant integration step (DESIGN §3), nominal and rig parameter sets.
+//! One RK4 plant integration step, nominal and rig parameter sets.
 #![allow(clippy::expect_used, missing_docs)]
 
 use criterion::{criterion_group, criterion_main, Criterion};

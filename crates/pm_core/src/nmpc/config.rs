@@ -1,4 +1,4 @@
-//! NMPC settings: the `[controller]` keys of DESIGN §6 that the outer loop uses, validated at
+//! NMPC settings: the `[controller]` keys that the outer loop uses, validated at
 //! construction. Error fields are the scenario key paths (`controller.horizon`, ...).
 
 use crate::error::{finite, non_negative, positive, Error, Result};
@@ -75,7 +75,7 @@ impl Initialisation {
     }
 }
 
-/// Settings of the NMPC (DESIGN §4, §6 `[controller]`).
+/// Settings of the NMPC (`[controller]` keys).
 #[derive(Debug, Clone, PartialEq)]
 pub struct NmpcConfig {
     /// Horizon M (stages), `controller.horizon`.

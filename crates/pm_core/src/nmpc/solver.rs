@@ -9,7 +9,7 @@
 use super::rollout::{mul2, Stage, M2};
 use nalgebra::{Cholesky, DMatrix, DVector, Matrix2, Vector2};
 
-/// Armijo constant c of DESIGN §4.
+/// Armijo constant c of the step-width control.
 pub const ARMIJO_C: f64 = 1e-4;
 /// Halvings of the step width before the last width is taken.
 pub const ARMIJO_HALVINGS: usize = 5;
