@@ -5,6 +5,7 @@
 //! simulator, Lukes' power-series pressure law (6)-(16), the NMPC (17)-(47), the disturbance observer
 //! and the closed loop. SI units and absolute pressures in Pa everywhere in the public interface.
 
+pub mod albrekht;
 pub mod cascade;
 pub mod error;
 pub mod flat;
