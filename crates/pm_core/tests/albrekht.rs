@@ -61,7 +61,12 @@ fn inverse_optimal() -> InverseOptimal {
     let f = vec![
         sparse(&[(&[0, 1, 0], 1.0), (&[2, 0, 0], 0.3)]),
         sparse(&[(&[0, 0, 1], 1.0), (&[1, 1, 0], -0.2), (&[3, 0, 0], -0.1)]),
-        sparse(&[(&[1, 0, 0], -1.0), (&[0, 1, 0], -0.5), (&[0, 0, 1], 0.4), (&[0, 1, 1], 0.25)]),
+        sparse(&[
+            (&[1, 0, 0], -1.0),
+            (&[0, 1, 0], -0.5),
+            (&[0, 0, 1], 0.4),
+            (&[0, 1, 1], 0.25),
+        ]),
     ];
     // g: constant B plus linear terms.
     let g = vec![
@@ -93,7 +98,11 @@ fn inverse_optimal() -> InverseOptimal {
             let mut e = [0u8; MAX_STATES];
             e[i] += 1;
             e[j] += 1;
-            v[basis.index(&e).unwrap()] = if i == j { 0.5 * p[i * n + i] } else { p[i * n + j] };
+            v[basis.index(&e).unwrap()] = if i == j {
+                0.5 * p[i * n + i]
+            } else {
+                p[i * n + j]
+            };
         }
     }
     for (e, c) in [
@@ -198,8 +207,16 @@ fn scalar_law_equals_solve_for_one_state_and_one_input() {
     for &(q, r) in &[(2.0, 0.5), (0.1, 3.0)] {
         for degree in 1..=7 {
             let scalar = ScalarLaw::solve(&f, &g, q, r, degree).unwrap();
-            let fs: Sparse = f.iter().enumerate().map(|(k, &c)| (ex(&[k as u8]), c)).collect();
-            let gs: Sparse = g.iter().enumerate().map(|(k, &c)| (ex(&[k as u8]), c)).collect();
+            let fs: Sparse = f
+                .iter()
+                .enumerate()
+                .map(|(k, &c)| (ex(&[k as u8]), c))
+                .collect();
+            let gs: Sparse = g
+                .iter()
+                .enumerate()
+                .map(|(k, &c)| (ex(&[k as u8]), c))
+                .collect();
             let law = solve(
                 &Problem {
                     n: 1,
@@ -388,7 +405,12 @@ fn bad_input_is_invalid_input_naming_the_argument() {
         (
             Problem {
                 m: 2,
-                g: vec![sparse(&[]), sparse(&[]), sparse(&[(&[0, 0], 1.0)]), sparse(&[])],
+                g: vec![
+                    sparse(&[]),
+                    sparse(&[]),
+                    sparse(&[(&[0, 0], 1.0)]),
+                    sparse(&[]),
+                ],
                 r: vec![1.0, 0.2, 0.0, 1.0],
                 ..double_integrator()
             },

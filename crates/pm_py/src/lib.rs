@@ -27,6 +27,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(nmpc::desired_pressures, m)?)?;
     m.add_function(wrap_pyfunction!(config::defaults, m)?)?;
     m.add_function(wrap_pyfunction!(trajectory::sample_moves, m)?)?;
+    m.add_function(wrap_pyfunction!(lukes::lukes_solve, m)?)?;
+    m.add_class::<lukes::PyPolynomialLaw>()?;
     // Further modules register here, one line each.
     Ok(())
 }

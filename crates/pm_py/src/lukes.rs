@@ -117,3 +117,295 @@ pub fn pressure_feedback_law<'py>(
     let (u, lin) = res.py_err()?;
     Ok((PyArray1::from_vec(py, u), PyArray1::from_vec(py, lin)))
 }
+
+// ---------------------------------------------------------------------------------------------------
+// The multivariable solver `pm_core::albrekht` (paper eqs. (6)-(12)).
+
+use numpy::{AllowTypeChange, PyArray2, PyArrayLikeDyn, PyUntypedArrayMethods};
+use pm_core::albrekht::{
+    solve as core_solve, Exponents, PolynomialLaw, Problem, Sparse, StateCost, MAX_STATES,
+};
+
+type ArrayIn<'py> = PyArrayLikeDyn<'py, f64, AllowTypeChange>;
+
+/// Terms `(exponents, coefficient)` of one polynomial, as `pm_axis.lukes.solve` normalises them.
+type Terms = Vec<(Vec<i64>, f64)>;
+
+fn sparse_of(terms: &Terms, n: usize, name: &str) -> PyResult<Sparse> {
+    terms
+        .iter()
+        .map(|(e, c)| {
+            if e.len() != n {
+                return Err(invalid(format!(
+                    "{name}: exponent tuple {e:?} must have {n} entries (one per state)"
+                )));
+            }
+            let mut x: Exponents = [0; MAX_STATES];
+            for (xi, &a) in x.iter_mut().zip(e) {
+                *xi = u8::try_from(a).map_err(|_| {
+                    invalid(format!(
+                        "{name}: exponents must be integers within 0..=255, got {e:?}"
+                    ))
+                })?;
+            }
+            Ok((x, *c))
+        })
+        .collect()
+}
+
+fn square_of(rows: &[Vec<f64>], k: usize, name: &str) -> PyResult<Vec<f64>> {
+    if rows.len() != k || rows.iter().any(|r| r.len() != k) {
+        return Err(invalid(format!("{name}: must be a {k} x {k} matrix")));
+    }
+    Ok(rows.iter().flatten().copied().collect())
+}
+
+/// Solves Lukes' problem: `f` n lists of terms, `g` n lists of m lists of terms, `q_matrix` (n x n) or
+/// `q_poly` (terms of l(x)), `r` (m x m), the feedback degree. Normalised input from
+/// `pm_axis.lukes.solve`.
+#[pyfunction]
+#[pyo3(signature = (f, g, q_matrix, q_poly, r, degree))]
+pub fn lukes_solve(
+    py: Python<'_>,
+    f: Vec<Terms>,
+    g: Vec<Vec<Terms>>,
+    q_matrix: Option<Vec<Vec<f64>>>,
+    q_poly: Option<Terms>,
+    r: Vec<Vec<f64>>,
+    degree: i64,
+) -> PyResult<PyPolynomialLaw> {
+    let n = f.len();
+    if n == 0 || n > MAX_STATES {
+        return Err(invalid(format!(
+            "f: must have 1..={MAX_STATES} state equations, got {n}"
+        )));
+    }
+    if g.len() != n {
+        return Err(invalid(format!(
+            "g: must have n = {n} rows, got {}",
+            g.len()
+        )));
+    }
+    let m = g[0].len();
+    if g.iter().any(|row| row.len() != m) {
+        return Err(invalid(
+            "g: every row must have the same number m of entries",
+        ));
+    }
+    if m == 0 || m > pm_core::albrekht::MAX_INPUTS {
+        return Err(invalid(format!(
+            "g: must have 1..={} columns (inputs), got {m}",
+            pm_core::albrekht::MAX_INPUTS
+        )));
+    }
+    let degree = usize::try_from(degree)
+        .map_err(|_| invalid(format!("degree: must be >= 1 (got {degree})")))?;
+    let fs = f
+        .iter()
+        .map(|t| sparse_of(t, n, "f"))
+        .collect::<PyResult<Vec<_>>>()?;
+    let gs = g
+        .iter()
+        .flatten()
+        .map(|t| sparse_of(t, n, "g"))
+        .collect::<PyResult<Vec<_>>>()?;
+    let q = match (q_matrix, q_poly) {
+        (Some(qm), None) => StateCost::Matrix(square_of(&qm, n, "q")?),
+        (None, Some(qp)) => StateCost::Polynomial(sparse_of(&qp, n, "q")?),
+        _ => return Err(invalid("q: give either a matrix or a polynomial l(x)")),
+    };
+    let r = square_of(&r, m, "r")?;
+    let problem = Problem {
+        n,
+        m,
+        f: fs,
+        g: gs,
+        q,
+        r,
+    };
+    let law = py.detach(move || core_solve(&problem, degree)).py_err()?;
+    Ok(PyPolynomialLaw { inner: law })
+}
+
+/// The H2-optimal polynomial feedback of degree K from Lukes' method (`pm_axis.lukes.solve`).
+#[pyclass(name = "PolynomialLaw", module = "pm_axis._core", frozen)]
+pub struct PyPolynomialLaw {
+    inner: PolynomialLaw,
+}
+
+/// The points of an `(n,)` or `(k, n)` array: (flat values, k, whether it was one point).
+fn points(x: &ArrayIn<'_>, n: usize) -> PyResult<(Vec<f64>, usize, bool)> {
+    let shape = x.shape().to_vec();
+    let v: Vec<f64> = x.as_array().iter().copied().collect();
+    match shape.as_slice() {
+        [k] if *k == n => Ok((v, 1, true)),
+        [k, c] if *c == n => Ok((v, *k, false)),
+        _ => Err(invalid(format!(
+            "x: must have shape ({n},) or (k, {n}), got {shape:?}"
+        ))),
+    }
+}
+
+impl PyPolynomialLaw {
+    /// Applies `f` (one point, `width` outputs) to every point of `x`; returns the flat outputs.
+    fn map_points<F>(
+        &self,
+        py: Python<'_>,
+        x: &ArrayIn<'_>,
+        width: usize,
+        f: F,
+    ) -> PyResult<(Vec<f64>, usize, bool)>
+    where
+        F: Fn(&PolynomialLaw, &[f64], &mut [f64]) -> pm_core::Result<()> + Send + Sync,
+    {
+        let n = self.inner.states();
+        let (v, k, single) = points(x, n)?;
+        let law = &self.inner;
+        let out = py
+            .detach(|| -> pm_core::Result<Vec<f64>> {
+                let mut out = vec![0.0; k * width];
+                for (xi, oi) in v.chunks_exact(n).zip(out.chunks_exact_mut(width)) {
+                    f(law, xi, oi)?;
+                }
+                Ok(out)
+            })
+            .py_err()?;
+        Ok((out, k, single))
+    }
+
+    fn scalar_map<'py, F>(
+        &self,
+        py: Python<'py>,
+        x: &ArrayIn<'py>,
+        f: F,
+    ) -> PyResult<Bound<'py, PyAny>>
+    where
+        F: Fn(&PolynomialLaw, &[f64]) -> pm_core::Result<f64> + Send + Sync,
+    {
+        let (out, _, single) = self.map_points(py, x, 1, |law, xi, o| {
+            o[0] = f(law, xi)?;
+            Ok(())
+        })?;
+        if single {
+            Ok(out[0].into_pyobject(py)?.into_any())
+        } else {
+            Ok(PyArray1::from_vec(py, out).into_any())
+        }
+    }
+}
+
+#[pymethods]
+impl PyPolynomialLaw {
+    /// The feedback `u(x)`: `x` of shape (n,) gives (m,), (k, n) gives (k, m).
+    fn __call__<'py>(&self, py: Python<'py>, x: ArrayIn<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let m = self.inner.inputs();
+        let (out, k, single) = self.map_points(py, &x, m, |law, xi, o| law.eval(xi, o))?;
+        let a = PyArray1::from_vec(py, out);
+        if single {
+            Ok(a.into_any())
+        } else {
+            Ok(a.reshape([k, m])?.into_any())
+        }
+    }
+
+    /// The value function `J(x)`: a float for one point, shape (k,) for (k, n).
+    fn value<'py>(&self, py: Python<'py>, x: ArrayIn<'py>) -> PyResult<Bound<'py, PyAny>> {
+        self.scalar_map(py, &x, |law, xi| law.value(xi))
+    }
+
+    /// The gradient `J_x(x)`: (n,) for one point, (k, n) for (k, n).
+    fn gradient<'py>(&self, py: Python<'py>, x: ArrayIn<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let n = self.inner.states();
+        let (out, k, single) = self.map_points(py, &x, n, |law, xi, o| law.gradient(xi, o))?;
+        let a = PyArray1::from_vec(py, out);
+        if single {
+            Ok(a.into_any())
+        } else {
+            Ok(a.reshape([k, n])?.into_any())
+        }
+    }
+
+    /// The HJB residual `J_x f - J_x g R^-1 g^T J_x^T / 2 + l` of the computed `J`.
+    fn hjb_residual<'py>(&self, py: Python<'py>, x: ArrayIn<'py>) -> PyResult<Bound<'py, PyAny>> {
+        self.scalar_map(py, &x, |law, xi| law.hjb_residual(xi))
+    }
+
+    /// Number of states n.
+    #[getter]
+    fn n_states(&self) -> usize {
+        self.inner.states()
+    }
+
+    /// Number of inputs m.
+    #[getter]
+    fn n_inputs(&self) -> usize {
+        self.inner.inputs()
+    }
+
+    /// Degree K of the feedback.
+    #[getter]
+    fn degree(&self) -> usize {
+        self.inner.degree()
+    }
+
+    /// The LQR gain K (m, n) of the degree-1 part `u = -K x`.
+    #[getter]
+    fn gain<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let (m, n) = (self.inner.inputs(), self.inner.states());
+        PyArray1::from_slice(py, self.inner.gain()).reshape([m, n])
+    }
+
+    /// The stabilising Riccati solution P (n, n): the quadratic part of J is `x^T P x / 2`.
+    #[getter]
+    fn riccati<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let n = self.inner.states();
+        PyArray1::from_slice(py, self.inner.riccati()).reshape([n, n])
+    }
+
+    /// Exponents (M, n) of the feedback basis: degrees 1..=K, graded lexicographic.
+    #[getter]
+    fn exponents<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<i64>>> {
+        exponent_array(py, self.inner.feedback_exponents(), self.inner.states())
+    }
+
+    /// Feedback coefficients (M, m): `u_j(x) = sum_i coefficients[i, j] x^exponents[i]`.
+    #[getter]
+    fn coefficients<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let m = self.inner.inputs();
+        let c = self.inner.feedback_coefficients();
+        PyArray1::from_slice(py, c).reshape([c.len() / m, m])
+    }
+
+    /// Exponents (M_J, n) of the value-function basis: degrees 2..=K+1, graded lexicographic.
+    #[getter]
+    fn value_exponents<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<i64>>> {
+        exponent_array(py, self.inner.value_exponents(), self.inner.states())
+    }
+
+    /// Value-function coefficients (M_J,): `J(x) = sum_i value_coefficients[i] x^value_exponents[i]`.
+    #[getter]
+    fn value_coefficients<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, self.inner.value_coefficients())
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "PolynomialLaw(n_states={}, n_inputs={}, degree={})",
+            self.inner.states(),
+            self.inner.inputs(),
+            self.inner.degree()
+        )
+    }
+}
+
+fn exponent_array<'py>(
+    py: Python<'py>,
+    exps: &[Exponents],
+    n: usize,
+) -> PyResult<Bound<'py, PyArray2<i64>>> {
+    let flat: Vec<i64> = exps
+        .iter()
+        .flat_map(|e| e[..n].iter().map(|&a| a as i64))
+        .collect();
+    PyArray1::from_vec(py, flat).reshape([exps.len(), n])
+}

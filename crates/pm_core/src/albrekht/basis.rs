@@ -32,16 +32,17 @@ impl Basis {
         let mut count = vec![vec![0usize; max_degree + 1]; n + 1];
         count[0][0] = 1;
         for v in 1..=n {
-            for d in 0..=max_degree {
-                // Monomials of degree d in v variables: the first exponent a = 0..=d, the rest in v - 1.
-                count[v][d] = (0..=d).map(|a| count[v - 1][d - a]).sum();
-            }
+            // Monomials of degree d in v variables: the first exponent a = 0..=d, the rest in v - 1.
+            let row: Vec<usize> = (0..=max_degree)
+                .map(|d| (0..=d).map(|a| count[v - 1][d - a]).sum())
+                .collect();
+            count[v] = row;
         }
         let mut offset = Vec::with_capacity(max_degree + 2);
         let mut total = 0;
-        for d in 0..=max_degree {
+        for &c in &count[n] {
             offset.push(total);
-            total += count[n][d];
+            total += c;
         }
         offset.push(total);
         let mut exps = Vec::with_capacity(total);
@@ -104,8 +105,8 @@ impl Basis {
         }
         let mut rank = 0;
         let mut rem = d;
-        for i in 0..self.n.saturating_sub(1) {
-            let ai = e[i] as usize;
+        for (i, &ei) in e.iter().enumerate().take(self.n.saturating_sub(1)) {
+            let ai = ei as usize;
             // Monomials of the same degree whose exponent i is larger come first.
             let rest = self.n - 1 - i;
             for a in (ai + 1)..=rem {

@@ -169,10 +169,18 @@ pub fn solve(problem: &Problem, degree: usize) -> Result<PolynomialLaw> {
         ));
     }
     if !(1..=MAX_INPUTS).contains(&m) {
-        return Err(Error::invalid("g", "must have 1..=3 columns (inputs)", m as f64));
+        return Err(Error::invalid(
+            "g",
+            "must have 1..=3 columns (inputs)",
+            m as f64,
+        ));
     }
     if !(1..=MAX_DEGREE).contains(&degree) {
-        return Err(Error::invalid("degree", "must be within 1..=7", degree as f64));
+        return Err(Error::invalid(
+            "degree",
+            "must be within 1..=7",
+            degree as f64,
+        ));
     }
     if f.len() != n {
         return Err(Error::invalid("f", "must have n entries", f.len() as f64));
@@ -235,7 +243,7 @@ pub fn solve(problem: &Problem, degree: usize) -> Result<PolynomialLaw> {
         return Err(Error::invalid("q", "must be positive semidefinite", qlo));
     }
     let (rm, rlo, rhi) = symmetric("r", r, m)?;
-    if !(rlo > SYM_TOL * rhi) {
+    if rlo.is_nan() || rlo <= SYM_TOL * rhi {
         return Err(Error::invalid("r", "must be positive definite", rlo));
     }
 

@@ -20,7 +20,12 @@ const NK_ITERATIONS: usize = 12;
 /// The stabilising solution `P` of the Riccati equation; `a` n x n, `b` n x m, `q` n x n symmetric
 /// positive semidefinite, `r` m x m symmetric positive definite. Assumes (A, B) stabilisable and
 /// (Q, A) detectable (see [`stabilisable`], [`detectable`]); a numerical failure is [`Error::Solver`].
-pub fn care(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMatrix<f64>) -> Result<DMatrix<f64>> {
+pub fn care(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+) -> Result<DMatrix<f64>> {
     let n = a.nrows();
     let r_inv = r.clone().try_inverse().ok_or(Error::Solver {
         reason: "Riccati: R is singular",
@@ -61,21 +66,20 @@ pub fn care(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMatrix<f6
         });
     }
     let mut lhs = DMatrix::zeros(2 * n, n);
-    lhs.view_mut((0, 0), (n, n)).copy_from(&z.view((0, n), (n, n)));
+    lhs.view_mut((0, 0), (n, n))
+        .copy_from(&z.view((0, n), (n, n)));
     lhs.view_mut((n, 0), (n, n))
         .copy_from(&(z.view((n, n), (n, n)) + DMatrix::identity(n, n)));
     let mut rhs = DMatrix::zeros(2 * n, n);
     rhs.view_mut((0, 0), (n, n))
         .copy_from(&(-(z.view((0, 0), (n, n)) + DMatrix::identity(n, n))));
-    rhs.view_mut((n, 0), (n, n)).copy_from(&(-z.view((n, 0), (n, n))));
+    rhs.view_mut((n, 0), (n, n))
+        .copy_from(&(-z.view((n, 0), (n, n))));
     let qr = lhs.qr();
     let qtb = qr.q().transpose() * rhs;
-    let p = qr
-        .r()
-        .solve_upper_triangular(&qtb)
-        .ok_or(Error::Solver {
-            reason: "Riccati: the stable subspace is not a graph [I; P]",
-        })?;
+    let p = qr.r().solve_upper_triangular(&qtb).ok_or(Error::Solver {
+        reason: "Riccati: the stable subspace is not a graph [I; P]",
+    })?;
     let mut p = symmetric(&p);
     if !is_hurwitz(&(a - &g * &p)) {
         return Err(Error::Solver {
@@ -93,7 +97,7 @@ pub fn care(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMatrix<f6
             None => break,
         };
         let res = residual(a, &g, q, &next);
-        if !(res < best) || !is_hurwitz(&(a - &g * &next)) {
+        if res.is_nan() || res >= best || !is_hurwitz(&(a - &g * &next)) {
             break;
         }
         let step = (&next - &p).abs().max();
@@ -155,7 +159,11 @@ fn pbh_sigma(a: &DMatrix<f64>, other: &DMatrix<f64>, lambda: Complex<f64>, right
     let mut m = DMatrix::<Complex<f64>>::zeros(rows, cols);
     for i in 0..n {
         for j in 0..n {
-            let d = if i == j { lambda } else { Complex::new(0.0, 0.0) };
+            let d = if i == j {
+                lambda
+            } else {
+                Complex::new(0.0, 0.0)
+            };
             m[(i, j)] = Complex::new(a[(i, j)], 0.0) - d;
         }
     }
@@ -165,7 +173,10 @@ fn pbh_sigma(a: &DMatrix<f64>, other: &DMatrix<f64>, lambda: Complex<f64>, right
             m[(ri, cj)] = Complex::new(other[(i, j)], 0.0);
         }
     }
-    m.singular_values().iter().copied().fold(f64::INFINITY, f64::min)
+    m.singular_values()
+        .iter()
+        .copied()
+        .fold(f64::INFINITY, f64::min)
 }
 
 /// Relative rank tolerance of the PBH tests.
