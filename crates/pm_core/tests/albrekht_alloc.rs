@@ -4,6 +4,8 @@
 #![allow(clippy::unwrap_used)]
 
 use pm_core::albrekht::{solve, Problem, Sparse, StateCost, MAX_STATES};
+use pm_core::params::AxisModel;
+use pm_core::pressure::{PressureLaw, PressureLoops, PressureOptions};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
@@ -133,4 +135,40 @@ fn evaluation_allocates_nothing() {
     let (v, calls) = count(|| vec![1.0; 8]);
     assert_eq!(v.len(), 8);
     assert!(calls >= 1);
+}
+
+#[test]
+fn coupled_pressure_step_allocates_nothing() {
+    let opts = PressureOptions {
+        law: PressureLaw::Coupled {
+            mean_bandwidth: 80.0,
+            difference_bandwidth: 160.0,
+        },
+        ..PressureOptions::default()
+    };
+    let mut loops = PressureLoops::new(AxisModel::NOMINAL, opts).unwrap();
+    let (spool, calls) = count(|| {
+        let mut s = 0.0;
+        for k in 0..200 {
+            let t = k as f64 * 1e-3;
+            let meas = [
+                0.1 + 0.05 * t,
+                0.05,
+                3.9e5 + 1e3 * k as f64,
+                4.2e5 - 5e2 * k as f64,
+            ];
+            let out = loops.step(meas, [4e5, 4.1e5], [1e4, -1e4]).unwrap();
+            s += out[0].spool - out[1].spool;
+        }
+        // A bad measurement is an error value, without allocation, and changes nothing.
+        s += loops
+            .step([0.1, 0.0, f64::NAN, 4e5], [4e5, 4e5], [0.0, 0.0])
+            .map_or(0.0, |_| 1.0);
+        s
+    });
+    assert!(spool.is_finite());
+    assert_eq!(
+        calls, 0,
+        "the coupled pressure step made {calls} allocator calls"
+    );
 }

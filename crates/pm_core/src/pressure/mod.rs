@@ -10,9 +10,11 @@
 //! spool command from the inverse valve characteristic at the measured pressure, saturated to [-1, 1].
 //! Nothing here allocates; errors are values and leave the controller as it was.
 
+mod coupled;
 mod pair;
 mod schedule;
 
+pub use coupled::{error_problem, CoupledLaw, GRID_NODES, MAX_COUPLED_DEGREE};
 pub use pair::PressureLoops;
 pub use schedule::{Schedule, PRESSURE_SCALE};
 
@@ -57,6 +59,24 @@ pub enum PressureTuning {
     },
 }
 
+/// Which feedback law the two pressure loops use.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum PressureLaw {
+    /// The paper's two scheduled scalar laws (13)-(15) with the feedforward (16) (default).
+    #[default]
+    Scalar,
+    /// One coupled law for both loops from the multivariable Lukes method in error coordinates, with
+    /// the bandwidth `mean_bandwidth` (1/s) for the mean-pressure error and `difference_bandwidth` for
+    /// the pressure-difference error (see [`CoupledLaw`]); its degree is `lukes_degree` (`<= 7`). The
+    /// scalar laws are still scheduled (and their tuning checked) but not applied.
+    Coupled {
+        /// Bandwidth sigma_M of the mean-pressure error, 1/s.
+        mean_bandwidth: f64,
+        /// Bandwidth sigma_D of the pressure-difference error, 1/s.
+        difference_bandwidth: f64,
+    },
+}
+
 /// Options of the pressure controller (the `[controller]` keys `lukes_degree`, `pressure_bandwidth`,
 /// `pressure_weights`).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -70,6 +90,8 @@ pub struct PressureOptions {
     pub motion_terms: bool,
     /// Supply pressure of the controller's valve model, Pa (default 7e5).
     pub supply_pressure: f64,
+    /// The feedback law (default: the paper's scalar laws).
+    pub law: PressureLaw,
 }
 
 impl Default for PressureOptions {
@@ -79,6 +101,7 @@ impl Default for PressureOptions {
             tuning: PressureTuning::Bandwidth(DEFAULT_PRESSURE_BANDWIDTH),
             motion_terms: true,
             supply_pressure: P_SUP,
+            law: PressureLaw::Scalar,
         }
     }
 }
@@ -122,6 +145,20 @@ impl PressureOptions {
                         r,
                     ));
                 }
+            }
+        }
+        if let PressureLaw::Coupled {
+            mean_bandwidth,
+            difference_bandwidth,
+        } = self.law
+        {
+            coupled::check_bandwidths(mean_bandwidth, difference_bandwidth)?;
+            if k > MAX_COUPLED_DEGREE {
+                return Err(Error::invalid(
+                    "controller.lukes_degree",
+                    "must be within 1..=7 for the coupled pressure law",
+                    k as f64,
+                ));
             }
         }
         let ps = finite("plant.supply_pressure", self.supply_pressure)?;
@@ -375,6 +412,13 @@ impl PressureController {
         let v = if self.options.motion_terms { v_s } else { 0.0 };
         let u_ff = self.flat_input(x_s, v, p_d, dp_d) - law.feedback(p_d);
         let u_fb = law.feedback(p);
+        self.actuate(u_ff, u_fb, p)
+    }
+
+    /// The output for the input `u = u_ff + u_fb` (W) at the measured pressure `p`: mass flow and the
+    /// spool command from the inverse valve characteristic.
+    #[inline]
+    fn actuate(&self, u_ff: f64, u_fb: f64, p: f64) -> Result<PressureOutput> {
         let u = u_ff + u_fb;
         let mdot = u / self.model.rt0;
         if !mdot.is_finite() {

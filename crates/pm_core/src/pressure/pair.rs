@@ -1,6 +1,8 @@
 //! Both inner pressure loops of the axis together, as the cascade calls them every inner sample.
 
-use super::{PressureController, PressureOptions, PressureOutput, ScheduledLaw};
+use super::{
+    CoupledLaw, PressureController, PressureLaw, PressureOptions, PressureOutput, ScheduledLaw,
+};
 use crate::error::Result;
 use crate::model::Side;
 use crate::params::AxisModel;
@@ -10,17 +12,34 @@ use crate::params::AxisModel;
 #[derive(Debug, Clone)]
 pub struct PressureLoops {
     loops: [PressureController; 2],
+    coupled: Option<CoupledLaw>,
 }
 
 impl PressureLoops {
     /// Both loops on `model` with the same options.
     pub fn new(model: AxisModel, options: PressureOptions) -> Result<Self> {
-        Ok(PressureLoops {
-            loops: [
-                PressureController::new(model, Side::Left, options)?,
-                PressureController::new(model, Side::Right, options)?,
-            ],
-        })
+        let loops = [
+            PressureController::new(model, Side::Left, options)?,
+            PressureController::new(model, Side::Right, options)?,
+        ];
+        let coupled = match options.law {
+            PressureLaw::Scalar => None,
+            PressureLaw::Coupled {
+                mean_bandwidth,
+                difference_bandwidth,
+            } => Some(CoupledLaw::new(
+                &model,
+                mean_bandwidth,
+                difference_bandwidth,
+                options.lukes_degree,
+            )?),
+        };
+        Ok(PressureLoops { loops, coupled })
+    }
+
+    /// The coupled law, when the options ask for it.
+    pub fn coupled(&self) -> Option<&CoupledLaw> {
+        self.coupled.as_ref()
     }
 
     /// The controller of muscle `side`.
@@ -60,8 +79,21 @@ impl PressureLoops {
         dp_d: [f64; 2],
     ) -> Result<[PressureOutput; 2]> {
         let [x, v, p_l, p_r] = measurement;
-        let left = self.loops[0].output(&laws[0], x, v, p_l, p_d[0], dp_d[0])?;
-        let right = self.loops[1].output(&laws[1], x, v, p_r, p_d[1], dp_d[1])?;
+        let (left, right) = match &self.coupled {
+            None => (
+                self.loops[0].output(&laws[0], x, v, p_l, p_d[0], dp_d[0])?,
+                self.loops[1].output(&laws[1], x, v, p_r, p_d[1], dp_d[1])?,
+            ),
+            Some(c) => {
+                self.loops[0].check(x, v, p_l, p_d[0], dp_d[0])?;
+                self.loops[1].check(x, v, p_r, p_d[1], dp_d[1])?;
+                let fb = c.feedback([&laws[0].schedule, &laws[1].schedule], [p_l, p_r], p_d);
+                (
+                    self.loops[0].output_coupled(&laws[0], x, v, p_l, p_d[0], dp_d[0], fb[0])?,
+                    self.loops[1].output_coupled(&laws[1], x, v, p_r, p_d[1], dp_d[1], fb[1])?,
+                )
+            }
+        };
         self.loops[0].store(&laws[0], left);
         self.loops[1].store(&laws[1], right);
         Ok([left, right])
