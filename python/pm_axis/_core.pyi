@@ -155,7 +155,6 @@ class Nmpc:
 def desired_pressures(
     x: ArrayLike, a: ArrayLike, p_mean: ArrayLike, f_hat: ArrayLike | None = None, model_mass: float = 30.0
 ) -> NDArray[np.float64]: ...
-
 def lukes_solve(
     f: list[list[tuple[tuple[int, ...], float]]],
     g: list[list[list[tuple[tuple[int, ...], float]]]],
@@ -164,6 +163,7 @@ def lukes_solve(
     r: list[list[float]],
     degree: int,
 ) -> PolynomialLaw: ...
+
 @final
 class PolynomialLaw:
     def __call__(self, x: ArrayLike) -> NDArray[np.float64]: ...
