@@ -209,3 +209,30 @@ fn equal_bandwidths_decouple_into_scalar_laws() {
         }
     }
 }
+
+/// Between the grid nodes the interpolated law is the law solved at the operating point (the
+/// dependence on `rho` is smooth and weak).
+#[test]
+fn grid_interpolation_matches_the_law_solved_at_the_operating_point() {
+    let law = CoupledLaw::new(&AxisModel::NOMINAL, 80.0, 160.0, 3).unwrap();
+    // rho = k4 / (k3 + k4 p_d) in 1/bar lies within [0, rho(p = 0)].
+    let m = AxisModel::NOMINAL;
+    let rho_max = 1e5 * (1.0 + m.n) * m.volume.b1 / m.volume.b0;
+    for frac in [[0.54, 0.23], [0.96, 0.05], [0.17, 0.79]] {
+        let rho = frac.map(|f| f * rho_max);
+        let exact = solve(&error_problem(rho, 80.0, 160.0, 3), 3).unwrap();
+        for e in [[0.3, -0.2], [-0.5, -0.4], [0.05, 0.5]] {
+            let w = law.rate_inputs(rho, e);
+            let mut u = [0.0; 2];
+            exact.eval(&e, &mut u).unwrap();
+            for i in 0..2 {
+                let rel = (w[i] - u[i]).abs() / u[0].abs().max(u[1].abs());
+                println!(
+                    "rho {rho:?}, e {e:?}: w_{i} {:.6} vs {:.6}, relative {rel:.2e}",
+                    w[i], u[i]
+                );
+                assert!(rel < 1e-6, "rho {rho:?}, e {e:?}: {} vs {}", w[i], u[i]);
+            }
+        }
+    }
+}
