@@ -1,5 +1,6 @@
-//! Python access to `pm_core::lukes` (the scalar Lukes law) and to the scheduled pressure feedback
-//! law of `pm_core::pressure` (vectorised, for figures like the paper's Fig. 2). Conversions only.
+//! Python access to `pm_core::lukes` (the scalar Lukes law), to the multivariable Lukes solver
+//! `pm_core::albrekht` (paper eqs. (6)-(12): `lukes_solve`, `PolynomialLaw`) and to the scheduled pressure
+//! feedback law of `pm_core::pressure` (vectorised, for figures like the paper's Fig. 2). Conversions only.
 
 use crate::errors::{invalid, IntoPy};
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1};
