@@ -118,8 +118,10 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _run(argv: list[str]) -> int:
-    args = _parser().parse_args(argv)
-    return int(args.func(args))
+    """The command through the pm-axis CLI's own error handling (one line on stderr, exit code)."""
+    from pm_axis.cli import main
+
+    return main(argv)
 
 
 def test_cli_writes_the_programs(tmp_path: Path) -> None:

@@ -284,7 +284,7 @@ const SENSOR_KEYS: [Key; 5] = [
     },
 ];
 
-const CONTROLLER_KEYS: [Key; 23] = [
+const CONTROLLER_KEYS: [Key; 26] = [
     Key { path: "controller", kind: Kind::Table, unit: "", default: Default::Table, range: None, doc: "the cascade controller" },
     Key { path: "controller.model", kind: Kind::Table, unit: "", default: Default::Table, range: None, doc: "the controller's model of the axis (the same keys as [plant] but integration_step); default: the datasheet model" },
     Key { path: "controller.horizon", kind: Kind::Int, unit: "", default: Default::Int(15), range: closed(2.0, MAX_HORIZON as f64), doc: "prediction horizon M in samples (17); M t_s at most 1 s; M = 1 is refused: its Euler-predicted position does not depend on the inputs, and with heun the closed loop runs into an end stop" },
@@ -304,6 +304,9 @@ const CONTROLLER_KEYS: [Key; 23] = [
     Key { path: "controller.pressure_weights", kind: Kind::Table, unit: "", default: Default::None, range: None, doc: "constant weights of the pressure cost (15) instead of pressure_bandwidth" },
     Key { path: "controller.pressure_weights.q", kind: Kind::Float, unit: "1/bar^2", default: Default::None, range: open_closed(0.0, 1e30), doc: "state weight q_p (pressure in bar)" },
     Key { path: "controller.pressure_weights.r", kind: Kind::Float, unit: "s^2/m^6", default: Default::None, range: open_closed(0.0, 1e30), doc: "input weight r_p (u in m^3/s)" },
+    Key { path: "controller.pressure_law", kind: Kind::PresetOrTable(&["scalar"]), unit: "", default: Default::Str("scalar"), range: None, doc: "the pressure loops: the paper's two scalar laws, or a table for one coupled H2 law of both loops (multivariable Lukes method in error coordinates, lukes_degree <= 7)" },
+    Key { path: "controller.pressure_law.mean_bandwidth", kind: Kind::Float, unit: "1/s", default: Default::Float(80.0), range: open_closed(0.0, 1e4), doc: "coupled law: bandwidth of the mean-pressure error" },
+    Key { path: "controller.pressure_law.difference_bandwidth", kind: Kind::Float, unit: "1/s", default: Default::Float(80.0), range: open_closed(0.0, 1e4), doc: "coupled law: bandwidth of the pressure-difference (force) error" },
     Key { path: "controller.observer", kind: Kind::Bool, unit: "", default: Default::Bool(true), range: None, doc: "compensate the disturbance force with the observer's estimate (section 5.2)" },
     Key { path: "controller.observer_bandwidth", kind: Kind::Float, unit: "1/s", default: Default::Float(60.0), range: open_closed(0.0, 1e4), doc: "observer pole lambda; lambda inner_sample_time must be below 1" },
     Key { path: "controller.observer_estimate", kind: Kind::Choice(&["after_update", "before_update"]), unit: "", default: Default::Str("after_update"), range: None, doc: "Euler form of the observer: a sample uses the estimate after its own update (contains the current measurement) or the one before it" },

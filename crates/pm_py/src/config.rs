@@ -10,7 +10,7 @@ use pm_core::params::{
     ForceMap, FrictionParams, ModelParams, PlantParams, ValveParams, VolumeMap, GAS_CONSTANT,
 };
 use pm_core::poly::Cubic;
-use pm_core::pressure::{PressureOptions, PressureTuning};
+use pm_core::pressure::{PressureLaw, PressureOptions, PressureTuning};
 use pm_core::schema::Section;
 use pm_core::sensors::SensorParams;
 use pm_core::simulation::SimConfig;
@@ -290,6 +290,27 @@ pub fn cascade_config(d: &Bound<'_, PyDict>) -> PyResult<CascadeConfig> {
             "controller.pressure_bandwidth",
         )?),
     };
+    let law = match d.get_item("pressure_law")? {
+        None => PressureLaw::Scalar,
+        Some(v) if v.extract::<String>().is_ok_and(|s| s == "scalar") => PressureLaw::Scalar,
+        Some(v) => {
+            let t = v.cast_into::<PyDict>().map_err(|_| {
+                invalid("controller.pressure_law: must be \"scalar\" or a table {mean_bandwidth, difference_bandwidth}")
+            })?;
+            PressureLaw::Coupled {
+                mean_bandwidth: f64_of(
+                    &t,
+                    "mean_bandwidth",
+                    "controller.pressure_law.mean_bandwidth",
+                )?,
+                difference_bandwidth: f64_of(
+                    &t,
+                    "difference_bandwidth",
+                    "controller.pressure_law.difference_bandwidth",
+                )?,
+            }
+        }
+    };
     let cfg = CascadeConfig {
         nmpc,
         model,
@@ -297,6 +318,7 @@ pub fn cascade_config(d: &Bound<'_, PyDict>) -> PyResult<CascadeConfig> {
         pressure: PressureOptions {
             lukes_degree: usize_of(d, "lukes_degree", "controller.lukes_degree")?,
             tuning,
+            law,
             ..PressureOptions::default()
         },
         observer: bool_of(d, "observer", "controller.observer")?,

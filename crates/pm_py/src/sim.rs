@@ -170,10 +170,7 @@ impl PyAxisController {
     /// end the last position and mean pressure hold with v = a = 0).
     #[new]
     #[pyo3(signature = (scenario, reference = None))]
-    fn new(
-        scenario: &Bound<'_, PyDict>,
-        reference: Option<SampledReference>,
-    ) -> PyResult<Self> {
+    fn new(scenario: &Bound<'_, PyDict>, reference: Option<SampledReference>) -> PyResult<Self> {
         let cfg = cascade_config(&table_of(scenario, "controller", "controller")?)?;
         let r = match reference {
             Some((x, v, a, p)) => Reference::new(x, v, a, p).py_err()?,
