@@ -46,6 +46,14 @@ class Plant:
         return self._p.end_stop_hit
 
     @property
+    def extra_state(self) -> dict[str, NDArray[np.float64]]:
+        """The states of the plant's effects beyond the six of `state`: ``supply_pressure`` (2,) of the
+        supply reservoirs in Pa (the constant supply pressure without them), ``hysteresis_force`` (2,) the
+        muscles' hysteresis forces F_H in N, and ``hysteresis_sliders`` (2, N) the Maxwell-slip elements'
+        slider positions in m ((2, 0) without hysteresis)."""
+        return self._p.extra_state
+
+    @property
     def motion(self) -> str:
         """``"free"``, ``"held"`` or ``"path"``."""
         return self._p.motion

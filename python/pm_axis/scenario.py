@@ -36,6 +36,40 @@ BUILTINS: dict[str, dict[str, Any]] = {
     "rig": _RIG_OVERRIDES,
     "rig_no_observer": {**_RIG_OVERRIDES, "name": "rig_no_observer", "controller": {"observer": False}},
 }
+
+# rig_hard: rig with every plant and sensor effect at a plausible value for the paper's hardware (the values
+# and their reasoning are in docs/effects.md), and a plant that differs from the controller's (datasheet)
+# model in volume map and valve as a real part differs from its datasheet. Frozen before any tuning.
+_RIG_HARD_OVERRIDES: dict[str, Any] = {
+    "name": "rig_hard",
+    "plant": {
+        "force_map": "martens",
+        "friction": dict(RIG_FRICTION),
+        "valve": {"time_constant": 3e-3, "sonic_conductance": 2.5e-8, "critical_ratio": 0.35},
+        "volume_map": {"a": [4.886e-4 + 2.5e-5, 2.620e-3, -2.822e-3, -3.786e-4], "b0": 0.99, "b1": 1.0e-7},
+        "hysteresis": {"force": 25.0, "deflection": 5e-3, "elements": 8, "reference_pressure": 5e5},
+        "supply_reservoir": {"volume": 2e-3, "line_conductance": 2.0e-7, "polytropic_exponent": 1.26},
+    },
+    "sensors": {
+        "position_noise": 2e-6,
+        "velocity_noise": 1e-3,
+        "pressure_noise": 500.0,
+        "position_delay": 2e-4,
+        "pressure_delay": 1.5e-3,
+        "position_resolution": 5e-6,
+        "pressure_resolution": 1e6 / 4096,
+        "velocity": "encoder",
+        "velocity_filter": 2e-3,
+    },
+    "controller": {"compute_delay": 5e-4},
+}
+BUILTINS["rig_hard"] = _RIG_HARD_OVERRIDES
+BUILTINS["rig_hard_no_observer"] = {
+    **_RIG_HARD_OVERRIDES,
+    "name": "rig_hard_no_observer",
+    "controller": {**_RIG_HARD_OVERRIDES["controller"], "observer": False},
+}
+
 BUILTIN_NAMES = tuple(BUILTINS)
 
 #: What each built-in scenario is, one line (for the reference).
@@ -45,6 +79,10 @@ BUILTIN_DOCS: dict[str, str] = {
     "rig": "a rig unlike the controller's model: the martens force map (another muscle of the same class), guideway "
     "friction, a 3 ms spool lag and sensor noise",
     "rig_no_observer": "rig with the disturbance observer's compensation off",
+    "rig_hard": "rig with every plant and sensor effect on (muscle force hysteresis, sensor delays, quantised "
+    "encoder and pressure readings, velocity from the encoder, computation delay, supply reservoirs) and a "
+    "plant whose volume map and valves differ from the controller's datasheet model (docs/effects.md)",
+    "rig_hard_no_observer": "rig_hard with the disturbance observer's compensation off",
 }
 
 _REPLACED_WHOLE = ("trajectory", "force_map", "volume_map")
@@ -111,7 +149,7 @@ class Scenario:
 
     @classmethod
     def builtin(cls, name: str) -> Scenario:
-        """One of the built-in scenarios: ``nominal``, ``rig``, ``rig_no_observer``."""
+        """One of the built-in scenarios: ``nominal``, ``rig``, ``rig_no_observer``, ``rig_hard``, ``rig_hard_no_observer``."""
         if name not in BUILTINS:
             raise InvalidInput(f"scenario: unknown built-in {name!r} (known: {', '.join(BUILTINS)})")
         return cls(BUILTINS[name])

@@ -8,6 +8,7 @@
 pub mod albrekht;
 pub mod cancel;
 pub mod cascade;
+pub mod effects;
 pub mod error;
 pub mod flat;
 pub mod identify;

@@ -290,6 +290,8 @@ pub struct PlantParams {
     pub end_stop_damping: f64,
     /// Fixed RK4 step, s.
     pub integration_step: f64,
+    /// Hysteresis and supply reservoirs (off in the built-in sets).
+    pub effects: crate::effects::PlantEffects,
 }
 
 impl PlantParams {
@@ -304,6 +306,7 @@ impl PlantParams {
         end_stop_stiffness: 1e6,
         end_stop_damping: 2e3,
         integration_step: 1e-4,
+        effects: crate::effects::PlantEffects::NONE,
     };
 
     /// The `rig` plant: martens map, friction, 3 ms spool lag.
@@ -353,6 +356,7 @@ impl PlantParams {
             ));
         }
         positive("rho0", self.rho0)?;
+        self.effects.validate()?;
         positive("end_stop_stiffness", self.end_stop_stiffness)?;
         crate::error::non_negative("end_stop_damping", self.end_stop_damping)?;
         let h = crate::schema::check("plant.integration_step", self.integration_step)?;

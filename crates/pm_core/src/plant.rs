@@ -4,6 +4,7 @@
 //! State `[x_S, v_S, p_l, p_r, s_l, s_r]`. The carriage can also be held at a position or moved along a
 //! prescribed path (a test bench for the pressure side): the pressures then see the prescribed motion.
 
+use crate::effects::MaxwellSlip;
 use crate::error::{finite, positive, Error, Result};
 use crate::model::{end_stop_force, Side};
 use crate::params::PlantParams;
@@ -116,6 +117,19 @@ pub struct Plant {
     time: f64,
     motion: Motion,
     end_stop_hit: bool,
+    /// Effect states (hysteresis sliders, reservoir pressures): see [`Plant::extra_state`].
+    extra: ExtraState,
+}
+
+/// The plant's states beyond the six of [`Plant::state`]: those of its effects
+/// ([`crate::effects::PlantEffects`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ExtraState {
+    /// Maxwell-slip state of the left and right muscle (None: no hysteresis).
+    pub hysteresis: Option<[MaxwellSlip; 2]>,
+    /// Pressures of the left and right valve's supply reservoir, Pa (the constant supply pressure
+    /// without reservoirs).
+    pub supply: [f64; 2],
 }
 
 impl Plant {
@@ -123,6 +137,15 @@ impl Plant {
     pub fn new(params: PlantParams) -> Result<Self> {
         let params = params.validated()?;
         let mid = 0.5 * params.axis.dl_max;
+        let extra = ExtraState {
+            hysteresis: params.effects.hysteresis.map(|h| {
+                [
+                    MaxwellSlip::new(h, params.axis.contraction(Side::Left, mid)),
+                    MaxwellSlip::new(h, params.axis.contraction(Side::Right, mid)),
+                ]
+            }),
+            supply: [params.supply_pressure; 2],
+        };
         Ok(Plant {
             valve: Valve::of_plant(&params),
             params,
@@ -130,6 +153,7 @@ impl Plant {
             time: 0.0,
             motion: Motion::Free,
             end_stop_hit: false,
+            extra,
         })
     }
 
@@ -146,6 +170,55 @@ impl Plant {
     /// The state `[x_S, v_S, p_l, p_r, s_l, s_r]`.
     pub fn state(&self) -> [f64; NX] {
         self.state
+    }
+
+    /// The states of the plant's effects (hysteresis, supply reservoirs).
+    pub fn extra_state(&self) -> &ExtraState {
+        &self.extra
+    }
+
+    /// The hysteresis force `F_H` of both muscles at the current state, N (0 without hysteresis).
+    pub fn hysteresis_forces(&self) -> [f64; 2] {
+        let s = &self.state;
+        [
+            self.hysteresis_force(0, s[0], s[2]),
+            self.hysteresis_force(1, s[0], s[3]),
+        ]
+    }
+
+    /// `F_H` of muscle `i` (0 left, 1 right) at position `x` and pressure `p`.
+    #[inline(always)]
+    fn hysteresis_force(&self, i: usize, x: f64, p: f64) -> f64 {
+        match &self.extra.hysteresis {
+            None => 0.0,
+            Some(h) => {
+                let side = if i == 0 { Side::Left } else { Side::Right };
+                h[i].force(
+                    self.params.axis.contraction(side, x),
+                    p - self.params.atmospheric_pressure,
+                )
+            }
+        }
+    }
+
+    /// Moves the hysteresis sliders to the current contraction (after an integration step), or relaxes
+    /// them there (`relax`).
+    fn update_hysteresis(&mut self, relax: bool) {
+        self.update_hysteresis_at(self.state[0], relax);
+    }
+
+    fn update_hysteresis_at(&mut self, x: f64, relax: bool) {
+        let a = self.params.axis;
+        if let Some(h) = &mut self.extra.hysteresis {
+            for (m, side) in h.iter_mut().zip(Side::BOTH) {
+                let dl = a.contraction(side, x);
+                if relax {
+                    m.relax(dl);
+                } else {
+                    m.update(dl);
+                }
+            }
+        }
     }
 
     /// Simulated time, s.
@@ -187,6 +260,7 @@ impl Plant {
         check_command("s_r", s[5])?;
         self.state = s;
         self.apply_motion(self.time);
+        self.update_hysteresis(true);
         Ok(())
     }
 
@@ -197,6 +271,7 @@ impl Plant {
         }
         self.motion = motion;
         self.apply_motion(self.time);
+        self.update_hysteresis(false);
         Ok(())
     }
 
@@ -217,25 +292,54 @@ impl Plant {
 
     /// The true mass flows into both muscles for the current state.
     pub fn mass_flows(&self) -> [f64; 2] {
+        let sup = self.extra.supply;
         [
-            self.valve.mass_flow(self.state[4], self.state[2]),
-            self.valve.mass_flow(self.state[5], self.state[3]),
+            self.valve_at(sup[0])
+                .mass_flow(self.state[4], self.state[2]),
+            self.valve_at(sup[1])
+                .mass_flow(self.state[5], self.state[3]),
         ]
+    }
+
+    /// The valve fed at supply pressure `p_sup` (the plant's own valve without reservoirs).
+    #[inline(always)]
+    fn valve_at(&self, p_sup: f64) -> Valve {
+        let mut v = self.valve;
+        if self.params.effects.reservoir.is_some() {
+            v.p_sup = p_sup;
+        }
+        v
     }
 
     /// The true (clipped) muscle forces `[F_l, F_r]` at the current state.
     pub fn muscle_forces(&self) -> [f64; 2] {
         let a = &self.params.axis;
         let x = self.state[0];
+        let h = self.hysteresis_forces();
         [
-            a.muscle_force(Side::Left, x, self.state[2]).max(0.0),
-            a.muscle_force(Side::Right, x, self.state[3]).max(0.0),
+            (a.muscle_force(Side::Left, x, self.state[2]) - h[0]).max(0.0),
+            (a.muscle_force(Side::Right, x, self.state[3]) - h[1]).max(0.0),
         ]
     }
 
     /// Right-hand side of the plant ODE at time `t`, state `y`, spool commands `cmd`, into `dy`.
     /// With a spool lag of 0 the spools are algebraic (`s = cmd`) and their derivatives are 0.
     pub fn derivatives(&self, t: f64, y: &[f64; NX], cmd: &[f64; 2], dy: &mut [f64; NX]) {
+        let mut d_sup = [0.0; 2];
+        self.derivatives_with_supply(t, y, &self.extra.supply, cmd, dy, &mut d_sup);
+    }
+
+    /// [`Plant::derivatives`] at supply-reservoir pressures `sup`, with their rates into `d_sup` (0
+    /// without reservoirs).
+    pub fn derivatives_with_supply(
+        &self,
+        t: f64,
+        y: &[f64; NX],
+        sup: &[f64; 2],
+        cmd: &[f64; 2],
+        dy: &mut [f64; NX],
+        d_sup: &mut [f64; 2],
+    ) {
         let p = &self.params;
         let a = &p.axis;
         let (x, v) = match &self.motion {
@@ -250,8 +354,14 @@ impl Plant {
             (cmd[0], cmd[1])
         };
         let (p_l, p_r) = (y[2], y[3]);
-        let mdot_l = self.valve.mass_flow(s_l, p_l);
-        let mdot_r = self.valve.mass_flow(s_r, p_r);
+        let mdot_l = self.valve_at(sup[0]).mass_flow(s_l, p_l);
+        let mdot_r = self.valve_at(sup[1]).mass_flow(s_r, p_r);
+        if let Some(res) = &p.effects.reservoir {
+            let draw_l = if s_l > 0.0 { mdot_l } else { 0.0 };
+            let draw_r = if s_r > 0.0 { mdot_r } else { 0.0 };
+            d_sup[0] = res.pressure_rate(a.rt0, sup[0], p.supply_pressure, draw_l);
+            d_sup[1] = res.pressure_rate(a.rt0, sup[1], p.supply_pressure, draw_r);
+        }
         dy[2] = a.pressure_rate(Side::Left, x, v, p_l, mdot_l);
         dy[3] = a.pressure_rate(Side::Right, x, v, p_r, mdot_r);
         if tau > 0.0 {
@@ -262,8 +372,10 @@ impl Plant {
             dy[5] = 0.0;
         }
         if let Motion::Free = self.motion {
-            let f_l = a.muscle_force(Side::Left, x, p_l).max(0.0);
-            let f_r = a.muscle_force(Side::Right, x, p_r).max(0.0);
+            let f_l =
+                (a.muscle_force(Side::Left, x, p_l) - self.hysteresis_force(0, x, p_l)).max(0.0);
+            let f_r =
+                (a.muscle_force(Side::Right, x, p_r) - self.hysteresis_force(1, x, p_r)).max(0.0);
             let f_fric = p.friction.map_or(0.0, |f| f.force(v));
             let f_stop = end_stop_force(x, v, a.dl_max, p.end_stop_stiffness, p.end_stop_damping);
             dy[0] = v;
@@ -277,6 +389,18 @@ impl Plant {
     /// Advances by `dt` with the spool commands `(s_l, s_r)` held, in RK4 steps no longer than the
     /// integration step. Checks its input first; on error the state is unchanged. Allocation-free.
     pub fn step(&mut self, s_l: f64, s_r: f64, dt: f64) -> Result<()> {
+        self.step_with(s_l, s_r, dt, |_, _| {})
+    }
+
+    /// [`Plant::step`], calling `on_step(t, state)` after every integration step (the hook the sensor
+    /// delays record the plant's history with).
+    pub fn step_with(
+        &mut self,
+        s_l: f64,
+        s_r: f64,
+        dt: f64,
+        mut on_step: impl FnMut(f64, &[f64; NX]),
+    ) -> Result<()> {
         check_command("s_l", s_l)?;
         check_command("s_r", s_r)?;
         let dt = positive("dt", dt)?;
@@ -295,14 +419,29 @@ impl Plant {
             self.state[4] = s_l;
             self.state[5] = s_r;
         }
-        let (t0, before, hit_before) = (self.time, self.state, self.end_stop_hit);
+        let (t0, before, hit_before, extra_before) =
+            (self.time, self.state, self.end_stop_hit, self.extra);
         for i in 0..n {
             self.rk4(t0 + i as f64 * h, h, &cmd);
+            let t = t0 + (i + 1) as f64 * h;
+            if self.extra.hysteresis.is_some() {
+                let x = match &self.motion {
+                    Motion::Free => self.state[0],
+                    Motion::Held(x) => *x,
+                    Motion::Path(p) => p.eval(t).0,
+                };
+                self.update_hysteresis_at(x, false);
+            }
+            on_step(t, &self.state);
         }
-        if !self.state.iter().all(|v| v.is_finite()) || self.state[2] <= 0.0 || self.state[3] <= 0.0
+        if !self.state.iter().all(|v| v.is_finite())
+            || self.state[2] <= 0.0
+            || self.state[3] <= 0.0
+            || !self.extra.supply.iter().all(|p| p.is_finite() && *p > 0.0)
         {
             self.state = before;
             self.end_stop_hit = hit_before;
+            self.extra = extra_before;
             return Err(Error::Solver {
                 reason: "plant integration diverged (non-finite or non-positive pressure); \
                          try a smaller plant.integration_step",
@@ -315,20 +454,31 @@ impl Plant {
 
     fn rk4(&mut self, t: f64, h: f64, cmd: &[f64; 2]) {
         let y = self.state;
+        let r = self.extra.supply;
         let mut k1 = [0.0; NX];
         let mut k2 = [0.0; NX];
         let mut k3 = [0.0; NX];
         let mut k4 = [0.0; NX];
         let mut tmp = [0.0; NX];
-        self.derivatives(t, &y, cmd, &mut k1);
+        // The supply reservoirs' pressures ride along (their rates are 0 without reservoirs).
+        let (mut q1, mut q2, mut q3, mut q4, mut rt) = ([0.0; 2], [0.0; 2], [0.0; 2], [0.0; 2], r);
+        self.derivatives_with_supply(t, &y, &r, cmd, &mut k1, &mut q1);
         axpy(&y, 0.5 * h, &k1, &mut tmp);
-        self.derivatives(t + 0.5 * h, &tmp, cmd, &mut k2);
+        axpy2(&r, 0.5 * h, &q1, &mut rt);
+        self.derivatives_with_supply(t + 0.5 * h, &tmp, &rt, cmd, &mut k2, &mut q2);
         axpy(&y, 0.5 * h, &k2, &mut tmp);
-        self.derivatives(t + 0.5 * h, &tmp, cmd, &mut k3);
+        axpy2(&r, 0.5 * h, &q2, &mut rt);
+        self.derivatives_with_supply(t + 0.5 * h, &tmp, &rt, cmd, &mut k3, &mut q3);
         axpy(&y, h, &k3, &mut tmp);
-        self.derivatives(t + h, &tmp, cmd, &mut k4);
+        axpy2(&r, h, &q3, &mut rt);
+        self.derivatives_with_supply(t + h, &tmp, &rt, cmd, &mut k4, &mut q4);
         for i in 0..NX {
             self.state[i] = y[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        }
+        if self.params.effects.reservoir.is_some() {
+            for i in 0..2 {
+                self.extra.supply[i] = r[i] + h / 6.0 * (q1[i] + 2.0 * q2[i] + 2.0 * q3[i] + q4[i]);
+            }
         }
         if let Motion::Free = self.motion {
             let x = self.state[0];
@@ -337,6 +487,12 @@ impl Plant {
             }
         }
     }
+}
+
+#[inline(always)]
+fn axpy2(y: &[f64; 2], a: f64, k: &[f64; 2], out: &mut [f64; 2]) {
+    out[0] = y[0] + a * k[0];
+    out[1] = y[1] + a * k[1];
 }
 
 #[inline(always)]

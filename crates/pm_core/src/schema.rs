@@ -6,6 +6,7 @@
 //! Checks that relate several keys (t_s a whole multiple of Dt, Fbar > 0 on the stroke, lambda Dt < 1,
 //! ...) stay in the code that needs them; the doc line of each such key states the rule.
 
+use crate::effects::{HysteresisParams, ReservoirParams};
 use crate::error::{Error, Result};
 use crate::params::{
     FrictionParams, ValveParams, VolumeMap, POLYTROPIC_EXPONENT, P_ATM, P_SUP, T0,
@@ -181,6 +182,8 @@ const NOMINAL_VALVE: ValveParams = ValveParams::NOMINAL;
 const RIG_FRICTION: FrictionParams = FrictionParams::RIG;
 const NOMINAL_VOLUME: VolumeMap = VolumeMap::NOMINAL;
 const SENSORS: SensorParams = SensorParams::NONE;
+const HYST: HysteresisParams = HysteresisParams::DEFAULT;
+const RESERVOIR: ReservoirParams = ReservoirParams::DEFAULT;
 
 /// The model keys of one section (`plant.` or `controller.model.`): the same keys, the same meaning.
 macro_rules! model_keys {
@@ -222,7 +225,7 @@ const TOP: [Key; 3] = [
     Key { path: "record_interval", kind: Kind::Float, unit: "s", default: Default::Float(5e-3), range: closed(0.0, 3600.0), doc: "interval of the recorded arrays, a whole multiple of controller.inner_sample_time; 0: no arrays, metrics only" },
 ];
 
-const PLANT_ONLY: [Key; 2] = [
+const PLANT_ONLY: [Key; 11] = [
     Key {
         path: "plant",
         kind: Kind::Table,
@@ -239,9 +242,18 @@ const PLANT_ONLY: [Key; 2] = [
         range: open_closed(0.0, 1e-2),
         doc: "fixed RK4 step of the plant; halving it changes no metric by more than 1e-5 relative",
     },
+    Key { path: "plant.hysteresis", kind: Kind::BoolOrTable, unit: "", default: Default::Bool(false), range: None, doc: "force hysteresis of each muscle over its contraction, a Maxwell-slip model: F = Fbar p - f - F_H, F_H = (p - p_atm)/p_ref sum k_j z_j (docs/effects.md); true: the members' defaults" },
+    Key { path: "plant.hysteresis.force", kind: Kind::Float, unit: "N", default: Default::Float(HYST.force), range: closed(0.0, 1e4), doc: "slip force F_s of all elements together at reference_pressure: half the height of a saturated loop" },
+    Key { path: "plant.hysteresis.deflection", kind: Kind::Float, unit: "m", default: Default::Float(HYST.deflection), range: open_closed(0.0, 0.1), doc: "contraction delta over which the loop saturates (element j of N breaks away at delta j / N)" },
+    Key { path: "plant.hysteresis.elements", kind: Kind::Int, unit: "", default: Default::Int(HYST.elements as i64), range: closed(1.0, 64.0), doc: "number N of elasto-slide elements" },
+    Key { path: "plant.hysteresis.reference_pressure", kind: Kind::Float, unit: "Pa", default: Default::Float(HYST.reference_pressure), range: open_closed(0.0, 2e6), doc: "gauge pressure p_ref at which the slip force is `force` (F_H scales with the gauge pressure)" },
+    Key { path: "plant.supply_reservoir", kind: Kind::BoolOrTable, unit: "", default: Default::Bool(false), range: None, doc: "one supply reservoir per valve, fed through a linear line: dp_R/dt = n_R R T0 / V_R (G (p_sup - p_R) - mdot_valve), polytropic (docs/effects.md); false: constant supply pressure; true: the members' defaults" },
+    Key { path: "plant.supply_reservoir.volume", kind: Kind::Float, unit: "m^3", default: Default::Float(RESERVOIR.volume), range: open_closed(0.0, 1.0), doc: "volume V_R of each reservoir" },
+    Key { path: "plant.supply_reservoir.line_conductance", kind: Kind::Float, unit: "kg/(s Pa)", default: Default::Float(RESERVOIR.line_conductance), range: open_closed(0.0, 1e-3), doc: "conductance G of the line from the supply; the reservoir recovers with tau_R = V_R / (n_R R T0 G)" },
+    Key { path: "plant.supply_reservoir.polytropic_exponent", kind: Kind::Float, unit: "1", default: Default::Float(RESERVOIR.polytropic_exponent), range: closed(1.0, 1.4), doc: "polytropic exponent n_R of the reservoir's air: 1 isothermal, 1.4 adiabatic" },
 ];
 
-const SENSOR_KEYS: [Key; 5] = [
+const SENSOR_KEYS: [Key; 11] = [
     Key {
         path: "sensors",
         kind: Kind::Table,
@@ -282,9 +294,15 @@ const SENSOR_KEYS: [Key; 5] = [
         range: closed(0.0, 9.223372036854775e18),
         doc: "seed of the noise: the same seed gives the same run",
     },
+    Key { path: "sensors.position_delay", kind: Kind::Float, unit: "s", default: Default::Float(0.0), range: closed(0.0, 0.1), doc: "delay of the position and velocity readings, any value (linear interpolation on the plant's integration grid)" },
+    Key { path: "sensors.pressure_delay", kind: Kind::Float, unit: "s", default: Default::Float(0.0), range: closed(0.0, 0.1), doc: "delay of both pressure readings, any value (linear interpolation on the plant's integration grid)" },
+    Key { path: "sensors.position_resolution", kind: Kind::Float, unit: "m", default: Default::Float(0.0), range: closed(0.0, 1e-3), doc: "encoder resolution: the position reading (noise included) is rounded to a multiple of it; 0: not quantised" },
+    Key { path: "sensors.pressure_resolution", kind: Kind::Float, unit: "Pa", default: Default::Float(0.0), range: closed(0.0, 1e5), doc: "step of the pressure converter: the gauge reading (noise included) is rounded to a multiple of it; 0: not quantised" },
+    Key { path: "sensors.velocity", kind: Kind::Choice(&["measured", "encoder"]), unit: "", default: Default::Str("measured"), range: None, doc: "velocity reading: measured (true velocity plus velocity_noise) or encoder (backward difference of the quantised position over inner_sample_time, filtered by velocity_filter; velocity_noise unused)" },
+    Key { path: "sensors.velocity_filter", kind: Kind::Float, unit: "s", default: Default::Float(0.0), range: closed(0.0, 0.1), doc: "time constant of the first-order filter of the encoder velocity; 0: none" },
 ];
 
-const CONTROLLER_KEYS: [Key; 26] = [
+const CONTROLLER_KEYS: [Key; 27] = [
     Key { path: "controller", kind: Kind::Table, unit: "", default: Default::Table, range: None, doc: "the cascade controller" },
     Key { path: "controller.model", kind: Kind::Table, unit: "", default: Default::Table, range: None, doc: "the controller's model of the axis (the same keys as [plant] but integration_step); default: the datasheet model" },
     Key { path: "controller.horizon", kind: Kind::Int, unit: "", default: Default::Int(15), range: closed(2.0, MAX_HORIZON as f64), doc: "prediction horizon M in samples (17); M t_s at most 1 s; M = 1 is refused: its Euler-predicted position does not depend on the inputs, and with heun the closed loop runs into an end stop" },
@@ -310,6 +328,7 @@ const CONTROLLER_KEYS: [Key; 26] = [
     Key { path: "controller.observer", kind: Kind::Bool, unit: "", default: Default::Bool(true), range: None, doc: "compensate the disturbance force with the observer's estimate (section 5.2)" },
     Key { path: "controller.observer_bandwidth", kind: Kind::Float, unit: "1/s", default: Default::Float(60.0), range: open_closed(0.0, 1e4), doc: "observer pole lambda; lambda inner_sample_time must be below 1" },
     Key { path: "controller.observer_estimate", kind: Kind::Choice(&["after_update", "before_update"]), unit: "", default: Default::Str("after_update"), range: None, doc: "Euler form of the observer: a sample uses the estimate after its own update (contains the current measurement) or the one before it" },
+    Key { path: "controller.compute_delay", kind: Kind::Float, unit: "s", default: Default::Float(0.0), range: closed(0.0, 0.1), doc: "computation delay of the rig: valve commands take effect this long after the measurement they were computed from (any value; the controller does not know it)" },
     Key { path: "controller.pressure_reference", kind: Kind::Choice(&["ramp", "hold"]), unit: "", default: Default::Str("ramp"), range: None, doc: "desired pressures between NMPC samples: ramp from u_1 toward u_2, or u_1 held" },
 ];
 

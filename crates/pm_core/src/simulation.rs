@@ -13,6 +13,7 @@
 
 use crate::cancel::Cancel;
 use crate::cascade::{AxisController, CascadeConfig, Reference};
+use crate::effects::{CommandQueue, LoopEffects, MeasurementChain};
 use crate::error::{positive, Error, Result};
 use crate::params::PlantParams;
 use crate::plant::Plant;
@@ -38,6 +39,9 @@ pub struct SimConfig {
     pub duration: f64,
     /// Interval of the recorded arrays, s: a whole multiple of the inner sample time, or 0 (no arrays).
     pub record_interval: f64,
+    /// Sensor delays, quantisation, the velocity reading and the computation delay (all off:
+    /// [`LoopEffects::NONE`]).
+    pub effects: LoopEffects,
 }
 
 impl SimConfig {
@@ -173,6 +177,15 @@ pub fn simulate_cancellable(
     let mut plant = Plant::new(cfg.plant)?;
     plant.set_state(ctrl.start_state())?;
     let mut sensors = Sensors::new(cfg.sensors)?;
+    let mut chain = MeasurementChain::new(
+        cfg.effects,
+        dt,
+        cfg.plant.integration_step,
+        &plant.state(),
+        cfg.plant.atmospheric_pressure,
+    )?;
+    let compute_delay = cfg.effects.compute_delay;
+    let mut queue = CommandQueue::new(compute_delay, dt);
 
     let n_rec = if every == 0 { 0 } else { n.div_ceil(every) };
     let mut out = SimOutput::default();
@@ -183,13 +196,17 @@ pub fn simulate_cancellable(
     let mut steps = Histogram::new();
     let mut nmpc_steps = Histogram::new();
 
-    let meas0 = sensors.measure(&plant.state());
+    let meas0 = chain.measure(0.0, &plant.state(), &mut sensors)?;
     ctrl.reset(meas0)?;
     for k in 0..n {
         cancel.check()?;
         let t = k as f64 * dt;
         let s = plant.state();
-        let meas = if k == 0 { meas0 } else { sensors.measure(&s) };
+        let meas = if k == 0 {
+            meas0
+        } else {
+            chain.measure(t, &s, &mut sensors)?
+        };
         let cmd = ctrl.step(t, meas)?;
         let el = ctrl.last_step_ns();
         steps.add(el);
@@ -218,7 +235,27 @@ pub fn simulate_cancellable(
             out.ex_mm.push(ex);
             out.ep_bar.push(ep);
         }
-        plant.step(cmd[0], cmd[1], dt)?;
+        if compute_delay > 0.0 {
+            // The command takes effect compute_delay after its measurement: integrate up to each
+            // switching instant inside this sample with the command in effect before it.
+            queue.push(t, cmd)?;
+            let (t_end, tol) = ((k + 1) as f64 * dt, 1e-9 * dt);
+            let mut t_now = t;
+            while let Some((t_sw, next)) = queue.next_switch(t_end, tol) {
+                if t_sw - t_now > tol {
+                    let c = queue.applied();
+                    plant.step_with(c[0], c[1], t_sw - t_now, |ti, y| chain.record(ti, y))?;
+                    t_now = t_sw;
+                }
+                queue.apply(next);
+            }
+            if t_end - t_now > tol {
+                let c = queue.applied();
+                plant.step_with(c[0], c[1], t_end - t_now, |ti, y| chain.record(ti, y))?;
+            }
+        } else {
+            plant.step_with(cmd[0], cmd[1], dt, |ti, y| chain.record(ti, y))?;
+        }
     }
     out.metrics = acc.finish(plant.end_stop_hit());
     let wall_s = wall.elapsed().as_secs_f64();

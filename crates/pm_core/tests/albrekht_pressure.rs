@@ -57,6 +57,7 @@ fn rig_with(law: PressureLaw, tuning: PressureTuning) -> Run {
     let r = paper_reference();
     let cfg = SimConfig {
         record_interval: 5e-3,
+        effects: pm_core::effects::LoopEffects::NONE,
         plant: PlantParams::RIG,
         sensors: SensorParams {
             position_noise: 2e-6,

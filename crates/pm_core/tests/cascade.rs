@@ -35,6 +35,7 @@ fn sim(
         plant,
         sensors,
         record_interval: controller.nmpc.sample_time,
+        effects: pm_core::effects::LoopEffects::NONE,
         controller,
         duration,
     };

@@ -4,6 +4,9 @@
 
 use crate::errors::{invalid, to_py};
 use pm_core::cascade::{CascadeConfig, PressureReference};
+use pm_core::effects::{
+    HysteresisParams, LoopEffects, PlantEffects, ReservoirParams, VelocitySource,
+};
 use pm_core::nmpc::{Discretisation, Initialisation, NmpcConfig};
 use pm_core::observer::ObserverEstimate;
 use pm_core::params::{
@@ -142,11 +145,93 @@ pub fn model_params(d: &Bound<'_, PyDict>, section: Section) -> PyResult<ModelPa
     Ok(m)
 }
 
+/// Table `key` of `d` if it is a table (`None` when absent or `false`; `true` is normalised to the
+/// members' defaults before it gets here).
+fn optional_table<'py>(
+    d: &Bound<'py, PyDict>,
+    key: &str,
+    path: &str,
+) -> PyResult<Option<Bound<'py, PyDict>>> {
+    match d.get_item(key)? {
+        None => Ok(None),
+        Some(v) if v.extract::<bool>().is_ok_and(|b| !b) => Ok(None),
+        Some(v) => v
+            .cast_into::<PyDict>()
+            .map(Some)
+            .map_err(|_| invalid(format!("{path}: must be false or a table"))),
+    }
+}
+
+/// The plant's effects from the normalised `[plant]` table (`hysteresis`, `supply_reservoir`).
+fn plant_effects(d: &Bound<'_, PyDict>) -> PyResult<PlantEffects> {
+    let hysteresis = match optional_table(d, "hysteresis", "plant.hysteresis")? {
+        None => None,
+        Some(h) => Some(HysteresisParams {
+            force: f64_of(&h, "force", "plant.hysteresis.force")?,
+            deflection: f64_of(&h, "deflection", "plant.hysteresis.deflection")?,
+            elements: usize_of(&h, "elements", "plant.hysteresis.elements")?,
+            reference_pressure: f64_of(
+                &h,
+                "reference_pressure",
+                "plant.hysteresis.reference_pressure",
+            )?,
+        }),
+    };
+    let reservoir = match optional_table(d, "supply_reservoir", "plant.supply_reservoir")? {
+        None => None,
+        Some(r) => Some(ReservoirParams {
+            volume: f64_of(&r, "volume", "plant.supply_reservoir.volume")?,
+            line_conductance: f64_of(
+                &r,
+                "line_conductance",
+                "plant.supply_reservoir.line_conductance",
+            )?,
+            polytropic_exponent: f64_of(
+                &r,
+                "polytropic_exponent",
+                "plant.supply_reservoir.polytropic_exponent",
+            )?,
+        }),
+    };
+    Ok(PlantEffects {
+        hysteresis,
+        reservoir,
+    })
+}
+
 /// Plant parameters from the normalised `[plant]` table, validated.
 pub fn plant_params(d: &Bound<'_, PyDict>) -> PyResult<PlantParams> {
     let mut p = PlantParams::with_model(model_params(d, Section::Plant)?);
     p.integration_step = f64_of(d, "integration_step", "plant.integration_step")?;
+    p.effects = plant_effects(d)?;
     p.validated().map_err(crate::errors::to_py)
+}
+
+/// The measuring chain's effects from the normalised `[sensors]` table and the computation delay from
+/// `[controller]`, validated.
+pub fn loop_effects(s: &Bound<'_, PyDict>, c: &Bound<'_, PyDict>) -> PyResult<LoopEffects> {
+    let or_zero = |d: &Bound<'_, PyDict>, key: &str, path: &str| -> PyResult<f64> {
+        if d.contains(key)? {
+            f64_of(d, key, path)
+        } else {
+            Ok(0.0)
+        }
+    };
+    LoopEffects {
+        position_delay: or_zero(s, "position_delay", "sensors.position_delay")?,
+        pressure_delay: or_zero(s, "pressure_delay", "sensors.pressure_delay")?,
+        position_resolution: or_zero(s, "position_resolution", "sensors.position_resolution")?,
+        pressure_resolution: or_zero(s, "pressure_resolution", "sensors.pressure_resolution")?,
+        velocity: match s.get_item("velocity")? {
+            None => VelocitySource::Measured,
+            Some(_) => VelocitySource::from_name(&str_of(s, "velocity", "sensors.velocity")?)
+                .map_err(to_py)?,
+        },
+        velocity_filter: or_zero(s, "velocity_filter", "sensors.velocity_filter")?,
+        compute_delay: or_zero(c, "compute_delay", "controller.compute_delay")?,
+    }
+    .validated()
+    .map_err(to_py)
 }
 
 /// The controller's model from a normalised `[controller.model]` table, validated.
@@ -371,9 +456,14 @@ pub fn moves_of(t: &Bound<'_, PyDict>) -> PyResult<Moves> {
 /// trajectory resolved to `{x0, p_mean0, moves}`).
 pub fn sim_config(scenario: &Bound<'_, PyDict>) -> PyResult<(SimConfig, Moves)> {
     let plant = plant_params(&table_of(scenario, "plant", "plant")?)?;
+    let (sensors, controller) = (
+        table_of(scenario, "sensors", "sensors")?,
+        table_of(scenario, "controller", "controller")?,
+    );
     let cfg = SimConfig {
-        sensors: sensor_params(&table_of(scenario, "sensors", "sensors")?)?,
-        controller: cascade_config(&table_of(scenario, "controller", "controller")?)?,
+        sensors: sensor_params(&sensors)?,
+        effects: loop_effects(&sensors, &controller)?,
+        controller: cascade_config(&controller)?,
         duration: f64_of(scenario, "duration", "duration")?,
         record_interval: f64_of(scenario, "record_interval", "record_interval")?,
         plant,

@@ -52,6 +52,28 @@ impl PyPlant {
         }
     }
 
+    /// The states of the plant's effects: `supply_pressure` (2,) of the reservoirs (Pa),
+    /// `hysteresis_force` (2,) F_H of the muscles (N) and `hysteresis_sliders` (2, N) (m).
+    #[getter]
+    fn extra_state<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        let x = self.inner.extra_state();
+        d.set_item("supply_pressure", PyArray1::from_slice(py, &x.supply))?;
+        d.set_item(
+            "hysteresis_force",
+            PyArray1::from_slice(py, &self.inner.hysteresis_forces()),
+        )?;
+        let rows: Vec<Vec<f64>> = match &x.hysteresis {
+            Some(h) => h.iter().map(|m| m.sliders().to_vec()).collect(),
+            None => vec![Vec::new(), Vec::new()],
+        };
+        d.set_item(
+            "hysteresis_sliders",
+            PyArray2::from_vec2(py, &rows).map_err(|e| invalid(e.to_string()))?,
+        )?;
+        Ok(d)
+    }
+
     /// True mass flows into both muscles, kg/s.
     fn mass_flows<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         PyArray1::from_slice(py, &self.inner.mass_flows())

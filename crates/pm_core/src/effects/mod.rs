@@ -1,0 +1,210 @@
+//! Effects of a real rig that the paper's model (1)-(5) leaves out, each off by default: force
+//! hysteresis of the muscles ([`hysteresis`]), supply reservoirs that dip under flow ([`reservoir`]),
+//! sensor delays ([`delay`]), quantised readings ([`quantise`]) and the computation delay between a
+//! measurement and the valve command computed from it. The plant's effects ([`PlantEffects`]) live in
+//! the plant parameters, the measuring and computing chain's ([`LoopEffects`]) in the simulation's
+//! configuration; [`MeasurementChain`] forms the controller's measurement from the plant's history.
+
+pub mod delay;
+pub mod hysteresis;
+pub mod quantise;
+pub mod reservoir;
+
+pub use delay::{CommandQueue, DelayLine};
+pub use hysteresis::{HysteresisParams, MaxwellSlip};
+pub use reservoir::ReservoirParams;
+
+use crate::error::{Error, Result};
+use crate::schema::check;
+use crate::sensors::Sensors;
+
+/// The plant's own effects (`plant.hysteresis`, `plant.supply_reservoir`).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PlantEffects {
+    /// Force hysteresis of each muscle (None: none).
+    pub hysteresis: Option<HysteresisParams>,
+    /// One supply reservoir per valve (None: the supply pressure is constant).
+    pub reservoir: Option<ReservoirParams>,
+}
+
+impl PlantEffects {
+    /// No effect.
+    pub const NONE: PlantEffects = PlantEffects {
+        hysteresis: None,
+        reservoir: None,
+    };
+
+    /// Checks every field.
+    pub fn validate(&self) -> Result<()> {
+        if let Some(h) = self.hysteresis {
+            h.validated()?;
+        }
+        if let Some(r) = self.reservoir {
+            r.validated()?;
+        }
+        Ok(())
+    }
+}
+
+/// How the velocity reading is formed (`sensors.velocity`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum VelocitySource {
+    /// A velocity sensor: the true velocity (delayed with the position) plus its noise.
+    #[default]
+    Measured,
+    /// Derived from the quantised encoder reading, as a rig without a velocity sensor does: the
+    /// backward difference over the inner sample time, through a first-order filter
+    /// (`sensors.velocity_filter`).
+    Encoder,
+}
+
+impl VelocitySource {
+    /// From the scenario's name.
+    pub fn from_name(name: &str) -> Result<Self> {
+        match name {
+            "measured" => Ok(VelocitySource::Measured),
+            "encoder" => Ok(VelocitySource::Encoder),
+            _ => Err(Error::invalid(
+                "sensors.velocity",
+                "must be \"measured\" or \"encoder\"",
+                f64::NAN,
+            )),
+        }
+    }
+}
+
+/// The measuring and computing chain's effects.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct LoopEffects {
+    /// Delay of the position (and velocity) reading, s.
+    pub position_delay: f64,
+    /// Delay of both pressure readings, s.
+    pub pressure_delay: f64,
+    /// Encoder resolution, m (0: not quantised).
+    pub position_resolution: f64,
+    /// Step of the pressure converter, Pa (0: not quantised).
+    pub pressure_resolution: f64,
+    /// How the velocity reading is formed.
+    pub velocity: VelocitySource,
+    /// Time constant of the encoder velocity's first-order filter, s (0: no filter).
+    pub velocity_filter: f64,
+    /// Valve commands take effect this long after the measurement they were computed from, s.
+    pub compute_delay: f64,
+}
+
+impl LoopEffects {
+    /// No effect.
+    pub const NONE: LoopEffects = LoopEffects {
+        position_delay: 0.0,
+        pressure_delay: 0.0,
+        position_resolution: 0.0,
+        pressure_resolution: 0.0,
+        velocity: VelocitySource::Measured,
+        velocity_filter: 0.0,
+        compute_delay: 0.0,
+    };
+
+    /// Checks every field against the schema's ranges.
+    pub fn validated(self) -> Result<Self> {
+        check("sensors.position_delay", self.position_delay)?;
+        check("sensors.pressure_delay", self.pressure_delay)?;
+        check("sensors.position_resolution", self.position_resolution)?;
+        check("sensors.pressure_resolution", self.pressure_resolution)?;
+        check("sensors.velocity_filter", self.velocity_filter)?;
+        check("controller.compute_delay", self.compute_delay)?;
+        Ok(self)
+    }
+
+    /// True if a delayed reading needs the plant's history.
+    pub fn delays(&self) -> bool {
+        self.position_delay > 0.0 || self.pressure_delay > 0.0
+    }
+}
+
+/// The measurement the controller gets: the true signals delayed (interpolated on the integration
+/// grid), plus the sensors' noise, then quantised; the velocity measured or derived from the encoder.
+#[derive(Debug, Clone)]
+pub struct MeasurementChain {
+    fx: LoopEffects,
+    history: Option<DelayLine<4>>,
+    dt: f64,
+    p_atm: f64,
+    last_x: Option<f64>,
+    v_filtered: f64,
+}
+
+impl MeasurementChain {
+    /// A chain for readings every `dt` s of a plant integrated in steps of at most `h` s, with the
+    /// plant's `state` at t = 0 and atmospheric pressure `p_atm`. The history holds the longest delay.
+    pub fn new(fx: LoopEffects, dt: f64, h: f64, state: &[f64; 6], p_atm: f64) -> Result<Self> {
+        let fx = fx.validated()?;
+        let history = if fx.delays() {
+            let d = fx.position_delay.max(fx.pressure_delay);
+            // Points per inner sample: its integration steps, plus one more where a delayed command
+            // splits the sample.
+            let per_sample = (dt / h).ceil() as usize + 2;
+            let cap = ((d / dt).ceil() as usize + 2) * per_sample + 4;
+            Some(DelayLine::new(
+                cap,
+                0.0,
+                [state[0], state[1], state[2], state[3]],
+            ))
+        } else {
+            None
+        };
+        Ok(MeasurementChain {
+            fx,
+            history,
+            dt,
+            p_atm,
+            last_x: None,
+            v_filtered: 0.0,
+        })
+    }
+
+    /// Records the plant's state at time `t` (call after every integration step; a no-op without
+    /// delays).
+    #[inline]
+    pub fn record(&mut self, t: f64, s: &[f64; 6]) {
+        if let Some(h) = &mut self.history {
+            h.push(t, [s[0], s[1], s[2], s[3]]);
+        }
+    }
+
+    /// The reading at time `t` of the plant whose current state is `s`.
+    pub fn measure(&mut self, t: f64, s: &[f64; 6], sensors: &mut Sensors) -> Result<[f64; 4]> {
+        let fx = self.fx;
+        let mut truth = *s;
+        if let Some(h) = &self.history {
+            if fx.position_delay > 0.0 {
+                let y = h.read(t - fx.position_delay)?;
+                truth[0] = y[0];
+                truth[1] = y[1];
+            }
+            if fx.pressure_delay > 0.0 {
+                let y = h.read(t - fx.pressure_delay)?;
+                truth[2] = y[2];
+                truth[3] = y[3];
+            }
+        }
+        let mut y = sensors.measure(&truth);
+        y[0] = quantise::quantise(y[0], fx.position_resolution);
+        y[2] = quantise::quantise_gauge(y[2], fx.pressure_resolution, self.p_atm);
+        y[3] = quantise::quantise_gauge(y[3], fx.pressure_resolution, self.p_atm);
+        if fx.velocity == VelocitySource::Encoder {
+            let raw = match self.last_x {
+                Some(x0) => (y[0] - x0) / self.dt,
+                None => 0.0,
+            };
+            self.last_x = Some(y[0]);
+            self.v_filtered = if fx.velocity_filter > 0.0 {
+                let a = 1.0 - (-self.dt / fx.velocity_filter).exp();
+                self.v_filtered + a * (raw - self.v_filtered)
+            } else {
+                raw
+            };
+            y[1] = self.v_filtered;
+        }
+        Ok(y)
+    }
+}
