@@ -57,8 +57,17 @@ BAD_INPUT = [
     (["demo", "--duration", "abc"], {}, "argument --duration: not a number: 'abc'"),
     (["demo", "--opening", "5"], {}, "argument --opening: must be in [0, 1] (got 5)"),
     (["demo", "--opening", "inf"], {}, "argument --opening: must be in [0, 1] (got inf)"),
-    (["simulate", "rigg"], {}, "scenario 'rigg': neither a built-in (nominal, rig, rig_no_observer) nor a readable"),
-    (["demo", "rigg"], {}, "scenario 'rigg': neither a built-in (nominal, rig, rig_no_observer)"),
+    (
+        ["simulate", "rigg"],
+        {},
+        "scenario 'rigg': neither a built-in (nominal, rig, rig_no_observer, rig_hard, "
+        "rig_hard_no_observer) nor a readable",
+    ),
+    (
+        ["demo", "rigg"],
+        {},
+        "scenario 'rigg': neither a built-in (nominal, rig, rig_no_observer, rig_hard, rig_hard_no_observer)",
+    ),
     (["simulate", "d"], {"d/": b""}, "scenario 'd': neither a built-in"),
     (["simulate", "bad.toml"], {"bad.toml": b"duration = \n"}, "scenario file 'bad.toml': not valid TOML"),
     (

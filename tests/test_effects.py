@@ -41,7 +41,8 @@ def test_effects_are_off_by_default() -> None:
     assert d["plant"]["hysteresis"] is False
     assert d["plant"]["supply_reservoir"] is False
     s = d["sensors"]
-    assert (s["position_delay"], s["pressure_delay"], s["position_resolution"], s["pressure_resolution"]) == (0, 0, 0, 0)
+    keys = ("position_delay", "pressure_delay", "position_resolution", "pressure_resolution")
+    assert [s[k] for k in keys] == [0, 0, 0, 0]
     assert s["velocity"] == "measured"
     assert d["controller"]["compute_delay"] == 0
 
@@ -98,7 +99,8 @@ def test_rig_hard_has_every_effect_and_a_controller_model_unlike_its_plant() -> 
 
 
 def test_each_effect_changes_the_closed_loop_and_runs_are_deterministic() -> None:
-    base = Scenario.builtin("rig").replace(trajectory={"x0": 0.155, "moves": [{"start": 0.5, "duration": 1.0, "x": 0.05}]})
+    move = {"start": 0.5, "duration": 1.0, "x": 0.05}
+    base = Scenario.builtin("rig").replace(trajectory={"x0": 0.155, "moves": [move]})
     ref = simulate(base).metrics["max_abs_ex_mm"]
     for change in (
         {"plant": {"hysteresis": True}},

@@ -1,6 +1,6 @@
 """The paper's experiment and findings, measured (paper §6, Figs. 4 and 5).
 
-`reproduce()` runs the three built-in scenarios; `findings()` measures what the paper claims: the
+`reproduce()` runs every built-in scenario; `findings()` measures what the paper claims: the
 observer's effect, the horizon (smaller horizons oscillate and finally go unstable, M = 15 works), Lukes
 degree 1 versus 3, and Euler versus Heun with the horizon T_P = 75 ms held fixed.
 """
@@ -159,7 +159,7 @@ def fmt_ex(m: dict[str, Any], digits: int = 3) -> str:
 
 
 def reproduce(progress: Progress | None = _stderr) -> dict[str, SimResult]:
-    """Run the three built-in scenarios."""
+    """Run every built-in scenario (`BUILTIN_NAMES`)."""
     out = {}
     for i, name in enumerate(BUILTIN_NAMES, 1):
         if progress:

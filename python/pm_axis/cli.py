@@ -18,7 +18,7 @@ from typing import Any, NoReturn
 
 import numpy as np
 
-from .analysis import DIVERGED_MM, METRICS, PAPER, RIG_BOUNDS, divergence, failed_bounds
+from .analysis import DIVERGED_MM, METRICS, PAPER, RIG_BOUNDS, divergence, failed_bounds, fmt_ex
 from .errors import InvalidInput, PmAxisError, SolverError
 from .scenario import BUILTIN_NAMES, Scenario
 
@@ -245,6 +245,14 @@ def reproduce_markdown(results: dict[str, Any]) -> str:
         lines.append(
             f"- Without the observer the maximum position error is {b / a:.1f}x larger ({b:.2f} vs {a:.2f} mm)."
         )
+    hard, hard_off = results.get("rig_hard"), results.get("rig_hard_no_observer")
+    if hard and hard_off:
+        lines.append(
+            f"- On `rig_hard` (every plant and sensor effect on, docs/effects.md) the paper's controller gets "
+            f"{fmt_ex(hard.metrics)} against the paper's ~{PAPER['max_abs_ex_mm']:g} mm on its rig, and "
+            f"{fmt_ex(hard_off.metrics)} without the observer against the paper's "
+            f"~{PAPER['max_abs_ex_mm_no_observer']:g} mm."
+        )
     lines.append(f"- The rig bounds: {_bounds_text()}.")
     return "\n".join(lines)
 
@@ -337,7 +345,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
-    """The three built-in scenarios: table, markdown or JSON, optional figures like the paper's."""
+    """Every built-in scenario: table, markdown or JSON, optional figures like the paper's."""
     from .analysis import reproduce
 
     out = out_dir(args.out) if args.out else None
@@ -476,7 +484,7 @@ def build_parser() -> argparse.ArgumentParser:
     r = sub.add_parser(
         "reproduce",
         **common,
-        help="the paper's experiment: the three built-in scenarios",
+        help="the paper's experiment: the built-in scenarios",
         description="Runs the built-in scenarios on the paper's trajectory and prints their metrics.",
     )
     g = r.add_mutually_exclusive_group()

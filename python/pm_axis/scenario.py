@@ -149,7 +149,8 @@ class Scenario:
 
     @classmethod
     def builtin(cls, name: str) -> Scenario:
-        """One of the built-in scenarios: ``nominal``, ``rig``, ``rig_no_observer``, ``rig_hard``, ``rig_hard_no_observer``."""
+        """One of the built-in scenarios (`BUILTIN_NAMES`): ``nominal``, ``rig``, ``rig_no_observer``, ``rig_hard``,
+        ``rig_hard_no_observer``."""
         if name not in BUILTINS:
             raise InvalidInput(f"scenario: unknown built-in {name!r} (known: {', '.join(BUILTINS)})")
         return cls(BUILTINS[name])
