@@ -1,10 +1,12 @@
 """Python-side speed figures of pm-axis (wall clock; medians over repeats).
 
 - `AxisController.step` called from Python: the average over 1,000 consecutive inner samples (NMPC
-  samples included, every 5th), the plant stepped alongside but outside the timed region;
+  samples included, every 5th), the measurement a float tuple or a float64 array of shape (4,), the
+  plant stepped alongside but outside the timed region;
 - `Nmpc.step` called from Python (default M = 15, one iteration, Armijo on, shift initialisation), the
   arguments as float tuples and as small numpy arrays: mean per call over 20,000 consecutive calls;
-- `pm_axis.simulate` of the `rig` scenario (29.4 s simulated): wall time and real-time factor.
+- `pm_axis.simulate` of the `rig` scenario (29.4 s simulated), the Scenario built beforehand: wall time
+  and real-time factor (and `simulate("rig")` by name beside it).
 
 Run: python benches/bench_python.py [--repeats N] [--json]
 """
@@ -21,8 +23,9 @@ import numpy as np
 import pm_axis
 
 
-def controller_step_us(scenario: str, samples: int = 1000) -> float:
-    """Average wall time of AxisController.step over `samples` consecutive inner samples, microseconds."""
+def controller_step_us(scenario: str, samples: int = 1000, kind: str = "tuple") -> float:
+    """Average wall time of AxisController.step over `samples` consecutive inner samples, microseconds;
+    the measurement as a tuple of floats (`kind = "tuple"`) or a float64 array of shape (4,) ("array")."""
     sc = pm_axis.Scenario.builtin(scenario)
     ctrl = pm_axis.AxisController(sc)
     plant = pm_axis.Plant(sc)
@@ -36,6 +39,8 @@ def controller_step_us(scenario: str, samples: int = 1000) -> float:
         plant.step(s[0], s[1], dt)
         meas.append(tuple(plant.state[:4]))
     ctrl.reset(meas[0])
+    if kind == "array":
+        meas = [np.array(m, dtype=float) for m in meas]
     step = ctrl.step
     t0 = time.perf_counter()
     for k in range(samples):
@@ -60,9 +65,16 @@ def nmpc_step_us(kind: str, calls: int = 20_000) -> float:
     return (time.perf_counter() - t0) / calls * 1e6
 
 
-def simulate_rig() -> tuple[float, float]:
-    t0 = time.perf_counter()
-    r = pm_axis.simulate("rig")
+def simulate_rig(prebuilt: bool = True) -> tuple[float, float]:
+    """Wall time of `simulate` on `rig` and its real-time factor; the Scenario built before the clock
+    starts (`prebuilt`), or `simulate("rig")` by name."""
+    if prebuilt:
+        sc = pm_axis.Scenario.builtin("rig")
+        t0 = time.perf_counter()
+        r = pm_axis.simulate(sc)
+    else:
+        t0 = time.perf_counter()
+        r = pm_axis.simulate("rig")
     wall = time.perf_counter() - t0
     return wall, r.scenario.duration / wall
 
@@ -75,22 +87,28 @@ def main() -> None:
     nmpc_t = statistics.median(nmpc_step_us("tuple") for _ in range(a.repeats))
     nmpc_a = statistics.median(nmpc_step_us("array") for _ in range(a.repeats))
     step = statistics.median(controller_step_us("rig") for _ in range(a.repeats))
+    step_a = statistics.median(controller_step_us("rig", kind="array") for _ in range(a.repeats))
     sims = [simulate_rig() for _ in range(max(3, a.repeats // 3))]
     wall = statistics.median(w for w, _ in sims)
+    by_name = statistics.median(simulate_rig(False)[0] for _ in range(max(3, a.repeats // 3)))
     out = {
         "nmpc_step_tuples_us": nmpc_t,
         "nmpc_step_arrays_us": nmpc_a,
         "axis_controller_step_from_python_us": step,
+        "axis_controller_step_from_python_array_us": step_a,
         "simulate_rig_wall_s": wall,
         "simulate_rig_real_time_factor": 29.4 / wall,
+        "simulate_rig_by_name_wall_s": by_name,
     }
     if a.json:
         print(json.dumps(out, indent=2))
     else:
         print(f"Nmpc.step from Python (M = 15, mean of 20000 calls, median of {a.repeats}):")
         print(f"  float tuples {nmpc_t:.3f} us, numpy arrays {nmpc_a:.3f} us")
-        print(f"AxisController.step from Python (rig, mean of 1000 samples, median of {a.repeats}): {step:.2f} us")
-        print(f"simulate('rig'), 29.4 s simulated: {wall * 1e3:.1f} ms wall, {29.4 / wall:.0f}x real time")
+        print(f"AxisController.step from Python (rig, mean of 1000 samples, median of {a.repeats}):")
+        print(f"  tuple {step:.3f} us, numpy array {step_a:.3f} us")
+        print(f"simulate(Scenario.builtin('rig')), 29.4 s: {wall * 1e3:.1f} ms wall, {29.4 / wall:.0f}x real time")
+        print(f"simulate('rig') (scenario built inside the call): {by_name * 1e3:.1f} ms wall")
 
 
 if __name__ == "__main__":

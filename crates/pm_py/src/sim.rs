@@ -4,12 +4,12 @@
 
 use crate::config::{cascade_config, moves_of, sim_config, table_of};
 use crate::errors::{invalid, IntoPy, SolverError};
-use numpy::PyArray1;
+use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
 use pm_core::cancel::Cancel;
 use pm_core::cascade::{AxisController, Reference};
 use pm_core::simulation::{simulate_cancellable, SimOutput};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyDict, PyFloat, PyList, PyTuple};
 use std::time::Duration;
 
 /// A reference sampled on the inner grid: (x, v, a, p_mean).
@@ -151,8 +151,59 @@ pub fn check_scenario(scenario: &Bound<'_, PyDict>) -> PyResult<()> {
     .map(|_| ())
 }
 
+/// Four floats from a tuple or list of four numbers, or a float64 array of shape (4,), without the
+/// general sequence conversion; `None` for anything else (the caller falls back to it).
+fn measurement_fast(m: &Bound<'_, PyAny>) -> Option<[f64; 4]> {
+    let num = |o: Borrowed<'_, '_, PyAny>| -> Option<f64> {
+        match o.cast::<PyFloat>() {
+            Ok(f) => Some(f.value()),
+            Err(_) => o.extract::<f64>().ok(),
+        }
+    };
+    if let Ok(t) = m.cast::<PyTuple>() {
+        if t.len() != 4 {
+            return None;
+        }
+        let mut out = [0.0; 4];
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = num(t.get_borrowed_item(i).ok()?)?;
+        }
+        return Some(out);
+    }
+    if let Ok(l) = m.cast::<PyList>() {
+        if l.len() != 4 {
+            return None;
+        }
+        let mut out = [0.0; 4];
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = num(l.get_item(i).ok()?.as_borrowed())?;
+        }
+        return Some(out);
+    }
+    if let Ok(a) = m.cast::<PyArray1<f64>>() {
+        if a.len() != 4 {
+            return None;
+        }
+        if let Ok(r) = a.try_readonly() {
+            if let Ok(s) = r.as_slice() {
+                return Some([s[0], s[1], s[2], s[3]]);
+            }
+        }
+        return Some([
+            a.get_owned(0)?,
+            a.get_owned(1)?,
+            a.get_owned(2)?,
+            a.get_owned(3)?,
+        ]);
+    }
+    None
+}
+
 /// A measurement `(x_S, v_S, p_l, p_r)` from any sequence of four numbers.
 fn measurement_of(m: &Bound<'_, PyAny>) -> PyResult<[f64; 4]> {
+    if let Some(v) = measurement_fast(m) {
+        return Ok(v);
+    }
     m.extract::<[f64; 4]>()
         .map_err(|_| invalid("measurement: must be four numbers (x_S, v_S, p_l, p_r)"))
 }
