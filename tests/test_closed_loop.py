@@ -129,7 +129,7 @@ def test_axis_controller_rejects_bad_measurements_and_times_without_changing_sta
 def test_cli_reproduce_json_and_figures(tmp_path, capsys):
     assert main(["reproduce", "--json", "--quiet", "--out", str(tmp_path)]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert set(out["scenarios"]) == {"nominal", "rig", "rig_no_observer"}
+    assert set(out["scenarios"]) == {"nominal", "rig", "rig_no_observer", "rig_hard", "rig_hard_no_observer"}
     assert out["scenarios"]["rig"]["max_abs_ex_mm"] <= 1.5
     for f in (
         "fig4_nominal.png",

@@ -22,9 +22,12 @@ def test_empty_scenario_is_nominal_with_every_default():
         "friction": False,
         "valve": {"sonic_conductance": 2.75e-8, "critical_ratio": 0.3, "time_constant": 0.0},
         "integration_step": 1e-4,
+        "hysteresis": False,
+        "supply_reservoir": False,
     }
     model = dict(d["plant"])
-    model.pop("integration_step")
+    for plant_only in ("integration_step", "hysteresis", "supply_reservoir"):
+        model.pop(plant_only)
     assert d["controller"]["model"] == model, "the controller's model defaults to the datasheet model"
     assert d["record_interval"] == 5e-3
     assert d["sensors"] == {"position_noise": 0.0, "velocity_noise": 0.0, "pressure_noise": 0.0, "seed": 0}
@@ -50,7 +53,7 @@ def test_builtins():
     assert nob["controller"]["observer"] is False
     assert nob["plant"] == rig["plant"] and nob["sensors"] == rig["sensors"]
     assert Scenario.builtin("nominal") == Scenario.from_dict({})
-    assert pm_axis.BUILTIN_NAMES == ("nominal", "rig", "rig_no_observer")
+    assert pm_axis.BUILTIN_NAMES == ("nominal", "rig", "rig_no_observer", "rig_hard", "rig_hard_no_observer")
 
 
 def test_round_trip_and_toml(tmp_path):
