@@ -30,7 +30,12 @@ def test_empty_scenario_is_nominal_with_every_default():
         model.pop(plant_only)
     assert d["controller"]["model"] == model, "the controller's model defaults to the datasheet model"
     assert d["record_interval"] == 5e-3
-    assert d["sensors"] == {"position_noise": 0.0, "velocity_noise": 0.0, "pressure_noise": 0.0, "seed": 0}
+    noise = {"position_noise": 0.0, "velocity_noise": 0.0, "pressure_noise": 0.0, "seed": 0}
+    assert {k: d["sensors"][k] for k in noise} == noise
+    # every other sensor key (delays, quantisation, velocity channel) is at its schema default: off
+    from pm_axis.schema import defaults
+
+    assert d["sensors"] == defaults("sensors")
     c = d["controller"]
     assert c["horizon"] == 15 and c["sample_time"] == 5e-3 and c["inner_sample_time"] == 1e-3
     assert c["discretisation"] == "euler" and c["iterations"] == 1 and c["armijo"] is True
