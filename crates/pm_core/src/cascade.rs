@@ -14,11 +14,13 @@
 
 use crate::error::{finite, Error, Result};
 use crate::flat::desired_pressures;
+use crate::model::Side;
 use crate::nmpc::{Initialisation, Nmpc, NmpcConfig, StepInfo};
 use crate::observer::{DisturbanceObserver, ObserverEstimate};
 use crate::params::{AxisModel, ModelParams};
 use crate::pressure::{PressureLoops, PressureOptions};
 use crate::schema::Section;
+use crate::supervisor::Brake;
 use crate::trajectory::{Channel, Moves};
 use std::time::Instant;
 
@@ -293,6 +295,39 @@ pub struct Diagnostics {
     pub spool: [f64; 2],
 }
 
+/// What forms the desired pressures of a step ([`AxisController::step_with`], the hooks of the
+/// supervisor's ladder).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Outer {
+    /// The NMPC every t_s, the desired pressures ramped between its samples (the normal path).
+    Nmpc,
+    /// The flat inputs (47) of the reference with the observer's compensation, without the NMPC.
+    Flat,
+    /// Fixed desired pressures with zero rate.
+    Hold([f64; 2]),
+}
+
+/// What forms the spool commands of a step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Inner {
+    /// The Lukes pressure loops (13)-(16) (the normal path).
+    Loops,
+    /// The flatness feedforward (16) alone through the inverse valve characteristic.
+    Feedforward,
+}
+
+/// Which part of the last step failed (for the supervisor).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Stage {
+    /// None: the step succeeded, or its input was refused before anything ran.
+    #[default]
+    None,
+    /// The NMPC (an error or a non-finite result).
+    Outer,
+    /// The pressure loops.
+    Inner,
+}
+
 /// Largest |v_S| accepted as a measurement, m/s (gross range check).
 pub const MAX_SPEED: f64 = 20.0;
 /// Largest pressure accepted as a measurement, Pa.
@@ -319,6 +354,10 @@ pub struct AxisController {
     k_nmpc: u64,
     diag: Diagnostics,
     last_step_ns: u64,
+    nmpc_due: bool,
+    nmpc_fresh: bool,
+    failed: Stage,
+    brake: Option<Brake>,
 }
 
 impl AxisController {
@@ -361,6 +400,10 @@ impl AxisController {
             k_nmpc: 0,
             diag: Diagnostics::default(),
             last_step_ns: 0,
+            nmpc_due: false,
+            nmpc_fresh: false,
+            failed: Stage::None,
+            brake: None,
             cfg,
         })
     }
@@ -407,10 +450,86 @@ impl AxisController {
         start_state_of(&self.model, &self.reference)
     }
 
+    /// The reference the controller follows at inner index `k`: the trajectory's, or from the start of
+    /// a braking profile ([`AxisController::set_brake`]) that profile.
+    #[inline]
+    pub fn reference_at(&self, k: usize) -> RefSample {
+        match &self.brake {
+            Some(b) if k as u64 >= b.start_index() => b.at(k as u64),
+            _ => self.reference.at(k),
+        }
+    }
+
+    /// Replaces the reference from the profile's start on by a braking profile (None: the trajectory
+    /// again).
+    pub fn set_brake(&mut self, brake: Option<Brake>) {
+        self.brake = brake;
+    }
+
+    /// Which part of the last step failed.
+    pub fn failed_stage(&self) -> Stage {
+        self.failed
+    }
+
+    /// The catch-up rule after an overrun: the next step is at inner index `k` (skipped samples are not
+    /// replayed; if an NMPC sample was skipped, the NMPC runs at `k`, then again on its grid). An index
+    /// not after the expected one changes nothing.
+    pub fn skip_to(&mut self, k: u64) {
+        if k <= self.next {
+            return;
+        }
+        let r = self.ratio as u64;
+        // A multiple of the ratio in [next, k): an NMPC sample was skipped.
+        if self.next.div_ceil(r) * r < k {
+            self.nmpc_due = true;
+        }
+        self.next = k;
+    }
+
+    /// The rates `d/dt (x_S, v_S, p_l, p_r)` of the controller's model at `y` with the spools at `spool`
+    /// and the disturbance estimate `f_hat`: (5) without friction and end stops, (3) with the valve
+    /// model.
+    pub fn rates(&self, y: [f64; 4], spool: [f64; 2], f_hat: f64) -> [f64; 4] {
+        let m = &self.model;
+        let [x, v, p_l, p_r] = y;
+        let valve = self.loops.get(Side::Left).valve();
+        [
+            v,
+            (m.net_force(x, p_l, p_r) + f_hat) / m.mass,
+            m.pressure_rate(Side::Left, x, v, p_l, valve.mass_flow(spool[0], p_l)),
+            m.pressure_rate(Side::Right, x, v, p_r, valve.mass_flow(spool[1], p_r)),
+        ]
+    }
+
+    /// The model's prediction of the measurement `elapsed` s after `y`, the spools held at `spool`
+    /// ([`AxisController::rates`], Euler in steps of at most Dt/4, at most 64 of them), kept within the
+    /// range a measurement may take (positions 0.1 m beyond the stroke, pressures (0, 2e6] Pa).
+    pub fn predict(&self, y: [f64; 4], spool: [f64; 2], f_hat: f64, elapsed: f64) -> [f64; 4] {
+        let dt = self.cfg.inner_sample_time;
+        let n = (elapsed / (0.25 * dt)).ceil().clamp(1.0, 64.0);
+        let h = (elapsed / n).clamp(0.0, 0.25 * dt);
+        let mut z = y;
+        for _ in 0..n as usize {
+            let r = self.rates(z, spool, f_hat);
+            for i in 0..4 {
+                z[i] += h * r[i];
+            }
+            if !z.iter().all(|e| e.is_finite()) {
+                return y;
+            }
+        }
+        let dl = self.model.dl_max;
+        z[0] = z[0].clamp(-0.099, dl + 0.099);
+        z[1] = z[1].clamp(-MAX_SPEED, MAX_SPEED);
+        z[2] = z[2].clamp(1e3, MAX_PRESSURE);
+        z[3] = z[3].clamp(1e3, MAX_PRESSURE);
+        z
+    }
+
     /// Desired pressures (47) at inner index `k` with disturbance estimate `f_hat`.
     #[inline]
     fn flat(&self, k: usize, f_hat: f64) -> [f64; 2] {
-        let r = self.reference.at(k);
+        let r = self.reference_at(k);
         desired_pressures(&self.model, r.x, r.a, r.p_mean, f_hat)
     }
 
@@ -436,6 +555,10 @@ impl AxisController {
         self.u2 = self.u1;
         self.k_nmpc = 0;
         self.diag = Diagnostics::default();
+        self.nmpc_due = false;
+        self.nmpc_fresh = false;
+        self.failed = Stage::None;
+        self.brake = None;
         Ok(())
     }
 
@@ -446,7 +569,22 @@ impl AxisController {
     /// order, repeated or skipped), or a step before `reset` is `InvalidInput`, and the controller is left
     /// as it was.
     pub fn step(&mut self, t: f64, meas: [f64; 4]) -> Result<[f64; 2]> {
+        self.step_with(t, meas, Outer::Nmpc, Inner::Loops)
+    }
+
+    /// [`AxisController::step`] with the desired pressures from `outer` and the spool commands from
+    /// `inner` (the supervisor's fallbacks). On error [`AxisController::failed_stage`] tells which part
+    /// failed; after an NMPC failure its horizon is re-seeded from (47) and the NMPC runs again at the
+    /// next step (the sample is due).
+    pub fn step_with(
+        &mut self,
+        t: f64,
+        meas: [f64; 4],
+        outer: Outer,
+        inner: Inner,
+    ) -> Result<[f64; 2]> {
         let clock = Instant::now();
+        self.failed = Stage::None;
         if !self.started {
             return Err(Error::invalid(
                 "reset",
@@ -470,71 +608,102 @@ impl AxisController {
         // The one fallible part that depends on the measurement beyond its range check: the scheduled
         // pressure laws (a bandwidth below the scheduled drift at extreme speeds). Done before anything
         // changes, so that an error leaves the controller as it was.
-        let laws = self.loops.schedule(meas).map_err(|e| match e {
-            Error::InvalidInput {
-                field: "controller.pressure_bandwidth",
-                ..
-            } => Error::invalid(
-                "measurement.v_S",
-                "is too fast for the pressure loops: the scheduled drift exceeds pressure_bandwidth",
-                v,
-            ),
-            Error::InvalidInput { field: "x_S", .. } => {
-                Error::invalid("measurement.x_S", "is outside the volume map's range", x)
-            }
-            other => other,
-        })?;
+        let laws = match inner {
+            Inner::Feedforward => None,
+            Inner::Loops => match self.loops.schedule(meas) {
+                Ok(l) => Some(l),
+                Err(e) => {
+                    self.failed = Stage::Inner;
+                    return Err(match e {
+                        Error::InvalidInput {
+                            field: "controller.pressure_bandwidth",
+                            ..
+                        } => Error::invalid(
+                            "measurement.v_S",
+                            "is too fast for the pressure loops: the scheduled drift exceeds pressure_bandwidth",
+                            v,
+                        ),
+                        Error::InvalidInput { field: "x_S", .. } => Error::invalid(
+                            "measurement.x_S",
+                            "is outside the volume map's range",
+                            x,
+                        ),
+                        other => other,
+                    });
+                }
+            },
+        };
 
         let obs = self.observer.peek(meas)?;
         let f_obs = obs.f_hat;
         let f_hat = if self.cfg.observer { f_obs } else { 0.0 };
 
-        let nmpc_ran = k % self.ratio == 0;
+        // Not again if it already ran at this index (a retry after a pressure-loop failure).
+        let fresh = self.nmpc_fresh;
+        let due = !fresh && (k % self.ratio == 0 || self.nmpc_due);
+        let nmpc_ran = due && outer == Outer::Nmpc;
         if nmpc_ran {
-            let m = self.cfg.nmpc.horizon;
-            for (j, &i) in self.points.iter().enumerate() {
-                let r = self.reference.at(k + i * self.ratio);
-                self.targets[j] = [r.x, r.v];
-            }
-            let u_append = self.flat(k + m * self.ratio, f_hat);
-            let info = if self.cfg.nmpc.initialisation == Initialisation::InverseModel {
+            if let Err(e) = self.run_nmpc(k, x, v, f_hat) {
+                self.failed = Stage::Outer;
                 self.fill_inverse_model(k, f_hat);
-                self.nmpc
-                    .step([x, v], &self.targets, u_append, f_hat, Some(&self.u_init))?
-            } else {
-                self.nmpc
-                    .step([x, v], &self.targets, u_append, f_hat, None)?
-            };
-            // u_2 is the next input of the improved horizon; with M = 1 it is the appended (47) input,
-            // which the NMPC does not clamp: the inner loops only ever see pressures within the limits.
-            let [lo, hi] = self.cfg.nmpc.pressure_limits;
-            self.u1 = info.u_apply;
-            self.u2 = [info.u_next[0].clamp(lo, hi), info.u_next[1].clamp(lo, hi)];
-            self.k_nmpc = self.next;
-            self.diag.nmpc = Some(info);
+                let _ = self.nmpc.reset(&self.u_init);
+                self.nmpc_due = true;
+                return Err(e);
+            }
+            self.nmpc_due = false;
+            self.nmpc_fresh = true;
+        } else if due {
+            self.nmpc_due = true;
         }
         let ts = self.cfg.nmpc.sample_time;
-        let tau = (self.next - self.k_nmpc) as f64 * dt;
         let mut p_d = [0.0; 2];
         let mut dp_d = [0.0; 2];
-        let ramp = self.cfg.pressure_reference == PressureReference::Ramp;
-        for i in 0..2 {
-            dp_d[i] = if ramp {
-                (self.u2[i] - self.u1[i]) / ts
-            } else {
-                0.0
-            };
-            p_d[i] = self.u1[i] + tau * dp_d[i];
+        match outer {
+            Outer::Nmpc => {
+                let tau = ((self.next - self.k_nmpc) as f64 * dt).min(ts);
+                let ramp = self.cfg.pressure_reference == PressureReference::Ramp;
+                for i in 0..2 {
+                    dp_d[i] = if ramp {
+                        (self.u2[i] - self.u1[i]) / ts
+                    } else {
+                        0.0
+                    };
+                    p_d[i] = self.u1[i] + tau * dp_d[i];
+                }
+            }
+            Outer::Flat => {
+                let [lo, hi] = self.cfg.nmpc.pressure_limits;
+                let (now, next) = (self.flat(k, f_hat), self.flat(k + 1, f_hat));
+                for i in 0..2 {
+                    p_d[i] = now[i].clamp(lo, hi);
+                    dp_d[i] = (next[i].clamp(lo, hi) - p_d[i]) / dt;
+                }
+            }
+            Outer::Hold(p) => p_d = p,
         }
-        let out = self.loops.step_scheduled(&laws, meas, p_d, dp_d)?;
+        let (spool, capped) = match laws {
+            Some(laws) => match self.loops.step_scheduled(&laws, meas, p_d, dp_d) {
+                Ok(out) => ([out[0].spool, out[1].spool], [out[0].capped, out[1].capped]),
+                Err(e) => {
+                    self.failed = Stage::Inner;
+                    return Err(e);
+                }
+            },
+            None => self.feedforward(meas, p_d, dp_d),
+        };
+        if !(spool[0].is_finite() && spool[1].is_finite()) {
+            self.failed = Stage::Inner;
+            return Err(Error::Solver {
+                reason: "the pressure loops gave a non-finite spool command",
+            });
+        }
         self.observer.commit(obs);
-        let spool = [out[0].spool, out[1].spool];
-        let capped = [out[0].capped, out[1].capped];
+        self.nmpc_fresh = false;
         self.diag = Diagnostics {
             index: self.next,
             f_hat,
             f_hat_observer: f_obs,
-            nmpc_ran,
+            nmpc_ran: nmpc_ran || fresh,
             nmpc: self.diag.nmpc,
             p_desired: p_d,
             dp_desired: dp_d,
@@ -544,6 +713,67 @@ impl AxisController {
         self.next += 1;
         self.last_step_ns = clock.elapsed().as_nanos() as u64;
         Ok(spool)
+    }
+
+    /// One NMPC sample at inner index `k`; an error or a non-finite result is an error and changes
+    /// neither the applied inputs nor the diagnostics.
+    fn run_nmpc(&mut self, k: usize, x: f64, v: f64, f_hat: f64) -> Result<()> {
+        let m = self.cfg.nmpc.horizon;
+        for (j, &i) in self.points.iter().enumerate() {
+            let r = self.reference_at(k + i * self.ratio);
+            self.targets[j] = [r.x, r.v];
+        }
+        let u_append = self.flat(k + m * self.ratio, f_hat);
+        let info = if self.cfg.nmpc.initialisation == Initialisation::InverseModel {
+            self.fill_inverse_model(k, f_hat);
+            self.nmpc
+                .step([x, v], &self.targets, u_append, f_hat, Some(&self.u_init))?
+        } else {
+            self.nmpc
+                .step([x, v], &self.targets, u_append, f_hat, None)?
+        };
+        if !info
+            .u_apply
+            .iter()
+            .chain(&info.u_next)
+            .all(|u| u.is_finite())
+        {
+            return Err(Error::Solver {
+                reason: "the NMPC gave a non-finite input",
+            });
+        }
+        // u_2 is the next input of the improved horizon; with M = 1 it is the appended (47) input,
+        // which the NMPC does not clamp: the inner loops only ever see pressures within the limits.
+        let [lo, hi] = self.cfg.nmpc.pressure_limits;
+        self.u1 = info.u_apply;
+        self.u2 = [info.u_next[0].clamp(lo, hi), info.u_next[1].clamp(lo, hi)];
+        self.k_nmpc = self.next;
+        self.diag.nmpc = Some(info);
+        Ok(())
+    }
+
+    /// The flatness feedforward (16) alone: the mass flows that follow `p_d`, `dp_d` at the measured
+    /// state, through the inverse valve characteristic. Returns the spools and where they are capped.
+    fn feedforward(&self, meas: [f64; 4], p_d: [f64; 2], dp_d: [f64; 2]) -> ([f64; 2], [bool; 2]) {
+        let [x, v, p_l, p_r] = meas;
+        let mut spool = [0.0; 2];
+        let mut capped = [false; 2];
+        for (i, (side, p)) in [(Side::Left, p_l), (Side::Right, p_r)]
+            .into_iter()
+            .enumerate()
+        {
+            let c = self.loops.get(side);
+            let v = if c.options().motion_terms { v } else { 0.0 };
+            let mdot = c.flat_input(x, v, p_d[i], dp_d[i]) / self.model.rt0;
+            let (s, cap) = c.valve().inverse(mdot, p);
+            spool[i] = if s.is_finite() {
+                s.clamp(-1.0, 1.0)
+            } else {
+                0.0
+            };
+            capped[i] = cap;
+        }
+        (spool, capped)
     }
 }
 

@@ -9,6 +9,7 @@ pub mod albrekht;
 pub mod cancel;
 pub mod cascade;
 pub mod error;
+pub mod faults;
 pub mod flat;
 pub mod identify;
 pub mod lukes;
@@ -22,6 +23,7 @@ pub mod pressure;
 pub mod schema;
 pub mod sensors;
 pub mod simulation;
+pub mod supervisor;
 pub mod trajectory;
 pub mod valve;
 

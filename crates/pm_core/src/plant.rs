@@ -5,6 +5,7 @@
 //! prescribed path (a test bench for the pressure side): the pressures then see the prescribed motion.
 
 use crate::error::{finite, positive, Error, Result};
+use crate::faults::PlantEffects;
 use crate::model::{end_stop_force, Side};
 use crate::params::PlantParams;
 use crate::valve::Valve;
@@ -116,6 +117,7 @@ pub struct Plant {
     time: f64,
     motion: Motion,
     end_stop_hit: bool,
+    effects: PlantEffects,
 }
 
 impl Plant {
@@ -130,6 +132,7 @@ impl Plant {
             time: 0.0,
             motion: Motion::Free,
             end_stop_hit: false,
+            effects: PlantEffects::NONE,
         })
     }
 
@@ -167,6 +170,12 @@ impl Plant {
     /// Clears the end-stop flag.
     pub fn clear_end_stop(&mut self) {
         self.end_stop_hit = false;
+    }
+
+    /// Sets the faults acting on the plant from now on (supply, leaks, extra mass; see
+    /// [`crate::faults`]).
+    pub fn set_effects(&mut self, effects: PlantEffects) {
+        self.effects = effects;
     }
 
     /// The current motion mode.
@@ -250,8 +259,11 @@ impl Plant {
             (cmd[0], cmd[1])
         };
         let (p_l, p_r) = (y[2], y[3]);
-        let mdot_l = self.valve.mass_flow(s_l, p_l);
-        let mdot_r = self.valve.mass_flow(s_r, p_r);
+        let e = &self.effects;
+        let valve = e.valve.as_ref().unwrap_or(&self.valve);
+        let leak = |i: usize, p: f64| e.leak[i].map_or(0.0, |l| l.mass_flow(-1.0, p));
+        let mdot_l = valve.mass_flow(s_l, p_l) + leak(0, p_l);
+        let mdot_r = valve.mass_flow(s_r, p_r) + leak(1, p_r);
         dy[2] = a.pressure_rate(Side::Left, x, v, p_l, mdot_l);
         dy[3] = a.pressure_rate(Side::Right, x, v, p_r, mdot_r);
         if tau > 0.0 {
@@ -267,7 +279,7 @@ impl Plant {
             let f_fric = p.friction.map_or(0.0, |f| f.force(v));
             let f_stop = end_stop_force(x, v, a.dl_max, p.end_stop_stiffness, p.end_stop_damping);
             dy[0] = v;
-            dy[1] = (f_l - f_r - f_fric + f_stop) / a.mass;
+            dy[1] = (f_l - f_r - f_fric + f_stop) / (a.mass + e.extra_mass);
         } else {
             dy[0] = 0.0;
             dy[1] = 0.0;

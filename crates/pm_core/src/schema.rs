@@ -325,7 +325,26 @@ const TRAJECTORY_KEYS: [Key; 9] = [
     Key { path: "trajectory.moves[].p_mean", kind: Kind::Float, unit: "Pa", default: Default::None, range: open(P_ATM, P_SUP), doc: "target mean pressure" },
 ];
 
-const SECTIONS: [&[Key]; 7] = [
+const SUPERVISOR_KEYS: [Key; 7] = [
+    Key { path: "supervisor", kind: Kind::Table, unit: "", default: Default::Table, range: None, doc: "the supervisor around the cascade: fallback ladder, watchdog, safe state (docs/supervisor.md)" },
+    Key { path: "supervisor.enabled", kind: Kind::Bool, unit: "", default: Default::Bool(false), range: None, doc: "run the supervisor in simulate" },
+    Key { path: "supervisor.hold_time", kind: Kind::Float, unit: "s", default: Default::Float(0.1), range: open_closed(0.0, 10.0), doc: "longest a faulty measurement channel is replaced by the model's prediction; a fault lasting longer enters the safe state" },
+    Key { path: "supervisor.stop_margin", kind: Kind::Float, unit: "m", default: Default::Float(0.01), range: open_closed(0.0, 0.1), doc: "a sound position reading this close to an end stop enters the safe state" },
+    Key { path: "supervisor.max_tracking_error", kind: Kind::Float, unit: "m", default: Default::Float(0.005), range: open_closed(0.0, 0.31), doc: "|e_x| of the measured position above this enters the safe state" },
+    Key { path: "supervisor.deadline", kind: Kind::Float, unit: "s", default: Default::Float(1.5e-3), range: open_closed(0.0, 10.0), doc: "a step later than this after the previous one is an overrun; at least controller.inner_sample_time" },
+    Key { path: "supervisor.max_overruns", kind: Kind::Int, unit: "", default: Default::Int(5), range: closed(1.0, 1e6), doc: "this many overruns in a row expire the watchdog (safe state, valves closed)" },
+];
+
+const FAULT_KEYS: [Key; 6] = [
+    Key { path: "faults", kind: Kind::Tables, unit: "", default: Default::EmptyList, range: None, doc: "faults injected into the simulation, each acting only in start <= t < end (docs/supervisor.md)" },
+    Key { path: "faults[].kind", kind: Kind::Choice(&["sensor_dropout", "sensor_stuck", "sensor_spike", "sensor_bias", "sensor_delay", "supply_drop", "valve_stuck", "leak", "payload", "overrun"]), unit: "", default: Default::None, range: None, doc: "what the fault does: a sensor reads NaN, holds, jumps once by value, reads value off, lags by value s; the supply falls to value Pa; a spool holds at opening value; a leak of conductance value m^3/(s Pa); the mass steps by value kg; each controller step is delayed by value s" },
+    Key { path: "faults[].channel", kind: Kind::Choice(&["x", "v", "p_l", "p_r", "l", "r"]), unit: "", default: Default::None, range: None, doc: "x, v, p_l, p_r for sensor faults; l, r for valve_stuck and leak; none for the others" },
+    Key { path: "faults[].start", kind: Kind::Float, unit: "s", default: Default::None, range: closed(0.0, 1e6), doc: "start of the fault (a spike acts on the first reading at or after it)" },
+    Key { path: "faults[].end", kind: Kind::Float, unit: "s", default: Default::None, range: closed(0.0, 1e6), doc: "end of the fault (exclusive), >= start" },
+    Key { path: "faults[].value", kind: Kind::Float, unit: "", default: Default::Float(0.0), range: closed(-1e9, 1e9), doc: "the magnitude, in the unit of the kind (unused by sensor_dropout and sensor_stuck)" },
+];
+
+const SECTIONS: [&[Key]; 9] = [
     &TOP,
     &PLANT_ONLY,
     &PLANT_MODEL,
@@ -333,6 +352,8 @@ const SECTIONS: [&[Key]; 7] = [
     &CONTROLLER_KEYS,
     &CONTROLLER_MODEL,
     &TRAJECTORY_KEYS,
+    &SUPERVISOR_KEYS,
+    &FAULT_KEYS,
 ];
 
 /// Every key, section by section.

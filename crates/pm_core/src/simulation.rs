@@ -9,15 +9,23 @@
 //! Metrics, from the true plant state at the NMPC samples (t = k t_s), ignoring t < 0.5 s:
 //! `max_abs_ex_mm`, `rms_ex_mm` (position error x_S - x_Sd), `max_abs_ep_bar` (mean-pressure error
 //! (p_l + p_r)/2 - p_Md); over the last 1.0 s: `ss_abs_ex_mm`, `ss_abs_ep_bar` (mean absolute);
-//! `end_stop_hit`.
+//! `end_stop_hit`; with the supervisor (`[supervisor] enabled`): `supervisor_level_max`,
+//! `safe_state_entered`.
+//!
+//! Faults (`[[faults]]`, [`crate::faults`]) act on the measurement, the plant and the controller's
+//! timing. Without the supervisor, a measurement the cascade refuses keeps the previous command while
+//! faults are injected (a loop without a supervisor has nothing better); without faults such an error
+//! ends the run.
 
 use crate::cancel::Cancel;
 use crate::cascade::{AxisController, CascadeConfig, Reference};
 use crate::error::{positive, Error, Result};
+use crate::faults::{Fault, FaultInjector};
 use crate::params::PlantParams;
 use crate::plant::Plant;
 use crate::schema::{MAX_RECORDS, MAX_SAMPLES};
 use crate::sensors::{SensorParams, Sensors};
+use crate::supervisor::{Supervisor, SupervisorConfig};
 use std::time::Instant;
 
 /// Metrics are ignored before this time, s.
@@ -38,6 +46,10 @@ pub struct SimConfig {
     pub duration: f64,
     /// Interval of the recorded arrays, s: a whole multiple of the inner sample time, or 0 (no arrays).
     pub record_interval: f64,
+    /// The supervisor (`[supervisor]`; it runs when enabled).
+    pub supervisor: SupervisorConfig,
+    /// Faults injected into the run (`[[faults]]`).
+    pub faults: Vec<Fault>,
 }
 
 impl SimConfig {
@@ -94,6 +106,10 @@ pub struct Metrics {
     pub ss_abs_ep_bar: f64,
     /// True if the carriage touched an end stop.
     pub end_stop_hit: bool,
+    /// The supervisor's highest level (0 with the supervisor off).
+    pub supervisor_level_max: u8,
+    /// True if the supervisor entered its safe state.
+    pub safe_state_entered: bool,
 }
 
 /// Wall-clock figures (never part of the metrics).
@@ -146,6 +162,8 @@ pub struct SimOutput {
     pub ex_mm: Vec<f64>,
     /// Mean-pressure error (p_l + p_r)/2 - p_Md, bar.
     pub ep_bar: Vec<f64>,
+    /// The supervisor's level (0 with the supervisor off).
+    pub supervisor_level: Vec<f64>,
     /// The metrics.
     pub metrics: Metrics,
     /// Wall-clock figures.
@@ -169,10 +187,16 @@ pub fn simulate_cancellable(
     let duration = cfg.duration;
     let dt = cfg.controller.inner_sample_time;
     let ratio = cfg.controller.ratio()?;
-    let mut ctrl = AxisController::new(cfg.controller.clone(), reference)?;
+    let ctrl = AxisController::new(cfg.controller.clone(), reference)?;
     let mut plant = Plant::new(cfg.plant)?;
     plant.set_state(ctrl.start_state())?;
     let mut sensors = Sensors::new(cfg.sensors)?;
+    let mut faults = FaultInjector::new(&cfg.faults, dt, cfg.plant)?;
+    let mut driver = if cfg.supervisor.enabled {
+        Driver::Supervised(Box::new(Supervisor::with_controller(cfg.supervisor, ctrl)?))
+    } else {
+        Driver::Plain(Box::new(ctrl), !faults.is_empty())
+    };
 
     let n_rec = if every == 0 { 0 } else { n.div_ceil(every) };
     let mut out = SimOutput::default();
@@ -182,20 +206,54 @@ pub fn simulate_cancellable(
     let mut acc = MetricsAccumulator::new(duration);
     let mut steps = Histogram::new();
     let mut nmpc_steps = Histogram::new();
+    let mut level_max = 0u8;
+    let mut safe = false;
 
     let meas0 = sensors.measure(&plant.state());
-    ctrl.reset(meas0)?;
+    driver.reset(meas0)?;
+    // The overrun fault: the step's command reaches the valves late, and the next step comes when the
+    // host is free again (on the inner grid).
+    let mut cmd = [0.0; 2];
+    let mut pending: Option<([f64; 2], usize)> = None;
+    let mut free_at = 0usize;
     for k in 0..n {
         cancel.check()?;
         let t = k as f64 * dt;
         let s = plant.state();
-        let meas = if k == 0 { meas0 } else { sensors.measure(&s) };
-        let cmd = ctrl.step(t, meas)?;
-        let el = ctrl.last_step_ns();
-        steps.add(el);
+        let clean = if k == 0 { meas0 } else { sensors.measure(&s) };
+        let meas = if faults.is_empty() {
+            clean
+        } else {
+            faults.measure(t, clean)
+        };
+        if let Some((c, at)) = pending {
+            if k >= at {
+                cmd = c;
+                pending = None;
+            }
+        }
+        if k >= free_at {
+            let (c, el) = driver.step(k, t, meas, cmd)?;
+            steps.add(el);
+            if k % ratio == 0 {
+                nmpc_steps.add(el);
+            }
+            let delay = faults.overrun(t);
+            if delay > 0.0 {
+                let q = ((delay / dt) - 1e-9).ceil().max(1.0) as usize;
+                pending = Some((c, k + q));
+                free_at = k + q;
+            } else {
+                cmd = c;
+                free_at = k + 1;
+            }
+        }
+        let level = driver.level();
+        level_max = level_max.max(level);
+        safe |= level == 3;
+        let ctrl = driver.controller();
         let r = ctrl.reference().at(k);
         if k % ratio == 0 {
-            nmpc_steps.add(el);
             acc.add(t, errors(&s, r.x, r.p_mean));
         }
         if every != 0 && k % every == 0 {
@@ -217,10 +275,19 @@ pub fn simulate_cancellable(
             out.p_r_des.push(d.p_desired[1]);
             out.ex_mm.push(ex);
             out.ep_bar.push(ep);
+            out.supervisor_level.push(f64::from(level));
         }
-        plant.step(cmd[0], cmd[1], dt)?;
+        let applied = if faults.is_empty() {
+            cmd
+        } else {
+            plant.set_effects(faults.plant_effects(t));
+            faults.command(t, cmd)
+        };
+        plant.step(applied[0], applied[1], dt)?;
     }
     out.metrics = acc.finish(plant.end_stop_hit());
+    out.metrics.supervisor_level_max = level_max;
+    out.metrics.safe_state_entered = safe;
     let wall_s = wall.elapsed().as_secs_f64();
     out.timing = Timing {
         wall_s,
@@ -233,8 +300,66 @@ pub fn simulate_cancellable(
     Ok(out)
 }
 
+/// What steps the loop: the cascade alone, or the supervisor around it.
+enum Driver {
+    /// The plain cascade; `true` when faults are injected: a refused measurement then keeps the previous
+    /// command (what a loop without the supervisor does) instead of ending the run.
+    Plain(Box<AxisController>, bool),
+    Supervised(Box<Supervisor>),
+}
+
+impl Driver {
+    fn reset(&mut self, meas: [f64; 4]) -> Result<()> {
+        match self {
+            Driver::Plain(c, _) => c.reset(meas),
+            Driver::Supervised(s) => s.reset(meas),
+        }
+    }
+
+    /// One step at inner index `k`; returns the command and the step's wall-clock time, ns.
+    fn step(
+        &mut self,
+        k: usize,
+        t: f64,
+        meas: [f64; 4],
+        last: [f64; 2],
+    ) -> Result<([f64; 2], u64)> {
+        match self {
+            Driver::Plain(c, tolerant) => {
+                c.skip_to(k as u64);
+                match c.step(t, meas) {
+                    Ok(cmd) => Ok((cmd, c.last_step_ns())),
+                    Err(Error::InvalidInput { .. }) | Err(Error::Solver { .. }) if *tolerant => {
+                        Ok((last, c.last_step_ns()))
+                    }
+                    Err(e) => Err(e),
+                }
+            }
+            Driver::Supervised(s) => {
+                let clock = Instant::now();
+                let cmd = s.step(t, meas)?;
+                Ok((cmd, clock.elapsed().as_nanos() as u64))
+            }
+        }
+    }
+
+    fn level(&self) -> u8 {
+        match self {
+            Driver::Plain(..) => 0,
+            Driver::Supervised(s) => s.level(),
+        }
+    }
+
+    fn controller(&self) -> &AxisController {
+        match self {
+            Driver::Plain(c, _) => c,
+            Driver::Supervised(s) => s.controller(),
+        }
+    }
+}
+
 impl SimOutput {
-    fn arrays_mut(&mut self) -> [&mut Vec<f64>; 15] {
+    fn arrays_mut(&mut self) -> [&mut Vec<f64>; 16] {
         [
             &mut self.t,
             &mut self.x,
@@ -251,6 +376,7 @@ impl SimOutput {
             &mut self.p_r_des,
             &mut self.ex_mm,
             &mut self.ep_bar,
+            &mut self.supervisor_level,
         ]
     }
 }

@@ -57,6 +57,8 @@ fn rig_with(law: PressureLaw, tuning: PressureTuning) -> Run {
     let r = paper_reference();
     let cfg = SimConfig {
         record_interval: 5e-3,
+        supervisor: Default::default(),
+        faults: Vec::new(),
         plant: PlantParams::RIG,
         sensors: SensorParams {
             position_noise: 2e-6,

@@ -35,6 +35,8 @@ fn sim(
         plant,
         sensors,
         record_interval: controller.nmpc.sample_time,
+        supervisor: Default::default(),
+        faults: Vec::new(),
         controller,
         duration,
     };

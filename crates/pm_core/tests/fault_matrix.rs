@@ -1,0 +1,256 @@
+//! The fault matrix on the rig plant: every fault kind, starting in the middle of a move at peak speed,
+//! with the supervisor on and off. With it on, in every case: no non-finite command, commands within
+//! [-1, 1], pressures within [p_atm, supply] (a compressed closed muscle up to 1.1x supply), no end-stop
+//! hit, and the outcome of the fault's kind; recoverable faults return within 1.5 mm of the reference
+//! within 1 s of the fault's end.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
+
+use pm_core::cascade::{CascadeConfig, Reference};
+use pm_core::faults::Fault;
+use pm_core::params::{PlantParams, P_ATM, P_SUP};
+use pm_core::sensors::SensorParams;
+use pm_core::simulation::{simulate, SimConfig, SimOutput};
+use pm_core::supervisor::SupervisorConfig;
+use pm_core::trajectory::{Move, Moves};
+
+const DT: f64 = 1e-3;
+/// The fault's start: the middle of the move 0.06 -> 0.25 m (peak speed 0.42 m/s toward the 0.31 m end).
+const T0: f64 = 2.5;
+const DURATION: f64 = 5.5;
+
+fn reference() -> Reference {
+    let moves = Moves::new(
+        0.155,
+        4e5,
+        vec![
+            Move::position(0.5, 1.0, 0.06),
+            Move::position(2.0, 1.0, 0.25),
+            Move::position(3.5, 1.0, 0.155),
+        ],
+    )
+    .unwrap();
+    Reference::from_moves(moves, DT).unwrap()
+}
+
+fn run(faults: Vec<Fault>, enabled: bool) -> SimOutput {
+    let cfg = SimConfig {
+        plant: PlantParams::RIG,
+        sensors: SensorParams {
+            position_noise: 2e-6,
+            velocity_noise: 1e-3,
+            pressure_noise: 500.0,
+            seed: 0,
+        },
+        controller: CascadeConfig::default(),
+        duration: DURATION,
+        record_interval: DT,
+        supervisor: SupervisorConfig {
+            enabled,
+            ..SupervisorConfig::default()
+        },
+        faults,
+    };
+    simulate(&cfg, reference()).unwrap()
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Outcome {
+    /// Level 2 (or 1), then back to 0, no safe state.
+    Recovers,
+    /// Tolerated: no safe state.
+    Tolerated,
+    /// The safe state within this long of the fault's start, s.
+    Safe(f64),
+}
+
+struct Case {
+    name: &'static str,
+    fault: Fault,
+    outcome: Outcome,
+}
+
+fn f(kind: &str, ch: Option<&str>, start: f64, end: f64, value: f64) -> Fault {
+    Fault::new(kind, ch, start, end, value).unwrap()
+}
+
+fn cases() -> Vec<Case> {
+    let hold = SupervisorConfig::default().hold_time;
+    let late = hold + 0.05;
+    let short = T0 + 0.5 * hold;
+    let long = T0 + 5.0 * hold;
+    let window = T0 + 1.0;
+    vec![
+        Case {
+            name: "dropout x short",
+            fault: f("sensor_dropout", Some("x"), T0, short, 0.0),
+            outcome: Outcome::Recovers,
+        },
+        Case {
+            name: "dropout x long",
+            fault: f("sensor_dropout", Some("x"), T0, long, 0.0),
+            outcome: Outcome::Safe(late),
+        },
+        Case {
+            name: "dropout p_l short",
+            fault: f("sensor_dropout", Some("p_l"), T0, short, 0.0),
+            outcome: Outcome::Recovers,
+        },
+        Case {
+            name: "dropout p_l long",
+            fault: f("sensor_dropout", Some("p_l"), T0, long, 0.0),
+            outcome: Outcome::Safe(late),
+        },
+        Case {
+            name: "stuck x short",
+            fault: f("sensor_stuck", Some("x"), T0, short, 0.0),
+            outcome: Outcome::Recovers,
+        },
+        Case {
+            name: "stuck x long",
+            fault: f("sensor_stuck", Some("x"), T0, long, 0.0),
+            outcome: Outcome::Safe(late),
+        },
+        Case {
+            name: "stuck p_r long",
+            fault: f("sensor_stuck", Some("p_r"), T0, long, 0.0),
+            outcome: Outcome::Safe(late),
+        },
+        Case {
+            name: "spike x 10 mm",
+            fault: f("sensor_spike", Some("x"), T0, T0, 0.01),
+            outcome: Outcome::Recovers,
+        },
+        Case {
+            name: "spike p_l 1.5 bar",
+            fault: f("sensor_spike", Some("p_l"), T0, T0, 1.5e5),
+            outcome: Outcome::Recovers,
+        },
+        Case {
+            name: "bias x 0.5 mm",
+            fault: f("sensor_bias", Some("x"), T0, window, 5e-4),
+            outcome: Outcome::Tolerated,
+        },
+        Case {
+            name: "bias x 30 mm",
+            fault: f("sensor_bias", Some("x"), T0, window, 0.03),
+            outcome: Outcome::Safe(late),
+        },
+        Case {
+            name: "delay x 2 ms",
+            fault: f("sensor_delay", Some("x"), T0, window, 2e-3),
+            outcome: Outcome::Tolerated,
+        },
+        Case {
+            name: "supply 6 bar",
+            fault: f("supply_drop", None, T0, window, 6e5),
+            outcome: Outcome::Tolerated,
+        },
+        Case {
+            name: "supply 2.5 bar",
+            fault: f("supply_drop", None, T0, window, 2.5e5),
+            outcome: Outcome::Safe(1.0),
+        },
+        Case {
+            name: "valve l stuck 0.5",
+            fault: f("valve_stuck", Some("l"), T0, window, 0.5),
+            outcome: Outcome::Safe(1.0),
+        },
+        Case {
+            name: "leak l 2e-9",
+            fault: f("leak", Some("l"), T0, window, 2e-9),
+            outcome: Outcome::Tolerated,
+        },
+        Case {
+            name: "leak l 5e-8",
+            fault: f("leak", Some("l"), T0, window, 5e-8),
+            outcome: Outcome::Safe(1.0),
+        },
+        Case {
+            name: "payload +10 kg",
+            fault: f("payload", None, T0, window, 10.0),
+            outcome: Outcome::Tolerated,
+        },
+        Case {
+            name: "overrun 3 ms",
+            fault: f("overrun", None, T0, window, 3e-3),
+            outcome: Outcome::Safe(0.05),
+        },
+    ]
+}
+
+fn first_safe(out: &SimOutput) -> Option<f64> {
+    out.t
+        .iter()
+        .zip(&out.supervisor_level)
+        .find(|(_, &l)| l == 3.0)
+        .map(|(&t, _)| t)
+}
+
+#[test]
+fn fault_matrix_with_and_without_the_supervisor() {
+    let mut off_end_stops = Vec::new();
+    for c in cases() {
+        let on = run(vec![c.fault], true);
+        let off = run(vec![c.fault], false);
+        let end = c.fault.end.max(c.fault.start + DT);
+        let after =
+            on.t.iter()
+                .zip(&on.ex_mm)
+                .filter(|(&t, _)| t >= end + 1.0)
+                .map(|(_, e)| e.abs())
+                .fold(0.0, f64::max);
+        let p = on.p_l.iter().chain(&on.p_r);
+        let (pmin, pmax) = p.fold((f64::INFINITY, 0.0f64), |(lo, hi), &p| {
+            (lo.min(p), hi.max(p))
+        });
+        let safe_at = first_safe(&on).map(|t| t - c.fault.start);
+        println!(
+            "{:20} level {} safe after {:?} s | max ex {:.2} mm, 1 s after the end {:.3} mm | p [{:.3}, {:.3}] bar | without: max ex {:.2} mm, end stop {}",
+            c.name, on.metrics.supervisor_level_max, safe_at, on.metrics.max_abs_ex_mm, after, pmin * 1e-5, pmax * 1e-5,
+            off.ex_mm.iter().fold(0.0f64, |a, e| a.max(e.abs())), off.metrics.end_stop_hit
+        );
+        for &s in on.valve_l.iter().chain(&on.valve_r) {
+            assert!(
+                s.is_finite() && (-1.0..=1.0).contains(&s),
+                "{}: command {s}",
+                c.name
+            );
+        }
+        assert!(!on.metrics.end_stop_hit, "{}: end stop hit", c.name);
+        assert!(
+            pmin >= P_ATM && pmax <= 1.1 * P_SUP,
+            "{}: pressures [{pmin}, {pmax}]",
+            c.name
+        );
+        match c.outcome {
+            Outcome::Recovers => {
+                assert_eq!(on.metrics.supervisor_level_max, 2, "{}", c.name);
+                assert!(!on.metrics.safe_state_entered, "{}", c.name);
+                assert_eq!(*on.supervisor_level.last().unwrap(), 0.0, "{}", c.name);
+                assert!(
+                    after <= 1.5,
+                    "{}: |e_x| {after} mm 1 s after the fault",
+                    c.name
+                );
+            }
+            Outcome::Tolerated => {
+                assert!(!on.metrics.safe_state_entered, "{}", c.name);
+                assert!(
+                    after <= 1.5,
+                    "{}: |e_x| {after} mm 1 s after the fault",
+                    c.name
+                );
+            }
+            Outcome::Safe(within) => {
+                let at = safe_at.unwrap_or_else(|| panic!("{}: no safe state", c.name));
+                assert!(at <= within + 1e-9, "{}: safe state after {at} s", c.name);
+            }
+        }
+        if off.metrics.end_stop_hit {
+            off_end_stops.push(c.name);
+        }
+    }
+    // What the supervisor prevents: without it, a position sensor stuck at peak speed drives the
+    // carriage into an end stop.
+    assert!(off_end_stops.contains(&"stuck x long"), "{off_end_stops:?}");
+}
