@@ -422,7 +422,7 @@ impl Supervisor {
     fn triggers(&mut self, t: f64, k: u64, y: [f64; 4]) {
         let x = y[0];
         let margin = self.cfg.stop_margin;
-        if self.mon[0].fault.is_none() && (x < margin || x > self.lim.dl_max - margin) {
+        if self.mon[0].fault.is_none() && (x <= margin || x >= self.lim.dl_max - margin) {
             self.enter_safe(t, k, Reason::EndStop);
             return;
         }

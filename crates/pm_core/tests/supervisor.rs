@@ -1,0 +1,187 @@
+//! The supervisor's contract: a step never fails for four floats whatever their values and always gives
+//! a finite command within [-1, 1]; only a bad `t` is an error; overruns are counted and the schedule
+//! catches up; the worst-case safe state (peak speed, heading for the nearer end stop, at stop_margin)
+//! stops without an end-stop hit; the event log is bounded; reset_fault leaves the safe state.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
+
+mod cascade_common;
+use cascade_common::{five_seconds, start_plant, DT};
+use pm_core::cascade::CascadeConfig;
+use pm_core::flat::desired_pressures;
+use pm_core::params::{AxisModel, PlantParams, DL_MAX};
+use pm_core::plant::Plant;
+use pm_core::sensors::Rng;
+use pm_core::supervisor::{Reason, SafeAction, Supervisor, SupervisorConfig, EVENT_LOG_LEN};
+use pm_core::Error;
+
+fn supervisor() -> Supervisor {
+    Supervisor::new(
+        SupervisorConfig::default(),
+        CascadeConfig::default(),
+        five_seconds(),
+    )
+    .unwrap()
+}
+
+fn meas(p: &Plant) -> [f64; 4] {
+    let s = p.state();
+    [s[0], s[1], s[2], s[3]]
+}
+
+const WILD: [f64; 12] = [
+    f64::NAN,
+    f64::INFINITY,
+    f64::NEG_INFINITY,
+    1e300,
+    -1e300,
+    5e-324,
+    -0.0,
+    1e9,
+    -1.0,
+    0.5,
+    4e5,
+    0.155,
+];
+
+#[test]
+fn step_never_fails_for_any_measurement_and_commands_stay_finite_and_bounded() {
+    let r = five_seconds();
+    let mut plant = start_plant(PlantParams::RIG, &r);
+    let mut sup = supervisor();
+    sup.reset(meas(&plant)).unwrap();
+    let mut rng = Rng::new(3);
+    for k in 0..3000 {
+        let mut y = meas(&plant);
+        // Every fifth sample one or more channels take wild values.
+        if k % 5 == 0 {
+            for c in 0..4 {
+                if rng.uniform() < 0.5 {
+                    y[c] = WILD[(rng.next_u64() % WILD.len() as u64) as usize];
+                }
+            }
+        }
+        let s = sup.step(k as f64 * DT, y).unwrap();
+        assert!(s.iter().all(|v| v.is_finite() && (-1.0..=1.0).contains(v)), "{s:?}");
+        plant.step(s[0], s[1], DT).unwrap();
+    }
+    assert!(sup.status().counts[Reason::NonFinite as usize] > 0);
+    assert!(!plant.end_stop_hit());
+}
+
+#[test]
+fn only_a_bad_time_is_an_error_and_it_changes_nothing() {
+    let r = five_seconds();
+    let plant = start_plant(PlantParams::RIG, &r);
+    let mut sup = supervisor();
+    // Before reset: closed valves and the safe state, no error.
+    assert_eq!(sup.step(0.0, meas(&plant)).unwrap(), [0.0, 0.0]);
+    assert_eq!(sup.status().safe_reason, Some(Reason::NotReset));
+    sup.reset(meas(&plant)).unwrap();
+    sup.step(0.0, meas(&plant)).unwrap();
+    sup.step(DT, meas(&plant)).unwrap();
+    let before = sup.status();
+    for t in [f64::NAN, f64::INFINITY, -1.0, 0.5 * DT, 1e300] {
+        let e = sup.step(t, meas(&plant)).unwrap_err();
+        assert!(matches!(e, Error::InvalidInput { field: "t", .. }), "{t}: {e:?}");
+    }
+    assert_eq!(sup.status(), before);
+    // The same sample again: the previous command.
+    let c = sup.step(2.0 * DT, meas(&plant)).unwrap();
+    assert_eq!(sup.step(2.0 * DT, meas(&plant)).unwrap(), c);
+}
+
+#[test]
+fn overruns_are_counted_the_schedule_catches_up_and_the_watchdog_expires() {
+    let r = five_seconds();
+    let plant = start_plant(PlantParams::RIG, &r);
+    let mut sup = supervisor();
+    sup.reset(meas(&plant)).unwrap();
+    for k in 0..10 {
+        sup.step(k as f64 * DT, meas(&plant)).unwrap();
+    }
+    assert_eq!(sup.status().overruns, 0);
+    // 4 samples skipped (one of them an NMPC sample): the NMPC runs at once.
+    sup.step(14.0 * DT, meas(&plant)).unwrap();
+    let st = sup.status();
+    assert_eq!((st.overruns, st.skipped_samples), (1, 4));
+    assert!(sup.controller().diagnostics().nmpc_ran);
+    assert_eq!(sup.controller().next_index(), 15);
+    sup.step(15.0 * DT, meas(&plant)).unwrap();
+    assert_eq!(sup.status().overruns_in_a_row, 0);
+    // max_overruns late steps in a row: the watchdog closes the valves.
+    let mut t = 15.0 * DT;
+    for _ in 0..SupervisorConfig::default().max_overruns {
+        t += 3.0 * DT;
+        sup.step(t, meas(&plant)).unwrap();
+    }
+    let st = sup.status();
+    assert_eq!(st.safe_reason, Some(Reason::Watchdog));
+    assert_eq!(st.action, Some(SafeAction::CloseValves));
+    assert_eq!(sup.step(t + DT, meas(&plant)).unwrap(), [0.0, 0.0]);
+    sup.reset_fault();
+    assert!(!sup.status().safe);
+    assert_eq!(sup.status().last_event.unwrap().reason, Reason::FaultReset);
+}
+
+/// Enters the safe state at peak speed heading for the end stop `toward` (0 or DL_MAX), at stop_margin.
+fn worst_case(toward: f64) -> (Plant, Supervisor, f64) {
+    let cfg = SupervisorConfig::default();
+    let m = cfg.stop_margin;
+    let (x, v) = if toward > 0.0 {
+        (DL_MAX - m, 0.39)
+    } else {
+        (m, -0.39)
+    };
+    let r = five_seconds();
+    let mut plant = Plant::new(PlantParams::RIG).unwrap();
+    let p = desired_pressures(&AxisModel::NOMINAL, x, 0.0, 4e5, 0.0);
+    plant.set_state([x, v, p[0], p[1], 0.0, 0.0]).unwrap();
+    let mut sup = Supervisor::new(cfg, CascadeConfig::default(), r).unwrap();
+    sup.reset(meas(&plant)).unwrap();
+    let mut vmax_after: f64 = 0.0;
+    for k in 0..2000 {
+        let s = sup.step(k as f64 * DT, meas(&plant)).unwrap();
+        plant.step(s[0], s[1], DT).unwrap();
+        if k >= 1500 {
+            vmax_after = vmax_after.max(plant.state()[1].abs());
+        }
+    }
+    (plant, sup, vmax_after)
+}
+
+#[test]
+fn the_worst_case_safe_state_stops_short_of_the_end_stop() {
+    for toward in [DL_MAX, 0.0] {
+        let (plant, sup, v_end) = worst_case(toward);
+        let st = sup.status();
+        assert_eq!(st.safe_reason, Some(Reason::EndStop), "{toward}");
+        assert_eq!(st.action, Some(SafeAction::Brake));
+        assert!(!plant.end_stop_hit(), "toward {toward}: end stop hit at {:?}", plant.state());
+        assert!(v_end < 0.01, "toward {toward}: still moving at {v_end} m/s");
+        let x = plant.state()[0];
+        assert!(x > 0.0 && x < DL_MAX, "{x}");
+        println!("toward {toward}: rest at x = {x:.4} m");
+    }
+}
+
+#[test]
+fn the_event_log_is_bounded_and_counts_every_event() {
+    let r = five_seconds();
+    let mut plant = start_plant(PlantParams::RIG, &r);
+    let mut sup = supervisor();
+    sup.reset(meas(&plant)).unwrap();
+    for k in 0..400 {
+        let mut y = meas(&plant);
+        if k % 2 == 0 {
+            y[3] = f64::NAN;
+        }
+        let s = sup.step(k as f64 * DT, y).unwrap();
+        plant.step(s[0], s[1], DT).unwrap();
+    }
+    let st = sup.status();
+    assert_eq!(st.counts[Reason::NonFinite as usize], 200);
+    assert_eq!(st.counts[Reason::Recovered as usize], 200);
+    assert_eq!(sup.events().iter().count(), EVENT_LOG_LEN);
+    assert_eq!(sup.events().total(), 400);
+    assert!(!st.safe, "a dropout every other sample never lasts hold_time");
+}
