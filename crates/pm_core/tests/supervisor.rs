@@ -54,14 +54,17 @@ fn step_never_fails_for_any_measurement_and_commands_stay_finite_and_bounded() {
         let mut y = meas(&plant);
         // Every fifth sample one or more channels take wild values.
         if k % 5 == 0 {
-            for c in 0..4 {
+            for yc in y.iter_mut() {
                 if rng.uniform() < 0.5 {
-                    y[c] = WILD[(rng.next_u64() % WILD.len() as u64) as usize];
+                    *yc = WILD[(rng.next_u64() % WILD.len() as u64) as usize];
                 }
             }
         }
         let s = sup.step(k as f64 * DT, y).unwrap();
-        assert!(s.iter().all(|v| v.is_finite() && (-1.0..=1.0).contains(v)), "{s:?}");
+        assert!(
+            s.iter().all(|v| v.is_finite() && (-1.0..=1.0).contains(v)),
+            "{s:?}"
+        );
         plant.step(s[0], s[1], DT).unwrap();
     }
     assert!(sup.status().counts[Reason::NonFinite as usize] > 0);
@@ -82,7 +85,10 @@ fn only_a_bad_time_is_an_error_and_it_changes_nothing() {
     let before = sup.status();
     for t in [f64::NAN, f64::INFINITY, -1.0, 0.5 * DT, 1e300] {
         let e = sup.step(t, meas(&plant)).unwrap_err();
-        assert!(matches!(e, Error::InvalidInput { field: "t", .. }), "{t}: {e:?}");
+        assert!(
+            matches!(e, Error::InvalidInput { field: "t", .. }),
+            "{t}: {e:?}"
+        );
     }
     assert_eq!(sup.status(), before);
     // The same sample again: the previous command.
@@ -156,7 +162,11 @@ fn the_worst_case_safe_state_stops_short_of_the_end_stop() {
         let st = sup.status();
         assert_eq!(st.safe_reason, Some(Reason::EndStop), "{toward}");
         assert_eq!(st.action, Some(SafeAction::Brake));
-        assert!(!plant.end_stop_hit(), "toward {toward}: end stop hit at {:?}", plant.state());
+        assert!(
+            !plant.end_stop_hit(),
+            "toward {toward}: end stop hit at {:?}",
+            plant.state()
+        );
         assert!(v_end < 0.01, "toward {toward}: still moving at {v_end} m/s");
         let x = plant.state()[0];
         assert!(x > 0.0 && x < DL_MAX, "{x}");
@@ -183,5 +193,8 @@ fn the_event_log_is_bounded_and_counts_every_event() {
     assert_eq!(st.counts[Reason::Recovered as usize], 200);
     assert_eq!(sup.events().iter().count(), EVENT_LOG_LEN);
     assert_eq!(sup.events().total(), 400);
-    assert!(!st.safe, "a dropout every other sample never lasts hold_time");
+    assert!(
+        !st.safe,
+        "a dropout every other sample never lasts hold_time"
+    );
 }

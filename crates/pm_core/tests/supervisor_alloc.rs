@@ -12,7 +12,8 @@ use pm_core::supervisor::{Supervisor, SupervisorConfig};
 fn run(faulty: bool) -> ((usize, usize, usize), u8) {
     let r = five_seconds();
     let mut plant = start_plant(PlantParams::RIG, &r);
-    let mut sup = Supervisor::new(SupervisorConfig::default(), CascadeConfig::default(), r).unwrap();
+    let mut sup =
+        Supervisor::new(SupervisorConfig::default(), CascadeConfig::default(), r).unwrap();
     let s = plant.state();
     sup.reset([s[0], s[1], s[2], s[3]]).unwrap();
     let (level_max, counts) = alloc_counter::measure(|| {
@@ -44,7 +45,11 @@ fn run(faulty: bool) -> ((usize, usize, usize), u8) {
 #[test]
 fn supervisor_steps_allocate_nothing() {
     let ((), counted) = alloc_counter::measure(alloc_counter::alloc_realloc_free);
-    assert_eq!(counted.tuple(), (1, 1, 1), "the counting allocator does not count");
+    assert_eq!(
+        counted.tuple(),
+        (1, 1, 1),
+        "the counting allocator does not count"
+    );
     assert_eq!(run(false), ((0, 0, 0), 0));
     let (counts, level_max) = run(true);
     assert_eq!(counts, (0, 0, 0));
