@@ -11,6 +11,7 @@ from .errors import InvalidInput, PmAxisError, SolverError
 from .plant import Plant
 from .scenario import BUILTIN_NAMES, Scenario
 from .simulation import AxisController, SimResult, simulate
+from .supervisor import Supervisor
 from .trajectory import Trajectory
 
 __version__ = _core.__version__
@@ -25,6 +26,7 @@ __all__ = [
     "Scenario",
     "SimResult",
     "SolverError",
+    "Supervisor",
     "Trajectory",
     "lukes",
     "simulate",

@@ -90,6 +90,21 @@ METRICS: tuple[Metric, ...] = (
         "{}",
         "true if the carriage touched either end stop of the truth plant at any time of the run",
     ),
+    Metric(
+        "supervisor_level_max",
+        "supervisor level",
+        "",
+        "{}",
+        "highest level of the supervisor's ladder over the run (0 normal, 1 fallback, 2 measurement fault, 3 safe "
+        "state; 0 with the supervisor off); the level of every recorded sample is the array supervisor_level",
+    ),
+    Metric(
+        "safe_state_entered",
+        "safe state",
+        "",
+        "{}",
+        "true if the supervisor entered its safe state during the run",
+    ),
 )
 
 #: What the metric docs mean by e_x and e_p.

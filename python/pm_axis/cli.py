@@ -406,6 +406,47 @@ def cmd_findings(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_faults(args: argparse.Namespace) -> int:
+    """The fault matrix; exit 1 if a case breaks the matrix's rules."""
+    from .faults import matrix_markdown, run_matrix
+
+    rows = run_matrix(progress=None if args.quiet else _progress)
+    if args.json:
+        _dump(
+            {
+                "cases": [
+                    {
+                        "name": r.case.name,
+                        "fault": r.case.fault,
+                        "level": r.level,
+                        "max_abs_ex_mm": r.max_ex_mm,
+                        "outcome": r.outcome_text(),
+                        "without_supervisor_max_abs_ex_mm": r.off_max_ex_mm,
+                        "without_supervisor_end_stop_hit": r.off_end_stop,
+                        "violations": r.violations(),
+                    }
+                    for r in rows
+                ]
+            }
+        )
+    elif args.markdown:
+        print(matrix_markdown(rows), end="")
+    else:
+        print(
+            _table(
+                [
+                    (r.case.name, str(r.level), f"{r.max_ex_mm:.2f}", r.outcome_text(), f"{r.off_max_ex_mm:.2f}")
+                    for r in rows
+                ],
+                ("fault", "level", "max |e_x| mm", "outcome", "without: max |e_x| mm"),
+            )
+        )
+    bad = [f"{r.case.name}: {', '.join(r.violations())}" for r in rows if r.violations()]
+    for b in bad:
+        print(f"pm-axis: warning: {b}", file=sys.stderr)
+    return 1 if bad else 0
+
+
 def cmd_simulate(args: argparse.Namespace) -> int:
     """One scenario: metrics table or JSON, optional Fig. 4-like plot; exit 3 if the run diverged."""
     from .simulation import simulate
@@ -555,6 +596,19 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--markdown", action="store_true", help="a markdown table (the default)")
     g.add_argument("--json", action="store_true", help="machine-readable: a list of keys")
     sc.set_defaults(func=cmd_schema)
+
+    fm = sub.add_parser(
+        "faults",
+        **common,
+        help="the fault matrix: every fault kind on rig, with and without the supervisor",
+        description="Runs every fault kind on the rig scenario, starting in the middle of a move, with the "
+        "supervisor on and off, and checks the outcome of each. Exit code 1 if a case breaks a rule.",
+    )
+    g = fm.add_mutually_exclusive_group()
+    g.add_argument("--json", action="store_true", help="machine-readable output")
+    g.add_argument("--markdown", action="store_true", help="the README's table (markdown)")
+    fm.add_argument("--quiet", action="store_true", help="no progress messages")
+    fm.set_defaults(func=cmd_faults)
 
     from .identify import cli as identify_cli
 

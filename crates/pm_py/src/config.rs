@@ -4,6 +4,7 @@
 
 use crate::errors::{invalid, to_py};
 use pm_core::cascade::{CascadeConfig, PressureReference};
+use pm_core::faults::Fault;
 use pm_core::nmpc::{Discretisation, Initialisation, NmpcConfig};
 use pm_core::observer::ObserverEstimate;
 use pm_core::params::{
@@ -14,6 +15,7 @@ use pm_core::pressure::{PressureLaw, PressureOptions, PressureTuning};
 use pm_core::schema::Section;
 use pm_core::sensors::SensorParams;
 use pm_core::simulation::SimConfig;
+use pm_core::supervisor::SupervisorConfig;
 use pm_core::trajectory::{Move, Moves};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -376,11 +378,73 @@ pub fn sim_config(scenario: &Bound<'_, PyDict>) -> PyResult<(SimConfig, Moves)> 
         controller: cascade_config(&table_of(scenario, "controller", "controller")?)?,
         duration: f64_of(scenario, "duration", "duration")?,
         record_interval: f64_of(scenario, "record_interval", "record_interval")?,
+        supervisor: match scenario.get_item("supervisor")? {
+            Some(v) => supervisor_config(
+                &v.cast_into::<PyDict>()
+                    .map_err(|_| invalid("supervisor: must be a table"))?,
+            )?,
+            None => SupervisorConfig::default(),
+        },
+        faults: match scenario.get_item("faults")? {
+            Some(v) => faults_of(&v)?,
+            None => Vec::new(),
+        },
         plant,
     };
+    cfg.supervisor
+        .validate(cfg.controller.inner_sample_time)
+        .map_err(to_py)?;
     cfg.samples().map_err(to_py)?;
     Ok((
         cfg,
         moves_of(&table_of(scenario, "trajectory", "trajectory")?)?,
     ))
+}
+
+/// The supervisor's settings from the normalised `[supervisor]` table (not yet validated).
+pub fn supervisor_config(d: &Bound<'_, PyDict>) -> PyResult<SupervisorConfig> {
+    let n = usize_of(d, "max_overruns", "supervisor.max_overruns")?;
+    Ok(SupervisorConfig {
+        enabled: bool_of(d, "enabled", "supervisor.enabled")?,
+        hold_time: f64_of(d, "hold_time", "supervisor.hold_time")?,
+        stop_margin: f64_of(d, "stop_margin", "supervisor.stop_margin")?,
+        max_tracking_error: f64_of(d, "max_tracking_error", "supervisor.max_tracking_error")?,
+        deadline: f64_of(d, "deadline", "supervisor.deadline")?,
+        max_overruns: u32::try_from(n)
+            .map_err(|_| invalid("supervisor.max_overruns: too large"))?,
+    })
+}
+
+/// The faults of a normalised `faults` list; errors name `faults[i].<key>`.
+pub fn faults_of(list: &Bound<'_, PyAny>) -> PyResult<Vec<Fault>> {
+    let mut out = Vec::new();
+    for (i, f) in list.try_iter()?.enumerate() {
+        let f = f?
+            .cast_into::<PyDict>()
+            .map_err(|_| invalid(format!("faults[{i}]: must be a table")))?;
+        let path = |k: &str| format!("faults[{i}].{k}");
+        let channel: Option<String> = match f.get_item("channel")? {
+            Some(c) => Some(
+                c.extract()
+                    .map_err(|_| invalid(format!("{}: must be a string", path("channel"))))?,
+            ),
+            None => None,
+        };
+        let fault = Fault::new(
+            &str_of(&f, "kind", &path("kind"))?,
+            channel.as_deref(),
+            f64_of(&f, "start", &path("start"))?,
+            f64_of(&f, "end", &path("end"))?,
+            f64_of(&f, "value", &path("value"))?,
+        )
+        .map_err(|e| match e {
+            pm_core::Error::InvalidInput { field, reason, .. } => invalid(format!(
+                "{}: {reason}",
+                field.replace("faults[]", &format!("faults[{i}]"))
+            )),
+            other => to_py(other),
+        })?;
+        out.push(fault);
+    }
+    Ok(out)
 }

@@ -9,6 +9,7 @@ mod nmpc;
 mod plant;
 mod schema;
 mod sim;
+mod supervisor;
 mod trajectory;
 
 use pyo3::prelude::*;
@@ -39,6 +40,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(identify::held_pressure_response, m)?)?;
     m.add_function(wrap_pyfunction!(lukes::lukes_solve, m)?)?;
     m.add_class::<lukes::PyPolynomialLaw>()?;
+    m.add_class::<supervisor::PySupervisor>()?;
+    m.add_function(wrap_pyfunction!(supervisor::supervisor_reasons, m)?)?;
     // Further modules register here, one line each.
     Ok(())
 }

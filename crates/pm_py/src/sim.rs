@@ -97,6 +97,7 @@ fn output_dict<'py>(py: Python<'py>, out: SimOutput) -> PyResult<Bound<'py, PyDi
         ("p_r_des", out.p_r_des),
         ("ex_mm", out.ex_mm),
         ("ep_bar", out.ep_bar),
+        ("supervisor_level", out.supervisor_level),
     ];
     for (k, v) in arrays {
         d.set_item(k, PyArray1::from_vec(py, v))?;
@@ -109,6 +110,8 @@ fn output_dict<'py>(py: Python<'py>, out: SimOutput) -> PyResult<Bound<'py, PyDi
     md.set_item("ss_abs_ex_mm", m.ss_abs_ex_mm)?;
     md.set_item("ss_abs_ep_bar", m.ss_abs_ep_bar)?;
     md.set_item("end_stop_hit", m.end_stop_hit)?;
+    md.set_item("supervisor_level_max", m.supervisor_level_max)?;
+    md.set_item("safe_state_entered", m.safe_state_entered)?;
     d.set_item("metrics", md)?;
     let t = out.timing;
     let td = PyDict::new(py);
@@ -152,7 +155,7 @@ pub fn check_scenario(scenario: &Bound<'_, PyDict>) -> PyResult<()> {
 }
 
 /// A measurement `(x_S, v_S, p_l, p_r)` from any sequence of four numbers.
-fn measurement_of(m: &Bound<'_, PyAny>) -> PyResult<[f64; 4]> {
+pub fn measurement_of(m: &Bound<'_, PyAny>) -> PyResult<[f64; 4]> {
     m.extract::<[f64; 4]>()
         .map_err(|_| invalid("measurement: must be four numbers (x_S, v_S, p_l, p_r)"))
 }
