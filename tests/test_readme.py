@@ -43,6 +43,7 @@ def outputs() -> dict[str, str]:
 
 def test_the_generated_sections_are_the_commands_output(outputs):
     assert COMMANDS == [
+        "pm-axis faults --markdown",
         "pm-axis findings --markdown",
         "pm-axis identify demo --markdown",
         "pm-axis reproduce --markdown",

@@ -31,6 +31,8 @@ __all__ = [
     "held_pressure_response",
     "lukes_solve",
     "PolynomialLaw",
+    "Supervisor",
+    "supervisor_reasons",
 ]
 
 __version__: str
@@ -247,6 +249,7 @@ class PolynomialLaw:
     @property
     def value_coefficients(self) -> NDArray[np.float64]: ...
 
+@disjoint_base
 class Supervisor:
     def __new__(cls, scenario: dict[str, Any]) -> Supervisor: ...
     def reset(self, measurement: Sequence[float] | NDArray[np.float64]) -> None: ...

@@ -23,7 +23,13 @@ KEYS: dict[str, dict[str, Any]] = {k["path"]: k for k in _core.schema()}
 RENAMED = {"controller.model_mass": "controller.model.mass"}
 
 #: Keys without a default that may be left out (derived, alternatives, or one of a pair).
-_OPTIONAL = {"duration", "faults[].channel", "controller.pressure_weights", "trajectory.moves[].x", "trajectory.moves[].p_mean"}
+_OPTIONAL = {
+    "duration",
+    "faults[].channel",
+    "controller.pressure_weights",
+    "trajectory.moves[].x",
+    "trajectory.moves[].p_mean",
+}
 
 
 def key(path: str) -> dict[str, Any]:
