@@ -316,7 +316,7 @@ pub enum Inner {
     Feedforward,
 }
 
-/// Which part of the last step failed (for the supervisor).
+/// Which part of a step failed (for the supervisor).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Stage {
     /// None: the step succeeded, or its input was refused before anything ran.
@@ -326,6 +326,27 @@ pub enum Stage {
     Outer,
     /// The pressure loops.
     Inner,
+}
+
+/// A failed [`AxisController::step_with`]: the error and the part that failed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepFailure {
+    /// Which part failed ([`Stage::None`]: the input was refused before anything ran).
+    pub stage: Stage,
+    /// The error.
+    pub error: Error,
+}
+
+impl StepFailure {
+    fn new(stage: Stage, error: Error) -> Self {
+        StepFailure { stage, error }
+    }
+}
+
+impl From<Error> for StepFailure {
+    fn from(error: Error) -> Self {
+        StepFailure::new(Stage::None, error)
+    }
 }
 
 /// Largest |v_S| accepted as a measurement, m/s (gross range check).
@@ -356,7 +377,6 @@ pub struct AxisController {
     last_step_ns: u64,
     nmpc_due: bool,
     nmpc_fresh: bool,
-    failed: Stage,
     brake: Option<Brake>,
 }
 
@@ -402,7 +422,6 @@ impl AxisController {
             last_step_ns: 0,
             nmpc_due: false,
             nmpc_fresh: false,
-            failed: Stage::None,
             brake: None,
             cfg,
         })
@@ -464,11 +483,6 @@ impl AxisController {
     /// again).
     pub fn set_brake(&mut self, brake: Option<Brake>) {
         self.brake = brake;
-    }
-
-    /// Which part of the last step failed.
-    pub fn failed_stage(&self) -> Stage {
-        self.failed
     }
 
     /// The catch-up rule after an overrun: the next step is at inner index `k` (skipped samples are not
@@ -557,7 +571,6 @@ impl AxisController {
         self.diag = Diagnostics::default();
         self.nmpc_due = false;
         self.nmpc_fresh = false;
-        self.failed = Stage::None;
         self.brake = None;
         Ok(())
     }
@@ -570,11 +583,11 @@ impl AxisController {
     /// as it was.
     pub fn step(&mut self, t: f64, meas: [f64; 4]) -> Result<[f64; 2]> {
         self.step_with(t, meas, Outer::Nmpc, Inner::Loops)
+            .map_err(|f| f.error)
     }
 
     /// [`AxisController::step`] with the desired pressures from `outer` and the spool commands from
-    /// `inner` (the supervisor's fallbacks). On error [`AxisController::failed_stage`] tells which part
-    /// failed; after an NMPC failure its horizon is re-seeded from (47) and the NMPC runs again at the
+    /// `inner` (the supervisor's fallbacks). On error the failure names the part that failed; after an NMPC failure its horizon is re-seeded from (47) and the NMPC runs again at the
     /// next step (the sample is due).
     pub fn step_with(
         &mut self,
@@ -582,17 +595,17 @@ impl AxisController {
         meas: [f64; 4],
         outer: Outer,
         inner: Inner,
-    ) -> Result<[f64; 2]> {
+    ) -> std::result::Result<[f64; 2], StepFailure> {
         let clock = Instant::now();
-        self.failed = Stage::None;
         if !self.started {
             return Err(Error::invalid(
                 "reset",
                 "call reset(measurement) before the first step",
                 f64::NAN,
-            ));
+            )
+            .into());
         }
-        finite("t", t)?;
+        finite("t", t).map_err(StepFailure::from)?;
         let dt = self.cfg.inner_sample_time;
         let expected = self.next as f64 * dt;
         if (t - expected).abs() > 1e-6 * dt.max(1e-12) + 1e-9 * expected.abs() {
@@ -600,9 +613,10 @@ impl AxisController {
                 "t",
                 "is not the next inner sample (steps must come every inner_sample_time, in order, none skipped)",
                 t,
-            ));
+            )
+            .into());
         }
-        check_measurement(&meas, self.model.dl_max)?;
+        check_measurement(&meas, self.model.dl_max).map_err(StepFailure::from)?;
         let [x, v, _, _] = meas;
         let k = self.next as usize;
         // The one fallible part that depends on the measurement beyond its range check: the scheduled
@@ -613,8 +627,7 @@ impl AxisController {
             Inner::Loops => match self.loops.schedule(meas) {
                 Ok(l) => Some(l),
                 Err(e) => {
-                    self.failed = Stage::Inner;
-                    return Err(match e {
+                    return Err(StepFailure::new(Stage::Inner, match e {
                         Error::InvalidInput {
                             field: "controller.pressure_bandwidth",
                             ..
@@ -629,12 +642,12 @@ impl AxisController {
                             x,
                         ),
                         other => other,
-                    });
+                    }));
                 }
             },
         };
 
-        let obs = self.observer.peek(meas)?;
+        let obs = self.observer.peek(meas).map_err(StepFailure::from)?;
         let f_obs = obs.f_hat;
         let f_hat = if self.cfg.observer { f_obs } else { 0.0 };
 
@@ -644,11 +657,10 @@ impl AxisController {
         let nmpc_ran = due && outer == Outer::Nmpc;
         if nmpc_ran {
             if let Err(e) = self.run_nmpc(k, x, v, f_hat) {
-                self.failed = Stage::Outer;
                 self.fill_inverse_model(k, f_hat);
                 let _ = self.nmpc.reset(&self.u_init);
                 self.nmpc_due = true;
-                return Err(e);
+                return Err(StepFailure::new(Stage::Outer, e));
             }
             self.nmpc_due = false;
             self.nmpc_fresh = true;
@@ -684,18 +696,17 @@ impl AxisController {
         let (spool, capped) = match laws {
             Some(laws) => match self.loops.step_scheduled(&laws, meas, p_d, dp_d) {
                 Ok(out) => ([out[0].spool, out[1].spool], [out[0].capped, out[1].capped]),
-                Err(e) => {
-                    self.failed = Stage::Inner;
-                    return Err(e);
-                }
+                Err(e) => return Err(StepFailure::new(Stage::Inner, e)),
             },
             None => self.feedforward(meas, p_d, dp_d),
         };
         if !(spool[0].is_finite() && spool[1].is_finite()) {
-            self.failed = Stage::Inner;
-            return Err(Error::Solver {
-                reason: "the pressure loops gave a non-finite spool command",
-            });
+            return Err(StepFailure::new(
+                Stage::Inner,
+                Error::Solver {
+                    reason: "the pressure loops gave a non-finite spool command",
+                },
+            ));
         }
         self.observer.commit(obs);
         self.nmpc_fresh = false;

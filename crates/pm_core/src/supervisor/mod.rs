@@ -533,10 +533,11 @@ impl Supervisor {
     /// The cascade with the level-1 fallbacks; None if none gives a command.
     fn cascade(&mut self, t: f64, k: u64, y: [f64; 4], outer: Outer) -> Option<[f64; 2]> {
         let t_k = k as f64 * self.dt;
-        if let Ok(c) = self.ctrl.step_with(t_k, y, outer, Inner::Loops) {
-            return Some(c);
-        }
-        let (reason, retry) = match self.ctrl.failed_stage() {
+        let stage = match self.ctrl.step_with(t_k, y, outer, Inner::Loops) {
+            Ok(c) => return Some(c),
+            Err(f) => f.stage,
+        };
+        let (reason, retry) = match stage {
             Stage::Outer => (Reason::NmpcFailure, (Outer::Flat, Inner::Loops)),
             Stage::Inner => (Reason::PressureLoopFailure, (outer, Inner::Feedforward)),
             Stage::None => return None,
@@ -544,7 +545,7 @@ impl Supervisor {
         self.level_one(t, reason);
         match self.ctrl.step_with(t_k, y, retry.0, retry.1) {
             Ok(c) => Some(c),
-            Err(_) if self.ctrl.failed_stage() == Stage::Inner => {
+            Err(f) if f.stage == Stage::Inner => {
                 self.level_one(t, Reason::PressureLoopFailure);
                 self.ctrl
                     .step_with(t_k, y, retry.0, Inner::Feedforward)
