@@ -198,3 +198,38 @@ fn the_event_log_is_bounded_and_counts_every_event() {
         "a dropout every other sample never lasts hold_time"
     );
 }
+
+#[test]
+fn a_pressure_loop_failure_falls_back_to_the_feedforward_for_that_sample() {
+    use pm_core::pressure::{PressureOptions, PressureTuning};
+    // Slow pressure loops: their scheduled law does not exist at moderate speeds.
+    let cfg = CascadeConfig {
+        pressure: PressureOptions {
+            tuning: PressureTuning::Bandwidth(2.0),
+            ..PressureOptions::default()
+        },
+        ..CascadeConfig::default()
+    };
+    let r = five_seconds();
+    let plant = start_plant(PlantParams::RIG, &r);
+    let s0 = plant.state();
+    let wide = SupervisorConfig {
+        max_tracking_error: 0.3,
+        ..SupervisorConfig::default()
+    };
+    let mut sup = Supervisor::new(wide, cfg, r).unwrap();
+    sup.reset([s0[0], s0[1], s0[2], s0[3]]).unwrap();
+    let mut x = s0[0];
+    for k in 0..60 {
+        // A speed rising by 0.05 m/s per sample (within the spike bound), the position following it.
+        let v = 0.05 * k as f64;
+        x += v * DT;
+        let d = if k % 2 == 0 { 100.0 } else { -100.0 };
+        let c = sup.step(k as f64 * DT, [x, v, s0[2] + d, s0[3] - d]).unwrap();
+        assert!(c.iter().all(|u| u.is_finite() && u.abs() <= 1.0));
+    }
+    let st = sup.status();
+    assert!(st.counts[Reason::PressureLoopFailure as usize] > 0, "{st:?}");
+    assert!(sup.events().iter().any(|e| e.level == 1));
+    assert!(!st.safe, "{st:?}");
+}
