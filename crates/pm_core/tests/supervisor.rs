@@ -225,11 +225,16 @@ fn a_pressure_loop_failure_falls_back_to_the_feedforward_for_that_sample() {
         let v = 0.05 * k as f64;
         x += v * DT;
         let d = if k % 2 == 0 { 100.0 } else { -100.0 };
-        let c = sup.step(k as f64 * DT, [x, v, s0[2] + d, s0[3] - d]).unwrap();
+        let c = sup
+            .step(k as f64 * DT, [x, v, s0[2] + d, s0[3] - d])
+            .unwrap();
         assert!(c.iter().all(|u| u.is_finite() && u.abs() <= 1.0));
     }
     let st = sup.status();
-    assert!(st.counts[Reason::PressureLoopFailure as usize] > 0, "{st:?}");
+    assert!(
+        st.counts[Reason::PressureLoopFailure as usize] > 0,
+        "{st:?}"
+    );
     assert!(sup.events().iter().any(|e| e.level == 1));
     assert!(!st.safe, "{st:?}");
 }
