@@ -30,7 +30,8 @@ def _cases() -> dict[str, Scenario]:
 def test_effects_off_reproduce_the_commit_before_them_bit_for_bit(name: str) -> None:
     r = simulate(_cases()[name])
     want = FIXTURE[name]
-    assert dict(r.metrics) == want["metrics"]
+    # every metric the commit had, bit for bit (metrics added later, e.g. the supervisor's, are new keys)
+    assert {k: r.metrics[k] for k in want["metrics"]} == want["metrics"]
     assert float(r.x.sum()) == want["sum_x"]
     assert float(r.p_l.sum()) == want["sum_p_l"]
     assert float(r.valve_r.sum()) == want["sum_valve_r"]

@@ -10,6 +10,7 @@ pub mod cancel;
 pub mod cascade;
 pub mod effects;
 pub mod error;
+pub mod faults;
 pub mod flat;
 pub mod identify;
 pub mod lukes;
@@ -23,6 +24,7 @@ pub mod pressure;
 pub mod schema;
 pub mod sensors;
 pub mod simulation;
+pub mod supervisor;
 pub mod trajectory;
 pub mod valve;
 

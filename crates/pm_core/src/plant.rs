@@ -6,6 +6,7 @@
 
 use crate::effects::MaxwellSlip;
 use crate::error::{finite, positive, Error, Result};
+use crate::faults::FaultEffects;
 use crate::model::{end_stop_force, Side};
 use crate::params::PlantParams;
 use crate::valve::Valve;
@@ -119,6 +120,8 @@ pub struct Plant {
     end_stop_hit: bool,
     /// Effect states (hysteresis sliders, reservoir pressures): see [`Plant::extra_state`].
     extra: ExtraState,
+    /// Faults acting on the plant now (see [`Plant::set_fault_effects`]).
+    faults: FaultEffects,
 }
 
 /// The plant's states beyond the six of [`Plant::state`]: those of its effects
@@ -154,6 +157,7 @@ impl Plant {
             motion: Motion::Free,
             end_stop_hit: false,
             extra,
+            faults: FaultEffects::NONE,
         })
     }
 
@@ -240,6 +244,12 @@ impl Plant {
     /// Clears the end-stop flag.
     pub fn clear_end_stop(&mut self) {
         self.end_stop_hit = false;
+    }
+
+    /// Sets the faults acting on the plant from now on (supply, leaks, extra mass; see
+    /// [`crate::faults`]).
+    pub fn set_fault_effects(&mut self, faults: FaultEffects) {
+        self.faults = faults;
     }
 
     /// The current motion mode.
@@ -354,14 +364,24 @@ impl Plant {
             (cmd[0], cmd[1])
         };
         let (p_l, p_r) = (y[2], y[3]);
-        let mdot_l = self.valve_at(sup[0]).mass_flow(s_l, p_l);
-        let mdot_r = self.valve_at(sup[1]).mass_flow(s_r, p_r);
+        // A supply_drop fault replaces the valves' supply (reservoirs included); leaks vent to atmosphere.
+        let e = &self.faults;
+        let (flow_l, flow_r) = match &e.valve {
+            Some(v) => (v.mass_flow(s_l, p_l), v.mass_flow(s_r, p_r)),
+            None => (
+                self.valve_at(sup[0]).mass_flow(s_l, p_l),
+                self.valve_at(sup[1]).mass_flow(s_r, p_r),
+            ),
+        };
         if let Some(res) = &p.effects.reservoir {
-            let draw_l = if s_l > 0.0 { mdot_l } else { 0.0 };
-            let draw_r = if s_r > 0.0 { mdot_r } else { 0.0 };
+            let draw_l = if s_l > 0.0 { flow_l } else { 0.0 };
+            let draw_r = if s_r > 0.0 { flow_r } else { 0.0 };
             d_sup[0] = res.pressure_rate(a.rt0, sup[0], p.supply_pressure, draw_l);
             d_sup[1] = res.pressure_rate(a.rt0, sup[1], p.supply_pressure, draw_r);
         }
+        let leak = |i: usize, p: f64| e.leak[i].map_or(0.0, |l| l.mass_flow(-1.0, p));
+        let mdot_l = flow_l + leak(0, p_l);
+        let mdot_r = flow_r + leak(1, p_r);
         dy[2] = a.pressure_rate(Side::Left, x, v, p_l, mdot_l);
         dy[3] = a.pressure_rate(Side::Right, x, v, p_r, mdot_r);
         if tau > 0.0 {
@@ -379,7 +399,7 @@ impl Plant {
             let f_fric = p.friction.map_or(0.0, |f| f.force(v));
             let f_stop = end_stop_force(x, v, a.dl_max, p.end_stop_stiffness, p.end_stop_damping);
             dy[0] = v;
-            dy[1] = (f_l - f_r - f_fric + f_stop) / a.mass;
+            dy[1] = (f_l - f_r - f_fric + f_stop) / (a.mass + e.extra_mass);
         } else {
             dy[0] = 0.0;
             dy[1] = 0.0;

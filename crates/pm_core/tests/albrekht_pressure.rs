@@ -58,6 +58,8 @@ fn rig_with(law: PressureLaw, tuning: PressureTuning) -> Run {
     let cfg = SimConfig {
         record_interval: 5e-3,
         effects: pm_core::effects::LoopEffects::NONE,
+        supervisor: Default::default(),
+        faults: Vec::new(),
         plant: PlantParams::RIG,
         sensors: SensorParams {
             position_noise: 2e-6,

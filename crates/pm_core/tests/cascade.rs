@@ -36,6 +36,8 @@ fn sim(
         sensors,
         record_interval: controller.nmpc.sample_time,
         effects: pm_core::effects::LoopEffects::NONE,
+        supervisor: Default::default(),
+        faults: Vec::new(),
         controller,
         duration,
     };
