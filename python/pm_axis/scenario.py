@@ -19,7 +19,7 @@ from .errors import InvalidInput
 from .schema import defaults, normalise_table
 from .trajectory import Trajectory, normalise_trajectory, resolve_trajectory, trajectory_end
 
-__all__ = ["Scenario", "BUILTIN_NAMES", "BUILTINS", "RIG_FRICTION", "as_scenario"]
+__all__ = ["Scenario", "BUILTIN_NAMES", "BUILTINS", "CONTROLLER_PRESETS", "RIG_FRICTION", "as_scenario", "set_preset"]
 
 #: The friction of the ``rig`` scenario (the members' defaults of ``plant.friction``).
 RIG_FRICTION: dict[str, float] = defaults("plant.friction")
@@ -48,6 +48,61 @@ BUILTIN_DOCS: dict[str, str] = {
 }
 
 _REPLACED_WHOLE = ("trajectory", "force_map", "volume_map")
+
+#: The keys a controller preset sets (``controller.preset``): the settings `pm-axis tune` searches.
+PRESET_KEYS = (
+    "horizon",
+    "pressure_bandwidth",
+    "pressure_law",
+    "initialisation",
+    "discretisation",
+    "observer_bandwidth",
+    "iterations",
+)
+
+#: The controller presets: ``paper`` is the paper's settings (the schema's defaults); ``tuned`` was found
+#: by ``pm-axis tune`` (the worst max |e_x| over its training set of robustness cases), and its held-out
+#: and rig figures are in the README's Robustness section.
+CONTROLLER_PRESETS: dict[str, dict[str, Any]] = {
+    "paper": {k: defaults("controller")[k] for k in PRESET_KEYS},
+    "tuned": {
+        "horizon": 8,
+        "pressure_bandwidth": 400.0,
+        "pressure_law": "scalar",
+        "initialisation": "inverse_model",
+        "discretisation": "heun",
+        "observer_bandwidth": 60.0,
+        "iterations": 1,
+    },
+}
+
+
+_PRESET_NAMES = ", ".join(map(repr, CONTROLLER_PRESETS))
+
+
+def _with_preset(c: Mapping[str, Any]) -> dict[str, Any]:
+    """A ``[controller]`` table with its preset's settings filled in under the keys given beside it."""
+    out = dict(c)
+    preset = out.get("preset", "paper")
+    if not isinstance(preset, str) or preset not in CONTROLLER_PRESETS:
+        raise InvalidInput(f"controller.preset: must be one of {_PRESET_NAMES}, got {preset!r}")
+    for k, v in CONTROLLER_PRESETS[preset].items():
+        if k == "pressure_bandwidth" and "pressure_weights" in out:
+            continue
+        out.setdefault(k, copy.deepcopy(v))
+    return out
+
+
+def set_preset(controller: dict[str, Any], preset: str) -> None:
+    """Switch a full ``[controller]`` table (as `Scenario.to_dict` gives it) to ``preset`` in place: every
+    preset key still at the old preset's value takes the new one; a key set apart from the preset stays."""
+    if preset not in CONTROLLER_PRESETS:
+        raise InvalidInput(f"controller.preset: must be one of {_PRESET_NAMES}, got {preset!r}")
+    old = CONTROLLER_PRESETS.get(controller.get("preset", "paper"), {})
+    for k, v in old.items():
+        if k in controller and controller[k] == v:
+            controller[k] = copy.deepcopy(CONTROLLER_PRESETS[preset][k])
+    controller["preset"] = preset
 
 
 def _merge(base: dict[str, Any], new: Mapping[str, Any]) -> dict[str, Any]:
@@ -153,10 +208,13 @@ class Scenario:
 
         Tables merge key by key at every depth (``plant={"valve": {"sonic_conductance": 3e-8}}`` keeps the
         valve's other keys); ``trajectory``, ``force_map`` and ``volume_map`` are replaced whole, as are
-        plain values. ``pressure_weights`` and ``pressure_bandwidth`` replace each other.
+        plain values. ``pressure_weights`` and ``pressure_bandwidth`` replace each other. A new
+        ``controller.preset`` changes the settings still at the old preset's values (see `set_preset`).
         """
         d = self.to_dict()
         c = sections.get("controller")
+        if isinstance(c, Mapping) and "preset" in c:
+            set_preset(d["controller"], c["preset"])
         if isinstance(c, Mapping):
             if "pressure_weights" in c:
                 d["controller"].pop("pressure_bandwidth", None)
@@ -171,6 +229,8 @@ class Scenario:
         c = data.get("controller", {}) if isinstance(data, Mapping) else {}
         if isinstance(c, Mapping) and "pressure_weights" in c and "pressure_bandwidth" in c:
             raise InvalidInput("controller.pressure_weights: give either pressure_weights or pressure_bandwidth")
+        if isinstance(c, Mapping):
+            data = {**data, "controller": _with_preset(c)}
         out = normalise_table(data, "", skip=("trajectory",))
         if "pressure_weights" in out["controller"]:
             out["controller"].pop("pressure_bandwidth")

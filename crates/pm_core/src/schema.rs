@@ -284,8 +284,9 @@ const SENSOR_KEYS: [Key; 5] = [
     },
 ];
 
-const CONTROLLER_KEYS: [Key; 26] = [
+const CONTROLLER_KEYS: [Key; 27] = [
     Key { path: "controller", kind: Kind::Table, unit: "", default: Default::Table, range: None, doc: "the cascade controller" },
+    Key { path: "controller.preset", kind: Kind::Choice(&["paper", "tuned"]), unit: "", default: Default::Str("paper"), range: None, doc: "a named set of controller settings: paper (the defaults, the paper's settings) or tuned (found by pm-axis tune: horizon, pressure loops, initialisation, discretisation, observer bandwidth, iterations); controller keys given beside it override it" },
     Key { path: "controller.model", kind: Kind::Table, unit: "", default: Default::Table, range: None, doc: "the controller's model of the axis (the same keys as [plant] but integration_step); default: the datasheet model" },
     Key { path: "controller.horizon", kind: Kind::Int, unit: "", default: Default::Int(15), range: closed(2.0, MAX_HORIZON as f64), doc: "prediction horizon M in samples (17); M t_s at most 1 s; M = 1 is refused: its Euler-predicted position does not depend on the inputs, and with heun the closed loop runs into an end stop" },
     Key { path: "controller.sample_time", kind: Kind::Float, unit: "s", default: Default::Float(5e-3), range: open_closed(0.0, 1.0), doc: "NMPC sample time t_s, a whole multiple of inner_sample_time" },
