@@ -21,6 +21,7 @@ whatever runs it: serially, on threads, on processes or on a Dask cluster.
 from __future__ import annotations
 
 import copy
+import difflib
 import math
 import os
 import re
@@ -142,7 +143,7 @@ def _check_key(k: Any, where: str) -> str:
     if not isinstance(k, str):
         raise InvalidInput(f"{where}: keys are dotted key paths (strings), got {k!r}")
     if k not in schema.KEYS:
-        near = [p for p in schema.KEYS if p.endswith("." + k.rsplit(".", 1)[-1])][:3]
+        near = difflib.get_close_matches(k, list(schema.KEYS), n=3)
         hint = f" (did you mean {', '.join(near)}?)" if near else " (see docs/schema.md)"
         raise InvalidInput(f"{where}.{k}: unknown scenario key{hint}")
     if k.startswith("trajectory.") or k in ("trajectory", "name", "record_interval"):
@@ -486,6 +487,7 @@ def run(
                 f.cancel()
         if own is not None:
             own.shutdown(wait=True, cancel_futures=True)
+        rows = _finished(rows, pending, client is not None)
         bar.close()
         raise CampaignInterrupted(CampaignResult(c, rows, interrupted=True)) from None
     finally:
@@ -493,6 +495,19 @@ def run(
     if own is not None:
         own.shutdown(wait=True)
     return CampaignResult(c, rows)
+
+
+def _finished(rows: list[dict[str, Any]], futures: list[Any], dask: bool) -> list[dict[str, Any]]:
+    """``rows`` and every other run that finished (a run stopped by the cancel token has no row)."""
+    have = {r["index"] for r in rows}
+    out = list(rows)
+    for f in futures:
+        ok = f.status == "finished" if dask else f.done() and not f.cancelled() and f.exception() is None
+        if ok:
+            r = f.result()
+            if r["index"] not in have:
+                out.append(r)
+    return out
 
 
 class CampaignResult:

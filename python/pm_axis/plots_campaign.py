@@ -40,8 +40,7 @@ def heatmap(
     finite = np.isfinite(v)
     top = float(v[finite].max()) if finite.any() else 1.0
     shown = np.where(finite, v, np.nan)
-    cmap = plt.get_cmap("viridis").copy()
-    cmap.set_bad("#400000")
+    cmap = plt.get_cmap("viridis").with_extremes(bad="#400000")
     im = ax.imshow(shown, origin="lower", aspect="auto", cmap=cmap, vmin=0.0, vmax=top)
     ax.set_xticks(range(v.shape[1]), [_fmt(c) for c in worst.columns])
     ax.set_yticks(range(v.shape[0]), [_fmt(r) for r in worst.index])
