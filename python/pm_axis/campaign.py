@@ -497,6 +497,16 @@ def run(
     return CampaignResult(c, rows)
 
 
+def worst_table(table: Any, x: str, y: str, metric: str = "max_abs_ex_mm") -> Any:
+    """`CampaignResult.worst` of a table (or a selection of its rows)."""
+    for k in (x, y):
+        if k not in table.columns:
+            raise InvalidInput(f"heatmap: {k!r} is not a column of the table")
+    t = table.copy()
+    t[metric] = t[metric].astype(float).where(t["status"] == "ok", math.inf)
+    return t.pivot_table(index=y, columns=x, values=metric, aggfunc="max")
+
+
 def _finished(rows: list[dict[str, Any]], futures: list[Any], dask: bool) -> list[dict[str, Any]]:
     """``rows`` and every other run that finished (a run stopped by the cancel token has no row)."""
     have = {r["index"] for r in rows}
@@ -553,13 +563,7 @@ class CampaignResult:
     def worst(self, x: str, y: str, metric: str = "max_abs_ex_mm") -> Any:
         """``metric`` over the grid keys ``x`` (columns) and ``y`` (rows), the worst (largest) over every other
         key; a run that did not finish or diverged counts as infinite."""
-        for k in (x, y):
-            if k not in self.table.columns:
-                raise InvalidInput(f"heatmap: {k!r} is not a column (varied keys: {', '.join(self.campaign.varied)})")
-        t = self.table.copy()
-        bad = t["status"] != "ok"
-        t[metric] = t[metric].astype(float).where(~bad, math.inf)
-        return t.pivot_table(index=y, columns=x, values=metric, aggfunc="max")
+        return worst_table(self.table, x, y, metric)
 
     def heatmap(
         self, x: str, y: str, metric: str = "max_abs_ex_mm", path: str | Path | None = None, ax: Any = None

@@ -24,7 +24,7 @@ from .scenario import BUILTIN_NAMES, Scenario
 
 #: Exit codes of every command (the `--help` epilog and docs/cli.md print this table).
 EXIT_CODES: tuple[tuple[int, str], ...] = (
-    (0, "success (findings: also when some of its runs diverge; its table says which)"),
+    (0, "success (findings, campaign, robustness, tune: also when some runs diverge or fail; the tables say which)"),
     (1, "a run failed (a solver error, or an internal error of pm-axis)"),
     (2, "bad input: an argument, a scenario key or file, an output path or figure format"),
     (3, "simulate: the run diverged or hit an end stop (a warning line says which)"),
@@ -559,6 +559,9 @@ def build_parser() -> argparse.ArgumentParser:
     from .identify import cli as identify_cli
 
     identify_cli.add_parser(sub)
+    from . import cli_campaign
+
+    cli_campaign.add_parsers(sub)
     return p
 
 

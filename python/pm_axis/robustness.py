@@ -1,0 +1,166 @@
+"""The robustness campaign: the paper's controller and the ``tuned`` preset on ``rig`` and ``rig_hard`` over
+carriage mass 20 to 45 kg, valve sonic conductance +-30 % and guideway friction 0.5x to 2x (the friction
+(5) of the scenario, every member scaled), with and without the observer (section 5.2).
+
+The controller's model stays the scenario's (mass 30 kg, the datasheet valve): the grid moves the truth
+plant away from it, as a heavier load or a worn valve would.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from .analysis import PAPER
+from .campaign import Campaign, CampaignResult, run, worst_table
+from .scenario import BUILTINS, Scenario
+
+__all__ = ["GRID", "PRESETS", "SCENARIOS", "campaign", "markdown", "figure", "robustness"]
+
+#: The scenarios of the campaign (``rig_hard`` where it is a built-in).
+SCENARIOS: tuple[str, ...] = tuple(s for s in ("rig", "rig_hard") if s in BUILTINS)
+
+#: The controller presets compared.
+PRESETS = ("paper", "tuned")
+
+#: The plant grid (the observer and the preset are grid keys too, see `campaign`).
+GRID: dict[str, list[Any]] = {
+    "plant.mass": [20.0, 25.0, 30.0, 35.0, 40.0, 45.0],
+    "plant.valve.sonic_conductance": ["x0.7", "x1", "x1.3"],
+    "plant.friction": ["x0.5", "x1", "x2"],
+}
+
+#: The grid point of the scenario itself.
+NOMINAL = {"plant.mass": 30.0, "plant.valve.sonic_conductance": 1.0, "plant.friction": 1.0}
+
+_SEED = 2026
+
+
+def campaign(scenario: str, presets: Sequence[str] = PRESETS) -> Campaign:
+    """The campaign of one scenario: `GRID` x observer on/off x ``presets``."""
+    grid = {"controller.preset": list(presets), "controller.observer": [True, False], **GRID}
+    return Campaign(Scenario.builtin(scenario), grid=grid, seed=_SEED, name=f"robustness {scenario}")
+
+
+def robustness(
+    scenarios: Sequence[str] = SCENARIOS, executor: Any = None, progress: bool = True
+) -> dict[str, CampaignResult]:
+    """Run the campaign of every scenario."""
+    return {s: run(campaign(s), executor, progress) for s in scenarios}
+
+
+def _rows(t: Any, preset: str, observer: bool) -> Any:
+    return t[(t["controller.preset"] == preset) & (t["controller.observer"] == observer)]
+
+
+def _worst(rows: Any) -> float:
+    return math.inf if (rows["status"] != "ok").any() else float(rows["max_abs_ex_mm"].max())
+
+
+def _nominal(rows: Any) -> Any:
+    sel = rows
+    for k, v in NOMINAL.items():
+        sel = sel[sel[k] == v]
+    return sel.iloc[0]
+
+
+def _mm(v: float, status: str = "ok") -> str:
+    if status != "ok" or not math.isfinite(v):
+        return "diverged" if status in ("ok", "diverged", "end_stop") else status
+    return f"{v:.2f}"
+
+
+def worse_points(t: Any) -> list[str]:
+    """The grid points (observer included) where ``tuned`` has a larger max |e_x| than ``paper``."""
+    keys = ["controller.observer", *GRID]
+    p = _key_index(t[t["controller.preset"] == "paper"], keys)
+    q = _key_index(t[t["controller.preset"] == "tuned"], keys)
+    out = []
+    for k, a in p.items():
+        b = q.get(k)
+        if b is None:
+            continue
+        ea = a["max_abs_ex_mm"] if a["status"] == "ok" else math.inf
+        eb = b["max_abs_ex_mm"] if b["status"] == "ok" else math.inf
+        if eb > ea:
+            obs = "observer" if k[0] else "no observer"
+            out.append(f"{obs}, {k[1]:g} kg, valve x{k[2]:g}, friction x{k[3]:g}: {_mm(eb)} vs {_mm(ea)} mm")
+    return out
+
+
+def _key_index(t: Any, keys: list[str]) -> dict[tuple[Any, ...], Any]:
+    return {tuple(r[k] for k in keys): r for _, r in t.iterrows()}
+
+
+def markdown(results: dict[str, CampaignResult]) -> str:
+    """The README's robustness tables: the scenario's own point and the worst over the grid, for each
+    preset with and without the observer, beside the paper's figures; then where ``tuned`` is worse."""
+    header = "| scenario | controller | observer | max \\|e_x\\| at the scenario [mm] | worst over the grid [mm] | "
+    header += "median over the grid [mm] | paper's rig [mm] |"
+    lines = [header, "| --- | --- | --- | ---: | ---: | ---: | ---: |"]
+    for name, r in results.items():
+        t = r.table
+        for preset in PRESETS:
+            for observer in (True, False):
+                rows = _rows(t, preset, observer)
+                if rows.empty:
+                    continue
+                nom = _nominal(rows)
+                ok = rows[rows["status"] == "ok"]
+                median = float(ok["max_abs_ex_mm"].median()) if len(ok) else math.nan
+                paper = PAPER["max_abs_ex_mm"] if observer else PAPER["max_abs_ex_mm_no_observer"]
+                cells = [
+                    f"`{name}`",
+                    preset,
+                    "on" if observer else "off",
+                    _mm(float(nom["max_abs_ex_mm"]), str(nom["status"])),
+                    _mm(_worst(rows)),
+                    _mm(median),
+                    f"~{paper:g}",
+                ]
+                lines.append("| " + " | ".join(cells) + " |")
+    n = len(next(iter(results.values())).table) // (2 * len(PRESETS)) if results else 0
+    lines.append("")
+    lines.append(
+        f"The grid: {n} plants per scenario (mass {', '.join(f'{m:g}' for m in GRID['plant.mass'])} kg; valve "
+        "conductance x0.7, x1, x1.3; friction x0.5, x1, x2), each with and without the observer; a diverged run "
+        "makes the worst case diverged."
+    )
+    for name, r in results.items():
+        worse = worse_points(r.table)
+        total = len(r.table) // len(PRESETS)
+        if not worse:
+            lines.append(f"- `{name}`: `tuned` is at least as good as `paper` at every one of the {total} points.")
+        else:
+            lines.append(f"- `{name}`: `tuned` is worse than `paper` at {len(worse)} of {total} points:")
+            lines.extend(f"  - {w}" for w in worse)
+    return "\n".join(lines)
+
+
+def figure(results: dict[str, CampaignResult], path: str | Path) -> Path:
+    """One heatmap per scenario, preset and observer setting: the max |e_x| over mass and valve conductance,
+    the worst over the friction factors."""
+    from .plots_campaign import _pyplot, heatmap
+
+    plt = _pyplot()
+    combos = [(p, o) for p in PRESETS for o in (True, False)]
+    fig, axes = plt.subplots(
+        len(results), len(combos), figsize=(4.2 * len(combos), 3.4 * len(results)), squeeze=False, layout="constrained"
+    )
+    for i, (name, r) in enumerate(results.items()):
+        for j, (preset, observer) in enumerate(combos):
+            title = f"{name}, {preset}, observer {'on' if observer else 'off'}"
+            heatmap(
+                worst_table(_rows(r.table, preset, observer), "plant.mass", "plant.valve.sonic_conductance"),
+                "plant.mass [kg]",
+                "valve conductance factor",
+                "max_abs_ex_mm",
+                ax=axes[i][j],
+                title=title,
+            )
+    fig.suptitle("max |e_x| over the robustness grid (worst over friction x0.5, x1, x2)")
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return Path(path)

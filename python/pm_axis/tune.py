@@ -1,0 +1,202 @@
+"""Tuning the controller settings by campaigns: a coordinate search over the horizon M (17), the pressure
+loops (bandwidth sigma (15) of the scalar laws, or the coupled H2 law), the initialisation ((31) or
+(41)-(43)), the discretisation (45), the observer pole (section 5.2) and the Gauss-Newton iterations
+(29)-(30), minimising the worst max |e_x| over a training set of robustness cases.
+
+The training set is the corners of the robustness grid (mass 20 and 45 kg, valve conductance x0.7 and
+x1.3, friction x0.5 and x2) on ``rig`` and ``rig_hard``, with the sensor seeds of campaign seed
+`TRAIN_SEED`. A candidate is only accepted if the ``rig`` scenario itself still meets every rig bound.
+The result is judged on held-out cases: inner points of the grid (mass 25 and 40 kg, valve x0.85 and
+x1.15, friction x0.7 and x1.4) with the seeds of `HELD_OUT_SEED`. The settings found ship as the
+controller preset ``tuned`` (`pm_axis.scenario.CONTROLLER_PRESETS`).
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from .analysis import RIG_BOUNDS
+from .campaign import Campaign, run, run_one
+from .scenario import BUILTINS, CONTROLLER_PRESETS, PRESET_KEYS, Scenario
+
+__all__ = ["HELD_OUT", "SPACE", "TRAINING", "Search", "evaluate", "report", "search"]
+
+#: The scenarios tuned on and judged on (``rig_hard`` where it is a built-in).
+SCENARIOS: tuple[str, ...] = tuple(s for s in ("rig", "rig_hard") if s in BUILTINS)
+
+#: The values searched for each setting of a preset.
+SPACE: dict[str, list[Any]] = {
+    "horizon": [6, 8, 10, 12, 15, 20],
+    "pressure_bandwidth": [80.0, 150.0, 200.0, 300.0, 400.0],
+    "pressure_law": [
+        "scalar",
+        {"mean_bandwidth": 80.0, "difference_bandwidth": 160.0},
+        {"mean_bandwidth": 200.0, "difference_bandwidth": 400.0},
+    ],
+    "initialisation": ["shift", "inverse_model"],
+    "discretisation": ["euler", "heun"],
+    "observer_bandwidth": [30.0, 60.0, 120.0, 200.0],
+    "iterations": [1, 2, 3],
+}
+
+#: The training plants (grid corners) and the held-out ones (inner points).
+TRAINING: dict[str, list[Any]] = {
+    "plant.mass": [20.0, 45.0],
+    "plant.valve.sonic_conductance": ["x0.7", "x1.3"],
+    "plant.friction": ["x0.5", "x2"],
+}
+HELD_OUT: dict[str, list[Any]] = {
+    "plant.mass": [25.0, 40.0],
+    "plant.valve.sonic_conductance": ["x0.85", "x1.15"],
+    "plant.friction": ["x0.7", "x1.4"],
+}
+TRAIN_SEED = 1
+HELD_OUT_SEED = 2
+
+Progress = Callable[[str], None]
+
+
+def _base(scenario: str, settings: dict[str, Any]) -> Scenario:
+    return Scenario.builtin(scenario).replace(controller={"preset": "paper", **copy.deepcopy(settings)})
+
+
+def evaluate(
+    settings: dict[str, Any],
+    points: dict[str, list[Any]],
+    seed: int,
+    executor: Any = None,
+    scenarios: Sequence[str] = SCENARIOS,
+) -> dict[str, Any]:
+    """The worst max |e_x| of ``settings`` over ``points`` on every scenario (infinite if a run diverged or
+    failed), and its ``rig`` run's metrics with the rig bounds it fails."""
+    worst: dict[str, float] = {}
+    for s in scenarios:
+        t = run(Campaign(_base(s, settings), grid=points, seed=seed), executor, progress=False).table
+        worst[s] = math.inf if (t["status"] != "ok").any() else float(t["max_abs_ex_mm"].max())
+    rig = run_one(0, _base("rig", settings).replace(record_interval=0.0).to_dict())
+    fails = [k for k, b in RIG_BOUNDS.items() if k != "max_abs_ex_mm" and not rig[k] <= b]
+    if rig["status"] != "ok":
+        fails.append(rig["status"])
+    return {"worst": max(worst.values()), "by_scenario": worst, "rig": rig, "rig_fails": fails}
+
+
+def _cost(e: dict[str, Any]) -> float:
+    return math.inf if e["rig_fails"] else float(e["worst"])
+
+
+@dataclass
+class Search:
+    """A finished search: the settings found, their training cost, and every candidate tried."""
+
+    settings: dict[str, Any]
+    cost: float
+    tried: list[tuple[dict[str, Any], float]] = field(default_factory=list)
+
+
+def search(executor: Any = None, passes: int = 2, progress: Progress | None = None) -> Search:
+    """Coordinate search from the paper's settings: each pass tries every value of every setting of `SPACE`
+    with the others held, and keeps the best (the training cost, see the module doc)."""
+    best = {k: copy.deepcopy(v) for k, v in CONTROLLER_PRESETS["paper"].items()}
+    cost = _cost(evaluate(best, TRAINING, TRAIN_SEED, executor))
+    tried = [(copy.deepcopy(best), cost)]
+    if progress:
+        progress(f"paper settings: worst training max |e_x| {cost:.3f} mm")
+    seen = {repr(sorted(best.items())): cost}
+    for p in range(passes):
+        changed = False
+        for key in PRESET_KEYS:
+            for value in SPACE[key]:
+                cand = {**best, key: copy.deepcopy(value)}
+                sig = repr(sorted(cand.items()))
+                if sig in seen:
+                    continue
+                c = _cost(evaluate(cand, TRAINING, TRAIN_SEED, executor))
+                seen[sig] = c
+                tried.append((cand, c))
+                if c < cost:
+                    best, cost, changed = cand, c, True
+            if progress:
+                progress(f"pass {p + 1}, {key}: best {best[key]!r}, worst training max |e_x| {cost:.3f} mm")
+        if not changed:
+            break
+    return Search(best, cost, tried)
+
+
+def report(settings: dict[str, dict[str, Any]], executor: Any = None) -> list[dict[str, Any]]:
+    """For each named settings (``{"paper": {...}, "tuned": {...}}``): the metrics on each scenario, and the
+    worst max |e_x| on the training and the held-out cases."""
+    out = []
+    for name, s in settings.items():
+        row: dict[str, Any] = {"settings": name}
+        for sc in SCENARIOS:
+            row[sc] = run_one(0, _base(sc, s).replace(record_interval=0.0).to_dict())
+            row[f"{sc}_no_observer"] = run_one(
+                0, _base(sc, {**s, "observer": False}).replace(record_interval=0.0).to_dict()
+            )
+        row["training"] = evaluate(s, TRAINING, TRAIN_SEED, executor)["by_scenario"]
+        row["held_out"] = evaluate(s, HELD_OUT, HELD_OUT_SEED, executor)["by_scenario"]
+        out.append(row)
+    return out
+
+
+def _mm(m: dict[str, Any] | float) -> str:
+    if isinstance(m, dict):
+        return "diverged" if m["status"] != "ok" else f"{m['max_abs_ex_mm']:.3f}"
+    return "diverged" if not math.isfinite(m) else f"{m:.3f}"
+
+
+def settings_text(s: dict[str, Any]) -> str:
+    """Settings as one line of TOML keys."""
+
+    def v(x: Any) -> str:
+        if isinstance(x, str):
+            return f'"{x}"'
+        if isinstance(x, dict):
+            return "{" + ", ".join(f"{k} = {v(y)}" for k, y in x.items()) + "}"
+        return f"{x:g}" if isinstance(x, float) else str(x)
+
+    return ", ".join(f"{k} = {v(s[k])}" for k in PRESET_KEYS if k in s)
+
+
+def report_markdown(rows: list[dict[str, Any]]) -> str:
+    """The README's table: each settings on every scenario (with and without observer), on the training and
+    the held-out cases, beside the paper's figures."""
+    from .analysis import PAPER
+
+    header = ["metric", *(f"`{r['settings']}`" for r in rows), "paper's rig"]
+    lines = ["| " + " | ".join(header) + " |", "| --- |" + " ---: |" * (len(header) - 1)]
+
+    def add(label: str, cells: list[str], paper: str = "") -> None:
+        lines.append("| " + " | ".join([label, *cells, paper]) + " |")
+
+    for sc in SCENARIOS:
+        add(f"`{sc}` max \\|e_x\\| [mm]", [_mm(r[sc]) for r in rows], f"~{PAPER['max_abs_ex_mm']:g}")
+        add(
+            f"`{sc}` without observer, max \\|e_x\\| [mm]",
+            [_mm(r[f"{sc}_no_observer"]) for r in rows],
+            f"~{PAPER['max_abs_ex_mm_no_observer']:g}",
+        )
+        for k, label, unit, fmt in (
+            ("max_abs_ep_bar", "max \\|e_p\\|", "bar", "{:.4f}"),
+            ("ss_abs_ex_mm", "steady \\|e_x\\|", "mm", "{:.4f}"),
+            ("ss_abs_ep_bar", "steady \\|e_p\\|", "bar", "{:.5f}"),
+        ):
+            cells = ["-" if r[sc]["status"] != "ok" else fmt.format(r[sc][k]) for r in rows]
+            paper = {
+                "max_abs_ep_bar": f"~{PAPER['max_abs_ep_bar']:g}",
+                "ss_abs_ep_bar": f"< {PAPER['ss_abs_ep_bar']:g}",
+            }
+            add(f"`{sc}` {label} [{unit}]", cells, paper.get(k, ""))
+    for sc in SCENARIOS:
+        add(f"training cases on `{sc}`, worst max \\|e_x\\| [mm]", [_mm(r["training"][sc]) for r in rows])
+        add(f"held-out cases on `{sc}`, worst max \\|e_x\\| [mm]", [_mm(r["held_out"][sc]) for r in rows])
+    lines.append("")
+    for r in rows:
+        s = CONTROLLER_PRESETS.get(r["settings"])
+        if s is not None:
+            lines.append(f"- `{r['settings']}`: {settings_text(s)}.")
+    return "\n".join(lines)
