@@ -46,6 +46,8 @@ def test_the_generated_sections_are_the_commands_output(outputs):
         "pm-axis findings --markdown",
         "pm-axis identify demo --markdown",
         "pm-axis reproduce --markdown",
+        "pm-axis robustness --markdown",
+        "pm-axis tune --report --markdown",
     ]
     for m in BLOCK.finditer(TEXT):
         assert m.group(3) == outputs[m.group(2)], (

@@ -5,7 +5,7 @@ pressure, Lukes' H2-optimal pressure loops, flatness feedforward, disturbance ob
 SI units everywhere, pressures absolute in Pa.
 """
 
-from . import _core, lukes
+from . import _core, campaign, lukes
 from ._core import Nmpc, desired_pressures
 from .errors import InvalidInput, PmAxisError, SolverError
 from .plant import Plant
@@ -26,6 +26,7 @@ __all__ = [
     "SimResult",
     "SolverError",
     "Trajectory",
+    "campaign",
     "lukes",
     "simulate",
     "__version__",

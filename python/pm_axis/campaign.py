@@ -42,7 +42,7 @@ from .errors import InvalidInput, PmAxisError, SolverError
 from .scenario import Scenario, as_scenario, set_preset
 from .simulation import ARRAYS, CancelToken, simulate
 
-__all__ = ["Campaign", "CampaignInterrupted", "CampaignResult", "STATUSES", "run", "run_one"]
+__all__ = ["Campaign", "CampaignInterrupted", "CampaignResult", "run", "run_one"]
 
 #: The status of a row: ok; diverged (see docs/metrics.md); end_stop (the carriage hit an end stop);
 #: invalid (the run's scenario was refused, the message names the key); failed (a solver error); error

@@ -207,7 +207,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
     try:
         settings = {k: CONTROLLER_PRESETS[k] for k in ("paper", "tuned")}
         if not args.report:
-            found = tune.search(ex, passes=args.passes, progress=progress)
+            found = tune.search(ex, passes=args.passes, starts=args.starts, progress=progress)
             print(f"found (worst training max |e_x| {found.cost:.3f} mm, {len(found.tried)} candidates):")
             print(f"  [controller] {tune.settings_text(found.settings)}")
             settings = {"paper": CONTROLLER_PRESETS["paper"], "found": found.settings}
@@ -276,6 +276,7 @@ def add_parsers(sub: Any) -> None:
     )
     t.add_argument("--report", action="store_true", help="no search: the shipped presets' report")
     t.add_argument("--passes", type=_workers, default=2, metavar="N", help="coordinate passes (default: 2)")
+    t.add_argument("--starts", type=_workers, default=24, metavar="N", help="random starts (default: 24)")
     t.add_argument("--markdown", action="store_true", help="the report as markdown (the default output)")
     _execution_options(t)
     t.set_defaults(func=cmd_tune)

@@ -5,7 +5,8 @@ loops (bandwidth sigma (15) of the scalar laws, or the coupled H2 law), the init
 
 The training set is the corners of the robustness grid (mass 20 and 45 kg, valve conductance x0.7 and
 x1.3, friction x0.5 and x2) on ``rig`` and ``rig_hard``, with the sensor seeds of campaign seed
-`TRAIN_SEED`. A candidate is only accepted if the ``rig`` scenario itself still meets every rig bound.
+`TRAIN_SEED`. The search starts from the paper's settings and random ones, then moves one setting at a
+time (`search`). A candidate is only accepted if the ``rig`` scenario itself still meets every rig bound.
 The result is judged on held-out cases: inner points of the grid (mass 25 and 40 kg, valve x0.85 and
 x1.15, friction x0.7 and x1.4) with the seeds of `HELD_OUT_SEED`. The settings found ship as the
 controller preset ``tuned`` (`pm_axis.scenario.CONTROLLER_PRESETS`).
@@ -18,6 +19,8 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
+
+import numpy as np
 
 from .analysis import RIG_BOUNDS
 from .campaign import Campaign, run, run_one
@@ -97,26 +100,44 @@ class Search:
     tried: list[tuple[dict[str, Any], float]] = field(default_factory=list)
 
 
-def search(executor: Any = None, passes: int = 2, progress: Progress | None = None) -> Search:
-    """Coordinate search from the paper's settings: each pass tries every value of every setting of `SPACE`
-    with the others held, and keeps the best (the training cost, see the module doc)."""
+def _random(rng: np.random.Generator) -> dict[str, Any]:
+    return {k: copy.deepcopy(SPACE[k][int(rng.integers(len(SPACE[k])))]) for k in PRESET_KEYS}
+
+
+def search(
+    executor: Any = None, passes: int = 2, starts: int = 24, seed: int = 0, progress: Progress | None = None
+) -> Search:
+    """Search `SPACE`: the paper's settings and ``starts`` random settings (drawn from ``seed``), then
+    coordinate passes from the best of them: each pass tries every value of every setting with the others
+    held, and keeps what lowers the training cost (see the module doc)."""
+    tried: list[tuple[dict[str, Any], float]] = []
+    seen: dict[str, float] = {}
+
+    def cost_of(cand: dict[str, Any]) -> float:
+        sig = repr(sorted(cand.items()))
+        if sig not in seen:
+            seen[sig] = _cost(evaluate(cand, TRAINING, TRAIN_SEED, executor))
+            tried.append((copy.deepcopy(cand), seen[sig]))
+        return seen[sig]
+
     best = {k: copy.deepcopy(v) for k, v in CONTROLLER_PRESETS["paper"].items()}
-    cost = _cost(evaluate(best, TRAINING, TRAIN_SEED, executor))
-    tried = [(copy.deepcopy(best), cost)]
+    cost = cost_of(best)
     if progress:
         progress(f"paper settings: worst training max |e_x| {cost:.3f} mm")
-    seen = {repr(sorted(best.items())): cost}
+    rng = np.random.default_rng(seed)
+    for i in range(starts):
+        cand = _random(rng)
+        c = cost_of(cand)
+        if c < cost:
+            best, cost = cand, c
+        if progress:
+            progress(f"start {i + 1}/{starts}: {c:.3f} mm (best {cost:.3f} mm)")
     for p in range(passes):
         changed = False
         for key in PRESET_KEYS:
             for value in SPACE[key]:
                 cand = {**best, key: copy.deepcopy(value)}
-                sig = repr(sorted(cand.items()))
-                if sig in seen:
-                    continue
-                c = _cost(evaluate(cand, TRAINING, TRAIN_SEED, executor))
-                seen[sig] = c
-                tried.append((cand, c))
+                c = cost_of(cand)
                 if c < cost:
                     best, cost, changed = cand, c, True
             if progress:

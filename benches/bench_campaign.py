@@ -1,0 +1,64 @@
+"""Campaign throughput: runs per second serially and on a thread pool (issue 11 asks for at least 1.8x
+serial with 2 threads on a 2-core machine).
+
+Runs the same campaign (``rig`` runs differing in sensor seed, arrays off) alternately serially and on a
+`ThreadPoolExecutor` of ``--threads`` threads, ``--repeats`` times each, and prints the median runs/s of
+each, their ratio, and the load average before and after (the figure depends on what else the machine
+runs). Also checks that both tables agree in every column but wall time.
+
+    python benches/bench_campaign.py [--runs 16] [--repeats 3] [--threads 2] [--scenario rig]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import time
+from concurrent.futures import ThreadPoolExecutor
+
+from pm_axis import campaign as cp
+
+
+def once(c: cp.Campaign, executor: object) -> tuple[float, object]:
+    t0 = time.perf_counter()
+    r = cp.run(c, executor, progress=False)
+    return len(c) / (time.perf_counter() - t0), r.table
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--runs", type=int, default=16)
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--scenario", default="rig")
+    a = ap.parse_args()
+    c = cp.Campaign(a.scenario, n=a.runs, seed=11)
+    load0 = os.getloadavg()
+    serial, pool = [], []
+    tables = []
+    for _ in range(a.repeats):
+        s, ts = once(c, "serial")
+        with ThreadPoolExecutor(a.threads) as ex:
+            p, tp = once(c, ex)
+        serial.append(s)
+        pool.append(p)
+        tables.append((ts, tp))
+    load1 = os.getloadavg()
+    drop = list(cp.TIMING_COLUMNS)
+    same = all(ts.drop(columns=drop).equals(tp.drop(columns=drop)) for ts, tp in tables)  # type: ignore[attr-defined]
+    ms, mp = statistics.median(serial), statistics.median(pool)
+    print(f"machine: {platform.machine()}, {os.cpu_count()} cores, python {platform.python_version()}")
+    print(f"load average (1, 5, 15 min) before: {load0[0]:.1f} {load0[1]:.1f} {load0[2]:.1f}")
+    print(f"load average (1, 5, 15 min) after:  {load1[0]:.1f} {load1[1]:.1f} {load1[2]:.1f}")
+    print(f"campaign: {len(c)} runs of {a.scenario}, {a.repeats} repeats")
+    print(f"serial:    median {ms:.2f} runs/s  ({', '.join(f'{x:.2f}' for x in serial)})")
+    print(f"{a.threads} threads: median {mp:.2f} runs/s  ({', '.join(f'{x:.2f}' for x in pool)})")
+    print(f"speed-up: {mp / ms:.2f}x (per repeat: {', '.join(f'{p / s:.2f}' for s, p in zip(serial, pool, strict=True))})")
+    print(f"tables identical but for wall time: {same}")
+    return 0 if same else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
