@@ -3,8 +3,9 @@ serial with 2 threads on a 2-core machine).
 
 Runs the same campaign (``rig`` runs differing in sensor seed, arrays off) alternately serially and on a
 `ThreadPoolExecutor` of ``--threads`` threads, ``--repeats`` times each, and prints the median runs/s of
-each, their ratio, and the load average before and after (the figure depends on what else the machine
-runs). Also checks that both tables agree in every column but wall time.
+each, their ratio, the cores the process got (CPU time over wall time) and the load average before and
+after: on a shared machine the speed-up is bounded by the cores the scheduler gives the process. Also
+checks that both tables agree in every column but wall time.
 
     python benches/bench_campaign.py [--runs 16] [--repeats 3] [--threads 2] [--scenario rig]
 """
@@ -21,10 +22,12 @@ from concurrent.futures import ThreadPoolExecutor
 from pm_axis import campaign as cp
 
 
-def once(c: cp.Campaign, executor: object) -> tuple[float, object]:
-    t0 = time.perf_counter()
+def once(c: cp.Campaign, executor: object) -> tuple[float, float, object]:
+    """(runs per second, cores used: process CPU time over wall time, the table)."""
+    t0, c0 = time.perf_counter(), time.process_time()
     r = cp.run(c, executor, progress=False)
-    return len(c) / (time.perf_counter() - t0), r.table
+    wall = time.perf_counter() - t0
+    return len(c) / wall, (time.process_time() - c0) / wall, r.table
 
 
 def main() -> int:
@@ -36,14 +39,16 @@ def main() -> int:
     a = ap.parse_args()
     c = cp.Campaign(a.scenario, n=a.runs, seed=11)
     load0 = os.getloadavg()
-    serial, pool = [], []
+    serial, pool, cores_s, cores_p = [], [], [], []
     tables = []
     for _ in range(a.repeats):
-        s, ts = once(c, "serial")
+        s, us, ts = once(c, "serial")
         with ThreadPoolExecutor(a.threads) as ex:
-            p, tp = once(c, ex)
+            p, up, tp = once(c, ex)
         serial.append(s)
         pool.append(p)
+        cores_s.append(us)
+        cores_p.append(up)
         tables.append((ts, tp))
     load1 = os.getloadavg()
     drop = list(cp.TIMING_COLUMNS)
@@ -55,7 +60,16 @@ def main() -> int:
     print(f"campaign: {len(c)} runs of {a.scenario}, {a.repeats} repeats")
     print(f"serial:    median {ms:.2f} runs/s  ({', '.join(f'{x:.2f}' for x in serial)})")
     print(f"{a.threads} threads: median {mp:.2f} runs/s  ({', '.join(f'{x:.2f}' for x in pool)})")
-    print(f"speed-up: {mp / ms:.2f}x (per repeat: {', '.join(f'{p / s:.2f}' for s, p in zip(serial, pool, strict=True))})")
+    ratios = ", ".join(f"{p / s:.2f}" for s, p in zip(serial, pool, strict=True))
+    print(f"speed-up: {mp / ms:.2f}x (per repeat: {ratios})")
+    print(
+        f"cores used (CPU time / wall time), median: serial {statistics.median(cores_s):.2f}, "
+        f"{a.threads} threads {statistics.median(cores_p):.2f}"
+    )
+    print(
+        f"CPU time per run, median: serial {statistics.median(u / r for u, r in zip(cores_s, serial, strict=True)) * 1e3:.0f} ms, "
+        f"{a.threads} threads {statistics.median(u / r for u, r in zip(cores_p, pool, strict=True)) * 1e3:.0f} ms"
+    )
     print(f"tables identical but for wall time: {same}")
     return 0 if same else 1
 

@@ -14,7 +14,7 @@ pd = pytest.importorskip("pandas")
 
 from pm_axis import InvalidInput, Scenario  # noqa: E402
 from pm_axis import campaign as cp  # noqa: E402
-from pm_axis.scenario import CONTROLLER_PRESETS, RIG_FRICTION  # noqa: E402
+from pm_axis.scenario import BUILTINS, CONTROLLER_PRESETS, RIG_FRICTION  # noqa: E402
 
 #: A short rig run (one 1 s move): the campaign machinery, not the controller, is under test.
 SHORT = {
@@ -218,3 +218,14 @@ def test_the_tuned_preset_meets_the_targets_on_rig():
     assert m["max_abs_ex_mm"] <= 0.3
     assert m["max_abs_ep_bar"] <= 0.05 and m["ss_abs_ex_mm"] <= 0.1 and m["ss_abs_ep_bar"] <= 0.02
     assert not math.isnan(m["rms_ex_mm"])
+
+
+@pytest.mark.skipif("rig_hard" not in BUILTINS, reason="rig_hard is not a built-in yet")
+def test_the_tuned_preset_halves_the_paper_settings_error_on_rig_hard():
+    def max_ex(preset):
+        s = Scenario.builtin("rig_hard").replace(controller={"preset": preset}, record_interval=0.0)
+        m = cp.run_one(0, s.to_dict())
+        assert m["status"] == "ok"
+        return m["max_abs_ex_mm"]
+
+    assert max_ex("tuned") <= 0.5 * max_ex("paper")

@@ -448,7 +448,7 @@ def run(
     bar = _Bar(len(jobs), progress, c.name)
     own: Executor | None = None
     pending: list[Any] = []
-    client = executor if _is_dask_client(executor) else None
+    client: Any = executor if _is_dask_client(executor) else None
     try:
         if executor == "serial":
             for j in jobs:

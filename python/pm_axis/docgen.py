@@ -334,7 +334,7 @@ def command_output(command: str) -> str:
     buf = io.StringIO()
     args = shlex.split(command)[1:]
     with contextlib.redirect_stdout(buf):
-        code = main([*args, "--quiet"] if args[0] in ("reproduce", "findings") else args)
+        code = main([*args, "--quiet"] if args[0] in ("reproduce", "findings", "robustness", "tune") else args)
     if code != 0:
         raise RuntimeError(f"{command}: exit code {code}")
     return buf.getvalue()

@@ -40,7 +40,7 @@ _SEED = 2026
 
 def campaign(scenario: str, presets: Sequence[str] = PRESETS) -> Campaign:
     """The campaign of one scenario: `GRID` x observer on/off x ``presets``."""
-    grid = {"controller.preset": list(presets), "controller.observer": [True, False], **GRID}
+    grid: dict[str, list[Any]] = {"controller.preset": list(presets), "controller.observer": [True, False], **GRID}
     return Campaign(Scenario.builtin(scenario), grid=grid, seed=_SEED, name=f"robustness {scenario}")
 
 

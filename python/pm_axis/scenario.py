@@ -66,13 +66,13 @@ PRESET_KEYS = (
 CONTROLLER_PRESETS: dict[str, dict[str, Any]] = {
     "paper": {k: defaults("controller")[k] for k in PRESET_KEYS},
     "tuned": {
-        "horizon": 8,
-        "pressure_bandwidth": 400.0,
-        "pressure_law": "scalar",
+        "horizon": 10,
+        "pressure_bandwidth": 300.0,
+        "pressure_law": {"mean_bandwidth": 200.0, "difference_bandwidth": 400.0},
         "initialisation": "inverse_model",
         "discretisation": "heun",
-        "observer_bandwidth": 60.0,
-        "iterations": 1,
+        "observer_bandwidth": 120.0,
+        "iterations": 3,
     },
 }
 
