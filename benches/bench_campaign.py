@@ -66,10 +66,9 @@ def main() -> int:
         f"cores used (CPU time / wall time), median: serial {statistics.median(cores_s):.2f}, "
         f"{a.threads} threads {statistics.median(cores_p):.2f}"
     )
-    print(
-        f"CPU time per run, median: serial {statistics.median(u / r for u, r in zip(cores_s, serial, strict=True)) * 1e3:.0f} ms, "
-        f"{a.threads} threads {statistics.median(u / r for u, r in zip(cores_p, pool, strict=True)) * 1e3:.0f} ms"
-    )
+    cpu_s = statistics.median(u / r for u, r in zip(cores_s, serial, strict=True)) * 1e3
+    cpu_p = statistics.median(u / r for u, r in zip(cores_p, pool, strict=True)) * 1e3
+    print(f"CPU time per run, median: serial {cpu_s:.0f} ms, {a.threads} threads {cpu_p:.0f} ms")
     print(f"tables identical but for wall time: {same}")
     return 0 if same else 1
 
