@@ -26,11 +26,20 @@ def _fmt(v: Any) -> str:
 
 
 def heatmap(
-    worst: Any, x: str, y: str, metric: str, path: str | Path | None = None, ax: Any = None, title: str = ""
+    worst: Any,
+    x: str,
+    y: str,
+    metric: str,
+    path: str | Path | None = None,
+    ax: Any = None,
+    title: str = "",
+    limits: tuple[float, float] | None = None,
 ) -> Any:
     """Draw ``worst`` (a DataFrame: rows = values of ``y``, columns = values of ``x``); a cell that is
-    infinite (a run diverged or failed) is drawn dark and labelled ``div``."""
+    infinite (a run diverged or failed) is drawn dark and labelled ``div``. With ``limits`` (lo, hi > 0)
+    the colours are on that logarithmic scale (to compare several heatmaps), else linear from 0."""
     import numpy as np
+    from matplotlib.colors import LogNorm, Normalize
 
     plt = _pyplot()
     fig = None
@@ -41,7 +50,8 @@ def heatmap(
     top = float(v[finite].max()) if finite.any() else 1.0
     shown = np.where(finite, v, np.nan)
     cmap = plt.get_cmap("viridis").with_extremes(bad="#400000")
-    im = ax.imshow(shown, origin="lower", aspect="auto", cmap=cmap, vmin=0.0, vmax=top)
+    norm = LogNorm(*limits) if limits else Normalize(0.0, top)
+    im = ax.imshow(shown, origin="lower", aspect="auto", cmap=cmap, norm=norm)
     ax.set_xticks(range(v.shape[1]), [_fmt(c) for c in worst.columns])
     ax.set_yticks(range(v.shape[0]), [_fmt(r) for r in worst.index])
     ax.set_xlabel(x)
@@ -49,7 +59,8 @@ def heatmap(
     for i in range(v.shape[0]):
         for j in range(v.shape[1]):
             text = f"{v[i, j]:.2f}" if math.isfinite(v[i, j]) else "div"
-            ax.text(j, i, text, ha="center", va="center", color="w" if not finite[i, j] or v[i, j] < 0.6 * top else "k")
+            dark = not finite[i, j] or float(norm(v[i, j])) < 0.6
+            ax.text(j, i, text, ha="center", va="center", color="w" if dark else "k")
     (fig or ax.figure).colorbar(im, ax=ax, label=f"worst {_LABEL.get(metric, metric)}")
     if title:
         ax.set_title(title, fontsize=10)

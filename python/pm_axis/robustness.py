@@ -39,9 +39,16 @@ _SEED = 2026
 
 
 def campaign(scenario: str, presets: Sequence[str] = PRESETS) -> Campaign:
-    """The campaign of one scenario: `GRID` x observer on/off x ``presets``."""
-    grid: dict[str, list[Any]] = {"controller.preset": list(presets), "controller.observer": [True, False], **GRID}
-    return Campaign(Scenario.builtin(scenario), grid=grid, seed=_SEED, name=f"robustness {scenario}")
+    """The campaign of one scenario: `GRID` x observer on/off x ``presets``, every run with the scenario's
+    own sensor seed (so that its grid point is the scenario's run)."""
+    sc = Scenario.builtin(scenario)
+    grid: dict[str, list[Any]] = {
+        "controller.preset": list(presets),
+        "controller.observer": [True, False],
+        **GRID,
+        "sensors.seed": [sc.to_dict()["sensors"]["seed"]],
+    }
+    return Campaign(sc, grid=grid, seed=_SEED, name=f"robustness {scenario}")
 
 
 def robustness(
@@ -150,6 +157,8 @@ def figure(results: dict[str, CampaignResult], path: str | Path) -> Path:
         len(results), len(combos), figsize=(4.2 * len(combos), 3.4 * len(results)), squeeze=False, layout="constrained"
     )
     for i, (name, r) in enumerate(results.items()):
+        ok = r.table.loc[r.table["status"] == "ok", "max_abs_ex_mm"]
+        limits = (float(ok.min()), float(ok.max())) if len(ok) else None
         for j, (preset, observer) in enumerate(combos):
             title = f"{name}, {preset}, observer {'on' if observer else 'off'}"
             heatmap(
@@ -159,8 +168,9 @@ def figure(results: dict[str, CampaignResult], path: str | Path) -> Path:
                 "max_abs_ex_mm",
                 ax=axes[i][j],
                 title=title,
+                limits=limits,
             )
-    fig.suptitle("max |e_x| over the robustness grid (worst over friction x0.5, x1, x2)")
+    fig.suptitle("max |e_x| over the robustness grid, worst over friction x0.5, x1, x2 (log colour scale per row)")
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return Path(path)
