@@ -302,7 +302,7 @@ const SENSOR_KEYS: [Key; 11] = [
     Key { path: "sensors.velocity_filter", kind: Kind::Float, unit: "s", default: Default::Float(0.0), range: closed(0.0, 0.1), doc: "time constant of the first-order filter of the encoder velocity; 0: none" },
 ];
 
-const CONTROLLER_KEYS: [Key; 27] = [
+const CONTROLLER_KEYS: [Key; 28] = [
     Key { path: "controller", kind: Kind::Table, unit: "", default: Default::Table, range: None, doc: "the cascade controller" },
     Key { path: "controller.preset", kind: Kind::Choice(&["paper", "tuned"]), unit: "", default: Default::Str("paper"), range: None, doc: "a named set of controller settings: paper (the defaults, the paper's settings) or tuned (found by pm-axis tune: horizon, pressure loops, initialisation, discretisation, observer bandwidth, iterations); controller keys given beside it override it" },
     Key { path: "controller.model", kind: Kind::Table, unit: "", default: Default::Table, range: None, doc: "the controller's model of the axis (the same keys as [plant] but integration_step); default: the datasheet model" },
