@@ -5,9 +5,10 @@ A key is named by its dotted path (``plant.mass``, ``plant.valve.sonic_conductan
 ``docs/schema.md``). A grid value is a value of the key, or ``"x0.5"``: the base value times 0.5. A
 sample is drawn from ``{"uniform": [lo, hi]}``, ``{"normal": [mean, sd]}``, ``{"log_uniform": [lo, hi]}``,
 ``{"choice": [a, b, ...]}``, or scales the base value: ``"x0.7..1.3"`` (a factor uniform in [0.7, 1.3]) or
-``{"scale": <any numeric distribution>}``. Scaling a table key (``plant.friction``) scales every numeric
-member of it; a table that is ``false`` (off) stays off, since a zero force scaled is zero. The column of a
-scaled key holds the factor.
+``{"scale": <any numeric distribution>}``. Scaling a table key (``plant.friction``) scales every float
+member of it (integer members such as ``plant.hysteresis.elements`` are counts and stay); a table that is
+``false`` (off) stays off, since a zero force scaled is zero. A scaled integer key is rounded. The column
+of a scaled key holds the factor.
 
 Run ``i``'s scenario depends only on the campaign (base, grid, samples, ``n``, ``seed``) and ``i``: its
 samples come from a generator seeded with ``(seed, i)``, and so does ``sensors.seed`` unless the campaign
@@ -157,16 +158,20 @@ def _scalable(key: str, where: str) -> None:
         raise InvalidInput(f"{where}.{key}: a {kind} key cannot be scaled")
 
 
-def _scaled(v: Any, f: float) -> Any:
-    """``v`` times ``f``: numbers, lists of numbers and every numeric member of a table; false stays false."""
+def _scaled(key: str, v: Any, f: float) -> Any:
+    """``v`` (the value of ``key``) times ``f``: a number, a list of numbers, or every float member of a
+    table (recursively); integer members (counts) and ``false`` (off) stay as they are."""
+    kind = schema.KEYS[key]["kind"] if key in schema.KEYS else "float"
     if isinstance(v, bool) or isinstance(v, str):
+        return v
+    if isinstance(v, dict):
+        return {k: _scaled(f"{key}.{k}", x, f) for k, x in v.items()}
+    if kind == "int" or kind == "list of ints":
         return v
     if isinstance(v, int | float):
         return float(v) * f
     if isinstance(v, list):
-        return [_scaled(x, f) for x in v]
-    if isinstance(v, dict):
-        return {k: _scaled(x, f) for k, x in v.items()}
+        return [float(x) * f for x in v]
     return v
 
 
@@ -196,9 +201,9 @@ def _assign(d: dict[str, Any], key: str, value: Any, relative: bool) -> None:
         set_preset(d["controller"], value)
         return
     if relative:
-        value = _scaled(_get(d, key), value)
-        if schema.KEYS[key]["kind"] == "int":
-            value = int(round(value))
+        value = (
+            _scaled(key, _get(d, key), value) if schema.KEYS[key]["kind"] != "int" else int(round(_get(d, key) * value))
+        )
     elif schema.KEYS[key]["kind"] == "int" and isinstance(value, float) and value.is_integer():
         value = int(value)
     _set(d, key, value)
