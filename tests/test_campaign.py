@@ -66,6 +66,11 @@ def test_scaling_a_table_scales_every_member_and_false_stays_off():
     assert c.job(0).scenario["plant"]["friction"] == {k: 2 * v for k, v in RIG_FRICTION.items()}
     off = cp.Campaign("nominal", grid={"plant.friction": ["x2"]})
     assert off.job(0).scenario["plant"]["friction"] is False
+    hyst = Scenario.builtin("rig_hard").to_dict()["plant"]["hysteresis"] if "rig_hard" in BUILTINS else None
+    if hyst:
+        scaled = cp.Campaign("rig_hard", grid={"plant.hysteresis": ["x2"]}).job(0).scenario["plant"]["hysteresis"]
+        assert scaled["elements"] == hyst["elements"]  # a count, not a magnitude
+        assert scaled["force"] == 2 * hyst["force"]
 
 
 def test_a_campaign_can_fix_the_sensor_seed():
