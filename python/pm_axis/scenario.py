@@ -104,13 +104,13 @@ PRESET_KEYS = (
 CONTROLLER_PRESETS: dict[str, dict[str, Any]] = {
     "paper": {k: defaults("controller")[k] for k in PRESET_KEYS},
     "tuned": {
-        "horizon": 10,
+        "horizon": 15,
         "pressure_bandwidth": 300.0,
-        "pressure_law": {"mean_bandwidth": 200.0, "difference_bandwidth": 400.0},
-        "initialisation": "inverse_model",
+        "pressure_law": "scalar",
+        "initialisation": "shift",
         "discretisation": "heun",
         "observer_bandwidth": 120.0,
-        "iterations": 3,
+        "iterations": 1,
     },
 }
 
