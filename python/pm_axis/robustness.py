@@ -62,8 +62,8 @@ def _rows(t: Any, preset: str, observer: bool) -> Any:
     return t[(t["controller.preset"] == preset) & (t["controller.observer"] == observer)]
 
 
-def _worst(rows: Any) -> float:
-    return math.inf if (rows["status"] != "ok").any() else float(rows["max_abs_ex_mm"].max())
+def _worst(rows: Any, metric: str = "max_abs_ex_mm") -> float:
+    return math.inf if (rows["status"] != "ok").any() else float(rows[metric].max())
 
 
 def _nominal(rows: Any) -> Any:
@@ -79,8 +79,8 @@ def _mm(v: float, status: str = "ok") -> str:
     return f"{v:.2f}"
 
 
-def worse_points(t: Any) -> list[str]:
-    """The grid points (observer included) where ``tuned`` has a larger max |e_x| than ``paper``."""
+def worse_points(t: Any, metric: str = "max_abs_ex_mm") -> list[str]:
+    """The grid points (observer included) where ``tuned`` has a larger ``metric`` than ``paper``."""
     keys = ["controller.observer", *GRID]
     p = _key_index(t[t["controller.preset"] == "paper"], keys)
     q = _key_index(t[t["controller.preset"] == "tuned"], keys)
@@ -89,11 +89,11 @@ def worse_points(t: Any) -> list[str]:
         b = q.get(k)
         if b is None:
             continue
-        ea = a["max_abs_ex_mm"] if a["status"] == "ok" else math.inf
-        eb = b["max_abs_ex_mm"] if b["status"] == "ok" else math.inf
+        ea = a[metric] if a["status"] == "ok" else math.inf
+        eb = b[metric] if b["status"] == "ok" else math.inf
         if eb > ea:
             obs = "observer" if k[0] else "no observer"
-            out.append(f"{obs}, {k[1]:g} kg, valve x{k[2]:g}, friction x{k[3]:g}: {_mm(eb)} vs {_mm(ea)} mm")
+            out.append(f"{obs}, {k[1]:g} kg, valve x{k[2]:g}, friction x{k[3]:g}: {_mm(eb)} vs {_mm(ea)}")
     return out
 
 
@@ -139,11 +139,32 @@ def markdown(results: dict[str, CampaignResult]) -> str:
         worse = worse_points(r.table)
         total = len(r.table) // len(PRESETS)
         if not worse:
-            lines.append(f"- `{name}`: `tuned` is at least as good as `paper` at every one of the {total} points.")
+            lines.append(
+                f"- `{name}`: `tuned`'s max \\|e_x\\| is at most `paper`'s at every one of the {total} points."
+            )
         else:
-            lines.append(f"- `{name}`: `tuned` is worse than `paper` at {len(worse)} of {total} points:")
+            lines.append(
+                f"- `{name}`: `tuned`'s max \\|e_x\\| is larger than `paper`'s at {len(worse)} of {total} points:"
+            )
             lines.extend(f"  - {w}" for w in worse)
+        ep = worse_points(r.table, "max_abs_ep_bar")
+        if ep:
+            t = r.table
+            wp = _worst(_preset_rows(t, "paper"), "max_abs_ep_bar")
+            wt = _worst(_preset_rows(t, "tuned"), "max_abs_ep_bar")
+            lines.append(
+                f"- `{name}`: `tuned`'s max \\|e_p\\| (mean pressure) is larger than `paper`'s at {len(ep)} of "
+                f"{total} points (worst over the grid {_bar(wt)} vs {_bar(wp)} bar)."
+            )
     return "\n".join(lines)
+
+
+def _preset_rows(t: Any, preset: str) -> Any:
+    return t[t["controller.preset"] == preset]
+
+
+def _bar(v: float) -> str:
+    return f"{v:.4f}" if math.isfinite(v) else "diverged"
 
 
 def figure(results: dict[str, CampaignResult], path: str | Path) -> Path:
