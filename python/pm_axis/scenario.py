@@ -268,7 +268,7 @@ class Scenario:
         c = data.get("controller", {}) if isinstance(data, Mapping) else {}
         if isinstance(c, Mapping) and "pressure_weights" in c and "pressure_bandwidth" in c:
             raise InvalidInput("controller.pressure_weights: give either pressure_weights or pressure_bandwidth")
-        if isinstance(c, Mapping):
+        if isinstance(data, Mapping) and isinstance(c, Mapping):
             data = {**data, "controller": _with_preset(c)}
         out = normalise_table(data, "", skip=("trajectory",))
         if "pressure_weights" in out["controller"]:
