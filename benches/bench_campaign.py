@@ -3,9 +3,10 @@ serial with 2 threads on a 2-core machine).
 
 Runs the same campaign (``rig`` runs differing in sensor seed, arrays off) alternately serially and on a
 `ThreadPoolExecutor` of ``--threads`` threads, ``--repeats`` times each, and prints the median runs/s of
-each, their ratio, the cores the process got (CPU time over wall time) and the load average before and
-after: on a shared machine the speed-up is bounded by the cores the scheduler gives the process. Also
-checks that both tables agree in every column but wall time.
+each, their ratio, the same ratio for a GIL-free reference load (sha256), the cores the process got (CPU
+time over wall time) and the load average before and after: on a shared machine the speed-up is bounded
+by the cores the scheduler gives the process. Also checks that both tables agree in every column but
+wall time.
 
     python benches/bench_campaign.py [--runs 16] [--repeats 3] [--threads 2] [--scenario rig]
 """
@@ -13,6 +14,7 @@ checks that both tables agree in every column but wall time.
 from __future__ import annotations
 
 import argparse
+import hashlib
 import os
 import platform
 import statistics
@@ -28,6 +30,27 @@ def once(c: cp.Campaign, executor: object) -> tuple[float, float, object]:
     r = cp.run(c, executor, progress=False)
     wall = time.perf_counter() - t0
     return len(c) / wall, (time.process_time() - c0) / wall, r.table
+
+
+def control(threads: int, repeats: int) -> float:
+    """The speed-up of a GIL-free reference load (sha256 of 64 MB, which releases the GIL) on ``threads``
+    threads: what the machine gives a process right now, independent of pm-axis."""
+    data = b"x" * (64 << 20)
+
+    def work(k: int) -> None:
+        for _ in range(k):
+            hashlib.sha256(data).digest()
+
+    ratios = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        work(2 * threads)
+        serial = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        with ThreadPoolExecutor(threads) as ex:
+            list(ex.map(work, [2] * threads))
+        ratios.append(serial / (time.perf_counter() - t0))
+    return statistics.median(ratios)
 
 
 def main() -> int:
@@ -51,6 +74,7 @@ def main() -> int:
         cores_p.append(up)
         tables.append((ts, tp))
     load1 = os.getloadavg()
+    ctl = control(a.threads, a.repeats)
     drop = list(cp.TIMING_COLUMNS)
     same = all(ts.drop(columns=drop).equals(tp.drop(columns=drop)) for ts, tp in tables)  # type: ignore[attr-defined]
     ms, mp = statistics.median(serial), statistics.median(pool)
@@ -69,6 +93,7 @@ def main() -> int:
     cpu_s = statistics.median(u / r for u, r in zip(cores_s, serial, strict=True)) * 1e3
     cpu_p = statistics.median(u / r for u, r in zip(cores_p, pool, strict=True)) * 1e3
     print(f"CPU time per run, median: serial {cpu_s:.0f} ms, {a.threads} threads {cpu_p:.0f} ms")
+    print(f"reference GIL-free load (sha256) on {a.threads} threads: {ctl:.2f}x serial (what the machine gives now)")
     print(f"tables identical but for wall time: {same}")
     return 0 if same else 1
 
