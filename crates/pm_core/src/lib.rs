@@ -3,7 +3,7 @@
 //! Implements the cascaded controller of Aschemann & Schindele, "Nonlinear model predictive control of a
 //! linear axis based on pneumatic muscles": the muscle model (1)-(5), the ISO 6358 valve, the plant
 //! simulator, Lukes' power-series pressure law (6)-(16), the NMPC (17)-(47), the disturbance observer
-//! and the closed loop. SI units and absolute pressures in Pa everywhere in the public interface.
+//! the closed loop and the real-time runner. SI units and absolute pressures in Pa everywhere in the public interface.
 
 pub mod albrekht;
 pub mod cancel;
@@ -19,6 +19,7 @@ pub mod params;
 pub mod plant;
 pub mod poly;
 pub mod pressure;
+pub mod runner;
 pub mod schema;
 pub mod sensors;
 pub mod simulation;

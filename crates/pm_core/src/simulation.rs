@@ -333,6 +333,20 @@ const BINS_PER_DECADE: f64 = 64.0;
 /// Decades covered, from 1 ns.
 const DECADES: usize = 10;
 
+/// Number of bins of [`Histogram`].
+pub(crate) const BINS: usize = DECADES * BINS_PER_DECADE as usize + 1;
+
+/// The bin of a duration of `ns` nanoseconds (bin 0 holds 0 ns, the last one everything above 10 s).
+#[inline]
+pub(crate) fn bin_of(ns: u64) -> usize {
+    let i = if ns == 0 {
+        0
+    } else {
+        ((ns as f64).log10() * BINS_PER_DECADE).floor() as usize + 1
+    };
+    i.min(BINS - 1)
+}
+
 /// A fixed log-binned histogram of durations in ns, for percentiles without storing every sample.
 #[derive(Debug, Clone)]
 pub struct Histogram {
@@ -351,7 +365,7 @@ impl Histogram {
     /// An empty histogram (its bins are allocated here, once).
     pub fn new() -> Self {
         Histogram {
-            bins: vec![0; DECADES * BINS_PER_DECADE as usize + 1].into_boxed_slice(),
+            bins: vec![0; BINS].into_boxed_slice(),
             n: 0,
             max: 0,
         }
@@ -360,15 +374,20 @@ impl Histogram {
     /// Adds one duration, ns.
     #[inline]
     pub fn add(&mut self, ns: u64) {
-        let i = if ns == 0 {
-            0
-        } else {
-            ((ns as f64).log10() * BINS_PER_DECADE).floor() as usize + 1
-        };
-        let last = self.bins.len() - 1;
-        self.bins[i.min(last)] += 1;
+        self.bins[bin_of(ns)] += 1;
         self.n += 1;
         self.max = self.max.max(ns);
+    }
+
+    /// A histogram from bin counts taken elsewhere (the runner's lock-free histograms), `max` in ns.
+    pub(crate) fn from_counts(counts: impl Iterator<Item = u64>, max: u64) -> Self {
+        let mut h = Histogram::new();
+        for (b, c) in h.bins.iter_mut().zip(counts) {
+            *b = c;
+        }
+        h.n = h.bins.iter().sum();
+        h.max = max;
+        h
     }
 
     /// The `q`-quantile (0..=1), ns: the geometric middle of its bin (NaN if empty).

@@ -1,0 +1,54 @@
+//! What the runner needs of a controller, implemented by the plain cascade ([`AxisController`]); the
+//! supervisor implements it too, with its own safe state.
+
+use super::CLOSED;
+use crate::cascade::AxisController;
+use crate::error::Result;
+
+/// A controller the runner can drive: stepped once per period, and able to say what is safe.
+pub trait Controller: Send {
+    /// Restarts at t = 0 with the first reading.
+    fn reset(&mut self, measurement: [f64; 4]) -> Result<()>;
+    /// One period at time `t` (the deadline served, s from the start): the spool commands.
+    fn step(&mut self, t: f64, measurement: [f64; 4]) -> Result<[f64; 2]>;
+    /// The period the controller is designed for, s.
+    fn inner_sample_time(&self) -> f64;
+    /// Asks for the safe state. Returns true if there is nothing more to run (the loop then closes the
+    /// valves at once); false if the controller needs further steps to get there.
+    fn enter_safe(&mut self) -> bool;
+    /// True once the safe state asked for by [`Controller::enter_safe`] is reached.
+    fn in_safe_state(&self) -> bool;
+    /// The command that is safe when the loop cannot go on (IO or controller failed): closed valves.
+    fn safe_command(&self) -> [f64; 2] {
+        CLOSED
+    }
+    /// The controller's level for the status (0 for the plain cascade).
+    fn level(&self) -> u8 {
+        0
+    }
+}
+
+/// The plain cascade: its safe state is both valves closed, reached at once. It expects every inner
+/// sample in order, so it takes its own next sample time rather than the deadline's (`t` is ignored).
+impl Controller for AxisController {
+    fn reset(&mut self, measurement: [f64; 4]) -> Result<()> {
+        AxisController::reset(self, measurement)
+    }
+
+    fn step(&mut self, _t: f64, measurement: [f64; 4]) -> Result<[f64; 2]> {
+        let t = self.next_index() as f64 * self.config().inner_sample_time;
+        AxisController::step(self, t, measurement)
+    }
+
+    fn inner_sample_time(&self) -> f64 {
+        self.config().inner_sample_time
+    }
+
+    fn enter_safe(&mut self) -> bool {
+        true
+    }
+
+    fn in_safe_state(&self) -> bool {
+        true
+    }
+}

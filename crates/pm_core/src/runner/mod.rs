@@ -1,0 +1,247 @@
+//! The real-time runner: a fixed-period loop that reads a measurement from an IO, steps a controller
+//! (the cascade of the paper's §3-§5, or the supervisor around it) and writes the spool commands, on
+//! absolute deadlines `t_k = t_0 + k T` (no drift), with timing statistics.
+//!
+//! Schedule. The loop wakes at each deadline (sleeping on the monotonic clock, optionally spinning for
+//! the last part of the wait), reads, computes and writes. A cycle whose work ends after the next
+//! deadline is an *overrun*; the loop then runs at once for the latest deadline that has passed and
+//! skips (does not replay) the ones before it: they count as *missed deadlines*. The controller gets
+//! `t = k T` of the deadline it serves; a plain cascade, which expects every inner sample in order,
+//! takes its own next sample time instead (a missed deadline delays its reference by one period).
+//!
+//! Safe stop. [`Cancel`] (stop, Ctrl-C) asks the controller for its safe state
+//! ([`Controller::enter_safe`]); the loop goes on until the controller reports it reached (at most
+//! `settle_limit`), then closes both valves (spool 0: no air flows in or out of either muscle). An
+//! error of the IO or of the controller closes the valves at once and ends the run with that error.
+//! For a plain cascade the safe state *is* the closed valves: the carriage then rests on two air
+//! springs (little damping; a compressed muscle's pressure rises), which is safe at rest and the only
+//! action that needs neither a sensor nor the controller.
+//!
+//! Real-time rules: the loop allocates nothing, takes no lock (the status is a seqlock of atomics, the
+//! histograms atomic counters) and does bounded work per cycle besides the IO and the controller.
+
+mod controller;
+pub mod rt;
+mod shared;
+mod sim_io;
+
+pub use controller::Controller;
+pub use shared::{AtomicHistogram, Phase, Sched, Shared, Status};
+pub use sim_io::SimIo;
+
+use crate::cancel::Cancel;
+use crate::error::{Error, Result};
+
+/// Both valves closed.
+pub const CLOSED: [f64; 2] = [0.0, 0.0];
+
+/// The plant side of the loop: a simulated plant, or a driver of real hardware.
+pub trait Io: Send {
+    /// The measurement `(x_S, v_S, p_l, p_r)` now.
+    fn read(&mut self) -> Result<[f64; 4]>;
+    /// Applies the spool commands `(s_l, s_r)` until the next write.
+    fn write(&mut self, command: [f64; 2]) -> Result<()>;
+    /// True if the loop must keep to the wall clock (hardware, or a simulation run in real time);
+    /// false lets a simulation run as fast as it can (no waiting, no lateness figures).
+    fn paced(&self) -> bool;
+    /// The period the IO requires, s (a simulated plant advances by its sample time per write).
+    fn period(&self) -> Option<f64> {
+        None
+    }
+}
+
+/// How the loop waits for a deadline.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Wait {
+    /// Sleep on the monotonic clock to the absolute deadline.
+    Sleep,
+    /// Sleep to `margin` ns before the deadline, then spin on the clock (trades CPU for latency).
+    Spin {
+        /// The spun part of the wait, ns.
+        margin_ns: u64,
+    },
+}
+
+/// Settings of one run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LoopConfig {
+    /// The period T, s (the controller's inner sample time).
+    pub period: f64,
+    /// Deadlines to serve (None: until cancelled).
+    pub cycles: Option<u64>,
+    /// How to wait.
+    pub wait: Wait,
+    /// Longest time the controller may take to reach its safe state after a stop, s.
+    pub settle_limit: f64,
+}
+
+/// How a run ended (errors are `Err`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum End {
+    /// Every deadline of `cycles` was served.
+    Completed,
+    /// Cancelled (stop, Ctrl-C): the controller brought the axis to its safe state.
+    Stopped,
+    /// Cancelled, and the controller did not report its safe state within `settle_limit`.
+    SettleTimeout,
+}
+
+/// Checks that `period` is the controller's inner sample time (and the IO's, if it has one).
+pub fn check_period(period: f64, ctrl: &dyn Controller, io: &dyn Io) -> Result<f64> {
+    let p = crate::error::positive("period", period)?;
+    let dt = ctrl.inner_sample_time();
+    if (p - dt).abs() > 1e-9 * dt {
+        return Err(Error::invalid(
+            "period",
+            "must equal the controller's inner_sample_time",
+            p,
+        ));
+    }
+    if let Some(io_dt) = io.period() {
+        if (p - io_dt).abs() > 1e-9 * io_dt {
+            return Err(Error::invalid(
+                "period",
+                "must equal the simulated plant's sample time (the SimIO scenario's controller.inner_sample_time)",
+                p,
+            ));
+        }
+    }
+    Ok(p)
+}
+
+/// Number of deadlines in `seconds` of run time.
+pub fn cycles_of(seconds: f64, period: f64) -> Result<u64> {
+    let s = crate::error::positive("seconds", seconds)?;
+    let n = (s / period).round();
+    if n > crate::schema::MAX_SAMPLES {
+        return Err(Error::invalid("seconds", "needs more than 1e8 periods", s));
+    }
+    Ok((n as u64).max(1))
+}
+
+#[inline]
+fn since(a: u64, b: u64) -> u64 {
+    b.saturating_sub(a)
+}
+
+/// Runs the loop on the calling thread until `cfg.cycles` deadlines are served or `cancel` is set;
+/// the controller is reset with the first reading. Always leaves the valves closed.
+pub fn run_loop(
+    ctrl: &mut dyn Controller,
+    io: &mut dyn Io,
+    cfg: &LoopConfig,
+    shared: &Shared,
+    cancel: &Cancel,
+) -> Result<End> {
+    let r = cycle_loop(ctrl, io, cfg, shared, cancel);
+    // The final write: closed valves, whatever happened (an IO that failed may fail again: the error
+    // reported is the first one).
+    let closed = io.write(CLOSED);
+    let mut s = shared.status();
+    s.command = CLOSED;
+    s.phase = if r.is_ok() && closed.is_ok() {
+        Phase::Stopped
+    } else {
+        Phase::Failed
+    };
+    shared.publish(&s);
+    let end = r?;
+    closed?;
+    Ok(end)
+}
+
+fn cycle_loop(
+    ctrl: &mut dyn Controller,
+    io: &mut dyn Io,
+    cfg: &LoopConfig,
+    shared: &Shared,
+    cancel: &Cancel,
+) -> Result<End> {
+    let period = check_period(cfg.period, ctrl, io)?;
+    let p_ns = (period * 1e9).round() as u64;
+    let paced = io.paced();
+    let settle_cycles = (cfg.settle_limit.max(0.0) / period).ceil() as u64;
+    let mut st = shared.status();
+    st.phase = Phase::Running;
+    shared.publish(&st);
+
+    let t0 = rt::now_ns();
+    let mut k: u64 = 0;
+    let mut prev_wake: Option<u64> = None;
+    let mut stopping_since: Option<u64> = None;
+    loop {
+        if stopping_since.is_none() && cancel.is_cancelled() {
+            st.phase = Phase::Stopping;
+            shared.publish(&st);
+            if st.cycles == 0 || ctrl.enter_safe() {
+                return Ok(End::Stopped);
+            }
+            stopping_since = Some(k);
+        }
+        if let Some(k0) = stopping_since {
+            if ctrl.in_safe_state() {
+                return Ok(End::Stopped);
+            }
+            if k - k0 >= settle_cycles {
+                return Ok(End::SettleTimeout);
+            }
+        } else if cfg.cycles.is_some_and(|n| k >= n) {
+            return Ok(End::Completed);
+        }
+
+        let deadline = t0 + k * p_ns;
+        if paced {
+            match cfg.wait {
+                Wait::Sleep => rt::sleep_until(deadline),
+                Wait::Spin { margin_ns } => {
+                    if deadline > margin_ns {
+                        rt::sleep_until(deadline - margin_ns);
+                    }
+                    rt::spin_until(deadline);
+                }
+            }
+        }
+        let wake = rt::now_ns();
+        let meas = io.read()?;
+        let t_read = rt::now_ns();
+        if st.cycles == 0 {
+            ctrl.reset(meas)?;
+        }
+        let cmd = ctrl.step(k as f64 * period, meas)?;
+        let t_comp = rt::now_ns();
+        io.write(cmd)?;
+        let end = rt::now_ns();
+
+        shared.read.add(since(wake, t_read));
+        shared.compute.add(since(t_read, t_comp));
+        shared.write.add(since(t_comp, end));
+        st.lateness = f64::NAN;
+        if paced {
+            let late = since(deadline, wake);
+            shared.lateness.add(late);
+            st.lateness = late as f64 * 1e-9;
+            if let Some(pw) = prev_wake {
+                shared.jitter.add(since(pw, wake).abs_diff(p_ns));
+            }
+            prev_wake = Some(wake);
+        }
+        st.cycles += 1;
+        st.t = k as f64 * period;
+        st.measurement = meas;
+        st.command = cmd;
+        st.level = ctrl.level();
+        let next = k + 1;
+        if paced && end > t0 + next * p_ns {
+            st.overruns += 1;
+            // The latest deadline that has passed runs at once; the ones before it are skipped
+            // (deadlines past the end of the run are not counted).
+            let due = ((end - t0) / p_ns).min(cfg.cycles.unwrap_or(u64::MAX).max(next));
+            st.missed += due - next;
+            k = due;
+            prev_wake = None;
+        } else {
+            k = next;
+        }
+        shared.publish(&st);
+    }
+}

@@ -1,0 +1,273 @@
+//! The real-time runner without the wall clock: an unpaced run with the simulated plant reproduces
+//! `simulate` command for command; the period is checked; stop, an IO failure and a controller error
+//! all end with both valves closed; the status snapshot is always whole; the loop allocates nothing.
+//! (Paced runs are measured by `benches/bench_runner_timing.py`, never timed here.)
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
+
+mod alloc_counter;
+use pm_core::cancel::Cancel;
+use pm_core::cascade::{AxisController, CascadeConfig, Reference};
+use pm_core::params::PlantParams;
+use pm_core::runner::{run_loop, End, Io, LoopConfig, Phase, Shared, SimIo, Wait, CLOSED};
+use pm_core::sensors::SensorParams;
+use pm_core::simulation::{simulate, SimConfig};
+use pm_core::trajectory::{Move, Moves};
+use pm_core::Error;
+use std::sync::Arc;
+
+const DT: f64 = 1e-3;
+
+fn sim_config(duration: f64) -> SimConfig {
+    SimConfig {
+        plant: PlantParams::RIG,
+        sensors: SensorParams {
+            position_noise: 2e-6,
+            velocity_noise: 1e-3,
+            pressure_noise: 200.0,
+            seed: 7,
+        },
+        controller: CascadeConfig::default(),
+        duration,
+        record_interval: DT,
+    }
+}
+
+fn reference() -> Reference {
+    let moves = Moves::new(0.155, 4e5, vec![Move::position(0.2, 0.6, 0.10)]).unwrap();
+    Reference::from_moves(moves, DT).unwrap()
+}
+
+fn loop_config(cycles: u64) -> LoopConfig {
+    LoopConfig {
+        period: DT,
+        cycles: Some(cycles),
+        wait: Wait::Sleep,
+        settle_limit: 1.0,
+    }
+}
+
+/// The IO under test, recording every command written; optionally failing at a given read.
+struct Recording<I: Io> {
+    io: I,
+    commands: Vec<[f64; 2]>,
+    fail_read_at: Option<usize>,
+    nan_at: Option<usize>,
+    reads: usize,
+}
+
+impl<I: Io> Recording<I> {
+    fn new(io: I) -> Self {
+        Recording {
+            io,
+            commands: Vec::new(),
+            fail_read_at: None,
+            nan_at: None,
+            reads: 0,
+        }
+    }
+}
+
+impl<I: Io> Io for Recording<I> {
+    fn read(&mut self) -> pm_core::Result<[f64; 4]> {
+        self.reads += 1;
+        if Some(self.reads) == self.fail_read_at {
+            return Err(Error::Solver {
+                reason: "the sensor bus failed",
+            });
+        }
+        let mut m = self.io.read()?;
+        if Some(self.reads) == self.nan_at {
+            m[0] = f64::NAN;
+        }
+        Ok(m)
+    }
+    fn write(&mut self, command: [f64; 2]) -> pm_core::Result<()> {
+        self.commands.push(command);
+        self.io.write(command)
+    }
+    fn paced(&self) -> bool {
+        self.io.paced()
+    }
+    fn period(&self) -> Option<f64> {
+        self.io.period()
+    }
+}
+
+fn parts(duration: f64) -> (AxisController, Recording<SimIo>) {
+    let cfg = sim_config(duration);
+    let r = reference();
+    let io = SimIo::new(&cfg, &r, false).unwrap();
+    (
+        AxisController::new(cfg.controller.clone(), r).unwrap(),
+        Recording::new(io),
+    )
+}
+
+#[test]
+fn unpaced_run_reproduces_simulate_and_closes_the_valves() {
+    let n = 1500;
+    let out = simulate(&sim_config(n as f64 * DT), reference()).unwrap();
+    let (mut ctrl, mut io) = parts(1.5);
+    let shared = Shared::new();
+    let end = run_loop(&mut ctrl, &mut io, &loop_config(n), &shared, &Cancel::new()).unwrap();
+    assert_eq!(end, End::Completed);
+    assert_eq!(io.commands.len(), n as usize + 1);
+    for k in 0..n as usize {
+        assert_eq!(
+            io.commands[k],
+            [out.valve_l[k], out.valve_r[k]],
+            "sample {k}"
+        );
+    }
+    assert_eq!(io.commands[n as usize], CLOSED);
+    let s = shared.status();
+    assert_eq!((s.phase, s.cycles, s.command), (Phase::Stopped, n, CLOSED));
+    assert!((s.t - (n - 1) as f64 * DT).abs() < 1e-12);
+    // The move was tracked: the last reading is near the target 0.10 m.
+    assert!(
+        (s.measurement[0] - 0.10).abs() < 2e-3,
+        "{:?}",
+        s.measurement
+    );
+    assert!(s.lateness.is_nan(), "an unpaced run has no lateness");
+    assert_eq!(shared.compute.histogram().quantile(1.0) > 0.0, true);
+    assert!(!io.io.plant().end_stop_hit());
+}
+
+#[test]
+fn a_period_other_than_the_inner_sample_time_is_refused() {
+    let (mut ctrl, mut io) = parts(0.1);
+    let cfg = LoopConfig {
+        period: 2e-3,
+        ..loop_config(10)
+    };
+    let e = run_loop(&mut ctrl, &mut io, &cfg, &Shared::new(), &Cancel::new()).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            Error::InvalidInput {
+                field: "period",
+                ..
+            }
+        ),
+        "{e}"
+    );
+    assert_eq!(
+        io.commands,
+        vec![CLOSED],
+        "nothing but closed valves written"
+    );
+}
+
+#[test]
+fn io_failure_and_bad_measurement_close_the_valves_and_report_the_error() {
+    let (mut ctrl, mut io) = parts(0.5);
+    io.fail_read_at = Some(101);
+    let shared = Shared::new();
+    let e = run_loop(
+        &mut ctrl,
+        &mut io,
+        &loop_config(400),
+        &shared,
+        &Cancel::new(),
+    )
+    .unwrap_err();
+    assert!(matches!(e, Error::Solver { .. }), "{e}");
+    assert_eq!(io.commands.len(), 101);
+    assert_eq!(*io.commands.last().unwrap(), CLOSED);
+    assert_eq!(shared.status().phase, Phase::Failed);
+
+    let (mut ctrl, mut io) = parts(0.5);
+    io.nan_at = Some(50);
+    let shared = Shared::new();
+    let e = run_loop(
+        &mut ctrl,
+        &mut io,
+        &loop_config(400),
+        &shared,
+        &Cancel::new(),
+    )
+    .unwrap_err();
+    assert!(
+        matches!(
+            e,
+            Error::InvalidInput {
+                field: "measurement.x_S",
+                ..
+            }
+        ),
+        "{e}"
+    );
+    assert_eq!(io.commands.len(), 50);
+    assert_eq!(*io.commands.last().unwrap(), CLOSED);
+    let s = shared.status();
+    assert_eq!((s.phase, s.cycles, s.command), (Phase::Failed, 49, CLOSED));
+}
+
+#[test]
+fn cancel_stops_an_endless_run_with_the_valves_closed_and_snapshots_are_whole() {
+    let (mut ctrl, mut io) = parts(1.0);
+    let shared = Arc::new(Shared::new());
+    let cancel = Cancel::new();
+    let cfg = LoopConfig {
+        cycles: None,
+        ..loop_config(0)
+    };
+    let (sh, c) = (shared.clone(), cancel.clone());
+    let reader = std::thread::spawn(move || {
+        let mut seen = 0u64;
+        let mut torn = 0;
+        while seen < 3000 {
+            let s = sh.status();
+            // One snapshot is one cycle: its time is (cycles - 1) periods (unpaced: nothing missed).
+            if s.cycles > 0 && s.phase == Phase::Running {
+                let want = (s.cycles - 1) as f64 * DT;
+                if (s.t - want).abs() > 1e-9 {
+                    torn += 1;
+                }
+            }
+            seen = s.cycles;
+            std::thread::yield_now();
+        }
+        c.cancel();
+        torn
+    });
+    let end = run_loop(&mut ctrl, &mut io, &cfg, &shared, &cancel).unwrap();
+    assert_eq!(reader.join().unwrap(), 0, "torn snapshots");
+    assert_eq!(end, End::Stopped);
+    assert_eq!(*io.commands.last().unwrap(), CLOSED);
+    assert!(shared.status().cycles >= 3000);
+}
+
+#[test]
+fn the_loop_allocates_nothing() {
+    let (mut ctrl, mut io) = parts(2.0);
+    io.commands.reserve(2001);
+    let shared = Shared::new();
+    let cancel = Cancel::new();
+    let (end, counts) = alloc_counter::measure(|| {
+        run_loop(&mut ctrl, &mut io, &loop_config(2000), &shared, &cancel)
+    });
+    assert_eq!(end.unwrap(), End::Completed);
+    assert_eq!(counts.tuple(), (0, 0, 0));
+}
+
+#[test]
+fn a_paced_run_serves_every_deadline_or_counts_it_missed() {
+    let (mut ctrl, mut io) = parts(0.1);
+    let cfg = LoopConfig {
+        wait: Wait::Spin { margin_ns: 100_000 },
+        ..loop_config(100)
+    };
+    let sim = SimIo::new(&sim_config(0.1), &reference(), true).unwrap();
+    io.io = sim;
+    let shared = Shared::new();
+    run_loop(&mut ctrl, &mut io, &cfg, &shared, &Cancel::new()).unwrap();
+    let s = shared.status();
+    assert!(s.cycles > 0);
+    // Served plus missed is every deadline (no wall-clock threshold: only the bookkeeping).
+    assert_eq!(s.cycles + s.missed, 100);
+    let late = shared.lateness.histogram();
+    assert!(late.quantile(0.5).is_finite());
+    assert!(s.overruns <= s.cycles);
+}
