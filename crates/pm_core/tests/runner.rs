@@ -130,7 +130,7 @@ fn unpaced_run_reproduces_simulate_and_closes_the_valves() {
         s.measurement
     );
     assert!(s.lateness.is_nan(), "an unpaced run has no lateness");
-    assert_eq!(shared.compute.histogram().quantile(1.0) > 0.0, true);
+    assert!(shared.compute.histogram().quantile(1.0) > 0.0);
     assert!(!io.io.plant().end_stop_hit());
 }
 
