@@ -9,6 +9,7 @@ from . import _core, lukes
 from ._core import Nmpc, desired_pressures
 from .errors import InvalidInput, PmAxisError, SolverError
 from .plant import Plant
+from .runner import CallbackIO, Runner, SimIO
 from .scenario import BUILTIN_NAMES, Scenario
 from .simulation import AxisController, SimResult, simulate
 from .trajectory import Trajectory
@@ -18,11 +19,14 @@ __version__ = _core.__version__
 __all__ = [
     "AxisController",
     "BUILTIN_NAMES",
+    "CallbackIO",
     "InvalidInput",
     "Nmpc",
     "Plant",
     "PmAxisError",
+    "Runner",
     "Scenario",
+    "SimIO",
     "SimResult",
     "SolverError",
     "Trajectory",

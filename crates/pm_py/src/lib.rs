@@ -7,6 +7,7 @@ mod identify;
 mod lukes;
 mod nmpc;
 mod plant;
+mod runner;
 mod schema;
 mod sim;
 mod trajectory;
@@ -39,6 +40,9 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(identify::held_pressure_response, m)?)?;
     m.add_function(wrap_pyfunction!(lukes::lukes_solve, m)?)?;
     m.add_class::<lukes::PyPolynomialLaw>()?;
+    m.add_class::<runner::PyRunner>()?;
+    m.add_class::<runner::PySimIo>()?;
+    m.add_class::<runner::PyCallbackIo>()?;
     // Further modules register here, one line each.
     Ok(())
 }

@@ -160,7 +160,7 @@ fn measurement_of(m: &Bound<'_, PyAny>) -> PyResult<[f64; 4]> {
 /// The embedded-style cascade controller.
 #[pyclass(name = "AxisController", module = "pm_axis._core", subclass)]
 pub struct PyAxisController {
-    inner: AxisController,
+    pub(crate) inner: AxisController,
 }
 
 #[pymethods]

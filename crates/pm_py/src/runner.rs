@@ -1,0 +1,502 @@
+//! Python access to the real-time runner: `Runner(controller, io, period)`, the simulated plant
+//! `SimIO(scenario, realtime)` and the Python driver `CallbackIO(read, write)`. The loop runs in a Rust
+//! thread without the GIL (with `CallbackIO` it takes the GIL twice per cycle, for the two calls);
+//! `status()` and `stats()` read the lock-free snapshot and histograms.
+
+use crate::config::sim_config;
+use crate::errors::{invalid, IntoPy, SolverError};
+use crate::sim::PyAxisController;
+use pm_core::cancel::Cancel;
+use pm_core::cascade::Reference;
+use pm_core::runner::{
+    check_period, cycles_of, rt, run_loop, Controller, End, Io, LoopConfig, Sched, Shared, SimIo,
+    Wait,
+};
+use pm_core::simulation::Histogram;
+use pyo3::exceptions::PyRuntimeWarning;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use std::ffi::CString;
+use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
+use std::time::Duration;
+
+/// How often a waiting caller looks for a pending Ctrl-C.
+const SIGNAL_POLL: Duration = Duration::from_millis(20);
+
+/// The simulated plant of a scenario in the loop.
+#[pyclass(name = "SimIO", module = "pm_axis._core", subclass)]
+pub struct PySimIo {
+    inner: SimIo,
+}
+
+#[pymethods]
+impl PySimIo {
+    /// The truth plant and sensors of a normalised scenario (trajectory resolved), started as
+    /// `simulate` starts them; `realtime` paces the loop to the wall clock.
+    #[new]
+    #[pyo3(signature = (scenario, realtime = false))]
+    fn new(scenario: &Bound<'_, PyDict>, realtime: bool) -> PyResult<Self> {
+        let (cfg, moves) = sim_config(scenario)?;
+        let r = Reference::from_moves(moves, cfg.controller.inner_sample_time).py_err()?;
+        Ok(PySimIo {
+            inner: SimIo::new(&cfg, &r, realtime).py_err()?,
+        })
+    }
+
+    /// True if the loop keeps to the wall clock.
+    #[getter]
+    fn realtime(&self) -> bool {
+        self.inner.paced()
+    }
+
+    /// The plant's sample time, s (the runner's period must equal it).
+    #[getter]
+    fn period(&self) -> f64 {
+        self.inner.period().unwrap_or(f64::NAN)
+    }
+}
+
+/// Where a Python driver's exception waits for the runner's owner (touched only on failure).
+type ErrorSlot = Arc<Mutex<Option<PyErr>>>;
+
+/// A Python driver: `read() -> (x_S, v_S, p_l, p_r)`, `write(s_l, s_r)`.
+#[pyclass(name = "CallbackIO", module = "pm_axis._core", subclass, frozen)]
+pub struct PyCallbackIo {
+    read: Py<PyAny>,
+    write: Py<PyAny>,
+}
+
+#[pymethods]
+impl PyCallbackIo {
+    /// `read()` returns the measurement (four numbers), `write(s_l, s_r)` applies the commands.
+    #[new]
+    fn new(read: Bound<'_, PyAny>, write: Bound<'_, PyAny>) -> PyResult<Self> {
+        for (name, f) in [("read", &read), ("write", &write)] {
+            if !f.is_callable() {
+                return Err(invalid(format!("CallbackIO: {name} must be callable")));
+            }
+        }
+        Ok(PyCallbackIo {
+            read: read.unbind(),
+            write: write.unbind(),
+        })
+    }
+}
+
+/// The runner's side of a `CallbackIO`.
+struct CallbackIo {
+    read: Py<PyAny>,
+    write: Py<PyAny>,
+    error: ErrorSlot,
+}
+
+impl CallbackIo {
+    fn fail(&self, e: PyErr, reason: &'static str) -> pm_core::Error {
+        if let Ok(mut slot) = self.error.lock() {
+            slot.get_or_insert(e);
+        }
+        pm_core::Error::Solver { reason }
+    }
+}
+
+impl Io for CallbackIo {
+    fn read(&mut self) -> pm_core::Result<[f64; 4]> {
+        Python::attach(|py| {
+            let m = self
+                .read
+                .call0(py)
+                .map_err(|e| self.fail(e, "CallbackIO.read raised"))?;
+            m.extract::<[f64; 4]>(py).map_err(|_| {
+                self.fail(
+                    invalid("CallbackIO.read: must return four numbers (x_S, v_S, p_l, p_r)"),
+                    "CallbackIO.read returned no measurement",
+                )
+            })
+        })
+    }
+
+    fn write(&mut self, command: [f64; 2]) -> pm_core::Result<()> {
+        Python::attach(|py| {
+            self.write
+                .call1(py, (command[0], command[1]))
+                .map(|_| ())
+                .map_err(|e| self.fail(e, "CallbackIO.write raised"))
+        })
+    }
+
+    fn paced(&self) -> bool {
+        true
+    }
+}
+
+type Parts = (Box<dyn Controller>, Box<dyn Io>);
+type Outcome = (Parts, pm_core::Result<End>);
+
+/// The fixed-period loop of a controller and an IO.
+#[pyclass(name = "Runner", module = "pm_axis._core")]
+pub struct PyRunner {
+    /// The controller and the IO while no loop runs (the loop thread owns them while it runs; the
+    /// mutex is only taken here, by the owner, never in the loop).
+    parts: Mutex<Option<Parts>>,
+    thread: Option<JoinHandle<Outcome>>,
+    shared: Arc<Shared>,
+    cancel: Cancel,
+    cfg: LoopConfig,
+    priority: i32,
+    wait_name: &'static str,
+    error: ErrorSlot,
+    paced: bool,
+}
+
+fn controller_of(c: &Bound<'_, PyAny>) -> PyResult<Box<dyn Controller>> {
+    if let Ok(a) = c.cast::<PyAxisController>() {
+        return Ok(Box::new(a.borrow().inner.clone()));
+    }
+    Err(invalid(
+        "Runner: controller must be an AxisController (or a Supervisor)",
+    ))
+}
+
+fn io_of(io: &Bound<'_, PyAny>, error: &ErrorSlot) -> PyResult<Box<dyn Io>> {
+    if let Ok(s) = io.cast::<PySimIo>() {
+        return Ok(Box::new(s.borrow().inner.clone()));
+    }
+    if let Ok(c) = io.cast::<PyCallbackIo>() {
+        let c = c.get();
+        let py = io.py();
+        return Ok(Box::new(CallbackIo {
+            read: c.read.clone_ref(py),
+            write: c.write.clone_ref(py),
+            error: error.clone(),
+        }));
+    }
+    Err(invalid("Runner: io must be a SimIO or a CallbackIO"))
+}
+
+fn quantiles<'py>(py: Python<'py>, h: &Histogram) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("p50", h.quantile(0.5) * 1e-3)?;
+    d.set_item("p99", h.quantile(0.99) * 1e-3)?;
+    d.set_item(
+        "max",
+        if h.quantile(0.5).is_nan() {
+            f64::NAN
+        } else {
+            h.max() * 1e-3
+        },
+    )?;
+    Ok(d)
+}
+
+impl PyRunner {
+    fn sched_text(&self) -> String {
+        match self.shared.sched() {
+            Sched::Pending => "pending".into(),
+            Sched::Fifo => format!("SCHED_FIFO {}", self.priority),
+            Sched::Normal => "SCHED_OTHER".into(),
+            Sched::Refused(e) => format!("SCHED_OTHER (SCHED_FIFO refused: {})", rt::errno_text(e)),
+        }
+    }
+
+    fn running(&self) -> bool {
+        self.thread.as_ref().is_some_and(|t| !t.is_finished())
+    }
+
+    /// Waits for the loop thread (GIL released) and takes the parts back; raises the run's error.
+    fn join(&mut self, py: Python<'_>) -> PyResult<()> {
+        let Some(t) = self.thread.take() else {
+            return Ok(());
+        };
+        let (parts, r) = match py.detach(|| t.join()) {
+            Ok(x) => x,
+            Err(_) => return Err(SolverError::new_err("internal error in the runner's loop")),
+        };
+        if let Ok(mut p) = self.parts.lock() {
+            *p = Some(parts);
+        }
+        match r {
+            Ok(End::SettleTimeout) => PyErr::warn(
+                py,
+                &py.get_type::<PyRuntimeWarning>(),
+                c"Runner: the controller did not reach its safe state within settle_limit; the valves were closed",
+                1,
+            ),
+            Ok(_) => Ok(()),
+            Err(e) => {
+                let own = self.error.lock().ok().and_then(|mut s| s.take());
+                Err(own.unwrap_or_else(|| crate::errors::to_py(e)))
+            }
+        }
+    }
+
+    /// Waits until the run ends, watching for Ctrl-C (which stops the loop safely, then is raised).
+    fn wait_watched(&mut self, py: Python<'_>) -> PyResult<()> {
+        while self.running() {
+            py.detach(|| std::thread::sleep(SIGNAL_POLL));
+            if let Err(e) = py.check_signals() {
+                self.cancel.cancel();
+                let _ = self.join(py);
+                return Err(e);
+            }
+        }
+        self.join(py)
+    }
+}
+
+#[pymethods]
+impl PyRunner {
+    /// A loop of `controller` (an `AxisController`; the runner takes a copy of its state) and `io`
+    /// every `period` s, which must equal the controller's inner sample time. `wait` = "sleep" (to
+    /// the absolute deadline) or "spin" (sleep to `spin` s before it, then spin); `priority` 1..99
+    /// asks for SCHED_FIFO (0: the default policy); `settle_limit` bounds the safe stop, s.
+    #[new]
+    #[pyo3(signature = (controller, io, period, *, wait = "spin", spin = 2e-4, priority = 80, settle_limit = 5.0))]
+    fn new(
+        controller: &Bound<'_, PyAny>,
+        io: &Bound<'_, PyAny>,
+        period: f64,
+        wait: &str,
+        spin: f64,
+        priority: i32,
+        settle_limit: f64,
+    ) -> PyResult<Self> {
+        let error = ErrorSlot::default();
+        let ctrl = controller_of(controller)?;
+        let io = io_of(io, &error)?;
+        check_period(period, ctrl.as_ref(), io.as_ref()).py_err()?;
+        let (wait, wait_name) = match wait {
+            "sleep" => (Wait::Sleep, "sleep"),
+            "spin" => {
+                if !(spin.is_finite() && (0.0..=period).contains(&spin)) {
+                    return Err(invalid(format!(
+                        "spin: must be within [0, period] s (got {spin})"
+                    )));
+                }
+                (
+                    Wait::Spin {
+                        margin_ns: (spin * 1e9).round() as u64,
+                    },
+                    "spin",
+                )
+            }
+            _ => {
+                return Err(invalid(format!(
+                    "wait: must be \"sleep\" or \"spin\" (got {wait:?})"
+                )))
+            }
+        };
+        if !(0..=99).contains(&priority) {
+            return Err(invalid(format!(
+                "priority: must be within 0..99 (got {priority})"
+            )));
+        }
+        if !(settle_limit.is_finite() && settle_limit >= 0.0) {
+            return Err(invalid(format!(
+                "settle_limit: must be >= 0 s (got {settle_limit})"
+            )));
+        }
+        let paced = io.paced();
+        Ok(PyRunner {
+            parts: Mutex::new(Some((ctrl, io))),
+            thread: None,
+            shared: Arc::new(Shared::new()),
+            cancel: Cancel::new(),
+            cfg: LoopConfig {
+                period,
+                cycles: None,
+                wait,
+                settle_limit,
+            },
+            priority,
+            wait_name,
+            error,
+            paced,
+        })
+    }
+
+    /// Starts the loop in its own thread, for `seconds` (None: until `stop()`); returns at once.
+    /// Warns (RuntimeWarning) when SCHED_FIFO was asked for and refused.
+    #[pyo3(signature = (seconds = None))]
+    fn start(&mut self, py: Python<'_>, seconds: Option<f64>) -> PyResult<()> {
+        if self.running() {
+            return Err(invalid("Runner: already running (stop() it first)"));
+        }
+        self.join(py)?;
+        let cycles = match seconds {
+            Some(s) => Some(cycles_of(s, self.cfg.period).py_err()?),
+            None => None,
+        };
+        let Some((mut ctrl, mut io)) = self.parts.lock().ok().and_then(|mut p| p.take()) else {
+            return Err(SolverError::new_err(
+                "Runner: its controller was lost by a failed run",
+            ));
+        };
+        self.shared.clear();
+        self.cancel = Cancel::new();
+        if let Ok(mut s) = self.error.lock() {
+            *s = None;
+        }
+        let cfg = LoopConfig { cycles, ..self.cfg };
+        let (shared, cancel) = (self.shared.clone(), self.cancel.clone());
+        let priority = if self.paced { self.priority } else { 0 };
+        let spawned = std::thread::Builder::new()
+            .name("pm-axis-runner".into())
+            .spawn(move || {
+                shared.set_sched(if priority == 0 {
+                    Sched::Normal
+                } else {
+                    match rt::set_fifo(priority) {
+                        Ok(()) => Sched::Fifo,
+                        Err(e) => Sched::Refused(e),
+                    }
+                });
+                let r = run_loop(ctrl.as_mut(), io.as_mut(), &cfg, &shared, &cancel);
+                ((ctrl, io), r)
+            });
+        match spawned {
+            Ok(t) => self.thread = Some(t),
+            Err(_) => {
+                return Err(SolverError::new_err(
+                    "Runner: could not start the loop thread",
+                ))
+            }
+        }
+        let shared = self.shared.clone();
+        py.detach(|| {
+            for _ in 0..10_000 {
+                if shared.sched() != Sched::Pending {
+                    break;
+                }
+                std::thread::sleep(Duration::from_micros(100));
+            }
+        });
+        if let Sched::Refused(e) = self.shared.sched() {
+            let msg = CString::new(format!(
+                "Runner: SCHED_FIFO refused ({}); the loop runs under the default policy",
+                rt::errno_text(e)
+            ))
+            .unwrap_or_default();
+            PyErr::warn(py, &py.get_type::<PyRuntimeWarning>(), &msg, 1)?;
+        }
+        Ok(())
+    }
+
+    /// Runs for `seconds` and returns `stats()`. Ctrl-C stops the loop with the axis safe, then raises
+    /// KeyboardInterrupt; an IO exception or a controller error is raised after the valves are closed.
+    fn run<'py>(&mut self, py: Python<'py>, seconds: f64) -> PyResult<Bound<'py, PyDict>> {
+        self.start(py, Some(seconds))?;
+        self.wait_watched(py)?;
+        self.stats(py)
+    }
+
+    /// Waits until a run started with `start(seconds)` ends (Ctrl-C stops it safely and is raised).
+    fn wait(&mut self, py: Python<'_>) -> PyResult<()> {
+        self.wait_watched(py)
+    }
+
+    /// Stops the loop: the controller's safe state, then the valves closed; returns `stats()`.
+    /// Raises the run's error if it failed.
+    fn stop<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        self.cancel.cancel();
+        self.join(py)?;
+        self.stats(py)
+    }
+
+    /// True while the loop runs.
+    #[getter]
+    #[pyo3(name = "running")]
+    fn is_running(&self) -> bool {
+        self.running()
+    }
+
+    /// The period, s.
+    #[getter]
+    fn period(&self) -> f64 {
+        self.cfg.period
+    }
+
+    /// The latest snapshot of the loop (lock-free): phase, cycles, t, measurement, command, level,
+    /// overruns, missed, lateness_us, sched.
+    fn status<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let s = self.shared.status();
+        let d = PyDict::new(py);
+        d.set_item("phase", s.phase.name())?;
+        d.set_item("cycles", s.cycles)?;
+        d.set_item("t", s.t)?;
+        d.set_item("measurement", s.measurement)?;
+        d.set_item("command", s.command)?;
+        d.set_item("level", s.level)?;
+        d.set_item("overruns", s.overruns)?;
+        d.set_item("missed", s.missed)?;
+        d.set_item("lateness_us", s.lateness * 1e6)?;
+        d.set_item("sched", self.sched_text())?;
+        Ok(d)
+    }
+
+    /// Timing of the current or last run, microseconds: p50/p99/max of read, compute and write time,
+    /// lateness (wake-up minus deadline) and jitter (|wake-up interval - period|); cycles, overruns,
+    /// missed deadlines, the scheduling policy and the wait. Lateness and jitter are NaN unpaced.
+    fn stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let s = self.shared.status();
+        let d = PyDict::new(py);
+        for (name, h) in [
+            "read_us",
+            "compute_us",
+            "write_us",
+            "lateness_us",
+            "jitter_us",
+        ]
+        .into_iter()
+        .zip(self.shared.histograms())
+        {
+            d.set_item(name, quantiles(py, &h.histogram())?)?;
+        }
+        d.set_item("cycles", s.cycles)?;
+        d.set_item("overruns", s.overruns)?;
+        d.set_item("missed_deadlines", s.missed)?;
+        d.set_item("period_us", self.cfg.period * 1e6)?;
+        d.set_item("paced", self.paced)?;
+        d.set_item("wait", self.wait_name)?;
+        d.set_item(
+            "spin_us",
+            match self.cfg.wait {
+                Wait::Spin { margin_ns } => margin_ns as f64 * 1e-3,
+                Wait::Sleep => 0.0,
+            },
+        )?;
+        d.set_item("sched", self.sched_text())?;
+        Ok(d)
+    }
+
+    fn __enter__(slf: Py<Self>) -> Py<Self> {
+        slf
+    }
+
+    /// Leaving a `with` block stops the loop safely (errors of the run are raised unless one is
+    /// already propagating).
+    fn __exit__(
+        &mut self,
+        py: Python<'_>,
+        exc_type: Option<&Bound<'_, PyAny>>,
+        _exc: Option<&Bound<'_, PyAny>>,
+        _tb: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<bool> {
+        self.cancel.cancel();
+        let r = self.join(py);
+        if exc_type.is_none() {
+            r?;
+        }
+        Ok(false)
+    }
+}
+
+impl Drop for PyRunner {
+    fn drop(&mut self) {
+        self.cancel.cancel();
+        if let Some(t) = self.thread.take() {
+            // The loop may need the GIL (CallbackIO): wait for it without holding the GIL.
+            let _ = Python::try_attach(|py| py.detach(|| t.join()));
+        }
+    }
+}

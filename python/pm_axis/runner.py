@@ -1,0 +1,84 @@
+"""The real-time runner: `Runner(controller, io, period)` runs a controller against an IO every period on
+absolute deadlines, in a Rust thread without the GIL, with timing statistics like acados' ``get_stats``.
+
+IO: `SimIO(scenario, realtime=False)` puts the scenario's simulated plant and sensors in the loop (paced to
+the wall clock with ``realtime=True``; unpaced it reproduces `simulate` sample for sample);
+`CallbackIO(read, write)` wraps a Python driver of real hardware (the loop then takes the GIL twice per
+cycle, for the two calls, so other Python threads add to its latency). ``stop()``, an exception in the IO,
+a controller error and Ctrl-C all end with both valves closed. See docs/runner.md.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from typing import Any, cast
+
+from . import _core
+from .scenario import Scenario, as_scenario
+
+__all__ = ["CallbackIO", "Runner", "SimIO", "stats_table"]
+
+Runner = _core.Runner
+
+
+class SimIO(_core.SimIO):
+    """The truth plant and sensors of a scenario as the runner's IO, started as `simulate` starts them.
+
+    Each write holds the spool commands over one inner sample time and advances the plant by it; with
+    ``realtime=True`` the runner keeps to the wall clock, otherwise it runs as fast as it can.
+    """
+
+    def __new__(cls, scenario: Scenario | str | dict[str, Any] | None = None, realtime: bool = False) -> SimIO:
+        sc = as_scenario(scenario)
+        self = cast("SimIO", super().__new__(cls, sc.resolved(), bool(realtime)))
+        self.scenario = sc
+        return self
+
+    scenario: Scenario
+
+    def __init__(self, scenario: Scenario | str | dict[str, Any] | None = None, realtime: bool = False) -> None:
+        pass
+
+
+class CallbackIO(_core.CallbackIO):
+    """A Python driver as the runner's IO: ``read() -> (x_S, v_S, p_l, p_r)`` and ``write(s_l, s_r)``.
+
+    The loop calls them from its own thread, taking the GIL for each call. An exception in either ends the
+    run: the runner closes the valves (one last ``write(0, 0)``) and raises it from ``run``/``stop``.
+    """
+
+    def __new__(cls, read: Callable[[], Sequence[float]], write: Callable[[float, float], object]) -> CallbackIO:
+        return cast("CallbackIO", super().__new__(cls, read, write))
+
+    def __init__(self, read: Callable[[], Sequence[float]], write: Callable[[float, float], object]) -> None:
+        pass
+
+
+STAT_ROWS = (
+    ("read_us", "read"),
+    ("compute_us", "compute"),
+    ("write_us", "write"),
+    ("lateness_us", "lateness (wake-up - deadline)"),
+    ("jitter_us", "jitter (|wake-up interval - period|)"),
+)
+
+
+def _us(x: float) -> str:
+    return "-" if not math.isfinite(x) else f"{x:.1f}"
+
+
+def stats_table(stats: dict[str, Any]) -> str:
+    """``Runner.stats()`` as a text table (microseconds) with the counters below it."""
+    rows = [(label, *(_us(float(stats[key][q])) for q in ("p50", "p99", "max"))) for key, label in STAT_ROWS]
+    w = max(len(r[0]) for r in rows)
+    lines = [f"{'us':<{w}}  {'p50':>9} {'p99':>9} {'max':>9}"]
+    lines += [f"{r[0]:<{w}}  {r[1]:>9} {r[2]:>9} {r[3]:>9}" for r in rows]
+    lines.append(
+        f"cycles {stats['cycles']}, overruns {stats['overruns']}, missed deadlines {stats['missed_deadlines']}; "
+        f"period {stats['period_us']:g} us, wait {stats['wait']}"
+        + (f" (spin {stats['spin_us']:g} us)" if stats["wait"] == "spin" else "")
+        + f", {stats['sched']}"
+        + ("" if stats["paced"] else ", unpaced")
+    )
+    return "\n".join(lines)
