@@ -134,14 +134,14 @@ type Parts = (Box<dyn Controller>, Box<dyn Io>);
 type Outcome = (Parts, pm_core::Result<End>);
 
 /// The fixed-period loop of a controller and an IO.
-#[pyclass(name = "Runner", module = "pm_axis._core")]
+#[pyclass(name = "Runner", module = "pm_axis._core", frozen)]
 pub struct PyRunner {
     /// The controller and the IO while no loop runs (the loop thread owns them while it runs; the
     /// mutex is only taken here, by the owner, never in the loop).
     parts: Mutex<Option<Parts>>,
-    thread: Option<JoinHandle<Outcome>>,
+    thread: Mutex<Option<JoinHandle<Outcome>>>,
     shared: Arc<Shared>,
-    cancel: Cancel,
+    cancel: Mutex<Cancel>,
     cfg: LoopConfig,
     priority: i32,
     wait_name: &'static str,
@@ -199,13 +199,22 @@ impl PyRunner {
         }
     }
 
+    fn cancel_run(&self) {
+        if let Ok(c) = self.cancel.lock() {
+            c.cancel();
+        }
+    }
+
     fn running(&self) -> bool {
-        self.thread.as_ref().is_some_and(|t| !t.is_finished())
+        self.thread
+            .lock()
+            .ok()
+            .is_some_and(|t| t.as_ref().is_some_and(|t| !t.is_finished()))
     }
 
     /// Waits for the loop thread (GIL released) and takes the parts back; raises the run's error.
-    fn join(&mut self, py: Python<'_>) -> PyResult<()> {
-        let Some(t) = self.thread.take() else {
+    fn join(&self, py: Python<'_>) -> PyResult<()> {
+        let Some(t) = self.thread.lock().ok().and_then(|mut t| t.take()) else {
             return Ok(());
         };
         let (parts, r) = match py.detach(|| t.join()) {
@@ -231,11 +240,11 @@ impl PyRunner {
     }
 
     /// Waits until the run ends, watching for Ctrl-C (which stops the loop safely, then is raised).
-    fn wait_watched(&mut self, py: Python<'_>) -> PyResult<()> {
+    fn wait_watched(&self, py: Python<'_>) -> PyResult<()> {
         while self.running() {
             py.detach(|| std::thread::sleep(SIGNAL_POLL));
             if let Err(e) = py.check_signals() {
-                self.cancel.cancel();
+                self.cancel_run();
                 let _ = self.join(py);
                 return Err(e);
             }
@@ -299,9 +308,9 @@ impl PyRunner {
         let paced = io.paced();
         Ok(PyRunner {
             parts: Mutex::new(Some((ctrl, io))),
-            thread: None,
+            thread: Mutex::new(None),
             shared: Arc::new(Shared::new()),
-            cancel: Cancel::new(),
+            cancel: Mutex::new(Cancel::new()),
             cfg: LoopConfig {
                 period,
                 cycles: None,
@@ -318,7 +327,7 @@ impl PyRunner {
     /// Starts the loop in its own thread, for `seconds` (None: until `stop()`); returns at once.
     /// Warns (RuntimeWarning) when SCHED_FIFO was asked for and refused.
     #[pyo3(signature = (seconds = None))]
-    fn start(&mut self, py: Python<'_>, seconds: Option<f64>) -> PyResult<()> {
+    fn start(&self, py: Python<'_>, seconds: Option<f64>) -> PyResult<()> {
         if self.running() {
             return Err(invalid("Runner: already running (stop() it first)"));
         }
@@ -333,12 +342,15 @@ impl PyRunner {
             ));
         };
         self.shared.clear();
-        self.cancel = Cancel::new();
+        let cancel = Cancel::new();
+        if let Ok(mut c) = self.cancel.lock() {
+            *c = cancel.clone();
+        }
         if let Ok(mut s) = self.error.lock() {
             *s = None;
         }
         let cfg = LoopConfig { cycles, ..self.cfg };
-        let (shared, cancel) = (self.shared.clone(), self.cancel.clone());
+        let shared = self.shared.clone();
         let priority = if self.paced { self.priority } else { 0 };
         let spawned = std::thread::Builder::new()
             .name("pm-axis-runner".into())
@@ -355,7 +367,11 @@ impl PyRunner {
                 ((ctrl, io), r)
             });
         match spawned {
-            Ok(t) => self.thread = Some(t),
+            Ok(t) => {
+                if let Ok(mut slot) = self.thread.lock() {
+                    *slot = Some(t);
+                }
+            }
             Err(_) => {
                 return Err(SolverError::new_err(
                     "Runner: could not start the loop thread",
@@ -384,21 +400,21 @@ impl PyRunner {
 
     /// Runs for `seconds` and returns `stats()`. Ctrl-C stops the loop with the axis safe, then raises
     /// KeyboardInterrupt; an IO exception or a controller error is raised after the valves are closed.
-    fn run<'py>(&mut self, py: Python<'py>, seconds: f64) -> PyResult<Bound<'py, PyDict>> {
+    fn run<'py>(&self, py: Python<'py>, seconds: f64) -> PyResult<Bound<'py, PyDict>> {
         self.start(py, Some(seconds))?;
         self.wait_watched(py)?;
         self.stats(py)
     }
 
     /// Waits until a run started with `start(seconds)` ends (Ctrl-C stops it safely and is raised).
-    fn wait(&mut self, py: Python<'_>) -> PyResult<()> {
+    fn wait(&self, py: Python<'_>) -> PyResult<()> {
         self.wait_watched(py)
     }
 
     /// Stops the loop: the controller's safe state, then the valves closed; returns `stats()`.
     /// Raises the run's error if it failed.
-    fn stop<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        self.cancel.cancel();
+    fn stop<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        self.cancel_run();
         self.join(py)?;
         self.stats(py)
     }
@@ -476,13 +492,13 @@ impl PyRunner {
     /// Leaving a `with` block stops the loop safely (errors of the run are raised unless one is
     /// already propagating).
     fn __exit__(
-        &mut self,
+        &self,
         py: Python<'_>,
         exc_type: Option<&Bound<'_, PyAny>>,
         _exc: Option<&Bound<'_, PyAny>>,
         _tb: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<bool> {
-        self.cancel.cancel();
+        self.cancel_run();
         let r = self.join(py);
         if exc_type.is_none() {
             r?;
@@ -493,8 +509,8 @@ impl PyRunner {
 
 impl Drop for PyRunner {
     fn drop(&mut self) {
-        self.cancel.cancel();
-        if let Some(t) = self.thread.take() {
+        self.cancel_run();
+        if let Some(t) = self.thread.lock().ok().and_then(|mut t| t.take()) {
             // The loop may need the GIL (CallbackIO): wait for it without holding the GIL.
             let _ = Python::try_attach(|py| py.detach(|| t.join()));
         }
