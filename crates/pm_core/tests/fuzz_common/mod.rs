@@ -21,7 +21,7 @@ pub fn config() -> Config {
         cases: cases(),
         failure_persistence: Some(Box::new(FileFailurePersistence::Off)),
         rng_algorithm: RngAlgorithm::ChaCha,
-        rng_seed: RngSeed::Fixed(0x706d_2d61_7869_73),
+        rng_seed: RngSeed::Fixed(0x0070_6d2d_6178_6973),
         max_shrink_iters: 2_000,
         ..Config::default()
     }
