@@ -14,6 +14,13 @@ use pyo3::types::{PyDict, PyFloat, PyList, PyTuple};
 
 type ArrayIn<'py> = PyArrayLikeDyn<'py, f64, AllowTypeChange>;
 
+/// An array-like of floats, or `InvalidInput` naming the argument (never numpy's own TypeError or
+/// ValueError).
+fn array_arg<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<ArrayIn<'py>> {
+    obj.extract::<ArrayIn<'py>>()
+        .map_err(|_| invalid(format!("{name}: must be an array of numbers")))
+}
+
 /// The elements of an array-like in C order (any layout accepted).
 fn flat(a: &ArrayIn<'_>) -> Vec<f64> {
     a.as_array().iter().copied().collect()
@@ -82,7 +89,7 @@ fn pair_fast(obj: &Bound<'_, PyAny>) -> Option<[f64; 2]> {
 fn pair_arg(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<[f64; 2]> {
     match pair_fast(obj) {
         Some(p) => Ok(p),
-        None => pair(&obj.extract::<ArrayIn<'_>>()?, name),
+        None => pair(&array_arg(obj, name)?, name),
     }
 }
 
@@ -117,7 +124,7 @@ impl PyNmpc {
                 return Ok(());
             }
         }
-        let arr = x_target.extract::<ArrayIn<'_>>()?;
+        let arr = array_arg(x_target, "x_target")?;
         let t = flat(&arr);
         let shape_ok = match arr.ndim() {
             1 => points == 1 && t.len() == 2,
@@ -321,8 +328,8 @@ impl PyNmpc {
     }
 
     /// Sets the horizon, shape (2M,) (e.g. the inverse model (47) at start-up).
-    fn reset(&mut self, u: ArrayIn<'_>) -> PyResult<()> {
-        let u = horizon_vec(&u, "u", 2 * self.inner.horizon())?;
+    fn reset(&mut self, u: &Bound<'_, PyAny>) -> PyResult<()> {
+        let u = horizon_vec(&array_arg(u, "u")?, "u", 2 * self.inner.horizon())?;
         self.inner.reset(&u).py_err()
     }
 
@@ -356,7 +363,7 @@ impl PyNmpc {
                             .step(x0, &self.targets, u_append, f_hat, Some(ui))
                     }
                     _ => {
-                        let ui = horizon_vec(&obj.extract::<ArrayIn<'_>>()?, "u_init", n2)?;
+                        let ui = horizon_vec(&array_arg(obj, "u_init")?, "u_init", n2)?;
                         self.inner
                             .step(x0, &self.targets, u_append, f_hat, Some(&ui))
                     }
