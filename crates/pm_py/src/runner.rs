@@ -133,7 +133,10 @@ impl Io for CallbackIo {
 type Parts = (Box<dyn Controller>, Box<dyn Io>);
 type Outcome = (Parts, pm_core::Result<End>);
 
-/// The fixed-period loop of a controller and an IO.
+/// The real-time loop: reads `io`, steps `controller` and writes the spool commands every `period` s
+/// on absolute deadlines, in its own thread without the GIL (see docs/runner.md). `period` must equal
+/// the controller's inner sample time; `stop()`, Ctrl-C, an IO exception and a controller error all
+/// end with the valves closed.
 #[pyclass(name = "Runner", module = "pm_axis._core", frozen)]
 pub struct PyRunner {
     /// The controller and the IO while no loop runs (the loop thread owns them while it runs; the
