@@ -235,27 +235,15 @@ pub fn simulate_cancellable(
             out.ex_mm.push(ex);
             out.ep_bar.push(ep);
         }
-        if compute_delay > 0.0 {
-            // The command takes effect compute_delay after its measurement: integrate up to each
-            // switching instant inside this sample with the command in effect before it.
-            queue.push(t, cmd)?;
-            let (t_end, tol) = ((k + 1) as f64 * dt, 1e-9 * dt);
-            let mut t_now = t;
-            while let Some((t_sw, next)) = queue.next_switch(t_end, tol) {
-                if t_sw - t_now > tol {
-                    let c = queue.applied();
-                    plant.step_with(c[0], c[1], t_sw - t_now, |ti, y| chain.record(ti, y))?;
-                    t_now = t_sw;
-                }
-                queue.apply(next);
-            }
-            if t_end - t_now > tol {
-                let c = queue.applied();
-                plant.step_with(c[0], c[1], t_end - t_now, |ti, y| chain.record(ti, y))?;
-            }
-        } else {
-            plant.step_with(cmd[0], cmd[1], dt, |ti, y| chain.record(ti, y))?;
-        }
+        advance_sample(
+            &mut plant,
+            &mut chain,
+            &mut queue,
+            compute_delay,
+            k,
+            dt,
+            cmd,
+        )?;
     }
     out.metrics = acc.finish(plant.end_stop_hit());
     let wall_s = wall.elapsed().as_secs_f64();
@@ -268,6 +256,44 @@ pub fn simulate_cancellable(
         nmpc_step_p50_us: nmpc_steps.quantile(0.5) * 1e-3,
     };
     Ok(out)
+}
+
+/// Advances the plant over inner sample `k` (from `k dt` to `(k+1) dt`) with the command `cmd` computed
+/// from the measurement at its start, recording the states the measurement chain delays. With a
+/// computation delay the command takes effect `compute_delay` after its measurement. Allocation-free.
+/// (The one plant side of a sample: `simulate` and the runner's `SimIo` both call it.)
+pub(crate) fn advance_sample(
+    plant: &mut Plant,
+    chain: &mut MeasurementChain,
+    queue: &mut CommandQueue,
+    compute_delay: f64,
+    k: usize,
+    dt: f64,
+    cmd: [f64; 2],
+) -> Result<()> {
+    let t = k as f64 * dt;
+    if compute_delay > 0.0 {
+        // The command takes effect compute_delay after its measurement: integrate up to each
+        // switching instant inside this sample with the command in effect before it.
+        queue.push(t, cmd)?;
+        let (t_end, tol) = ((k + 1) as f64 * dt, 1e-9 * dt);
+        let mut t_now = t;
+        while let Some((t_sw, next)) = queue.next_switch(t_end, tol) {
+            if t_sw - t_now > tol {
+                let c = queue.applied();
+                plant.step_with(c[0], c[1], t_sw - t_now, |ti, y| chain.record(ti, y))?;
+                t_now = t_sw;
+            }
+            queue.apply(next);
+        }
+        if t_end - t_now > tol {
+            let c = queue.applied();
+            plant.step_with(c[0], c[1], t_end - t_now, |ti, y| chain.record(ti, y))?;
+        }
+    } else {
+        plant.step_with(cmd[0], cmd[1], dt, |ti, y| chain.record(ti, y))?;
+    }
+    Ok(())
 }
 
 impl SimOutput {

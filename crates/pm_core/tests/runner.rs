@@ -7,6 +7,7 @@
 mod alloc_counter;
 use pm_core::cancel::Cancel;
 use pm_core::cascade::{AxisController, CascadeConfig, Reference};
+use pm_core::effects::LoopEffects;
 use pm_core::params::PlantParams;
 use pm_core::runner::{run_loop, End, Io, LoopConfig, Phase, Shared, SimIo, Wait, CLOSED};
 use pm_core::sensors::SensorParams;
@@ -29,6 +30,7 @@ fn sim_config(duration: f64) -> SimConfig {
         controller: CascadeConfig::default(),
         duration,
         record_interval: DT,
+        effects: LoopEffects::NONE,
     }
 }
 
