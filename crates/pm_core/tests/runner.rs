@@ -106,6 +106,37 @@ fn parts(duration: f64) -> (AxisController, Recording<SimIo>) {
 }
 
 #[test]
+fn unpaced_run_with_loop_effects_reproduces_simulate() {
+    let n = 1200;
+    let mut cfg = sim_config(n as f64 * DT);
+    cfg.effects = LoopEffects {
+        position_delay: 2e-3,
+        pressure_resolution: 100.0,
+        compute_delay: 4e-4,
+        ..LoopEffects::NONE
+    };
+    let out = simulate(&cfg, reference()).unwrap();
+    let r = reference();
+    let mut io = Recording::new(SimIo::new(&cfg, &r, false).unwrap());
+    let mut ctrl = AxisController::new(cfg.controller.clone(), r).unwrap();
+    run_loop(
+        &mut ctrl,
+        &mut io,
+        &loop_config(n),
+        &Shared::new(),
+        &Cancel::new(),
+    )
+    .unwrap();
+    for k in 0..n as usize {
+        assert_eq!(
+            io.commands[k],
+            [out.valve_l[k], out.valve_r[k]],
+            "sample {k}"
+        );
+    }
+}
+
+#[test]
 fn unpaced_run_reproduces_simulate_and_closes_the_valves() {
     let n = 1500;
     let out = simulate(&sim_config(n as f64 * DT), reference()).unwrap();
