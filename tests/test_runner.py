@@ -165,3 +165,20 @@ def test_cli_run_prints_the_stats_table(capsys: pytest.CaptureFixture[str]) -> N
         main(["run", "rig", "--seconds", "0"])
     assert e.value.code == 2
     assert "--seconds" in capsys.readouterr().err
+
+
+def test_cli_run_ctrl_c_exits_130_interrupted() -> None:
+    import shutil
+    import signal
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    exe = shutil.which("pm-axis") or str(Path(sys.executable).with_name("pm-axis"))
+    p = subprocess.Popen([exe, "run", "rig", "--realtime", "--seconds", "600"], stderr=subprocess.PIPE, text=True)
+    assert p.stderr is not None
+    assert p.stderr.readline().startswith("running rig")  # the loop is started right after this line
+    p.send_signal(signal.SIGINT)
+    err = p.stderr.read()
+    assert p.wait(timeout=60) == 130
+    assert err.strip().endswith("interrupted") and "Traceback" not in err
