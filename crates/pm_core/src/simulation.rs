@@ -300,27 +300,15 @@ pub fn simulate_cancellable(
             plant.set_fault_effects(faults.plant_effects(t));
             faults.command(t, cmd)
         };
-        if compute_delay > 0.0 {
-            // The command takes effect compute_delay after its measurement: integrate up to each
-            // switching instant inside this sample with the command in effect before it.
-            queue.push(t, applied)?;
-            let (t_end, tol) = ((k + 1) as f64 * dt, 1e-9 * dt);
-            let mut t_now = t;
-            while let Some((t_sw, next)) = queue.next_switch(t_end, tol) {
-                if t_sw - t_now > tol {
-                    let c = queue.applied();
-                    plant.step_with(c[0], c[1], t_sw - t_now, |ti, y| chain.record(ti, y))?;
-                    t_now = t_sw;
-                }
-                queue.apply(next);
-            }
-            if t_end - t_now > tol {
-                let c = queue.applied();
-                plant.step_with(c[0], c[1], t_end - t_now, |ti, y| chain.record(ti, y))?;
-            }
-        } else {
-            plant.step_with(applied[0], applied[1], dt, |ti, y| chain.record(ti, y))?;
-        }
+        advance_sample(
+            &mut plant,
+            &mut chain,
+            &mut queue,
+            compute_delay,
+            k,
+            dt,
+            applied,
+        )?;
     }
     out.metrics = acc.finish(plant.end_stop_hit());
     out.metrics.supervisor_level_max = level_max;
@@ -393,6 +381,44 @@ impl Driver {
             Driver::Supervised(s) => s.controller(),
         }
     }
+}
+
+/// Advances the plant over inner sample `k` (from `k dt` to `(k+1) dt`) with the command `cmd` computed
+/// from the measurement at its start, recording the states the measurement chain delays. With a
+/// computation delay the command takes effect `compute_delay` after its measurement. Allocation-free.
+/// (The one plant side of a sample: `simulate` and the runner's `SimIo` both call it.)
+pub(crate) fn advance_sample(
+    plant: &mut Plant,
+    chain: &mut MeasurementChain,
+    queue: &mut CommandQueue,
+    compute_delay: f64,
+    k: usize,
+    dt: f64,
+    cmd: [f64; 2],
+) -> Result<()> {
+    let t = k as f64 * dt;
+    if compute_delay > 0.0 {
+        // The command takes effect compute_delay after its measurement: integrate up to each
+        // switching instant inside this sample with the command in effect before it.
+        queue.push(t, cmd)?;
+        let (t_end, tol) = ((k + 1) as f64 * dt, 1e-9 * dt);
+        let mut t_now = t;
+        while let Some((t_sw, next)) = queue.next_switch(t_end, tol) {
+            if t_sw - t_now > tol {
+                let c = queue.applied();
+                plant.step_with(c[0], c[1], t_sw - t_now, |ti, y| chain.record(ti, y))?;
+                t_now = t_sw;
+            }
+            queue.apply(next);
+        }
+        if t_end - t_now > tol {
+            let c = queue.applied();
+            plant.step_with(c[0], c[1], t_end - t_now, |ti, y| chain.record(ti, y))?;
+        }
+    } else {
+        plant.step_with(cmd[0], cmd[1], dt, |ti, y| chain.record(ti, y))?;
+    }
+    Ok(())
 }
 
 impl SimOutput {
@@ -496,6 +522,20 @@ const BINS_PER_DECADE: f64 = 64.0;
 /// Decades covered, from 1 ns.
 const DECADES: usize = 10;
 
+/// Number of bins of [`Histogram`].
+pub(crate) const BINS: usize = DECADES * BINS_PER_DECADE as usize + 1;
+
+/// The bin of a duration of `ns` nanoseconds (bin 0 holds 0 ns, the last one everything above 10 s).
+#[inline]
+pub(crate) fn bin_of(ns: u64) -> usize {
+    let i = if ns == 0 {
+        0
+    } else {
+        ((ns as f64).log10() * BINS_PER_DECADE).floor() as usize + 1
+    };
+    i.min(BINS - 1)
+}
+
 /// A fixed log-binned histogram of durations in ns, for percentiles without storing every sample.
 #[derive(Debug, Clone)]
 pub struct Histogram {
@@ -514,7 +554,7 @@ impl Histogram {
     /// An empty histogram (its bins are allocated here, once).
     pub fn new() -> Self {
         Histogram {
-            bins: vec![0; DECADES * BINS_PER_DECADE as usize + 1].into_boxed_slice(),
+            bins: vec![0; BINS].into_boxed_slice(),
             n: 0,
             max: 0,
         }
@@ -523,15 +563,20 @@ impl Histogram {
     /// Adds one duration, ns.
     #[inline]
     pub fn add(&mut self, ns: u64) {
-        let i = if ns == 0 {
-            0
-        } else {
-            ((ns as f64).log10() * BINS_PER_DECADE).floor() as usize + 1
-        };
-        let last = self.bins.len() - 1;
-        self.bins[i.min(last)] += 1;
+        self.bins[bin_of(ns)] += 1;
         self.n += 1;
         self.max = self.max.max(ns);
+    }
+
+    /// A histogram from bin counts taken elsewhere (the runner's lock-free histograms), `max` in ns.
+    pub(crate) fn from_counts(counts: impl Iterator<Item = u64>, max: u64) -> Self {
+        let mut h = Histogram::new();
+        for (b, c) in h.bins.iter_mut().zip(counts) {
+            *b = c;
+        }
+        h.n = h.bins.iter().sum();
+        h.max = max;
+        h
     }
 
     /// The `q`-quantile (0..=1), ns: the geometric middle of its bin (NaN if empty).

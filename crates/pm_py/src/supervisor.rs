@@ -30,7 +30,7 @@ fn event_dict<'py>(py: Python<'py>, e: &Event) -> PyResult<Bound<'py, PyDict>> {
 /// The supervised cascade of a scenario.
 #[pyclass(name = "Supervisor", module = "pm_axis._core", subclass)]
 pub struct PySupervisor {
-    inner: Supervisor,
+    pub(crate) inner: Supervisor,
 }
 
 #[pymethods]

@@ -469,6 +469,24 @@ impl Supervisor {
         }
     }
 
+    /// Enters the safe state on request (reason `stopped`: the loop running the supervisor stops),
+    /// with the action that what still works allows. True if that action is closing the valves, so
+    /// nothing more needs to run; false while the cascade still brakes or holds pressures.
+    pub fn request_safe(&mut self) -> bool {
+        self.enter_safe(self.last_t, self.ctrl.next_index(), Reason::Stopped);
+        matches!(self.safe, Some((SafeAction::CloseValves, _)))
+    }
+
+    /// True once the safe state is latched and reached: the valves closed, or the carriage at rest
+    /// (measured speed below 5 mm/s) while braking or holding pressures.
+    pub fn safe_reached(&self) -> bool {
+        match self.safe {
+            Some((SafeAction::CloseValves, _)) => true,
+            Some(_) => self.used[1].abs() < 5e-3,
+            None => false,
+        }
+    }
+
     /// Latches the safe state (a second trigger while latched may only escalate the action).
     fn enter_safe(&mut self, t: f64, k: u64, reason: Reason) {
         let action = self.action_now(reason);

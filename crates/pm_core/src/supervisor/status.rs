@@ -39,10 +39,12 @@ pub enum Reason {
     NotReset = 15,
     /// `reset_fault()` cleared the safe state.
     FaultReset = 16,
+    /// Level 3: the loop running the supervisor was stopped (`Runner.stop()`, an IO failure, Ctrl-C).
+    Stopped = 17,
 }
 
 /// Number of reason codes.
-pub const N_REASONS: usize = 17;
+pub const N_REASONS: usize = 18;
 
 impl Reason {
     /// Every reason, by code.
@@ -64,6 +66,7 @@ impl Reason {
         Reason::ControllerFailure,
         Reason::NotReset,
         Reason::FaultReset,
+        Reason::Stopped,
     ];
 
     /// The code.
@@ -91,6 +94,7 @@ impl Reason {
             Reason::ControllerFailure => "controller_failure",
             Reason::NotReset => "not_reset",
             Reason::FaultReset => "fault_reset",
+            Reason::Stopped => "stopped",
         }
     }
 }
