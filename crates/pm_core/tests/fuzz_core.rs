@@ -139,3 +139,49 @@ fn cascade_never_panics_gives_finite_commands_and_errors_change_nothing() {
         })
         .unwrap();
 }
+
+/// The supervisor never panics and never gives a non-finite command, whatever the four readings (NaN,
+/// inf, subnormal, huge): every step returns a command within [-1, 1]; only a bad time is an error.
+#[test]
+fn supervisor_never_panics_and_always_commands_within_range() {
+    use pm_core::supervisor::{Supervisor, SupervisorConfig};
+    let step = (
+        prop_oneof![2 => plausible(), 1 => measurement()],
+        prop_oneof![9 => Just(None), 1 => wild().prop_map(Some)],
+    );
+    let strategy = (measurement(), proptest::collection::vec(step, 1..40));
+    let base = Supervisor::new(
+        SupervisorConfig {
+            enabled: true,
+            ..SupervisorConfig::default()
+        },
+        CascadeConfig::default(),
+        reference(),
+    )
+    .unwrap();
+    TestRunner::new(config())
+        .run(&strategy, |(m0, steps)| {
+            let mut s = base.clone();
+            let _ = s.reset(m0);
+            let mut k = 0u64;
+            for (m, bad_t) in steps {
+                let t = bad_t.unwrap_or(k as f64 * 1e-3);
+                match s.step(t, m) {
+                    Ok(c) => {
+                        prop_assert!(
+                            c.iter().all(|x| x.is_finite() && x.abs() <= 1.0),
+                            "{c:?} for {m:?}"
+                        );
+                        k += 1;
+                    }
+                    Err(pm_core::Error::InvalidInput { field, .. }) => {
+                        prop_assert_eq!(field, "t", "only a bad time is an error");
+                        prop_assert!(bad_t.is_some());
+                    }
+                    Err(e) => prop_assert!(false, "unexpected error {e:?}"),
+                }
+            }
+            Ok(())
+        })
+        .unwrap();
+}
