@@ -163,20 +163,26 @@ fn supervisor_never_panics_and_always_commands_within_range() {
         .run(&strategy, |(m0, steps)| {
             let mut s = base.clone();
             let _ = s.reset(m0);
-            let mut k = 0u64;
-            for (m, bad_t) in steps {
-                let t = bad_t.unwrap_or(k as f64 * 1e-3);
+            // The last accepted time: a later one (an overrun) is valid, an earlier or non-finite one not.
+            // (0 after reset).
+            let (mut last, mut first) = (0.0, true);
+            for (m, wild_t) in steps {
+                let t = wild_t.unwrap_or(if first { 0.0 } else { last + 1e-3 });
                 match s.step(t, m) {
                     Ok(c) => {
                         prop_assert!(
                             c.iter().all(|x| x.is_finite() && x.abs() <= 1.0),
                             "{c:?} for {m:?}"
                         );
-                        k += 1;
+                        (last, first) = (t, false);
                     }
                     Err(pm_core::Error::InvalidInput { field, .. }) => {
                         prop_assert_eq!(field, "t", "only a bad time is an error");
-                        prop_assert!(bad_t.is_some());
+                        // refused: non-finite, earlier than the last step, or beyond the sample grid
+                        prop_assert!(
+                            !t.is_finite() || t < last || t > 1e12,
+                            "t {t} refused after {last}"
+                        );
                     }
                     Err(e) => prop_assert!(false, "unexpected error {e:?}"),
                 }
