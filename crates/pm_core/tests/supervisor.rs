@@ -238,3 +238,31 @@ fn a_pressure_loop_failure_falls_back_to_the_feedforward_for_that_sample() {
     assert!(sup.events().iter().any(|e| e.level == 1));
     assert!(!st.safe, "{st:?}");
 }
+
+/// The level-1 NMPC fallback's command path: with `Outer::Flat` the cascade runs the flat inputs (47)
+/// with the observer's compensation and no NMPC, and the closed loop still tracks (no valid input makes
+/// the NMPC itself fail, so the trigger is not provoked here; its wiring is the pressure-loop fallback's).
+#[test]
+fn the_flat_inputs_fallback_tracks_without_the_nmpc() {
+    use pm_core::cascade::{AxisController, Inner, Outer};
+    let r = five_seconds();
+    let mut c = AxisController::new(CascadeConfig::default(), r.clone()).unwrap();
+    let mut plant = start_plant(PlantParams::NOMINAL, &r);
+    c.reset(meas(&plant)).unwrap();
+    let mut worst: f64 = 0.0;
+    for k in 0..5000usize {
+        let s = c
+            .step_with(k as f64 * DT, meas(&plant), Outer::Flat, Inner::Loops)
+            .unwrap();
+        assert!(s.iter().all(|x| x.is_finite() && x.abs() <= 1.0));
+        assert!(!c.diagnostics().nmpc_ran || c.diagnostics().nmpc.is_none());
+        plant.step(s[0], s[1], DT).unwrap();
+        if k > 500 {
+            worst = worst.max((plant.state()[0] - r.at(k + 1).x).abs());
+        }
+    }
+    println!("flat inputs alone: max error {:.3} mm", worst * 1e3);
+    // On the nominal plant the flat inputs alone track the move to within a few mm (NMPC: 0.07 mm).
+    assert!(worst < 5e-3, "flat inputs alone: {:.2} mm", worst * 1e3);
+    assert!(!plant.end_stop_hit());
+}
