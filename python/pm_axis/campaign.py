@@ -28,7 +28,6 @@ import os
 import re
 import sys
 import time
-import tomllib
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from concurrent.futures import Executor, Future, ThreadPoolExecutor, as_completed
 from dataclasses import dataclass, field
@@ -299,16 +298,10 @@ class Campaign:
     @classmethod
     def from_toml(cls, path: str | Path) -> Campaign:
         """A campaign from a TOML file (see `from_dict`; a relative ``base`` path is read beside it)."""
+        from .scenario import read_toml
+
         p = Path(path)
-        try:
-            with p.open("rb") as f:
-                data = tomllib.load(f)
-        except tomllib.TOMLDecodeError as e:
-            raise InvalidInput(f"{p}: not valid TOML ({e})") from None
-        except UnicodeDecodeError:
-            raise InvalidInput(f"{p}: not a UTF-8 text file") from None
-        except OSError as e:
-            raise InvalidInput(f"{p}: cannot read ({e.strerror})") from None
+        data = read_toml(p)
         try:
             return cls.from_dict(data, root=p.parent)
         except InvalidInput as e:

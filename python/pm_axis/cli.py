@@ -11,7 +11,6 @@ import json
 import math
 import os
 import sys
-import tomllib
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NoReturn
@@ -20,7 +19,7 @@ import numpy as np
 
 from .analysis import DIVERGED_MM, METRICS, PAPER, RIG_BOUNDS, divergence, failed_bounds, fmt_ex
 from .errors import InvalidInput, PmAxisError, SolverError
-from .scenario import BUILTIN_NAMES, Scenario
+from .scenario import BUILTIN_NAMES, Scenario, parse_toml
 
 #: Exit codes of every command (the `--help` epilog and docs/cli.md print this table).
 EXIT_CODES: tuple[tuple[int, str], ...] = (
@@ -72,16 +71,7 @@ def load_scenario(arg: str) -> Scenario:
         raise CliError(
             f"scenario {arg!r}: neither a built-in ({', '.join(BUILTIN_NAMES)}) nor a readable file ({e.strerror})"
         ) from None
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as e:
-        raise CliError(
-            f"scenario file {arg!r}: not UTF-8 text (byte 0x{raw[e.start]:02x} at offset {e.start})"
-        ) from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as e:
-        raise CliError(f"scenario file {arg!r}: not valid TOML ({e})") from None
+    data = parse_toml(raw, f"scenario file {arg!r}")
     if not data:
         _progress(f"pm-axis: notice: scenario file {arg!r} is empty: every key takes its default (nominal)")
     data.setdefault("name", p.stem)

@@ -127,9 +127,8 @@ def _campaign_plot(result: Any, spec: dict[str, Any], path: Path) -> Path:
 
 def cmd_campaign(args: argparse.Namespace) -> int:
     """Run a TOML campaign and write its table; failed runs are rows (exit 0)."""
-    import tomllib
-
     from .campaign import Campaign, CampaignInterrupted, run
+    from .scenario import read_toml
 
     cli = _cli()
     _need_pandas()
@@ -137,10 +136,7 @@ def cmd_campaign(args: argparse.Namespace) -> int:
     plot = cli.plot_file(args.plot) if args.plot else None
     spec_path = Path(args.spec)
     c = Campaign.from_toml(spec_path)
-    try:
-        spec = tomllib.loads(spec_path.read_text(encoding="utf-8"))
-    except (OSError, tomllib.TOMLDecodeError, UnicodeDecodeError) as e:  # pragma: no cover - read above
-        raise cli.CliError(f"{spec_path}: {e}") from None
+    spec = read_toml(spec_path)
     ex, close = executor(args)
     if not args.quiet:
         cli._progress(f"campaign {c.name}: {len(c)} runs")

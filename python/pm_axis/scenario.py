@@ -153,6 +153,32 @@ def _merge(base: dict[str, Any], new: Mapping[str, Any]) -> dict[str, Any]:
     return out
 
 
+def parse_toml(raw: bytes, label: str) -> dict[str, Any]:
+    """The TOML document in ``raw`` (UTF-8); `InvalidInput` starting with ``label`` if it is not."""
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise InvalidInput(f"{label}: not UTF-8 text (byte 0x{raw[e.start]:02x} at offset {e.start})") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise InvalidInput(f"{label}: not valid TOML ({e})") from None
+
+
+def read_toml(path: str | Path, label: str | None = None) -> dict[str, Any]:
+    """The TOML file at ``path``; `InvalidInput` naming the file (or ``label``) if it cannot be read or parsed.
+    The one reader of scenario and campaign files."""
+    p = Path(path)
+    label = label or str(p)
+    try:
+        raw = p.read_bytes()
+    except IsADirectoryError:
+        raise InvalidInput(f"{label}: is a folder, not a TOML file") from None
+    except OSError as e:
+        raise InvalidInput(f"{label}: cannot read ({e.strerror})") from None
+    return parse_toml(raw, label)
+
+
 def as_scenario(s: Scenario | str | Path | Mapping[str, Any] | None) -> Scenario:
     """A scenario from a `Scenario`, a built-in name, a TOML path or a dict (None: ``nominal``)."""
     if s is None:
@@ -188,19 +214,7 @@ class Scenario:
     @classmethod
     def from_toml(cls, path: str | Path) -> Scenario:
         """A scenario from a TOML file (UTF-8)."""
-        p = Path(path)
-        try:
-            with p.open("rb") as f:
-                data = tomllib.load(f)
-        except tomllib.TOMLDecodeError as e:
-            raise InvalidInput(f"{p}: not valid TOML ({e})") from None
-        except UnicodeDecodeError:
-            raise InvalidInput(f"{p}: not a UTF-8 text file") from None
-        except IsADirectoryError:
-            raise InvalidInput(f"{p}: is a folder, not a TOML file") from None
-        except OSError as e:
-            raise InvalidInput(f"{p}: cannot read ({e.strerror})") from None
-        return cls(data)
+        return cls(read_toml(path))
 
     @classmethod
     def builtin(cls, name: str) -> Scenario:
