@@ -138,11 +138,8 @@ def test_nmpc_arguments_raise_only_invalid_input_or_solver_error(
     try:
         n = Nmpc(**kw)
     except EXPECTED:
+        # a keyword of the wrong type or value (an int beyond 64 bits included) is InvalidInput naming it
         n = Nmpc()
-    except (TypeError, OverflowError):
-        # A keyword of the wrong Python type (or an int beyond 64 bits) fails the call's own argument
-        # conversion, as for any typed Python function: not a value the controller ever sees.
-        return
     try:
         (u, _info) = n.step(x0, target, u_append, f_hat, u_init)
         assert np.all(np.isfinite(u)), u

@@ -52,6 +52,46 @@ fn non_negative_int(v: i64, field: &str) -> PyResult<usize> {
     usize::try_from(v).map_err(|_| invalid(format!("{field}: must be >= 0 (got {v})")))
 }
 
+/// A keyword's number (`default` when not given); `InvalidInput` naming `field` otherwise.
+fn arg_f64(v: Option<&Bound<'_, PyAny>>, field: &str, default: f64) -> PyResult<f64> {
+    match v {
+        None => Ok(default),
+        Some(o) if o.is_instance_of::<pyo3::types::PyBool>() => {
+            Err(invalid(format!("{field}: must be a number, got a bool")))
+        }
+        Some(o) => o.extract::<f64>().map_err(|_| {
+            invalid(format!(
+                "{field}: must be a number, got {}",
+                o.get_type()
+                    .name()
+                    .map_or_else(|_| "?".into(), |n| n.to_string())
+            ))
+        }),
+    }
+}
+
+/// A keyword's whole number >= 0 (`default` when not given); `InvalidInput` naming `field` otherwise.
+fn arg_int(v: Option<&Bound<'_, PyAny>>, field: &str, default: usize) -> PyResult<usize> {
+    match v {
+        None => Ok(default),
+        Some(o) if o.is_instance_of::<pyo3::types::PyBool>() => {
+            Err(invalid(format!("{field}: must be an integer, got a bool")))
+        }
+        Some(o) => {
+            let i = o
+                .extract::<i64>()
+                .map_err(|_| invalid(format!("{field}: must be an integer in 0..2^63")))?;
+            non_negative_int(i, field)
+        }
+    }
+}
+
+/// A keyword's name; `InvalidInput` naming `field` if it is not a string.
+fn arg_str(v: &Bound<'_, PyAny>, field: &str) -> PyResult<String> {
+    v.extract::<String>()
+        .map_err(|_| invalid(format!("{field}: must be a string")))
+}
+
 /// Two floats from a tuple or list of two numbers, or a contiguous float64 array of shape (2,), without
 /// the general array conversion; `None` for anything else (the caller falls back to it).
 fn pair_fast(obj: &Bound<'_, PyAny>) -> Option<[f64; 2]> {
@@ -152,65 +192,109 @@ impl PyNmpc {
     #[new]
     #[pyo3(signature = (
         *,
-        horizon = 15,
-        sample_time = 5e-3,
-        discretisation = "euler",
-        iterations = 1,
-        mu_relative = 1e-9,
-        armijo = true,
-        pressure_limits = vec![1.2e5, 6.8e5],
+        horizon = None,
+        sample_time = None,
+        discretisation = None,
+        iterations = None,
+        mu_relative = None,
+        armijo = None,
+        pressure_limits = None,
         constraint_penalty = None,
-        intermediate_points = Vec::new(),
-        mean_pressure_weight = 0.0,
-        initialisation = "shift",
-        model_mass = 30.0,
-        mu_min = 1e-30,
+        intermediate_points = None,
+        mean_pressure_weight = None,
+        initialisation = None,
+        model_mass = None,
+        mu_min = None,
         model = None
     ))]
     #[allow(clippy::too_many_arguments)]
     fn new(
-        horizon: i64,
-        sample_time: f64,
-        discretisation: &str,
-        iterations: i64,
-        mu_relative: f64,
-        armijo: bool,
-        pressure_limits: Vec<f64>,
+        horizon: Option<&Bound<'_, PyAny>>,
+        sample_time: Option<&Bound<'_, PyAny>>,
+        discretisation: Option<&Bound<'_, PyAny>>,
+        iterations: Option<&Bound<'_, PyAny>>,
+        mu_relative: Option<&Bound<'_, PyAny>>,
+        armijo: Option<&Bound<'_, PyAny>>,
+        pressure_limits: Option<&Bound<'_, PyAny>>,
         constraint_penalty: Option<&Bound<'_, PyAny>>,
-        intermediate_points: Vec<i64>,
-        mean_pressure_weight: f64,
-        initialisation: &str,
-        model_mass: f64,
-        mu_min: f64,
-        model: Option<&Bound<'_, pyo3::types::PyDict>>,
+        intermediate_points: Option<&Bound<'_, PyAny>>,
+        mean_pressure_weight: Option<&Bound<'_, PyAny>>,
+        initialisation: Option<&Bound<'_, PyAny>>,
+        model_mass: Option<&Bound<'_, PyAny>>,
+        mu_min: Option<&Bound<'_, PyAny>>,
+        model: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
-        let discretisation = Discretisation::from_name(discretisation).py_err()?;
-        let initialisation = Initialisation::from_name(initialisation).py_err()?;
+        // Every keyword is optional: a missing one takes the core's default; a wrong type is
+        // `InvalidInput` naming the key (never pyo3's TypeError).
+        let d = NmpcConfig::default();
+        let discretisation = match discretisation {
+            None => d.discretisation,
+            Some(v) => {
+                Discretisation::from_name(&arg_str(v, "controller.discretisation")?).py_err()?
+            }
+        };
+        let initialisation = match initialisation {
+            None => d.initialisation,
+            Some(v) => {
+                Initialisation::from_name(&arg_str(v, "controller.initialisation")?).py_err()?
+            }
+        };
         let constraint_penalty = match constraint_penalty {
             None => None,
             Some(v) => penalty_of(v)?,
         };
-        let intermediate_points = intermediate_points
-            .into_iter()
-            .map(|i| non_negative_int(i, "controller.intermediate_points"))
-            .collect::<PyResult<Vec<_>>>()?;
+        let intermediate_points = match intermediate_points {
+            None => d.intermediate_points.clone(),
+            Some(v) => v
+                .extract::<Vec<i64>>()
+                .map_err(|_| invalid("controller.intermediate_points: must be a list of integers"))?
+                .into_iter()
+                .map(|i| non_negative_int(i, "controller.intermediate_points"))
+                .collect::<PyResult<Vec<_>>>()?,
+        };
+        let pressure_limits = match pressure_limits {
+            None => d.pressure_limits,
+            Some(v) => v
+                .extract::<Vec<f64>>()
+                .ok()
+                .and_then(|l| <[f64; 2]>::try_from(l.as_slice()).ok())
+                .ok_or_else(|| {
+                    invalid("controller.pressure_limits: must be [p_min, p_max] (two numbers, Pa)")
+                })?,
+        };
         let cfg = NmpcConfig {
-            horizon: non_negative_int(horizon, "controller.horizon")?,
-            sample_time,
+            horizon: arg_int(horizon, "controller.horizon", d.horizon)?,
+            sample_time: arg_f64(sample_time, "controller.sample_time", d.sample_time)?,
             discretisation,
-            iterations: non_negative_int(iterations, "controller.iterations")?,
-            mu_relative,
-            mu_min,
-            armijo,
-            pressure_limits: <[f64; 2]>::try_from(pressure_limits.as_slice()).map_err(|_| {
-                invalid("controller.pressure_limits: must be [p_min, p_max] (two numbers, Pa)")
-            })?,
+            iterations: arg_int(iterations, "controller.iterations", d.iterations)?,
+            mu_relative: arg_f64(mu_relative, "controller.mu_relative", d.mu_relative)?,
+            mu_min: arg_f64(mu_min, "mu_min", d.mu_min)?,
+            armijo: match armijo {
+                None => d.armijo,
+                Some(v) => v
+                    .extract::<bool>()
+                    .map_err(|_| invalid("controller.armijo: must be true or false"))?,
+            },
+            pressure_limits,
             constraint_penalty,
             intermediate_points,
-            mean_pressure_weight,
+            mean_pressure_weight: arg_f64(
+                mean_pressure_weight,
+                "controller.mean_pressure_weight",
+                d.mean_pressure_weight,
+            )?,
             initialisation,
-            model_mass,
+            model_mass: arg_f64(model_mass, "model_mass", d.model_mass)?,
         };
+        let model = match model {
+            None => None,
+            Some(m) => Some(
+                m.cast::<pyo3::types::PyDict>()
+                    .map_err(|_| invalid("model: must be a table of [controller.model] keys"))?
+                    .clone(),
+            ),
+        };
+        let model = model.as_ref();
         let inner = match model {
             None => Nmpc::new(cfg).py_err()?,
             Some(m) => {
