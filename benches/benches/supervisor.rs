@@ -6,52 +6,13 @@
 #![allow(clippy::expect_used, missing_docs)]
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use pm_core::cascade::{start_state, AxisController, CascadeConfig, Reference};
-use pm_core::params::PlantParams;
-use pm_core::plant::Plant;
-use pm_core::sensors::{SensorParams, Sensors};
+use pm_core::cascade::{AxisController, CascadeConfig};
 use pm_core::supervisor::{Supervisor, SupervisorConfig};
-use pm_core::trajectory::{Move, Moves};
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 
-const DT: f64 = 1e-3;
-const RATIO: usize = 5;
-
-fn workout() -> Reference {
-    let moves = [(0.3, 1.0, 0.06), (1.6, 1.0, 0.24), (2.9, 0.8, 0.155)]
-        .iter()
-        .map(|&(s, d, x)| Move::position(s, d, x))
-        .collect();
-    Moves::new(0.155, 4e5, moves)
-        .expect("valid moves")
-        .reference(DT, 4001)
-        .expect("valid reference")
-}
-
-fn record(r: &Reference) -> Vec<[f64; 4]> {
-    let mut plant = Plant::new(PlantParams::RIG).expect("valid plant");
-    plant.set_state(start_state(r)).expect("valid state");
-    let mut sensors = Sensors::new(SensorParams {
-        position_noise: 2e-6,
-        velocity_noise: 1e-3,
-        pressure_noise: 500.0,
-        seed: 1,
-    })
-    .expect("valid sensors");
-    let mut ctrl = AxisController::new(CascadeConfig::default(), r.clone()).expect("valid");
-    let mut out = Vec::with_capacity(r.len());
-    for k in 0..r.len() {
-        let m = sensors.measure(&plant.state());
-        if k == 0 {
-            ctrl.reset(m).expect("valid reset");
-        }
-        out.push(m);
-        let s = ctrl.step(k as f64 * DT, m).expect("valid step");
-        plant.step(s[0], s[1], DT).expect("valid plant step");
-    }
-    out
-}
+mod replay;
+use replay::{record, workout, DT, RATIO};
 
 /// Times `iters` NMPC periods of `step` replaying `meas` (restarting with `reset` untimed).
 fn periods(
@@ -79,7 +40,7 @@ fn periods(
 
 fn bench(c: &mut Criterion) {
     let r = workout();
-    let meas = record(&r);
+    let meas = record(&CascadeConfig::default(), &r);
     let mut g = c.benchmark_group("supervisor");
     g.bench_function("cascade_period", |b| {
         let mut ctrl = AxisController::new(CascadeConfig::default(), r.clone()).expect("valid");
