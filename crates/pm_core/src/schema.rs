@@ -313,7 +313,7 @@ const CONTROLLER_KEYS: [Key; 28] = [
     Key { path: "controller.iterations", kind: Kind::Int, unit: "", default: Default::Int(1), range: closed(1.0, 100.0), doc: "Gauss-Newton iterations (29)-(30) per NMPC sample" },
     Key { path: "controller.mu_relative", kind: Kind::Float, unit: "1", default: Default::Float(1e-9), range: closed(0.0, 1.0), doc: "regularisation (28): mu = mu_relative trace(J J^T)" },
     Key { path: "controller.armijo", kind: Kind::Bool, unit: "", default: Default::Bool(true), range: None, doc: "Armijo step-width control on 1/2 |e|^2" },
-    Key { path: "controller.pressure_limits", kind: Kind::Floats(2), unit: "Pa", default: Default::Floats(&[1.2e5, 6.8e5]), range: closed(P_ATM, 2e6), doc: "[p_min, p_max] of the desired pressures, p_min < p_max" },
+    Key { path: "controller.pressure_limits", kind: Kind::Floats(2), unit: "Pa", default: Default::Floats(&[1.2e5, 6.8e5]), range: closed(P_ATM, P_SUP), doc: "[p_min, p_max] of the desired pressures, p_min < p_max" },
     Key { path: "controller.constraint_penalty", kind: Kind::FalseOrFloat, unit: "1/Pa^2", default: Default::Bool(false), range: open_closed(0.0, 1e6), doc: "input-constraint penalty (38)-(39): false or its weight w" },
     Key { path: "controller.intermediate_points", kind: Kind::Ints, unit: "", default: Default::Ints(&[]), range: closed(1.0, MAX_HORIZON as f64), doc: "horizon indices of intermediate error points (40), each in 1..M-1, increasing" },
     Key { path: "controller.mean_pressure_weight", kind: Kind::Float, unit: "1/Pa", default: Default::Float(0.0), range: closed(0.0, 1e6), doc: "weight of an error row on the mean pressure at the horizon end (0: no row)" },

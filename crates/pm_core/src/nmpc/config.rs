@@ -1,13 +1,13 @@
 //! NMPC settings: the `[controller]` keys that the outer loop uses, validated at
 //! construction. Error fields are the scenario key paths (`controller.horizon`, ...).
 
-use crate::error::{finite, non_negative, positive, Error, Result};
-use crate::params::{P_ATM, P_SUP};
+use crate::error::{positive, Error, Result};
+use crate::schema::check;
 
-/// Largest horizon accepted (bounded work and memory).
-pub const MAX_HORIZON: usize = 10_000;
-/// Largest number of iterations per sample accepted (bounded work).
-pub const MAX_ITERATIONS: usize = 1_000;
+/// Largest horizon accepted (bounded work and memory): the schema's.
+pub const MAX_HORIZON: usize = crate::schema::MAX_HORIZON as usize;
+/// Largest number of iterations per sample accepted (bounded work): the schema's range.
+pub const MAX_ITERATIONS: usize = 100;
 
 /// Discretisation of the model (44).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -130,27 +130,23 @@ impl Default for NmpcConfig {
 impl NmpcConfig {
     /// Checks every setting; the error names the first bad one by its scenario key.
     pub fn validate(&self) -> Result<()> {
+        // The ranges of the keys are the scenario schema's; the standalone NMPC also runs M = 1 (the
+        // closed loop refuses it, see `schema::check_horizon`).
         let m = self.horizon;
         if !(1..=MAX_HORIZON).contains(&m) {
             return Err(Error::invalid(
                 "controller.horizon",
-                "must be in 1..=10000",
+                "must be in 1..=200",
                 m as f64,
             ));
         }
-        positive("controller.sample_time", self.sample_time)?;
-        if self.iterations < 1 || self.iterations > MAX_ITERATIONS {
-            return Err(Error::invalid(
-                "controller.iterations",
-                "must be in 1..=1000",
-                self.iterations as f64,
-            ));
-        }
-        non_negative("controller.mu_relative", self.mu_relative)?;
+        check("controller.sample_time", self.sample_time)?;
+        check("controller.iterations", self.iterations as f64)?;
+        check("controller.mu_relative", self.mu_relative)?;
         positive("controller.mu_min", self.mu_min)?;
         let [lo, hi] = self.pressure_limits;
-        positive("controller.pressure_limits", lo)?;
-        finite("controller.pressure_limits", hi)?;
+        check("controller.pressure_limits", lo)?;
+        check("controller.pressure_limits", hi)?;
         if lo >= hi {
             return Err(Error::invalid(
                 "controller.pressure_limits",
@@ -158,15 +154,8 @@ impl NmpcConfig {
                 hi,
             ));
         }
-        if lo < P_ATM || hi > P_SUP {
-            return Err(Error::invalid(
-                "controller.pressure_limits",
-                "must lie within the atmospheric and the supply pressure [1e5, 7e5] Pa",
-                if lo < P_ATM { lo } else { hi },
-            ));
-        }
         if let Some(w) = self.constraint_penalty {
-            positive("controller.constraint_penalty", w)?;
+            check("controller.constraint_penalty", w)?;
         }
         let mut prev = 0usize;
         for &i in &self.intermediate_points {
@@ -186,7 +175,7 @@ impl NmpcConfig {
             }
             prev = i;
         }
-        non_negative("controller.mean_pressure_weight", self.mean_pressure_weight)?;
+        check("controller.mean_pressure_weight", self.mean_pressure_weight)?;
         positive("controller.model_mass", self.model_mass)?;
         Ok(())
     }
