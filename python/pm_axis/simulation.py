@@ -9,7 +9,6 @@ thread.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Any, cast
 
@@ -58,9 +57,11 @@ class SimResult:
 
     @property
     def diverged(self) -> bool:
-        """True if the run hit an end stop or a metric is not finite."""
-        m = self.metrics
-        return bool(m["end_stop_hit"]) or not all(math.isfinite(float(v)) for k, v in m.items() if k != "end_stop_hit")
+        """True if the run went unstable: an end stop, a non-finite metric or a position error beyond the
+        divergence bound (the one rule of `pm_axis.analysis.divergence`, which tables and the CLI use)."""
+        from .analysis import divergence
+
+        return divergence(self.metrics) is not None
 
 
 def simulate(scenario: Scenario | str | dict[str, Any], cancel: _core.CancelToken | None = None) -> SimResult:
