@@ -48,8 +48,9 @@ pub fn record(cfg: &CascadeConfig, r: &Reference) -> Vec<[f64; 4]> {
     })
     .expect("valid sensors");
     let mut ctrl = AxisController::new(cfg.clone(), r.clone()).expect("valid controller");
-    let mut out = Vec::with_capacity(r.len());
-    for k in 0..r.len() {
+    let n = r.samples().expect("a sampled reference");
+    let mut out = Vec::with_capacity(n);
+    for k in 0..n {
         let m = sensors.measure(&plant.state());
         if k == 0 {
             ctrl.reset(m).expect("valid reset");

@@ -102,17 +102,12 @@ impl Reference {
         })
     }
 
-    /// Number of samples of sampled arrays (0 for a reference evaluated from moves).
-    pub fn len(&self) -> usize {
+    /// Number of samples of sampled arrays; None for a reference evaluated from moves (it has no end).
+    pub fn samples(&self) -> Option<usize> {
         match &self.source {
-            Source::Samples { x, .. } => x.len(),
-            Source::Moves { .. } => 0,
+            Source::Samples { x, .. } => Some(x.len()),
+            Source::Moves { .. } => None,
         }
-    }
-
-    /// True for a reference evaluated from moves (sampled arrays are never empty).
-    pub fn is_empty(&self) -> bool {
-        self.len() == 0
     }
 
     /// The grid step of a reference evaluated from moves (None for sampled arrays).

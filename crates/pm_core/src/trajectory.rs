@@ -227,7 +227,7 @@ mod tests {
         assert_eq!(m.at(Channel::Position, 9.0)[0], 0.2);
         assert_eq!(m.at(Channel::MeanPressure, 9.0)[0], 5e5);
         let r = m.reference(1e-3, 5001).unwrap();
-        assert_eq!(r.len(), 5001);
+        assert_eq!(r.samples(), Some(5001));
         assert!(Moves::new(
             0.1,
             4e5,

@@ -75,7 +75,7 @@ fn rig_with(law: PressureLaw, tuning: PressureTuning) -> Run {
             },
             ..CascadeConfig::default()
         },
-        duration: (r.len() - 1) as f64 * DT,
+        duration: (r.samples().expect("sampled reference") - 1) as f64 * DT,
     };
     let out = simulate(&cfg, r).unwrap();
     let travel = |s: &[f64]| s.windows(2).map(|w| (w[1] - w[0]).abs()).sum::<f64>();

@@ -30,7 +30,7 @@ fn sim(
     controller: CascadeConfig,
     r: Reference,
 ) -> SimOutput {
-    let duration = (r.len() - 1) as f64 * DT;
+    let duration = (r.samples().expect("sampled reference") - 1) as f64 * DT;
     let cfg = SimConfig {
         plant,
         sensors,
