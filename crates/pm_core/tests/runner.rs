@@ -12,6 +12,7 @@ use pm_core::params::PlantParams;
 use pm_core::runner::{run_loop, End, Io, LoopConfig, Phase, Shared, SimIo, Wait, CLOSED};
 use pm_core::sensors::SensorParams;
 use pm_core::simulation::{simulate, SimConfig};
+use pm_core::supervisor::{Supervisor, SupervisorConfig};
 use pm_core::trajectory::{Move, Moves};
 use pm_core::Error;
 use std::sync::Arc;
@@ -272,6 +273,58 @@ fn cancel_stops_an_endless_run_with_the_valves_closed_and_snapshots_are_whole() 
     assert_eq!(end, End::Stopped);
     assert_eq!(*io.commands.last().unwrap(), CLOSED);
     assert!(shared.status().cycles >= 3000);
+}
+
+/// An IO that cancels the run at a given read: a stop at a known cycle, without the wall clock.
+struct CancelAt {
+    io: SimIo,
+    at: usize,
+    reads: usize,
+    cancel: Cancel,
+}
+
+impl Io for CancelAt {
+    fn read(&mut self) -> pm_core::Result<[f64; 4]> {
+        self.reads += 1;
+        if self.reads == self.at {
+            self.cancel.cancel();
+        }
+        self.io.read()
+    }
+    fn write(&mut self, command: [f64; 2]) -> pm_core::Result<()> {
+        self.io.write(command)
+    }
+    fn paced(&self) -> bool {
+        self.io.paced()
+    }
+    fn period(&self) -> Option<f64> {
+        self.io.period()
+    }
+}
+
+#[test]
+fn a_supervised_stop_reports_the_safe_level_whether_the_carriage_moves_or_rests() {
+    // Stopped at rest (0.1 s, before the move) the safe state is reached at once; stopped mid-move
+    // (0.4 s) the supervisor brakes first. Either way the last snapshot shows level 3.
+    for (at, must_brake) in [(100, false), (400, true)] {
+        let cfg = sim_config(1.0);
+        let r = reference();
+        let cancel = Cancel::new();
+        let mut io = CancelAt {
+            io: SimIo::new(&cfg, &r, false).unwrap(),
+            at,
+            reads: 0,
+            cancel: cancel.clone(),
+        };
+        let mut sup = Supervisor::new(SupervisorConfig::default(), cfg.controller.clone(), r).unwrap();
+        let shared = Arc::new(Shared::new());
+        let end = run_loop(&mut sup, &mut io, &loop_config(1000), &shared, &cancel).unwrap();
+        let s = shared.status();
+        assert_eq!(end, End::Stopped, "stop at read {at}");
+        assert_eq!(s.level, 3, "stop at read {at}: level");
+        assert_eq!(s.cycles > at as u64, must_brake, "stop at read {at}: cycles {}", s.cycles);
+        assert!(s.measurement[1].abs() < 5e-3, "stop at read {at}: at rest");
+    }
 }
 
 #[test]

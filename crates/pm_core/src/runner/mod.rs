@@ -172,8 +172,12 @@ fn cycle_loop(
     loop {
         if stopping_since.is_none() && cancel.is_cancelled() {
             st.phase = Phase::Stopping;
+            let done = st.cycles == 0 || ctrl.enter_safe();
+            // The level the stop latched is published even when no further cycle runs (the safe
+            // state may be reached at once: valves to close, or the carriage already at rest).
+            st.level = ctrl.level();
             shared.publish(&st);
-            if st.cycles == 0 || ctrl.enter_safe() {
+            if done {
                 return Ok(End::Stopped);
             }
             stopping_since = Some(k);

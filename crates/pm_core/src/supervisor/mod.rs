@@ -474,6 +474,9 @@ impl Supervisor {
     /// nothing more needs to run; false while the cascade still brakes or holds pressures.
     pub fn request_safe(&mut self) -> bool {
         self.enter_safe(self.last_t, self.ctrl.next_index(), Reason::Stopped);
+        // Latched now: the level reads 3 even if no further step runs (safe already reached).
+        self.level = 3;
+        self.level_max = 3;
         matches!(self.safe, Some((SafeAction::CloseValves, _)))
     }
 
