@@ -316,13 +316,19 @@ fn a_supervised_stop_reports_the_safe_level_whether_the_carriage_moves_or_rests(
             reads: 0,
             cancel: cancel.clone(),
         };
-        let mut sup = Supervisor::new(SupervisorConfig::default(), cfg.controller.clone(), r).unwrap();
+        let mut sup =
+            Supervisor::new(SupervisorConfig::default(), cfg.controller.clone(), r).unwrap();
         let shared = Arc::new(Shared::new());
         let end = run_loop(&mut sup, &mut io, &loop_config(1000), &shared, &cancel).unwrap();
         let s = shared.status();
         assert_eq!(end, End::Stopped, "stop at read {at}");
         assert_eq!(s.level, 3, "stop at read {at}: level");
-        assert_eq!(s.cycles > at as u64, must_brake, "stop at read {at}: cycles {}", s.cycles);
+        assert_eq!(
+            s.cycles > at as u64,
+            must_brake,
+            "stop at read {at}: cycles {}",
+            s.cycles
+        );
         assert!(s.measurement[1].abs() < 5e-3, "stop at read {at}: at rest");
     }
 }
