@@ -29,7 +29,16 @@ fn sequence(
         if k == 1 {
             seq.push(info.error_norm_before);
         }
-        seq.push(info.error_norm_after);
+        // The error at the improved vector (terminal rows only), by the controller's own prediction;
+        // with Armijo on the step reports the same figure (without it, it has no trial rollout: NaN).
+        let xm = c.predict(x0, c.improved(), 0.0).unwrap();
+        let e = (xm[0] - target[0]).hypot(xm[1] - target[1]);
+        if base.armijo {
+            assert!((info.error_norm_after - e).abs() <= 1e-9 * info.error_norm_before.max(e));
+        } else {
+            assert!(info.error_norm_after.is_nan());
+        }
+        seq.push(e);
     }
     seq
 }

@@ -529,7 +529,7 @@ impl PyNmpcStepInfo {
     fn error_norm_before(&self) -> f64 {
         self.info.error_norm_before
     }
-    /// `|e|` at the improved (clamped) vector.
+    /// `|e|` at the improved (clamped) vector; NaN with Armijo off (the step is not rolled out).
     #[getter]
     fn error_norm_after(&self) -> f64 {
         self.info.error_norm_after

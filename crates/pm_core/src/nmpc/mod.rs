@@ -41,7 +41,8 @@ pub struct StepInfo {
     pub u_next: [f64; 2],
     /// `|e|` at the initial vector (all rows, penalty and mean-pressure rows included).
     pub error_norm_before: f64,
-    /// `|e|` at the final improved (clamped) vector.
+    /// `|e|` at the final improved (clamped) vector; NaN with Armijo off, which takes the step without
+    /// rolling it out (`Nmpc::predict` of `Nmpc::improved` gives it).
     pub error_norm_after: f64,
     /// Step width eta of the last iteration.
     pub step_width: f64,
@@ -97,6 +98,8 @@ pub struct Nmpc {
     terminal: bool,
     /// Per-stage work of the terminal-rows path.
     slots: Vec<terminal::Slot>,
+    /// The scaled model of the terminal-rows path (its disturbance set per sample).
+    scaled: terminal::Scaled,
 }
 
 fn check_pair(field: &'static str, p: [f64; 2]) -> Result<()> {
@@ -145,6 +148,7 @@ impl Nmpc {
         let rows = lay.rows;
         let terminal = cfg.discretisation == Discretisation::Euler && rows == 2;
         Ok(Nmpc {
+            scaled: terminal::Scaled::new(&dynamics),
             terminal,
             slots: vec![[0.0; 4]; if terminal { m } else { 0 }],
             lin: Linear::new(rows),
@@ -369,7 +373,7 @@ impl Nmpc {
         let mut phi_after = f64::NAN;
         let mut clamped = false;
         for it in 0..self.cfg.iterations {
-            // Linearise, solve (28)-(29) and roll out the full step (eta = 1).
+            // Linearise, solve (28)-(29) and (Armijo on) roll out the full step (eta = 1).
             let Some(lin) = self.linearise_and_try(x0, targets, pm_target, fu)? else {
                 // The error is exactly zero: nothing to improve.
                 phi_after = 0.0;
@@ -405,16 +409,26 @@ impl Nmpc {
             }
             let du_sq = lin.du_sq;
             let mu = lin.mu;
-            if !phi.is_finite() {
-                return Err(Error::Solver {
-                    reason: "non-finite error after the step",
-                });
-            }
-            std::mem::swap(&mut self.v, &mut self.v_try);
-            for x in self.v.iter_mut() {
-                let c = x.clamp(lo, hi);
-                clamped |= c != *x;
-                *x = c;
+            if self.cfg.armijo {
+                if !phi.is_finite() {
+                    return Err(Error::Solver {
+                        reason: "non-finite error after the step",
+                    });
+                }
+                std::mem::swap(&mut self.v, &mut self.v_try);
+                for x in self.v.iter_mut() {
+                    let c = x.clamp(lo, hi);
+                    clamped |= c != *x;
+                    *x = c;
+                }
+            } else {
+                // No trial: the full step, clamped; its error is not evaluated (NaN).
+                for (x, d) in self.v.iter_mut().zip(&self.du) {
+                    let t = *x + d;
+                    let c = t.clamp(lo, hi);
+                    clamped |= c != t;
+                    *x = c;
+                }
             }
             phi_after = phi;
             info.step_width = eta;
@@ -422,7 +436,7 @@ impl Nmpc {
             info.mu = mu;
             info.iterations = it + 1;
         }
-        if clamped {
+        if clamped && self.cfg.armijo {
             self.dynamics.rollout(x0, &self.v, fu, &mut self.xs);
             phi_after = self
                 .lay
@@ -439,8 +453,8 @@ impl Nmpc {
     }
 
     /// One linearisation at `self.v`: the error `phi0 = 1/2 |e|^2`, the regularised minimum-norm step
-    /// (28)-(29) into `self.du` and the full step `v + du` into `self.v_try` with its error `phi`.
-    /// `None` if the error is exactly zero (no step).
+    /// (28)-(29) into `self.du` and, with Armijo on, the full step `v + du` into `self.v_try` with its
+    /// error `phi` (NaN with Armijo off). `None` if the error is exactly zero (no step).
     fn linearise_and_try(
         &mut self,
         x0: [f64; 2],
@@ -475,13 +489,16 @@ impl Nmpc {
         if !(du_sq.is_finite() && d.is_finite()) {
             return Err(NON_FINITE_STEP);
         }
-        for ((t, v), d) in self.v_try.iter_mut().zip(&self.v).zip(&self.du) {
-            *t = v + d;
-        }
-        self.dynamics.rollout(x0, &self.v_try, fu, &mut self.xs);
-        let phi = self
-            .lay
-            .errors(&self.xs, &self.v_try, targets, pm_target, &mut self.e_try);
+        let phi = if self.cfg.armijo {
+            for ((t, v), d) in self.v_try.iter_mut().zip(&self.v).zip(&self.du) {
+                *t = v + d;
+            }
+            self.dynamics.rollout(x0, &self.v_try, fu, &mut self.xs);
+            self.lay
+                .errors(&self.xs, &self.v_try, targets, pm_target, &mut self.e_try)
+        } else {
+            f64::NAN
+        };
         Ok(Some(Linearised {
             phi0,
             phi,
@@ -505,8 +522,9 @@ impl Nmpc {
                 0.0,
             ));
         };
-        let sc = terminal::Scaled::new(&self.dynamics, fu);
-        let xm = terminal::linearise(&sc, x0, &self.v, &mut self.slots);
+        self.scaled.set_disturbance(fu);
+        let sc = &self.scaled;
+        let xm = terminal::linearise(sc, x0, &self.v, &mut self.slots);
         let e = [xm[0] - t[0], xm[1] - t[1]];
         let phi0 = 0.5 * (e[0] * e[0] + e[1] * e[1]);
         if !phi0.is_finite() {
@@ -515,7 +533,7 @@ impl Nmpc {
         if phi0 == 0.0 {
             return Ok(None);
         }
-        let s = terminal::jacobian_gram(&sc, &mut self.slots);
+        let s = terminal::jacobian_gram(sc, &mut self.slots);
         let trace = s[0] + s[2];
         let mut mu = (self.cfg.mu_relative * trace).max(self.cfg.mu_min);
         let mut lam = [f64::NAN; 2];
@@ -529,20 +547,27 @@ impl Nmpc {
         }
         // d = -e^T S lambda.
         let d = -(e[0] * (s[0] * lam[0] + s[1] * lam[1]) + e[1] * (s[1] * lam[0] + s[2] * lam[1]));
-        let (xt, du_sq) = terminal::step_and_trial(
-            &sc,
-            x0,
-            &self.v,
-            &self.slots,
-            lam,
-            &mut self.du,
-            &mut self.v_try,
-        );
+        let (phi, du_sq) = if self.cfg.armijo {
+            let (xt, du_sq) = terminal::step_and_trial(
+                sc,
+                x0,
+                &self.v,
+                &self.slots,
+                lam,
+                &mut self.du,
+                &mut self.v_try,
+            );
+            let et = [xt[0] - t[0], xt[1] - t[1]];
+            (0.5 * (et[0] * et[0] + et[1] * et[1]), du_sq)
+        } else {
+            (
+                f64::NAN,
+                terminal::step_only(&self.slots, lam, &mut self.du),
+            )
+        };
         if !(du_sq.is_finite() && d.is_finite()) {
             return Err(NON_FINITE_STEP);
         }
-        let et = [xt[0] - t[0], xt[1] - t[1]];
-        let phi = 0.5 * (et[0] * et[0] + et[1] * et[1]);
         Ok(Some(Linearised {
             phi0,
             phi,

@@ -9,7 +9,8 @@
 //! 1. forward: the rollout (19) with `A_i[1][0]` and `B_i[1]` of every stage;
 //! 2. backward: the chain rule (34), writing the four entries of `J`'s column block in place and
 //!    accumulating `S` (2x2) as it goes;
-//! 3. forward: `du = -J^T lambda` (29) and the full-step trial rollout `v + du` in one loop.
+//! 3. forward: `du = -J^T lambda` (29) and, with Armijo on, the full-step trial rollout `v + du` in one
+//!    loop (Armijo off has no trial: the step is taken whole).
 //!
 //! The regularised 2x2 system `(S + mu I) lambda = e` (28) is solved in closed form. The results are the
 //! general path's to rounding (the sums run in another order).
@@ -35,13 +36,15 @@ pub(super) struct Scaled {
     dk: [f64; 3],
     ts: f64,
     inv_ts: f64,
+    /// `G(0)` without the disturbance (`gh[0] = t_s^2 (g0 - F_U/m)`).
+    g0: f64,
 }
 
 impl Scaled {
-    pub fn new(dynamics: &Dynamics, fu: f64) -> Self {
+    /// Built once per controller (no disturbance); [`Scaled::set_disturbance`] per sample.
+    pub fn new(dynamics: &Dynamics) -> Self {
         let ts = dynamics.sample_time();
-        let (l, r, mut g) = dynamics.cubics();
-        g[0] -= fu;
+        let (l, r, g) = dynamics.cubics();
         let t2 = ts * ts;
         let inv_ts = 1.0 / ts;
         Scaled {
@@ -53,7 +56,14 @@ impl Scaled {
             dk: [inv_ts, 2.0 * inv_ts, 3.0 * inv_ts],
             ts,
             inv_ts,
+            g0: g[0],
         }
+    }
+
+    /// The disturbance acceleration `F_U/m` held over the horizon.
+    #[inline(always)]
+    pub fn set_disturbance(&mut self, fu: f64) {
+        self.gh[0] = (self.g0 - fu) * (self.ts * self.ts);
     }
 
     /// Coefficients of `t_s^2 a(x)` for the input `(pl, pr)`.
@@ -89,7 +99,7 @@ pub(super) fn linearise(sc: &Scaled, x0: [f64; 2], v: &[f64], slots: &mut [Slot]
         w += acc;
         x = xn;
     }
-    [x, w * sc.inv_ts]
+    ([x, w * sc.inv_ts], q0 + q1)
 }
 
 /// Pass 2: the backward chain rule; turns `slots` into `J`'s column blocks and returns
@@ -168,6 +178,21 @@ pub(super) fn step_and_trial(
     ([x, w * sc.inv_ts], q0 + q1)
 }
 
+/// Pass 3 without the trial (Armijo off): `du = -J^T lambda` into `du`; returns `|du|^2`.
+#[inline]
+pub(super) fn step_only(slots: &[Slot], lam: [f64; 2], du: &mut [f64]) -> f64 {
+    let (mut q0, mut q1) = (0.0, 0.0);
+    for (j, d) in slots.iter().zip(du.chunks_exact_mut(2)) {
+        let d0 = -(lam[0] * j[0] + lam[1] * j[2]);
+        let d1 = -(lam[0] * j[1] + lam[1] * j[3]);
+        d[0] = d0;
+        d[1] = d1;
+        q0 += d0 * d0;
+        q1 += d1 * d1;
+    }
+    q0 + q1
+}
+
 #[cfg(test)]
 #[allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 mod tests {
@@ -229,10 +254,15 @@ mod tests {
                     .sum();
                 // Values at rounding level after converged iterations: compared on the problem's scale.
                 let (e0, n) = (b.error_norm_before, n2.sqrt().max(1.0));
-                assert!(
-                    (a.error_norm_after - b.error_norm_after).abs() <= 1e-9 * e0,
-                    "{a:?} {b:?}"
-                );
+                if armijo {
+                    assert!(
+                        (a.error_norm_after - b.error_norm_after).abs() <= 1e-9 * e0,
+                        "{a:?} {b:?}"
+                    );
+                } else {
+                    // No trial rollout with Armijo off: neither path evaluates the error after.
+                    assert!(a.error_norm_after.is_nan() && b.error_norm_after.is_nan());
+                }
                 assert!((a.step_norm - b.step_norm).abs() <= 1e-9 * n, "{a:?} {b:?}");
                 assert!(du2.sqrt() <= 1e-9 * n, "M={m} k={k}");
             }
