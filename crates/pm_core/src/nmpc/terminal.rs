@@ -99,7 +99,7 @@ pub(super) fn linearise(sc: &Scaled, x0: [f64; 2], v: &[f64], slots: &mut [Slot]
         w += acc;
         x = xn;
     }
-    ([x, w * sc.inv_ts], q0 + q1)
+    [x, w * sc.inv_ts]
 }
 
 /// Pass 2: the backward chain rule; turns `slots` into `J`'s column blocks and returns
