@@ -617,10 +617,10 @@ impl AxisController {
         // The one fallible part that depends on the measurement beyond its range check: the scheduled
         // pressure laws (a bandwidth below the scheduled drift at extreme speeds). Done before anything
         // changes, so that an error leaves the controller as it was.
-        let laws = match inner {
-            Inner::Feedforward => None,
-            Inner::Loops => match self.loops.schedule(meas) {
-                Ok(l) => Some(l),
+        let loops = match inner {
+            Inner::Feedforward => false,
+            Inner::Loops => match self.loops.prepare(meas) {
+                Ok(()) => true,
                 Err(e) => {
                     return Err(StepFailure::new(Stage::Inner, match e {
                         Error::InvalidInput {
@@ -688,12 +688,13 @@ impl AxisController {
             }
             Outer::Hold(p) => p_d = p,
         }
-        let (spool, capped) = match laws {
-            Some(laws) => match self.loops.step_scheduled(&laws, meas, p_d, dp_d) {
+        let (spool, capped) = if loops {
+            match self.loops.step_prepared(meas, p_d, dp_d) {
                 Ok(out) => ([out[0].spool, out[1].spool], [out[0].capped, out[1].capped]),
                 Err(e) => return Err(StepFailure::new(Stage::Inner, e)),
-            },
-            None => self.feedforward(meas, p_d, dp_d),
+            }
+        } else {
+            self.feedforward(meas, p_d, dp_d)
         };
         if !(spool[0].is_finite() && spool[1].is_finite()) {
             return Err(StepFailure::new(

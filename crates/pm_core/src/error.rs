@@ -76,6 +76,17 @@ pub fn finite(field: &'static str, x: f64) -> Result<f64> {
     }
 }
 
+/// True if every value is finite: a branch-free test on the exponent bits (it vectorises), for the
+/// per-sample checks of whole input vectors.
+#[inline]
+pub fn all_finite(values: &[f64]) -> bool {
+    const EXP: u64 = 0x7ff0_0000_0000_0000;
+    values
+        .iter()
+        .fold(0u64, |bad, x| bad | u64::from(x.to_bits() & EXP == EXP))
+        == 0
+}
+
 /// `Ok(x)` if `x` is finite and strictly positive.
 #[inline]
 pub fn positive(field: &'static str, x: f64) -> Result<f64> {

@@ -63,6 +63,29 @@ impl ScalarLaw {
         degree: usize,
         names: &Names,
     ) -> Result<Self> {
+        let mut law = Self::ZERO;
+        law.solve_into(f, g, q, r, degree, names)?;
+        Ok(law)
+    }
+
+    /// Zero coefficients, degree 0 (a slot [`ScalarLaw::solve_into`] writes).
+    pub(crate) const ZERO: ScalarLaw = ScalarLaw {
+        degree: 0,
+        grad: [0.0; N_COEFF],
+        u: [0.0; N_COEFF],
+    };
+
+    /// [`ScalarLaw::solve_named`] written into `self` (no copy of the result; the per-sample path). On
+    /// error `self` is unchanged.
+    pub(crate) fn solve_into(
+        &mut self,
+        f: &[f64],
+        g: &[f64],
+        q: f64,
+        r: f64,
+        degree: usize,
+        names: &Names,
+    ) -> Result<()> {
         let [nf, ng, nq, nr, nd] = *names;
         if degree < 1 {
             return Err(Error::invalid(nd, "must be >= 1", degree as f64));
@@ -74,11 +97,15 @@ impl ScalarLaw {
                 degree as f64,
             ));
         }
-        if let Some(&bad) = f.iter().find(|c| !c.is_finite()) {
-            return Err(Error::invalid(nf, "coefficients must be finite", bad));
-        }
-        if let Some(&bad) = g.iter().find(|c| !c.is_finite()) {
-            return Err(Error::invalid(ng, "coefficients must be finite", bad));
+        for (name, c) in [(nf, f), (ng, g)] {
+            if !crate::error::all_finite(c) {
+                let bad = c
+                    .iter()
+                    .copied()
+                    .find(|c| !c.is_finite())
+                    .unwrap_or(f64::NAN);
+                return Err(Error::invalid(name, "coefficients must be finite", bad));
+            }
         }
         if coeff(f, 0) != 0.0 {
             return Err(Error::invalid(nf, "f[0] must be 0 (f(0) = 0)", coeff(f, 0)));
@@ -115,10 +142,11 @@ impl ScalarLaw {
         // Series of f (1..=K) and g (0..=K-1) into fixed arrays.
         let mut fs = [0.0; N_COEFF];
         let mut gs = [0.0; N_COEFF];
-        for k in 1..=degree {
-            fs[k] = coeff(f, k);
-            gs[k - 1] = coeff(g, k - 1);
+        let (nf_len, ng_len) = (f.len().min(degree + 1), g.len().min(degree));
+        if nf_len > 1 {
+            fs[1..nf_len].copy_from_slice(&f[1..nf_len]);
         }
+        gs[..ng_len].copy_from_slice(&g[..ng_len]);
 
         // Degree 1: Riccati. p_1 = (r f_1 + sqrt(r^2 f_1^2 + q r g_0^2)) / g_0^2, written without
         // cancellation for f_1 < 0: p_1 = q r / (sqrt(...) - r f_1).
@@ -142,35 +170,42 @@ impl ScalarLaw {
         let mut w = [0.0; N_COEFF];
         p[1] = p1;
         w[1] = g0 * p1;
-        for m in 2..=degree {
-            // Known part of w_m = sum_{i=1}^{m-1} g_{m-i} p_i (i = m would be g_0 p_m).
-            let mut w_known = 0.0;
-            for i in 1..m {
-                w_known += gs[m - i] * p[i];
-            }
-            let mut pf = 0.0;
-            for i in 1..m {
-                pf += p[i] * fs[m + 1 - i];
-            }
-            let mut ww = 0.0;
-            for a in 2..m {
-                ww += w[a] * w[m + 1 - a];
-            }
+        for m in 2..degree + 1 {
+            // Known part of w_m = sum_{i=1}^{m-1} g_{m-i} p_i (i = m would be g_0 p_m); the sums run
+            // over i (and a) upward, as written.
+            let w_known = p[1..m]
+                .iter()
+                .zip(gs[1..m].iter().rev())
+                .fold(0.0, |s, (pi, gk)| s + gk * pi);
+            // sum_{i=1}^{m-1} p_i f_{m+1-i}
+            let pf = p[1..m]
+                .iter()
+                .zip(fs[2..m + 1].iter().rev())
+                .fold(0.0, |s, (pi, fk)| s + pi * fk);
+            // sum_{a=2}^{m-1} w_a w_{m+1-a}
+            let ww = w[2..m]
+                .iter()
+                .zip(w[2..m].iter().rev())
+                .fold(0.0, |s, (a, b)| s + a * b);
             let pm = (-pf + (2.0 * w[1] * w_known + ww) / (2.0 * r)) / lambda;
             p[m] = pm;
             w[m] = w_known + g0 * pm;
         }
 
         let mut u = [0.0; N_COEFF];
-        for k in 1..=degree {
+        for k in 1..degree + 1 {
             u[k] = -w[k] / r;
         }
-        if p.iter().chain(u.iter()).any(|c| !c.is_finite()) {
+        // Entries above the degree are 0.
+        if !(crate::error::all_finite(&p[..=degree]) && crate::error::all_finite(&u[..=degree])) {
             return Err(Error::Solver {
                 reason: "Lukes recursion overflowed: rescale the series",
             });
         }
-        Ok(ScalarLaw { degree, grad: p, u })
+        self.degree = degree;
+        self.grad = p;
+        self.u = u;
+        Ok(())
     }
 
     /// The degree K.

@@ -103,22 +103,28 @@ pub struct Nmpc {
 }
 
 fn check_pair(field: &'static str, p: [f64; 2]) -> Result<()> {
-    for v in p {
-        if !v.is_finite() {
-            return Err(Error::invalid(field, "must be finite", v));
-        }
+    check_finite(field, &p)
+}
+
+/// The fast test first; the offending value is looked for only on failure.
+#[inline]
+fn check_finite(field: &'static str, u: &[f64]) -> Result<()> {
+    if crate::error::all_finite(u) {
+        return Ok(());
     }
-    Ok(())
+    let bad = u
+        .iter()
+        .copied()
+        .find(|v| !v.is_finite())
+        .unwrap_or(f64::NAN);
+    Err(Error::invalid(field, "must be finite", bad))
 }
 
 fn check_slice(field: &'static str, u: &[f64], len: usize) -> Result<()> {
     if u.len() != len {
         return Err(Error::invalid(field, "must have length 2M", u.len() as f64));
     }
-    if let Some(v) = u.iter().find(|v| !v.is_finite()) {
-        return Err(Error::invalid(field, "must be finite", *v));
-    }
-    Ok(())
+    check_finite(field, u)
 }
 
 impl Nmpc {
@@ -288,10 +294,7 @@ impl Nmpc {
                 targets.len() as f64,
             ));
         }
-        for t in targets {
-            check_pair("x_target", *t)?;
-        }
-        Ok(())
+        check_finite("x_target", targets.as_flattened())
     }
 
     /// One sample: iterate on the initial vector (the shifted horizon, or `u_init`), clamp, apply the first
@@ -423,12 +426,13 @@ impl Nmpc {
                 }
             } else {
                 // No trial: the full step, clamped; its error is not evaluated (NaN).
+                let mut out = 0u8;
                 for (x, d) in self.v.iter_mut().zip(&self.du) {
                     let t = *x + d;
-                    let c = t.clamp(lo, hi);
-                    clamped |= c != t;
-                    *x = c;
+                    out |= u8::from(t < lo) | u8::from(t > hi);
+                    *x = t.clamp(lo, hi);
                 }
+                clamped = out != 0;
             }
             phi_after = phi;
             info.step_width = eta;

@@ -171,6 +171,36 @@ impl ScheduledLaw {
         tuning: PressureTuning,
         degree: usize,
     ) -> Result<Self> {
+        let mut law = Self::ZERO;
+        law.solve_into(model, side, x_s, v_s, tuning, degree)?;
+        Ok(law)
+    }
+
+    /// A slot for [`ScheduledLaw::solve_into`].
+    const ZERO: ScheduledLaw = ScheduledLaw {
+        schedule: Schedule {
+            k1: 0.0,
+            k2: 0.0,
+            k3: 0.0,
+            k4: 0.0,
+            n: 0.0,
+        },
+        q: 0.0,
+        r: 0.0,
+        law: ScalarLaw::ZERO,
+    };
+
+    /// [`ScheduledLaw::new`] written into `self` (the per-sample path: no copy of the law). On error
+    /// `self` may be partly written.
+    pub fn solve_into(
+        &mut self,
+        model: &AxisModel,
+        side: Side,
+        x_s: f64,
+        v_s: f64,
+        tuning: PressureTuning,
+        degree: usize,
+    ) -> Result<()> {
         let schedule = Schedule::at(model, side, x_s, v_s)?;
         let mut f = [0.0; N_COEFF];
         let mut g = [0.0; N_COEFF];
@@ -190,13 +220,12 @@ impl ScheduledLaw {
             PressureTuning::Weights { q, r } => (q, r, &WEIGHT_NAMES),
         };
         let d = degree.min(MAX_DEGREE);
-        let law = ScalarLaw::solve_named(&f[..=d], &g[..d.max(1)], q, r, degree, names)?;
-        Ok(ScheduledLaw {
-            schedule,
-            q,
-            r,
-            law,
-        })
+        self.law
+            .solve_into(&f[..=d], &g[..d.max(1)], q, r, degree, names)?;
+        self.schedule = schedule;
+        self.q = q;
+        self.r = r;
+        Ok(())
     }
 
     /// The Lukes law in the internal units (x in bar, u in bar m^3/s).
@@ -243,15 +272,33 @@ pub struct PressureOutput {
 }
 
 /// The pressure controller of one muscle.
-#[derive(Debug, Clone)]
+#[derive(Clone)]
 pub struct PressureController {
     model: AxisModel,
     side: Side,
     valve: Valve,
     options: PressureOptions,
-    last_law: Option<ScheduledLaw>,
+    /// Two law slots: the committed one (`cur`, None before the first step) and the pending one the
+    /// next step schedules into (no copies per sample).
+    laws: [ScheduledLaw; 2],
+    cur: Option<usize>,
     last: PressureOutput,
     names: [&'static str; 3],
+}
+
+/// The controller's state: the pending law slot is scratch (what a step schedules before it commits)
+/// and is not shown, so that a step rejected before its commit leaves the Debug form unchanged.
+impl std::fmt::Debug for PressureController {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("PressureController")
+            .field("model", &self.model)
+            .field("side", &self.side)
+            .field("valve", &self.valve)
+            .field("options", &self.options)
+            .field("last_law", &self.last_law())
+            .field("last", &self.last)
+            .finish()
+    }
 }
 
 impl PressureController {
@@ -270,7 +317,8 @@ impl PressureController {
             side,
             valve,
             options,
-            last_law: None,
+            laws: [ScheduledLaw::ZERO; 2],
+            cur: None,
             last: PressureOutput::default(),
             names,
         })
@@ -293,7 +341,44 @@ impl PressureController {
 
     /// The law of the last successful step (None before the first).
     pub fn last_law(&self) -> Option<&ScheduledLaw> {
-        self.last_law.as_ref()
+        self.cur.map(|c| &self.laws[c])
+    }
+
+    /// The slot the next step schedules into.
+    #[inline]
+    fn pending_slot(&self) -> usize {
+        self.cur.map_or(0, |c| 1 - c)
+    }
+
+    /// Schedules the law of the next step at the measured `x_s`, `v_s` into the pending slot (as
+    /// [`PressureController::schedule`]); the committed law and output are untouched.
+    #[inline]
+    pub fn prepare(&mut self, x_s: f64, v_s: f64) -> Result<()> {
+        finite("x_S", x_s)?;
+        finite("v_S", v_s)?;
+        let v = if self.options.motion_terms { v_s } else { 0.0 };
+        let k = self.pending_slot();
+        self.laws[k].solve_into(
+            &self.model,
+            self.side,
+            x_s,
+            v,
+            self.options.tuning,
+            self.options.lukes_degree,
+        )
+    }
+
+    /// The law [`PressureController::prepare`] scheduled.
+    #[inline]
+    pub fn pending_law(&self) -> &ScheduledLaw {
+        &self.laws[self.pending_slot()]
+    }
+
+    /// Commits the prepared law with the output computed with it.
+    #[inline]
+    pub fn commit(&mut self, out: PressureOutput) {
+        self.cur = Some(self.pending_slot());
+        self.last = out;
     }
 
     /// The output of the last successful step.
@@ -337,9 +422,9 @@ impl PressureController {
         p_d: f64,
         dp_d: f64,
     ) -> Result<PressureOutput> {
-        let law = self.schedule(x_s, v_s)?;
-        let out = self.output(&law, x_s, v_s, p, p_d, dp_d)?;
-        self.store(&law, out);
+        self.prepare(x_s, v_s)?;
+        let out = self.output(self.pending_law(), x_s, v_s, p, p_d, dp_d)?;
+        self.commit(out);
         Ok(out)
     }
 
@@ -361,13 +446,6 @@ impl PressureController {
         check_pressure(npd, p_d)?;
         finite(ndpd, dp_d)?;
         Ok(())
-    }
-
-    /// Stores a law and the output computed with it (the commit half of a step).
-    #[inline]
-    pub fn store(&mut self, law: &ScheduledLaw, out: PressureOutput) {
-        self.last_law = Some(*law);
-        self.last = out;
     }
 
     /// The output of a step with a law from [`PressureController::schedule`] at the same `x_s`, `v_s`:

@@ -1,8 +1,6 @@
 //! Both inner pressure loops of the axis together, as the cascade calls them every inner sample.
 
-use super::{
-    CoupledLaw, PressureController, PressureLaw, PressureOptions, PressureOutput, ScheduledLaw,
-};
+use super::{CoupledLaw, PressureController, PressureLaw, PressureOptions, PressureOutput};
 use crate::error::Result;
 use crate::model::Side;
 use crate::params::AxisModel;
@@ -59,43 +57,49 @@ impl PressureLoops {
         p_d: [f64; 2],
         dp_d: [f64; 2],
     ) -> Result<[PressureOutput; 2]> {
-        let laws = self.schedule(measurement)?;
-        self.step_scheduled(&laws, measurement, p_d, dp_d)
+        self.prepare(measurement)?;
+        self.step_prepared(measurement, p_d, dp_d)
     }
 
-    /// Both laws at the measured `x_S`, `v_S`, changing nothing (the first, fallible half of a step).
-    pub fn schedule(&self, measurement: [f64; 4]) -> Result<[ScheduledLaw; 2]> {
+    /// Schedules both laws at the measured `x_S`, `v_S` (the first, fallible half of a step); the
+    /// committed laws and outputs are untouched.
+    pub fn prepare(&mut self, measurement: [f64; 4]) -> Result<()> {
         let [x, v, _, _] = measurement;
-        Ok([self.loops[0].schedule(x, v)?, self.loops[1].schedule(x, v)?])
+        self.loops[0].prepare(x, v)?;
+        self.loops[1].prepare(x, v)
     }
 
-    /// The second half of a step with the laws of [`PressureLoops::schedule`]: both outputs are computed
-    /// (and their inputs checked) before either loop stores anything, so an error changes neither.
-    pub fn step_scheduled(
+    /// The second half of a step with the laws of [`PressureLoops::prepare`]: both outputs are computed
+    /// (and their inputs checked) before either loop commits, so an error changes neither.
+    pub fn step_prepared(
         &mut self,
-        laws: &[ScheduledLaw; 2],
         measurement: [f64; 4],
         p_d: [f64; 2],
         dp_d: [f64; 2],
     ) -> Result<[PressureOutput; 2]> {
         let [x, v, p_l, p_r] = measurement;
+        let [a, b] = &self.loops;
         let (left, right) = match &self.coupled {
             None => (
-                self.loops[0].output(&laws[0], x, v, p_l, p_d[0], dp_d[0])?,
-                self.loops[1].output(&laws[1], x, v, p_r, p_d[1], dp_d[1])?,
+                a.output(a.pending_law(), x, v, p_l, p_d[0], dp_d[0])?,
+                b.output(b.pending_law(), x, v, p_r, p_d[1], dp_d[1])?,
             ),
             Some(c) => {
-                self.loops[0].check(x, v, p_l, p_d[0], dp_d[0])?;
-                self.loops[1].check(x, v, p_r, p_d[1], dp_d[1])?;
-                let fb = c.feedback([&laws[0].schedule, &laws[1].schedule], [p_l, p_r], p_d);
+                a.check(x, v, p_l, p_d[0], dp_d[0])?;
+                b.check(x, v, p_r, p_d[1], dp_d[1])?;
+                let fb = c.feedback(
+                    [&a.pending_law().schedule, &b.pending_law().schedule],
+                    [p_l, p_r],
+                    p_d,
+                );
                 (
-                    self.loops[0].output_coupled(&laws[0], x, v, p_l, p_d[0], dp_d[0], fb[0])?,
-                    self.loops[1].output_coupled(&laws[1], x, v, p_r, p_d[1], dp_d[1], fb[1])?,
+                    a.output_coupled(a.pending_law(), x, v, p_l, p_d[0], dp_d[0], fb[0])?,
+                    b.output_coupled(b.pending_law(), x, v, p_r, p_d[1], dp_d[1], fb[1])?,
                 )
             }
         };
-        self.loops[0].store(&laws[0], left);
-        self.loops[1].store(&laws[1], right);
+        self.loops[0].commit(left);
+        self.loops[1].commit(right);
         Ok([left, right])
     }
 }
