@@ -22,7 +22,6 @@ use crate::pressure::{PressureLoops, PressureOptions};
 use crate::schema::Section;
 use crate::supervisor::Brake;
 use crate::trajectory::{Channel, Moves};
-use std::time::Instant;
 
 /// The reference of the controller on the inner grid `t = k Dt`: evaluated from the trajectory's moves
 /// at each sample (memory independent of the run's length), or read from arrays sampled beforehand
@@ -369,7 +368,6 @@ pub struct AxisController {
     u2: [f64; 2],
     k_nmpc: u64,
     diag: Diagnostics,
-    last_step_ns: u64,
     nmpc_due: bool,
     nmpc_fresh: bool,
     brake: Option<Brake>,
@@ -414,7 +412,6 @@ impl AxisController {
             u2: [0.0; 2],
             k_nmpc: 0,
             diag: Diagnostics::default(),
-            last_step_ns: 0,
             nmpc_due: false,
             nmpc_fresh: false,
             brake: None,
@@ -445,12 +442,6 @@ impl AxisController {
     /// What the last step did.
     pub fn diagnostics(&self) -> &Diagnostics {
         &self.diag
-    }
-
-    /// Wall-clock duration of the last successful step, ns (monotonic clock; kept apart from the
-    /// deterministic [`Diagnostics`]).
-    pub fn last_step_ns(&self) -> u64 {
-        self.last_step_ns
     }
 
     /// The inner sample index the next step expects.
@@ -591,7 +582,6 @@ impl AxisController {
         outer: Outer,
         inner: Inner,
     ) -> std::result::Result<[f64; 2], StepFailure> {
-        let clock = Instant::now();
         if !self.started {
             return Err(Error::invalid(
                 "reset",
@@ -718,7 +708,6 @@ impl AxisController {
             spool,
         };
         self.next += 1;
-        self.last_step_ns = clock.elapsed().as_nanos() as u64;
         Ok(spool)
     }
 

@@ -349,23 +349,21 @@ impl Driver {
         meas: [f64; 4],
         last: [f64; 2],
     ) -> Result<([f64; 2], u64)> {
-        match self {
+        let clock = Instant::now();
+        let cmd = match self {
             Driver::Plain(c, tolerant) => {
                 c.skip_to(k as u64);
                 match c.step(t, meas) {
-                    Ok(cmd) => Ok((cmd, c.last_step_ns())),
+                    Ok(cmd) => cmd,
                     Err(Error::InvalidInput { .. }) | Err(Error::Solver { .. }) if *tolerant => {
-                        Ok((last, c.last_step_ns()))
+                        last
                     }
-                    Err(e) => Err(e),
+                    Err(e) => return Err(e),
                 }
             }
-            Driver::Supervised(s) => {
-                let clock = Instant::now();
-                let cmd = s.step(t, meas)?;
-                Ok((cmd, clock.elapsed().as_nanos() as u64))
-            }
-        }
+            Driver::Supervised(s) => s.step(t, meas)?,
+        };
+        Ok((cmd, clock.elapsed().as_nanos() as u64))
     }
 
     fn level(&self) -> u8 {

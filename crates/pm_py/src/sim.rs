@@ -285,7 +285,6 @@ impl PyAxisController {
         out.set_item("dp_desired", (d.dp_desired[0], d.dp_desired[1]))?;
         out.set_item("capped", (d.capped[0], d.capped[1]))?;
         out.set_item("spool", (d.spool[0], d.spool[1]))?;
-        out.set_item("step_time_us", self.inner.last_step_ns() as f64 * 1e-3)?;
         if let Some(i) = &d.nmpc {
             out.set_item("nmpc", crate::nmpc::step_info_dict(py, i)?)?;
         }
