@@ -187,11 +187,7 @@ fn measurement_fast(m: &Bound<'_, PyAny>) -> Option<[f64; 4]> {
         if a.len() != 4 {
             return None;
         }
-        if let Ok(r) = a.try_readonly() {
-            if let Ok(s) = r.as_slice() {
-                return Some([s[0], s[1], s[2], s[3]]);
-            }
-        }
+        // Element reads (no borrow registration, which costs more than the four copies).
         return Some([
             a.get_owned(0)?,
             a.get_owned(1)?,
