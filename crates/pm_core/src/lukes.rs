@@ -76,7 +76,7 @@ impl ScalarLaw {
     };
 
     /// [`ScalarLaw::solve_named`] written into `self` (no copy of the result; the per-sample path). On
-    /// error `self` is unchanged.
+    /// error `self` may be partly written.
     pub(crate) fn solve_into(
         &mut self,
         f: &[f64],
@@ -139,14 +139,21 @@ impl ScalarLaw {
             ));
         }
 
-        // Series of f (1..=K) and g (0..=K-1) into fixed arrays.
-        let mut fs = [0.0; N_COEFF];
-        let mut gs = [0.0; N_COEFF];
-        let (nf_len, ng_len) = (f.len().min(degree + 1), g.len().min(degree));
-        if nf_len > 1 {
-            fs[1..nf_len].copy_from_slice(&f[1..nf_len]);
-        }
-        gs[..ng_len].copy_from_slice(&g[..ng_len]);
+        // The series f_1..f_K, g_0..g_{K-1}: read in place when given in full (the per-sample path),
+        // else padded with zeros.
+        let pads: [[f64; N_COEFF]; 2];
+        let (fs, gs): (&[f64], &[f64]) = if f.len() > degree && g.len() >= degree {
+            (f, g)
+        } else {
+            let mut fp = [0.0; N_COEFF];
+            let mut gp = [0.0; N_COEFF];
+            for k in 1..degree + 1 {
+                fp[k] = coeff(f, k);
+                gp[k - 1] = coeff(g, k - 1);
+            }
+            pads = [fp, gp];
+            (&pads[0], &pads[1])
+        };
 
         // Degree 1: Riccati. p_1 = (r f_1 + sqrt(r^2 f_1^2 + q r g_0^2)) / g_0^2, written without
         // cancellation for f_1 < 0: p_1 = q r / (sqrt(...) - r f_1).
@@ -166,7 +173,10 @@ impl ScalarLaw {
             ));
         }
 
-        let mut p = [0.0; N_COEFF];
+        // p and u are written into self (the slot): on error it is partly written.
+        self.grad = [0.0; N_COEFF];
+        self.u = [0.0; N_COEFF];
+        let p = &mut self.grad;
         let mut w = [0.0; N_COEFF];
         p[1] = p1;
         w[1] = g0 * p1;
@@ -192,7 +202,7 @@ impl ScalarLaw {
             w[m] = w_known + g0 * pm;
         }
 
-        let mut u = [0.0; N_COEFF];
+        let u = &mut self.u;
         for k in 1..degree + 1 {
             u[k] = -w[k] / r;
         }
@@ -203,8 +213,6 @@ impl ScalarLaw {
             });
         }
         self.degree = degree;
-        self.grad = p;
-        self.u = u;
         Ok(())
     }
 
