@@ -368,6 +368,11 @@ impl Plant {
         let e = &self.faults;
         let (flow_l, flow_r) = match &e.valve {
             Some(v) => (v.mass_flow(s_l, p_l), v.mass_flow(s_r, p_r)),
+            // The common case: the valves' own supply (no copy of the valve model).
+            None if p.effects.reservoir.is_none() => (
+                self.valve.mass_flow(s_l, p_l),
+                self.valve.mass_flow(s_r, p_r),
+            ),
             None => (
                 self.valve_at(sup[0]).mass_flow(s_l, p_l),
                 self.valve_at(sup[1]).mass_flow(s_r, p_r),
@@ -439,8 +444,10 @@ impl Plant {
             self.state[4] = s_l;
             self.state[5] = s_r;
         }
-        let (t0, before, hit_before, extra_before) =
-            (self.time, self.state, self.end_stop_hit, self.extra);
+        let (t0, before, hit_before, supply_before) =
+            (self.time, self.state, self.end_stop_hit, self.extra.supply);
+        // The hysteresis state (two element arrays) is copied only when there is one.
+        let extra_before = self.extra.hysteresis.is_some().then_some(self.extra);
         for i in 0..n {
             self.rk4(t0 + i as f64 * h, h, &cmd);
             let t = t0 + (i + 1) as f64 * h;
@@ -461,7 +468,10 @@ impl Plant {
         {
             self.state = before;
             self.end_stop_hit = hit_before;
-            self.extra = extra_before;
+            match extra_before {
+                Some(e) => self.extra = e,
+                None => self.extra.supply = supply_before,
+            }
             return Err(Error::Solver {
                 reason: "plant integration diverged (non-finite or non-positive pressure); \
                          try a smaller plant.integration_step",
@@ -473,6 +483,22 @@ impl Plant {
     }
 
     fn rk4(&mut self, t: f64, h: f64, cmd: &[f64; 2]) {
+        if self.params.effects.reservoir.is_none() {
+            self.rk4_fixed_supply(t, h, cmd);
+        } else {
+            self.rk4_with_reservoirs(t, h, cmd);
+        }
+        if let Motion::Free = self.motion {
+            let x = self.state[0];
+            if !(0.0..=self.params.axis.dl_max).contains(&x) {
+                self.end_stop_hit = true;
+            }
+        }
+    }
+
+    /// [`Plant::rk4`] with supply reservoirs: their pressures ride along.
+    #[inline]
+    fn rk4_with_reservoirs(&mut self, t: f64, h: f64, cmd: &[f64; 2]) {
         let y = self.state;
         let r = self.extra.supply;
         let mut k1 = [0.0; NX];
@@ -495,16 +521,34 @@ impl Plant {
         for i in 0..NX {
             self.state[i] = y[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
         }
-        if self.params.effects.reservoir.is_some() {
-            for i in 0..2 {
-                self.extra.supply[i] = r[i] + h / 6.0 * (q1[i] + 2.0 * q2[i] + 2.0 * q3[i] + q4[i]);
-            }
+        for i in 0..2 {
+            self.extra.supply[i] = r[i] + h / 6.0 * (q1[i] + 2.0 * q2[i] + 2.0 * q3[i] + q4[i]);
         }
-        if let Motion::Free = self.motion {
-            let x = self.state[0];
-            if !(0.0..=self.params.axis.dl_max).contains(&x) {
-                self.end_stop_hit = true;
-            }
+    }
+}
+
+impl Plant {
+    /// [`Plant::rk4`] without supply reservoirs: the supply pressures are constant, so they do not ride
+    /// along (the same arithmetic on the plant's states).
+    #[inline]
+    fn rk4_fixed_supply(&mut self, t: f64, h: f64, cmd: &[f64; 2]) {
+        let y = self.state;
+        let r = self.extra.supply;
+        let mut k1 = [0.0; NX];
+        let mut k2 = [0.0; NX];
+        let mut k3 = [0.0; NX];
+        let mut k4 = [0.0; NX];
+        let mut tmp = [0.0; NX];
+        let mut q = [0.0; 2];
+        self.derivatives_with_supply(t, &y, &r, cmd, &mut k1, &mut q);
+        axpy(&y, 0.5 * h, &k1, &mut tmp);
+        self.derivatives_with_supply(t + 0.5 * h, &tmp, &r, cmd, &mut k2, &mut q);
+        axpy(&y, 0.5 * h, &k2, &mut tmp);
+        self.derivatives_with_supply(t + 0.5 * h, &tmp, &r, cmd, &mut k3, &mut q);
+        axpy(&y, h, &k3, &mut tmp);
+        self.derivatives_with_supply(t + h, &tmp, &r, cmd, &mut k4, &mut q);
+        for i in 0..NX {
+            self.state[i] = y[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
         }
     }
 }
