@@ -1,12 +1,15 @@
 """Python-side speed figures of pm-axis (wall clock; medians over repeats).
 
-- `AxisController.step` called from Python: the average over 1,000 consecutive inner samples (NMPC
+- `AxisController.step` called from Python: the average over 5,000 consecutive inner samples (NMPC
   samples included, every 5th), the measurement a float tuple or a float64 array of shape (4,), the
   plant stepped alongside but outside the timed region;
 - `Nmpc.step` called from Python (default M = 15, one iteration, Armijo on, shift initialisation), the
   arguments as float tuples and as small numpy arrays: mean per call over 20,000 consecutive calls;
 - `pm_axis.simulate` of the `rig` scenario (29.4 s simulated), the Scenario built beforehand: wall time
-  and real-time factor (and `simulate("rig")` by name beside it).
+  and real-time factor (and `simulate("rig")` by name beside it);
+- a reference: the same Python loop calling a builtin, per iteration.
+
+The repeats are interleaved across the figures; each figure is the median over the repeats.
 
 Run: python benches/bench_python.py [--repeats N] [--json]
 """
@@ -23,7 +26,7 @@ import numpy as np
 import pm_axis
 
 
-def controller_step_us(scenario: str, samples: int = 1000, kind: str = "tuple") -> float:
+def controller_step_us(scenario: str, samples: int = 5000, kind: str = "tuple") -> float:
     """Average wall time of AxisController.step over `samples` consecutive inner samples, microseconds;
     the measurement as a tuple of floats (`kind = "tuple"`) or a float64 array of shape (4,) ("array")."""
     sc = pm_axis.Scenario.builtin(scenario)
@@ -65,6 +68,16 @@ def nmpc_step_us(kind: str, calls: int = 20_000) -> float:
     return (time.perf_counter() - t0) / calls * 1e6
 
 
+def python_loop_us(samples: int = 1000) -> float:
+    """The same loop calling a builtin (`divmod(k * dt, 3.0)`), microseconds per iteration: what the
+    Python side of the controller-step figure costs by itself, and a gauge of the machine's speed."""
+    f, dt = divmod, 1e-3
+    t0 = time.perf_counter()
+    for k in range(samples):
+        f(k * dt, 3.0)
+    return (time.perf_counter() - t0) / samples * 1e6
+
+
 def simulate_rig(prebuilt: bool = True) -> tuple[float, float]:
     """Wall time of `simulate` on `rig` and its real-time factor; the Scenario built before the clock
     starts (`prebuilt`), or `simulate("rig")` by name."""
@@ -84,13 +97,23 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=21)
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args()
-    nmpc_t = statistics.median(nmpc_step_us("tuple") for _ in range(a.repeats))
-    nmpc_a = statistics.median(nmpc_step_us("array") for _ in range(a.repeats))
-    step = statistics.median(controller_step_us("rig") for _ in range(a.repeats))
-    step_a = statistics.median(controller_step_us("rig", kind="array") for _ in range(a.repeats))
-    sims = [simulate_rig() for _ in range(max(3, a.repeats // 3))]
-    wall = statistics.median(w for w, _ in sims)
-    by_name = statistics.median(simulate_rig(False)[0] for _ in range(max(3, a.repeats // 3)))
+    # The repeats are interleaved (one of each figure per round), so that a slow spell of the machine
+    # touches every figure alike instead of all repeats of one; the medians are over the rounds.
+    runs: dict[str, list[float]] = {k: [] for k in ("nt", "na", "st", "sa", "ref")}
+    sims: list[float] = []
+    by_names: list[float] = []
+    for i in range(a.repeats):
+        runs["nt"].append(nmpc_step_us("tuple"))
+        runs["na"].append(nmpc_step_us("array"))
+        runs["st"].append(controller_step_us("rig"))
+        runs["sa"].append(controller_step_us("rig", kind="array"))
+        runs["ref"].append(python_loop_us())
+        if i % 3 == 0:
+            sims.append(simulate_rig()[0])
+            by_names.append(simulate_rig(False)[0])
+    nmpc_t, nmpc_a, step, step_a, ref = (statistics.median(runs[k]) for k in ("nt", "na", "st", "sa", "ref"))
+    wall = statistics.median(sims)
+    by_name = statistics.median(by_names)
     out = {
         "nmpc_step_tuples_us": nmpc_t,
         "nmpc_step_arrays_us": nmpc_a,
@@ -99,16 +122,18 @@ def main() -> None:
         "simulate_rig_wall_s": wall,
         "simulate_rig_real_time_factor": 29.4 / wall,
         "simulate_rig_by_name_wall_s": by_name,
+        "python_loop_reference_us": ref,
     }
     if a.json:
         print(json.dumps(out, indent=2))
     else:
         print(f"Nmpc.step from Python (M = 15, mean of 20000 calls, median of {a.repeats}):")
         print(f"  float tuples {nmpc_t:.3f} us, numpy arrays {nmpc_a:.3f} us")
-        print(f"AxisController.step from Python (rig, mean of 1000 samples, median of {a.repeats}):")
+        print(f"AxisController.step from Python (rig, mean of 5000 samples, median of {a.repeats}):")
         print(f"  tuple {step:.3f} us, numpy array {step_a:.3f} us")
         print(f"simulate(Scenario.builtin('rig')), 29.4 s: {wall * 1e3:.1f} ms wall, {29.4 / wall:.0f}x real time")
         print(f"simulate('rig') (scenario built inside the call): {by_name * 1e3:.1f} ms wall")
+        print(f"reference: one iteration of a Python loop calling a builtin, {ref:.3f} us")
 
 
 if __name__ == "__main__":
