@@ -484,9 +484,9 @@ impl Plant {
 
     fn rk4(&mut self, t: f64, h: f64, cmd: &[f64; 2]) {
         if self.params.effects.reservoir.is_none() {
-            self.rk4_fixed_supply(t, h, cmd);
+            self.rk4_stages::<false>(t, h, cmd);
         } else {
-            self.rk4_with_reservoirs(t, h, cmd);
+            self.rk4_stages::<true>(t, h, cmd);
         }
         if let Motion::Free = self.motion {
             let x = self.state[0];
@@ -496,9 +496,10 @@ impl Plant {
         }
     }
 
-    /// [`Plant::rk4`] with supply reservoirs: their pressures ride along.
+    /// The four RK4 stages. With `RESERVOIRS` the supply reservoirs' pressures ride along; without,
+    /// the supply pressures are constant and are not integrated (the same arithmetic on the states).
     #[inline]
-    fn rk4_with_reservoirs(&mut self, t: f64, h: f64, cmd: &[f64; 2]) {
+    fn rk4_stages<const RESERVOIRS: bool>(&mut self, t: f64, h: f64, cmd: &[f64; 2]) {
         let y = self.state;
         let r = self.extra.supply;
         let mut k1 = [0.0; NX];
@@ -506,49 +507,30 @@ impl Plant {
         let mut k3 = [0.0; NX];
         let mut k4 = [0.0; NX];
         let mut tmp = [0.0; NX];
-        // The supply reservoirs' pressures ride along (their rates are 0 without reservoirs).
         let (mut q1, mut q2, mut q3, mut q4, mut rt) = ([0.0; 2], [0.0; 2], [0.0; 2], [0.0; 2], r);
         self.derivatives_with_supply(t, &y, &r, cmd, &mut k1, &mut q1);
         axpy(&y, 0.5 * h, &k1, &mut tmp);
-        axpy2(&r, 0.5 * h, &q1, &mut rt);
+        if RESERVOIRS {
+            axpy2(&r, 0.5 * h, &q1, &mut rt);
+        }
         self.derivatives_with_supply(t + 0.5 * h, &tmp, &rt, cmd, &mut k2, &mut q2);
         axpy(&y, 0.5 * h, &k2, &mut tmp);
-        axpy2(&r, 0.5 * h, &q2, &mut rt);
+        if RESERVOIRS {
+            axpy2(&r, 0.5 * h, &q2, &mut rt);
+        }
         self.derivatives_with_supply(t + 0.5 * h, &tmp, &rt, cmd, &mut k3, &mut q3);
         axpy(&y, h, &k3, &mut tmp);
-        axpy2(&r, h, &q3, &mut rt);
+        if RESERVOIRS {
+            axpy2(&r, h, &q3, &mut rt);
+        }
         self.derivatives_with_supply(t + h, &tmp, &rt, cmd, &mut k4, &mut q4);
         for i in 0..NX {
             self.state[i] = y[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
         }
-        for i in 0..2 {
-            self.extra.supply[i] = r[i] + h / 6.0 * (q1[i] + 2.0 * q2[i] + 2.0 * q3[i] + q4[i]);
-        }
-    }
-}
-
-impl Plant {
-    /// [`Plant::rk4`] without supply reservoirs: the supply pressures are constant, so they do not ride
-    /// along (the same arithmetic on the plant's states).
-    #[inline]
-    fn rk4_fixed_supply(&mut self, t: f64, h: f64, cmd: &[f64; 2]) {
-        let y = self.state;
-        let r = self.extra.supply;
-        let mut k1 = [0.0; NX];
-        let mut k2 = [0.0; NX];
-        let mut k3 = [0.0; NX];
-        let mut k4 = [0.0; NX];
-        let mut tmp = [0.0; NX];
-        let mut q = [0.0; 2];
-        self.derivatives_with_supply(t, &y, &r, cmd, &mut k1, &mut q);
-        axpy(&y, 0.5 * h, &k1, &mut tmp);
-        self.derivatives_with_supply(t + 0.5 * h, &tmp, &r, cmd, &mut k2, &mut q);
-        axpy(&y, 0.5 * h, &k2, &mut tmp);
-        self.derivatives_with_supply(t + 0.5 * h, &tmp, &r, cmd, &mut k3, &mut q);
-        axpy(&y, h, &k3, &mut tmp);
-        self.derivatives_with_supply(t + h, &tmp, &r, cmd, &mut k4, &mut q);
-        for i in 0..NX {
-            self.state[i] = y[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        if RESERVOIRS {
+            for i in 0..2 {
+                self.extra.supply[i] = r[i] + h / 6.0 * (q1[i] + 2.0 * q2[i] + 2.0 * q3[i] + q4[i]);
+            }
         }
     }
 }

@@ -160,12 +160,7 @@ pub(super) fn step_and_trial(
         .zip(du.chunks_exact_mut(2))
         .zip(v_try.chunks_exact_mut(2))
     {
-        let d0 = -(lam[0] * j[0] + lam[1] * j[2]);
-        let d1 = -(lam[0] * j[1] + lam[1] * j[3]);
-        d[0] = d0;
-        d[1] = d1;
-        q0 += d0 * d0;
-        q1 += d1 * d1;
+        let [d0, d1] = stage_step(lam, j, d, &mut q0, &mut q1);
         let (t0, t1) = (p[0] + d0, p[1] + d1);
         t[0] = t0;
         t[1] = t1;
@@ -183,14 +178,21 @@ pub(super) fn step_and_trial(
 pub(super) fn step_only(slots: &[Slot], lam: [f64; 2], du: &mut [f64]) -> f64 {
     let (mut q0, mut q1) = (0.0, 0.0);
     for (j, d) in slots.iter().zip(du.chunks_exact_mut(2)) {
-        let d0 = -(lam[0] * j[0] + lam[1] * j[2]);
-        let d1 = -(lam[0] * j[1] + lam[1] * j[3]);
-        d[0] = d0;
-        d[1] = d1;
-        q0 += d0 * d0;
-        q1 += d1 * d1;
+        stage_step(lam, j, d, &mut q0, &mut q1);
     }
     q0 + q1
+}
+
+/// One stage of `du = -J^T lambda` into `d` (two entries), its squares added to `q0`, `q1`.
+#[inline(always)]
+fn stage_step(lam: [f64; 2], j: &Slot, d: &mut [f64], q0: &mut f64, q1: &mut f64) -> [f64; 2] {
+    let d0 = -(lam[0] * j[0] + lam[1] * j[2]);
+    let d1 = -(lam[0] * j[1] + lam[1] * j[3]);
+    d[0] = d0;
+    d[1] = d1;
+    *q0 += d0 * d0;
+    *q1 += d1 * d1;
+    [d0, d1]
 }
 
 #[cfg(test)]
