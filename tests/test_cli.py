@@ -159,7 +159,9 @@ def test_a_solver_error_exits_1(monkeypatch, capsys):
 
 
 def test_ctrl_c_exits_130_with_interrupted_and_no_traceback(tmp_path):
-    (tmp_path / "long.toml").write_text('name = "long"\nduration = 1000.0\n')
+    # Long enough (hours of simulated time, metrics only) that no machine finishes it within the second
+    # before the signal.
+    (tmp_path / "long.toml").write_text('name = "long"\nduration = 20000.0\nrecord_interval = 0.0\n')
     p = subprocess.Popen(
         [_exe(), "simulate", "long.toml"], cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
     )
