@@ -24,16 +24,11 @@ pub fn force_map_eval(
     p: &[f64],
     out: &mut [f64],
 ) -> Result<()> {
-    same_length("p", x.len(), p.len())?;
-    same_length("out", x.len(), out.len())?;
     let model = AxisModel {
         force_map: *map,
         ..AxisModel::NOMINAL
     };
-    for ((o, &xi), &pi) in out.iter_mut().zip(x).zip(p) {
-        *o = model.muscle_force(side, xi, pi);
-    }
-    Ok(())
+    eval_xp(x, p, out, |xi, pi| model.muscle_force(side, xi, pi))
 }
 
 /// Volume (2) of muscle `side` at carriage positions `x` (m, contraction by (1)) and absolute
@@ -45,14 +40,21 @@ pub fn volume_eval(
     p: &[f64],
     out: &mut [f64],
 ) -> Result<()> {
-    same_length("p", x.len(), p.len())?;
-    same_length("out", x.len(), out.len())?;
     let model = AxisModel {
         volume: *volume,
         ..AxisModel::NOMINAL
     };
+    eval_xp(x, p, out, |xi, pi| {
+        model.volume(model.contraction(side, xi), pi)
+    })
+}
+
+/// `out[i] = f(x[i], p[i])` after checking the lengths.
+fn eval_xp(x: &[f64], p: &[f64], out: &mut [f64], f: impl Fn(f64, f64) -> f64) -> Result<()> {
+    same_length("p", x.len(), p.len())?;
+    same_length("out", x.len(), out.len())?;
     for ((o, &xi), &pi) in out.iter_mut().zip(x).zip(p) {
-        *o = model.volume(model.contraction(side, xi), pi);
+        *o = f(xi, pi);
     }
     Ok(())
 }

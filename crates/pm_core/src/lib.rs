@@ -24,6 +24,7 @@ pub mod pressure;
 pub mod runner;
 pub mod schema;
 pub mod sensors;
+pub mod sim_rig;
 pub mod simulation;
 pub mod supervisor;
 pub mod trajectory;

@@ -175,6 +175,22 @@ pub const MAX_HORIZON: i64 = 200;
 pub const MAX_PREDICTION_TIME: f64 = 1.0;
 /// Largest number of inner samples of one simulation (bounded work).
 pub const MAX_SAMPLES: f64 = 1e8;
+
+/// `seconds / period` rounded, after checking `seconds` (positive, named `field`) and the bound of
+/// [`MAX_SAMPLES`] (the error says `too_many`).
+pub fn sample_count(
+    field: &'static str,
+    seconds: f64,
+    period: f64,
+    too_many: &'static str,
+) -> crate::error::Result<u64> {
+    let s = crate::error::positive(field, seconds)?;
+    let n = (s / period).round();
+    if n > MAX_SAMPLES {
+        return Err(crate::error::Error::invalid(field, too_many, s));
+    }
+    Ok(n as u64)
+}
 /// Largest number of recorded samples of one simulation (bounded memory: 15 arrays of f64, about 600 MB).
 pub const MAX_RECORDS: f64 = 5e6;
 

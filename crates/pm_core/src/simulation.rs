@@ -19,13 +19,13 @@
 
 use crate::cancel::Cancel;
 use crate::cascade::{AxisController, CascadeConfig, Reference};
-use crate::effects::{CommandQueue, LoopEffects, MeasurementChain};
-use crate::error::{positive, Error, Result};
+use crate::effects::LoopEffects;
+use crate::error::{Error, Result};
 use crate::faults::{Fault, FaultInjector};
 use crate::params::PlantParams;
-use crate::plant::Plant;
-use crate::schema::{MAX_RECORDS, MAX_SAMPLES};
-use crate::sensors::{SensorParams, Sensors};
+use crate::schema::MAX_RECORDS;
+use crate::sensors::SensorParams;
+use crate::sim_rig::SimRig;
 use crate::supervisor::{Supervisor, SupervisorConfig};
 use std::time::Instant;
 
@@ -61,16 +61,13 @@ impl SimConfig {
     /// run's bounds: at most 1e8 inner samples and 5e6 records, errors naming `duration` or
     /// `record_interval`.
     pub fn samples(&self) -> Result<(usize, usize)> {
-        let duration = positive("duration", self.duration)?;
         let dt = self.controller.inner_sample_time;
-        let n = (duration / dt).round();
-        if n > MAX_SAMPLES {
-            return Err(Error::invalid(
-                "duration",
-                "needs more than 1e8 inner samples (duration / controller.inner_sample_time)",
-                duration,
-            ));
-        }
+        let n = crate::schema::sample_count(
+            "duration",
+            self.duration,
+            dt,
+            "needs more than 1e8 inner samples (duration / controller.inner_sample_time)",
+        )? as f64;
         let ri = crate::schema::check("record_interval", self.record_interval)?;
         if ri == 0.0 {
             return Ok((n as usize, 0));
@@ -88,7 +85,7 @@ impl SimConfig {
             return Err(Error::invalid(
                 "duration",
                 "would record more than 5e6 samples: raise record_interval (or set it to 0)",
-                duration,
+                self.duration,
             ));
         }
         Ok((n as usize, every))
@@ -191,19 +188,8 @@ pub fn simulate_cancellable(
     let duration = cfg.duration;
     let dt = cfg.controller.inner_sample_time;
     let ratio = cfg.controller.ratio()?;
+    let mut rig = SimRig::new(cfg, &reference)?;
     let ctrl = AxisController::new(cfg.controller.clone(), reference)?;
-    let mut plant = Plant::new(cfg.plant)?;
-    plant.set_state(ctrl.start_state())?;
-    let mut sensors = Sensors::new(cfg.sensors)?;
-    let mut chain = MeasurementChain::new(
-        cfg.effects,
-        dt,
-        cfg.plant.integration_step,
-        &plant.state(),
-        cfg.plant.atmospheric_pressure,
-    )?;
-    let compute_delay = cfg.effects.compute_delay;
-    let mut queue = CommandQueue::new(compute_delay, dt);
     let mut faults = FaultInjector::new(&cfg.faults, dt, cfg.plant)?;
     let mut driver = if cfg.supervisor.enabled {
         Driver::Supervised(Box::new(Supervisor::with_controller(cfg.supervisor, ctrl)?))
@@ -220,9 +206,8 @@ pub fn simulate_cancellable(
     let mut steps = Histogram::new();
     let mut nmpc_steps = Histogram::new();
     let mut level_max = 0u8;
-    let mut safe = false;
 
-    let meas0 = chain.measure(0.0, &plant.state(), &mut sensors)?;
+    let meas0 = rig.measure()?;
     driver.reset(meas0)?;
     // The overrun fault: the step's command reaches the valves late, and the next step comes when the
     // host is free again (on the inner grid).
@@ -232,12 +217,8 @@ pub fn simulate_cancellable(
     for k in 0..n {
         cancel.check()?;
         let t = k as f64 * dt;
-        let s = plant.state();
-        let clean = if k == 0 {
-            meas0
-        } else {
-            chain.measure(t, &s, &mut sensors)?
-        };
+        let s = rig.plant().state();
+        let clean = if k == 0 { meas0 } else { rig.measure()? };
         let meas = if faults.is_empty() {
             clean
         } else {
@@ -267,7 +248,6 @@ pub fn simulate_cancellable(
         }
         let level = driver.level();
         level_max = level_max.max(level);
-        safe |= level == 3;
         let ctrl = driver.controller();
         let r = ctrl.reference().at(k);
         if k % ratio == 0 {
@@ -297,22 +277,14 @@ pub fn simulate_cancellable(
         let applied = if faults.is_empty() {
             cmd
         } else {
-            plant.set_fault_effects(faults.plant_effects(t));
+            rig.plant_mut().set_fault_effects(faults.plant_effects(t));
             faults.command(t, cmd)
         };
-        advance_sample(
-            &mut plant,
-            &mut chain,
-            &mut queue,
-            compute_delay,
-            k,
-            dt,
-            applied,
-        )?;
+        rig.advance(applied)?;
     }
-    out.metrics = acc.finish(plant.end_stop_hit());
+    out.metrics = acc.finish(rig.plant().end_stop_hit());
     out.metrics.supervisor_level_max = level_max;
-    out.metrics.safe_state_entered = safe;
+    out.metrics.safe_state_entered = level_max == 3;
     let wall_s = wall.elapsed().as_secs_f64();
     out.timing = Timing {
         wall_s,
@@ -379,44 +351,6 @@ impl Driver {
             Driver::Supervised(s) => s.controller(),
         }
     }
-}
-
-/// Advances the plant over inner sample `k` (from `k dt` to `(k+1) dt`) with the command `cmd` computed
-/// from the measurement at its start, recording the states the measurement chain delays. With a
-/// computation delay the command takes effect `compute_delay` after its measurement. Allocation-free.
-/// (The one plant side of a sample: `simulate` and the runner's `SimIo` both call it.)
-pub(crate) fn advance_sample(
-    plant: &mut Plant,
-    chain: &mut MeasurementChain,
-    queue: &mut CommandQueue,
-    compute_delay: f64,
-    k: usize,
-    dt: f64,
-    cmd: [f64; 2],
-) -> Result<()> {
-    let t = k as f64 * dt;
-    if compute_delay > 0.0 {
-        // The command takes effect compute_delay after its measurement: integrate up to each
-        // switching instant inside this sample with the command in effect before it.
-        queue.push(t, cmd)?;
-        let (t_end, tol) = ((k + 1) as f64 * dt, 1e-9 * dt);
-        let mut t_now = t;
-        while let Some((t_sw, next)) = queue.next_switch(t_end, tol) {
-            if t_sw - t_now > tol {
-                let c = queue.applied();
-                plant.step_with(c[0], c[1], t_sw - t_now, |ti, y| chain.record(ti, y))?;
-                t_now = t_sw;
-            }
-            queue.apply(next);
-        }
-        if t_end - t_now > tol {
-            let c = queue.applied();
-            plant.step_with(c[0], c[1], t_end - t_now, |ti, y| chain.record(ti, y))?;
-        }
-    } else {
-        plant.step_with(cmd[0], cmd[1], dt, |ti, y| chain.record(ti, y))?;
-    }
-    Ok(())
 }
 
 impl SimOutput {

@@ -123,6 +123,11 @@ impl CommandQueue {
         }
     }
 
+    /// The delay between a command's computation and its effect, s.
+    pub fn delay(&self) -> f64 {
+        self.delay
+    }
+
     /// Queues the command `cmd` computed at `t`.
     pub fn push(&mut self, t: f64, cmd: [f64; 2]) -> Result<()> {
         let cap = self.t.len();

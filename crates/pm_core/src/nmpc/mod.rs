@@ -539,16 +539,10 @@ impl Nmpc {
         }
         let s = terminal::jacobian_gram(sc, &mut self.slots);
         let trace = s[0] + s[2];
-        let mut mu = (self.cfg.mu_relative * trace).max(self.cfg.mu_min);
         let mut lam = [f64::NAN; 2];
-        // As in the general path: if rounding makes S + mu I indefinite, raise mu (bounded).
-        for _ in 0..=solver::MU_RETRIES {
-            if let Some(l) = terminal::solve(s, mu, e) {
-                lam = l;
-                break;
-            }
-            mu = (mu * 1e4).max(1e-12 * trace);
-        }
+        let mu = solver::regularised(trace, self.cfg.mu_relative, self.cfg.mu_min, |mu| {
+            terminal::solve(s, mu, e).map(|l| lam = l).is_some()
+        });
         // d = -e^T S lambda.
         let d = -(e[0] * (s[0] * lam[0] + s[1] * lam[1]) + e[1] * (s[1] * lam[0] + s[2] * lam[1]));
         let (phi, du_sq) = if self.cfg.armijo {

@@ -201,6 +201,27 @@ impl Layout {
     }
 }
 
+/// The regularisation mu = max(mu_relative trace S, mu_min) of (28) and the solve with it: if rounding
+/// makes S + mu I indefinite (only possible with rows of very different scales and a tiny mu),
+/// `solve(mu)` reports failure, and mu is raised and the solve tried again (at most MU_RETRIES times).
+/// Returns mu (when every try failed, raised once more: the step then fails on its non-finite lambda).
+#[inline]
+pub(super) fn regularised(
+    trace: f64,
+    mu_relative: f64,
+    mu_min: f64,
+    mut solve: impl FnMut(f64) -> bool,
+) -> f64 {
+    let mut mu = (mu_relative * trace).max(mu_min);
+    for _ in 0..=MU_RETRIES {
+        if solve(mu) {
+            break;
+        }
+        mu = (mu * 1e4).max(1e-12 * trace);
+    }
+    mu
+}
+
 /// Dot product with four independent accumulators (breaks the add latency chain).
 #[inline(always)]
 pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
@@ -309,15 +330,7 @@ impl Linear {
             }
             trace += self.sm[a * rows + a];
         }
-        let mut mu = (mu_relative * trace).max(mu_min);
-        // If rounding makes S + mu I indefinite (only possible with rows of very different scales and a
-        // tiny mu), the factor has a non-finite entry: raise mu and factorise again (bounded).
-        for _ in 0..=MU_RETRIES {
-            if self.solve(e, mu) {
-                break;
-            }
-            mu = (mu * 1e4).max(1e-12 * trace);
-        }
+        let mu = regularised(trace, mu_relative, mu_min, |mu| self.solve(e, mu));
         // du = -J^T lambda.
         du.fill(0.0);
         for a in 0..rows {

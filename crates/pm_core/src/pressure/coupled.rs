@@ -97,14 +97,7 @@ impl CoupledLaw {
         difference_bandwidth: f64,
         degree: usize,
     ) -> Result<Self> {
-        check_bandwidths(mean_bandwidth, difference_bandwidth)?;
-        if !(1..=MAX_COUPLED_DEGREE).contains(&degree) {
-            return Err(Error::invalid(
-                "controller.lukes_degree",
-                "must be within 1..=7 for the coupled pressure law",
-                degree as f64,
-            ));
-        }
+        check_options(mean_bandwidth, difference_bandwidth, degree)?;
         let vm = &model.volume;
         let rho_max = PRESSURE_SCALE * (1.0 + model.n) * vm.b1 / vm.b0;
         if !rho_max.is_finite() || rho_max < 0.0 {
@@ -205,6 +198,23 @@ impl CoupledLaw {
             PRESSURE_SCALE * c[1] / schedule[1].n * w[1],
         ]
     }
+}
+
+/// The coupled law's options: both bandwidths, and the degree within `1..=MAX_COUPLED_DEGREE`.
+pub(super) fn check_options(
+    mean_bandwidth: f64,
+    difference_bandwidth: f64,
+    degree: usize,
+) -> Result<()> {
+    check_bandwidths(mean_bandwidth, difference_bandwidth)?;
+    if !(1..=MAX_COUPLED_DEGREE).contains(&degree) {
+        return Err(Error::invalid(
+            "controller.lukes_degree",
+            "must be within 1..=7 for the coupled pressure law",
+            degree as f64,
+        ));
+    }
+    Ok(())
 }
 
 /// Checks the two bandwidths of [`super::PressureLaw::Coupled`].

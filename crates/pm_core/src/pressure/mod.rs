@@ -130,14 +130,7 @@ impl PressureOptions {
             difference_bandwidth,
         } = self.law
         {
-            coupled::check_bandwidths(mean_bandwidth, difference_bandwidth)?;
-            if self.lukes_degree > MAX_COUPLED_DEGREE {
-                return Err(Error::invalid(
-                    "controller.lukes_degree",
-                    "must be within 1..=7 for the coupled pressure law",
-                    self.lukes_degree as f64,
-                ));
-            }
+            coupled::check_options(mean_bandwidth, difference_bandwidth, self.lukes_degree)?;
         }
         check_in(
             Section::ControllerModel,

@@ -85,8 +85,7 @@ impl PressureLoops {
                 b.output(b.pending_law(), x, v, p_r, p_d[1], dp_d[1])?,
             ),
             Some(c) => {
-                a.check(x, v, p_l, p_d[0], dp_d[0])?;
-                b.check(x, v, p_r, p_d[1], dp_d[1])?;
+                // The feedback is pure; each output checks its loop's inputs before anything commits.
                 let fb = c.feedback(
                     [&a.pending_law().schedule, &b.pending_law().schedule],
                     [p_l, p_r],

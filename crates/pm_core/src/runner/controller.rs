@@ -1,7 +1,6 @@
 //! What the runner needs of a controller, implemented by the plain cascade ([`AxisController`]); the
 //! supervisor implements it too, with its own safe state.
 
-use super::CLOSED;
 use crate::cascade::AxisController;
 use crate::error::Result;
 
@@ -18,10 +17,6 @@ pub trait Controller: Send {
     fn enter_safe(&mut self) -> bool;
     /// True once the safe state asked for by [`Controller::enter_safe`] is reached.
     fn in_safe_state(&self) -> bool;
-    /// The command that is safe when the loop cannot go on (IO or controller failed): closed valves.
-    fn safe_command(&self) -> [f64; 2] {
-        CLOSED
-    }
     /// The controller's level for the status (0 for the plain cascade).
     fn level(&self) -> u8 {
         0

@@ -111,12 +111,8 @@ pub fn check_period(period: f64, ctrl: &dyn Controller, io: &dyn Io) -> Result<f
 
 /// Number of deadlines in `seconds` of run time.
 pub fn cycles_of(seconds: f64, period: f64) -> Result<u64> {
-    let s = crate::error::positive("seconds", seconds)?;
-    let n = (s / period).round();
-    if n > crate::schema::MAX_SAMPLES {
-        return Err(Error::invalid("seconds", "needs more than 1e8 periods", s));
-    }
-    Ok((n as u64).max(1))
+    let n = crate::schema::sample_count("seconds", seconds, period, "needs more than 1e8 periods")?;
+    Ok(n.max(1))
 }
 
 #[inline]

@@ -113,7 +113,7 @@ pub struct Status {
     pub lateness: f64,
 }
 
-const FIELDS: usize = 14;
+const FIELDS: usize = 13;
 
 /// The state shared between the loop thread and its owner.
 #[derive(Debug)]
@@ -236,7 +236,6 @@ impl Shared {
             s.overruns,
             s.missed,
             s.lateness.to_bits(),
-            0,
         ];
         let seq = self.seq.load(Ordering::Relaxed);
         self.seq.store(seq.wrapping_add(1), Ordering::Relaxed);
@@ -245,13 +244,6 @@ impl Shared {
             f.store(x, Ordering::Relaxed);
         }
         self.seq.store(seq.wrapping_add(2), Ordering::Release);
-    }
-
-    /// Sets only the phase (publishing the rest unchanged).
-    pub fn set_phase(&self, phase: Phase) {
-        let mut s = self.status();
-        s.phase = phase;
-        self.publish(&s);
     }
 
     /// The latest whole snapshot (retries while the loop is writing one; never blocks the loop).

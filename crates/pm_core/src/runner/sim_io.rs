@@ -1,82 +1,44 @@
-//! The simulated plant as the runner's IO: the truth plant, its measurement chain (delays, quantisation,
-//! the velocity reading, the computation delay of the scenario's loop effects) and its sensors, started as
-//! `simulate` starts them (at rest at the reference's start, pressures at the flat equilibrium (47) of
-//! the controller's model, spools closed). Each write advances the plant by one sample time with the
-//! same code as `simulate`, so a run that is not paced reproduces `simulate` sample for sample.
+//! The simulated rig ([`crate::sim_rig::SimRig`]) as the runner's IO: each read is the rig's measurement,
+//! each write advances it by one sample time with the same code as `simulate`, so a run that is not paced
+//! reproduces `simulate` sample for sample.
 
 use super::Io;
-use crate::cascade::{start_state_of, Reference};
-use crate::effects::{CommandQueue, MeasurementChain};
+use crate::cascade::Reference;
 use crate::error::Result;
 use crate::plant::Plant;
-use crate::sensors::Sensors;
-use crate::simulation::{advance_sample, SimConfig};
+use crate::sim_rig::SimRig;
+use crate::simulation::SimConfig;
 
 /// A simulated plant in the loop.
 #[derive(Debug, Clone)]
 pub struct SimIo {
-    plant: Plant,
-    sensors: Sensors,
-    chain: MeasurementChain,
-    queue: CommandQueue,
-    compute_delay: f64,
-    k: usize,
-    dt: f64,
+    rig: SimRig,
     realtime: bool,
 }
 
 impl SimIo {
-    /// The plant, measurement chain and sensors of `cfg`, started for the controller's `reference`;
-    /// `realtime` paces the loop to the wall clock.
+    /// The simulated rig of `cfg`, started for the controller's `reference`; `realtime` paces the loop
+    /// to the wall clock.
     pub fn new(cfg: &SimConfig, reference: &Reference, realtime: bool) -> Result<Self> {
-        cfg.controller.validate()?;
-        let dt = cfg.controller.inner_sample_time;
-        let mut plant = Plant::new(cfg.plant)?;
-        plant.set_state(start_state_of(&cfg.controller.model.axis, reference))?;
-        let chain = MeasurementChain::new(
-            cfg.effects,
-            dt,
-            cfg.plant.integration_step,
-            &plant.state(),
-            cfg.plant.atmospheric_pressure,
-        )?;
         Ok(SimIo {
-            plant,
-            sensors: Sensors::new(cfg.sensors)?,
-            chain,
-            queue: CommandQueue::new(cfg.effects.compute_delay, dt),
-            compute_delay: cfg.effects.compute_delay,
-            k: 0,
-            dt,
+            rig: SimRig::new(cfg, reference)?,
             realtime,
         })
     }
 
     /// The plant (its true state, end-stop flag).
     pub fn plant(&self) -> &Plant {
-        &self.plant
+        self.rig.plant()
     }
 }
 
 impl Io for SimIo {
     fn read(&mut self) -> Result<[f64; 4]> {
-        let s = self.plant.state();
-        self.chain
-            .measure(self.k as f64 * self.dt, &s, &mut self.sensors)
+        self.rig.measure()
     }
 
     fn write(&mut self, command: [f64; 2]) -> Result<()> {
-        advance_sample(
-            &mut self.plant,
-            &mut self.chain,
-            &mut self.queue,
-            self.compute_delay,
-            self.k,
-            self.dt,
-            command,
-        )?;
-        self.k += 1;
-        Ok(())
+        self.rig.advance(command)
     }
 
     fn paced(&self) -> bool {
@@ -84,6 +46,6 @@ impl Io for SimIo {
     }
 
     fn period(&self) -> Option<f64> {
-        Some(self.dt)
+        Some(self.rig.sample_time())
     }
 }

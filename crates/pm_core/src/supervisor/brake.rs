@@ -59,11 +59,6 @@ impl Brake {
         self.duration
     }
 
-    /// Where it comes to rest, m.
-    pub fn rest_position(&self) -> f64 {
-        self.x0 + self.v0 * self.duration / 3.0
-    }
-
     /// The reference sample at inner index `k` (>= the start; held at rest after the end).
     #[inline]
     pub fn at(&self, k: u64) -> RefSample {

@@ -1,0 +1,101 @@
+//! The simulated rig: the truth plant, its measurement chain (delays, quantisation, the velocity reading,
+//! the computation delay of the scenario's loop effects) and its sensors, started at rest at the
+//! reference's start with the pressures at the flat equilibrium (47) of the controller's model and the
+//! spools closed. One sample is one measurement, then one command held for the inner sample time.
+//! `simulate` and the runner's `SimIo` both run it, so an unpaced runner loop reproduces `simulate`
+//! sample for sample.
+
+use crate::cascade::{start_state_of, Reference};
+use crate::effects::{CommandQueue, MeasurementChain};
+use crate::error::Result;
+use crate::plant::Plant;
+use crate::sensors::Sensors;
+use crate::simulation::SimConfig;
+
+/// A simulated rig on the inner grid.
+#[derive(Debug, Clone)]
+pub struct SimRig {
+    plant: Plant,
+    sensors: Sensors,
+    chain: MeasurementChain,
+    queue: CommandQueue,
+    k: usize,
+    dt: f64,
+}
+
+impl SimRig {
+    /// The plant, measurement chain and sensors of `cfg`, started for the controller's `reference`.
+    pub fn new(cfg: &SimConfig, reference: &Reference) -> Result<Self> {
+        cfg.controller.validate()?;
+        let dt = cfg.controller.inner_sample_time;
+        let mut plant = Plant::new(cfg.plant)?;
+        plant.set_state(start_state_of(&cfg.controller.model.axis, reference))?;
+        let chain = MeasurementChain::new(
+            cfg.effects,
+            dt,
+            cfg.plant.integration_step,
+            &plant.state(),
+            cfg.plant.atmospheric_pressure,
+        )?;
+        Ok(SimRig {
+            plant,
+            sensors: Sensors::new(cfg.sensors)?,
+            chain,
+            queue: CommandQueue::new(cfg.effects.compute_delay, dt),
+            k: 0,
+            dt,
+        })
+    }
+
+    /// The truth plant (its state, end-stop flag).
+    pub fn plant(&self) -> &Plant {
+        &self.plant
+    }
+
+    /// The truth plant, for fault effects.
+    pub fn plant_mut(&mut self) -> &mut Plant {
+        &mut self.plant
+    }
+
+    /// The inner sample time, s.
+    pub fn sample_time(&self) -> f64 {
+        self.dt
+    }
+
+    /// The measurement `(x_S, v_S, p_l, p_r)` of the current sample.
+    pub fn measure(&mut self) -> Result<[f64; 4]> {
+        let s = self.plant.state();
+        self.chain
+            .measure(self.k as f64 * self.dt, &s, &mut self.sensors)
+    }
+
+    /// Applies the spool commands `cmd` and advances the plant to the next sample. With a computation
+    /// delay the command takes effect that long after its measurement: the plant is integrated up to
+    /// each switching instant inside the sample with the command in effect before it.
+    pub fn advance(&mut self, cmd: [f64; 2]) -> Result<()> {
+        let (k, dt) = (self.k, self.dt);
+        let (plant, chain, queue) = (&mut self.plant, &mut self.chain, &mut self.queue);
+        let t = k as f64 * dt;
+        if queue.delay() > 0.0 {
+            queue.push(t, cmd)?;
+            let (t_end, tol) = ((k + 1) as f64 * dt, 1e-9 * dt);
+            let mut t_now = t;
+            while let Some((t_sw, next)) = queue.next_switch(t_end, tol) {
+                if t_sw - t_now > tol {
+                    let c = queue.applied();
+                    plant.step_with(c[0], c[1], t_sw - t_now, |ti, y| chain.record(ti, y))?;
+                    t_now = t_sw;
+                }
+                queue.apply(next);
+            }
+            if t_end - t_now > tol {
+                let c = queue.applied();
+                plant.step_with(c[0], c[1], t_end - t_now, |ti, y| chain.record(ti, y))?;
+            }
+        } else {
+            plant.step_with(cmd[0], cmd[1], dt, |ti, y| chain.record(ti, y))?;
+        }
+        self.k += 1;
+        Ok(())
+    }
+}
