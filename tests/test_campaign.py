@@ -14,7 +14,7 @@ pd = pytest.importorskip("pandas")
 
 from pm_axis import InvalidInput, Scenario  # noqa: E402
 from pm_axis import campaign as cp  # noqa: E402
-from pm_axis.scenario import BUILTINS, CONTROLLER_PRESETS, RIG_FRICTION  # noqa: E402
+from pm_axis.scenario import CONTROLLER_PRESETS, RIG_FRICTION  # noqa: E402
 
 #: A short rig run (one 1 s move): the campaign machinery, not the controller, is under test.
 SHORT = {
@@ -66,11 +66,11 @@ def test_scaling_a_table_scales_every_member_and_false_stays_off():
     assert c.job(0).scenario["plant"]["friction"] == {k: 2 * v for k, v in RIG_FRICTION.items()}
     off = cp.Campaign("nominal", grid={"plant.friction": ["x2"]})
     assert off.job(0).scenario["plant"]["friction"] is False
-    hyst = Scenario.builtin("rig_hard").to_dict()["plant"]["hysteresis"] if "rig_hard" in BUILTINS else None
-    if hyst:
-        scaled = cp.Campaign("rig_hard", grid={"plant.hysteresis": ["x2"]}).job(0).scenario["plant"]["hysteresis"]
-        assert scaled["elements"] == hyst["elements"]  # a count, not a magnitude
-        assert scaled["force"] == 2 * hyst["force"]
+    hyst = Scenario.builtin("rig_hard").to_dict()["plant"]["hysteresis"]
+    assert hyst
+    scaled = cp.Campaign("rig_hard", grid={"plant.hysteresis": ["x2"]}).job(0).scenario["plant"]["hysteresis"]
+    assert scaled["elements"] == hyst["elements"]  # a count, not a magnitude
+    assert scaled["force"] == 2 * hyst["force"]
 
 
 def test_a_campaign_can_fix_the_sensor_seed():
@@ -225,7 +225,6 @@ def test_the_tuned_preset_meets_the_targets_on_rig():
     assert not math.isnan(m["rms_ex_mm"])
 
 
-@pytest.mark.skipif("rig_hard" not in BUILTINS, reason="rig_hard is not a built-in yet")
 def test_the_tuned_preset_halves_the_paper_settings_error_on_rig_hard():
     def max_ex(preset):
         s = Scenario.builtin("rig_hard").replace(controller={"preset": preset}, record_interval=0.0)

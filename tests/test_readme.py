@@ -86,6 +86,16 @@ def test_readme_example_runs():
         exec(compile(code, "README.md", "exec"), {})
 
 
+def test_the_error_examples_are_what_the_package_raises():
+    import pm_axis
+
+    with pytest.raises(pm_axis.InvalidInput) as e:
+        pm_axis.Scenario.from_dict({"plant": {"valve": {"time_constant": -0.001}}})
+    assert f"`{e.value}`" in " ".join(TEXT.split())
+    lo, hi = pm_axis.trajectory.PRESSURE_LIMITS
+    assert f"outside the pressure limits [{lo:g}, {hi:g}] Pa`" in " ".join(TEXT.split())
+
+
 def test_first_screen_has_the_two_commands_and_the_test_one_is_ci():
     first = "\n".join(TEXT.splitlines()[:20])
     assert "pm-axis reproduce" in first and "bash .ci/run" in first

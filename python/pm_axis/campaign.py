@@ -587,7 +587,9 @@ def worst_metric(
 ) -> float:
     """The largest ``metric`` of the table (rows selected by ``where(table)``), infinite if a run did not
     finish or diverged."""
-    t = result.table if where is None else result.table[where(result.table)]
-    if (t["status"] != "ok").any():
-        return math.inf
-    return float(t[metric].max())
+    return worst_of(result.table if where is None else result.table[where(result.table)], metric)
+
+
+def worst_of(rows: Any, metric: str = "max_abs_ex_mm") -> float:
+    """The largest ``metric`` of campaign table rows, infinite if one of them did not finish or diverged."""
+    return math.inf if (rows["status"] != "ok").any() else float(rows[metric].max())

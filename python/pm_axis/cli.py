@@ -97,6 +97,21 @@ def _bounded_float(lo: float, hi: float, unit: str = "") -> Any:
     return parse
 
 
+def _bounded_int(lo: int, hi: int) -> Any:
+    """An argparse type: an integer in [lo, hi]; argparse names the option in the error."""
+
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+        if not lo <= v <= hi:
+            raise argparse.ArgumentTypeError(f"must be in [{lo}, {hi}] (got {text})")
+        return v
+
+    return parse
+
+
 def out_dir(arg: str, option: str = "--out") -> Path:
     """The output folder of `option`, created (with its parents) if missing; checked before any run."""
     p = Path(arg)
@@ -480,15 +495,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 RUN_SECONDS = (1e-3, 86400.0)
 
 
-def _priority(text: str) -> int:
-    """An argparse type: a SCHED_FIFO priority 0..99 (0: the default policy)."""
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if not 0 <= v <= 99:
-        raise argparse.ArgumentTypeError(f"must be in [0, 99] (got {text})")
-    return v
+#: An argparse type: a SCHED_FIFO priority 0..99 (0: the default policy).
+_priority = _bounded_int(0, 99)
 
 
 def _status_line(st: dict[str, Any]) -> str:

@@ -20,14 +20,10 @@ def _cli() -> Any:
     return cli
 
 
-def _workers(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if not 1 <= n <= 1024:
-        raise argparse.ArgumentTypeError(f"must be in [1, 1024] (got {text})")
-    return n
+def _count(text: str) -> int:
+    """An argparse type: a count in [1, 1024] (workers, passes, starts)."""
+    parse: Any = _cli()._bounded_int(1, 1024)
+    return int(parse(text))
 
 
 def _need_pandas() -> None:
@@ -215,9 +211,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
 
 
 def _execution_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument(
-        "--workers", type=_workers, metavar="N", help="local thread pool of N threads (default: one per core)"
-    )
+    p.add_argument("--workers", type=_count, metavar="N", help="local thread pool of N threads (default: one per core)")
     p.add_argument(
         "--scheduler", metavar="ADDRESS", help="run on a Dask cluster (e.g. tcp://host:8786); excludes --workers"
     )
@@ -271,8 +265,8 @@ def add_parsers(sub: Any) -> None:
         "rig_hard and held-out cases. --report only compares the shipped presets paper and tuned.",
     )
     t.add_argument("--report", action="store_true", help="no search: the shipped presets' report")
-    t.add_argument("--passes", type=_workers, default=2, metavar="N", help="coordinate passes (default: 2)")
-    t.add_argument("--starts", type=_workers, default=24, metavar="N", help="random starts (default: 24)")
+    t.add_argument("--passes", type=_count, default=2, metavar="N", help="coordinate passes (default: 2)")
+    t.add_argument("--starts", type=_count, default=24, metavar="N", help="random starts (default: 24)")
     t.add_argument("--markdown", action="store_true", help="the report as markdown (the default output)")
     _execution_options(t)
     t.set_defaults(func=cmd_tune)

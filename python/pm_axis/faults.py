@@ -16,8 +16,10 @@ from typing import Any
 
 import numpy as np
 
+from . import _core
 from .analysis import RIG_BOUNDS
 from .scenario import Scenario
+from .schema import key
 from .simulation import SimResult, simulate
 
 __all__ = ["CASES", "FAULT_START", "Case", "Row", "matrix_markdown", "matrix_scenario", "run_case", "run_matrix"]
@@ -35,10 +37,11 @@ TRAJECTORY: dict[str, Any] = {
     ],
 }
 DURATION = 5.5
-#: Supply pressure of the rig, Pa; atmospheric pressure, Pa.
-P_SUPPLY, P_ATM = 7e5, 1e5
+#: Supply pressure of the rig, Pa; atmospheric pressure, Pa (the plant's values).
+P_SUPPLY = float(Scenario.builtin("rig").to_dict()["plant"]["supply_pressure"])
+P_ATM = float(_core.model_presets()["atmospheric_pressure"])
 
-_HOLD = 0.1  # the default supervisor.hold_time
+_HOLD = float(key("supervisor.hold_time")["default"])
 _T0 = FAULT_START
 
 

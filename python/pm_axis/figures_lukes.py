@@ -15,12 +15,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .lukes import pressure_feedback
+from .trajectory import PRESSURE_LIMITS, X_RANGE
 
 __all__ = ["FeedbackLawGrid", "feedback_law_grid", "nonlinear_share", "plot_feedback_law"]
 
 #: Operating range of the figure: the default `controller.pressure_limits` (Pa) and the used stroke (m).
-PRESSURE_RANGE = (1.2e5, 6.8e5)
-STROKE_RANGE = (0.02, 0.29)
+PRESSURE_RANGE = PRESSURE_LIMITS
+STROKE_RANGE = X_RANGE
 
 
 @dataclass(frozen=True)

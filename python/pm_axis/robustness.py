@@ -14,13 +14,13 @@ from pathlib import Path
 from typing import Any
 
 from .analysis import PAPER
-from .campaign import Campaign, CampaignResult, run, worst_table
-from .scenario import BUILTINS, Scenario
+from .campaign import Campaign, CampaignResult, run, worst_of, worst_table
+from .scenario import Scenario
 
 __all__ = ["GRID", "PRESETS", "SCENARIOS", "campaign", "markdown", "figure", "robustness"]
 
 #: The scenarios of the campaign (``rig_hard`` where it is a built-in).
-SCENARIOS: tuple[str, ...] = tuple(s for s in ("rig", "rig_hard") if s in BUILTINS)
+SCENARIOS: tuple[str, ...] = ("rig", "rig_hard")
 
 #: The controller presets compared.
 PRESETS = ("paper", "tuned")
@@ -60,10 +60,6 @@ def robustness(
 
 def _rows(t: Any, preset: str, observer: bool) -> Any:
     return t[(t["controller.preset"] == preset) & (t["controller.observer"] == observer)]
-
-
-def _worst(rows: Any, metric: str = "max_abs_ex_mm") -> float:
-    return math.inf if (rows["status"] != "ok").any() else float(rows[metric].max())
 
 
 def _nominal(rows: Any) -> Any:
@@ -123,7 +119,7 @@ def markdown(results: dict[str, CampaignResult]) -> str:
                     preset,
                     "on" if observer else "off",
                     _mm(float(nom["max_abs_ex_mm"]), str(nom["status"])),
-                    _mm(_worst(rows)),
+                    _mm(worst_of(rows)),
                     _mm(median),
                     f"~{paper:g}",
                 ]
@@ -150,8 +146,8 @@ def markdown(results: dict[str, CampaignResult]) -> str:
         ep = worse_points(r.table, "max_abs_ep_bar")
         if ep:
             t = r.table
-            wp = _worst(_preset_rows(t, "paper"), "max_abs_ep_bar")
-            wt = _worst(_preset_rows(t, "tuned"), "max_abs_ep_bar")
+            wp = worst_of(_preset_rows(t, "paper"), "max_abs_ep_bar")
+            wt = worst_of(_preset_rows(t, "tuned"), "max_abs_ep_bar")
             lines.append(
                 f"- `{name}`: `tuned`'s max \\|e_p\\| (mean pressure) is larger than `paper`'s at {len(ep)} of "
                 f"{total} points (worst over the grid {_bar(wt)} vs {_bar(wp)} bar)."

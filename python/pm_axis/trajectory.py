@@ -30,10 +30,14 @@ __all__ = [
     "resolve_trajectory",
     "trajectory_end",
     "X_RANGE",
+    "PRESSURE_LIMITS",
 ]
 
 #: Positions a trajectory may visit, m (the schema's range of ``trajectory.moves[].x``).
 X_RANGE = (key("trajectory.moves[].x")["range"][0], key("trajectory.moves[].x")["range"][2])
+#: The default limits of the desired pressures, Pa (``controller.pressure_limits``).
+_lo, _hi = key("controller.pressure_limits")["default"]
+PRESSURE_LIMITS: tuple[float, float] = (float(_lo), float(_hi))
 
 PRESETS: dict[str, dict[str, Any]] = {
     "paper": {
@@ -165,7 +169,7 @@ class Trajectory:
 
     def check_pressures(
         self,
-        limits: tuple[float, float] = (1.2e5, 6.8e5),
+        limits: tuple[float, float] = PRESSURE_LIMITS,
         model: Mapping[str, Any] | None = None,
         dt: float = 1e-3,
         key: str = "trajectory",

@@ -23,13 +23,13 @@ from typing import Any
 import numpy as np
 
 from .analysis import RIG_BOUNDS
-from .campaign import Campaign, run, run_one
-from .scenario import BUILTINS, CONTROLLER_PRESETS, PRESET_KEYS, Scenario
+from .campaign import Campaign, run, run_one, worst_of
+from .scenario import CONTROLLER_PRESETS, PRESET_KEYS, Scenario
 
 __all__ = ["HELD_OUT", "SPACE", "TRAINING", "Search", "evaluate", "report", "search"]
 
 #: The scenarios tuned on and judged on (``rig_hard`` where it is a built-in).
-SCENARIOS: tuple[str, ...] = tuple(s for s in ("rig", "rig_hard") if s in BUILTINS)
+SCENARIOS: tuple[str, ...] = ("rig", "rig_hard")
 
 #: The values searched for each setting of a preset.
 SPACE: dict[str, list[Any]] = {
@@ -79,7 +79,7 @@ def evaluate(
     worst: dict[str, float] = {}
     for s in scenarios:
         t = run(Campaign(_base(s, settings), grid=points, seed=seed), executor, progress=False).table
-        worst[s] = math.inf if (t["status"] != "ok").any() else float(t["max_abs_ex_mm"].max())
+        worst[s] = worst_of(t)
     rig = run_one(0, _base("rig", settings).replace(record_interval=0.0).to_dict())
     fails = [k for k, b in RIG_BOUNDS.items() if k != "max_abs_ex_mm" and not rig[k] <= b]
     if rig["status"] != "ok":

@@ -9,13 +9,14 @@ from typing import Any
 import numpy as np
 
 from ..scenario import Scenario, as_scenario
+from ..trajectory import PRESSURE_LIMITS, X_RANGE
 from . import _model
 from .rig_model import RigModel
 
 __all__ = ["truth_of", "force_map_error", "volume_error", "comparison", "format_table", "WORKING_RANGE"]
 
 #: Contraction (m) and absolute pressure (Pa) ranges on which the maps are compared.
-WORKING_RANGE = ((0.02, 0.29), (1.2e5, 6.8e5))
+WORKING_RANGE = (X_RANGE, PRESSURE_LIMITS)
 
 
 def truth_of(scenario: Scenario | str | dict[str, Any]) -> dict[str, Any]:
@@ -77,11 +78,16 @@ def comparison(model: RigModel, truth: dict[str, Any]) -> list[tuple[str, float,
     return rows
 
 
+def _is_error_row(name: str) -> bool:
+    """The map-error rows of `comparison` (a relative error, shown in % with no truth or std error)."""
+    return name.endswith("error") or "error (" in name
+
+
 def format_table(rows: list[tuple[str, float, float, float, str]]) -> str:
     """A plain-text table of `comparison` rows."""
     out = [f"{'quantity':<32} {'true':>12} {'fitted':>12} {'std error':>10}  unit", "-" * 76]
     for name, t, f, s, u in rows:
-        if name.endswith("error") or "error (" in name:
+        if _is_error_row(name):
             out.append(f"{name:<32} {'':>12} {f * 100:>11.3f}% {'':>10}")
         else:
             out.append(f"{name:<32} {t:>12.5g} {f:>12.5g} {s:>10.2g}  {u}")
@@ -92,7 +98,7 @@ def format_markdown(rows: list[tuple[str, float, float, float, str]]) -> str:
     """`comparison` rows as a markdown table (the README's "Your own rig" section)."""
     out = ["| quantity | true | fitted | std error | unit |", "| --- | ---: | ---: | ---: | --- |"]
     for name, t, f, s, u in rows:
-        if name.endswith("error") or "error (" in name:
+        if _is_error_row(name):
             out.append(f"| {name} | | {f * 100:.3f} % | | |")
         else:
             out.append(f"| {name} | {t:.5g} | {f:.5g} | {s:.2g} | {u} |")

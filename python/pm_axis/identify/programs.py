@@ -24,6 +24,7 @@ from numpy.typing import NDArray
 
 from .. import _core
 from ..errors import InvalidInput
+from ..trajectory import X_RANGE
 from ._model import DL_MAX
 from .rigdata import PURPOSES, read_table, write_table
 
@@ -150,7 +151,7 @@ def _valve_test(
 
 
 def _volume_test(name: str, fill_l: float, fill_r: float, move_time: float, dt: float) -> Program:
-    lo, hi = 0.02, 0.29
+    lo, hi = X_RANGE
     t_fill = 0.05 + max(fill_l, fill_r)
     t0 = t_fill + 0.2
     duration = t0 + 2 * move_time + 0.6
