@@ -6,7 +6,6 @@ finished rows and exits 130."""
 from __future__ import annotations
 
 import argparse
-import os
 from collections import Counter
 from pathlib import Path
 from typing import Any
@@ -75,13 +74,7 @@ def _out_table(arg: str) -> Path:
             import pyarrow  # noqa: F401
         except ImportError:
             raise cli.CliError("--out: Parquet needs pyarrow: pip install pyarrow") from None
-    if not p.parent.is_dir():
-        raise cli.CliError(f"--out: {arg!r}: folder {str(p.parent)!r} does not exist")
-    if p.is_dir():
-        raise cli.CliError(f"--out: {arg!r} is a directory")
-    if not os.access(p.parent, os.W_OK):
-        raise cli.CliError(f"--out: folder {str(p.parent)!r} is not writable")
-    return p
+    return Path(cli.writable_file(p, arg, "--out"))
 
 
 def _write(result: Any, path: Path) -> Path:

@@ -343,6 +343,8 @@ impl From<Error> for StepFailure {
     }
 }
 
+/// How far outside the stroke a measured position may lie, m.
+const X_MARGIN: f64 = 0.1;
 /// Largest |v_S| accepted as a measurement, m/s (gross range check).
 pub const MAX_SPEED: f64 = 20.0;
 /// Largest pressure accepted as a measurement, Pa.
@@ -519,7 +521,9 @@ impl AxisController {
             }
         }
         let dl = self.model.dl_max;
-        z[0] = z[0].clamp(-0.099, dl + 0.099);
+        // Inside the accepted range (a prediction must pass the measurement check).
+        let m = 0.99 * X_MARGIN;
+        z[0] = z[0].clamp(-m, dl + m);
         z[1] = z[1].clamp(-MAX_SPEED, MAX_SPEED);
         z[2] = z[2].clamp(1e3, MAX_PRESSURE);
         z[3] = z[3].clamp(1e3, MAX_PRESSURE);
@@ -794,7 +798,7 @@ pub fn check_measurement(meas: &[f64; 4], dl_max: f64) -> Result<()> {
     finite("measurement.v_S", v)?;
     finite("measurement.p_l", p_l)?;
     finite("measurement.p_r", p_r)?;
-    if !(-0.1..=dl_max + 0.1).contains(&x) {
+    if !(-X_MARGIN..=dl_max + X_MARGIN).contains(&x) {
         return Err(Error::invalid(
             "measurement.x_S",
             "is outside the stroke by more than 0.1 m",
