@@ -500,6 +500,11 @@ impl Histogram {
         self.max = self.max.max(ns);
     }
 
+    /// How many values were added.
+    pub fn count(&self) -> u64 {
+        self.n
+    }
+
     /// A histogram from bin counts taken elsewhere (the runner's lock-free histograms), `max` in ns.
     pub(crate) fn from_counts(counts: impl Iterator<Item = u64>, max: u64) -> Self {
         let mut h = Histogram::new();

@@ -274,10 +274,19 @@ fn the_reservoir_dips_under_flow_and_recovers_with_the_lines_time_constant() {
 fn effects_off_leave_the_plant_as_it_was() {
     let mut a = Plant::new(PlantParams::RIG).unwrap();
     let mut b = Plant::new(PlantParams::RIG).unwrap();
+    // The hook the sensor delays record with sees every integration step (10 per 1 ms at 1e-4 s), the
+    // last one at the state the step ends in, and changes nothing.
     for k in 0..200 {
         let c = [0.3 * (k as f64 * 0.1).sin(), -0.2];
         a.step(c[0], c[1], 1e-3).unwrap();
-        b.step_with(c[0], c[1], 1e-3, |_, _| {}).unwrap();
+        let (mut calls, mut last) = (0, [0.0; 6]);
+        b.step_with(c[0], c[1], 1e-3, |_, y| {
+            calls += 1;
+            last = *y;
+        })
+        .unwrap();
+        assert_eq!(calls, 10);
+        assert_eq!(last, b.state());
     }
     assert_eq!(a.state(), b.state());
     assert_eq!(a.hysteresis_forces(), [0.0, 0.0]);

@@ -361,7 +361,8 @@ fn a_paced_run_serves_every_deadline_or_counts_it_missed() {
     assert!(s.cycles > 0);
     // Served plus missed is every deadline (no wall-clock threshold: only the bookkeeping).
     assert_eq!(s.cycles + s.missed, 100);
+    // Every served deadline has its lateness recorded.
     let late = shared.lateness.histogram();
-    assert!(late.quantile(0.5).is_finite());
+    assert_eq!(late.count(), s.cycles);
     assert!(s.overruns <= s.cycles);
 }
