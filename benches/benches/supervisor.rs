@@ -7,6 +7,7 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use pm_core::cascade::{AxisController, CascadeConfig};
+use pm_core::runner::Controller;
 use pm_core::supervisor::{Supervisor, SupervisorConfig};
 use std::hint::black_box;
 use std::time::{Duration, Instant};
@@ -14,23 +15,17 @@ use std::time::{Duration, Instant};
 mod replay;
 use replay::{record, workout, DT, RATIO};
 
-/// Times `iters` NMPC periods of `step` replaying `meas` (restarting with `reset` untimed).
-fn periods(
-    iters: u64,
-    meas: &[[f64; 4]],
-    k: &mut usize,
-    mut reset: impl FnMut([f64; 4]),
-    mut step: impl FnMut(f64, [f64; 4]) -> [f64; 2],
-) -> Duration {
+/// Times `iters` NMPC periods of `ctrl` replaying `meas` (restarting with `reset` untimed).
+fn periods<C: Controller>(iters: u64, meas: &[[f64; 4]], k: &mut usize, ctrl: &mut C) -> Duration {
     let mut total = Duration::ZERO;
     for _ in 0..iters {
         if *k + RATIO > meas.len() {
-            reset(meas[0]);
+            ctrl.reset(meas[0]).expect("valid reset");
             *k = 0;
         }
         let start = Instant::now();
         for _ in 0..RATIO {
-            black_box(step(*k as f64 * DT, meas[*k]));
+            black_box(ctrl.step(*k as f64 * DT, meas[*k]).expect("valid step"));
             *k += 1;
         }
         total += start.elapsed();
@@ -46,16 +41,7 @@ fn bench(c: &mut Criterion) {
         let mut ctrl = AxisController::new(CascadeConfig::default(), r.clone()).expect("valid");
         ctrl.reset(meas[0]).expect("valid reset");
         let mut k = 0;
-        b.iter_custom(|iters| {
-            let c = std::cell::RefCell::new(&mut ctrl);
-            periods(
-                iters,
-                &meas,
-                &mut k,
-                |m| c.borrow_mut().reset(m).expect("valid reset"),
-                |t, m| c.borrow_mut().step(t, m).expect("valid step"),
-            )
-        });
+        b.iter_custom(|iters| periods(iters, &meas, &mut k, &mut ctrl));
     });
     g.bench_function("supervised_period", |b| {
         let mut sup = Supervisor::new(
@@ -66,16 +52,7 @@ fn bench(c: &mut Criterion) {
         .expect("valid");
         sup.reset(meas[0]).expect("valid reset");
         let mut k = 0;
-        b.iter_custom(|iters| {
-            let c = std::cell::RefCell::new(&mut sup);
-            periods(
-                iters,
-                &meas,
-                &mut k,
-                |m| c.borrow_mut().reset(m).expect("valid reset"),
-                |t, m| c.borrow_mut().step(t, m).expect("valid step"),
-            )
-        });
+        b.iter_custom(|iters| periods(iters, &meas, &mut k, &mut sup));
         assert_eq!(sup.status().level_max, 0, "the replay is fault-free");
     });
     g.finish();
