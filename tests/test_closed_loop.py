@@ -73,11 +73,14 @@ def test_horizon_finding_m15_meets_the_bounds_and_m8_does_not():
     assert m8["max_abs_ex_mm"] > 10 * RIG_BOUNDS["max_abs_ex_mm"], "M = 8 goes unstable"
 
 
-def test_default_integration_step_is_accurate(reproduced):
-    fine = simulate(Scenario.builtin("rig").replace(plant={"integration_step": 5e-5})).metrics
-    for k, v in reproduced["rig"].metrics.items():
-        if k != "end_stop_hit":
-            assert fine[k] == pytest.approx(v, rel=5e-3), k
+@pytest.mark.parametrize("name", ["rig", "rig_no_observer"])
+def test_default_integration_step_is_accurate(reproduced, name):
+    # every metric within 1e-4 relative of a run at a 10x finer integration step
+    rig = Scenario.builtin(name)
+    step = rig.to_dict()["plant"]["integration_step"]
+    fine = simulate(rig.replace(plant={"integration_step": step / 10})).metrics
+    for k, v in reproduced[name].metrics.items():
+        assert fine[k] == pytest.approx(v, rel=1e-4), k
 
 
 def test_axis_controller_from_python_matches_simulate():

@@ -1,6 +1,6 @@
-"""The plant and sensor effects from Python: with every effect off the built-in scenarios give bit for bit
-the metrics of the commit before the effects (fixture), the effect keys are checked by the schema, and
-`rig_hard` runs with all of them."""
+"""The plant and sensor effects from Python: with every effect off the built-in scenarios give the metrics
+of the commit before the effects (fixture, to 1e-5 relative: the plant's integrator has changed since),
+the effect keys are checked by the schema, and `rig_hard` runs with all of them."""
 
 from __future__ import annotations
 
@@ -27,14 +27,21 @@ def _cases() -> dict[str, Scenario]:
 
 
 @pytest.mark.parametrize("name", sorted(FIXTURE))
-def test_effects_off_reproduce_the_commit_before_them_bit_for_bit(name: str) -> None:
+def test_effects_off_reproduce_the_commit_before_them(name: str) -> None:
     r = simulate(_cases()[name])
     want = FIXTURE[name]
-    # every metric the commit had, bit for bit (metrics added later, e.g. the supervisor's, are new keys)
-    assert {k: r.metrics[k] for k in want["metrics"]} == want["metrics"]
-    assert float(r.x.sum()) == want["sum_x"]
-    assert float(r.p_l.sum()) == want["sum_p_l"]
-    assert float(r.valve_r.sum()) == want["sum_valve_r"]
+    # Every metric the commit had (metrics added later, e.g. the supervisor's, are new keys). That commit
+    # stepped the spool lag by RK4 at 1e-4 s; the plant now integrates the lag exactly in steps of up to
+    # 1e-3 s, cut where a spool passes through 0. Both are converged: they agree to 1e-5 relative, or to
+    # 1e-9 (mm, bar) in a metric that is 0 but for rounding (nominal's steady-state errors).
+    for k, v in want["metrics"].items():
+        if isinstance(v, bool):
+            assert r.metrics[k] == v, k
+        else:
+            assert r.metrics[k] == pytest.approx(v, rel=1e-5, abs=1e-9), k
+    assert float(r.x.sum()) == pytest.approx(want["sum_x"], rel=1e-5)
+    assert float(r.p_l.sum()) == pytest.approx(want["sum_p_l"], rel=1e-5)
+    assert float(r.valve_r.sum()) == pytest.approx(want["sum_valve_r"], rel=1e-5)
 
 
 def test_effects_are_off_by_default() -> None:

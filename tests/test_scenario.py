@@ -21,7 +21,7 @@ def test_empty_scenario_is_nominal_with_every_default():
         "temperature": 293.15,
         "friction": False,
         "valve": {"sonic_conductance": 2.75e-8, "critical_ratio": 0.3, "time_constant": 0.0},
-        "integration_step": 1e-4,
+        "integration_step": 1e-3,
         "hysteresis": False,
         "supply_reservoir": False,
     }

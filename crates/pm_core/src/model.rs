@@ -72,14 +72,28 @@ impl AxisModel {
     }
 }
 
+/// `|z|` from which `tanh(z)` is `+-1` in f64 (`1 - tanh(z) < 2^-54` from `|z| > 19.06`).
+const TANH_IS_ONE: f64 = 20.0;
+/// `x` from which `exp(-x)` is 0 in f64 (below half the smallest subnormal from `x > 745.14`).
+const EXP_IS_ZERO: f64 = 746.0;
+
 impl FrictionParams {
     /// Guideway friction force at velocity `v` (acts against the motion).
     #[inline(always)]
     pub fn force(&self, v: f64) -> f64 {
         let r = v / self.stribeck_velocity;
+        let z = v / 1e-3;
+        // Where tanh(z) rounds to +-1 (|z| >= 19.1) and exp(-r^2) to 0 (r^2 > 745.9) neither is evaluated:
+        // the same value, bit for bit, without the two transcendental calls.
+        let direction = if z.abs() >= TANH_IS_ONE {
+            z.signum()
+        } else {
+            z.tanh()
+        };
+        let r2 = r * r;
+        let stribeck = if r2 >= EXP_IS_ZERO { 0.0 } else { (-r2).exp() };
         self.viscous * v
-            + (self.coulomb + (self.static_force - self.coulomb) * (-r * r).exp())
-                * (v / 1e-3).tanh()
+            + (self.coulomb + (self.static_force - self.coulomb) * stribeck) * direction
     }
 }
 
@@ -100,6 +114,26 @@ pub fn end_stop_force(x: f64, v: f64, dl_max: f64, stiffness: f64, damping: f64)
 #[allow(clippy::panic, clippy::unwrap_used, clippy::expect_used)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn friction_skips_tanh_and_exp_only_where_they_are_exact() {
+        let f = crate::params::FrictionParams::RIG;
+        let formula = |v: f64| {
+            let r = v / f.stribeck_velocity;
+            f.viscous * v
+                + (f.coulomb + (f.static_force - f.coulomb) * (-r * r).exp()) * (v / 1e-3).tanh()
+        };
+        for k in -300_000..=300_000 {
+            // velocities up to 3 m/s, finely spaced around both thresholds
+            let v = f64::from(k) * 1e-5;
+            assert_eq!(f.force(v).to_bits(), formula(v).to_bits(), "v = {v}");
+        }
+        for v in [
+            0.0199999, 0.02, 0.0200001, 0.5462, 0.5463, 0.5464, -0.5463, 1e3, -1e3,
+        ] {
+            assert_eq!(f.force(v).to_bits(), formula(v).to_bits(), "v = {v}");
+        }
+    }
 
     #[test]
     fn datasheet_sanity_figures() {

@@ -305,7 +305,7 @@ impl PlantParams {
         rho0: RHO0,
         end_stop_stiffness: 1e6,
         end_stop_damping: 2e3,
-        integration_step: 1e-4,
+        integration_step: 1e-3,
         effects: crate::effects::PlantEffects::NONE,
     };
 
@@ -359,15 +359,7 @@ impl PlantParams {
         self.effects.validate()?;
         positive("end_stop_stiffness", self.end_stop_stiffness)?;
         crate::error::non_negative("end_stop_damping", self.end_stop_damping)?;
-        let h = crate::schema::check("plant.integration_step", self.integration_step)?;
-        let tau = self.valve.time_constant;
-        if tau > 0.0 && tau < 0.5 * h {
-            return Err(Error::invalid(
-                "plant.valve.time_constant",
-                "must be 0 (no lag) or at least half the integration step (RK4 stability)",
-                tau,
-            ));
-        }
+        crate::schema::check("plant.integration_step", self.integration_step)?;
         Ok(self)
     }
 }

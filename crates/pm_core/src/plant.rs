@@ -1,5 +1,8 @@
 //! The truth plant: carriage (5) with friction and end stops, muscle pressures (3) fed by ISO 6358
-//! valves, first-order spool lag; integrated by fixed-step RK4.
+//! valves, first-order spool lag. Carriage and pressures are integrated by RK4 in steps no longer than
+//! `integration_step`; the spool lag, linear with the command held, is integrated exactly, and a step
+//! ends where a spool passes through 0 (the valve switches there between supply and exhaust, a kink of
+//! the flow that would cost RK4 its order), so the plant converges at fourth order with or without lag.
 //!
 //! State `[x_S, v_S, p_l, p_r, s_l, s_r]`. The carriage can also be held at a position or moved along a
 //! prescribed path (a test bench for the pressure side): the pressures then see the prescribed motion.
@@ -437,10 +440,9 @@ impl Plant {
                 dt,
             ));
         }
-        let n = n as usize;
-        let h = dt / n as f64;
         let cmd = [s_l, s_r];
-        if self.params.valve.time_constant <= 0.0 {
+        let tau = self.params.valve.time_constant;
+        if tau <= 0.0 {
             self.state[4] = s_l;
             self.state[5] = s_r;
         }
@@ -448,18 +450,50 @@ impl Plant {
             (self.time, self.state, self.end_stop_hit, self.extra.supply);
         // The hysteresis state (two element arrays) is copied only when there is one.
         let extra_before = self.extra.hysteresis.is_some().then_some(self.extra);
-        for i in 0..n {
-            self.rk4(t0 + i as f64 * h, h, &cmd);
-            let t = t0 + (i + 1) as f64 * h;
-            if self.extra.hysteresis.is_some() {
-                let x = match &self.motion {
-                    Motion::Free => self.state[0],
-                    Motion::Held(x) => *x,
-                    Motion::Path(p) => p.eval(t).0,
-                };
-                self.update_hysteresis_at(x, false);
+        // A lagged spool moves monotonically toward its held command and passes through 0 (where the
+        // valve switches between supply and exhaust, a kink of the flow) at most once: the interval is cut
+        // there, so that no RK4 step integrates across the switch.
+        let mut cuts = [dt; 2];
+        if tau > 0.0 {
+            for (c, (&s0, &u)) in cuts.iter_mut().zip(self.state[4..6].iter().zip(&cmd)) {
+                if let Some(t) = zero_crossing(s0, u, tau) {
+                    *c = t.min(dt);
+                }
             }
-            on_step(t, &self.state);
+            if cuts[1] < cuts[0] {
+                cuts.swap(0, 1);
+            }
+        }
+        let h_max = self.params.integration_step;
+        let mut t_seg = 0.0;
+        for t_cut in [cuts[0], cuts[1], dt] {
+            let len = t_cut - t_seg;
+            if len <= 1e-12 * dt {
+                continue;
+            }
+            let n = (len / h_max - 1e-9).ceil().max(1.0) as usize;
+            let h = len / n as f64;
+            // The spool lag, exact for a held command: s(t + h) = u + (s(t) - u) exp(-h / tau).
+            let decay = if tau > 0.0 {
+                let half = (-0.5 * h / tau).exp();
+                [half, half * half]
+            } else {
+                [1.0; 2]
+            };
+            for i in 0..n {
+                self.rk4(t0 + t_seg + i as f64 * h, h, &cmd, &decay);
+                let t = t0 + t_seg + (i + 1) as f64 * h;
+                if self.extra.hysteresis.is_some() {
+                    let x = match &self.motion {
+                        Motion::Free => self.state[0],
+                        Motion::Held(x) => *x,
+                        Motion::Path(p) => p.eval(t).0,
+                    };
+                    self.update_hysteresis_at(x, false);
+                }
+                on_step(t, &self.state);
+            }
+            t_seg = t_cut;
         }
         if !self.state.iter().all(|v| v.is_finite())
             || self.state[2] <= 0.0
@@ -482,11 +516,12 @@ impl Plant {
         Ok(())
     }
 
-    fn rk4(&mut self, t: f64, h: f64, cmd: &[f64; 2]) {
+    /// One RK4 step of length `h`; `decay` is `[exp(-h / 2 tau), exp(-h / tau)]` of the spool lag.
+    fn rk4(&mut self, t: f64, h: f64, cmd: &[f64; 2], decay: &[f64; 2]) {
         if self.params.effects.reservoir.is_none() {
-            self.rk4_stages::<false>(t, h, cmd);
+            self.rk4_stages::<false>(t, h, cmd, decay);
         } else {
-            self.rk4_stages::<true>(t, h, cmd);
+            self.rk4_stages::<true>(t, h, cmd, decay);
         }
         if let Motion::Free = self.motion {
             let x = self.state[0];
@@ -498,9 +533,19 @@ impl Plant {
 
     /// The four RK4 stages. With `RESERVOIRS` the supply reservoirs' pressures ride along; without,
     /// the supply pressures are constant and are not integrated (the same arithmetic on the states).
+    /// The spools are not integrated by RK4: each stage sees the exact lagged spool at its time (`decay`),
+    /// and the step ends on it (with no lag the spools are the commands and `decay` is 1).
     #[inline]
-    fn rk4_stages<const RESERVOIRS: bool>(&mut self, t: f64, h: f64, cmd: &[f64; 2]) {
+    fn rk4_stages<const RESERVOIRS: bool>(
+        &mut self,
+        t: f64,
+        h: f64,
+        cmd: &[f64; 2],
+        decay: &[f64; 2],
+    ) {
         let y = self.state;
+        let spool = |e: f64| [cmd[0] + (y[4] - cmd[0]) * e, cmd[1] + (y[5] - cmd[1]) * e];
+        let (mid, end) = (spool(decay[0]), spool(decay[1]));
         let r = self.extra.supply;
         let mut k1 = [0.0; NX];
         let mut k2 = [0.0; NX];
@@ -510,23 +555,27 @@ impl Plant {
         let (mut q1, mut q2, mut q3, mut q4, mut rt) = ([0.0; 2], [0.0; 2], [0.0; 2], [0.0; 2], r);
         self.derivatives_with_supply(t, &y, &r, cmd, &mut k1, &mut q1);
         axpy(&y, 0.5 * h, &k1, &mut tmp);
+        [tmp[4], tmp[5]] = mid;
         if RESERVOIRS {
             axpy2(&r, 0.5 * h, &q1, &mut rt);
         }
         self.derivatives_with_supply(t + 0.5 * h, &tmp, &rt, cmd, &mut k2, &mut q2);
         axpy(&y, 0.5 * h, &k2, &mut tmp);
+        [tmp[4], tmp[5]] = mid;
         if RESERVOIRS {
             axpy2(&r, 0.5 * h, &q2, &mut rt);
         }
         self.derivatives_with_supply(t + 0.5 * h, &tmp, &rt, cmd, &mut k3, &mut q3);
         axpy(&y, h, &k3, &mut tmp);
+        [tmp[4], tmp[5]] = end;
         if RESERVOIRS {
             axpy2(&r, h, &q3, &mut rt);
         }
         self.derivatives_with_supply(t + h, &tmp, &rt, cmd, &mut k4, &mut q4);
-        for i in 0..NX {
+        for i in 0..4 {
             self.state[i] = y[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
         }
+        [self.state[4], self.state[5]] = end;
         if RESERVOIRS {
             for i in 0..2 {
                 self.extra.supply[i] = r[i] + h / 6.0 * (q1[i] + 2.0 * q2[i] + 2.0 * q3[i] + q4[i]);
@@ -546,6 +595,13 @@ fn axpy(y: &[f64; NX], a: f64, k: &[f64; NX], out: &mut [f64; NX]) {
     for i in 0..NX {
         out[i] = y[i] + a * k[i];
     }
+}
+
+/// The time at which a spool at `s0`, lagging with time constant `tau` behind the held command `u`,
+/// passes through 0: `tau ln(1 - s0 / u)`, when `s0` and `u` have opposite signs (None otherwise).
+#[inline]
+fn zero_crossing(s0: f64, u: f64, tau: f64) -> Option<f64> {
+    (s0 * u < 0.0).then(|| tau * (-s0 / u).ln_1p())
 }
 
 /// Checks a spool command: finite and within [-1, 1].

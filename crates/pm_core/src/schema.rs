@@ -224,7 +224,7 @@ macro_rules! model_keys {
             Key { path: concat!($p, "valve"), kind: Kind::Table, unit: "", default: Default::Table, range: None, doc: concat!("the two ISO 6358 proportional valves ", $who) },
             Key { path: concat!($p, "valve.sonic_conductance"), kind: Kind::Float, unit: "m^3/(s Pa)", default: Default::Float(NOMINAL_VALVE.sonic_conductance), range: open_closed(0.0, 1e-5), doc: "sonic conductance C at full opening" },
             Key { path: concat!($p, "valve.critical_ratio"), kind: Kind::Float, unit: "1", default: Default::Float(NOMINAL_VALVE.critical_ratio), range: open(0.0, 0.999), doc: "critical pressure ratio b" },
-            Key { path: concat!($p, "valve.time_constant"), kind: Kind::Float, unit: "s", default: Default::Float(NOMINAL_VALVE.time_constant), range: closed(0.0, 1.0), doc: concat!("spool lag tau (0: none); in the plant 0 or at least half of plant.integration_step ", $who) },
+            Key { path: concat!($p, "valve.time_constant"), kind: Kind::Float, unit: "s", default: Default::Float(NOMINAL_VALVE.time_constant), range: closed(0.0, 1.0), doc: concat!("spool lag tau (0: none) ", $who) },
         ]
     };
 }
@@ -254,9 +254,9 @@ const PLANT_ONLY: [Key; 11] = [
         path: "plant.integration_step",
         kind: Kind::Float,
         unit: "s",
-        default: Default::Float(1e-4),
+        default: Default::Float(crate::params::PlantParams::NOMINAL.integration_step),
         range: open_closed(0.0, 1e-2),
-        doc: "fixed RK4 step of the plant; halving it changes no metric by more than 1e-5 relative",
+        doc: "longest RK4 step of the plant (the spool lag is exact, and a step ends where a spool passes through 0); a 10x finer step changes no metric of rig by more than 1e-5 relative",
     },
     Key { path: "plant.hysteresis", kind: Kind::BoolOrTable, unit: "", default: Default::Bool(false), range: None, doc: "force hysteresis of each muscle over its contraction, a Maxwell-slip model: F = Fbar p - f - F_H, F_H = (p - p_atm)/p_ref sum k_j z_j (docs/effects.md); true: the members' defaults" },
     Key { path: "plant.hysteresis.force", kind: Kind::Float, unit: "N", default: Default::Float(HYST.force), range: closed(0.0, 1e4), doc: "slip force F_s of all elements together at reference_pressure: half the height of a saturated loop" },
@@ -532,10 +532,6 @@ mod tests {
         assert_eq!(f("controller.iterations"), c.nmpc.iterations as f64);
         assert_eq!(f("controller.lukes_degree"), c.pressure.lukes_degree as f64);
         assert_eq!(f("controller.model.mass"), c.model.axis.mass);
-        assert_eq!(
-            f("plant.integration_step"),
-            crate::params::PlantParams::NOMINAL.integration_step
-        );
     }
 
     #[test]

@@ -441,8 +441,8 @@ fn observer_compensates_the_rig_disturbance() {
     assert!(on.f_hat.iter().any(|&f| f.abs() > 5.0));
 }
 
-/// (f) Halving the plant's integration step changes no metric of a 5 s rig run (with the rig's sensor
-/// noise) in the third significant digit.
+/// (f) A 10x finer plant integration step than the default changes no metric of a 5 s rig run (with the
+/// rig's sensor noise) by more than 1e-4 relative.
 #[test]
 fn integration_step_is_converged() {
     let run = |h| {
@@ -457,9 +457,10 @@ fn integration_step_is_converged() {
         )
         .metrics
     };
-    let (a, b) = (run(1e-4), run(5e-5));
-    print_metrics("rig h = 1e-4", &a);
-    print_metrics("rig h = 5e-5", &b);
+    let h = PlantParams::RIG.integration_step;
+    let (a, b) = (run(h), run(h / 10.0));
+    print_metrics("rig, default step", &a);
+    print_metrics("rig, step / 10", &b);
     assert_eq!(a.end_stop_hit, b.end_stop_hit);
     let mut worst: f64 = 0.0;
     for (name, x, y) in [
@@ -472,7 +473,7 @@ fn integration_step_is_converged() {
         assert!(x.abs() > 1e-6, "{name} = {x} is too small to compare");
         let rel = (x - y).abs() / x.abs().max(y.abs());
         println!("{name}: {x:.6e} vs {y:.6e}, relative difference {rel:.2e}");
-        assert!(rel < 5e-3, "{name}: {x} vs {y} (relative {rel})");
+        assert!(rel < 1e-4, "{name}: {x} vs {y} (relative {rel})");
         worst = worst.max(rel);
     }
     println!("largest relative change of a metric: {worst:.2e}");

@@ -272,22 +272,35 @@ fn the_reservoir_dips_under_flow_and_recovers_with_the_lines_time_constant() {
 
 #[test]
 fn effects_off_leave_the_plant_as_it_was() {
-    let mut a = Plant::new(PlantParams::RIG).unwrap();
-    let mut b = Plant::new(PlantParams::RIG).unwrap();
-    // The hook the sensor delays record with sees every integration step (10 per 1 ms at 1e-4 s), the
-    // last one at the state the step ends in, and changes nothing.
+    let mut params = PlantParams::RIG;
+    params.integration_step = 1e-4;
+    let mut a = Plant::new(params).unwrap();
+    let mut b = Plant::new(params).unwrap();
+    // The hook the sensor delays record with sees every integration step (10 per 1 ms at 1e-4 s, one
+    // more for each spool passing through 0 in the sample) at increasing times, the last one at the end
+    // of the sample and at the state the step ends in, and changes nothing.
+    let mut cut_samples = 0;
     for k in 0..200 {
         let c = [0.3 * (k as f64 * 0.1).sin(), -0.2];
         a.step(c[0], c[1], 1e-3).unwrap();
-        let (mut calls, mut last) = (0, [0.0; 6]);
-        b.step_with(c[0], c[1], 1e-3, |_, y| {
+        let t0 = b.time();
+        let (mut calls, mut last, mut t_last) = (0, [0.0; 6], t0);
+        b.step_with(c[0], c[1], 1e-3, |t, y| {
+            assert!(t > t_last, "{t} after {t_last}");
             calls += 1;
             last = *y;
+            t_last = t;
         })
         .unwrap();
-        assert_eq!(calls, 10);
+        assert!((10..=12).contains(&calls), "{calls} steps");
+        cut_samples += usize::from(calls > 10);
+        assert!((t_last - (t0 + 1e-3)).abs() < 1e-15);
         assert_eq!(last, b.state());
     }
+    assert!(
+        cut_samples > 0,
+        "the left spool passes through 0 in some samples"
+    );
     assert_eq!(a.state(), b.state());
     assert_eq!(a.hysteresis_forces(), [0.0, 0.0]);
     assert_eq!(a.extra_state().supply, [7e5, 7e5]);

@@ -232,30 +232,76 @@ fn pushed_into_an_end_stop_it_stops_there_and_reports_it() {
     assert!(!p.end_stop_hit());
 }
 
-#[test]
-fn rk4_converges_at_fourth_order() {
-    let run = |h: f64| {
-        let mut params = PlantParams::NOMINAL;
-        params.integration_step = h;
-        let mut p = plant(params);
-        p.set_state([0.12, 0.0, 4e5, 4e5, 0.0, 0.0]).unwrap();
-        p.step(0.08, -0.05, 0.2).unwrap();
-        p.state()
-    };
-    let reference = run(1e-5);
+/// The state after 0.2 s from `start` with the commands `cmd` held, at integration step `h`.
+fn held_run(params: PlantParams, h: f64, start: [f64; 6], cmd: [f64; 2]) -> [f64; 6] {
+    let mut params = params;
+    params.integration_step = h;
+    let mut p = plant(params);
+    p.set_state(start).unwrap();
+    p.step(cmd[0], cmd[1], 0.2).unwrap();
+    p.state()
+}
+
+/// Observed convergence orders between steps `h`, `h / 2` and `h / 4` against a 1e-5 run, position in
+/// mm and pressures in bar (comparable magnitudes).
+fn observed_orders(params: PlantParams, h: f64, start: [f64; 6], cmd: [f64; 2]) -> (f64, f64) {
+    let reference = held_run(params, 1e-5, start, cmd);
     let err = |h: f64| {
-        let s = run(h);
-        // Position error in m scaled to mm, pressures in bar: comparable magnitudes.
+        let s = held_run(params, h, start, cmd);
         ((s[0] - reference[0]) * 1e3)
             .abs()
             .max(((s[2] - reference[2]) / 1e5).abs())
+            .max(((s[3] - reference[3]) / 1e5).abs())
     };
-    let (e1, e2, e3) = (err(2e-3), err(1e-3), err(5e-4));
+    let (e1, e2, e3) = (err(h), err(h / 2.0), err(h / 4.0));
     let (r1, r2) = ((e1 / e2).log2(), (e2 / e3).log2());
-    assert!(
-        r1 > 3.6 && r2 > 3.6,
-        "observed orders {r1:.2}, {r2:.2} (errors {e1:e} {e2:e} {e3:e})"
+    println!("orders {r1:.2}, {r2:.2} (errors {e1:e} {e2:e} {e3:e})");
+    (r1, r2)
+}
+
+#[test]
+fn rk4_converges_at_fourth_order() {
+    let (r1, r2) = observed_orders(
+        PlantParams::NOMINAL,
+        2e-3,
+        [0.12, 0.0, 4e5, 4e5, 0.0, 0.0],
+        [0.08, -0.05],
     );
+    assert!(r1 > 3.6 && r2 > 3.6, "observed orders {r1:.2}, {r2:.2}");
+}
+
+/// Steps in the asymptotic range of the rig: its friction (tanh(v / 1 mm/s)) is stiff near rest, 670 1/s.
+const H_RIG: f64 = 2.5e-4;
+
+/// With the rig's 3 ms spool lag and both spools passing through 0 while their commands are held (the
+/// valve switches between exhaust and supply there, a kink of the flow), the plant still converges at
+/// fourth order: the lag is integrated exactly and the step is cut at the crossing.
+#[test]
+fn a_lagged_spool_through_zero_keeps_fourth_order() {
+    let (r1, r2) = observed_orders(
+        PlantParams::RIG,
+        H_RIG,
+        [0.12, 0.0, 4e5, 4e5, -0.3, 0.2],
+        [0.08, -0.05],
+    );
+    assert!(r1 > 3.6 && r2 > 3.6, "observed orders {r1:.2}, {r2:.2}");
+}
+
+/// The spool lag is the exact first-order response to the held command, however short the lag is
+/// against the integration step (an explicit RK4 on the lag would blow up at h / tau = 100).
+#[test]
+fn the_spool_lag_is_exact_at_any_step() {
+    let mut params = PlantParams::RIG;
+    params.valve.time_constant = 1e-5;
+    params.integration_step = 1e-3;
+    let mut p = plant(params);
+    p.set_state([0.12, 0.0, 4e5, 4e5, -0.3, 0.4]).unwrap();
+    p.step(0.5, -0.2, 2e-5).unwrap();
+    let e = (-2.0f64).exp();
+    let s = p.state();
+    assert!((s[4] - (0.5 + (-0.3 - 0.5) * e)).abs() < 1e-15, "{}", s[4]);
+    assert!((s[5] - (-0.2 + (0.4 + 0.2) * e)).abs() < 1e-15, "{}", s[5]);
+    assert!(s[2].is_finite() && s[3].is_finite());
 }
 
 #[test]
@@ -279,16 +325,4 @@ fn non_finite_or_out_of_range_input_leaves_the_state_unchanged() {
     );
     assert_eq!(field(p.set_state([0.1, 0.0, -3e5, 3e5, 0.0, 0.0])), "p_l");
     assert_eq!(p.state(), before);
-}
-
-#[test]
-fn a_spool_lag_too_short_for_the_integration_step_is_rejected() {
-    let mut p = PlantParams::RIG;
-    p.valve.time_constant = 1e-5; // h / tau = 10: explicit RK4 would blow up
-    match p.validated() {
-        Err(Error::InvalidInput { field, .. }) => assert_eq!(field, "plant.valve.time_constant"),
-        other => panic!("expected InvalidInput, got {other:?}"),
-    }
-    p.valve.time_constant = 0.0; // no lag at all is fine
-    assert!(p.validated().is_ok());
 }

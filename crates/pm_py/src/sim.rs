@@ -10,6 +10,7 @@ use pm_core::cascade::{AxisController, Reference};
 use pm_core::simulation::{simulate_cancellable, SimOutput};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyFloat, PyList, PyTuple};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 /// A reference sampled on the inner grid: (x, v, a, p_mean).
@@ -54,14 +55,18 @@ pub fn run_watched<T: Send>(
     job: impl FnOnce() -> pm_core::Result<T> + Send,
 ) -> PyResult<T> {
     let caller = std::thread::current();
+    // Set by the worker before it wakes the caller: `is_finished` may still be false then (the thread has
+    // not exited yet), and a caller that parked again on it would sleep a whole poll interval.
+    let done = AtomicBool::new(false);
     std::thread::scope(|s| {
-        let worker = s.spawn(move || {
+        let worker = s.spawn(|| {
             let r = job();
+            done.store(true, Ordering::Release);
             caller.unpark();
             r
         });
         let mut interrupted = None;
-        while !worker.is_finished() {
+        while !done.load(Ordering::Acquire) {
             py.detach(|| std::thread::park_timeout(SIGNAL_POLL));
             if interrupted.is_none() {
                 if let Err(e) = py.check_signals() {

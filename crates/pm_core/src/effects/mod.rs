@@ -141,8 +141,9 @@ impl MeasurementChain {
         let history = if fx.delays() {
             let d = fx.position_delay.max(fx.pressure_delay);
             // Points per inner sample: its integration steps, plus one more where a delayed command
-            // splits the sample.
-            let per_sample = (dt / h).ceil() as usize + 2;
+            // splits the sample, plus one for each spool passing through 0 under each of the (at most
+            // two) commands of the sample.
+            let per_sample = (dt / h).ceil() as usize + 6;
             let cap = ((d / dt).ceil() as usize + 2) * per_sample + 4;
             Some(DelayLine::new(
                 cap,
