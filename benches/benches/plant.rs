@@ -9,7 +9,9 @@ use std::hint::black_box;
 fn plant_step(c: &mut Criterion) {
     for (name, params) in [("nominal", PlantParams::NOMINAL), ("rig", PlantParams::RIG)] {
         let mut plant = Plant::new(params).expect("valid parameters");
-        let h = params.integration_step;
+        // One step of 1e-4 s, the default before it became 1e-3 s: the same trajectory (and the same
+        // friction branches) as the earlier runs of this bench.
+        let h = 1e-4;
         let mut k = 0u64;
         c.bench_function(&format!("plant_rk4_step/{name}"), |b| {
             b.iter(|| {

@@ -125,6 +125,8 @@ pub struct Plant {
     extra: ExtraState,
     /// Faults acting on the plant now (see [`Plant::set_fault_effects`]).
     faults: FaultEffects,
+    /// The spool lag's decay over the last step length used: `(h, [exp(-h / 2 tau), exp(-h / tau)])`.
+    lag_decay: (f64, [f64; 2]),
 }
 
 /// The plant's states beyond the six of [`Plant::state`]: those of its effects
@@ -161,6 +163,7 @@ impl Plant {
             end_stop_hit: false,
             extra,
             faults: FaultEffects::NONE,
+            lag_decay: (0.0, [1.0; 2]),
         })
     }
 
@@ -473,12 +476,16 @@ impl Plant {
             }
             let n = (len / h_max - 1e-9).ceil().max(1.0) as usize;
             let h = len / n as f64;
-            // The spool lag, exact for a held command: s(t + h) = u + (s(t) - u) exp(-h / tau).
-            let decay = if tau > 0.0 {
-                let half = (-0.5 * h / tau).exp();
-                [half, half * half]
-            } else {
+            // The spool lag, exact for a held command: s(t + h) = u + (s(t) - u) exp(-h / tau); the
+            // decay is computed once per step length (every sample has the same steps but at a cut).
+            let decay = if tau <= 0.0 {
                 [1.0; 2]
+            } else if self.lag_decay.0 == h {
+                self.lag_decay.1
+            } else {
+                let half = (-0.5 * h / tau).exp();
+                self.lag_decay = (h, [half, half * half]);
+                self.lag_decay.1
             };
             for i in 0..n {
                 self.rk4(t0 + t_seg + i as f64 * h, h, &cmd, &decay);

@@ -249,11 +249,13 @@ pub fn simulate_cancellable(
         let level = driver.level();
         level_max = level_max.max(level);
         let ctrl = driver.controller();
-        let r = ctrl.reference().at(k);
-        if k % ratio == 0 {
+        let (nmpc_sample, recorded) = (k % ratio == 0, every != 0 && k % every == 0);
+        // The reference is read only at the samples that use it.
+        let r = (nmpc_sample || recorded).then(|| ctrl.reference().at(k));
+        if let (true, Some(r)) = (nmpc_sample, r) {
             acc.add(t, errors(&s, r.x, r.p_mean));
         }
-        if every != 0 && k % every == 0 {
+        if let (true, Some(r)) = (recorded, r) {
             let d = ctrl.diagnostics();
             let (ex, ep) = errors(&s, r.x, r.p_mean);
             out.t.push(t);
