@@ -108,9 +108,8 @@ def main() -> None:
         runs["st"].append(controller_step_us("rig"))
         runs["sa"].append(controller_step_us("rig", kind="array"))
         runs["ref"].append(python_loop_us())
-        if i % 3 == 0:
-            sims.append(simulate_rig()[0])
-            by_names.append(simulate_rig(False)[0])
+        sims.append(simulate_rig()[0])
+        by_names.append(simulate_rig(False)[0])
     nmpc_t, nmpc_a, step, step_a, ref = (statistics.median(runs[k]) for k in ("nt", "na", "st", "sa", "ref"))
     wall = statistics.median(sims)
     by_name = statistics.median(by_names)
