@@ -99,7 +99,8 @@ class Plant:
         self._p.release()
 
     def step(self, s_l: float, s_r: float, dt: float) -> None:
-        """Advance by ``dt`` with the spool commands held (RK4 at the scenario's integration step)."""
+        """Advance by ``dt`` with the spool commands held: RK4 in steps of at most the scenario's
+        ``plant.integration_step``, the spool lag exact, a step ending where a spool passes through 0."""
         self._p.step(float(s_l), float(s_r), float(dt))
 
     def simulate(self, commands: ArrayLike, dt: float) -> NDArray[np.float64]:
