@@ -102,7 +102,7 @@ def main() -> None:
     runs: dict[str, list[float]] = {k: [] for k in ("nt", "na", "st", "sa", "ref")}
     sims: list[float] = []
     by_names: list[float] = []
-    for i in range(a.repeats):
+    for _ in range(a.repeats):
         runs["nt"].append(nmpc_step_us("tuple"))
         runs["na"].append(nmpc_step_us("array"))
         runs["st"].append(controller_step_us("rig"))
