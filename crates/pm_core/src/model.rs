@@ -129,7 +129,8 @@ mod tests {
             assert_eq!(f.force(v).to_bits(), formula(v).to_bits(), "v = {v}");
         }
         for v in [
-            0.0199999, 0.02, 0.0200001, 0.5462, 0.5463, 0.5464, -0.5463, 1e3, -1e3,
+            0.0199999, 0.02, 0.0200001, 0.5462, 0.5463, 0.5464, -0.5463, 1e3, -1e3, -0.0, 1e300,
+            -1e300,
         ] {
             assert_eq!(f.force(v).to_bits(), formula(v).to_bits(), "v = {v}");
         }

@@ -445,14 +445,14 @@ impl Plant {
         }
         let cmd = [s_l, s_r];
         let tau = self.params.valve.time_constant;
-        if tau <= 0.0 {
-            self.state[4] = s_l;
-            self.state[5] = s_r;
-        }
         let (t0, before, hit_before, supply_before) =
             (self.time, self.state, self.end_stop_hit, self.extra.supply);
         // The hysteresis state (two element arrays) is copied only when there is one.
         let extra_before = self.extra.hysteresis.is_some().then_some(self.extra);
+        if tau <= 0.0 {
+            self.state[4] = s_l;
+            self.state[5] = s_r;
+        }
         // A lagged spool moves monotonically toward its held command and passes through 0 (where the
         // valve switches between supply and exhaust, a kink of the flow) at most once: the interval is cut
         // there, so that no RK4 step integrates across the switch.
@@ -471,7 +471,9 @@ impl Plant {
         let mut t_seg = 0.0;
         for t_cut in [cuts[0], cuts[1], dt] {
             let len = t_cut - t_seg;
-            if len <= 1e-12 * dt {
+            // A piece too short to move the clock (absolute times, as the hook sees them) is merged
+            // into the next one.
+            if len <= 1e-12 * dt || t0 + t_cut <= t0 + t_seg {
                 continue;
             }
             let n = (len / h_max - 1e-9).ceil().max(1.0) as usize;
@@ -489,7 +491,12 @@ impl Plant {
             };
             for i in 0..n {
                 self.rk4(t0 + t_seg + i as f64 * h, h, &cmd, &decay);
-                let t = t0 + t_seg + (i + 1) as f64 * h;
+                // The last step of a piece ends exactly at its cut.
+                let t = if i + 1 == n {
+                    t0 + t_cut
+                } else {
+                    t0 + t_seg + (i + 1) as f64 * h
+                };
                 if self.extra.hysteresis.is_some() {
                     let x = match &self.motion {
                         Motion::Free => self.state[0],

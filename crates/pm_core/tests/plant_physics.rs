@@ -326,3 +326,44 @@ fn non_finite_or_out_of_range_input_leaves_the_state_unchanged() {
     assert_eq!(field(p.set_state([0.1, 0.0, -3e5, 3e5, 0.0, 0.0])), "p_l");
     assert_eq!(p.state(), before);
 }
+
+/// The integration hook sees strictly increasing times, the last one exactly at the end of the call,
+/// also late in a run where a spool crossing within 1e-14 s of the start would not move the clock.
+#[test]
+fn the_hook_times_increase_and_end_at_the_sample_late_in_a_run() {
+    for (t0, s0) in [
+        (0.0, -5e-13),
+        (1000.0, -5e-13),
+        (1000.0, -0.3),
+        (100.0, 0.2),
+    ] {
+        let mut p = plant(PlantParams::RIG);
+        p.set_state([0.12, 0.0, 4e5, 4e5, s0, 0.1]).unwrap();
+        p.set_time(t0).unwrap();
+        let mut times = Vec::new();
+        p.step_with(0.5, -0.4, 1e-3, |t, _| times.push(t)).unwrap();
+        assert!(times.windows(2).all(|w| w[1] > w[0]), "{t0}: {times:?}");
+        assert!(times[0] > t0, "{t0}: {times:?}");
+        assert_eq!(*times.last().unwrap(), t0 + 1e-3, "{t0}: {times:?}");
+        assert_eq!(p.time(), t0 + 1e-3);
+    }
+}
+
+/// A step that diverges leaves the whole state as it was, the spools included (also without a lag,
+/// where the spools are the commands). The divergence: viscous friction of 1e5 N s/m on 30 kg at a
+/// 1e-2 s step, far outside explicit RK4's stability (h d_v / m = 33).
+#[test]
+fn a_diverging_step_leaves_the_spools_as_they_were() {
+    let mut params = PlantParams::NOMINAL;
+    params.integration_step = 1e-2;
+    params.friction = Some(pm_core::params::FrictionParams {
+        viscous: 1e5,
+        ..pm_core::params::FrictionParams::RIG
+    });
+    let mut p = plant(params);
+    p.set_state([0.155, 0.5, 4e5, 4e5, 0.0, 0.0]).unwrap();
+    let before = p.state();
+    let r = p.step(0.6, -0.3, 0.1);
+    assert!(matches!(r, Err(Error::Solver { .. })), "{r:?}");
+    assert_eq!(p.state(), before);
+}

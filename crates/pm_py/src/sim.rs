@@ -54,16 +54,18 @@ pub fn run_watched<T: Send>(
     cancel: &Cancel,
     job: impl FnOnce() -> pm_core::Result<T> + Send,
 ) -> PyResult<T> {
-    let caller = std::thread::current();
-    // Set by the worker before it wakes the caller: `is_finished` may still be false then (the thread has
-    // not exited yet), and a caller that parked again on it would sleep a whole poll interval.
+    // Set by the worker, also if the job panics (a drop guard), before it wakes the caller:
+    // `is_finished` may still be false then (the thread has not exited yet), and a caller that parked
+    // again on it would sleep a whole poll interval.
     let done = AtomicBool::new(false);
+    let waker = Waker {
+        done: &done,
+        caller: std::thread::current(),
+    };
     std::thread::scope(|s| {
-        let worker = s.spawn(|| {
-            let r = job();
-            done.store(true, Ordering::Release);
-            caller.unpark();
-            r
+        let worker = s.spawn(move || {
+            let _wake_on_exit = waker;
+            job()
         });
         let mut interrupted = None;
         while !done.load(Ordering::Acquire) {
@@ -82,6 +84,19 @@ pub fn run_watched<T: Send>(
             (None, Err(_)) => Err(SolverError::new_err("internal error in the simulation")),
         }
     })
+}
+
+/// Sets `done` and wakes `caller` when dropped: at the end of the worker, however it ends.
+struct Waker<'a> {
+    done: &'a AtomicBool,
+    caller: std::thread::Thread,
+}
+
+impl Drop for Waker<'_> {
+    fn drop(&mut self) {
+        self.done.store(true, Ordering::Release);
+        self.caller.unpark();
+    }
 }
 
 fn output_dict<'py>(py: Python<'py>, out: SimOutput) -> PyResult<Bound<'py, PyDict>> {
