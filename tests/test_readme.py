@@ -92,8 +92,12 @@ def test_the_error_examples_are_what_the_package_raises():
     with pytest.raises(pm_axis.InvalidInput) as e:
         pm_axis.Scenario.from_dict({"plant": {"valve": {"time_constant": -0.001}}})
     assert f"`{e.value}`" in " ".join(TEXT.split())
-    lo, hi = pm_axis.trajectory.PRESSURE_LIMITS
-    assert f"outside the pressure limits [{lo:g}, {hi:g}] Pa`" in " ".join(TEXT.split())
+    # a move too fast for the pressure limits: the README shows its message with the figures elided
+    with pytest.raises(pm_axis.InvalidInput) as e:
+        too_fast = {"start": 1.0, "duration": 0.05, "x": 0.02}
+        pm_axis.Scenario.from_dict({"trajectory": {"x0": 0.155, "moves": [too_fast]}})
+    shown = re.sub(r"moves\[\d+\]", "moves[3]", re.sub(r"= \S+ (Pa|s)\b", r"= ... \1", str(e.value)))
+    assert f"`{shown}`" in " ".join(TEXT.split())
 
 
 def test_first_screen_has_the_two_commands_and_the_test_one_is_ci():

@@ -19,7 +19,7 @@ from .scenario import Scenario
 
 __all__ = ["GRID", "PRESETS", "SCENARIOS", "campaign", "markdown", "figure", "robustness"]
 
-#: The scenarios of the campaign (``rig_hard`` where it is a built-in).
+#: The scenarios of the campaign.
 SCENARIOS: tuple[str, ...] = ("rig", "rig_hard")
 
 #: The controller presets compared.

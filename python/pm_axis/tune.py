@@ -28,7 +28,7 @@ from .scenario import CONTROLLER_PRESETS, PRESET_KEYS, Scenario
 
 __all__ = ["HELD_OUT", "SPACE", "TRAINING", "Search", "evaluate", "report", "search"]
 
-#: The scenarios tuned on and judged on (``rig_hard`` where it is a built-in).
+#: The scenarios tuned on and judged on.
 SCENARIOS: tuple[str, ...] = ("rig", "rig_hard")
 
 #: The values searched for each setting of a preset.

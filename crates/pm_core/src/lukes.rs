@@ -50,21 +50,8 @@ impl ScalarLaw {
     /// or non-finite; `r <= 0` or non-finite; `q = 0` together with `f_1 = 0` (no stabilising solution:
     /// the recursion would divide by zero).
     pub fn solve(f: &[f64], g: &[f64], q: f64, r: f64, degree: usize) -> Result<Self> {
-        Self::solve_named(f, g, q, r, degree, &NAMES_PLAIN)
-    }
-
-    /// As [`ScalarLaw::solve`], with the field names reported in errors given by `names`
-    /// (`[f, g, q, r, degree]`).
-    pub(crate) fn solve_named(
-        f: &[f64],
-        g: &[f64],
-        q: f64,
-        r: f64,
-        degree: usize,
-        names: &Names,
-    ) -> Result<Self> {
         let mut law = Self::ZERO;
-        law.solve_into(f, g, q, r, degree, names)?;
+        law.solve_into(f, g, q, r, degree, &NAMES_PLAIN)?;
         Ok(law)
     }
 
@@ -75,8 +62,9 @@ impl ScalarLaw {
         u: [0.0; N_COEFF],
     };
 
-    /// [`ScalarLaw::solve_named`] written into `self` (no copy of the result; the per-sample path). On
-    /// error `self` may be partly written.
+    /// [`ScalarLaw::solve`] written into `self` (no copy of the result; the per-sample path), with the
+    /// field names reported in errors given by `names` (`[f, g, q, r, degree]`). On error `self` may be
+    /// partly written.
     pub(crate) fn solve_into(
         &mut self,
         f: &[f64],

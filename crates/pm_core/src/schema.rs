@@ -173,8 +173,12 @@ pub const MAX_HORIZON: i64 = 200;
 /// Longest prediction time T_P = M t_s, s: beyond it the Euler rollout (45) leaves the stroke by far and
 /// the cubic force map overflows.
 pub const MAX_PREDICTION_TIME: f64 = 1.0;
+/// Largest number of Gauss-Newton iterations per NMPC sample (bounded work).
+pub const MAX_ITERATIONS: i64 = 100;
 /// Largest number of inner samples of one simulation (bounded work).
 pub const MAX_SAMPLES: f64 = 1e8;
+/// Largest number of recorded samples of one simulation (bounded memory: 15 arrays of f64, about 600 MB).
+pub const MAX_RECORDS: f64 = 5e6;
 
 /// `seconds / period` rounded, after checking `seconds` (positive, named `field`) and the bound of
 /// [`MAX_SAMPLES`] (the error says `too_many`).
@@ -191,8 +195,6 @@ pub fn sample_count(
     }
     Ok(n as u64)
 }
-/// Largest number of recorded samples of one simulation (bounded memory: 15 arrays of f64, about 600 MB).
-pub const MAX_RECORDS: f64 = 5e6;
 
 const NOMINAL_VALVE: ValveParams = ValveParams::NOMINAL;
 const RIG_FRICTION: FrictionParams = FrictionParams::RIG;
@@ -326,7 +328,7 @@ const CONTROLLER_KEYS: [Key; 28] = [
     Key { path: "controller.sample_time", kind: Kind::Float, unit: "s", default: Default::Float(5e-3), range: open_closed(0.0, 1.0), doc: "NMPC sample time t_s, a whole multiple of inner_sample_time" },
     Key { path: "controller.inner_sample_time", kind: Kind::Float, unit: "s", default: Default::Float(1e-3), range: open_closed(0.0, 0.1), doc: "sample time Dt of the pressure loops and the observer" },
     Key { path: "controller.discretisation", kind: Kind::Choice(&["euler", "heun"]), unit: "", default: Default::Str("euler"), range: None, doc: "discretisation of the NMPC's prediction model (45)" },
-    Key { path: "controller.iterations", kind: Kind::Int, unit: "", default: Default::Int(1), range: closed(1.0, 100.0), doc: "Gauss-Newton iterations (29)-(30) per NMPC sample" },
+    Key { path: "controller.iterations", kind: Kind::Int, unit: "", default: Default::Int(1), range: closed(1.0, MAX_ITERATIONS as f64), doc: "Gauss-Newton iterations (29)-(30) per NMPC sample" },
     Key { path: "controller.mu_relative", kind: Kind::Float, unit: "1", default: Default::Float(1e-9), range: closed(0.0, 1.0), doc: "regularisation (28): mu = mu_relative trace(J J^T)" },
     Key { path: "controller.armijo", kind: Kind::Bool, unit: "", default: Default::Bool(true), range: None, doc: "Armijo step-width control on 1/2 |e|^2" },
     Key { path: "controller.pressure_limits", kind: Kind::Floats(2), unit: "Pa", default: Default::Floats(&[1.2e5, 6.8e5]), range: closed(P_ATM, P_SUP), doc: "[p_min, p_max] of the desired pressures, p_min < p_max" },

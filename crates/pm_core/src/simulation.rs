@@ -250,31 +250,33 @@ pub fn simulate_cancellable(
         level_max = level_max.max(level);
         let ctrl = driver.controller();
         let (nmpc_sample, recorded) = (k % ratio == 0, every != 0 && k % every == 0);
-        // The reference is read only at the samples that use it.
-        let r = (nmpc_sample || recorded).then(|| ctrl.reference().at(k));
-        if let (true, Some(r)) = (nmpc_sample, r) {
-            acc.add(t, errors(&s, r.x, r.p_mean));
-        }
-        if let (true, Some(r)) = (recorded, r) {
-            let d = ctrl.diagnostics();
+        if nmpc_sample || recorded {
+            // The reference and the errors only at the samples that use them.
+            let r = ctrl.reference().at(k);
             let (ex, ep) = errors(&s, r.x, r.p_mean);
-            out.t.push(t);
-            out.x.push(s[0]);
-            out.v.push(s[1]);
-            out.p_l.push(s[2]);
-            out.p_r.push(s[3]);
-            out.x_ref.push(r.x);
-            out.p_mean_ref.push(r.p_mean);
-            out.f_hat.push(d.f_hat);
-            out.valve_l.push(cmd[0]);
-            out.valve_r.push(cmd[1]);
-            out.nmpc_error
-                .push(d.nmpc.map_or(f64::NAN, |i| i.error_norm_after));
-            out.p_l_des.push(d.p_desired[0]);
-            out.p_r_des.push(d.p_desired[1]);
-            out.ex_mm.push(ex);
-            out.ep_bar.push(ep);
-            out.supervisor_level.push(f64::from(level));
+            if nmpc_sample {
+                acc.add(t, (ex, ep));
+            }
+            if recorded {
+                let d = ctrl.diagnostics();
+                out.t.push(t);
+                out.x.push(s[0]);
+                out.v.push(s[1]);
+                out.p_l.push(s[2]);
+                out.p_r.push(s[3]);
+                out.x_ref.push(r.x);
+                out.p_mean_ref.push(r.p_mean);
+                out.f_hat.push(d.f_hat);
+                out.valve_l.push(cmd[0]);
+                out.valve_r.push(cmd[1]);
+                out.nmpc_error
+                    .push(d.nmpc.map_or(f64::NAN, |i| i.error_norm_after));
+                out.p_l_des.push(d.p_desired[0]);
+                out.p_r_des.push(d.p_desired[1]);
+                out.ex_mm.push(ex);
+                out.ep_bar.push(ep);
+                out.supervisor_level.push(f64::from(level));
+            }
         }
         let applied = if faults.is_empty() {
             cmd

@@ -6,8 +6,8 @@ use crate::schema::check;
 
 /// Largest horizon accepted (bounded work and memory): the schema's.
 pub const MAX_HORIZON: usize = crate::schema::MAX_HORIZON as usize;
-/// Largest number of iterations per sample accepted (bounded work): the schema's range.
-pub const MAX_ITERATIONS: usize = 100;
+/// Largest number of iterations per sample accepted (bounded work): the schema's.
+pub const MAX_ITERATIONS: usize = crate::schema::MAX_ITERATIONS as usize;
 
 /// Discretisation of the model (44).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]

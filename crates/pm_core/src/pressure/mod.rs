@@ -343,8 +343,9 @@ impl PressureController {
         self.cur.map_or(0, |c| 1 - c)
     }
 
-    /// Schedules the law of the next step at the measured `x_s`, `v_s` into the pending slot (as
-    /// [`PressureController::schedule`]); the committed law and output are untouched.
+    /// Schedules the law of the next step at the measured `x_s`, `v_s` into the pending slot (at
+    /// `v_S = 0` with the motion terms off); the committed law and output are untouched, so a caller that
+    /// must not change state on error prepares first.
     #[inline]
     pub fn prepare(&mut self, x_s: f64, v_s: f64) -> Result<()> {
         finite("x_S", x_s)?;
@@ -379,21 +380,6 @@ impl PressureController {
         &self.last
     }
 
-    /// The scheduled law at `x_s`, `v_s` with this controller's options (the velocity is used as given,
-    /// whatever `motion_terms` says).
-    pub fn law_at(&self, x_s: f64, v_s: f64) -> Result<ScheduledLaw> {
-        finite("x_S", x_s)?;
-        finite("v_S", v_s)?;
-        ScheduledLaw::new(
-            &self.model,
-            self.side,
-            x_s,
-            v_s,
-            self.options.tuning,
-            self.options.lukes_degree,
-        )
-    }
-
     /// The flatness feedforward (16) without the `-u_FB(p_d)` term, W: what (13) needs to follow
     /// `p_d`, `dp_d` at `x_s`, `v_s` exactly.
     #[inline]
@@ -421,14 +407,6 @@ impl PressureController {
         Ok(out)
     }
 
-    /// The law this controller uses at the measured `x_s`, `v_s` (scheduled at `v_S = 0` with the motion
-    /// terms off). Changes nothing: a caller that must not change state on error schedules first.
-    #[inline]
-    pub fn schedule(&self, x_s: f64, v_s: f64) -> Result<ScheduledLaw> {
-        let v = if self.options.motion_terms { v_s } else { 0.0 };
-        self.law_at(x_s, v)
-    }
-
     /// Checks the inputs of a step (finite, pressures positive) without changing anything.
     #[inline]
     pub fn check(&self, x_s: f64, v_s: f64, p: f64, p_d: f64, dp_d: f64) -> Result<()> {
@@ -441,7 +419,8 @@ impl PressureController {
         Ok(())
     }
 
-    /// The output of a step with a law from [`PressureController::schedule`] at the same `x_s`, `v_s`:
+    /// The output of a step with a law scheduled at the same `x_s`, `v_s` (normally
+    /// [`PressureController::pending_law`]):
     /// feedforward (16) plus feedback, mass flow, inverse valve; computed without changing anything.
     pub fn output(
         &self,

@@ -294,8 +294,6 @@ impl Supervisor {
         }
         if !self.started {
             self.enter_safe(t, 0, Reason::NotReset);
-            self.level = 3;
-            self.level_max = 3;
             return Ok([0.0; 2]);
         }
         let k = (kf + 1e-6).floor() as u64;
@@ -474,9 +472,6 @@ impl Supervisor {
     /// nothing more needs to run; false while the cascade still brakes or holds pressures.
     pub fn request_safe(&mut self) -> bool {
         self.enter_safe(self.last_t, self.ctrl.next_index(), Reason::Stopped);
-        // Latched now: the level reads 3 even if no further step runs (safe already reached).
-        self.level = 3;
-        self.level_max = 3;
         matches!(self.safe, Some((SafeAction::CloseValves, _)))
     }
 
@@ -492,6 +487,10 @@ impl Supervisor {
 
     /// Latches the safe state (a second trigger while latched may only escalate the action).
     fn enter_safe(&mut self, t: f64, k: u64, reason: Reason) {
+        // Latched now: the level reads 3 at once, also when no further step runs (the safe state may be
+        // reached already).
+        self.level = 3;
+        self.level_max = 3;
         let action = self.action_now(reason);
         match self.safe {
             None => {
