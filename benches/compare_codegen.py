@@ -10,8 +10,11 @@ writes C, the system C compiler builds it with a driver that calls it in a loop;
 Protocol, the same on both sides: every call starts from the same initial vector u_prev (ours gets it as
 ``u_init``; the generated function reads its constant input), ``--calls`` calls split into 11 batches,
 the figure of a round is the median of the 11 batch means; rounds alternate C and ours, and the table
-gives the median over ``--rounds`` rounds. The check: both give the same step du to 1e-9 relative, on a
+gives the median over ``--rounds`` rounds of each side and their ratio, and the median of the rounds' own
+ratios ("paired": adjacent timings share the machine's state, which on a shared VM drifts over seconds).
+The check: both give the same step du to 1e-9 relative, on a
 mid-move problem where no input reaches the pressure limits (ours clamps, the generated step does not).
+Both sides run pinned to one CPU.
 
 Pairs: ``portable`` (C with -O3; ours as the wheel is built) and ``native`` (C with -O3 -march=native;
 ours built with RUSTFLAGS="-C target-cpu=native", passed as ``--native-path``, a directory holding that
@@ -161,6 +164,9 @@ def measure(pair: str, horizons: list[int], rounds: int, calls: int, solvers: bo
     """The rows of one pair (runs in the process that imported that build of pm_axis)."""
     from pm_axis import _core
 
+    # Both sides on one CPU (the C binaries inherit the affinity): on a VM the two vCPUs can differ.
+    if hasattr(os, "sched_setaffinity"):
+        os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
     rows = []
     work = Path(tempfile.mkdtemp(prefix="pm_codegen_"))
     try:
@@ -193,6 +199,12 @@ def measure(pair: str, horizons: list[int], rounds: int, calls: int, solvers: bo
             }
             row["ratio_off"] = row["ours_armijo_off_ns"] / row["codegen_c_ns"]
             row["ratio_on"] = row["ours_armijo_on_ns"] / row["codegen_c_ns"]
+            # Paired: each round's ratio of adjacent timings (the VM's slow spells last longer than a
+            # round, so a pair mostly shares one), then the median over the rounds.
+            paired = [o / c for o, c in zip(t_off, t_c, strict=True)]
+            row["ratio_off_paired"] = statistics.median(paired)
+            row["ratio_on_paired"] = statistics.median(o / c for o, c in zip(t_on, t_c, strict=True))
+            row["rounds_off_at_most_c"] = sum(r <= 1.0 for r in paired)
             if solvers:
                 sqp, ipopt = cc.build_solvers(m, TS)
                 w_prev = u_prev / 1e5
@@ -212,7 +224,11 @@ def report(res: dict) -> bool:
     cflags = "-O3" + (" -march=native" if pair == "native" else "")
     print(f"pair {pair}: generated C with gcc {cflags}; ours from {res['module']}")
     print(f"{res['calls']} calls per round in {BATCHES} batches, median of {res['rounds']} alternating rounds")
-    head = f"{'M':>3} {'SX instr':>8} {'C ns':>9} {'ours off':>9} {'/C':>6} {'ours on':>9} {'/C':>6} {'|ddu|/|du|':>11}"
+    print("/C: ratio of the medians; paired: median of each round's ratio; <=C: rounds with ours <= C")
+    head = (
+        f"{'M':>3} {'SX instr':>8} {'C ns':>9} {'ours off':>9} {'/C':>6} {'paired':>6} {'<=C':>5}"
+        f" {'ours on':>9} {'/C':>6} {'paired':>6} {'|ddu|/|du|':>11}"
+    )
     if "sqpmethod_1_iteration_ns" in res["rows"][0]:
         head += f" {'sqp 1 it us':>12} {'IPOPT us':>10}"
     print(head)
@@ -220,7 +236,8 @@ def report(res: dict) -> bool:
     for r in res["rows"]:
         line = (
             f"{r['M']:3d} {r['sx_instructions']:8d} {r['codegen_c_ns']:9.1f} {r['ours_armijo_off_ns']:9.1f} "
-            f"{r['ratio_off']:6.2f} {r['ours_armijo_on_ns']:9.1f} {r['ratio_on']:6.2f} {r['agreement']:11.2e}"
+            f"{r['ratio_off']:6.2f} {r['ratio_off_paired']:6.2f} {r['rounds_off_at_most_c']:5d}"
+            f" {r['ours_armijo_on_ns']:9.1f} {r['ratio_on']:6.2f} {r['ratio_on_paired']:6.2f} {r['agreement']:11.2e}"
         )
         if "sqpmethod_1_iteration_ns" in r:
             line += f" {r['sqpmethod_1_iteration_ns'] / 1e3:12.1f} {r['ipopt_converged_ns'] / 1e3:10.1f}"

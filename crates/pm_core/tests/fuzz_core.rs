@@ -32,22 +32,35 @@ fn nmpc_step_never_panics_and_returns_finite_inputs() {
         around(-300.0, 300.0),
         proptest::option::of(proptest::collection::vec(around(1e5, 7e5), 30)),
         any::<bool>(),
+        any::<bool>(),
     );
     TestRunner::new(config())
-        .run(&strategy, |(x0, targets, ua, f_hat, u_init, inverse)| {
-            let mut cfg = NmpcConfig::default();
-            if inverse {
-                cfg.initialisation = Initialisation::InverseModel;
-            }
-            let mut nmpc = Nmpc::with_model(cfg, AxisModel::NOMINAL).unwrap();
-            let t: Vec<[f64; 2]> = targets.iter().map(|&(a, b)| [a, b]).collect();
-            if let Ok(info) = nmpc.step([x0.0, x0.1], &t, [ua.0, ua.1], f_hat, u_init.as_deref()) {
-                prop_assert!(finite2(info.u_apply), "{info:?}");
-                prop_assert!(finite2(info.u_next), "{info:?}");
-                prop_assert!(info.error_norm_after.is_finite(), "{info:?}");
-            }
-            Ok(())
-        })
+        .run(
+            &strategy,
+            |(x0, targets, ua, f_hat, u_init, inverse, armijo)| {
+                let mut cfg = NmpcConfig {
+                    armijo,
+                    ..NmpcConfig::default()
+                };
+                if inverse {
+                    cfg.initialisation = Initialisation::InverseModel;
+                }
+                let [lo, hi] = cfg.pressure_limits;
+                let mut nmpc = Nmpc::with_model(cfg, AxisModel::NOMINAL).unwrap();
+                let t: Vec<[f64; 2]> = targets.iter().map(|&(a, b)| [a, b]).collect();
+                if let Ok(info) =
+                    nmpc.step([x0.0, x0.1], &t, [ua.0, ua.1], f_hat, u_init.as_deref())
+                {
+                    prop_assert!(finite2(info.u_apply), "{info:?}");
+                    prop_assert!(finite2(info.u_next), "{info:?}");
+                    // Armijo off does not roll the step out: its error after is NaN.
+                    prop_assert!(info.error_norm_after.is_finite() == armijo, "{info:?}");
+                    let within = |u: &f64| (lo..=hi).contains(u);
+                    prop_assert!(nmpc.improved().iter().all(within), "{info:?}");
+                }
+                Ok(())
+            },
+        )
         .unwrap();
 }
 

@@ -274,6 +274,80 @@ fn non_finite_input_is_rejected_and_leaves_the_horizon_unchanged() {
     assert!(c.step([0.155, 0.0], &good_t, ua, 0.0, None).is_ok());
 }
 
+/// With Armijo off on the terminal rows, `step` checks finiteness after the arithmetic instead of before.
+/// Every non-finite value (NaN, +inf, -inf) in every entry of every argument still gets the error the full
+/// check gives, naming its field (the first field first when several are bad), and leaves the horizon
+/// unchanged; an overflow from finite input is a solver error.
+#[test]
+fn armijo_off_names_every_non_finite_argument() {
+    let m = 5;
+    let mut c = Nmpc::new(NmpcConfig {
+        horizon: m,
+        armijo: false,
+        ..NmpcConfig::default()
+    })
+    .unwrap();
+    let [x0, t, ua] = [[0.155, 0.0], [0.156, 0.0], [4e5, 4e5]];
+    assert_eq!(invalid_field(c.step(x0, &[t], ua, 0.0, None)), "u");
+    let u0 = rest_horizon(0.155, 4e5, m);
+    c.reset(&u0).unwrap();
+    c.step(x0, &[t], ua, 0.0, None).unwrap();
+    let before = c.horizon_inputs().to_vec();
+    let mut cases = 0;
+    for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+        for i in 0..2 {
+            let (mut xb, mut tb, mut ub) = (x0, t, ua);
+            xb[i] = bad;
+            tb[i] = bad;
+            ub[i] = bad;
+            assert_eq!(invalid_field(c.step(xb, &[t], ua, 0.0, None)), "x0");
+            assert_eq!(invalid_field(c.step(x0, &[tb], ua, 0.0, None)), "x_target");
+            assert_eq!(invalid_field(c.step(x0, &[t], ub, 0.0, None)), "u_append");
+            // The first field first: x0 before a short u_init, x_target before a bad u_append.
+            assert_eq!(
+                invalid_field(c.step(xb, &[t], ua, 0.0, Some(&u0[..4]))),
+                "x0"
+            );
+            assert_eq!(invalid_field(c.step(x0, &[tb], ub, 0.0, None)), "x_target");
+            cases += 5;
+        }
+        assert_eq!(invalid_field(c.step(x0, &[t], ua, bad, None)), "f_hat");
+        for k in 0..2 * m {
+            let mut ui = u0.clone();
+            ui[k] = bad;
+            assert_eq!(
+                invalid_field(c.step(x0, &[t], ua, 0.0, Some(&ui))),
+                "u_init"
+            );
+            assert_eq!(invalid_field(c.step(x0, &[t], ua, bad, Some(&ui))), "f_hat");
+            cases += 2;
+        }
+    }
+    assert_eq!(cases, 90);
+    assert_eq!(
+        invalid_field(c.step(x0, &[t], ua, 0.0, Some(&u0[1..]))),
+        "u_init"
+    );
+    assert_eq!(
+        invalid_field(c.step(x0, &[t, t], ua, 0.0, None)),
+        "x_target"
+    );
+    // Finite input whose prediction overflows: the solver's error, not an input's.
+    assert!(matches!(
+        c.step([1e200, 0.0], &[t], ua, 0.0, None),
+        Err(Error::Solver { .. })
+    ));
+    assert_eq!(c.horizon_inputs(), &before[..], "horizon changed");
+    // The same step from u_init as from the equal horizon.
+    let mut d = c.clone();
+    let a = d.step(x0, &[t], ua, 0.0, Some(&before)).unwrap();
+    let b = c.step(x0, &[t], ua, 0.0, None).unwrap();
+    assert!(a.error_norm_after.is_nan() && b.error_norm_after.is_nan());
+    assert_eq!(format!("{a:?}"), format!("{b:?}"));
+    assert_eq!(d.horizon_inputs(), c.horizon_inputs());
+    assert_ne!(c.horizon_inputs(), &before[..]);
+}
+
 #[test]
 fn step_needs_a_horizon_or_u_init() {
     let mut c = Nmpc::new(NmpcConfig::default()).unwrap();

@@ -88,6 +88,8 @@ pub struct Nmpc {
     /// Working / improved vector `v_{k,M}`.
     v: Vec<f64>,
     v_try: Vec<f64>,
+    /// The shifted horizon being built (terminal path, Armijo off), swapped into `u` on commit.
+    next: Vec<f64>,
     du: Vec<f64>,
     xs: Vec<[f64; 2]>,
     stages: Vec<Stage>,
@@ -162,6 +164,7 @@ impl Nmpc {
             has_horizon: false,
             v: vec![0.0; 2 * m],
             v_try: vec![0.0; 2 * m],
+            next: vec![0.0; 2 * m],
             du: vec![0.0; 2 * m],
             xs: vec![[0.0; 2]; m + 1],
             stages: vec![Stage::default(); m],
@@ -312,31 +315,12 @@ impl Nmpc {
         f_hat: f64,
         u_init: Option<&[f64]>,
     ) -> Result<StepInfo> {
-        let m = self.cfg.horizon;
-        let n2 = 2 * m;
-        // Check everything before touching any state.
-        check_pair("x0", x0)?;
-        self.check_targets(targets)?;
-        check_pair("u_append", u_append)?;
-        crate::error::finite("f_hat", f_hat)?;
-        match u_init {
-            Some(ui) => check_slice("u_init", ui, n2)?,
-            None if self.cfg.initialisation == Initialisation::InverseModel => {
-                return Err(Error::invalid(
-                    "u_init",
-                    "is required with controller.initialisation = \"inverse_model\"",
-                    f64::NAN,
-                ))
-            }
-            None if !self.has_horizon => {
-                return Err(Error::invalid(
-                    "u",
-                    "horizon not set: call reset(u) with the inverse-model inputs (47) first",
-                    f64::NAN,
-                ))
-            }
-            None => {}
+        if self.terminal && !self.cfg.armijo {
+            return self.step_plain(x0, targets, u_append, f_hat, u_init);
         }
+        let n2 = 2 * self.cfg.horizon;
+        // Check everything before touching any state.
+        self.check_inputs(x0, targets, u_append, f_hat, u_init)?;
         let init: &[f64] = match u_init {
             Some(ui) => ui,
             None => &self.u,
@@ -348,6 +332,165 @@ impl Nmpc {
         self.u[n2 - 2] = u_append[0];
         self.u[n2 - 1] = u_append[1];
         self.has_horizon = true;
+        Ok(info)
+    }
+
+    /// Every check of [`Nmpc::step`]'s arguments, in the order their errors take precedence.
+    fn check_inputs(
+        &self,
+        x0: [f64; 2],
+        targets: &[[f64; 2]],
+        u_append: [f64; 2],
+        f_hat: f64,
+        u_init: Option<&[f64]>,
+    ) -> Result<()> {
+        check_pair("x0", x0)?;
+        self.check_targets(targets)?;
+        check_pair("u_append", u_append)?;
+        crate::error::finite("f_hat", f_hat)?;
+        match u_init {
+            Some(ui) => check_slice("u_init", ui, 2 * self.cfg.horizon),
+            None if self.cfg.initialisation == Initialisation::InverseModel => Err(Error::invalid(
+                "u_init",
+                "is required with controller.initialisation = \"inverse_model\"",
+                f64::NAN,
+            )),
+            None if !self.has_horizon => Err(Error::invalid(
+                "u",
+                "horizon not set: call reset(u) with the inverse-model inputs (47) first",
+                f64::NAN,
+            )),
+            None => Ok(()),
+        }
+    }
+
+    /// [`Nmpc::step`] on the terminal-rows path with Armijo off (module `terminal`), lean: each iteration
+    /// linearises at its point in place (the first at `u_init` or the horizon, not a copy), and its last
+    /// pass writes the clamped improved vector and the shifted horizon (31) at once; the shifted one is
+    /// committed by a swap. Finiteness is checked after the arithmetic, not before: every argument that
+    /// enters it reaches the terminal error through `+`, `-` and `*` only, so a non-finite one makes the
+    /// error non-finite, and then [`Nmpc::check_inputs`] names it as the full check would have. Nothing
+    /// but work buffers changes before the commit.
+    fn step_plain(
+        &mut self,
+        x0: [f64; 2],
+        targets: &[[f64; 2]],
+        u_append: [f64; 2],
+        f_hat: f64,
+        u_init: Option<&[f64]>,
+    ) -> Result<StepInfo> {
+        let n2 = 2 * self.cfg.horizon;
+        let shape = targets.len() == 1
+            && crate::error::all_finite(&u_append)
+            && match u_init {
+                Some(ui) => ui.len() == n2,
+                None => self.has_horizon && self.cfg.initialisation != Initialisation::InverseModel,
+            };
+        if !shape {
+            self.check_inputs(x0, targets, u_append, f_hat, u_init)?;
+        }
+        match self.iterate_plain(x0, targets, u_append, f_hat, u_init) {
+            Ok(info) => {
+                // Commit: the shifted horizon is in `next`; append u_d (31).
+                self.next[n2 - 2] = u_append[0];
+                self.next[n2 - 1] = u_append[1];
+                std::mem::swap(&mut self.u, &mut self.next);
+                self.has_horizon = true;
+                Ok(info)
+            }
+            Err(e) => {
+                self.check_inputs(x0, targets, u_append, f_hat, u_init)?;
+                Err(e)
+            }
+        }
+    }
+
+    /// The iterations of [`Nmpc::step_plain`]; touches only work buffers (`v`, `v_try`, `next`, the
+    /// slots and the scaled model).
+    fn iterate_plain(
+        &mut self,
+        x0: [f64; 2],
+        targets: &[[f64; 2]],
+        u_append: [f64; 2],
+        f_hat: f64,
+        u_init: Option<&[f64]>,
+    ) -> Result<StepInfo> {
+        let n2 = 2 * self.cfg.horizon;
+        let Some(&t) = targets.first() else {
+            return Err(Error::invalid(
+                "x_target",
+                "needs one target per error point",
+                0.0,
+            ));
+        };
+        self.scaled
+            .set_disturbance(self.dynamics.disturbance_acc(f_hat));
+        let mut info = StepInfo {
+            u_apply: [0.0; 2],
+            u_next: [0.0; 2],
+            error_norm_before: f64::NAN,
+            error_norm_after: f64::NAN,
+            step_width: 0.0,
+            step_norm: 0.0,
+            mu: 0.0,
+            iterations: 0,
+        };
+        for it in 0..self.cfg.iterations {
+            if it > 0 {
+                // The last improved vector becomes this iteration's point.
+                std::mem::swap(&mut self.v, &mut self.v_try);
+            }
+            let point: &[f64] = match (it, u_init) {
+                (0, Some(ui)) => ui,
+                (0, None) => &self.u,
+                _ => &self.v_try,
+            };
+            let Some(newton) = terminal::newton(
+                &self.scaled,
+                x0,
+                t,
+                point,
+                &mut self.slots,
+                self.cfg.mu_relative,
+                self.cfg.mu_min,
+            )?
+            else {
+                // The error is exactly zero: the point is the improved vector.
+                if it == 0 {
+                    info.error_norm_before = 0.0;
+                }
+                self.v.copy_from_slice(point);
+                if let (Some(dst), Some(src)) = (self.next.get_mut(..n2 - 2), point.get(2..)) {
+                    dst.copy_from_slice(src);
+                }
+                info.error_norm_after = 0.0;
+                break;
+            };
+            if it == 0 {
+                info.error_norm_before = (2.0 * newton.phi0).sqrt();
+            }
+            let du_sq = terminal::step_clamp_shift(
+                &self.slots,
+                newton.lam,
+                point,
+                self.cfg.pressure_limits,
+                &mut self.v,
+                &mut self.next,
+            );
+            if !(du_sq.is_finite() && newton.d.is_finite()) {
+                return Err(NON_FINITE_STEP);
+            }
+            info.step_width = 1.0;
+            info.step_norm = du_sq.sqrt();
+            info.mu = newton.mu;
+            info.iterations = it + 1;
+        }
+        info.u_apply = [self.v[0], self.v[1]];
+        info.u_next = if n2 >= 4 {
+            [self.v[2], self.v[3]]
+        } else {
+            u_append
+        };
         Ok(info)
     }
 
@@ -512,7 +655,7 @@ impl Nmpc {
         }))
     }
 
-    /// [`Nmpc::linearise_and_try`] on the terminal-rows path (module `terminal`).
+    /// [`Nmpc::linearise_and_try`] on the terminal-rows path (module `terminal`) with Armijo on.
     fn linearise_terminal(
         &mut self,
         x0: [f64; 2],
@@ -527,42 +670,31 @@ impl Nmpc {
             ));
         };
         self.scaled.set_disturbance(fu);
-        let sc = &self.scaled;
-        let xm = terminal::linearise(sc, x0, &self.v, &mut self.slots);
-        let e = [xm[0] - t[0], xm[1] - t[1]];
-        let phi0 = 0.5 * (e[0] * e[0] + e[1] * e[1]);
-        if !phi0.is_finite() {
-            return Err(NON_FINITE_PREDICTION);
-        }
-        if phi0 == 0.0 {
+        let Some(n) = terminal::newton(
+            &self.scaled,
+            x0,
+            *t,
+            &self.v,
+            &mut self.slots,
+            self.cfg.mu_relative,
+            self.cfg.mu_min,
+        )?
+        else {
             return Ok(None);
-        }
-        let s = terminal::jacobian_gram(sc, &mut self.slots);
-        let trace = s[0] + s[2];
-        let mut lam = [f64::NAN; 2];
-        let mu = solver::regularised(trace, self.cfg.mu_relative, self.cfg.mu_min, |mu| {
-            terminal::solve(s, mu, e).map(|l| lam = l).is_some()
-        });
-        // d = -e^T S lambda.
-        let d = -(e[0] * (s[0] * lam[0] + s[1] * lam[1]) + e[1] * (s[1] * lam[0] + s[2] * lam[1]));
-        let (phi, du_sq) = if self.cfg.armijo {
-            let (xt, du_sq) = terminal::step_and_trial(
-                sc,
-                x0,
-                &self.v,
-                &self.slots,
-                lam,
-                &mut self.du,
-                &mut self.v_try,
-            );
-            let et = [xt[0] - t[0], xt[1] - t[1]];
-            (0.5 * (et[0] * et[0] + et[1] * et[1]), du_sq)
-        } else {
-            (
-                f64::NAN,
-                terminal::step_only(&self.slots, lam, &mut self.du),
-            )
         };
+        let (phi0, mu, d, lam, sc) = (n.phi0, n.mu, n.d, n.lam, &self.scaled);
+        // Armijo on (Armijo off takes `step_plain`): the full step's trial rollout.
+        let (xt, du_sq) = terminal::step_and_trial(
+            sc,
+            x0,
+            &self.v,
+            &self.slots,
+            lam,
+            &mut self.du,
+            &mut self.v_try,
+        );
+        let et = [xt[0] - t[0], xt[1] - t[1]];
+        let phi = 0.5 * (et[0] * et[0] + et[1] * et[1]);
         if !(du_sq.is_finite() && d.is_finite()) {
             return Err(NON_FINITE_STEP);
         }

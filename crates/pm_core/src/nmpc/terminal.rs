@@ -10,7 +10,8 @@
 //! 2. backward: the chain rule (34), writing the four entries of `J`'s column block in place and
 //!    accumulating `S` (2x2) as it goes;
 //! 3. forward: `du = -J^T lambda` (29) and, with Armijo on, the full-step trial rollout `v + du` in one
-//!    loop (Armijo off has no trial: the step is taken whole).
+//!    loop; with Armijo off (no trial: the step is taken whole) the clamp to the pressure limits and the
+//!    shift (31) of the clamped vector in the same loop.
 //!
 //! The regularised 2x2 system `(S + mu I) lambda = e` (28) is solved in closed form. The results are the
 //! general path's to rounding (the sums run in another order).
@@ -126,6 +127,50 @@ pub(super) fn jacobian_gram(sc: &Scaled, slots: &mut [Slot]) -> [f64; 3] {
     [acc[0] + acc[1], acc[2] + acc[3], acc[4] + acc[5]]
 }
 
+/// What passes 1 and 2 and the solve give pass 3.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Newton {
+    /// `1/2 |e|^2` at the point.
+    pub phi0: f64,
+    /// `lambda` (28).
+    pub lam: [f64; 2],
+    /// The regularisation mu (28).
+    pub mu: f64,
+    /// The directional derivative `e^T J du = -e^T S lambda` of `1/2 |e|^2`.
+    pub d: f64,
+}
+
+/// Passes 1 and 2 at `point` (2M inputs) toward the terminal target `t`, and the regularised solve (28)
+/// with [`super::solver::regularised`]; `slots` then hold `J`'s column blocks. `None` if the error is
+/// exactly zero (no step); an error if it is not finite.
+#[inline(always)]
+pub(super) fn newton(
+    sc: &Scaled,
+    x0: [f64; 2],
+    t: [f64; 2],
+    point: &[f64],
+    slots: &mut [Slot],
+    mu_relative: f64,
+    mu_min: f64,
+) -> crate::error::Result<Option<Newton>> {
+    let xm = linearise(sc, x0, point, slots);
+    let e = [xm[0] - t[0], xm[1] - t[1]];
+    let phi0 = 0.5 * (e[0] * e[0] + e[1] * e[1]);
+    if !phi0.is_finite() {
+        return Err(super::NON_FINITE_PREDICTION);
+    }
+    if phi0 == 0.0 {
+        return Ok(None);
+    }
+    let s = jacobian_gram(sc, slots);
+    let mut lam = [f64::NAN; 2];
+    let mu = super::solver::regularised(s[0] + s[2], mu_relative, mu_min, |mu| {
+        solve(s, mu, e).map(|l| lam = l).is_some()
+    });
+    let d = -(e[0] * (s[0] * lam[0] + s[1] * lam[1]) + e[1] * (s[1] * lam[0] + s[2] * lam[1]));
+    Ok(Some(Newton { phi0, lam, mu, d }))
+}
+
 /// `lambda = (S + mu I)^{-1} e` for the 2x2 `S = [S_00, S_01, S_11]`; `None` unless `S + mu I` is
 /// positive definite in floating point and the result finite.
 #[inline]
@@ -160,7 +205,9 @@ pub(super) fn step_and_trial(
         .zip(du.chunks_exact_mut(2))
         .zip(v_try.chunks_exact_mut(2))
     {
-        let [d0, d1] = stage_step(lam, j, d, &mut q0, &mut q1);
+        let [d0, d1] = stage_du(lam, j, &mut q0, &mut q1);
+        d[0] = d0;
+        d[1] = d1;
         let (t0, t1) = (p[0] + d0, p[1] + d1);
         t[0] = t0;
         t[1] = t1;
@@ -173,23 +220,46 @@ pub(super) fn step_and_trial(
     ([x, w * sc.inv_ts], q0 + q1)
 }
 
-/// Pass 3 without the trial (Armijo off): `du = -J^T lambda` into `du`; returns `|du|^2`.
+/// Pass 3 with Armijo off, fused with the clamp and the shift (31): `v = clamp(point + du)` to
+/// `[lo, hi]`, and `v`'s stages 1.. also into `next`'s stages 0.. (its last stage is left for `u_d`);
+/// returns `|du|^2`.
 #[inline]
-pub(super) fn step_only(slots: &[Slot], lam: [f64; 2], du: &mut [f64]) -> f64 {
+pub(super) fn step_clamp_shift(
+    slots: &[Slot],
+    lam: [f64; 2],
+    point: &[f64],
+    [lo, hi]: [f64; 2],
+    v: &mut [f64],
+    next: &mut [f64],
+) -> f64 {
     let (mut q0, mut q1) = (0.0, 0.0);
-    for (j, d) in slots.iter().zip(du.chunks_exact_mut(2)) {
-        stage_step(lam, j, d, &mut q0, &mut q1);
+    let mut stage = |j: &Slot, p: &[f64], o: &mut [f64]| {
+        let [d0, d1] = stage_du(lam, j, &mut q0, &mut q1);
+        let c = [(p[0] + d0).clamp(lo, hi), (p[1] + d1).clamp(lo, hi)];
+        o[0] = c[0];
+        o[1] = c[1];
+        c
+    };
+    let mut stages = slots
+        .iter()
+        .zip(point.chunks_exact(2))
+        .zip(v.chunks_exact_mut(2));
+    if let Some(((j, p), o)) = stages.next() {
+        stage(j, p, o);
+    }
+    for (((j, p), o), n) in stages.zip(next.chunks_exact_mut(2)) {
+        let c = stage(j, p, o);
+        n[0] = c[0];
+        n[1] = c[1];
     }
     q0 + q1
 }
 
-/// One stage of `du = -J^T lambda` into `d` (two entries), its squares added to `q0`, `q1`.
+/// One stage of `du = -J^T lambda` (29), its squares added to `q0`, `q1`.
 #[inline(always)]
-fn stage_step(lam: [f64; 2], j: &Slot, d: &mut [f64], q0: &mut f64, q1: &mut f64) -> [f64; 2] {
+fn stage_du(lam: [f64; 2], j: &Slot, q0: &mut f64, q1: &mut f64) -> [f64; 2] {
     let d0 = -(lam[0] * j[0] + lam[1] * j[2]);
     let d1 = -(lam[0] * j[1] + lam[1] * j[3]);
-    d[0] = d0;
-    d[1] = d1;
     *q0 += d0 * d0;
     *q1 += d1 * d1;
     [d0, d1]
@@ -212,6 +282,8 @@ mod tests {
             (15, true, 1, 0.17, 12.0),
             (15, false, 3, 0.16, -5.0),
             (30, true, 2, 0.30, 0.0), // far target: inputs clamp at the limits
+            (30, false, 2, 0.30, 0.0),
+            (5, false, 1, 0.16, 0.0),
             (60, false, 1, 0.15, 3.0),
             (1, true, 1, 0.1551, 0.0),
         ] {
