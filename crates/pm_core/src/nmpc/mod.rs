@@ -54,6 +54,37 @@ pub struct StepInfo {
     pub iterations: usize,
 }
 
+/// The arguments of [`Nmpc::step`].
+#[derive(Clone, Copy)]
+struct Args<'a> {
+    x0: [f64; 2],
+    targets: &'a [[f64; 2]],
+    u_append: [f64; 2],
+    f_hat: f64,
+    u_init: Option<&'a [f64]>,
+}
+
+/// The diagnostics before any iteration.
+const NO_STEP: StepInfo = StepInfo {
+    u_apply: [0.0; 2],
+    u_next: [0.0; 2],
+    error_norm_before: f64::NAN,
+    error_norm_after: f64::NAN,
+    step_width: 0.0,
+    step_norm: 0.0,
+    mu: 0.0,
+    iterations: 0,
+};
+
+/// The terminal target of the terminal-rows path (its one error point).
+fn terminal_target(targets: &[[f64; 2]]) -> Result<[f64; 2]> {
+    targets.first().copied().ok_or(Error::invalid(
+        "x_target",
+        "needs one target per error point",
+        0.0,
+    ))
+}
+
 const NON_FINITE_PREDICTION: Error = Error::Solver {
     reason: "non-finite prediction error",
 };
@@ -315,12 +346,19 @@ impl Nmpc {
         f_hat: f64,
         u_init: Option<&[f64]>,
     ) -> Result<StepInfo> {
+        let args = Args {
+            x0,
+            targets,
+            u_append,
+            f_hat,
+            u_init,
+        };
         if self.terminal && !self.cfg.armijo {
-            return self.step_plain(x0, targets, u_append, f_hat, u_init);
+            return self.step_plain(args);
         }
         let n2 = 2 * self.cfg.horizon;
         // Check everything before touching any state.
-        self.check_inputs(x0, targets, u_append, f_hat, u_init)?;
+        self.check_inputs(&args)?;
         let init: &[f64] = match u_init {
             Some(ui) => ui,
             None => &self.u,
@@ -336,19 +374,12 @@ impl Nmpc {
     }
 
     /// Every check of [`Nmpc::step`]'s arguments, in the order their errors take precedence.
-    fn check_inputs(
-        &self,
-        x0: [f64; 2],
-        targets: &[[f64; 2]],
-        u_append: [f64; 2],
-        f_hat: f64,
-        u_init: Option<&[f64]>,
-    ) -> Result<()> {
-        check_pair("x0", x0)?;
-        self.check_targets(targets)?;
-        check_pair("u_append", u_append)?;
-        crate::error::finite("f_hat", f_hat)?;
-        match u_init {
+    fn check_inputs(&self, a: &Args<'_>) -> Result<()> {
+        check_pair("x0", a.x0)?;
+        self.check_targets(a.targets)?;
+        check_pair("u_append", a.u_append)?;
+        crate::error::finite("f_hat", a.f_hat)?;
+        match a.u_init {
             Some(ui) => check_slice("u_init", ui, 2 * self.cfg.horizon),
             None if self.cfg.initialisation == Initialisation::InverseModel => Err(Error::invalid(
                 "u_init",
@@ -371,35 +402,28 @@ impl Nmpc {
     /// enters it reaches the terminal error through `+`, `-` and `*` only, so a non-finite one makes the
     /// error non-finite, and then [`Nmpc::check_inputs`] names it as the full check would have. Nothing
     /// but work buffers changes before the commit.
-    fn step_plain(
-        &mut self,
-        x0: [f64; 2],
-        targets: &[[f64; 2]],
-        u_append: [f64; 2],
-        f_hat: f64,
-        u_init: Option<&[f64]>,
-    ) -> Result<StepInfo> {
+    fn step_plain(&mut self, a: Args<'_>) -> Result<StepInfo> {
         let n2 = 2 * self.cfg.horizon;
-        let shape = targets.len() == 1
-            && crate::error::all_finite(&u_append)
-            && match u_init {
+        let shape = a.targets.len() == 1
+            && crate::error::all_finite(&a.u_append)
+            && match a.u_init {
                 Some(ui) => ui.len() == n2,
                 None => self.has_horizon && self.cfg.initialisation != Initialisation::InverseModel,
             };
         if !shape {
-            self.check_inputs(x0, targets, u_append, f_hat, u_init)?;
+            self.check_inputs(&a)?;
         }
-        match self.iterate_plain(x0, targets, u_append, f_hat, u_init) {
+        match self.iterate_plain(a) {
             Ok(info) => {
                 // Commit: the shifted horizon is in `next`; append u_d (31).
-                self.next[n2 - 2] = u_append[0];
-                self.next[n2 - 1] = u_append[1];
+                self.next[n2 - 2] = a.u_append[0];
+                self.next[n2 - 1] = a.u_append[1];
                 std::mem::swap(&mut self.u, &mut self.next);
                 self.has_horizon = true;
                 Ok(info)
             }
             Err(e) => {
-                self.check_inputs(x0, targets, u_append, f_hat, u_init)?;
+                self.check_inputs(&a)?;
                 Err(e)
             }
         }
@@ -407,34 +431,19 @@ impl Nmpc {
 
     /// The iterations of [`Nmpc::step_plain`]; touches only work buffers (`v`, `v_try`, `next`, the
     /// slots and the scaled model).
-    fn iterate_plain(
-        &mut self,
-        x0: [f64; 2],
-        targets: &[[f64; 2]],
-        u_append: [f64; 2],
-        f_hat: f64,
-        u_init: Option<&[f64]>,
-    ) -> Result<StepInfo> {
+    fn iterate_plain(&mut self, a: Args<'_>) -> Result<StepInfo> {
+        let Args {
+            x0,
+            targets,
+            u_append,
+            f_hat,
+            u_init,
+        } = a;
         let n2 = 2 * self.cfg.horizon;
-        let Some(&t) = targets.first() else {
-            return Err(Error::invalid(
-                "x_target",
-                "needs one target per error point",
-                0.0,
-            ));
-        };
+        let t = terminal_target(targets)?;
         self.scaled
             .set_disturbance(self.dynamics.disturbance_acc(f_hat));
-        let mut info = StepInfo {
-            u_apply: [0.0; 2],
-            u_next: [0.0; 2],
-            error_norm_before: f64::NAN,
-            error_norm_after: f64::NAN,
-            step_width: 0.0,
-            step_norm: 0.0,
-            mu: 0.0,
-            iterations: 0,
-        };
+        let mut info = NO_STEP;
         for it in 0..self.cfg.iterations {
             if it > 0 {
                 // The last improved vector becomes this iteration's point.
@@ -485,13 +494,17 @@ impl Nmpc {
             info.mu = newton.mu;
             info.iterations = it + 1;
         }
+        Ok(self.applied(info, u_append))
+    }
+
+    /// `info` with the applied input (33) and the next one from the improved vector `self.v`.
+    fn applied(&self, mut info: StepInfo, u_append: [f64; 2]) -> StepInfo {
         info.u_apply = [self.v[0], self.v[1]];
-        info.u_next = if n2 >= 4 {
-            [self.v[2], self.v[3]]
-        } else {
-            u_append
+        info.u_next = match self.v.get(2..4) {
+            Some(&[a, b]) => [a, b],
+            _ => u_append,
         };
-        Ok(info)
+        info
     }
 
     /// The iterations on `self.v`; touches only work buffers. Errors leave the horizon as it was.
@@ -502,20 +515,10 @@ impl Nmpc {
         u_append: [f64; 2],
         f_hat: f64,
     ) -> Result<StepInfo> {
-        let n2 = 2 * self.cfg.horizon;
         let fu = self.dynamics.disturbance_acc(f_hat);
         let pm_target = 0.5 * (u_append[0] + u_append[1]);
         let [lo, hi] = self.cfg.pressure_limits;
-        let mut info = StepInfo {
-            u_apply: [0.0; 2],
-            u_next: [0.0; 2],
-            error_norm_before: f64::NAN,
-            error_norm_after: f64::NAN,
-            step_width: 0.0,
-            step_norm: 0.0,
-            mu: 0.0,
-            iterations: 0,
-        };
+        let mut info = NO_STEP;
         let mut phi_after = f64::NAN;
         let mut clamped = false;
         for it in 0..self.cfg.iterations {
@@ -590,13 +593,7 @@ impl Nmpc {
                 .errors(&self.xs, &self.v, targets, pm_target, &mut self.e_try);
         }
         info.error_norm_after = (2.0 * phi_after).sqrt();
-        info.u_apply = [self.v[0], self.v[1]];
-        info.u_next = if n2 >= 4 {
-            [self.v[2], self.v[3]]
-        } else {
-            u_append
-        };
-        Ok(info)
+        Ok(self.applied(info, u_append))
     }
 
     /// One linearisation at `self.v`: the error `phi0 = 1/2 |e|^2`, the regularised minimum-norm step
@@ -662,18 +659,12 @@ impl Nmpc {
         targets: &[[f64; 2]],
         fu: f64,
     ) -> Result<Option<Linearised>> {
-        let Some(t) = targets.first() else {
-            return Err(Error::invalid(
-                "x_target",
-                "needs one target per error point",
-                0.0,
-            ));
-        };
+        let t = terminal_target(targets)?;
         self.scaled.set_disturbance(fu);
         let Some(n) = terminal::newton(
             &self.scaled,
             x0,
-            *t,
+            t,
             &self.v,
             &mut self.slots,
             self.cfg.mu_relative,
