@@ -17,7 +17,7 @@ use pyo3::exceptions::PyRuntimeWarning;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::ffi::CString;
-use std::sync::{Arc, Mutex};
+use std::sync::{Arc, Condvar, Mutex};
 use std::thread::JoinHandle;
 use std::time::Duration;
 
@@ -130,6 +130,43 @@ impl Io for CallbackIo {
     }
 }
 
+/// Set by the loop thread as it ends, however it ends (a drop guard): a waiting caller sleeps on it
+/// instead of polling the thread, so `run()` and `wait()` return when the loop does, not up to a poll
+/// interval later. Taken only at the start and the end of a run, never in the loop.
+#[derive(Default)]
+struct Finished {
+    flag: Mutex<bool>,
+    cv: Condvar,
+}
+
+impl Finished {
+    fn set(&self, value: bool) {
+        if let Ok(mut f) = self.flag.lock() {
+            *f = value;
+        }
+        self.cv.notify_all();
+    }
+
+    /// Waits up to `d` for the flag; true if it is set (or its lock is poisoned: do not wait on it).
+    fn wait(&self, d: Duration) -> bool {
+        let Ok(g) = self.flag.lock() else {
+            return true;
+        };
+        self.cv
+            .wait_timeout_while(g, d, |f| !*f)
+            .map_or(true, |(f, _)| *f)
+    }
+}
+
+/// Sets [`Finished`] when dropped.
+struct SetOnDrop(Arc<Finished>);
+
+impl Drop for SetOnDrop {
+    fn drop(&mut self) {
+        self.0.set(true);
+    }
+}
+
 type Parts = (Box<dyn Controller>, Box<dyn Io>);
 type Outcome = (Parts, pm_core::Result<End>);
 
@@ -143,6 +180,7 @@ pub struct PyRunner {
     /// mutex is only taken here, by the owner, never in the loop).
     parts: Mutex<Option<Parts>>,
     thread: Mutex<Option<JoinHandle<Outcome>>>,
+    finished: Arc<Finished>,
     shared: Arc<Shared>,
     cancel: Mutex<Cancel>,
     cfg: LoopConfig,
@@ -245,10 +283,10 @@ impl PyRunner {
         }
     }
 
-    /// Waits until the run ends, watching for Ctrl-C (which stops the loop safely, then is raised).
+    /// Waits until the run ends, watching for Ctrl-C every poll interval (which stops the loop safely,
+    /// then is raised).
     fn wait_watched(&self, py: Python<'_>) -> PyResult<()> {
-        while self.running() {
-            py.detach(|| std::thread::sleep(SIGNAL_POLL));
+        while self.running() && !py.detach(|| self.finished.wait(SIGNAL_POLL)) {
             if let Err(e) = py.check_signals() {
                 self.cancel_run();
                 let _ = self.join(py);
@@ -315,6 +353,7 @@ impl PyRunner {
         Ok(PyRunner {
             parts: Mutex::new(Some((ctrl, io))),
             thread: Mutex::new(None),
+            finished: Arc::default(),
             shared: Arc::new(Shared::new()),
             cancel: Mutex::new(Cancel::new()),
             cfg: LoopConfig {
@@ -358,9 +397,12 @@ impl PyRunner {
         let cfg = LoopConfig { cycles, ..self.cfg };
         let shared = self.shared.clone();
         let priority = if self.paced { self.priority } else { 0 };
+        self.finished.set(false);
+        let finished = SetOnDrop(self.finished.clone());
         let spawned = std::thread::Builder::new()
             .name("pm-axis-runner".into())
             .spawn(move || {
+                let _finished = finished;
                 shared.set_sched(if priority == 0 {
                     Sched::Normal
                 } else {
