@@ -16,7 +16,8 @@
 //! only if the error is exactly zero.
 //!
 //! Every buffer is allocated in [`Nmpc::new`]; `step`, `predict`, `jacobian` and `reset` allocate
-//! nothing, never panic and do bounded work. Invalid input is rejected before anything changes.
+//! nothing, never panic and do bounded work. Invalid input is rejected before anything but the work
+//! buffers changes (the horizon is untouched).
 
 mod config;
 mod rollout;
@@ -42,7 +43,8 @@ pub struct StepInfo {
     /// `|e|` at the initial vector (all rows, penalty and mean-pressure rows included).
     pub error_norm_before: f64,
     /// `|e|` at the final improved (clamped) vector; NaN with Armijo off, which takes the step without
-    /// rolling it out (`Nmpc::predict` of `Nmpc::improved` gives it).
+    /// rolling it out (`Nmpc::predict` of `Nmpc::improved` gives it). 0 when an iteration found the
+    /// error exactly zero: it then takes no step and keeps its vector as it is, unclamped.
     pub error_norm_after: f64,
     /// Step width eta of the last iteration.
     pub step_width: f64,
