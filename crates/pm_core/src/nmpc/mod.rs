@@ -56,16 +56,6 @@ pub struct StepInfo {
     pub iterations: usize,
 }
 
-/// The arguments of [`Nmpc::step`].
-#[derive(Clone, Copy)]
-struct Args<'a> {
-    x0: [f64; 2],
-    targets: &'a [[f64; 2]],
-    u_append: [f64; 2],
-    f_hat: f64,
-    u_init: Option<&'a [f64]>,
-}
-
 /// The diagnostics before any iteration.
 const NO_STEP: StepInfo = StepInfo {
     u_apply: [0.0; 2],
@@ -80,11 +70,10 @@ const NO_STEP: StepInfo = StepInfo {
 
 /// The terminal target of the terminal-rows path (its one error point).
 fn terminal_target(targets: &[[f64; 2]]) -> Result<[f64; 2]> {
-    targets.first().copied().ok_or(Error::invalid(
-        "x_target",
-        "needs one target per error point",
-        0.0,
-    ))
+    targets
+        .first()
+        .copied()
+        .ok_or_else(|| Error::invalid("x_target", "needs one target per error point", 0.0))
 }
 
 const NON_FINITE_PREDICTION: Error = Error::Solver {
@@ -348,19 +337,12 @@ impl Nmpc {
         f_hat: f64,
         u_init: Option<&[f64]>,
     ) -> Result<StepInfo> {
-        let args = Args {
-            x0,
-            targets,
-            u_append,
-            f_hat,
-            u_init,
-        };
         if self.terminal && !self.cfg.armijo {
-            return self.step_plain(args);
+            return self.step_plain(x0, targets, u_append, f_hat, u_init);
         }
         let n2 = 2 * self.cfg.horizon;
         // Check everything before touching any state.
-        self.check_inputs(&args)?;
+        self.check_inputs(x0, targets, u_append, f_hat, u_init)?;
         let init: &[f64] = match u_init {
             Some(ui) => ui,
             None => &self.u,
@@ -376,12 +358,19 @@ impl Nmpc {
     }
 
     /// Every check of [`Nmpc::step`]'s arguments, in the order their errors take precedence.
-    fn check_inputs(&self, a: &Args<'_>) -> Result<()> {
-        check_pair("x0", a.x0)?;
-        self.check_targets(a.targets)?;
-        check_pair("u_append", a.u_append)?;
-        crate::error::finite("f_hat", a.f_hat)?;
-        match a.u_init {
+    fn check_inputs(
+        &self,
+        x0: [f64; 2],
+        targets: &[[f64; 2]],
+        u_append: [f64; 2],
+        f_hat: f64,
+        u_init: Option<&[f64]>,
+    ) -> Result<()> {
+        check_pair("x0", x0)?;
+        self.check_targets(targets)?;
+        check_pair("u_append", u_append)?;
+        crate::error::finite("f_hat", f_hat)?;
+        match u_init {
             Some(ui) => check_slice("u_init", ui, 2 * self.cfg.horizon),
             None if self.cfg.initialisation == Initialisation::InverseModel => Err(Error::invalid(
                 "u_init",
@@ -404,45 +393,50 @@ impl Nmpc {
     /// enters it reaches the terminal error through `+`, `-` and `*` only, so a non-finite one makes the
     /// error non-finite, and then [`Nmpc::check_inputs`] names it as the full check would have. Nothing
     /// but work buffers changes before the commit.
-    fn step_plain(&mut self, a: Args<'_>) -> Result<StepInfo> {
+    fn step_plain(
+        &mut self,
+        x0: [f64; 2],
+        targets: &[[f64; 2]],
+        u_append: [f64; 2],
+        f_hat: f64,
+        u_init: Option<&[f64]>,
+    ) -> Result<StepInfo> {
         let n2 = 2 * self.cfg.horizon;
-        let shape = a.targets.len() == 1
-            && crate::error::all_finite(&a.u_append)
-            && match a.u_init {
+        let shape = targets.len() == 1
+            && crate::error::all_finite(&u_append)
+            && match u_init {
                 Some(ui) => ui.len() == n2,
                 None => self.has_horizon && self.cfg.initialisation != Initialisation::InverseModel,
             };
         if !shape {
-            self.check_inputs(&a)?;
+            self.check_inputs(x0, targets, u_append, f_hat, u_init)?;
         }
-        match self.iterate_plain(a) {
+        match terminal_target(targets).and_then(|t| self.iterate_plain(x0, t, f_hat, u_init)) {
             Ok(info) => {
                 // Commit: the shifted horizon is in `next`; append u_d (31).
-                self.next[n2 - 2] = a.u_append[0];
-                self.next[n2 - 1] = a.u_append[1];
+                self.next[n2 - 2] = u_append[0];
+                self.next[n2 - 1] = u_append[1];
                 std::mem::swap(&mut self.u, &mut self.next);
                 self.has_horizon = true;
-                Ok(info)
+                Ok(self.applied(info, u_append))
             }
             Err(e) => {
-                self.check_inputs(&a)?;
+                self.check_inputs(x0, targets, u_append, f_hat, u_init)?;
                 Err(e)
             }
         }
     }
 
-    /// The iterations of [`Nmpc::step_plain`]; touches only work buffers (`v`, `v_try`, `next`, the
-    /// slots and the scaled model).
-    fn iterate_plain(&mut self, a: Args<'_>) -> Result<StepInfo> {
-        let Args {
-            x0,
-            targets,
-            u_append,
-            f_hat,
-            u_init,
-        } = a;
+    /// The iterations of [`Nmpc::step_plain`] toward the terminal target `t`; touches only work buffers
+    /// (`v`, `v_try`, `next`, the slots and the scaled model). The applied inputs are left to the caller.
+    fn iterate_plain(
+        &mut self,
+        x0: [f64; 2],
+        t: [f64; 2],
+        f_hat: f64,
+        u_init: Option<&[f64]>,
+    ) -> Result<StepInfo> {
         let n2 = 2 * self.cfg.horizon;
-        let t = terminal_target(targets)?;
         self.scaled
             .set_disturbance(self.dynamics.disturbance_acc(f_hat));
         let mut info = NO_STEP;
@@ -496,7 +490,7 @@ impl Nmpc {
             info.mu = newton.mu;
             info.iterations = it + 1;
         }
-        Ok(self.applied(info, u_append))
+        Ok(info)
     }
 
     /// `info` with the applied input (33) and the next one from the improved vector `self.v`.
