@@ -145,10 +145,15 @@ fn check_finite(field: &'static str, u: &[f64]) -> Result<()> {
 }
 
 fn check_slice(field: &'static str, u: &[f64], len: usize) -> Result<()> {
+    check_len(field, u, len)?;
+    check_finite(field, u)
+}
+
+fn check_len(field: &'static str, u: &[f64], len: usize) -> Result<()> {
     if u.len() != len {
         return Err(Error::invalid(field, "must have length 2M", u.len() as f64));
     }
-    check_finite(field, u)
+    Ok(())
 }
 
 impl Nmpc {
@@ -295,7 +300,7 @@ impl Nmpc {
     ) -> Result<f64> {
         check_pair("x0", x0)?;
         check_slice("u", u, 2 * self.cfg.horizon)?;
-        self.check_targets(targets)?;
+        self.check_targets::<true>(targets)?;
         check_pair("u_append", u_append)?;
         crate::error::finite("f_hat", f_hat)?;
         if out.len() != self.lay.rows {
@@ -311,7 +316,8 @@ impl Nmpc {
         Ok((2.0 * self.lay.errors(&self.xs, u, targets, pm, out)).sqrt())
     }
 
-    fn check_targets(&self, targets: &[[f64; 2]]) -> Result<()> {
+    /// One target per error point, and (with `VALUES`) finite.
+    fn check_targets<const VALUES: bool>(&self, targets: &[[f64; 2]]) -> Result<()> {
         if targets.len() != self.lay.points.len() {
             return Err(Error::invalid(
                 "x_target",
@@ -319,7 +325,10 @@ impl Nmpc {
                 targets.len() as f64,
             ));
         }
-        check_finite("x_target", targets.as_flattened())
+        if VALUES {
+            check_finite("x_target", targets.as_flattened())?;
+        }
+        Ok(())
     }
 
     /// One sample: iterate on the initial vector (the shifted horizon, or `u_init`), clamp, apply the first
@@ -342,7 +351,7 @@ impl Nmpc {
         }
         let n2 = 2 * self.cfg.horizon;
         // Check everything before touching any state.
-        self.check_inputs(x0, targets, u_append, f_hat, u_init)?;
+        self.check_inputs::<true>(x0, targets, u_append, f_hat, u_init)?;
         let init: &[f64] = match u_init {
             Some(ui) => ui,
             None => &self.u,
@@ -357,8 +366,10 @@ impl Nmpc {
         Ok(info)
     }
 
-    /// Every check of [`Nmpc::step`]'s arguments, in the order their errors take precedence.
-    fn check_inputs(
+    /// Every check of [`Nmpc::step`]'s arguments, in the order their errors take precedence. Without
+    /// `VALUES`, the finiteness of the arguments that enter the arithmetic (`x0`, `x_target`, `f_hat`,
+    /// `u_init`) is left out: [`Nmpc::step_plain`] checks those after it, with `VALUES`.
+    fn check_inputs<const VALUES: bool>(
         &self,
         x0: [f64; 2],
         targets: &[[f64; 2]],
@@ -366,12 +377,17 @@ impl Nmpc {
         f_hat: f64,
         u_init: Option<&[f64]>,
     ) -> Result<()> {
-        check_pair("x0", x0)?;
-        self.check_targets(targets)?;
+        if VALUES {
+            check_pair("x0", x0)?;
+        }
+        self.check_targets::<VALUES>(targets)?;
         check_pair("u_append", u_append)?;
-        crate::error::finite("f_hat", f_hat)?;
+        if VALUES {
+            crate::error::finite("f_hat", f_hat)?;
+        }
         match u_init {
-            Some(ui) => check_slice("u_init", ui, 2 * self.cfg.horizon),
+            Some(ui) if VALUES => check_slice("u_init", ui, 2 * self.cfg.horizon),
+            Some(ui) => check_len("u_init", ui, 2 * self.cfg.horizon),
             None if self.cfg.initialisation == Initialisation::InverseModel => Err(Error::invalid(
                 "u_init",
                 "is required with controller.initialisation = \"inverse_model\"",
@@ -391,7 +407,7 @@ impl Nmpc {
     /// pass writes the clamped improved vector and the shifted horizon (31) at once; the shifted one is
     /// committed by a swap. Finiteness is checked after the arithmetic, not before: every argument that
     /// enters it reaches the terminal error through `+`, `-` and `*` only, so a non-finite one makes the
-    /// error non-finite, and then [`Nmpc::check_inputs`] names it as the full check would have. Nothing
+    /// error non-finite, and then [`Nmpc::check_inputs`] with the values names it as the full check would have. Nothing
     /// but work buffers changes before the commit.
     fn step_plain(
         &mut self,
@@ -402,14 +418,12 @@ impl Nmpc {
         u_init: Option<&[f64]>,
     ) -> Result<StepInfo> {
         let n2 = 2 * self.cfg.horizon;
-        let shape = targets.len() == 1
-            && crate::error::all_finite(&u_append)
-            && match u_init {
-                Some(ui) => ui.len() == n2,
-                None => self.has_horizon && self.cfg.initialisation != Initialisation::InverseModel,
-            };
-        if !shape {
-            self.check_inputs(x0, targets, u_append, f_hat, u_init)?;
+        // On a failure the full check runs instead: it reports what it would have reported first.
+        if self
+            .check_inputs::<false>(x0, targets, u_append, f_hat, u_init)
+            .is_err()
+        {
+            self.check_inputs::<true>(x0, targets, u_append, f_hat, u_init)?;
         }
         match terminal_target(targets).and_then(|t| self.iterate_plain(x0, t, f_hat, u_init)) {
             Ok(info) => {
@@ -421,7 +435,7 @@ impl Nmpc {
                 Ok(self.applied(info, u_append))
             }
             Err(e) => {
-                self.check_inputs(x0, targets, u_append, f_hat, u_init)?;
+                self.check_inputs::<true>(x0, targets, u_append, f_hat, u_init)?;
                 Err(e)
             }
         }
