@@ -7,7 +7,7 @@
   arguments as float tuples and as small numpy arrays: mean per call over 20,000 consecutive calls;
 - `pm_axis.simulate` of the `rig` scenario (29.4 s simulated), the Scenario built beforehand: wall time
   and real-time factor (and `simulate("rig")` by name beside it);
-- a reference: the same Python loop calling a builtin, per iteration.
+- a reference: a Python loop calling a builtin, per iteration.
 
 The repeats are interleaved across the figures; each figure is the median over the repeats.
 
@@ -69,8 +69,9 @@ def nmpc_step_us(kind: str, calls: int = 20_000) -> float:
 
 
 def python_loop_us(samples: int = 1000) -> float:
-    """The same loop calling a builtin (`divmod(k * dt, 3.0)`), microseconds per iteration: what the
-    Python side of the controller-step figure costs by itself, and a gauge of the machine's speed."""
+    """A Python loop calling a builtin (`divmod(k * dt, 3.0)`), microseconds per iteration: about what
+    the Python side of the controller-step figure costs by itself (that loop also indexes its list of
+    measurements), and a gauge of the machine's speed."""
     f, dt = divmod, 1e-3
     t0 = time.perf_counter()
     for k in range(samples):
@@ -79,8 +80,8 @@ def python_loop_us(samples: int = 1000) -> float:
 
 
 def simulate_rig(prebuilt: bool = True) -> tuple[float, float]:
-    """Wall time of `simulate` on `rig` and its real-time factor; the Scenario built before the clock
-    starts (`prebuilt`), or `simulate("rig")` by name."""
+    """Wall time of `simulate` on `rig` and the simulated duration, s; the Scenario built before the
+    clock starts (`prebuilt`), or `simulate("rig")` by name."""
     if prebuilt:
         sc = pm_axis.Scenario.builtin("rig")
         t0 = time.perf_counter()
@@ -89,7 +90,7 @@ def simulate_rig(prebuilt: bool = True) -> tuple[float, float]:
         t0 = time.perf_counter()
         r = pm_axis.simulate("rig")
     wall = time.perf_counter() - t0
-    return wall, r.scenario.duration / wall
+    return wall, r.scenario.duration
 
 
 def main() -> None:
@@ -102,13 +103,15 @@ def main() -> None:
     runs: dict[str, list[float]] = {k: [] for k in ("nt", "na", "st", "sa", "ref")}
     sims: list[float] = []
     by_names: list[float] = []
+    duration = 0.0
     for _ in range(a.repeats):
         runs["nt"].append(nmpc_step_us("tuple"))
         runs["na"].append(nmpc_step_us("array"))
         runs["st"].append(controller_step_us("rig"))
         runs["sa"].append(controller_step_us("rig", kind="array"))
         runs["ref"].append(python_loop_us())
-        sims.append(simulate_rig()[0])
+        wall_k, duration = simulate_rig()
+        sims.append(wall_k)
         by_names.append(simulate_rig(False)[0])
     nmpc_t, nmpc_a, step, step_a, ref = (statistics.median(runs[k]) for k in ("nt", "na", "st", "sa", "ref"))
     wall = statistics.median(sims)
@@ -119,7 +122,8 @@ def main() -> None:
         "axis_controller_step_from_python_us": step,
         "axis_controller_step_from_python_array_us": step_a,
         "simulate_rig_wall_s": wall,
-        "simulate_rig_real_time_factor": 29.4 / wall,
+        "simulate_rig_duration_s": duration,
+        "simulate_rig_real_time_factor": duration / wall,
         "simulate_rig_by_name_wall_s": by_name,
         "python_loop_reference_us": ref,
     }
@@ -130,7 +134,10 @@ def main() -> None:
         print(f"  float tuples {nmpc_t:.3f} us, numpy arrays {nmpc_a:.3f} us")
         print(f"AxisController.step from Python (rig, mean of 5000 samples, median of {a.repeats}):")
         print(f"  tuple {step:.3f} us, numpy array {step_a:.3f} us")
-        print(f"simulate(Scenario.builtin('rig')), 29.4 s: {wall * 1e3:.1f} ms wall, {29.4 / wall:.0f}x real time")
+        print(
+            f"simulate(Scenario.builtin('rig')), {duration:.1f} s: {wall * 1e3:.1f} ms wall, "
+            f"{duration / wall:.0f}x real time"
+        )
         print(f"simulate('rig') (scenario built inside the call): {by_name * 1e3:.1f} ms wall")
         print(f"reference: one iteration of a Python loop calling a builtin, {ref:.3f} us")
 

@@ -163,6 +163,7 @@ def c_time(binary: Path, calls: int) -> float:
 def measure(pair: str, horizons: list[int], rounds: int, calls: int, solvers: bool) -> dict:
     """The rows of one pair (runs in the process that imported that build of pm_axis)."""
     from pm_axis import _core
+    from pm_axis.trajectory import PRESSURE_LIMITS
 
     # Both sides on one CPU (the C binaries inherit the affinity): on a VM the two vCPUs can differ.
     if hasattr(os, "sched_setaffinity"):
@@ -177,7 +178,7 @@ def measure(pair: str, horizons: list[int], rounds: int, calls: int, solvers: bo
             _, info = ours[False].step(x0, x_d, u_append, u_init=u_prev)
             v_ours = info.u_improved
             v_c = c_output(binary)
-            lo, hi = 1.2e5, 6.8e5
+            lo, hi = PRESSURE_LIMITS  # the controller's default limits, where ours clamps
             inside = bool(np.all((u_prev > lo) & (u_prev < hi) & (v_c > lo) & (v_c < hi)))
             du_c = v_c - u_prev
             agree = float(np.linalg.norm((v_ours - u_prev) - du_c) / np.linalg.norm(du_c))

@@ -28,7 +28,7 @@ import os
 import re
 import sys
 import time
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from concurrent.futures import Executor, Future, ThreadPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -580,14 +580,6 @@ class CampaignResult:
             if k is not None and k not in self.table.columns:
                 raise InvalidInput(f"plot: {k!r} is not a column of the table")
         return scatter(self.table, x, y, hue, path=path, ax=ax)
-
-
-def worst_metric(
-    result: CampaignResult, metric: str = "max_abs_ex_mm", where: Callable[[Any], Any] | None = None
-) -> float:
-    """The largest ``metric`` of the table (rows selected by ``where(table)``), infinite if a run did not
-    finish or diverged."""
-    return worst_of(result.table if where is None else result.table[where(result.table)], metric)
 
 
 def worst_of(rows: Any, metric: str = "max_abs_ex_mm") -> float:

@@ -139,12 +139,13 @@ def plot_file(arg: str, option: str = "--plot") -> Path:
         raise CliError(f"{option}: {arg!r}: no extension to choose the figure format (e.g. .png, .pdf, .svg)")
     if fmt not in formats:
         raise CliError(f"{option}: {arg!r}: unknown figure format {fmt!r} (known: {', '.join(sorted(formats))})")
-    return writable_file(p, arg, option)
+    return writable_file(arg, option)
 
 
-def writable_file(p: Path, arg: str, option: str) -> Path:
-    """`p` (given as `arg` to `option`) if a file can be written there: its folder exists and is writable,
-    and it is not itself a folder; checked before any run."""
+def writable_file(arg: str, option: str) -> Path:
+    """The path `arg` of `option` if a file can be written there: its folder exists and is writable, and it
+    is not itself a folder; checked before any run."""
+    p = Path(arg)
     parent = p.parent
     if not parent.is_dir():
         why = "is not a directory" if parent.exists() else "does not exist"

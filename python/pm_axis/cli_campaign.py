@@ -22,7 +22,7 @@ def _cli() -> Any:
 def _count(text: str) -> int:
     """An argparse type: a count in [1, 1024] (workers, passes, starts)."""
     parse: Any = _cli()._bounded_int(1, 1024)
-    return int(parse(text))
+    return parse(text)
 
 
 def _need_pandas() -> None:
@@ -74,7 +74,7 @@ def _out_table(arg: str) -> Path:
             import pyarrow  # noqa: F401
         except ImportError:
             raise cli.CliError("--out: Parquet needs pyarrow: pip install pyarrow") from None
-    return Path(cli.writable_file(p, arg, "--out"))
+    return cli.writable_file(arg, "--out")
 
 
 def _write(result: Any, path: Path) -> Path:

@@ -19,10 +19,6 @@ from .trajectory import PRESSURE_LIMITS, X_RANGE
 
 __all__ = ["FeedbackLawGrid", "feedback_law_grid", "nonlinear_share", "plot_feedback_law"]
 
-#: Operating range of the figure: the default `controller.pressure_limits` (Pa) and the used stroke (m).
-PRESSURE_RANGE = PRESSURE_LIMITS
-STROKE_RANGE = X_RANGE
-
 
 @dataclass(frozen=True)
 class FeedbackLawGrid:
@@ -56,9 +52,10 @@ def feedback_law_grid(
     pressure_bandwidth: float = 80.0,
     pressure_weights: tuple[float, float] | None = None,
 ) -> FeedbackLawGrid:
-    """``u_FB`` over the operating range (pressure 1.2..6.8 bar, x_S 0.02..0.29 m) at velocity `v_s`."""
-    p = np.linspace(*PRESSURE_RANGE, n_p)
-    x = np.linspace(*STROKE_RANGE, n_x)
+    """``u_FB`` over the operating range at velocity `v_s`: the default ``controller.pressure_limits``
+    (``trajectory.PRESSURE_LIMITS``) and the stroke the moves may use (``trajectory.X_RANGE``)."""
+    p = np.linspace(*PRESSURE_LIMITS, n_p)
+    x = np.linspace(*X_RANGE, n_x)
     pp, xx = np.meshgrid(p, x)
     u, lin = pressure_feedback(
         pp,
