@@ -10,11 +10,12 @@
 #![allow(clippy::expect_used, missing_docs)]
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use pm_core::cascade::{start_state, AxisController, CascadeConfig, Reference};
+use pm_core::cascade::{start_state, AxisController, CascadeConfig};
 use pm_core::nmpc::{Discretisation, Initialisation, NmpcConfig};
 use pm_core::params::PlantParams;
 use pm_core::plant::Plant;
 use pm_core::pressure::{PressureOptions, PressureTuning};
+use pm_core::trajectory::Reference;
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 

@@ -3,10 +3,12 @@
 //! deterministic controller fed in order replays state for state, without the plant's cost.
 #![allow(dead_code)]
 
-use pm_core::cascade::{start_state, AxisController, CascadeConfig, Reference};
+use pm_core::cascade::{start_state, AxisController, CascadeConfig};
 use pm_core::params::PlantParams;
+use pm_core::params::SensorParams;
 use pm_core::plant::Plant;
-use pm_core::sensors::{SensorParams, Sensors};
+use pm_core::sensors::Sensors;
+use pm_core::trajectory::Reference;
 use pm_core::trajectory::{Move, Moves};
 
 /// Inner sample time, s.

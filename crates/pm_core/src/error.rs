@@ -1,6 +1,8 @@
-//! Errors as values. Nothing in a controller step allocates, so an error carries static strings and the
-//! offending number; the Python binding turns it into `pm_axis.InvalidInput` / `pm_axis.SolverError`.
+//! Errors as values. Nothing in a controller step allocates, so an error carries static strings, the
+//! offending number and, for a key outside its range, that range; the Python binding turns it into
+//! `pm_axis.InvalidInput` / `pm_axis.SolverError`.
 
+use crate::range::Range;
 use std::fmt;
 
 /// Every error pm_core returns.
@@ -15,6 +17,8 @@ pub enum Error {
         reason: &'static str,
         /// The offending value (NaN where no single number applies).
         value: f64,
+        /// The allowed range, for a value outside it (the message names it).
+        range: Option<&'static Range>,
     },
     /// A numerical failure that valid input should not produce.
     Solver {
@@ -35,6 +39,17 @@ impl Error {
             field,
             reason,
             value,
+            range: None,
+        }
+    }
+
+    /// An [`Error::InvalidInput`] for `value` outside `range` of key `field`.
+    pub const fn out_of_range(field: &'static str, range: &'static Range, value: f64) -> Self {
+        Error::InvalidInput {
+            field,
+            reason: "is outside its range",
+            value,
+            range: Some(range),
         }
     }
 }
@@ -46,11 +61,10 @@ impl fmt::Display for Error {
                 field,
                 reason,
                 value,
+                range,
             } => {
-                if *reason == crate::schema::OUT_OF_RANGE {
-                    if let Some(r) = crate::schema::key(field).and_then(|k| k.range) {
-                        return write!(f, "{field}: must be within {} (got {value})", r.text());
-                    }
+                if let Some(r) = range {
+                    return write!(f, "{field}: must be within {} (got {value})", r.text());
                 }
                 if value.is_nan() {
                     write!(f, "{field}: {reason}")

@@ -4,8 +4,9 @@
 //! valves (ISO 6358), a leak to atmosphere, the carriage mass in (5), a stuck spool); `overrun` delays
 //! the controller's step. Everything is deterministic and the injector allocates only when it is built.
 
+use crate::consts::P_ATM;
 use crate::error::{Error, Result};
-use crate::params::{PlantParams, ValveParams, P_ATM};
+use crate::params::{PlantParams, ValveParams};
 use crate::valve::Valve;
 
 /// What a fault does.
@@ -150,12 +151,12 @@ impl Fault {
             }
             0
         };
-        let start = crate::schema::check("faults[].start", start)?;
-        let end = crate::schema::check("faults[].end", end)?;
+        let start = crate::limits::check("faults[].start", start)?;
+        let end = crate::limits::check("faults[].end", end)?;
         if end < start {
             return Err(Error::invalid("faults[].end", "must be >= start", end));
         }
-        crate::schema::check("faults[].value", value)?;
+        crate::limits::check("faults[].value", value)?;
         let ok = match kind {
             FaultKind::SensorDropout | FaultKind::SensorStuck => true,
             FaultKind::SensorSpike | FaultKind::SensorBias => true,

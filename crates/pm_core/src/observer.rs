@@ -13,8 +13,8 @@
 //! simultaneous moves, the first gives 1.93 mm against 2.62 mm max position error.
 
 use crate::error::{finite, Error, Result};
+use crate::limits::check;
 use crate::params::AxisModel;
-use crate::schema::check;
 
 /// Which Euler estimate a sample uses (`controller.observer_estimate`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]

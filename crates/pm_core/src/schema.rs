@@ -1,17 +1,18 @@
 //! The scenario schema: every key of a scenario as data (dotted path, kind, unit, default, range or
-//! choices, one line of doc). It is the one source of the keys' defaults and ranges: the core's own
-//! validation ([`check`], [`check_in`]) reads its ranges from here, the Python package normalises
-//! scenario tables by it, and the user reference (`pm-axis schema --markdown`) is printed from it.
+//! choices, one line of doc), for the Python package, which normalises scenario tables by it, and for the
+//! user reference (`pm-axis schema --markdown`), which is printed from it. It documents the parameter
+//! structs and configurations below it and reads from them: the defaults from the structs' constants
+//! (a test checks the literal ones against the structs' `Default`s), the ranges from [`crate::limits`].
 //!
 //! Checks that relate several keys (t_s a whole multiple of Dt, Fbar > 0 on the stroke, lambda Dt < 1,
 //! ...) stay in the code that needs them; the doc line of each such key states the rule.
 
-use crate::effects::{HysteresisParams, ReservoirParams};
-use crate::error::{Error, Result};
+use crate::consts::{POLYTROPIC_EXPONENT, P_SUP, T0};
+use crate::limits::Range;
 use crate::params::{
-    FrictionParams, ValveParams, VolumeMap, POLYTROPIC_EXPONENT, P_ATM, P_SUP, T0,
+    FrictionParams, HysteresisParams, PlantParams, ReservoirParams, SensorParams, ValveParams,
+    VolumeMap,
 };
-use crate::sensors::SensorParams;
 
 /// What a key holds.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -85,47 +86,6 @@ pub enum Default {
     EmptyList,
 }
 
-/// An interval of allowed numbers.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Range {
-    /// Lower bound.
-    pub lo: f64,
-    /// True if `lo` itself is allowed.
-    pub lo_inclusive: bool,
-    /// Upper bound.
-    pub hi: f64,
-    /// True if `hi` itself is allowed.
-    pub hi_inclusive: bool,
-}
-
-impl Range {
-    /// True if `x` is finite and inside.
-    pub fn contains(&self, x: f64) -> bool {
-        x.is_finite()
-            && (if self.lo_inclusive {
-                x >= self.lo
-            } else {
-                x > self.lo
-            })
-            && (if self.hi_inclusive {
-                x <= self.hi
-            } else {
-                x < self.hi
-            })
-    }
-
-    /// The interval in the notation of the reference, e.g. `(0, 1e4]`.
-    pub fn text(&self) -> String {
-        format!(
-            "{}{}, {}{}",
-            if self.lo_inclusive { "[" } else { "(" },
-            self.lo,
-            self.hi,
-            if self.hi_inclusive { "]" } else { ")" }
-        )
-    }
-}
-
 /// One scenario key.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Key {
@@ -137,63 +97,15 @@ pub struct Key {
     pub unit: &'static str,
     /// Default.
     pub default: Default,
-    /// Allowed numbers (numbers and the numbers of lists), if bounded.
-    pub range: Option<Range>,
     /// What it does, one line.
     pub doc: &'static str,
 }
 
-const fn open(lo: f64, hi: f64) -> Option<Range> {
-    Some(Range {
-        lo,
-        lo_inclusive: false,
-        hi,
-        hi_inclusive: false,
-    })
-}
-const fn open_closed(lo: f64, hi: f64) -> Option<Range> {
-    Some(Range {
-        lo,
-        lo_inclusive: false,
-        hi,
-        hi_inclusive: true,
-    })
-}
-const fn closed(lo: f64, hi: f64) -> Option<Range> {
-    Some(Range {
-        lo,
-        lo_inclusive: true,
-        hi,
-        hi_inclusive: true,
-    })
-}
-
-/// Longest prediction horizon M (the work of one NMPC iteration grows with M).
-pub const MAX_HORIZON: i64 = 200;
-/// Longest prediction time T_P = M t_s, s: beyond it the Euler rollout (45) leaves the stroke by far and
-/// the cubic force map overflows.
-pub const MAX_PREDICTION_TIME: f64 = 1.0;
-/// Largest number of Gauss-Newton iterations per NMPC sample (bounded work).
-pub const MAX_ITERATIONS: i64 = 100;
-/// Largest number of inner samples of one simulation (bounded work).
-pub const MAX_SAMPLES: f64 = 1e8;
-/// Largest number of recorded samples of one simulation (bounded memory: 15 arrays of f64, about 600 MB).
-pub const MAX_RECORDS: f64 = 5e6;
-
-/// `seconds / period` rounded, after checking `seconds` (positive, named `field`) and the bound of
-/// [`MAX_SAMPLES`] (the error says `too_many`).
-pub fn sample_count(
-    field: &'static str,
-    seconds: f64,
-    period: f64,
-    too_many: &'static str,
-) -> crate::error::Result<u64> {
-    let s = crate::error::positive(field, seconds)?;
-    let n = (s / period).round();
-    if n > MAX_SAMPLES {
-        return Err(crate::error::Error::invalid(field, too_many, s));
+impl Key {
+    /// Allowed numbers (numbers and the numbers of lists), if bounded ([`crate::limits`]).
+    pub fn range(&self) -> Option<&'static Range> {
+        crate::limits::range(self.path)
     }
-    Ok(n as u64)
 }
 
 const NOMINAL_VALVE: ValveParams = ValveParams::NOMINAL;
@@ -207,26 +119,26 @@ const RESERVOIR: ReservoirParams = ReservoirParams::DEFAULT;
 macro_rules! model_keys {
     ($p:literal, $who:literal) => {
         [
-            Key { path: concat!($p, "force_map"), kind: Kind::PresetOrTable(&["datasheet", "martens"]), unit: "", default: Default::Str("datasheet"), range: None, doc: concat!("force characteristic (4) of both muscles ", $who, ": a preset or {fbar, f}; Fbar must be > 0 on the stroke") },
-            Key { path: concat!($p, "force_map.fbar"), kind: Kind::Floats(4), unit: "m^(2-k)", default: Default::None, range: None, doc: "coefficients c0..c3 of Fbar(dl) in F = Fbar(dl) p - f(dl), p absolute" },
-            Key { path: concat!($p, "force_map.f"), kind: Kind::Floats(4), unit: "N/m^k", default: Default::None, range: None, doc: "coefficients c0..c3 of f(dl)" },
-            Key { path: concat!($p, "volume_map"), kind: Kind::PresetOrTable(&["nominal"]), unit: "", default: Default::Str("nominal"), range: None, doc: concat!("volume characteristic (2) V = A(dl) (b0 + b1 p) of both muscles ", $who, "; A must be > 0 on the stroke") },
-            Key { path: concat!($p, "volume_map.a"), kind: Kind::Floats(4), unit: "m^(3-k)", default: Default::None, range: None, doc: "coefficients a0..a3 of the cubic A(dl)" },
-            Key { path: concat!($p, "volume_map.b0"), kind: Kind::Float, unit: "1", default: Default::Float(NOMINAL_VOLUME.b0), range: open_closed(0.0, 10.0), doc: "constant part of the pressure factor" },
-            Key { path: concat!($p, "volume_map.b1"), kind: Kind::Float, unit: "1/Pa", default: Default::Float(NOMINAL_VOLUME.b1), range: closed(0.0, 1e-5), doc: "pressure dependence of the volume" },
-            Key { path: concat!($p, "mass"), kind: Kind::Float, unit: "kg", default: Default::Float(30.0), range: open_closed(0.0, 1e4), doc: concat!("carriage mass ", $who) },
-            Key { path: concat!($p, "supply_pressure"), kind: Kind::Float, unit: "Pa", default: Default::Float(P_SUP), range: open_closed(P_ATM, 2e6), doc: concat!("absolute supply pressure of both valves ", $who) },
-            Key { path: concat!($p, "polytropic_exponent"), kind: Kind::Float, unit: "1", default: Default::Float(POLYTROPIC_EXPONENT), range: closed(1.0, 1.4), doc: "polytropic exponent n of the pressure dynamics (3): 1 isothermal, 1.4 adiabatic" },
-            Key { path: concat!($p, "temperature"), kind: Kind::Float, unit: "K", default: Default::Float(T0), range: open(200.0, 400.0), doc: "air temperature T0 in the pressure dynamics (3)" },
-            Key { path: concat!($p, "friction"), kind: Kind::BoolOrTable, unit: "", default: Default::Bool(false), range: None, doc: concat!("guideway friction (5) F_R = d_v v + (F_C + (F_S - F_C) exp(-(v/v_s)^2)) tanh(v/1e-3) ", $who, "; true: the members' defaults") },
-            Key { path: concat!($p, "friction.coulomb"), kind: Kind::Float, unit: "N", default: Default::Float(RIG_FRICTION.coulomb), range: closed(0.0, 1e4), doc: "Coulomb force F_C" },
-            Key { path: concat!($p, "friction.static"), kind: Kind::Float, unit: "N", default: Default::Float(RIG_FRICTION.static_force), range: closed(0.0, 1e4), doc: "static (breakaway) force F_S" },
-            Key { path: concat!($p, "friction.stribeck_velocity"), kind: Kind::Float, unit: "m/s", default: Default::Float(RIG_FRICTION.stribeck_velocity), range: open_closed(0.0, 10.0), doc: "Stribeck velocity v_s" },
-            Key { path: concat!($p, "friction.viscous"), kind: Kind::Float, unit: "N s/m", default: Default::Float(RIG_FRICTION.viscous), range: closed(0.0, 1e5), doc: "viscous coefficient d_v" },
-            Key { path: concat!($p, "valve"), kind: Kind::Table, unit: "", default: Default::Table, range: None, doc: concat!("the two ISO 6358 proportional valves ", $who) },
-            Key { path: concat!($p, "valve.sonic_conductance"), kind: Kind::Float, unit: "m^3/(s Pa)", default: Default::Float(NOMINAL_VALVE.sonic_conductance), range: open_closed(0.0, 1e-5), doc: "sonic conductance C at full opening" },
-            Key { path: concat!($p, "valve.critical_ratio"), kind: Kind::Float, unit: "1", default: Default::Float(NOMINAL_VALVE.critical_ratio), range: open(0.0, 0.999), doc: "critical pressure ratio b" },
-            Key { path: concat!($p, "valve.time_constant"), kind: Kind::Float, unit: "s", default: Default::Float(NOMINAL_VALVE.time_constant), range: closed(0.0, 1.0), doc: concat!("spool lag tau (0: none) ", $who) },
+            Key { path: concat!($p, "force_map"), kind: Kind::PresetOrTable(&["datasheet", "martens"]), unit: "", default: Default::Str("datasheet"), doc: concat!("force characteristic (4) of both muscles ", $who, ": a preset or {fbar, f}; Fbar must be > 0 on the stroke") },
+            Key { path: concat!($p, "force_map.fbar"), kind: Kind::Floats(4), unit: "m^(2-k)", default: Default::None, doc: "coefficients c0..c3 of Fbar(dl) in F = Fbar(dl) p - f(dl), p absolute" },
+            Key { path: concat!($p, "force_map.f"), kind: Kind::Floats(4), unit: "N/m^k", default: Default::None, doc: "coefficients c0..c3 of f(dl)" },
+            Key { path: concat!($p, "volume_map"), kind: Kind::PresetOrTable(&["nominal"]), unit: "", default: Default::Str("nominal"), doc: concat!("volume characteristic (2) V = A(dl) (b0 + b1 p) of both muscles ", $who, "; A must be > 0 on the stroke") },
+            Key { path: concat!($p, "volume_map.a"), kind: Kind::Floats(4), unit: "m^(3-k)", default: Default::None, doc: "coefficients a0..a3 of the cubic A(dl)" },
+            Key { path: concat!($p, "volume_map.b0"), kind: Kind::Float, unit: "1", default: Default::Float(NOMINAL_VOLUME.b0), doc: "constant part of the pressure factor" },
+            Key { path: concat!($p, "volume_map.b1"), kind: Kind::Float, unit: "1/Pa", default: Default::Float(NOMINAL_VOLUME.b1), doc: "pressure dependence of the volume" },
+            Key { path: concat!($p, "mass"), kind: Kind::Float, unit: "kg", default: Default::Float(30.0), doc: concat!("carriage mass ", $who) },
+            Key { path: concat!($p, "supply_pressure"), kind: Kind::Float, unit: "Pa", default: Default::Float(P_SUP), doc: concat!("absolute supply pressure of both valves ", $who) },
+            Key { path: concat!($p, "polytropic_exponent"), kind: Kind::Float, unit: "1", default: Default::Float(POLYTROPIC_EXPONENT), doc: "polytropic exponent n of the pressure dynamics (3): 1 isothermal, 1.4 adiabatic" },
+            Key { path: concat!($p, "temperature"), kind: Kind::Float, unit: "K", default: Default::Float(T0), doc: "air temperature T0 in the pressure dynamics (3)" },
+            Key { path: concat!($p, "friction"), kind: Kind::BoolOrTable, unit: "", default: Default::Bool(false), doc: concat!("guideway friction (5) F_R = d_v v + (F_C + (F_S - F_C) exp(-(v/v_s)^2)) tanh(v/1e-3) ", $who, "; true: the members' defaults") },
+            Key { path: concat!($p, "friction.coulomb"), kind: Kind::Float, unit: "N", default: Default::Float(RIG_FRICTION.coulomb), doc: "Coulomb force F_C" },
+            Key { path: concat!($p, "friction.static"), kind: Kind::Float, unit: "N", default: Default::Float(RIG_FRICTION.static_force), doc: "static (breakaway) force F_S" },
+            Key { path: concat!($p, "friction.stribeck_velocity"), kind: Kind::Float, unit: "m/s", default: Default::Float(RIG_FRICTION.stribeck_velocity), doc: "Stribeck velocity v_s" },
+            Key { path: concat!($p, "friction.viscous"), kind: Kind::Float, unit: "N s/m", default: Default::Float(RIG_FRICTION.viscous), doc: "viscous coefficient d_v" },
+            Key { path: concat!($p, "valve"), kind: Kind::Table, unit: "", default: Default::Table, doc: concat!("the two ISO 6358 proportional valves ", $who) },
+            Key { path: concat!($p, "valve.sonic_conductance"), kind: Kind::Float, unit: "m^3/(s Pa)", default: Default::Float(NOMINAL_VALVE.sonic_conductance), doc: "sonic conductance C at full opening" },
+            Key { path: concat!($p, "valve.critical_ratio"), kind: Kind::Float, unit: "1", default: Default::Float(NOMINAL_VALVE.critical_ratio), doc: "critical pressure ratio b" },
+            Key { path: concat!($p, "valve.time_constant"), kind: Kind::Float, unit: "s", default: Default::Float(NOMINAL_VALVE.time_constant), doc: concat!("spool lag tau (0: none) ", $who) },
         ]
     };
 }
@@ -238,9 +150,9 @@ const CONTROLLER_MODEL: [Key; 20] = model_keys!(
 );
 
 const TOP: [Key; 3] = [
-    Key { path: "name", kind: Kind::Str, unit: "", default: Default::Str("nominal"), range: None, doc: "the scenario's name, shown in tables and figures" },
-    Key { path: "duration", kind: Kind::Float, unit: "s", default: Default::None, range: open_closed(0.0, 1e6), doc: "simulated time; default: end of the last move + 2 s; at most 1e8 inner samples and 5e6 recorded samples" },
-    Key { path: "record_interval", kind: Kind::Float, unit: "s", default: Default::Float(5e-3), range: closed(0.0, 3600.0), doc: "interval of the recorded arrays, a whole multiple of controller.inner_sample_time; 0: no arrays, metrics only" },
+    Key { path: "name", kind: Kind::Str, unit: "", default: Default::Str("nominal"), doc: "the scenario's name, shown in tables and figures" },
+    Key { path: "duration", kind: Kind::Float, unit: "s", default: Default::None, doc: "simulated time; default: end of the last move + 2 s; at most 1e8 inner samples and 5e6 recorded samples" },
+    Key { path: "record_interval", kind: Kind::Float, unit: "s", default: Default::Float(5e-3), doc: "interval of the recorded arrays, a whole multiple of controller.inner_sample_time; 0: no arrays, metrics only" },
 ];
 
 const PLANT_ONLY: [Key; 11] = [
@@ -249,26 +161,24 @@ const PLANT_ONLY: [Key; 11] = [
         kind: Kind::Table,
         unit: "",
         default: Default::Table,
-        range: None,
         doc: "the simulated (truth) plant",
     },
     Key {
         path: "plant.integration_step",
         kind: Kind::Float,
         unit: "s",
-        default: Default::Float(crate::params::PlantParams::NOMINAL.integration_step),
-        range: open_closed(0.0, 1e-2),
+        default: Default::Float(PlantParams::NOMINAL.integration_step),
         doc: "longest RK4 step of the plant (the spool lag is exact, and a step ends where a spool passes through 0); a 10x finer step changes no metric of rig by more than 1e-5 relative",
     },
-    Key { path: "plant.hysteresis", kind: Kind::BoolOrTable, unit: "", default: Default::Bool(false), range: None, doc: "force hysteresis of each muscle over its contraction, a Maxwell-slip model: F = Fbar p - f - F_H, F_H = (p - p_atm)/p_ref sum k_j z_j (docs/effects.md); true: the members' defaults" },
-    Key { path: "plant.hysteresis.force", kind: Kind::Float, unit: "N", default: Default::Float(HYST.force), range: closed(0.0, 1e4), doc: "slip force F_s of all elements together at reference_pressure: half the height of a saturated loop" },
-    Key { path: "plant.hysteresis.deflection", kind: Kind::Float, unit: "m", default: Default::Float(HYST.deflection), range: open_closed(0.0, 0.1), doc: "contraction delta over which the loop saturates (element j of N breaks away at delta j / N)" },
-    Key { path: "plant.hysteresis.elements", kind: Kind::Int, unit: "", default: Default::Int(HYST.elements as i64), range: closed(1.0, 64.0), doc: "number N of elasto-slide elements" },
-    Key { path: "plant.hysteresis.reference_pressure", kind: Kind::Float, unit: "Pa", default: Default::Float(HYST.reference_pressure), range: open_closed(0.0, 2e6), doc: "gauge pressure p_ref at which the slip force is `force` (F_H scales with the gauge pressure)" },
-    Key { path: "plant.supply_reservoir", kind: Kind::BoolOrTable, unit: "", default: Default::Bool(false), range: None, doc: "one supply reservoir per valve, fed through a linear line: dp_R/dt = n_R R T0 / V_R (G (p_sup - p_R) - mdot_valve), polytropic (docs/effects.md); false: constant supply pressure; true: the members' defaults" },
-    Key { path: "plant.supply_reservoir.volume", kind: Kind::Float, unit: "m^3", default: Default::Float(RESERVOIR.volume), range: open_closed(0.0, 1.0), doc: "volume V_R of each reservoir" },
-    Key { path: "plant.supply_reservoir.line_conductance", kind: Kind::Float, unit: "kg/(s Pa)", default: Default::Float(RESERVOIR.line_conductance), range: open_closed(0.0, 1e-3), doc: "conductance G of the line from the supply; the reservoir recovers with tau_R = V_R / (n_R R T0 G)" },
-    Key { path: "plant.supply_reservoir.polytropic_exponent", kind: Kind::Float, unit: "1", default: Default::Float(RESERVOIR.polytropic_exponent), range: closed(1.0, 1.4), doc: "polytropic exponent n_R of the reservoir's air: 1 isothermal, 1.4 adiabatic" },
+    Key { path: "plant.hysteresis", kind: Kind::BoolOrTable, unit: "", default: Default::Bool(false), doc: "force hysteresis of each muscle over its contraction, a Maxwell-slip model: F = Fbar p - f - F_H, F_H = (p - p_atm)/p_ref sum k_j z_j (docs/effects.md); true: the members' defaults" },
+    Key { path: "plant.hysteresis.force", kind: Kind::Float, unit: "N", default: Default::Float(HYST.force), doc: "slip force F_s of all elements together at reference_pressure: half the height of a saturated loop" },
+    Key { path: "plant.hysteresis.deflection", kind: Kind::Float, unit: "m", default: Default::Float(HYST.deflection), doc: "contraction delta over which the loop saturates (element j of N breaks away at delta j / N)" },
+    Key { path: "plant.hysteresis.elements", kind: Kind::Int, unit: "", default: Default::Int(HYST.elements as i64), doc: "number N of elasto-slide elements" },
+    Key { path: "plant.hysteresis.reference_pressure", kind: Kind::Float, unit: "Pa", default: Default::Float(HYST.reference_pressure), doc: "gauge pressure p_ref at which the slip force is `force` (F_H scales with the gauge pressure)" },
+    Key { path: "plant.supply_reservoir", kind: Kind::BoolOrTable, unit: "", default: Default::Bool(false), doc: "one supply reservoir per valve, fed through a linear line: dp_R/dt = n_R R T0 / V_R (G (p_sup - p_R) - mdot_valve), polytropic (docs/effects.md); false: constant supply pressure; true: the members' defaults" },
+    Key { path: "plant.supply_reservoir.volume", kind: Kind::Float, unit: "m^3", default: Default::Float(RESERVOIR.volume), doc: "volume V_R of each reservoir" },
+    Key { path: "plant.supply_reservoir.line_conductance", kind: Kind::Float, unit: "kg/(s Pa)", default: Default::Float(RESERVOIR.line_conductance), doc: "conductance G of the line from the supply; the reservoir recovers with tau_R = V_R / (n_R R T0 G)" },
+    Key { path: "plant.supply_reservoir.polytropic_exponent", kind: Kind::Float, unit: "1", default: Default::Float(RESERVOIR.polytropic_exponent), doc: "polytropic exponent n_R of the reservoir's air: 1 isothermal, 1.4 adiabatic" },
 ];
 
 const SENSOR_KEYS: [Key; 11] = [
@@ -277,7 +187,6 @@ const SENSOR_KEYS: [Key; 11] = [
         kind: Kind::Table,
         unit: "",
         default: Default::Table,
-        range: None,
         doc: "measurement noise (Gaussian, seeded)",
     },
     Key {
@@ -285,7 +194,6 @@ const SENSOR_KEYS: [Key; 11] = [
         kind: Kind::Float,
         unit: "m",
         default: Default::Float(SENSORS.position_noise),
-        range: closed(0.0, 0.01),
         doc: "standard deviation of the position reading",
     },
     Key {
@@ -293,7 +201,6 @@ const SENSOR_KEYS: [Key; 11] = [
         kind: Kind::Float,
         unit: "m/s",
         default: Default::Float(SENSORS.velocity_noise),
-        range: closed(0.0, 1.0),
         doc: "standard deviation of the velocity reading",
     },
     Key {
@@ -301,7 +208,6 @@ const SENSOR_KEYS: [Key; 11] = [
         kind: Kind::Float,
         unit: "Pa",
         default: Default::Float(SENSORS.pressure_noise),
-        range: closed(0.0, 1e5),
         doc: "standard deviation of each pressure reading",
     },
     Key {
@@ -309,77 +215,76 @@ const SENSOR_KEYS: [Key; 11] = [
         kind: Kind::Int,
         unit: "",
         default: Default::Int(0),
-        range: closed(0.0, 9.223372036854775e18),
         doc: "seed of the noise: the same seed gives the same run",
     },
-    Key { path: "sensors.position_delay", kind: Kind::Float, unit: "s", default: Default::Float(0.0), range: closed(0.0, 0.1), doc: "delay of the position and velocity readings, any value (linear interpolation on the plant's integration grid)" },
-    Key { path: "sensors.pressure_delay", kind: Kind::Float, unit: "s", default: Default::Float(0.0), range: closed(0.0, 0.1), doc: "delay of both pressure readings, any value (linear interpolation on the plant's integration grid)" },
-    Key { path: "sensors.position_resolution", kind: Kind::Float, unit: "m", default: Default::Float(0.0), range: closed(0.0, 1e-3), doc: "encoder resolution: the position reading (noise included) is rounded to a multiple of it; 0: not quantised" },
-    Key { path: "sensors.pressure_resolution", kind: Kind::Float, unit: "Pa", default: Default::Float(0.0), range: closed(0.0, 1e5), doc: "step of the pressure converter: the gauge reading (noise included) is rounded to a multiple of it; 0: not quantised" },
-    Key { path: "sensors.velocity", kind: Kind::Choice(&["measured", "encoder"]), unit: "", default: Default::Str("measured"), range: None, doc: "velocity reading: measured (true velocity plus velocity_noise) or encoder (backward difference of the quantised position over inner_sample_time, filtered by velocity_filter; velocity_noise unused)" },
-    Key { path: "sensors.velocity_filter", kind: Kind::Float, unit: "s", default: Default::Float(0.0), range: closed(0.0, 0.1), doc: "time constant of the first-order filter of the encoder velocity; 0: none" },
+    Key { path: "sensors.position_delay", kind: Kind::Float, unit: "s", default: Default::Float(0.0), doc: "delay of the position and velocity readings, any value (linear interpolation on the plant's integration grid)" },
+    Key { path: "sensors.pressure_delay", kind: Kind::Float, unit: "s", default: Default::Float(0.0), doc: "delay of both pressure readings, any value (linear interpolation on the plant's integration grid)" },
+    Key { path: "sensors.position_resolution", kind: Kind::Float, unit: "m", default: Default::Float(0.0), doc: "encoder resolution: the position reading (noise included) is rounded to a multiple of it; 0: not quantised" },
+    Key { path: "sensors.pressure_resolution", kind: Kind::Float, unit: "Pa", default: Default::Float(0.0), doc: "step of the pressure converter: the gauge reading (noise included) is rounded to a multiple of it; 0: not quantised" },
+    Key { path: "sensors.velocity", kind: Kind::Choice(&["measured", "encoder"]), unit: "", default: Default::Str("measured"), doc: "velocity reading: measured (true velocity plus velocity_noise) or encoder (backward difference of the quantised position over inner_sample_time, filtered by velocity_filter; velocity_noise unused)" },
+    Key { path: "sensors.velocity_filter", kind: Kind::Float, unit: "s", default: Default::Float(0.0), doc: "time constant of the first-order filter of the encoder velocity; 0: none" },
 ];
 
 const CONTROLLER_KEYS: [Key; 28] = [
-    Key { path: "controller", kind: Kind::Table, unit: "", default: Default::Table, range: None, doc: "the cascade controller" },
-    Key { path: "controller.preset", kind: Kind::Choice(&["paper", "tuned"]), unit: "", default: Default::Str("paper"), range: None, doc: "a named set of controller settings: paper (the defaults, the paper's settings) or tuned (found by pm-axis tune: horizon, pressure loops, initialisation, discretisation, observer bandwidth, iterations); controller keys given beside it override it" },
-    Key { path: "controller.model", kind: Kind::Table, unit: "", default: Default::Table, range: None, doc: "the controller's model of the axis (the same keys as [plant] but integration_step); default: the datasheet model" },
-    Key { path: "controller.horizon", kind: Kind::Int, unit: "", default: Default::Int(15), range: closed(2.0, MAX_HORIZON as f64), doc: "prediction horizon M in samples (17); M t_s at most 1 s; M = 1 is refused: its Euler-predicted position does not depend on the inputs, and with heun the closed loop runs into an end stop" },
-    Key { path: "controller.sample_time", kind: Kind::Float, unit: "s", default: Default::Float(5e-3), range: open_closed(0.0, 1.0), doc: "NMPC sample time t_s, a whole multiple of inner_sample_time" },
-    Key { path: "controller.inner_sample_time", kind: Kind::Float, unit: "s", default: Default::Float(1e-3), range: open_closed(0.0, 0.1), doc: "sample time Dt of the pressure loops and the observer" },
-    Key { path: "controller.discretisation", kind: Kind::Choice(&["euler", "heun"]), unit: "", default: Default::Str("euler"), range: None, doc: "discretisation of the NMPC's prediction model (45)" },
-    Key { path: "controller.iterations", kind: Kind::Int, unit: "", default: Default::Int(1), range: closed(1.0, MAX_ITERATIONS as f64), doc: "Gauss-Newton iterations (29)-(30) per NMPC sample" },
-    Key { path: "controller.mu_relative", kind: Kind::Float, unit: "1", default: Default::Float(1e-9), range: closed(0.0, 1.0), doc: "regularisation (28): mu = mu_relative trace(J J^T)" },
-    Key { path: "controller.armijo", kind: Kind::Bool, unit: "", default: Default::Bool(true), range: None, doc: "Armijo step-width control on 1/2 |e|^2" },
-    Key { path: "controller.pressure_limits", kind: Kind::Floats(2), unit: "Pa", default: Default::Floats(&[1.2e5, 6.8e5]), range: closed(P_ATM, P_SUP), doc: "[p_min, p_max] of the desired pressures, p_min < p_max" },
-    Key { path: "controller.constraint_penalty", kind: Kind::FalseOrFloat, unit: "1/Pa^2", default: Default::Bool(false), range: open_closed(0.0, 1e6), doc: "input-constraint penalty (38)-(39): false or its weight w" },
-    Key { path: "controller.intermediate_points", kind: Kind::Ints, unit: "", default: Default::Ints(&[]), range: closed(1.0, MAX_HORIZON as f64), doc: "horizon indices of intermediate error points (40), each in 1..M-1, increasing" },
-    Key { path: "controller.mean_pressure_weight", kind: Kind::Float, unit: "1/Pa", default: Default::Float(0.0), range: closed(0.0, 1e6), doc: "weight of an error row on the mean pressure at the horizon end (0: no row)" },
-    Key { path: "controller.initialisation", kind: Kind::Choice(&["shift", "inverse_model"]), unit: "", default: Default::Str("shift"), range: None, doc: "initial input vector: the shifted last solution (31) or the inverse model (41)-(43)" },
-    Key { path: "controller.lukes_degree", kind: Kind::Int, unit: "", default: Default::Int(3), range: closed(1.0, 12.0), doc: "degree of Lukes' power-series pressure law (7)-(12)" },
-    Key { path: "controller.pressure_bandwidth", kind: Kind::Float, unit: "1/s", default: Default::Float(80.0), range: open_closed(0.0, 1e4), doc: "bandwidth sigma of the linearised pressure loops (15); replaced by pressure_weights when given" },
-    Key { path: "controller.pressure_weights", kind: Kind::Table, unit: "", default: Default::None, range: None, doc: "constant weights of the pressure cost (15) instead of pressure_bandwidth" },
-    Key { path: "controller.pressure_weights.q", kind: Kind::Float, unit: "1/bar^2", default: Default::None, range: open_closed(0.0, 1e30), doc: "state weight q_p (pressure in bar)" },
-    Key { path: "controller.pressure_weights.r", kind: Kind::Float, unit: "s^2/m^6", default: Default::None, range: open_closed(0.0, 1e30), doc: "input weight r_p (u in m^3/s)" },
-    Key { path: "controller.pressure_law", kind: Kind::PresetOrTable(&["scalar"]), unit: "", default: Default::Str("scalar"), range: None, doc: "the pressure loops: the paper's two scalar laws, or a table for one coupled H2 law of both loops (multivariable Lukes method in error coordinates, lukes_degree <= 7)" },
-    Key { path: "controller.pressure_law.mean_bandwidth", kind: Kind::Float, unit: "1/s", default: Default::Float(80.0), range: open_closed(0.0, 1e4), doc: "coupled law: bandwidth of the mean-pressure error" },
-    Key { path: "controller.pressure_law.difference_bandwidth", kind: Kind::Float, unit: "1/s", default: Default::Float(80.0), range: open_closed(0.0, 1e4), doc: "coupled law: bandwidth of the pressure-difference (force) error" },
-    Key { path: "controller.observer", kind: Kind::Bool, unit: "", default: Default::Bool(true), range: None, doc: "compensate the disturbance force with the observer's estimate (section 5.2)" },
-    Key { path: "controller.observer_bandwidth", kind: Kind::Float, unit: "1/s", default: Default::Float(60.0), range: open_closed(0.0, 1e4), doc: "observer pole lambda; lambda inner_sample_time must be below 1" },
-    Key { path: "controller.observer_estimate", kind: Kind::Choice(&["after_update", "before_update"]), unit: "", default: Default::Str("after_update"), range: None, doc: "Euler form of the observer: a sample uses the estimate after its own update (contains the current measurement) or the one before it" },
-    Key { path: "controller.compute_delay", kind: Kind::Float, unit: "s", default: Default::Float(0.0), range: closed(0.0, 0.1), doc: "computation delay of the rig: valve commands take effect this long after the measurement they were computed from (any value; the controller does not know it)" },
-    Key { path: "controller.pressure_reference", kind: Kind::Choice(&["ramp", "hold"]), unit: "", default: Default::Str("ramp"), range: None, doc: "desired pressures between NMPC samples: ramp from u_1 toward u_2, or u_1 held" },
+    Key { path: "controller", kind: Kind::Table, unit: "", default: Default::Table, doc: "the cascade controller" },
+    Key { path: "controller.preset", kind: Kind::Choice(&["paper", "tuned"]), unit: "", default: Default::Str("paper"), doc: "a named set of controller settings: paper (the defaults, the paper's settings) or tuned (found by pm-axis tune: horizon, pressure loops, initialisation, discretisation, observer bandwidth, iterations); controller keys given beside it override it" },
+    Key { path: "controller.model", kind: Kind::Table, unit: "", default: Default::Table, doc: "the controller's model of the axis (the same keys as [plant] but integration_step); default: the datasheet model" },
+    Key { path: "controller.horizon", kind: Kind::Int, unit: "", default: Default::Int(15), doc: "prediction horizon M in samples (17); M t_s at most 1 s; M = 1 is refused: its Euler-predicted position does not depend on the inputs, and with heun the closed loop runs into an end stop" },
+    Key { path: "controller.sample_time", kind: Kind::Float, unit: "s", default: Default::Float(5e-3), doc: "NMPC sample time t_s, a whole multiple of inner_sample_time" },
+    Key { path: "controller.inner_sample_time", kind: Kind::Float, unit: "s", default: Default::Float(1e-3), doc: "sample time Dt of the pressure loops and the observer" },
+    Key { path: "controller.discretisation", kind: Kind::Choice(&["euler", "heun"]), unit: "", default: Default::Str("euler"), doc: "discretisation of the NMPC's prediction model (45)" },
+    Key { path: "controller.iterations", kind: Kind::Int, unit: "", default: Default::Int(1), doc: "Gauss-Newton iterations (29)-(30) per NMPC sample" },
+    Key { path: "controller.mu_relative", kind: Kind::Float, unit: "1", default: Default::Float(1e-9), doc: "regularisation (28): mu = mu_relative trace(J J^T)" },
+    Key { path: "controller.armijo", kind: Kind::Bool, unit: "", default: Default::Bool(true), doc: "Armijo step-width control on 1/2 |e|^2" },
+    Key { path: "controller.pressure_limits", kind: Kind::Floats(2), unit: "Pa", default: Default::Floats(&[1.2e5, 6.8e5]), doc: "[p_min, p_max] of the desired pressures, p_min < p_max" },
+    Key { path: "controller.constraint_penalty", kind: Kind::FalseOrFloat, unit: "1/Pa^2", default: Default::Bool(false), doc: "input-constraint penalty (38)-(39): false or its weight w" },
+    Key { path: "controller.intermediate_points", kind: Kind::Ints, unit: "", default: Default::Ints(&[]), doc: "horizon indices of intermediate error points (40), each in 1..M-1, increasing" },
+    Key { path: "controller.mean_pressure_weight", kind: Kind::Float, unit: "1/Pa", default: Default::Float(0.0), doc: "weight of an error row on the mean pressure at the horizon end (0: no row)" },
+    Key { path: "controller.initialisation", kind: Kind::Choice(&["shift", "inverse_model"]), unit: "", default: Default::Str("shift"), doc: "initial input vector: the shifted last solution (31) or the inverse model (41)-(43)" },
+    Key { path: "controller.lukes_degree", kind: Kind::Int, unit: "", default: Default::Int(3), doc: "degree of Lukes' power-series pressure law (7)-(12)" },
+    Key { path: "controller.pressure_bandwidth", kind: Kind::Float, unit: "1/s", default: Default::Float(80.0), doc: "bandwidth sigma of the linearised pressure loops (15); replaced by pressure_weights when given" },
+    Key { path: "controller.pressure_weights", kind: Kind::Table, unit: "", default: Default::None, doc: "constant weights of the pressure cost (15) instead of pressure_bandwidth" },
+    Key { path: "controller.pressure_weights.q", kind: Kind::Float, unit: "1/bar^2", default: Default::None, doc: "state weight q_p (pressure in bar)" },
+    Key { path: "controller.pressure_weights.r", kind: Kind::Float, unit: "s^2/m^6", default: Default::None, doc: "input weight r_p (u in m^3/s)" },
+    Key { path: "controller.pressure_law", kind: Kind::PresetOrTable(&["scalar"]), unit: "", default: Default::Str("scalar"), doc: "the pressure loops: the paper's two scalar laws, or a table for one coupled H2 law of both loops (multivariable Lukes method in error coordinates, lukes_degree <= 7)" },
+    Key { path: "controller.pressure_law.mean_bandwidth", kind: Kind::Float, unit: "1/s", default: Default::Float(80.0), doc: "coupled law: bandwidth of the mean-pressure error" },
+    Key { path: "controller.pressure_law.difference_bandwidth", kind: Kind::Float, unit: "1/s", default: Default::Float(80.0), doc: "coupled law: bandwidth of the pressure-difference (force) error" },
+    Key { path: "controller.observer", kind: Kind::Bool, unit: "", default: Default::Bool(true), doc: "compensate the disturbance force with the observer's estimate (section 5.2)" },
+    Key { path: "controller.observer_bandwidth", kind: Kind::Float, unit: "1/s", default: Default::Float(60.0), doc: "observer pole lambda; lambda inner_sample_time must be below 1" },
+    Key { path: "controller.observer_estimate", kind: Kind::Choice(&["after_update", "before_update"]), unit: "", default: Default::Str("after_update"), doc: "Euler form of the observer: a sample uses the estimate after its own update (contains the current measurement) or the one before it" },
+    Key { path: "controller.compute_delay", kind: Kind::Float, unit: "s", default: Default::Float(0.0), doc: "computation delay of the rig: valve commands take effect this long after the measurement they were computed from (any value; the controller does not know it)" },
+    Key { path: "controller.pressure_reference", kind: Kind::Choice(&["ramp", "hold"]), unit: "", default: Default::Str("ramp"), doc: "desired pressures between NMPC samples: ramp from u_1 toward u_2, or u_1 held" },
 ];
 
 const TRAJECTORY_KEYS: [Key; 9] = [
-    Key { path: "trajectory", kind: Kind::Table, unit: "", default: Default::Table, range: None, doc: "the reference: a preset, or x0, p_mean0 and moves (rest-to-rest polynomial 35s^4 - 84s^5 + 70s^6 - 20s^7); the pressures (47) it needs must stay within controller.pressure_limits" },
-    Key { path: "trajectory.preset", kind: Kind::Choice(&["paper"]), unit: "", default: Default::Str("paper"), range: None, doc: "a named trajectory (paper: shaped like the paper's Fig. 4, 29.4 s); takes no other keys" },
-    Key { path: "trajectory.x0", kind: Kind::Float, unit: "m", default: Default::Float(0.155), range: closed(0.02, 0.29), doc: "start position" },
-    Key { path: "trajectory.p_mean0", kind: Kind::Float, unit: "Pa", default: Default::Float(4e5), range: open(P_ATM, P_SUP), doc: "start mean pressure" },
-    Key { path: "trajectory.moves", kind: Kind::Tables, unit: "", default: Default::EmptyList, range: None, doc: "moves; moves of one channel may not overlap" },
-    Key { path: "trajectory.moves[].start", kind: Kind::Float, unit: "s", default: Default::None, range: closed(0.0, 1e6), doc: "start of the move" },
-    Key { path: "trajectory.moves[].duration", kind: Kind::Float, unit: "s", default: Default::None, range: open_closed(0.0, 1e6), doc: "duration of the move" },
-    Key { path: "trajectory.moves[].x", kind: Kind::Float, unit: "m", default: Default::None, range: closed(0.02, 0.29), doc: "target position (a move has exactly one of x and p_mean)" },
-    Key { path: "trajectory.moves[].p_mean", kind: Kind::Float, unit: "Pa", default: Default::None, range: open(P_ATM, P_SUP), doc: "target mean pressure" },
+    Key { path: "trajectory", kind: Kind::Table, unit: "", default: Default::Table, doc: "the reference: a preset, or x0, p_mean0 and moves (rest-to-rest polynomial 35s^4 - 84s^5 + 70s^6 - 20s^7); the pressures (47) it needs must stay within controller.pressure_limits" },
+    Key { path: "trajectory.preset", kind: Kind::Choice(&["paper"]), unit: "", default: Default::Str("paper"), doc: "a named trajectory (paper: shaped like the paper's Fig. 4, 29.4 s); takes no other keys" },
+    Key { path: "trajectory.x0", kind: Kind::Float, unit: "m", default: Default::Float(0.155), doc: "start position" },
+    Key { path: "trajectory.p_mean0", kind: Kind::Float, unit: "Pa", default: Default::Float(4e5), doc: "start mean pressure" },
+    Key { path: "trajectory.moves", kind: Kind::Tables, unit: "", default: Default::EmptyList, doc: "moves; moves of one channel may not overlap" },
+    Key { path: "trajectory.moves[].start", kind: Kind::Float, unit: "s", default: Default::None, doc: "start of the move" },
+    Key { path: "trajectory.moves[].duration", kind: Kind::Float, unit: "s", default: Default::None, doc: "duration of the move" },
+    Key { path: "trajectory.moves[].x", kind: Kind::Float, unit: "m", default: Default::None, doc: "target position (a move has exactly one of x and p_mean)" },
+    Key { path: "trajectory.moves[].p_mean", kind: Kind::Float, unit: "Pa", default: Default::None, doc: "target mean pressure" },
 ];
 
 const SUPERVISOR_KEYS: [Key; 7] = [
-    Key { path: "supervisor", kind: Kind::Table, unit: "", default: Default::Table, range: None, doc: "the supervisor around the cascade: fallback ladder, watchdog, safe state (docs/supervisor.md)" },
-    Key { path: "supervisor.enabled", kind: Kind::Bool, unit: "", default: Default::Bool(false), range: None, doc: "run the supervisor in simulate" },
-    Key { path: "supervisor.hold_time", kind: Kind::Float, unit: "s", default: Default::Float(0.1), range: open_closed(0.0, 10.0), doc: "longest a faulty measurement channel is replaced by the model's prediction; a fault lasting longer enters the safe state" },
-    Key { path: "supervisor.stop_margin", kind: Kind::Float, unit: "m", default: Default::Float(0.01), range: open_closed(0.0, 0.1), doc: "a sound position reading this close to an end stop enters the safe state" },
-    Key { path: "supervisor.max_tracking_error", kind: Kind::Float, unit: "m", default: Default::Float(0.005), range: open_closed(0.0, 0.31), doc: "|e_x| of the measured position above this enters the safe state" },
-    Key { path: "supervisor.deadline", kind: Kind::Float, unit: "s", default: Default::Float(1.5e-3), range: open_closed(0.0, 10.0), doc: "a step later than this after the previous one is an overrun; at least controller.inner_sample_time" },
-    Key { path: "supervisor.max_overruns", kind: Kind::Int, unit: "", default: Default::Int(5), range: closed(1.0, 1e6), doc: "this many overruns in a row expire the watchdog (safe state, valves closed)" },
+    Key { path: "supervisor", kind: Kind::Table, unit: "", default: Default::Table, doc: "the supervisor around the cascade: fallback ladder, watchdog, safe state (docs/supervisor.md)" },
+    Key { path: "supervisor.enabled", kind: Kind::Bool, unit: "", default: Default::Bool(false), doc: "run the supervisor in simulate" },
+    Key { path: "supervisor.hold_time", kind: Kind::Float, unit: "s", default: Default::Float(0.1), doc: "longest a faulty measurement channel is replaced by the model's prediction; a fault lasting longer enters the safe state" },
+    Key { path: "supervisor.stop_margin", kind: Kind::Float, unit: "m", default: Default::Float(0.01), doc: "a sound position reading this close to an end stop enters the safe state" },
+    Key { path: "supervisor.max_tracking_error", kind: Kind::Float, unit: "m", default: Default::Float(0.005), doc: "|e_x| of the measured position above this enters the safe state" },
+    Key { path: "supervisor.deadline", kind: Kind::Float, unit: "s", default: Default::Float(1.5e-3), doc: "a step later than this after the previous one is an overrun; at least controller.inner_sample_time" },
+    Key { path: "supervisor.max_overruns", kind: Kind::Int, unit: "", default: Default::Int(5), doc: "this many overruns in a row expire the watchdog (safe state, valves closed)" },
 ];
 
 const FAULT_KEYS: [Key; 6] = [
-    Key { path: "faults", kind: Kind::Tables, unit: "", default: Default::EmptyList, range: None, doc: "faults injected into the simulation, each acting only in start <= t < end (docs/supervisor.md)" },
-    Key { path: "faults[].kind", kind: Kind::Choice(&["sensor_dropout", "sensor_stuck", "sensor_spike", "sensor_bias", "sensor_delay", "supply_drop", "valve_stuck", "leak", "payload", "overrun"]), unit: "", default: Default::None, range: None, doc: "what the fault does: a sensor reads NaN, holds, jumps once by value, reads value off, lags by value s; the supply falls to value Pa; a spool holds at opening value; a leak of conductance value m^3/(s Pa); the mass steps by value kg; each controller step is delayed by value s" },
-    Key { path: "faults[].channel", kind: Kind::Choice(&["x", "v", "p_l", "p_r", "l", "r"]), unit: "", default: Default::None, range: None, doc: "x, v, p_l, p_r for sensor faults; l, r for valve_stuck and leak; none for the others" },
-    Key { path: "faults[].start", kind: Kind::Float, unit: "s", default: Default::None, range: closed(0.0, 1e6), doc: "start of the fault (a spike acts on the first reading at or after it)" },
-    Key { path: "faults[].end", kind: Kind::Float, unit: "s", default: Default::None, range: closed(0.0, 1e6), doc: "end of the fault (exclusive), >= start" },
-    Key { path: "faults[].value", kind: Kind::Float, unit: "", default: Default::Float(0.0), range: closed(-1e9, 1e9), doc: "the magnitude, in the unit of the kind (unused by sensor_dropout and sensor_stuck)" },
+    Key { path: "faults", kind: Kind::Tables, unit: "", default: Default::EmptyList, doc: "faults injected into the simulation, each acting only in start <= t < end (docs/supervisor.md)" },
+    Key { path: "faults[].kind", kind: Kind::Choice(&["sensor_dropout", "sensor_stuck", "sensor_spike", "sensor_bias", "sensor_delay", "supply_drop", "valve_stuck", "leak", "payload", "overrun"]), unit: "", default: Default::None, doc: "what the fault does: a sensor reads NaN, holds, jumps once by value, reads value off, lags by value s; the supply falls to value Pa; a spool holds at opening value; a leak of conductance value m^3/(s Pa); the mass steps by value kg; each controller step is delayed by value s" },
+    Key { path: "faults[].channel", kind: Kind::Choice(&["x", "v", "p_l", "p_r", "l", "r"]), unit: "", default: Default::None, doc: "x, v, p_l, p_r for sensor faults; l, r for valve_stuck and leak; none for the others" },
+    Key { path: "faults[].start", kind: Kind::Float, unit: "s", default: Default::None, doc: "start of the fault (a spike acts on the first reading at or after it)" },
+    Key { path: "faults[].end", kind: Kind::Float, unit: "s", default: Default::None, doc: "end of the fault (exclusive), >= start" },
+    Key { path: "faults[].value", kind: Kind::Float, unit: "", default: Default::Float(0.0), doc: "the magnitude, in the unit of the kind (unused by sensor_dropout and sensor_stuck)" },
 ];
 
 const SECTIONS: [&[Key]; 9] = [
@@ -402,89 +307,6 @@ pub fn keys() -> impl Iterator<Item = &'static Key> {
 /// The key at `path`, if there is one.
 pub fn key(path: &str) -> Option<&'static Key> {
     keys().find(|k| k.path == path)
-}
-
-/// Where a model's keys live: the plant's, or the controller's model.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Section {
-    /// `[plant]`.
-    Plant,
-    /// `[controller.model]`.
-    ControllerModel,
-}
-
-impl Section {
-    /// The section's path prefix.
-    pub fn prefix(self) -> &'static str {
-        match self {
-            Section::Plant => "plant.",
-            Section::ControllerModel => "controller.model.",
-        }
-    }
-
-    fn keys(self) -> &'static [Key] {
-        match self {
-            Section::Plant => &PLANT_MODEL,
-            Section::ControllerModel => &CONTROLLER_MODEL,
-        }
-    }
-
-    /// The static path of model key `name` in this section (e.g. `controller.model.mass`).
-    pub fn path(self, name: &str) -> &'static str {
-        let p = self.prefix();
-        self.keys()
-            .iter()
-            .find(|k| k.path.len() == p.len() + name.len() && k.path.ends_with(name))
-            .map_or("model", |k| k.path)
-    }
-}
-
-/// The reason of a range error; its text names the key's range where it is shown (`Display`).
-pub const OUT_OF_RANGE: &str = "is outside its range";
-
-fn check_key(k: &'static Key, x: f64) -> Result<f64> {
-    if !x.is_finite() {
-        return Err(Error::invalid(k.path, "must be finite", x));
-    }
-    match k.range {
-        Some(r) if !r.contains(x) => Err(Error::invalid(k.path, OUT_OF_RANGE, x)),
-        _ => Ok(x),
-    }
-}
-
-/// `Ok(x)` if `x` is within the range of the key at `path`, else `InvalidInput` naming it and its range.
-pub fn check(path: &'static str, x: f64) -> Result<f64> {
-    match key(path) {
-        Some(k) => check_key(k, x),
-        None => Err(Error::invalid(path, "is not a scenario key", x)),
-    }
-}
-
-/// [`check`] for model key `name` of `section` (errors name the section's path).
-pub fn check_in(section: Section, name: &str, x: f64) -> Result<f64> {
-    let p = section.prefix();
-    match section
-        .keys()
-        .iter()
-        .find(|k| k.path.len() == p.len() + name.len() && k.path.ends_with(name))
-    {
-        Some(k) => check_key(k, x),
-        None => Err(Error::invalid("model", "unknown model key", x)),
-    }
-}
-
-/// Checks `controller.horizon` (its range) and the prediction time T_P = M t_s (at most 1 s).
-pub fn check_horizon(horizon: usize, sample_time: f64) -> Result<()> {
-    check("controller.horizon", horizon as f64)?;
-    let tp = horizon as f64 * sample_time;
-    if tp > MAX_PREDICTION_TIME * (1.0 + 1e-12) {
-        return Err(Error::invalid(
-            "controller.horizon",
-            "times controller.sample_time (the prediction time T_P) must be at most 1 s",
-            tp,
-        ));
-    }
-    Ok(())
 }
 
 #[cfg(test)]
@@ -512,7 +334,7 @@ mod tests {
     #[test]
     fn defaults_are_inside_their_ranges() {
         for k in keys() {
-            if let (Default::Float(x), Some(r)) = (k.default, k.range) {
+            if let (Default::Float(x), Some(r)) = (k.default, k.range()) {
                 assert!(r.contains(x), "{} default {x} outside {}", k.path, r.text());
             }
         }
@@ -537,24 +359,19 @@ mod tests {
     }
 
     #[test]
-    fn checks_name_the_key_of_their_section() {
-        let e = check_in(Section::ControllerModel, "mass", -1.0).unwrap_err();
-        assert!(matches!(
-            e,
-            Error::InvalidInput {
-                field: "controller.model.mass",
-                ..
-            }
-        ));
-        assert_eq!(
-            Section::Plant.path("valve.sonic_conductance"),
-            "plant.valve.sonic_conductance"
-        );
-        assert!(check("controller.horizon", 201.0).is_err());
-        assert!(check_horizon(1, 5e-3).is_err());
-        assert!(check_horizon(2, 5e-3).is_ok());
-        assert!(check_horizon(201, 5e-3).is_err());
-        assert!(check_horizon(150, 1e-2).is_err());
-        assert!(check_horizon(200, 5e-3).is_ok());
+    fn every_bounded_key_is_a_numeric_schema_key() {
+        for b in crate::limits::bounds() {
+            let k =
+                key(b.path).unwrap_or_else(|| panic!("{} is bounded but no schema key", b.path));
+            assert!(
+                matches!(
+                    k.kind,
+                    Kind::Float | Kind::Int | Kind::Floats(_) | Kind::Ints | Kind::FalseOrFloat
+                ),
+                "{} is bounded but holds {}",
+                b.path,
+                k.kind.name()
+            );
+        }
     }
 }

@@ -2,7 +2,7 @@
 //! two pressures. A small xoshiro256++ generator keeps the core free of dependencies and allocation.
 
 use crate::error::Result;
-use crate::schema::check;
+use crate::params::SensorParams;
 
 /// xoshiro256++ seeded by splitmix64: deterministic for a seed on every platform.
 #[derive(Debug, Clone)]
@@ -56,37 +56,6 @@ impl Rng {
         let th = std::f64::consts::TAU * self.uniform();
         self.spare = Some(r * th.sin());
         r * th.cos()
-    }
-}
-
-/// Noise standard deviations of the four measurements.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct SensorParams {
-    /// Position noise, m.
-    pub position_noise: f64,
-    /// Velocity noise, m/s.
-    pub velocity_noise: f64,
-    /// Pressure noise, Pa.
-    pub pressure_noise: f64,
-    /// Seed of the noise generator.
-    pub seed: u64,
-}
-
-impl SensorParams {
-    /// Noise-free sensors, seed 0.
-    pub const NONE: SensorParams = SensorParams {
-        position_noise: 0.0,
-        velocity_noise: 0.0,
-        pressure_noise: 0.0,
-        seed: 0,
-    };
-
-    /// Checks every field (ranges of the schema).
-    pub fn validated(self) -> Result<Self> {
-        check("sensors.position_noise", self.position_noise)?;
-        check("sensors.velocity_noise", self.velocity_noise)?;
-        check("sensors.pressure_noise", self.pressure_noise)?;
-        Ok(self)
     }
 }
 

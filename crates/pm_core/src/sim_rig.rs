@@ -5,12 +5,13 @@
 //! `simulate` and the runner's `SimIo` both run it, so an unpaced runner loop reproduces `simulate`
 //! sample for sample.
 
-use crate::cascade::{start_state_of, Reference};
+use crate::cascade::start_state_of;
 use crate::effects::{CommandQueue, MeasurementChain};
 use crate::error::Result;
 use crate::plant::Plant;
+use crate::scenario::SimConfig;
 use crate::sensors::Sensors;
-use crate::simulation::SimConfig;
+use crate::trajectory::Reference;
 
 /// A simulated rig on the inner grid.
 #[derive(Debug, Clone)]

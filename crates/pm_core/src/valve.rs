@@ -5,7 +5,8 @@
 //! the muscle when the port is the higher one. `psi(r) = 1` for `r <= b` (choked),
 //! `sqrt(1 - ((r - b)/(1 - b))^2)` for `b < r <= 0.999`, and linear to 0 at `r = 1` (laminar tail).
 
-use crate::params::{PlantParams, ValveParams, P_ATM, P_SUP, RHO0};
+use crate::consts::{P_ATM, P_SUP, RHO0};
+use crate::params::{PlantParams, ValveParams};
 
 /// Pressure ratio where the laminar tail begins.
 pub const LAMINAR_RATIO: f64 = 0.999;

@@ -9,14 +9,17 @@ mod cascade_common;
 
 use cascade_common::{mv_p, mv_x, reference, DT};
 use pm_core::albrekht::solve;
-use pm_core::cascade::{CascadeConfig, Reference};
+use pm_core::cascade::CascadeConfig;
+use pm_core::metrics::Metrics;
 use pm_core::model::Side;
+use pm_core::params::SensorParams;
 use pm_core::params::{AxisModel, PlantParams};
 use pm_core::pressure::{
     error_problem, CoupledLaw, PressureLaw, PressureOptions, PressureTuning, ScheduledLaw,
 };
-use pm_core::sensors::SensorParams;
-use pm_core::simulation::{simulate, Metrics, SimConfig};
+use pm_core::scenario::SimConfig;
+use pm_core::simulation::simulate;
+use pm_core::trajectory::Reference;
 
 /// The `rig` scenario's trajectory: the `paper` preset (shaped like the paper's Fig. 4).
 fn paper_reference() -> Reference {
@@ -57,7 +60,7 @@ fn rig_with(law: PressureLaw, tuning: PressureTuning) -> Run {
     let r = paper_reference();
     let cfg = SimConfig {
         record_interval: 5e-3,
-        effects: pm_core::effects::LoopEffects::NONE,
+        effects: pm_core::params::LoopEffects::NONE,
         supervisor: Default::default(),
         faults: Vec::new(),
         plant: PlantParams::RIG,

@@ -5,13 +5,16 @@
 
 mod cascade_common;
 use cascade_common::{five_seconds, measure, one_move, start_plant, DT};
-use pm_core::cascade::{AxisController, CascadeConfig, Reference};
+use pm_core::cascade::{AxisController, CascadeConfig};
+use pm_core::metrics::Metrics;
 use pm_core::nmpc::NmpcConfig;
 use pm_core::params::PlantParams;
+use pm_core::params::SensorParams;
 use pm_core::plant::Plant;
 use pm_core::pressure::{PressureOptions, PressureTuning};
-use pm_core::sensors::SensorParams;
-use pm_core::simulation::{simulate, Metrics, SimConfig, SimOutput};
+use pm_core::scenario::SimConfig;
+use pm_core::simulation::{simulate, SimOutput};
+use pm_core::trajectory::Reference;
 use pm_core::Error;
 
 /// The sensors of the `rig` scenario.
@@ -35,7 +38,7 @@ fn sim(
         plant,
         sensors,
         record_interval: controller.nmpc.sample_time,
-        effects: pm_core::effects::LoopEffects::NONE,
+        effects: pm_core::params::LoopEffects::NONE,
         supervisor: Default::default(),
         faults: Vec::new(),
         controller,

@@ -6,10 +6,11 @@
 mod alloc_counter;
 mod cascade_common;
 use cascade_common::{measure, mv_p, mv_x, reference, start_plant, Move, DT};
-use pm_core::cascade::{AxisController, CascadeConfig, Reference};
+use pm_core::cascade::{AxisController, CascadeConfig};
 use pm_core::nmpc::{Discretisation, Initialisation, NmpcConfig};
 use pm_core::params::PlantParams;
 use pm_core::pressure::{PressureOptions, PressureTuning};
+use pm_core::trajectory::Reference;
 const SAMPLES: usize = 100_000;
 
 /// 100 s of work: a position move every 2 s between 0.06 and 0.24 m, and mean-pressure moves between

@@ -4,13 +4,14 @@
 //! constant.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
-use pm_core::effects::{
-    quantise, DelayLine, HysteresisParams, LoopEffects, MaxwellSlip, MeasurementChain,
-    PlantEffects, ReservoirParams, VelocitySource,
-};
+use pm_core::effects::{quantise, DelayLine, MaxwellSlip, MeasurementChain};
 use pm_core::params::PlantParams;
+use pm_core::params::SensorParams;
+use pm_core::params::{
+    HysteresisParams, LoopEffects, PlantEffects, ReservoirParams, VelocitySource,
+};
 use pm_core::plant::{Motion, Path, Plant};
-use pm_core::sensors::{SensorParams, Sensors};
+use pm_core::sensors::Sensors;
 
 const H: HysteresisParams = HysteresisParams::DEFAULT;
 

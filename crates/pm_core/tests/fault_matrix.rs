@@ -5,12 +5,15 @@
 //! within 1 s of the fault's end.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
 
-use pm_core::cascade::{CascadeConfig, Reference};
+use pm_core::cascade::CascadeConfig;
+use pm_core::consts::{P_ATM, P_SUP};
 use pm_core::faults::Fault;
-use pm_core::params::{PlantParams, P_ATM, P_SUP};
-use pm_core::sensors::SensorParams;
-use pm_core::simulation::{simulate, SimConfig, SimOutput};
+use pm_core::params::PlantParams;
+use pm_core::params::SensorParams;
+use pm_core::scenario::SimConfig;
+use pm_core::simulation::{simulate, SimOutput};
 use pm_core::supervisor::SupervisorConfig;
+use pm_core::trajectory::Reference;
 use pm_core::trajectory::{Move, Moves};
 
 const DT: f64 = 1e-3;
@@ -34,7 +37,7 @@ fn reference() -> Reference {
 
 fn run(faults: Vec<Fault>, enabled: bool) -> SimOutput {
     let cfg = SimConfig {
-        effects: pm_core::effects::LoopEffects::NONE,
+        effects: pm_core::params::LoopEffects::NONE,
         plant: PlantParams::RIG,
         sensors: SensorParams {
             position_noise: 2e-6,

@@ -6,10 +6,11 @@
 
 mod fuzz_common;
 use fuzz_common::{around, config, measurement, plausible, wild};
-use pm_core::cascade::{AxisController, CascadeConfig, Reference};
+use pm_core::cascade::{AxisController, CascadeConfig};
 use pm_core::nmpc::{Initialisation, Nmpc, NmpcConfig};
 use pm_core::params::AxisModel;
 use pm_core::pressure::{PressureLaw, PressureLoops, PressureOptions};
+use pm_core::trajectory::Reference;
 use pm_core::trajectory::{Move, Moves};
 use proptest::prelude::*;
 use proptest::test_runner::TestRunner;

@@ -11,8 +11,8 @@
 mod common;
 
 use common::*;
+use pm_core::params::SensorParams;
 use pm_core::pressure::PressureOptions;
-use pm_core::sensors::SensorParams;
 use std::f64::consts::PI;
 
 const W_REF: f64 = 2.0 * PI * 2.0;

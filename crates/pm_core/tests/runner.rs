@@ -6,13 +6,15 @@
 
 mod alloc_counter;
 use pm_core::cancel::Cancel;
-use pm_core::cascade::{AxisController, CascadeConfig, Reference};
-use pm_core::effects::LoopEffects;
+use pm_core::cascade::{AxisController, CascadeConfig};
+use pm_core::params::LoopEffects;
 use pm_core::params::PlantParams;
+use pm_core::params::SensorParams;
 use pm_core::runner::{run_loop, End, Io, LoopConfig, Phase, Shared, SimIo, Wait, CLOSED};
-use pm_core::sensors::SensorParams;
-use pm_core::simulation::{simulate, SimConfig};
+use pm_core::scenario::SimConfig;
+use pm_core::simulation::simulate;
 use pm_core::supervisor::{Supervisor, SupervisorConfig};
+use pm_core::trajectory::Reference;
 use pm_core::trajectory::{Move, Moves};
 use pm_core::Error;
 use std::sync::Arc;

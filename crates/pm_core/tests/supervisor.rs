@@ -7,8 +7,9 @@
 mod cascade_common;
 use cascade_common::{five_seconds, start_plant, DT};
 use pm_core::cascade::CascadeConfig;
+use pm_core::consts::DL_MAX;
 use pm_core::flat::desired_pressures;
-use pm_core::params::{AxisModel, PlantParams, DL_MAX};
+use pm_core::params::{AxisModel, PlantParams};
 use pm_core::plant::Plant;
 use pm_core::sensors::Rng;
 use pm_core::supervisor::{Reason, SafeAction, Supervisor, SupervisorConfig, EVENT_LOG_LEN};

@@ -4,20 +4,19 @@
 
 use crate::errors::{invalid, to_py};
 use pm_core::cascade::{CascadeConfig, PressureReference};
-use pm_core::effects::{
-    HysteresisParams, LoopEffects, PlantEffects, ReservoirParams, VelocitySource,
-};
+use pm_core::consts::GAS_CONSTANT;
 use pm_core::faults::Fault;
+use pm_core::limits::Section;
 use pm_core::nmpc::{Discretisation, Initialisation, NmpcConfig};
 use pm_core::observer::ObserverEstimate;
+use pm_core::params::SensorParams;
+use pm_core::params::{ForceMap, FrictionParams, ModelParams, PlantParams, ValveParams, VolumeMap};
 use pm_core::params::{
-    ForceMap, FrictionParams, ModelParams, PlantParams, ValveParams, VolumeMap, GAS_CONSTANT,
+    HysteresisParams, LoopEffects, PlantEffects, ReservoirParams, VelocitySource,
 };
 use pm_core::poly::Cubic;
 use pm_core::pressure::{PressureLaw, PressureOptions, PressureTuning};
-use pm_core::schema::Section;
-use pm_core::sensors::SensorParams;
-use pm_core::simulation::SimConfig;
+use pm_core::scenario::SimConfig;
 use pm_core::supervisor::SupervisorConfig;
 use pm_core::trajectory::{Move, Moves};
 use pyo3::prelude::*;

@@ -4,12 +4,10 @@
 
 use crate::errors::{invalid, IntoPy};
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
+use pm_core::consts::{DL_MAX, GAS_CONSTANT, P_ATM, RHO0, T0};
 use pm_core::identify;
 use pm_core::model::Side;
-use pm_core::params::{
-    AxisModel, ForceMap, FrictionParams, PlantParams, ValveParams, VolumeMap, DL_MAX, GAS_CONSTANT,
-    P_ATM, RHO0, T0,
-};
+use pm_core::params::{AxisModel, ForceMap, FrictionParams, PlantParams, ValveParams, VolumeMap};
 use pm_core::poly::Cubic;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;

@@ -7,12 +7,12 @@ use crate::config::sim_config;
 use crate::errors::{invalid, IntoPy, SolverError};
 use crate::sim::PyAxisController;
 use pm_core::cancel::Cancel;
-use pm_core::cascade::Reference;
+use pm_core::histogram::Histogram;
 use pm_core::runner::{
     check_period, cycles_of, rt, run_loop, Controller, End, Io, LoopConfig, Sched, Shared, SimIo,
     Wait,
 };
-use pm_core::simulation::Histogram;
+use pm_core::trajectory::Reference;
 use pyo3::exceptions::PyRuntimeWarning;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;

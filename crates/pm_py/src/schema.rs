@@ -33,7 +33,7 @@ pub fn schema(py: Python<'_>) -> PyResult<Bound<'_, PyList>> {
             d.set_item("default", v)?;
         }
         let range = k
-            .range
+            .range()
             .map(|r| (r.lo, r.lo_inclusive, r.hi, r.hi_inclusive));
         d.set_item("range", range)?;
         let choices = match k.kind {

@@ -4,8 +4,8 @@
 use crate::config::{cascade_config, moves_of, supervisor_config, table_of};
 use crate::errors::IntoPy;
 use crate::sim::measurement_of;
-use pm_core::cascade::Reference;
 use pm_core::supervisor::{Event, Reason, Supervisor};
+use pm_core::trajectory::Reference;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 

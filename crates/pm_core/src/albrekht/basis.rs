@@ -9,6 +9,12 @@
 
 /// Largest number of states `n`.
 pub const MAX_STATES: usize = 6;
+/// Largest number of inputs m.
+pub const MAX_INPUTS: usize = 3;
+/// Largest degree K of the feedback.
+pub const MAX_DEGREE: usize = 7;
+/// Largest total degree of a term of `f`, `g` or `l`.
+pub const MAX_TERM_DEGREE: usize = 16;
 
 /// Exponent tuple of a monomial (entries beyond `n` are 0).
 pub type Exponents = [u8; MAX_STATES];

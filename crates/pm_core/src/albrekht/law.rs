@@ -1,8 +1,7 @@
 //! The solved law of Lukes' method and its allocation-free evaluation: the feedback `u(x)`, the value
 //! function `J(x)` (paper eq. (7)), its gradient `J_x(x)` and the residual of the HJB equation (9)-(11).
 
-use super::basis::{Exponents, MAX_STATES};
-use super::{MAX_INPUTS, MAX_TERM_DEGREE};
+use super::basis::{Exponents, MAX_INPUTS, MAX_STATES, MAX_TERM_DEGREE};
 use crate::error::{finite, Error, Result};
 
 /// Highest power a power table holds.

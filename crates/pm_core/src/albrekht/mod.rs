@@ -27,20 +27,13 @@ pub mod basis;
 mod law;
 pub mod riccati;
 
-pub use basis::{Basis, Exponents, MAX_STATES};
+pub use basis::{Basis, Exponents, MAX_DEGREE, MAX_INPUTS, MAX_STATES, MAX_TERM_DEGREE};
 pub use law::{eval_polynomial, PolynomialLaw};
 
 use crate::error::{Error, Result};
 use basis::{degree_of, derivative, mul_add_degree};
 use law::MatrixTerm;
 use nalgebra::DMatrix;
-
-/// Largest number of inputs m.
-pub const MAX_INPUTS: usize = 3;
-/// Largest degree K of the feedback.
-pub const MAX_DEGREE: usize = 7;
-/// Largest total degree of a term of `f`, `g` or `l`.
-pub const MAX_TERM_DEGREE: usize = 16;
 
 /// A sparse polynomial: terms `(exponents, coefficient)`; repeated exponents add up.
 pub type Sparse = Vec<(Exponents, f64)>;

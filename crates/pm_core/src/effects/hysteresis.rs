@@ -13,53 +13,7 @@
 //! at `p_ref` the saturated loop spans `2 F_s`. The model is rate-independent: the force depends on the
 //! path of `dl`, not on its speed.
 
-use crate::error::{Error, Result};
-use crate::schema::check;
-
-/// Largest number of elements per muscle (fixed storage, no allocation).
-pub const MAX_ELEMENTS: usize = 64;
-
-/// Parameters of the hysteresis of each muscle (`plant.hysteresis`).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct HysteresisParams {
-    /// Slip force of all elements together, N, at `reference_pressure` (half the saturated loop's height).
-    pub force: f64,
-    /// Contraction over which the loop saturates (largest break-away deflection), m.
-    pub deflection: f64,
-    /// Number of elements `N`.
-    pub elements: usize,
-    /// Gauge pressure at which the slip force is `force`, Pa.
-    pub reference_pressure: f64,
-}
-
-impl HysteresisParams {
-    /// The schema's defaults.
-    pub const DEFAULT: HysteresisParams = HysteresisParams {
-        force: 25.0,
-        deflection: 5e-3,
-        elements: 8,
-        reference_pressure: 5e5,
-    };
-
-    /// Checks every field against the schema's ranges.
-    pub fn validated(self) -> Result<Self> {
-        check("plant.hysteresis.force", self.force)?;
-        check("plant.hysteresis.deflection", self.deflection)?;
-        check("plant.hysteresis.elements", self.elements as f64)?;
-        check(
-            "plant.hysteresis.reference_pressure",
-            self.reference_pressure,
-        )?;
-        if self.elements > MAX_ELEMENTS {
-            return Err(Error::invalid(
-                "plant.hysteresis.elements",
-                "at most 64 elements",
-                self.elements as f64,
-            ));
-        }
-        Ok(self)
-    }
-}
+use crate::params::{HysteresisParams, MAX_ELEMENTS};
 
 /// The Maxwell-slip state of one muscle: the slider positions of its elements (contraction, m).
 #[derive(Debug, Clone, Copy, PartialEq)]

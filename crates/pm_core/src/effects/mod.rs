@@ -11,115 +11,11 @@ pub mod quantise;
 pub mod reservoir;
 
 pub use delay::{CommandQueue, DelayLine};
-pub use hysteresis::{HysteresisParams, MaxwellSlip};
-pub use reservoir::ReservoirParams;
+pub use hysteresis::MaxwellSlip;
 
-use crate::error::{Error, Result};
-use crate::schema::check;
+use crate::error::Result;
+use crate::params::{LoopEffects, VelocitySource};
 use crate::sensors::Sensors;
-
-/// The plant's own effects (`plant.hysteresis`, `plant.supply_reservoir`).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct PlantEffects {
-    /// Force hysteresis of each muscle (None: none).
-    pub hysteresis: Option<HysteresisParams>,
-    /// One supply reservoir per valve (None: the supply pressure is constant).
-    pub reservoir: Option<ReservoirParams>,
-}
-
-impl PlantEffects {
-    /// No effect.
-    pub const NONE: PlantEffects = PlantEffects {
-        hysteresis: None,
-        reservoir: None,
-    };
-
-    /// Checks every field.
-    pub fn validate(&self) -> Result<()> {
-        if let Some(h) = self.hysteresis {
-            h.validated()?;
-        }
-        if let Some(r) = self.reservoir {
-            r.validated()?;
-        }
-        Ok(())
-    }
-}
-
-/// How the velocity reading is formed (`sensors.velocity`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum VelocitySource {
-    /// A velocity sensor: the true velocity (delayed with the position) plus its noise.
-    #[default]
-    Measured,
-    /// Derived from the quantised encoder reading, as a rig without a velocity sensor does: the
-    /// backward difference over the inner sample time, through a first-order filter
-    /// (`sensors.velocity_filter`).
-    Encoder,
-}
-
-impl VelocitySource {
-    /// From the scenario's name.
-    pub fn from_name(name: &str) -> Result<Self> {
-        match name {
-            "measured" => Ok(VelocitySource::Measured),
-            "encoder" => Ok(VelocitySource::Encoder),
-            _ => Err(Error::invalid(
-                "sensors.velocity",
-                "must be \"measured\" or \"encoder\"",
-                f64::NAN,
-            )),
-        }
-    }
-}
-
-/// The measuring and computing chain's effects.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct LoopEffects {
-    /// Delay of the position (and velocity) reading, s.
-    pub position_delay: f64,
-    /// Delay of both pressure readings, s.
-    pub pressure_delay: f64,
-    /// Encoder resolution, m (0: not quantised).
-    pub position_resolution: f64,
-    /// Step of the pressure converter, Pa (0: not quantised).
-    pub pressure_resolution: f64,
-    /// How the velocity reading is formed.
-    pub velocity: VelocitySource,
-    /// Time constant of the encoder velocity's first-order filter, s (0: no filter).
-    pub velocity_filter: f64,
-    /// Valve commands take effect this long after the measurement they were computed from, s.
-    pub compute_delay: f64,
-}
-
-impl LoopEffects {
-    /// No effect.
-    pub const NONE: LoopEffects = LoopEffects {
-        position_delay: 0.0,
-        pressure_delay: 0.0,
-        position_resolution: 0.0,
-        pressure_resolution: 0.0,
-        velocity: VelocitySource::Measured,
-        velocity_filter: 0.0,
-        compute_delay: 0.0,
-    };
-
-    /// Checks every field against the schema's ranges.
-    pub fn validated(self) -> Result<Self> {
-        check("sensors.position_delay", self.position_delay)?;
-        check("sensors.pressure_delay", self.pressure_delay)?;
-        check("sensors.position_resolution", self.position_resolution)?;
-        check("sensors.pressure_resolution", self.pressure_resolution)?;
-        check("sensors.velocity_filter", self.velocity_filter)?;
-        check("controller.compute_delay", self.compute_delay)?;
-        Ok(self)
-    }
-
-    /// True if a delayed reading needs the plant's history.
-    pub fn delays(&self) -> bool {
-        self.position_delay > 0.0 || self.pressure_delay > 0.0
-    }
-}
 
 /// The measurement the controller gets: the true signals delayed (interpolated on the integration
 /// grid), plus the sensors' noise, then quantised; the velocity measured or derived from the encoder.

@@ -10,42 +10,9 @@
 //! With the valve closed the reservoir recovers exponentially with the line's time constant
 //! `tau_R = V_R / (n_R R T0 G)`.
 
-use crate::error::Result;
-use crate::schema::check;
-
-/// Parameters of each supply reservoir (`plant.supply_reservoir`).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ReservoirParams {
-    /// Volume V_R, m^3.
-    pub volume: f64,
-    /// Conductance G of the line from the supply, kg/(s Pa).
-    pub line_conductance: f64,
-    /// Polytropic exponent n_R (1: isothermal).
-    pub polytropic_exponent: f64,
-}
+use crate::params::ReservoirParams;
 
 impl ReservoirParams {
-    /// The schema's defaults.
-    pub const DEFAULT: ReservoirParams = ReservoirParams {
-        volume: 2e-3,
-        line_conductance: 2e-7,
-        polytropic_exponent: 1.0,
-    };
-
-    /// Checks every field against the schema's ranges.
-    pub fn validated(self) -> Result<Self> {
-        check("plant.supply_reservoir.volume", self.volume)?;
-        check(
-            "plant.supply_reservoir.line_conductance",
-            self.line_conductance,
-        )?;
-        check(
-            "plant.supply_reservoir.polytropic_exponent",
-            self.polytropic_exponent,
-        )?;
-        Ok(self)
-    }
-
     /// The line's time constant `tau_R = V_R / (n_R R T0 G)`, s, for the gas constant times temperature
     /// `rt0` (J/kg).
     pub fn time_constant(&self, rt0: f64) -> f64 {

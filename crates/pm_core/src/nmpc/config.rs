@@ -2,12 +2,12 @@
 //! construction. Error fields are the scenario key paths (`controller.horizon`, ...).
 
 use crate::error::{positive, Error, Result};
-use crate::schema::check;
+use crate::limits::check;
 
 /// Largest horizon accepted (bounded work and memory): the schema's.
-pub const MAX_HORIZON: usize = crate::schema::MAX_HORIZON as usize;
+pub const MAX_HORIZON: usize = crate::limits::MAX_HORIZON as usize;
 /// Largest number of iterations per sample accepted (bounded work): the schema's.
-pub const MAX_ITERATIONS: usize = crate::schema::MAX_ITERATIONS as usize;
+pub const MAX_ITERATIONS: usize = crate::limits::MAX_ITERATIONS as usize;
 
 /// Discretisation of the model (44).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]

@@ -20,8 +20,7 @@
 //! `rho` values spanning `[0, rho(p = 0)]`, and interpolated bilinearly (the evaluations at the four
 //! neighbouring nodes, weighted) in the step: no allocation, bounded work.
 
-use super::Schedule;
-use super::PRESSURE_SCALE;
+use super::schedule::{Schedule, PRESSURE_SCALE};
 use crate::albrekht::{self, eval_polynomial, Exponents, Problem, StateCost, MAX_STATES};
 use crate::error::{Error, Result};
 use crate::params::AxisModel;
@@ -217,7 +216,7 @@ pub(super) fn check_options(
     Ok(())
 }
 
-/// Checks the two bandwidths of [`super::PressureLaw::Coupled`].
+/// Checks the two bandwidths of `PressureLaw::Coupled`.
 pub fn check_bandwidths(mean_bandwidth: f64, difference_bandwidth: f64) -> Result<()> {
     for (name, s) in [
         ("controller.pressure_law.mean_bandwidth", mean_bandwidth),
@@ -229,30 +228,4 @@ pub fn check_bandwidths(mean_bandwidth: f64, difference_bandwidth: f64) -> Resul
         crate::error::positive(name, s)?;
     }
     Ok(())
-}
-
-impl super::PressureController {
-    /// The output of one muscle under the coupled law: `v_fb` is this muscle's entry of
-    /// [`CoupledLaw::feedback`]; `u_ff` is the feedforward (16) at `p_d` (without `-u_FB(p_d)`), `u_fb` the
-    /// motion term's correction to the measured pressure plus `v_fb`. Checks the inputs like
-    /// [`super::PressureController::output`]; changes nothing.
-    #[allow(clippy::too_many_arguments)]
-    pub fn output_coupled(
-        &self,
-        law: &super::ScheduledLaw,
-        x_s: f64,
-        v_s: f64,
-        p: f64,
-        p_d: f64,
-        dp_d: f64,
-        v_fb: f64,
-    ) -> Result<super::PressureOutput> {
-        self.check(x_s, v_s, p, p_d, dp_d)?;
-        let v = if self.options.motion_terms { v_s } else { 0.0 };
-        let s = &law.schedule;
-        let u_ff = self.flat_input(x_s, v, p_d, dp_d);
-        let motion = |q: f64| (s.k1 + s.k2 * q) * q;
-        let u_fb = motion(p) - motion(p_d) + v_fb;
-        self.actuate(u_ff, u_fb, p)
-    }
 }

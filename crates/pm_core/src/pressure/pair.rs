@@ -1,6 +1,8 @@
 //! Both inner pressure loops of the axis together, as the cascade calls them every inner sample.
 
-use super::{CoupledLaw, PressureController, PressureLaw, PressureOptions, PressureOutput};
+use super::controller::{PressureController, PressureOutput};
+use super::coupled::CoupledLaw;
+use super::options::{PressureLaw, PressureOptions};
 use crate::error::Result;
 use crate::model::Side;
 use crate::params::AxisModel;

@@ -21,11 +21,13 @@
 //! histograms atomic counters) and does bounded work per cycle besides the IO and the controller.
 
 mod controller;
+mod io;
 pub mod rt;
 mod shared;
 mod sim_io;
 
 pub use controller::Controller;
+pub use io::Io;
 pub use shared::{AtomicHistogram, Phase, Sched, Shared, Status};
 pub use sim_io::SimIo;
 
@@ -34,21 +36,6 @@ use crate::error::{Error, Result};
 
 /// Both valves closed.
 pub const CLOSED: [f64; 2] = [0.0, 0.0];
-
-/// The plant side of the loop: a simulated plant, or a driver of real hardware.
-pub trait Io: Send {
-    /// The measurement `(x_S, v_S, p_l, p_r)` now.
-    fn read(&mut self) -> Result<[f64; 4]>;
-    /// Applies the spool commands `(s_l, s_r)` until the next write.
-    fn write(&mut self, command: [f64; 2]) -> Result<()>;
-    /// True if the loop must keep to the wall clock (hardware, or a simulation run in real time);
-    /// false lets a simulation run as fast as it can (no waiting, no lateness figures).
-    fn paced(&self) -> bool;
-    /// The period the IO requires, s (a simulated plant advances by its sample time per write).
-    fn period(&self) -> Option<f64> {
-        None
-    }
-}
 
 /// How the loop waits for a deadline.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -111,7 +98,7 @@ pub fn check_period(period: f64, ctrl: &dyn Controller, io: &dyn Io) -> Result<f
 
 /// Number of deadlines in `seconds` of run time.
 pub fn cycles_of(seconds: f64, period: f64) -> Result<u64> {
-    let n = crate::schema::sample_count("seconds", seconds, period, "needs more than 1e8 periods")?;
+    let n = crate::limits::sample_count("seconds", seconds, period, "needs more than 1e8 periods")?;
     Ok(n.max(1))
 }
 

@@ -2,7 +2,7 @@
 //! held in atomics), the timing histograms (atomic bin counts) and the scheduling outcome. The loop is
 //! the only writer; readers never block it and it never waits for them.
 
-use crate::simulation::{bin_of, Histogram, BINS};
+use crate::histogram::{bin_of, Histogram, BINS};
 use std::sync::atomic::{fence, AtomicI64, AtomicU64, Ordering};
 
 /// A log-binned duration histogram with atomic bins: one relaxed add per sample, read at any time.

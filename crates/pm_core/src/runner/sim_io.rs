@@ -2,12 +2,12 @@
 //! each write advances it by one sample time with the same code as `simulate`, so a run that is not paced
 //! reproduces `simulate` sample for sample.
 
-use super::Io;
-use crate::cascade::Reference;
+use super::io::Io;
 use crate::error::Result;
 use crate::plant::Plant;
+use crate::scenario::SimConfig;
 use crate::sim_rig::SimRig;
-use crate::simulation::SimConfig;
+use crate::trajectory::Reference;
 
 /// A simulated plant in the loop.
 #[derive(Debug, Clone)]

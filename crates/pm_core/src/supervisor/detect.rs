@@ -20,10 +20,10 @@
 //! plausible one near an end stop is a safe-state trigger. The pressure limits of level 3 are
 //! [[`P_LIMIT_LOW`] p_atm, [`P_LIMIT_HIGH`] supply], inside the range of step 2.
 
+use super::status::Reason;
 use crate::cascade::AxisController;
+use crate::consts::P_ATM;
 use crate::model::Side;
-use crate::params::P_ATM;
-use crate::supervisor::Reason;
 
 /// A position reading more than this outside the stroke is out of range, m.
 pub const X_RANGE: f64 = 0.02;

@@ -2,11 +2,12 @@
 //! moves on the inner grid, and a plant started the way `simulate` starts it.
 #![allow(dead_code, clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
-use pm_core::cascade::{start_state, Reference};
+use pm_core::cascade::start_state;
 use pm_core::params::PlantParams;
 use pm_core::plant::Plant;
 pub use pm_core::trajectory::Move;
 use pm_core::trajectory::Moves;
+use pm_core::trajectory::Reference;
 
 /// Inner sample time of the default controller, s.
 pub const DT: f64 = 1e-3;

@@ -4,10 +4,11 @@
 #![allow(clippy::needless_range_loop)]
 
 use pm_core::model::Side;
+use pm_core::params::SensorParams;
 use pm_core::params::{AxisModel, PlantParams};
 use pm_core::plant::{Motion, Path, Plant};
 use pm_core::pressure::{PressureController, PressureOptions};
-use pm_core::sensors::{SensorParams, Sensors};
+use pm_core::sensors::Sensors;
 
 /// Inner sample time, s.
 pub const DT: f64 = 1e-3;

@@ -4,11 +4,20 @@
 //! The axis model (volume (2), force (4), mass and gas constants) is shared by the truth plant and the
 //! controller; the plant adds the valve (ISO 6358), friction on the guideways and the end stops.
 //! Field names in errors are the scenario key paths of the section the values came from (`plant.mass`,
-//! `controller.model.force_map.fbar`, ...); the ranges are the schema's ([`crate::schema`]).
+//! `controller.model.force_map.fbar`, ...); the ranges are those of [`crate::limits`].
 
-use crate::error::{positive, Error, Result};
+mod effects;
+mod sensors;
+
+pub use effects::{
+    HysteresisParams, LoopEffects, PlantEffects, ReservoirParams, VelocitySource, MAX_ELEMENTS,
+};
+pub use sensors::SensorParams;
+
+use crate::consts::{DL_MAX, GAS_CONSTANT, POLYTROPIC_EXPONENT, P_ATM, P_SUP, RHO0, T0};
+use crate::error::{non_negative, positive, Error, Result};
+use crate::limits::{check, check_in, Section};
 use crate::poly::Cubic;
-use crate::schema::{check_in, Section};
 
 /// Force characteristic (4): `F = Fbar(dl) * p - f(dl)`, p absolute in Pa, dl in m.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -117,21 +126,6 @@ pub struct AxisModel {
     /// Force map (4).
     pub force_map: ForceMap,
 }
-
-/// Polytropic exponent n of the nominal model.
-pub const POLYTROPIC_EXPONENT: f64 = 1.26;
-/// Gas constant of air, J/(kg K).
-pub const GAS_CONSTANT: f64 = 287.0;
-/// Ambient temperature T0, K.
-pub const T0: f64 = 293.15;
-/// Reference density of ISO 6358, kg/m^3.
-pub const RHO0: f64 = 1.185;
-/// Atmospheric pressure, Pa.
-pub const P_ATM: f64 = 1e5;
-/// Nominal supply pressure, Pa.
-pub const P_SUP: f64 = 7e5;
-/// Stroke dl_max, m.
-pub const DL_MAX: f64 = 0.31;
 
 impl AxisModel {
     /// The controller's model: datasheet map, nominal volume and gas, mass 30 kg.
@@ -291,7 +285,7 @@ pub struct PlantParams {
     /// Fixed RK4 step, s.
     pub integration_step: f64,
     /// Hysteresis and supply reservoirs (off in the built-in sets).
-    pub effects: crate::effects::PlantEffects,
+    pub effects: PlantEffects,
 }
 
 impl PlantParams {
@@ -306,7 +300,7 @@ impl PlantParams {
         end_stop_stiffness: 1e6,
         end_stop_damping: 2e3,
         integration_step: 1e-3,
-        effects: crate::effects::PlantEffects::NONE,
+        effects: PlantEffects::NONE,
     };
 
     /// The `rig` plant: martens map, friction, 3 ms spool lag.
@@ -358,8 +352,8 @@ impl PlantParams {
         positive("rho0", self.rho0)?;
         self.effects.validate()?;
         positive("end_stop_stiffness", self.end_stop_stiffness)?;
-        crate::error::non_negative("end_stop_damping", self.end_stop_damping)?;
-        crate::schema::check("plant.integration_step", self.integration_step)?;
+        non_negative("end_stop_damping", self.end_stop_damping)?;
+        check("plant.integration_step", self.integration_step)?;
         Ok(self)
     }
 }

@@ -3,7 +3,6 @@
 //! so that velocity, acceleration and jerk are continuous. The one implementation of the formula:
 //! Python's `pm_axis.Trajectory` (which defines, validates and names the moves) evaluates through it.
 
-use crate::cascade::Reference;
 use crate::error::{finite, positive, Error, Result};
 use crate::flat::desired_pressures;
 use crate::params::AxisModel;
@@ -161,26 +160,6 @@ impl Moves {
             from = m.target;
         }
         [from, 0.0, 0.0, 0.0]
-    }
-
-    /// The controller's reference arrays on the grid `t = k dt`, `k = 0..n`.
-    pub fn reference(&self, dt: f64, n: usize) -> Result<Reference> {
-        positive("dt", dt)?;
-        let (mut x, mut v, mut a, mut p) = (
-            Vec::with_capacity(n),
-            Vec::with_capacity(n),
-            Vec::with_capacity(n),
-            Vec::with_capacity(n),
-        );
-        for k in 0..n {
-            let t = k as f64 * dt;
-            let [xx, vv, aa, _] = self.at(Channel::Position, t);
-            x.push(xx);
-            v.push(vv);
-            a.push(aa);
-            p.push(self.at(Channel::MeanPressure, t)[0]);
-        }
-        Reference::new(x, v, a, p)
     }
 }
 

@@ -4,7 +4,7 @@
 //! ends at rest with zero acceleration after the distance `v_0 T / 3`. The duration is the gentler of a
 //! peak deceleration [`BRAKE_DECELERATION`] and of stopping [`STOP_CLEARANCE`] before the end stop ahead.
 
-use crate::cascade::RefSample;
+use super::reference::RefSample;
 
 /// Peak deceleration of a braking profile that has room, m/s^2.
 pub const BRAKE_DECELERATION: f64 = 4.0;

@@ -1,0 +1,23 @@
+//! The cascade controller of the paper (§3-§5): NMPC of position and mean pressure (17)-(47) every
+//! t_s, the Lukes pressure loops (13)-(16) with the inverse valve characteristic and the disturbance
+//! observer (§5.2) every inner sample Dt, the reference evaluated from the trajectory's moves at each
+//! sample (or read from arrays sampled on the inner grid). Every part takes its model from the
+//! controller's model (`[controller.model]`, default the datasheet model).
+//!
+//! Between two NMPC samples the desired pressures are interpolated from the applied input `u_1` toward the
+//! next one `u_2` of the improved horizon: `p_d(t) = u_1 + (t - t_k)(u_2 - u_1)/t_s`.
+//! Horizon stage `i` (1-based) of the sample at `t_k` belongs to the reference at `t_k + (i-1) t_s`; the
+//! appended input (31) is (47) at `t_k + M t_s`, the error points are the reference states at
+//! `t_k + i_j t_s`. The optional mean-pressure row targets the mean of the appended input, p_Md at
+//! `t_k + M t_s`, one sample after the stage it weights (no extra argument; one sample of a smooth
+//! reference). A step allocates nothing, never panics and does bounded work.
+
+mod config;
+mod controller;
+mod measurement;
+mod step;
+
+pub use config::{CascadeConfig, PressureReference};
+pub use controller::{start_state, start_state_of, AxisController};
+pub use measurement::{check_measurement, MAX_PRESSURE, MAX_SPEED};
+pub use step::{Diagnostics, Inner, Outer, Stage, StepFailure};

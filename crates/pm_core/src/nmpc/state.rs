@@ -1,0 +1,137 @@
+//! The NMPC's state: its settings and model, the horizon and every work buffer, all allocated at
+//! construction, and the read-only views of them.
+
+use super::config::{Discretisation, NmpcConfig};
+use super::info::StepInfo;
+use super::rollout::{Dynamics, Stage};
+use super::solver::{Layout, Linear};
+use super::terminal;
+use crate::error::{Error, Result};
+use crate::limits::Section;
+use crate::params::AxisModel;
+
+/// The NMPC with its horizon and all work buffers.
+#[derive(Debug, Clone)]
+pub struct Nmpc {
+    pub(super) cfg: NmpcConfig,
+    pub(super) model: AxisModel,
+    pub(super) dynamics: Dynamics,
+    pub(super) lay: Layout,
+    pub(super) lin: Linear,
+    /// Horizon `u_{k,M}` (2M), the initial vector of the next sample.
+    pub(super) u: Vec<f64>,
+    pub(super) has_horizon: bool,
+    /// Working / improved vector `v_{k,M}`.
+    pub(super) v: Vec<f64>,
+    pub(super) v_try: Vec<f64>,
+    /// The shifted horizon being built (terminal path, Armijo off), swapped into `u` on commit.
+    pub(super) next: Vec<f64>,
+    pub(super) du: Vec<f64>,
+    pub(super) xs: Vec<[f64; 2]>,
+    pub(super) stages: Vec<Stage>,
+    pub(super) jac: Vec<f64>,
+    pub(super) e: Vec<f64>,
+    pub(super) e_try: Vec<f64>,
+    /// The specialised terminal-rows path applies (Euler, two rows), see `terminal`.
+    pub(super) terminal: bool,
+    /// Per-stage work of the terminal-rows path.
+    pub(super) slots: Vec<terminal::Slot>,
+    /// The scaled model of the terminal-rows path (its disturbance set per sample).
+    pub(super) scaled: terminal::Scaled,
+}
+
+impl Nmpc {
+    /// A controller on the datasheet model with mass `cfg.model_mass`; validates `cfg`.
+    pub fn new(cfg: NmpcConfig) -> Result<Self> {
+        cfg.validate()?;
+        let model = AxisModel::nominal_with_mass(cfg.model_mass)
+            .map_err(|_| Error::invalid("controller.model_mass", "must be > 0", cfg.model_mass))?;
+        Self::with_model(cfg, model)
+    }
+
+    /// A controller on another axis model (tests, studies); `cfg.model_mass` is ignored, the model's mass
+    /// is used.
+    pub fn with_model(cfg: NmpcConfig, model: AxisModel) -> Result<Self> {
+        cfg.validate()?;
+        model.validate(Section::ControllerModel)?;
+        let m = cfg.horizon;
+        let dynamics = Dynamics::new(&model, cfg.sample_time, cfg.discretisation);
+        let lay = Layout::new(
+            m,
+            &cfg.intermediate_points,
+            cfg.constraint_penalty,
+            cfg.pressure_limits,
+            cfg.mean_pressure_weight,
+            (cfg.discretisation == Discretisation::Euler).then_some(cfg.sample_time),
+        );
+        let rows = lay.rows;
+        let terminal = cfg.discretisation == Discretisation::Euler && rows == 2;
+        Ok(Nmpc {
+            scaled: terminal::Scaled::new(&dynamics),
+            terminal,
+            slots: vec![[0.0; 4]; if terminal { m } else { 0 }],
+            lin: Linear::new(rows),
+            u: vec![0.0; 2 * m],
+            has_horizon: false,
+            v: vec![0.0; 2 * m],
+            v_try: vec![0.0; 2 * m],
+            next: vec![0.0; 2 * m],
+            du: vec![0.0; 2 * m],
+            xs: vec![[0.0; 2]; m + 1],
+            stages: vec![Stage::default(); m],
+            jac: vec![0.0; rows * 2 * m],
+            e: vec![0.0; rows],
+            e_try: vec![0.0; rows],
+            cfg,
+            model,
+            dynamics,
+            lay,
+        })
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &NmpcConfig {
+        &self.cfg
+    }
+
+    /// The controller's axis model.
+    pub fn model(&self) -> &AxisModel {
+        &self.model
+    }
+
+    /// Horizon M.
+    pub fn horizon(&self) -> usize {
+        self.cfg.horizon
+    }
+
+    /// Number of error rows of `J` and `e`.
+    pub fn rows(&self) -> usize {
+        self.lay.rows
+    }
+
+    /// Number of error points (targets per step): the intermediate points plus M.
+    pub fn error_points(&self) -> usize {
+        self.lay.points.len()
+    }
+
+    /// The horizon vector the next sample starts from (2M, stacked `p_l, p_r`).
+    pub fn horizon_inputs(&self) -> &[f64] {
+        &self.u
+    }
+
+    /// The improved vector `v_{k,M}` of the last step (clamped, before the shift); unspecified after a
+    /// step that returned an error (the horizon itself is then unchanged).
+    pub fn improved(&self) -> &[f64] {
+        &self.v
+    }
+
+    /// `info` with the applied input (33) and the next one from the improved vector `self.v`.
+    pub(super) fn applied(&self, mut info: StepInfo, u_append: [f64; 2]) -> StepInfo {
+        info.u_apply = [self.v[0], self.v[1]];
+        info.u_next = match self.v.get(2..4) {
+            Some(&[a, b]) => [a, b],
+            _ => u_append,
+        };
+        info
+    }
+}
