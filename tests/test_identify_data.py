@@ -16,7 +16,7 @@ from identify_common import CUSTOM_PLANT, scenario, short_programs  # noqa: E402
 
 import pm_axis  # noqa: E402
 from pm_axis import identify  # noqa: E402
-from pm_axis.identify import cli  # noqa: E402
+from pm_axis.cli import identify as cli  # noqa: E402
 
 
 def _arrays(n: int = 50) -> dict[str, np.ndarray]:

@@ -2,12 +2,12 @@
 
 `reproduce()` runs every built-in scenario; `findings()` measures what the paper claims: the
 observer's effect, the horizon (smaller horizons oscillate and finally go unstable, M = 15 works), Lukes
-degree 1 versus 3, and Euler versus Heun with the horizon T_P = 75 ms held fixed.
+degree 1 versus 3, and Euler versus Heun with the horizon T_P = 75 ms held fixed. The metrics and the rule
+of a diverged run are `pm_axis.simulation`'s (`METRICS`, `divergence`), named here too.
 """
 
 from __future__ import annotations
 
-import math
 import re
 import sys
 from collections.abc import Callable
@@ -17,12 +17,15 @@ from typing import Any
 import numpy as np
 
 from .scenario import BUILTIN_NAMES, Scenario
-from .simulation import SimResult, simulate
+from .simulation import DIVERGED_MM, ERRORS_DOC, METRICS, TIMING_DOC, Metric, SimResult, diverged, divergence, simulate
 
 __all__ = [
+    "DIVERGED_MM",
+    "ERRORS_DOC",
     "METRICS",
     "PAPER",
     "RIG_BOUNDS",
+    "TIMING_DOC",
     "Finding",
     "Metric",
     "classify",
@@ -42,85 +45,6 @@ PAPER = {"max_abs_ex_mm": 4.0, "max_abs_ex_mm_no_observer": 7.0, "max_abs_ep_bar
 #: Bounds a `rig` run must meet: what the README and the findings call "the rig bounds".
 RIG_BOUNDS = {"max_abs_ex_mm": 1.5, "max_abs_ep_bar": 0.05, "ss_abs_ex_mm": 0.1, "ss_abs_ep_bar": 0.02}
 
-#: A run whose position error exceeds this (without an end stop) is flagged as diverged, mm.
-DIVERGED_MM = 50.0
-
-
-@dataclass(frozen=True)
-class Metric:
-    """One entry of `SimResult.metrics`: its label, unit, table format and how the core computes it."""
-
-    name: str
-    label: str
-    unit: str
-    fmt: str
-    doc: str
-
-
-_ERRORS = (
-    "e_x = x_S - x_Sd (carriage position minus its reference) and e_p = (p_l + p_r)/2 - p_Md (mean muscle "
-    "pressure minus its reference) of the true plant state, taken at every NMPC sample t = k t_s and accumulated "
-    "as the run goes (independent of record_interval)"
-)
-
-#: Every metric of a run, in table order: the one place their meaning is written down (the CLI tables,
-#: the README and docs/metrics.md read it from here).
-METRICS: tuple[Metric, ...] = (
-    Metric(
-        "max_abs_ex_mm",
-        "max |e_x|",
-        "mm",
-        "{:.3f}",
-        "largest |e_x| after the first 0.5 s (start-up excluded); infinite if the state became non-finite",
-    ),
-    Metric("rms_ex_mm", "rms e_x", "mm", "{:.3f}", "root mean square of e_x over the samples after the first 0.5 s"),
-    Metric(
-        "max_abs_ep_bar",
-        "max |e_p|",
-        "bar",
-        "{:.4f}",
-        "largest |e_p| after the first 0.5 s; infinite if the state became non-finite",
-    ),
-    Metric("ss_abs_ex_mm", "steady |e_x|", "mm", "{:.4f}", "mean |e_x| over the last 1 s of the run"),
-    Metric("ss_abs_ep_bar", "steady |e_p|", "bar", "{:.5f}", "mean |e_p| over the last 1 s of the run"),
-    Metric(
-        "end_stop_hit",
-        "end stop hit",
-        "",
-        "{}",
-        "true if the carriage touched either end stop of the truth plant at any time of the run",
-    ),
-    Metric(
-        "supervisor_level_max",
-        "supervisor level",
-        "",
-        "{}",
-        "highest level of the supervisor's ladder over the run (0 normal, 1 fallback, 2 measurement fault, 3 safe "
-        "state; 0 with the supervisor off); the level of every recorded sample is the array supervisor_level",
-    ),
-    Metric(
-        "safe_state_entered",
-        "safe state",
-        "",
-        "{}",
-        "true if the supervisor entered its safe state during the run",
-    ),
-)
-
-#: What the metric docs mean by e_x and e_p.
-ERRORS_DOC = _ERRORS
-
-#: Wall-clock figures of a run (`SimResult.timing`): never part of the metrics, they vary from run to run.
-TIMING_DOC: dict[str, str] = {
-    "wall_s": "wall-clock time of the whole closed-loop run, s",
-    "real_time_factor": "simulated time divided by wall-clock time",
-    "step_p50_us": "median wall-clock time of one controller step (every inner sample), us; the percentiles come "
-    "from a log histogram with 64 bins per decade (within 1.8 %)",
-    "step_p99_us": "99th percentile of the controller step, us",
-    "step_max_us": "longest controller step, us",
-    "nmpc_step_p50_us": "median controller step at the NMPC samples (where the NMPC iterates), us",
-}
-
 _UNITS = {m.name: m.unit for m in METRICS}
 _BOUND_LABEL = {m.name: m.label for m in METRICS}
 
@@ -129,26 +53,6 @@ Progress = Callable[[str], None]
 
 def _stderr(msg: str) -> None:
     print(msg, file=sys.stderr, flush=True)
-
-
-def diverged(m: dict[str, Any]) -> bool:
-    """True for a run that went unstable: an end stop hit, a non-finite metric or a position error above
-    `DIVERGED_MM`."""
-    return divergence(m) is not None
-
-
-def divergence(m: dict[str, Any]) -> str | None:
-    """``"diverged (end stop)"`` or ``"diverged"`` for a run that went unstable (see `diverged`), else None.
-
-    A diverged run's errors are chaotic (they move with any change in floating-point order), so tables
-    print this instead of its numbers.
-    """
-    if m["end_stop_hit"]:
-        return "diverged (end stop)"
-    values = [float(m[k.name]) for k in METRICS if k.name != "end_stop_hit"]
-    if not all(math.isfinite(v) for v in values) or m["max_abs_ex_mm"] > DIVERGED_MM:
-        return "diverged"
-    return None
 
 
 def failed_bounds(m: dict[str, Any]) -> list[str]:

@@ -1,7 +1,7 @@
 """The user reference in ``docs/``, generated from the code: ``python -m pm_axis.docgen [--check] [ROOT]``.
 
 Each file of `FILES` comes from one source: the command line from the argument parser, the API from
-introspection of ``pm_axis.__all__``, the metrics from `pm_axis.analysis.METRICS`, the built-in scenarios
+introspection of ``pm_axis.__all__``, the metrics from `pm_axis.simulation.METRICS`, the built-in scenarios
 from `pm_axis.scenario.BUILTINS`. The README's generated sections (between ``<!-- begin: pm-axis ... -->``
 and ``<!-- end -->``) are the output of the command their marker names. ``--check`` writes nothing and
 exits 1 if a file differs from its generated text.
@@ -216,8 +216,10 @@ def _what(name: str) -> str:
 
 
 def metrics_md() -> str:
-    """docs/metrics.md: every metric and how it is computed, from `pm_axis.analysis`."""
-    from .analysis import DIVERGED_MM, ERRORS_DOC, METRICS, RIG_BOUNDS, TIMING_DOC
+    """docs/metrics.md: every metric and how it is computed, from `pm_axis.simulation`; the rig bounds of
+    `pm_axis.analysis`."""
+    from .analysis import RIG_BOUNDS
+    from .simulation import DIVERGED_MM, ERRORS_DOC, METRICS, TIMING_DOC
 
     out = [HEADER, "# Metrics of a run\n\n"]
     out.append(

@@ -7,7 +7,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from .analysis import METRICS
+from .simulation import METRICS
 
 _LABEL = {m.name: f"{m.label} [{m.unit}]" if m.unit else m.label for m in METRICS}
 

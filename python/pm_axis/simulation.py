@@ -5,10 +5,14 @@ at each inner sample) run in Rust in one call, without the GIL; the metrics accu
 the arrays are recorded every ``record_interval``, so memory grows with what is recorded only. Ctrl-C
 stops a run within a few tens of milliseconds (``KeyboardInterrupt``); a `CancelToken` stops it from any
 thread.
+
+What a run's metrics mean (`METRICS`) and when a run counts as diverged (`divergence`) are written down here,
+beside the result that holds them; `pm_axis.analysis` and every table use these.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any, cast
 
@@ -18,11 +22,123 @@ from numpy.typing import NDArray
 from . import _core
 from .scenario import Scenario, as_scenario
 
-__all__ = ["AxisController", "CancelToken", "SimResult", "simulate"]
+__all__ = [
+    "DIVERGED_MM",
+    "ERRORS_DOC",
+    "METRICS",
+    "TIMING_DOC",
+    "AxisController",
+    "CancelToken",
+    "Metric",
+    "SimResult",
+    "diverged",
+    "divergence",
+    "simulate",
+]
 
 CancelToken = _core.CancelToken
 
 ARRAYS = ("t", "x", "v", "p_l", "p_r", "x_ref", "p_mean_ref", "f_hat", "valve_l", "valve_r")
+
+
+#: A run whose position error exceeds this (without an end stop) is flagged as diverged, mm.
+DIVERGED_MM = 50.0
+
+
+@dataclass(frozen=True)
+class Metric:
+    """One entry of `SimResult.metrics`: its label, unit, table format and how the core computes it."""
+
+    name: str
+    label: str
+    unit: str
+    fmt: str
+    doc: str
+
+
+_ERRORS = (
+    "e_x = x_S - x_Sd (carriage position minus its reference) and e_p = (p_l + p_r)/2 - p_Md (mean muscle "
+    "pressure minus its reference) of the true plant state, taken at every NMPC sample t = k t_s and accumulated "
+    "as the run goes (independent of record_interval)"
+)
+
+#: Every metric of a run, in table order: the one place their meaning is written down (the CLI tables,
+#: the README and docs/metrics.md read it from here).
+METRICS: tuple[Metric, ...] = (
+    Metric(
+        "max_abs_ex_mm",
+        "max |e_x|",
+        "mm",
+        "{:.3f}",
+        "largest |e_x| after the first 0.5 s (start-up excluded); infinite if the state became non-finite",
+    ),
+    Metric("rms_ex_mm", "rms e_x", "mm", "{:.3f}", "root mean square of e_x over the samples after the first 0.5 s"),
+    Metric(
+        "max_abs_ep_bar",
+        "max |e_p|",
+        "bar",
+        "{:.4f}",
+        "largest |e_p| after the first 0.5 s; infinite if the state became non-finite",
+    ),
+    Metric("ss_abs_ex_mm", "steady |e_x|", "mm", "{:.4f}", "mean |e_x| over the last 1 s of the run"),
+    Metric("ss_abs_ep_bar", "steady |e_p|", "bar", "{:.5f}", "mean |e_p| over the last 1 s of the run"),
+    Metric(
+        "end_stop_hit",
+        "end stop hit",
+        "",
+        "{}",
+        "true if the carriage touched either end stop of the truth plant at any time of the run",
+    ),
+    Metric(
+        "supervisor_level_max",
+        "supervisor level",
+        "",
+        "{}",
+        "highest level of the supervisor's ladder over the run (0 normal, 1 fallback, 2 measurement fault, 3 safe "
+        "state; 0 with the supervisor off); the level of every recorded sample is the array supervisor_level",
+    ),
+    Metric(
+        "safe_state_entered",
+        "safe state",
+        "",
+        "{}",
+        "true if the supervisor entered its safe state during the run",
+    ),
+)
+
+#: What the metric docs mean by e_x and e_p.
+ERRORS_DOC = _ERRORS
+
+#: Wall-clock figures of a run (`SimResult.timing`): never part of the metrics, they vary from run to run.
+TIMING_DOC: dict[str, str] = {
+    "wall_s": "wall-clock time of the whole closed-loop run, s",
+    "real_time_factor": "simulated time divided by wall-clock time",
+    "step_p50_us": "median wall-clock time of one controller step (every inner sample), us; the percentiles come "
+    "from a log histogram with 64 bins per decade (within 1.8 %)",
+    "step_p99_us": "99th percentile of the controller step, us",
+    "step_max_us": "longest controller step, us",
+    "nmpc_step_p50_us": "median controller step at the NMPC samples (where the NMPC iterates), us",
+}
+
+
+def diverged(m: dict[str, Any]) -> bool:
+    """True for a run that went unstable: an end stop hit, a non-finite metric or a position error above
+    `DIVERGED_MM`."""
+    return divergence(m) is not None
+
+
+def divergence(m: dict[str, Any]) -> str | None:
+    """``"diverged (end stop)"`` or ``"diverged"`` for a run that went unstable (see `diverged`), else None.
+
+    A diverged run's errors are chaotic (they move with any change in floating-point order), so tables
+    print this instead of its numbers.
+    """
+    if m["end_stop_hit"]:
+        return "diverged (end stop)"
+    values = [float(m[k.name]) for k in METRICS if k.name != "end_stop_hit"]
+    if not all(math.isfinite(v) for v in values) or m["max_abs_ex_mm"] > DIVERGED_MM:
+        return "diverged"
+    return None
 
 
 @dataclass
@@ -59,8 +175,6 @@ class SimResult:
     def diverged(self) -> bool:
         """True if the run went unstable: an end stop, a non-finite metric or a position error beyond the
         divergence bound (the one rule of `pm_axis.analysis.divergence`, which tables and the CLI use)."""
-        from .analysis import divergence
-
         return divergence(self.metrics) is not None
 
 

@@ -10,42 +10,35 @@ from collections import Counter
 from pathlib import Path
 from typing import Any
 
-from .errors import InvalidInput
+from ..errors import InvalidInput
+from .common import CliError, add_command, bounded_int, out_dir, plot_file, progress, save, writable_file
 
+__all__ = ["add_parser", "cmd_campaign", "cmd_robustness", "cmd_tune", "executor"]
 
-def _cli() -> Any:
-    from . import cli
-
-    return cli
-
-
-def _count(text: str) -> int:
-    """An argparse type: a count in [1, 1024] (workers, passes, starts)."""
-    parse: Any = _cli()._bounded_int(1, 1024)
-    return parse(text)
+#: An argparse type: a count in [1, 1024] (workers, passes, starts).
+_count = bounded_int(1, 1024)
 
 
 def _need_pandas() -> None:
     try:
         import pandas  # noqa: F401
     except ImportError:
-        raise _cli().CliError("campaigns need pandas and tqdm: pip install 'pm-axis[campaign]'") from None
+        raise CliError("campaigns need pandas and tqdm: pip install 'pm-axis[campaign]'") from None
 
 
 def executor(args: argparse.Namespace) -> tuple[Any, Any]:
     """The executor of ``--workers`` / ``--scheduler`` (None: one thread per core) and what to close."""
-    cli = _cli()
     if args.workers is not None and args.scheduler is not None:
-        raise cli.CliError("--workers and --scheduler exclude each other (--workers sets the local thread pool)")
+        raise CliError("--workers and --scheduler exclude each other (--workers sets the local thread pool)")
     if args.scheduler is not None:
         try:
             from distributed import Client
         except ImportError:
-            raise cli.CliError("--scheduler needs dask.distributed: pip install 'pm-axis[dask]'") from None
+            raise CliError("--scheduler needs dask.distributed: pip install 'pm-axis[dask]'") from None
         try:
             client = Client(args.scheduler, timeout="10s")
         except (OSError, TimeoutError, ValueError) as e:
-            raise cli.CliError(f"--scheduler: cannot connect to {args.scheduler!r} ({e})") from None
+            raise CliError(f"--scheduler: cannot connect to {args.scheduler!r} ({e})") from None
         return client, client
     if args.workers is not None:
         from concurrent.futures import ThreadPoolExecutor
@@ -65,22 +58,20 @@ def _close(obj: Any) -> None:
 
 
 def _out_table(arg: str) -> Path:
-    cli = _cli()
     p = Path(arg)
     if p.suffix.lower() not in (".csv", ".parquet"):
-        raise cli.CliError(f"--out: {arg!r}: the table is written as .csv or .parquet")
+        raise CliError(f"--out: {arg!r}: the table is written as .csv or .parquet")
     if p.suffix.lower() == ".parquet":
         try:
             import pyarrow  # noqa: F401
         except ImportError:
-            raise cli.CliError("--out: Parquet needs pyarrow: pip install pyarrow") from None
-    return cli.writable_file(arg, "--out")
+            raise CliError("--out: Parquet needs pyarrow: pip install pyarrow") from None
+    return writable_file(arg, "--out")
 
 
 def _write(result: Any, path: Path) -> Path:
-    cli = _cli()
     write = result.to_parquet if path.suffix.lower() == ".parquet" else result.to_csv
-    return cli._save("--out", path, lambda: write(path))
+    return save("--out", path, lambda: write(path))
 
 
 def _summary(result: Any) -> str:
@@ -93,7 +84,6 @@ def _summary(result: Any) -> str:
 
 
 def _campaign_plot(result: Any, spec: dict[str, Any], path: Path) -> Path:
-    cli = _cli()
     c = result.campaign
     p = spec.get("plot", {})
     if not isinstance(p, dict):
@@ -105,59 +95,57 @@ def _campaign_plot(result: Any, spec: dict[str, Any], path: Path) -> Path:
             raise InvalidInput("plot: a heatmap needs two grid keys (give plot.x and plot.y)")
         x, y = p.get("x", keys[0] if keys else None), p.get("y", keys[1] if len(keys) > 1 else None)
         metric = p.get("metric", "max_abs_ex_mm")
-        return cli._save("--plot", path, lambda: (result.heatmap(x, y, metric, path=path), path)[1])
+        return save("--plot", path, lambda: (result.heatmap(x, y, metric, path=path), path)[1])
     if kind != "scatter":
         raise InvalidInput(f"plot.kind: must be 'heatmap' or 'scatter', got {kind!r}")
     x = p.get("x", c.varied[0])
     y = p.get("y", p.get("metric", "max_abs_ex_mm"))
     hue = p.get("hue", c.varied[1] if len(c.varied) > 2 else None)
-    return cli._save("--plot", path, lambda: (result.plot(x, y, hue, path=path), path)[1])
+    return save("--plot", path, lambda: (result.plot(x, y, hue, path=path), path)[1])
 
 
 def cmd_campaign(args: argparse.Namespace) -> int:
     """Run a TOML campaign and write its table; failed runs are rows (exit 0)."""
-    from .campaign import Campaign, CampaignInterrupted, run
-    from .scenario import read_toml
+    from ..campaign import Campaign, CampaignInterrupted, run
+    from ..scenario import read_toml
 
-    cli = _cli()
     _need_pandas()
     out = _out_table(args.out)
-    plot = cli.plot_file(args.plot) if args.plot else None
+    plot = plot_file(args.plot) if args.plot else None
     spec_path = Path(args.spec)
     c = Campaign.from_toml(spec_path)
     spec = read_toml(spec_path)
     ex, close = executor(args)
     if not args.quiet:
-        cli._progress(f"campaign {c.name}: {len(c)} runs")
+        progress(f"campaign {c.name}: {len(c)} runs")
     try:
         result = run(c, ex, progress=not args.quiet)
     except CampaignInterrupted as e:
         _write(e.result, out)
-        cli._progress(f"interrupted: wrote the {len(e.result.table)} finished runs of {len(c)} to {out}")
+        progress(f"interrupted: wrote the {len(e.result.table)} finished runs of {len(c)} to {out}")
         raise KeyboardInterrupt from None
     finally:
         _close(close)
     _write(result, out)
     print(f"{c.name}: {_summary(result)}; table: {out}")
     if plot is not None:
-        cli._progress(f"figure: {_campaign_plot(result, spec, plot)}")
+        progress(f"figure: {_campaign_plot(result, spec, plot)}")
     return 0
 
 
 def cmd_robustness(args: argparse.Namespace) -> int:
     """The robustness campaign on the scenarios, tables and figures."""
-    from . import robustness as rb
-    from .campaign import CampaignInterrupted
+    from .. import robustness as rb
+    from ..campaign import CampaignInterrupted
 
-    cli = _cli()
     _need_pandas()
-    out = cli.out_dir(args.out) if args.out else None
+    out = out_dir(args.out) if args.out else None
     ex, close = executor(args)
     results = {}
     try:
         for s in args.scenarios:
             if not args.quiet:
-                cli._progress(f"robustness on {s}: {len(rb.campaign(s))} runs")
+                progress(f"robustness on {s}: {len(rb.campaign(s))} runs")
             results[s] = rb.run(rb.campaign(s), ex, progress=not args.quiet)
     except CampaignInterrupted as e:
         if out is not None:
@@ -175,24 +163,23 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     if out is not None:
         files = [_write(r, out / f"robustness_{s}.csv") for s, r in results.items()]
         fig = out / "robustness.png"
-        files.append(cli._save("--out", fig, lambda: rb.figure(results, fig)))
-        cli._progress("written: " + ", ".join(str(f) for f in files))
+        files.append(save("--out", fig, lambda: rb.figure(results, fig)))
+        progress("written: " + ", ".join(str(f) for f in files))
     return 0
 
 
 def cmd_tune(args: argparse.Namespace) -> int:
     """Search the controller settings (or, with --report, compare the shipped presets)."""
-    from . import tune
-    from .scenario import CONTROLLER_PRESETS
+    from .. import tune
+    from ..scenario import CONTROLLER_PRESETS
 
-    cli = _cli()
     _need_pandas()
     ex, close = executor(args)
-    progress = None if args.quiet else cli._progress
+    report = None if args.quiet else progress
     try:
         settings = {k: CONTROLLER_PRESETS[k] for k in ("paper", "tuned")}
         if not args.report:
-            found = tune.search(ex, passes=args.passes, starts=args.starts, progress=progress)
+            found = tune.search(ex, passes=args.passes, starts=args.starts, progress=report)
             print(f"found (worst training max |e_x| {found.cost:.3f} mm, {len(found.tried)} candidates):")
             print(f"  [controller] {tune.settings_text(found.settings)}")
             settings = {"paper": CONTROLLER_PRESETS["paper"], "found": found.settings}
@@ -211,13 +198,11 @@ def _execution_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar or messages")
 
 
-def add_parsers(sub: Any) -> None:
+def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
     """Register ``campaign``, ``robustness`` and ``tune``."""
-    cli = _cli()
-    common: dict[str, Any] = {"epilog": cli.exit_codes_text(), "formatter_class": cli._Formatter}
-    c = sub.add_parser(
+    c = add_command(
+        subparsers,
         "campaign",
-        **common,
         help="a campaign of runs over a grid and/or samples of scenario keys (TOML) to a table",
         description="Runs a campaign (base scenario, grid, samples, n, seed; see pm_axis.campaign) and writes one "
         "row per run. Runs that fail or diverge are rows with their status, and the exit code stays 0.",
@@ -228,11 +213,11 @@ def add_parsers(sub: Any) -> None:
     _execution_options(c)
     c.set_defaults(func=cmd_campaign)
 
-    from .robustness import SCENARIOS
+    from ..robustness import SCENARIOS
 
-    r = sub.add_parser(
+    r = add_command(
+        subparsers,
         "robustness",
-        **common,
         help="the paper's and the tuned controller over mass, valve and friction, with and without observer",
         description="Runs the built-in robustness campaign: carriage mass 20 to 45 kg, valve conductance +-30 %%, "
         "friction 0.5x to 2x, observer on and off, presets paper and tuned. Diverged runs are reported, exit 0.",
@@ -249,9 +234,9 @@ def add_parsers(sub: Any) -> None:
     _execution_options(r)
     r.set_defaults(func=cmd_robustness)
 
-    t = sub.add_parser(
+    t = add_command(
+        subparsers,
         "tune",
-        **common,
         help="search the controller settings over a training set of robustness cases",
         description="Coordinate search of horizon, pressure loops, initialisation, discretisation, observer "
         "bandwidth and iterations minimising the worst max |e_x| over training cases, then a report on rig, "

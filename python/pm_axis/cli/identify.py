@@ -16,7 +16,7 @@ from typing import Any
 
 from ..errors import InvalidInput
 
-__all__ = ["add_parser", "run"]
+__all__ = ["add_parser", "cmd_identify"]
 
 
 def add_parser(subparsers: argparse._SubParsersAction[Any]) -> argparse.ArgumentParser:
@@ -45,13 +45,13 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> argparse.Argument
         "--markdown", action="store_true", help="markdown tables, with the closed loop of the identified model"
     )
     d.add_argument("--quiet", action="store_true", help="no progress messages")
-    p.set_defaults(func=run)
+    p.set_defaults(func=cmd_identify)
     return p
 
 
-def run(args: argparse.Namespace) -> int:
+def cmd_identify(args: argparse.Namespace) -> int:
     """Run the parsed ``identify`` command; returns the exit code."""
-    from . import (
+    from ..identify import (
         DATASHEET_VOLUME,
         RigData,
         comparison,
@@ -61,7 +61,7 @@ def run(args: argparse.Namespace) -> int:
         truth_of,
         virtual_rig,
     )
-    from .compare import closed_loop, format_markdown
+    from ..identify.compare import closed_loop, format_markdown
 
     if args.identify_command == "experiments":
         args.out.mkdir(parents=True, exist_ok=True)

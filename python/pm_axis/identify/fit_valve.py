@@ -135,6 +135,12 @@ def fit_valve(
         n_points=n_pts,
         fixed={"polytropic_exponent": float(polytropic_exponent), "temperature": float(temperature)},
     )
+    _add_traces(fit, tests, r)
+    return fit
+
+
+def _add_traces(fit: FitResult, tests: list[_Trace], r: NDArray[np.float64]) -> None:
+    """One trace per test and commanded muscle: measured pressure and the model's (data plus residual ``r``)."""
     off = 0
     for tr in tests:
         for k in tr.sides:
@@ -151,4 +157,3 @@ def fit_valve(
                 )
             )
             off += m
-    return fit

@@ -54,6 +54,57 @@ def _segments(d: RigData, settle: float, min_span: float) -> list[tuple[str, NDA
     return out
 
 
+#: A closed-valve motion of one muscle: side ("l" or "r"), positions, that muscle's pressures, experiment.
+_Segment = tuple[str, NDArray[np.float64], NDArray[np.float64], str]
+
+
+def _reference(reference_volume: tuple[float, ...]) -> tuple[float, float, float]:
+    """``(contraction, volume, pressure)`` of ``reference_volume``, checked (pressure atmospheric if not given)."""
+    if len(reference_volume) not in (2, 3):
+        raise InvalidInput("reference_volume: must be (contraction, volume) or (contraction, volume, pressure)")
+    dl_ref, v_ref = float(reference_volume[0]), float(reference_volume[1])
+    p_ref = float(reference_volume[2]) if len(reference_volume) == 3 else _model.P_ATM
+    if not (0.0 <= dl_ref <= _model.DL_MAX and 1e-6 < v_ref < 1e-1 and 2e4 < p_ref < 2e6):
+        raise InvalidInput(
+            f"reference_volume: ({dl_ref}, {v_ref}, {p_ref}) must be a contraction in m within the stroke, a volume in "
+            "m^3 (1e-6..1e-1) and an absolute pressure in Pa"
+        )
+    return dl_ref, v_ref, p_ref
+
+
+def _closed_valve_segments(tests: Sequence[RigData], settle: float, min_span: float) -> list[_Segment]:
+    """Every closed-valve motion of both muscles in ``tests``; each test must have one, and together they
+    must span pressure levels 1.5 bar apart."""
+    segs: list[_Segment] = []
+    for d in tests:
+        found = _segments(d, settle, min_span)
+        if not found:
+            raise InvalidInput(
+                f"experiment {d.name!r}: does not excite the volume map (no closed-valve motion of {min_span} m or "
+                "more with both valve commands 0)"
+            )
+        for side, idx in found:
+            segs.append((side, d.x[idx], (d.p_l if side == "l" else d.p_r)[idx], d.name))
+    p_all = np.concatenate([s[2] for s in segs])
+    if float(np.ptp(p_all)) < 1.5e5:
+        raise InvalidInput(
+            f"volume_map: the closed-valve motions span {np.ptp(p_all) / 1e5:.3g} bar; b1 needs motions at different "
+            "pressure levels (1.5 bar or more apart)"
+        )
+    return segs
+
+
+def _add_traces(fit: FitResult, segs: list[_Segment], r: NDArray[np.float64]) -> None:
+    """One trace per segment: measured pressure and the model's (data minus residual ``r``) against x_S."""
+    off = 0
+    for side, x, p, name in segs:
+        k = len(x)
+        fit.traces.append(
+            Trace(f"{name} ({side})", x, p / 1e5, (p - r[off : off + k]) / 1e5, "x_S (m)", "pressure (bar)")
+        )
+        off += k
+
+
 def fit_volume_map(
     datasets: Sequence[RigData],
     reference_volume: tuple[float, ...] = DATASHEET_VOLUME,
@@ -71,31 +122,8 @@ def fit_volume_map(
     tests = [d for d in datasets if d.purpose == "volume_map"]
     if not tests:
         raise InvalidInput("volume_map: no closed-valve motion among the experiments (purpose 'volume_map')")
-    if len(reference_volume) not in (2, 3):
-        raise InvalidInput("reference_volume: must be (contraction, volume) or (contraction, volume, pressure)")
-    dl_ref, v_ref = float(reference_volume[0]), float(reference_volume[1])
-    p_ref = float(reference_volume[2]) if len(reference_volume) == 3 else _model.P_ATM
-    if not (0.0 <= dl_ref <= _model.DL_MAX and 1e-6 < v_ref < 1e-1 and 2e4 < p_ref < 2e6):
-        raise InvalidInput(
-            f"reference_volume: ({dl_ref}, {v_ref}, {p_ref}) must be a contraction in m within the stroke, a volume in "
-            "m^3 (1e-6..1e-1) and an absolute pressure in Pa"
-        )
-    segs: list[tuple[str, NDArray[np.float64], NDArray[np.float64], str]] = []
-    for d in tests:
-        found = _segments(d, settle, min_span)
-        if not found:
-            raise InvalidInput(
-                f"experiment {d.name!r}: does not excite the volume map (no closed-valve motion of {min_span} m or "
-                "more with both valve commands 0)"
-            )
-        for side, idx in found:
-            segs.append((side, d.x[idx], (d.p_l if side == "l" else d.p_r)[idx], d.name))
-    p_all = np.concatenate([s[2] for s in segs])
-    if float(np.ptp(p_all)) < 1.5e5:
-        raise InvalidInput(
-            f"volume_map: the closed-valve motions span {np.ptp(p_all) / 1e5:.3g} bar; b1 needs motions at different "
-            "pressure levels (1.5 bar or more apart)"
-        )
+    dl_ref, v_ref, p_ref = _reference(reference_volume)
+    segs = _closed_valve_segments(tests, settle, min_span)
     n = float(polytropic_exponent)
     n_pts = sum(len(s[1]) for s in segs)
     require_points(n_pts - len(segs), 4, "volume_map")
@@ -141,11 +169,5 @@ def fit_volume_map(
         n_points=n_pts,
         fixed={"b0": float(b0), "polytropic_exponent": n},
     )
-    off = 0
-    for side, x, p, name in segs:
-        k = len(x)
-        fit.traces.append(
-            Trace(f"{name} ({side})", x, p / 1e5, (p - r[off : off + k]) / 1e5, "x_S (m)", "pressure (bar)")
-        )
-        off += k
+    _add_traces(fit, segs, r)
     return fit

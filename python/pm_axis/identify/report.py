@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
-from typing import TYPE_CHECKING
 
-if TYPE_CHECKING:
-    from .rig_model import RigModel
+from .fit_result import FitResult
 
 __all__ = ["draw_report"]
 
@@ -14,14 +13,14 @@ _MAX_TRACES = 6
 _MAX_POINTS = 1500
 
 
-def draw_report(model: RigModel, path: str | Path) -> None:
-    """Write the report figure to ``path`` (format from the suffix; needs matplotlib)."""
+def draw_report(fits: Mapping[str, FitResult], path: str | Path) -> None:
+    """Write the report figure of ``fits`` (a `RigModel`'s, by name) to ``path`` (format from the suffix; needs
+    matplotlib)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fits = model.fits
     fig, axes = plt.subplots(len(fits), 2, figsize=(12, 3.2 * len(fits)), squeeze=False)
     for row, (name, fit) in enumerate(fits.items()):
         ax_d, ax_r = axes[row]

@@ -92,7 +92,7 @@ class RigModel:
         """A figure: data against fitted model for each experiment, with residuals (needs matplotlib)."""
         from .report import draw_report
 
-        draw_report(self, path)
+        draw_report(self.fits, path)
 
 
 def identify_rig(
