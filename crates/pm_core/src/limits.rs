@@ -247,14 +247,11 @@ mod tests {
 
     #[test]
     fn paths_are_unique() {
-        let all: Vec<&Bound> = bounds().collect();
-        for (i, b) in all.iter().enumerate() {
-            assert!(
-                all[i + 1..].iter().all(|o| o.path != b.path),
-                "{} twice",
-                b.path
-            );
-        }
+        let mut paths: Vec<&str> = bounds().map(|b| b.path).collect();
+        let n = paths.len();
+        paths.sort_unstable();
+        paths.dedup();
+        assert_eq!(paths.len(), n, "a bounded key is listed twice");
     }
 
     #[test]

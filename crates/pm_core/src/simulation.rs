@@ -18,7 +18,7 @@
 //! ends the run.
 
 use crate::cancel::Cancel;
-use crate::cascade::AxisController;
+use crate::cascade::{AxisController, Diagnostics};
 use crate::error::{Error, Result};
 use crate::faults::FaultInjector;
 use crate::histogram::Histogram;
@@ -26,7 +26,7 @@ use crate::metrics::{errors, Metrics, MetricsAccumulator};
 use crate::scenario::SimConfig;
 use crate::sim_rig::SimRig;
 use crate::supervisor::Supervisor;
-use crate::trajectory::Reference;
+use crate::trajectory::{RefSample, Reference};
 use std::time::Instant;
 
 /// Wall-clock figures (never part of the metrics).
@@ -101,35 +101,20 @@ pub fn simulate_cancellable(
 ) -> Result<SimOutput> {
     let wall = Instant::now();
     let (n, every) = cfg.samples()?;
-    let duration = cfg.duration;
     let dt = cfg.controller.inner_sample_time;
     let ratio = cfg.controller.ratio()?;
     let mut rig = SimRig::new(cfg, &reference)?;
     let ctrl = AxisController::new(cfg.controller.clone(), reference)?;
     let mut faults = FaultInjector::new(&cfg.faults, dt, cfg.plant)?;
-    let mut driver = if cfg.supervisor.enabled {
-        Driver::Supervised(Box::new(Supervisor::with_controller(cfg.supervisor, ctrl)?))
-    } else {
-        Driver::Plain(Box::new(ctrl), !faults.is_empty())
-    };
-
-    let n_rec = if every == 0 { 0 } else { n.div_ceil(every) };
-    let mut out = SimOutput::default();
-    for v in out.arrays_mut() {
-        v.reserve_exact(n_rec);
-    }
-    let mut acc = MetricsAccumulator::new(duration);
-    let mut steps = Histogram::new();
-    let mut nmpc_steps = Histogram::new();
+    let mut driver = Driver::new(cfg, ctrl, !faults.is_empty())?;
+    let mut out = SimOutput::with_capacity(if every == 0 { 0 } else { n.div_ceil(every) });
+    let mut acc = MetricsAccumulator::new(cfg.duration);
+    let (mut steps, mut nmpc_steps) = (Histogram::new(), Histogram::new());
     let mut level_max = 0u8;
 
     let meas0 = rig.measure()?;
     driver.reset(meas0)?;
-    // The overrun fault: the step's command reaches the valves late, and the next step comes when the
-    // host is free again (on the inner grid).
-    let mut cmd = [0.0; 2];
-    let mut pending: Option<([f64; 2], usize)> = None;
-    let mut free_at = 0usize;
+    let mut timing = StepTiming::default();
     for k in 0..n {
         cancel.check()?;
         let t = k as f64 * dt;
@@ -140,81 +125,121 @@ pub fn simulate_cancellable(
         } else {
             faults.measure(t, clean)
         };
-        if let Some((c, at)) = pending {
-            if k >= at {
-                cmd = c;
-                pending = None;
-            }
-        }
-        if k >= free_at {
-            let (c, el) = driver.step(k, t, meas, cmd)?;
+        timing.deliver(k);
+        if timing.free(k) {
+            let (c, el) = driver.step(k, t, meas, timing.cmd)?;
             steps.add(el);
             if k % ratio == 0 {
                 nmpc_steps.add(el);
             }
-            let delay = faults.overrun(t);
-            if delay > 0.0 {
-                let q = ((delay / dt) - 1e-9).ceil().max(1.0) as usize;
-                pending = Some((c, k + q));
-                free_at = k + q;
-            } else {
-                cmd = c;
-                free_at = k + 1;
-            }
+            timing.issue(k, c, faults.overrun(t), dt);
         }
         let level = driver.level();
         level_max = level_max.max(level);
-        let ctrl = driver.controller();
         let (nmpc_sample, recorded) = (k % ratio == 0, every != 0 && k % every == 0);
         if nmpc_sample || recorded {
             // The reference and the errors only at the samples that use them.
+            let ctrl = driver.controller();
             let r = ctrl.reference().at(k);
-            let (ex, ep) = errors(&s, r.x, r.p_mean);
+            let e = errors(&s, r.x, r.p_mean);
             if nmpc_sample {
-                acc.add(t, (ex, ep));
+                acc.add(t, e);
             }
             if recorded {
-                let d = ctrl.diagnostics();
-                out.t.push(t);
-                out.x.push(s[0]);
-                out.v.push(s[1]);
-                out.p_l.push(s[2]);
-                out.p_r.push(s[3]);
-                out.x_ref.push(r.x);
-                out.p_mean_ref.push(r.p_mean);
-                out.f_hat.push(d.f_hat);
-                out.valve_l.push(cmd[0]);
-                out.valve_r.push(cmd[1]);
-                out.nmpc_error
-                    .push(d.nmpc.map_or(f64::NAN, |i| i.error_norm_after));
-                out.p_l_des.push(d.p_desired[0]);
-                out.p_r_des.push(d.p_desired[1]);
-                out.ex_mm.push(ex);
-                out.ep_bar.push(ep);
-                out.supervisor_level.push(f64::from(level));
+                let row = Row {
+                    t,
+                    s,
+                    r,
+                    cmd: timing.cmd,
+                    e,
+                    level,
+                };
+                out.record(&row, ctrl.diagnostics());
             }
         }
         let applied = if faults.is_empty() {
-            cmd
+            timing.cmd
         } else {
             rig.plant_mut().set_fault_effects(faults.plant_effects(t));
-            faults.command(t, cmd)
+            faults.command(t, timing.cmd)
         };
         rig.advance(applied)?;
     }
     out.metrics = acc.finish(rig.plant().end_stop_hit());
     out.metrics.supervisor_level_max = level_max;
     out.metrics.safe_state_entered = level_max == 3;
-    let wall_s = wall.elapsed().as_secs_f64();
-    out.timing = Timing {
-        wall_s,
-        real_time_factor: duration / wall_s,
-        step_p50_us: steps.quantile(0.5) * 1e-3,
-        step_p99_us: steps.quantile(0.99) * 1e-3,
-        step_max_us: steps.max() * 1e-3,
-        nmpc_step_p50_us: nmpc_steps.quantile(0.5) * 1e-3,
-    };
+    out.timing = Timing::of(
+        cfg.duration,
+        wall.elapsed().as_secs_f64(),
+        &steps,
+        &nmpc_steps,
+    );
     Ok(out)
+}
+
+/// The command in effect and the overrun fault's timing: a late step's command reaches the valves late,
+/// and the next step comes when the host is free again (on the inner grid).
+#[derive(Debug, Default)]
+struct StepTiming {
+    /// The command in effect.
+    cmd: [f64; 2],
+    /// A late command and the inner index it takes effect at.
+    pending: Option<([f64; 2], usize)>,
+    /// The first inner index at which the host can step again.
+    free_at: usize,
+}
+
+impl StepTiming {
+    /// A pending command that is due at inner index `k` takes effect.
+    fn deliver(&mut self, k: usize) {
+        if let Some((c, at)) = self.pending {
+            if k >= at {
+                self.cmd = c;
+                self.pending = None;
+            }
+        }
+    }
+
+    /// True if the host is free to step at inner index `k`.
+    fn free(&self, k: usize) -> bool {
+        k >= self.free_at
+    }
+
+    /// The command `c` of the step at inner index `k`, delayed by `delay` s (an overrun fault; 0: none).
+    fn issue(&mut self, k: usize, c: [f64; 2], delay: f64, dt: f64) {
+        if delay > 0.0 {
+            let q = ((delay / dt) - 1e-9).ceil().max(1.0) as usize;
+            self.pending = Some((c, k + q));
+            self.free_at = k + q;
+        } else {
+            self.cmd = c;
+            self.free_at = k + 1;
+        }
+    }
+}
+
+/// One recorded sample: time, true state, reference, command in effect, errors, supervisor level.
+struct Row {
+    t: f64,
+    s: [f64; 6],
+    r: RefSample,
+    cmd: [f64; 2],
+    e: (f64, f64),
+    level: u8,
+}
+
+impl Timing {
+    /// The figures of a run of `duration` simulated s that took `wall_s`, from its step histograms.
+    fn of(duration: f64, wall_s: f64, steps: &Histogram, nmpc_steps: &Histogram) -> Self {
+        Timing {
+            wall_s,
+            real_time_factor: duration / wall_s,
+            step_p50_us: steps.quantile(0.5) * 1e-3,
+            step_p99_us: steps.quantile(0.99) * 1e-3,
+            step_max_us: steps.max() * 1e-3,
+            nmpc_step_p50_us: nmpc_steps.quantile(0.5) * 1e-3,
+        }
+    }
 }
 
 /// What steps the loop: the cascade alone, or the supervisor around it.
@@ -226,6 +251,16 @@ enum Driver {
 }
 
 impl Driver {
+    /// The supervisor around `ctrl` when `cfg` enables it, else `ctrl` alone (`faults`: faults are
+    /// injected).
+    fn new(cfg: &SimConfig, ctrl: AxisController, faults: bool) -> Result<Self> {
+        Ok(if cfg.supervisor.enabled {
+            Driver::Supervised(Box::new(Supervisor::with_controller(cfg.supervisor, ctrl)?))
+        } else {
+            Driver::Plain(Box::new(ctrl), faults)
+        })
+    }
+
     fn reset(&mut self, meas: [f64; 4]) -> Result<()> {
         match self {
             Driver::Plain(c, _) => c.reset(meas),
@@ -274,6 +309,44 @@ impl Driver {
 }
 
 impl SimOutput {
+    /// Empty arrays with room for `n` records each.
+    fn with_capacity(n: usize) -> Self {
+        let mut out = SimOutput::default();
+        for v in out.arrays_mut() {
+            v.reserve_exact(n);
+        }
+        out
+    }
+
+    /// Appends the recorded sample `row` with the controller's diagnostics `d`.
+    fn record(&mut self, row: &Row, d: &Diagnostics) {
+        let Row {
+            t,
+            s,
+            r,
+            cmd,
+            e,
+            level,
+        } = *row;
+        self.t.push(t);
+        self.x.push(s[0]);
+        self.v.push(s[1]);
+        self.p_l.push(s[2]);
+        self.p_r.push(s[3]);
+        self.x_ref.push(r.x);
+        self.p_mean_ref.push(r.p_mean);
+        self.f_hat.push(d.f_hat);
+        self.valve_l.push(cmd[0]);
+        self.valve_r.push(cmd[1]);
+        self.nmpc_error
+            .push(d.nmpc.map_or(f64::NAN, |i| i.error_norm_after));
+        self.p_l_des.push(d.p_desired[0]);
+        self.p_r_des.push(d.p_desired[1]);
+        self.ex_mm.push(e.0);
+        self.ep_bar.push(e.1);
+        self.supervisor_level.push(f64::from(level));
+    }
+
     fn arrays_mut(&mut self) -> [&mut Vec<f64>; 16] {
         [
             &mut self.t,

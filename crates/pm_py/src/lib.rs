@@ -1,15 +1,19 @@
 //! `pm_axis._core`: the thin pyo3 binding of pm_core. Conversions and error mapping only; every formula
 //! lives in pm_core.
 
+mod args;
 mod config;
+mod controller_config;
 mod errors;
 mod identify;
+mod io;
 mod lukes;
 mod nmpc;
 mod plant;
 mod runner;
 mod schema;
 mod sim;
+mod step_info;
 mod supervisor;
 mod trajectory;
 
@@ -28,7 +32,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sim::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(sim::check_scenario, m)?)?;
     m.add_class::<nmpc::PyNmpc>()?;
-    m.add_class::<nmpc::PyNmpcStepInfo>()?;
+    m.add_class::<step_info::PyNmpcStepInfo>()?;
     m.add_function(wrap_pyfunction!(nmpc::desired_pressures, m)?)?;
     m.add_function(wrap_pyfunction!(schema::schema, m)?)?;
     m.add_class::<sim::PyCancel>()?;
@@ -44,8 +48,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<supervisor::PySupervisor>()?;
     m.add_function(wrap_pyfunction!(supervisor::supervisor_reasons, m)?)?;
     m.add_class::<runner::PyRunner>()?;
-    m.add_class::<runner::PySimIo>()?;
-    m.add_class::<runner::PyCallbackIo>()?;
+    m.add_class::<io::PySimIo>()?;
+    m.add_class::<io::PyCallbackIo>()?;
     // Further modules register here, one line each.
     Ok(())
 }

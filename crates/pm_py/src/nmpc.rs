@@ -1,150 +1,19 @@
 //! Python access to the outer loop (`pm_axis._core.Nmpc`, paper (17)-(45)) and the vectorised flat
 //! inverse model (47) (`pm_axis._core.desired_pressures`). Conversions and error mapping only.
 
-use crate::config::penalty_of;
-use crate::errors::{invalid, IntoPy};
-use numpy::{
-    AllowTypeChange, PyArray1, PyArray2, PyArrayLikeDyn, PyArrayMethods, PyUntypedArrayMethods,
+use crate::args::{
+    arg_f64, arg_int, arg_str, array_arg, flat, horizon_vec, non_negative_int, pair, pair_arg,
+    pair_fast, ArrayIn,
 };
+use crate::controller_config::penalty_of;
+use crate::errors::{invalid, IntoPy};
+use crate::step_info::PyNmpcStepInfo;
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
 use pm_core::flat::desired_pressures_into;
-use pm_core::nmpc::{Discretisation, Initialisation, Nmpc, NmpcConfig, StepInfo};
+use pm_core::nmpc::{Discretisation, Initialisation, Nmpc, NmpcConfig};
 use pm_core::params::AxisModel;
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyFloat, PyList, PyTuple};
-
-type ArrayIn<'py> = PyArrayLikeDyn<'py, f64, AllowTypeChange>;
-
-/// An array-like of floats, or `InvalidInput` naming the argument (never numpy's own TypeError or
-/// ValueError).
-fn array_arg<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<ArrayIn<'py>> {
-    obj.extract::<ArrayIn<'py>>()
-        .map_err(|_| invalid(format!("{name}: must be an array of numbers")))
-}
-
-/// The elements of an array-like in C order (any layout accepted).
-fn flat(a: &ArrayIn<'_>) -> Vec<f64> {
-    a.as_array().iter().copied().collect()
-}
-
-fn pair(a: &ArrayIn<'_>, name: &str) -> PyResult<[f64; 2]> {
-    let v = flat(a);
-    if a.ndim() != 1 || v.len() != 2 {
-        return Err(invalid(format!(
-            "{name}: must have shape (2,), got {:?}",
-            a.shape()
-        )));
-    }
-    Ok([v[0], v[1]])
-}
-
-fn horizon_vec(a: &ArrayIn<'_>, name: &str, n2: usize) -> PyResult<Vec<f64>> {
-    let v = flat(a);
-    if a.ndim() != 1 || v.len() != n2 {
-        return Err(invalid(format!(
-            "{name}: must have shape ({n2},) (p_l, p_r per stage), got {:?}",
-            a.shape()
-        )));
-    }
-    Ok(v)
-}
-
-fn non_negative_int(v: i64, field: &str) -> PyResult<usize> {
-    usize::try_from(v).map_err(|_| invalid(format!("{field}: must be >= 0 (got {v})")))
-}
-
-/// A keyword's number (`default` when not given); `InvalidInput` naming `field` otherwise.
-fn arg_f64(v: Option<&Bound<'_, PyAny>>, field: &str, default: f64) -> PyResult<f64> {
-    match v {
-        None => Ok(default),
-        Some(o) if o.is_instance_of::<pyo3::types::PyBool>() => {
-            Err(invalid(format!("{field}: must be a number, got a bool")))
-        }
-        Some(o) => o.extract::<f64>().map_err(|_| {
-            invalid(format!(
-                "{field}: must be a number, got {}",
-                o.get_type()
-                    .name()
-                    .map_or_else(|_| "?".into(), |n| n.to_string())
-            ))
-        }),
-    }
-}
-
-/// A keyword's whole number >= 0 (`default` when not given); `InvalidInput` naming `field` otherwise.
-fn arg_int(v: Option<&Bound<'_, PyAny>>, field: &str, default: usize) -> PyResult<usize> {
-    match v {
-        None => Ok(default),
-        Some(o) if o.is_instance_of::<pyo3::types::PyBool>() => {
-            Err(invalid(format!("{field}: must be an integer, got a bool")))
-        }
-        Some(o) => {
-            let i = o
-                .extract::<i64>()
-                .map_err(|_| invalid(format!("{field}: must be an integer in 0..2^63")))?;
-            non_negative_int(i, field)
-        }
-    }
-}
-
-/// A keyword's name; `InvalidInput` naming `field` if it is not a string.
-fn arg_str(v: &Bound<'_, PyAny>, field: &str) -> PyResult<String> {
-    v.extract::<String>()
-        .map_err(|_| invalid(format!("{field}: must be a string")))
-}
-
-/// Two floats from a tuple or list of two numbers, or a contiguous float64 array of shape (2,), without
-/// the general array conversion; `None` for anything else (the caller falls back to it).
-fn pair_fast(obj: &Bound<'_, PyAny>) -> Option<[f64; 2]> {
-    let num = |o: Borrowed<'_, '_, PyAny>| -> Option<f64> {
-        match o.cast::<PyFloat>() {
-            Ok(f) => Some(f.value()),
-            Err(_) => o.extract::<f64>().ok(),
-        }
-    };
-    if let Ok(t) = obj.cast::<PyTuple>() {
-        if t.len() != 2 {
-            return None;
-        }
-        return Some([
-            num(t.get_borrowed_item(0).ok()?)?,
-            num(t.get_borrowed_item(1).ok()?)?,
-        ]);
-    }
-    if let Ok(l) = obj.cast::<PyList>() {
-        if l.len() != 2 {
-            return None;
-        }
-        return Some([
-            num(l.get_item(0).ok()?.as_borrowed())?,
-            num(l.get_item(1).ok()?.as_borrowed())?,
-        ]);
-    }
-    if let Ok(a) = obj.cast::<PyArray1<f64>>() {
-        return Some([a.get_owned(0)?, a.get_owned(1)?]).filter(|_| a.len() == 2);
-    }
-    None
-}
-
-/// A pair argument: the fast path, else any array-like of shape (2,).
-fn pair_arg(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<[f64; 2]> {
-    match pair_fast(obj) {
-        Some(p) => Ok(p),
-        None => pair(&array_arg(obj, name)?, name),
-    }
-}
-
-/// The diagnostics of one NMPC sample as a dict (`Nmpc.step`'s `info`, `AxisController.diagnostics()["nmpc"]`).
-pub fn step_info_dict<'py>(py: Python<'py>, info: &StepInfo) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
-    d.set_item("error_norm_before", info.error_norm_before)?;
-    d.set_item("error_norm_after", info.error_norm_after)?;
-    d.set_item("step_width", info.step_width)?;
-    d.set_item("step_norm", info.step_norm)?;
-    d.set_item("mu", info.mu)?;
-    d.set_item("iterations", info.iterations)?;
-    d.set_item("u_next", PyArray1::from_slice(py, &info.u_next))?;
-    Ok(d)
-}
+use pyo3::types::PyDict;
 
 /// The NMPC of the carriage position and mean pressure on the datasheet model.
 #[pyclass(name = "Nmpc", module = "pm_axis._core")]
@@ -512,75 +381,6 @@ impl PyNmpc {
         self.inner.reset(&saved).py_err()?;
         times.sort_by(f64::total_cmp);
         Ok(times[5])
-    }
-}
-
-/// Diagnostics of one `Nmpc.step`; arrays are built when read.
-#[pyclass(name = "NmpcStepInfo", module = "pm_axis._core", frozen)]
-pub struct PyNmpcStepInfo {
-    info: StepInfo,
-    u_improved: Vec<f64>,
-}
-
-#[pymethods]
-impl PyNmpcStepInfo {
-    /// `|e|` at the initial vector (all rows).
-    #[getter]
-    fn error_norm_before(&self) -> f64 {
-        self.info.error_norm_before
-    }
-    /// `|e|` at the improved (clamped) vector; NaN with Armijo off (the step is not rolled out).
-    #[getter]
-    fn error_norm_after(&self) -> f64 {
-        self.info.error_norm_after
-    }
-    /// Step width eta of the last iteration (30).
-    #[getter]
-    fn step_width(&self) -> f64 {
-        self.info.step_width
-    }
-    /// Norm of the last iteration's step `eta |du|`, Pa.
-    #[getter]
-    fn step_norm(&self) -> f64 {
-        self.info.step_norm
-    }
-    /// Regularisation mu (28) of the last iteration.
-    #[getter]
-    fn mu(&self) -> f64 {
-        self.info.mu
-    }
-    /// Iterations done.
-    #[getter]
-    fn iterations(&self) -> usize {
-        self.info.iterations
-    }
-    /// The applied input `(p_l, p_r)` (33), Pa.
-    #[getter]
-    fn u_apply(&self) -> (f64, f64) {
-        (self.info.u_apply[0], self.info.u_apply[1])
-    }
-    /// The second input of the improved vector `(p_l, p_r)`, Pa.
-    #[getter]
-    fn u_next(&self) -> (f64, f64) {
-        (self.info.u_next[0], self.info.u_next[1])
-    }
-    /// The improved vector (clamped, before the shift), shape (2M,).
-    #[getter]
-    fn u_improved<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        PyArray1::from_slice(py, &self.u_improved)
-    }
-    /// Everything as a dict (the keys of `AxisController.diagnostics()["nmpc"]` plus `u_improved`).
-    fn as_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let d = step_info_dict(py, &self.info)?;
-        d.set_item("u_improved", self.u_improved(py))?;
-        Ok(d)
-    }
-    fn __repr__(&self) -> String {
-        let i = &self.info;
-        format!(
-            "NmpcStepInfo(error_norm_before={:e}, error_norm_after={:e}, step_width={}, step_norm={:e}, mu={:e}, iterations={})",
-            i.error_norm_before, i.error_norm_after, i.step_width, i.step_norm, i.mu, i.iterations
-        )
     }
 }
 

@@ -3,16 +3,14 @@
 //! thread without the GIL (with `CallbackIO` it takes the GIL twice per cycle, for the two calls);
 //! `status()` and `stats()` read the lock-free snapshot and histograms.
 
-use crate::config::sim_config;
 use crate::errors::{invalid, IntoPy, SolverError};
+use crate::io::{io_of, ErrorSlot};
 use crate::sim::PyAxisController;
 use pm_core::cancel::Cancel;
 use pm_core::histogram::Histogram;
 use pm_core::runner::{
-    check_period, cycles_of, rt, run_loop, Controller, End, Io, LoopConfig, Sched, Shared, SimIo,
-    Wait,
+    check_period, cycles_of, rt, run_loop, Controller, End, Io, LoopConfig, Sched, Shared, Wait,
 };
-use pm_core::trajectory::Reference;
 use pyo3::exceptions::PyRuntimeWarning;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -23,112 +21,6 @@ use std::time::Duration;
 
 /// How often a waiting caller looks for a pending Ctrl-C.
 const SIGNAL_POLL: Duration = Duration::from_millis(20);
-
-/// The simulated plant of a scenario in the loop.
-#[pyclass(name = "SimIO", module = "pm_axis._core", subclass)]
-pub struct PySimIo {
-    inner: SimIo,
-}
-
-#[pymethods]
-impl PySimIo {
-    /// The truth plant and sensors of a normalised scenario (trajectory resolved), started as
-    /// `simulate` starts them; `realtime` paces the loop to the wall clock.
-    #[new]
-    #[pyo3(signature = (scenario, realtime = false))]
-    fn new(scenario: &Bound<'_, PyDict>, realtime: bool) -> PyResult<Self> {
-        let (cfg, moves) = sim_config(scenario)?;
-        let r = Reference::from_moves(moves, cfg.controller.inner_sample_time).py_err()?;
-        Ok(PySimIo {
-            inner: SimIo::new(&cfg, &r, realtime).py_err()?,
-        })
-    }
-
-    /// True if the loop keeps to the wall clock.
-    #[getter]
-    fn realtime(&self) -> bool {
-        self.inner.paced()
-    }
-
-    /// The plant's sample time, s (the runner's period must equal it).
-    #[getter]
-    fn period(&self) -> f64 {
-        self.inner.period().unwrap_or(f64::NAN)
-    }
-}
-
-/// Where a Python driver's exception waits for the runner's owner (touched only on failure).
-type ErrorSlot = Arc<Mutex<Option<PyErr>>>;
-
-/// A Python driver: `read() -> (x_S, v_S, p_l, p_r)`, `write(s_l, s_r)`.
-#[pyclass(name = "CallbackIO", module = "pm_axis._core", subclass, frozen)]
-pub struct PyCallbackIo {
-    read: Py<PyAny>,
-    write: Py<PyAny>,
-}
-
-#[pymethods]
-impl PyCallbackIo {
-    /// `read()` returns the measurement (four numbers), `write(s_l, s_r)` applies the commands.
-    #[new]
-    fn new(read: Bound<'_, PyAny>, write: Bound<'_, PyAny>) -> PyResult<Self> {
-        for (name, f) in [("read", &read), ("write", &write)] {
-            if !f.is_callable() {
-                return Err(invalid(format!("CallbackIO: {name} must be callable")));
-            }
-        }
-        Ok(PyCallbackIo {
-            read: read.unbind(),
-            write: write.unbind(),
-        })
-    }
-}
-
-/// The runner's side of a `CallbackIO`.
-struct CallbackIo {
-    read: Py<PyAny>,
-    write: Py<PyAny>,
-    error: ErrorSlot,
-}
-
-impl CallbackIo {
-    fn fail(&self, e: PyErr, reason: &'static str) -> pm_core::Error {
-        if let Ok(mut slot) = self.error.lock() {
-            slot.get_or_insert(e);
-        }
-        pm_core::Error::Solver { reason }
-    }
-}
-
-impl Io for CallbackIo {
-    fn read(&mut self) -> pm_core::Result<[f64; 4]> {
-        Python::attach(|py| {
-            let m = self
-                .read
-                .call0(py)
-                .map_err(|e| self.fail(e, "CallbackIO.read raised"))?;
-            m.extract::<[f64; 4]>(py).map_err(|_| {
-                self.fail(
-                    invalid("CallbackIO.read: must return four numbers (x_S, v_S, p_l, p_r)"),
-                    "CallbackIO.read returned no measurement",
-                )
-            })
-        })
-    }
-
-    fn write(&mut self, command: [f64; 2]) -> pm_core::Result<()> {
-        Python::attach(|py| {
-            self.write
-                .call1(py, (command[0], command[1]))
-                .map(|_| ())
-                .map_err(|e| self.fail(e, "CallbackIO.write raised"))
-        })
-    }
-
-    fn paced(&self) -> bool {
-        true
-    }
-}
 
 /// Set by the loop thread as it ends, however it ends (a drop guard): a waiting caller sleeps on it
 /// instead of polling the thread, so `run()` and `wait()` return when the loop does, not up to a poll
@@ -200,22 +92,6 @@ fn controller_of(c: &Bound<'_, PyAny>) -> PyResult<Box<dyn Controller>> {
     Err(invalid(
         "Runner: controller must be an AxisController (or a Supervisor)",
     ))
-}
-
-fn io_of(io: &Bound<'_, PyAny>, error: &ErrorSlot) -> PyResult<Box<dyn Io>> {
-    if let Ok(s) = io.cast::<PySimIo>() {
-        return Ok(Box::new(s.borrow().inner.clone()));
-    }
-    if let Ok(c) = io.cast::<PyCallbackIo>() {
-        let c = c.get();
-        let py = io.py();
-        return Ok(Box::new(CallbackIo {
-            read: c.read.clone_ref(py),
-            write: c.write.clone_ref(py),
-            error: error.clone(),
-        }));
-    }
-    Err(invalid("Runner: io must be a SimIO or a CallbackIO"))
 }
 
 fn quantiles<'py>(py: Python<'py>, h: &Histogram) -> PyResult<Bound<'py, PyDict>> {

@@ -2,7 +2,8 @@
 //! GIL while the calling thread watches for Ctrl-C), the embedded-style `AxisController`, and the core's
 //! cancel flag as `CancelToken`.
 
-use crate::config::{cascade_config, moves_of, sim_config, table_of};
+use crate::config::table_of;
+use crate::controller_config::{cascade_config, moves_of, sim_config};
 use crate::errors::{invalid, IntoPy, SolverError};
 use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
 use pm_core::cancel::Cancel;
@@ -303,7 +304,7 @@ impl PyAxisController {
         out.set_item("capped", (d.capped[0], d.capped[1]))?;
         out.set_item("spool", (d.spool[0], d.spool[1]))?;
         if let Some(i) = &d.nmpc {
-            out.set_item("nmpc", crate::nmpc::step_info_dict(py, i)?)?;
+            out.set_item("nmpc", crate::step_info::step_info_dict(py, i)?)?;
         }
         Ok(out)
     }

@@ -69,7 +69,7 @@ pub fn pressure_violation(
     limits: (f64, f64),
     dt: f64,
 ) -> PyResult<Option<(f64, usize, f64)>> {
-    let moves = crate::config::moves_of(trajectory)?;
+    let moves = crate::controller_config::moves_of(trajectory)?;
     let m = crate::config::controller_model(model)?;
     moves
         .pressure_violation(&m.axis, [limits.0, limits.1], dt)

@@ -43,20 +43,7 @@ impl Plant {
             self.state[4] = s_l;
             self.state[5] = s_r;
         }
-        // A lagged spool moves monotonically toward its held command and passes through 0 (where the
-        // valve switches between supply and exhaust, a kink of the flow) at most once: the interval is cut
-        // there, so that no RK4 step integrates across the switch.
-        let mut cuts = [dt; 2];
-        if tau > 0.0 {
-            for (c, (&s0, &u)) in cuts.iter_mut().zip(self.state[4..6].iter().zip(&cmd)) {
-                if let Some(t) = zero_crossing(s0, u, tau) {
-                    *c = t.min(dt);
-                }
-            }
-            if cuts[1] < cuts[0] {
-                cuts.swap(0, 1);
-            }
-        }
+        let cuts = self.switch_cuts(&cmd, tau, dt);
         let h_max = self.params.integration_step;
         let mut t_seg = 0.0;
         for t_cut in [cuts[0], cuts[1], dt] {
@@ -68,17 +55,7 @@ impl Plant {
             }
             let n = (len / h_max - 1e-9).ceil().max(1.0) as usize;
             let h = len / n as f64;
-            // The spool lag, exact for a held command: s(t + h) = u + (s(t) - u) exp(-h / tau); the
-            // decay is computed once per step length (every sample has the same steps but at a cut).
-            let decay = if tau <= 0.0 {
-                [1.0; 2]
-            } else if self.lag_decay.0 == h {
-                self.lag_decay.1
-            } else {
-                let half = (-0.5 * h / tau).exp();
-                self.lag_decay = (h, [half, half * half]);
-                self.lag_decay.1
-            };
+            let decay = self.spool_decay(h, tau);
             for i in 0..n {
                 self.rk4(t0 + t_seg + i as f64 * h, h, &cmd, &decay);
                 // The last step of a piece ends exactly at its cut.
@@ -99,11 +76,7 @@ impl Plant {
             }
             t_seg = t_cut;
         }
-        if !self.state.iter().all(|v| v.is_finite())
-            || self.state[2] <= 0.0
-            || self.state[3] <= 0.0
-            || !self.extra.supply.iter().all(|p| p.is_finite() && *p > 0.0)
-        {
+        if self.diverged() {
             self.state = before;
             self.end_stop_hit = hit_before;
             match extra_before {
@@ -118,6 +91,50 @@ impl Plant {
         self.time = t0 + dt;
         self.apply_motion(self.time);
         Ok(())
+    }
+
+    /// The instants within a step of length `dt` where a spool lagging with time constant `tau` behind
+    /// the held command passes through 0, in order (`dt` where none does). A lagged spool moves
+    /// monotonically toward its held command and passes through 0 (where the valve switches between
+    /// supply and exhaust, a kink of the flow) at most once: the interval is cut there, so that no RK4
+    /// step integrates across the switch.
+    fn switch_cuts(&self, cmd: &[f64; 2], tau: f64, dt: f64) -> [f64; 2] {
+        let mut cuts = [dt; 2];
+        if tau > 0.0 {
+            for (c, (&s0, &u)) in cuts.iter_mut().zip(self.state[4..6].iter().zip(cmd)) {
+                if let Some(t) = zero_crossing(s0, u, tau) {
+                    *c = t.min(dt);
+                }
+            }
+            if cuts[1] < cuts[0] {
+                cuts.swap(0, 1);
+            }
+        }
+        cuts
+    }
+
+    /// The spool lag's decay over a step of length `h`, exact for a held command:
+    /// s(t + h) = u + (s(t) - u) exp(-h / tau), as `[exp(-h / 2 tau), exp(-h / tau)]`; computed once per
+    /// step length (every sample has the same steps but at a cut).
+    fn spool_decay(&mut self, h: f64, tau: f64) -> [f64; 2] {
+        if tau <= 0.0 {
+            [1.0; 2]
+        } else if self.lag_decay.0 == h {
+            self.lag_decay.1
+        } else {
+            let half = (-0.5 * h / tau).exp();
+            self.lag_decay = (h, [half, half * half]);
+            self.lag_decay.1
+        }
+    }
+
+    /// True if the state left what the model allows: a non-finite value, or a muscle or reservoir
+    /// pressure not positive.
+    fn diverged(&self) -> bool {
+        !self.state.iter().all(|v| v.is_finite())
+            || self.state[2] <= 0.0
+            || self.state[3] <= 0.0
+            || !self.extra.supply.iter().all(|p| p.is_finite() && *p > 0.0)
     }
 
     /// One RK4 step of length `h`; `decay` is `[exp(-h / 2 tau), exp(-h / tau)]` of the spool lag.

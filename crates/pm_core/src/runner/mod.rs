@@ -151,42 +151,17 @@ fn cycle_loop(
     let t0 = rt::now_ns();
     let mut k: u64 = 0;
     let mut prev_wake: Option<u64> = None;
-    let mut stopping_since: Option<u64> = None;
+    let mut stop = Stop {
+        since: None,
+        settle_cycles,
+    };
     loop {
-        if stopping_since.is_none() && cancel.is_cancelled() {
-            st.phase = Phase::Stopping;
-            let done = st.cycles == 0 || ctrl.enter_safe();
-            // The level the stop latched is published even when no further cycle runs (the safe
-            // state may be reached at once: valves to close, or the carriage already at rest).
-            st.level = ctrl.level();
-            shared.publish(&st);
-            if done {
-                return Ok(End::Stopped);
-            }
-            stopping_since = Some(k);
+        if let Some(end) = stop.check(ctrl, cancel, cfg.cycles, k, &mut st, shared) {
+            return Ok(end);
         }
-        if let Some(k0) = stopping_since {
-            if ctrl.in_safe_state() {
-                return Ok(End::Stopped);
-            }
-            if k - k0 >= settle_cycles {
-                return Ok(End::SettleTimeout);
-            }
-        } else if cfg.cycles.is_some_and(|n| k >= n) {
-            return Ok(End::Completed);
-        }
-
         let deadline = t0 + k * p_ns;
         if paced {
-            match cfg.wait {
-                Wait::Sleep => rt::sleep_until(deadline),
-                Wait::Spin { margin_ns } => {
-                    if deadline > margin_ns {
-                        rt::sleep_until(deadline - margin_ns);
-                    }
-                    rt::spin_until(deadline);
-                }
-            }
+            wait_until(deadline, cfg.wait);
         }
         let wake = rt::now_ns();
         let meas = io.read()?;
@@ -230,5 +205,61 @@ fn cycle_loop(
             k = next;
         }
         shared.publish(&st);
+    }
+}
+
+/// Waits for the absolute deadline `deadline` (ns of the monotonic clock) as `wait` says.
+#[inline]
+fn wait_until(deadline: u64, wait: Wait) {
+    match wait {
+        Wait::Sleep => rt::sleep_until(deadline),
+        Wait::Spin { margin_ns } => {
+            if deadline > margin_ns {
+                rt::sleep_until(deadline - margin_ns);
+            }
+            rt::spin_until(deadline);
+        }
+    }
+}
+
+/// The end of a run: a stop asked for (cancel) brings the controller to its safe state within
+/// `settle_cycles` periods; without one the run ends after its cycles.
+struct Stop {
+    /// The cycle the stop was asked at.
+    since: Option<u64>,
+    /// Cycles the controller may take to reach its safe state.
+    settle_cycles: u64,
+}
+
+impl Stop {
+    /// How the run ends before cycle `k`, or None if it goes on. A new stop latches the controller's
+    /// safe state and publishes the stopping phase.
+    fn check(
+        &mut self,
+        ctrl: &mut dyn Controller,
+        cancel: &Cancel,
+        cycles: Option<u64>,
+        k: u64,
+        st: &mut Status,
+        shared: &Shared,
+    ) -> Option<End> {
+        if self.since.is_none() && cancel.is_cancelled() {
+            st.phase = Phase::Stopping;
+            let done = st.cycles == 0 || ctrl.enter_safe();
+            // The level the stop latched is published even when no further cycle runs (the safe
+            // state may be reached at once: valves to close, or the carriage already at rest).
+            st.level = ctrl.level();
+            shared.publish(st);
+            if done {
+                return Some(End::Stopped);
+            }
+            self.since = Some(k);
+        }
+        match self.since {
+            Some(_) if ctrl.in_safe_state() => Some(End::Stopped),
+            Some(k0) if k - k0 >= self.settle_cycles => Some(End::SettleTimeout),
+            Some(_) => None,
+            None => cycles.is_some_and(|n| k >= n).then_some(End::Completed),
+        }
     }
 }
