@@ -75,57 +75,9 @@ impl ScalarLaw {
         names: &Names,
     ) -> Result<()> {
         let [nf, ng, nq, nr, nd] = *names;
-        if degree < 1 {
-            return Err(Error::invalid(nd, "must be >= 1", degree as f64));
-        }
-        if degree > MAX_DEGREE {
-            return Err(Error::invalid(
-                nd,
-                "must be <= MAX_DEGREE (12)",
-                degree as f64,
-            ));
-        }
-        for (name, c) in [(nf, f), (ng, g)] {
-            if !crate::error::all_finite(c) {
-                let bad = c
-                    .iter()
-                    .copied()
-                    .find(|c| !c.is_finite())
-                    .unwrap_or(f64::NAN);
-                return Err(Error::invalid(name, "coefficients must be finite", bad));
-            }
-        }
-        if coeff(f, 0) != 0.0 {
-            return Err(Error::invalid(nf, "f[0] must be 0 (f(0) = 0)", coeff(f, 0)));
-        }
-        let g0 = coeff(g, 0);
-        if g0 == 0.0 {
-            return Err(Error::invalid(
-                ng,
-                "g[0] must be nonzero (the input must act at x = 0)",
-                g0,
-            ));
-        }
-        if !q.is_finite() {
-            return Err(Error::invalid(nq, "must be finite", q));
-        }
-        if q < 0.0 {
-            return Err(Error::invalid(nq, "must be >= 0", q));
-        }
-        if !r.is_finite() {
-            return Err(Error::invalid(nr, "must be finite", r));
-        }
-        if r <= 0.0 {
-            return Err(Error::invalid(nr, "must be > 0", r));
-        }
-        let f1 = coeff(f, 1);
-        if q == 0.0 && f1 == 0.0 {
-            return Err(Error::invalid(
-                nq,
-                "q = 0 together with f[1] = 0 has no stabilising solution",
-                q,
-            ));
-        }
+        check_degree(degree, nd)?;
+        let g0 = check_series(f, g, nf, ng)?;
+        let f1 = check_weights(f, q, r, nq, nr)?;
 
         // The series f_1..f_K, g_0..g_{K-1}: read in place when given in full (the per-sample path),
         // else padded with zeros.
@@ -133,69 +85,21 @@ impl ScalarLaw {
         let (fs, gs): (&[f64], &[f64]) = if f.len() > degree && g.len() >= degree {
             (f, g)
         } else {
-            let mut fp = [0.0; N_COEFF];
-            let mut gp = [0.0; N_COEFF];
-            for k in 1..degree + 1 {
-                fp[k] = coeff(f, k);
-                gp[k - 1] = coeff(g, k - 1);
-            }
-            pads = [fp, gp];
+            pads = padded_series(f, g, degree);
             (&pads[0], &pads[1])
         };
-
-        // Degree 1: Riccati. p_1 = (r f_1 + sqrt(r^2 f_1^2 + q r g_0^2)) / g_0^2, written without
-        // cancellation for f_1 < 0: p_1 = q r / (sqrt(...) - r f_1).
-        let disc = (r * r * f1 * f1 + q * r * g0 * g0).sqrt();
-        let p1 = if f1 >= 0.0 {
-            (r * f1 + disc) / (g0 * g0)
-        } else {
-            q * r / (disc - r * f1)
-        };
-        // Closed-loop pole f_1 - g_0^2 p_1 / r = -sqrt(f_1^2 + q g_0^2 / r).
-        let lambda = -disc / r;
-        if lambda.is_nan() || lambda >= 0.0 || !p1.is_finite() {
-            return Err(Error::invalid(
-                nq,
-                "no stabilising Riccati solution for these weights",
-                q,
-            ));
-        }
+        let lin = riccati(f1, g0, q, r, nq)?;
 
         // p and u are written into self (the slot): on error it is partly written.
         self.grad = [0.0; N_COEFF];
         self.u = [0.0; N_COEFF];
-        let p = &mut self.grad;
         let mut w = [0.0; N_COEFF];
-        p[1] = p1;
-        w[1] = g0 * p1;
-        for m in 2..degree + 1 {
-            // Known part of w_m = sum_{i=1}^{m-1} g_{m-i} p_i (i = m would be g_0 p_m); the sums run
-            // over i (and a) upward, as written.
-            let w_known = p[1..m]
-                .iter()
-                .zip(gs[1..m].iter().rev())
-                .fold(0.0, |s, (pi, gk)| s + gk * pi);
-            // sum_{i=1}^{m-1} p_i f_{m+1-i}
-            let pf = p[1..m]
-                .iter()
-                .zip(fs[2..m + 1].iter().rev())
-                .fold(0.0, |s, (pi, fk)| s + pi * fk);
-            // sum_{a=2}^{m-1} w_a w_{m+1-a}
-            let ww = w[2..m]
-                .iter()
-                .zip(w[2..m].iter().rev())
-                .fold(0.0, |s, (a, b)| s + a * b);
-            let pm = (-pf + (2.0 * w[1] * w_known + ww) / (2.0 * r)) / lambda;
-            p[m] = pm;
-            w[m] = w_known + g0 * pm;
-        }
-
-        let u = &mut self.u;
-        for k in 1..degree + 1 {
-            u[k] = -w[k] / r;
-        }
+        gradient_series(&mut self.grad, &mut w, fs, gs, &lin, degree);
+        feedback_series(&mut self.u, &w, r, degree);
         // Entries above the degree are 0.
-        if !(crate::error::all_finite(&p[..=degree]) && crate::error::all_finite(&u[..=degree])) {
+        if !(crate::error::all_finite(&self.grad[..=degree])
+            && crate::error::all_finite(&self.u[..=degree]))
+        {
             return Err(Error::Solver {
                 reason: "Lukes recursion overflowed: rescale the series",
             });
@@ -230,6 +134,163 @@ impl ScalarLaw {
     #[inline]
     pub fn eval_nonlinear(&self, x: f64) -> f64 {
         self.eval(x) - self.u[1] * x
+    }
+}
+
+/// Input check of the degree K: `1..=MAX_DEGREE`.
+#[inline(always)]
+fn check_degree(degree: usize, nd: &'static str) -> Result<()> {
+    if degree < 1 {
+        return Err(Error::invalid(nd, "must be >= 1", degree as f64));
+    }
+    if degree <= MAX_DEGREE {
+        return Ok(());
+    }
+    Err(Error::invalid(
+        nd,
+        "must be <= MAX_DEGREE (12)",
+        degree as f64,
+    ))
+}
+
+/// Input check of the series `f`, `g`: finite, `f(0) = 0`, `g(0) != 0`; returns `g_0`.
+#[inline(always)]
+fn check_series(f: &[f64], g: &[f64], nf: &'static str, ng: &'static str) -> Result<f64> {
+    for (name, c) in [(nf, f), (ng, g)] {
+        if !crate::error::all_finite(c) {
+            let bad = c
+                .iter()
+                .copied()
+                .find(|c| !c.is_finite())
+                .unwrap_or(f64::NAN);
+            return Err(Error::invalid(name, "coefficients must be finite", bad));
+        }
+    }
+    if coeff(f, 0) != 0.0 {
+        return Err(Error::invalid(nf, "f[0] must be 0 (f(0) = 0)", coeff(f, 0)));
+    }
+    let g0 = coeff(g, 0);
+    if g0 == 0.0 {
+        return Err(Error::invalid(
+            ng,
+            "g[0] must be nonzero (the input must act at x = 0)",
+            g0,
+        ));
+    }
+    Ok(g0)
+}
+
+/// Input check of the weights: `q >= 0`, `r > 0`, both finite, not `q = 0` with `f_1 = 0`; returns `f_1`.
+#[inline(always)]
+fn check_weights(f: &[f64], q: f64, r: f64, nq: &'static str, nr: &'static str) -> Result<f64> {
+    if !q.is_finite() {
+        return Err(Error::invalid(nq, "must be finite", q));
+    }
+    if q < 0.0 {
+        return Err(Error::invalid(nq, "must be >= 0", q));
+    }
+    if !r.is_finite() {
+        return Err(Error::invalid(nr, "must be finite", r));
+    }
+    if r <= 0.0 {
+        return Err(Error::invalid(nr, "must be > 0", r));
+    }
+    let f1 = coeff(f, 1);
+    if q == 0.0 && f1 == 0.0 {
+        return Err(Error::invalid(
+            nq,
+            "q = 0 together with f[1] = 0 has no stabilising solution",
+            q,
+        ));
+    }
+    Ok(f1)
+}
+
+/// The series `f_1..f_K` and `g_0..g_{K-1}` copied into zero-padded stack arrays `[f, g]`.
+#[inline(always)]
+fn padded_series(f: &[f64], g: &[f64], degree: usize) -> [[f64; N_COEFF]; 2] {
+    let mut fp = [0.0; N_COEFF];
+    let mut gp = [0.0; N_COEFF];
+    for k in 1..degree + 1 {
+        fp[k] = coeff(f, k);
+        gp[k - 1] = coeff(g, k - 1);
+    }
+    [fp, gp]
+}
+
+/// The degree-1 solution: `g_0`, `r`, the Riccati root `p_1` and the closed-loop pole `lambda`.
+struct Linear {
+    g0: f64,
+    r: f64,
+    p1: f64,
+    lambda: f64,
+}
+
+/// Degree 2 of the HJB identity, the Riccati equation: its stabilising root `p_1` and the pole `lambda`.
+#[inline(always)]
+fn riccati(f1: f64, g0: f64, q: f64, r: f64, nq: &'static str) -> Result<Linear> {
+    // p_1 = (r f_1 + sqrt(r^2 f_1^2 + q r g_0^2)) / g_0^2, written without cancellation for f_1 < 0:
+    // p_1 = q r / (sqrt(...) - r f_1).
+    let disc = (r * r * f1 * f1 + q * r * g0 * g0).sqrt();
+    let p1 = if f1 >= 0.0 {
+        (r * f1 + disc) / (g0 * g0)
+    } else {
+        q * r / (disc - r * f1)
+    };
+    // Closed-loop pole f_1 - g_0^2 p_1 / r = -sqrt(f_1^2 + q g_0^2 / r).
+    let lambda = -disc / r;
+    if lambda.is_nan() || lambda >= 0.0 || !p1.is_finite() {
+        return Err(Error::invalid(
+            nq,
+            "no stabilising Riccati solution for these weights",
+            q,
+        ));
+    }
+    Ok(Linear { g0, r, p1, lambda })
+}
+
+/// The recursion over degrees `m + 1` (module docs): `p_1..p_K` and `w = g p` written into `p`, `w`
+/// (zeroed).
+#[inline(always)]
+fn gradient_series(
+    p: &mut [f64; N_COEFF],
+    w: &mut [f64; N_COEFF],
+    fs: &[f64],
+    gs: &[f64],
+    lin: &Linear,
+    degree: usize,
+) {
+    let Linear { g0, r, p1, lambda } = *lin;
+    p[1] = p1;
+    w[1] = g0 * p1;
+    for m in 2..degree + 1 {
+        // Known part of w_m = sum_{i=1}^{m-1} g_{m-i} p_i (i = m would be g_0 p_m); the sums run
+        // over i (and a) upward, as written.
+        let w_known = p[1..m]
+            .iter()
+            .zip(gs[1..m].iter().rev())
+            .fold(0.0, |s, (pi, gk)| s + gk * pi);
+        // sum_{i=1}^{m-1} p_i f_{m+1-i}
+        let pf = p[1..m]
+            .iter()
+            .zip(fs[2..m + 1].iter().rev())
+            .fold(0.0, |s, (pi, fk)| s + pi * fk);
+        // sum_{a=2}^{m-1} w_a w_{m+1-a}
+        let ww = w[2..m]
+            .iter()
+            .zip(w[2..m].iter().rev())
+            .fold(0.0, |s, (a, b)| s + a * b);
+        let pm = (-pf + (2.0 * w[1] * w_known + ww) / (2.0 * r)) / lambda;
+        p[m] = pm;
+        w[m] = w_known + g0 * pm;
+    }
+}
+
+/// The feedback coefficients `u_k = -w_k / r`, `k = 1..=K`, written into `u` (zeroed).
+#[inline(always)]
+fn feedback_series(u: &mut [f64; N_COEFF], w: &[f64; N_COEFF], r: f64, degree: usize) {
+    for k in 1..degree + 1 {
+        u[k] = -w[k] / r;
     }
 }
 

@@ -152,7 +152,24 @@ fn dense(basis: &Basis, p: &Sparse) -> Vec<f64> {
 /// `(A, B)` not stabilisable (`f and g`); `(Q, A)` not detectable (`q`). A numerical failure of valid
 /// input is [`Error::Solver`].
 pub fn solve(problem: &Problem, degree: usize) -> Result<PolynomialLaw> {
-    let Problem { n, m, f, g, q, r } = problem;
+    check_sizes(problem, degree)?;
+    check_field(problem)?;
+    let l = state_cost(&problem.q, problem.n)?;
+    let qm = cost_matrix(&l, problem.n)?;
+    let rm = input_weight(&problem.r, problem.m)?;
+    let (a, b) = linear_part(problem);
+    check_linear_part(&a, &b, &qm)?;
+    let quad = quadratic_solution(&a, &b, &qm, rm)?;
+    let mut series = Series::new(problem, &l, &quad, degree + 1);
+    for kdeg in 3..=degree + 1 {
+        series.solve_degree(&quad, kdeg)?;
+    }
+    assemble(problem, degree, l, &series, &quad)
+}
+
+/// Input check of the sizes: `n`, `m` and `degree` within the limits, `f` n entries, `g` n x m.
+fn check_sizes(problem: &Problem, degree: usize) -> Result<()> {
+    let Problem { n, m, f, g, .. } = problem;
     let (n, m) = (*n, *m);
     if !(1..=MAX_STATES).contains(&n) {
         return Err(Error::invalid(
@@ -181,8 +198,13 @@ pub fn solve(problem: &Problem, degree: usize) -> Result<PolynomialLaw> {
     if g.len() != n * m {
         return Err(Error::invalid("g", "must be n x m", g.len() as f64));
     }
-    for fi in f {
-        check_terms("f", fi, n)?;
+    Ok(())
+}
+
+/// Input check of the terms of `f` and `g`, and `f(0) = 0` (the origin an equilibrium, eq. (6)).
+fn check_field(problem: &Problem) -> Result<()> {
+    for fi in &problem.f {
+        check_terms("f", fi, problem.n)?;
         let c0 = coefficient(fi, &[0; MAX_STATES]);
         if c0 != 0.0 {
             return Err(Error::invalid(
@@ -192,22 +214,33 @@ pub fn solve(problem: &Problem, degree: usize) -> Result<PolynomialLaw> {
             ));
         }
     }
-    for gij in g {
-        check_terms("g", gij, n)?;
+    for gij in &problem.g {
+        check_terms("g", gij, problem.n)?;
     }
-    let l: Sparse = match q {
+    Ok(())
+}
+
+/// The monomials `(x_i x_j, c)`, `i <= j`, of `x^T M x / 2` for a symmetric n x n `M`.
+fn quadratic_form(mat: &DMatrix<f64>) -> impl Iterator<Item = (Exponents, f64)> + '_ {
+    let n = mat.nrows();
+    (0..n).flat_map(move |i| {
+        (i..n).map(move |j| {
+            let c = if i == j {
+                0.5 * mat[(i, i)]
+            } else {
+                mat[(i, j)]
+            };
+            (pair(i, j), c)
+        })
+    })
+}
+
+/// The running cost `l(x)` of eq. (8) as a sparse polynomial (checked; `x^T Q x / 2` for a matrix).
+fn state_cost(q: &StateCost, n: usize) -> Result<Sparse> {
+    match q {
         StateCost::Matrix(qm) => {
             let (qs, _, _) = symmetric("q", qm, n)?;
-            let mut l = Vec::new();
-            for i in 0..n {
-                for j in i..n {
-                    let c = if i == j { 0.5 * qs[(i, i)] } else { qs[(i, j)] };
-                    if c != 0.0 {
-                        l.push((pair(i, j), c));
-                    }
-                }
-            }
-            l
+            Ok(quadratic_form(&qs).filter(|&(_, c)| c != 0.0).collect())
         }
         StateCost::Polynomial(lp) => {
             check_terms("q", lp, n)?;
@@ -218,14 +251,18 @@ pub fn solve(problem: &Problem, degree: usize) -> Result<PolynomialLaw> {
                     f64::NAN,
                 ));
             }
-            lp.clone()
+            Ok(lp.clone())
         }
-    };
-    // Q from the quadratic part of l: x^T Q x / 2 = sum_i Q_ii x_i^2 / 2 + sum_{i<j} Q_ij x_i x_j.
+    }
+}
+
+/// `Q` from the quadratic part of `l` (`x^T Q x / 2 = sum_i Q_ii x_i^2 / 2 + sum_{i<j} Q_ij x_i x_j`),
+/// checked positive semidefinite.
+fn cost_matrix(l: &Sparse, n: usize) -> Result<DMatrix<f64>> {
     let mut qv = vec![0.0; n * n];
     for i in 0..n {
         for j in i..n {
-            let c = coefficient(&l, &pair(i, j));
+            let c = coefficient(l, &pair(i, j));
             let v = if i == j { 2.0 * c } else { c };
             qv[i * n + j] = v;
             qv[j * n + i] = v;
@@ -235,17 +272,22 @@ pub fn solve(problem: &Problem, degree: usize) -> Result<PolynomialLaw> {
     if qlo < -SYM_TOL * qhi.abs().max(f64::MIN_POSITIVE) {
         return Err(Error::invalid("q", "must be positive semidefinite", qlo));
     }
+    Ok(qm)
+}
+
+/// `R`, checked symmetric positive definite.
+fn input_weight(r: &[f64], m: usize) -> Result<DMatrix<f64>> {
     let (rm, rlo, rhi) = symmetric("r", r, m)?;
     if rlo.is_nan() || rlo <= SYM_TOL * rhi {
         return Err(Error::invalid("r", "must be positive definite", rlo));
     }
+    Ok(rm)
+}
 
-    // The truncated problem over the basis of degree <= K + 1.
-    let top = degree + 1;
-    let basis = Basis::new(n, top);
-    let fd: Vec<Vec<f64>> = f.iter().map(|p| dense(&basis, p)).collect();
-    let gd: Vec<Vec<f64>> = g.iter().map(|p| dense(&basis, p)).collect();
-    let ld = dense(&basis, &l);
+/// The linear part `A = f_x(0)`, `B = g(0)`.
+fn linear_part(problem: &Problem) -> (DMatrix<f64>, DMatrix<f64>) {
+    let Problem { n, m, f, g, .. } = problem;
+    let (n, m) = (*n, *m);
     let mut a = DMatrix::zeros(n, n);
     let mut b = DMatrix::zeros(n, m);
     for i in 0..n {
@@ -256,37 +298,181 @@ pub fn solve(problem: &Problem, degree: usize) -> Result<PolynomialLaw> {
             b[(i, j)] = coefficient(&g[i * m + j], &[0; MAX_STATES]);
         }
     }
-    if !riccati::stabilisable(&a, &b) {
+    (a, b)
+}
+
+/// The conditions of the Riccati solution: `(A, B)` stabilisable, `(Q, A)` detectable.
+fn check_linear_part(a: &DMatrix<f64>, b: &DMatrix<f64>, qm: &DMatrix<f64>) -> Result<()> {
+    if !riccati::stabilisable(a, b) {
         return Err(Error::invalid(
             "f and g",
             "(A, B) = (df/dx(0), g(0)) is not stabilisable: no feedback stabilises the origin",
             f64::NAN,
         ));
     }
-    if !riccati::detectable(&a, &qm) {
+    if !riccati::detectable(a, qm) {
         return Err(Error::invalid(
             "q",
             "(Q, A) is not detectable: an unstable or marginal mode of df/dx(0) is not weighted",
             f64::NAN,
         ));
     }
-    let p = riccati::care(&a, &b, &qm, &rm)?;
+    Ok(())
+}
+
+/// Degree 2 of the HJB equation: the Riccati solution `P`, the gain `K = R^-1 B^T P` and `A - B K`.
+struct Quadratic {
+    r: DMatrix<f64>,
+    r_inv: DMatrix<f64>,
+    p: DMatrix<f64>,
+    k: DMatrix<f64>,
+    ac: DMatrix<f64>,
+}
+
+/// Solves degree 2: the Riccati equation ([`riccati::care`]), `R^-1`, `K` and the closed loop.
+fn quadratic_solution(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    qm: &DMatrix<f64>,
+    rm: DMatrix<f64>,
+) -> Result<Quadratic> {
+    let p = riccati::care(a, b, qm, &rm)?;
     let r_inv = rm.clone().try_inverse().ok_or(Error::Solver {
         reason: "R is singular",
     })?;
     let k = &r_inv * b.transpose() * &p;
-    let ac = &a - &b * &k;
+    let ac = a - b * &k;
+    Ok(Quadratic {
+        r: rm,
+        r_inv,
+        p,
+        k,
+        ac,
+    })
+}
 
-    // J^[2] and u^[1].
-    let mut jv = vec![0.0; basis.len()];
-    for i in 0..n {
-        for j in i..n {
-            let c = if i == j { 0.5 * p[(i, i)] } else { p[(i, j)] };
-            if let Some(ix) = basis.index(&pair(i, j)) {
-                jv[ix] = c;
+/// The truncated problem over the basis of degree <= K + 1 (dense `f`, `g`, `l`) and the series of
+/// `J` and `u` (one dense polynomial per input) solved degree by degree.
+struct Series {
+    basis: Basis,
+    n: usize,
+    m: usize,
+    fd: Vec<Vec<f64>>,
+    gd: Vec<Vec<f64>>,
+    ld: Vec<f64>,
+    jv: Vec<f64>,
+    u: Vec<Vec<f64>>,
+}
+
+impl Series {
+    /// The truncated problem up to degree `top`, with the initial terms `J^[2] = x^T P x / 2` and
+    /// `u^[1] = -K x`.
+    fn new(problem: &Problem, l: &Sparse, quad: &Quadratic, top: usize) -> Self {
+        let (n, m) = (problem.n, problem.m);
+        let basis = Basis::new(n, top);
+        let fd = problem.f.iter().map(|p| dense(&basis, p)).collect();
+        let gd = problem.g.iter().map(|p| dense(&basis, p)).collect();
+        let ld = dense(&basis, l);
+        let jv = quadratic_value(&basis, &quad.p);
+        let u = linear_feedback(&basis, &quad.k);
+        Series {
+            basis,
+            n,
+            m,
+            fd,
+            gd,
+            ld,
+            jv,
+            u,
+        }
+    }
+
+    /// Degree k of the HJB equation: `J^[k]` from the homological equation, then `u^[k-1]`.
+    fn solve_degree(&mut self, quad: &Quadratic, kdeg: usize) -> Result<()> {
+        let h = self.closed_loop_field(kdeg);
+        let res = self.hjb_terms(&h, &quad.r, kdeg);
+        let range = self.basis.degree_range(kdeg);
+        let op = homological_operator(&self.basis, &quad.ac, kdeg);
+        let rhs = DMatrix::from_iterator(range.len(), 1, res[range.clone()].iter().map(|v| -v));
+        let sol = op.lu().solve(&rhs).ok_or(Error::Solver {
+            reason: "Lukes recursion: singular operator (closed loop not asymptotically stable)",
+        })?;
+        self.jv[range].copy_from_slice(sol.as_slice());
+        self.update_feedback(&quad.r_inv, kdeg - 1);
+        Ok(())
+    }
+
+    /// `h = f + g u` up to degree k - 1 (u known up to degree k - 2).
+    fn closed_loop_field(&self, kdeg: usize) -> Vec<Vec<f64>> {
+        let m = self.m;
+        let mut h = self.fd.clone();
+        for (i, hi) in h.iter_mut().enumerate() {
+            for (j, uj) in self.u.iter().enumerate() {
+                for d in 1..kdeg {
+                    mul_add_degree(&self.basis, &self.gd[i * m + j], uj, d, 1.0, hi);
+                }
+            }
+        }
+        h
+    }
+
+    /// The known part of the HJB equation at degree k: `[J_x h + l + u^T R u / 2]^[k]`.
+    fn hjb_terms(&self, h: &[Vec<f64>], r: &DMatrix<f64>, kdeg: usize) -> Vec<f64> {
+        let basis = &self.basis;
+        let mut res = self.ld.clone();
+        for (i, hi) in h.iter().enumerate() {
+            let jx = derivative(basis, &self.jv, i);
+            mul_add_degree(basis, &jx, hi, kdeg, 1.0, &mut res);
+        }
+        for j in 0..self.m {
+            for jj in 0..self.m {
+                mul_add_degree(
+                    basis,
+                    &self.u[j],
+                    &self.u[jj],
+                    kdeg,
+                    0.5 * r[(j, jj)],
+                    &mut res,
+                );
+            }
+        }
+        res
+    }
+
+    /// Eq. (12) at degree d: `u^[d] = -R^-1 [g^T J_x^T]^[d]`.
+    fn update_feedback(&mut self, r_inv: &DMatrix<f64>, d: usize) {
+        let (basis, m) = (&self.basis, self.m);
+        let jx: Vec<Vec<f64>> = (0..self.n)
+            .map(|i| derivative(basis, &self.jv, i))
+            .collect();
+        let mut w = vec![vec![0.0; basis.len()]; m];
+        for (j, wj) in w.iter_mut().enumerate() {
+            for (i, jxi) in jx.iter().enumerate() {
+                mul_add_degree(basis, &self.gd[i * m + j], jxi, d, 1.0, wj);
+            }
+        }
+        for ix in basis.degree_range(d) {
+            for (j, uj) in self.u.iter_mut().enumerate() {
+                uj[ix] = -(0..m).map(|jj| r_inv[(j, jj)] * w[jj][ix]).sum::<f64>();
             }
         }
     }
+}
+
+/// `J^[2] = x^T P x / 2` as dense coefficients over `basis`.
+fn quadratic_value(basis: &Basis, p: &DMatrix<f64>) -> Vec<f64> {
+    let mut jv = vec![0.0; basis.len()];
+    for (e, c) in quadratic_form(p) {
+        if let Some(ix) = basis.index(&e) {
+            jv[ix] = c;
+        }
+    }
+    jv
+}
+
+/// `u^[1] = -K x` as dense coefficients over `basis`, one polynomial per input (`K` m x n).
+fn linear_feedback(basis: &Basis, k: &DMatrix<f64>) -> Vec<Vec<f64>> {
+    let (m, n) = k.shape();
     let mut u: Vec<Vec<f64>> = vec![vec![0.0; basis.len()]; m];
     for (j, uj) in u.iter_mut().enumerate() {
         for i in 0..n {
@@ -295,128 +481,110 @@ pub fn solve(problem: &Problem, degree: usize) -> Result<PolynomialLaw> {
             }
         }
     }
+    u
+}
 
-    for kdeg in 3..=top {
-        // h = f + g u up to degree k - 1 (u known up to degree k - 2).
-        let mut h = fd.clone();
+/// The homological operator `J -> J_x (A - B K) x` on the homogeneous polynomials of degree k.
+fn homological_operator(basis: &Basis, ac: &DMatrix<f64>, kdeg: usize) -> DMatrix<f64> {
+    let n = ac.nrows();
+    let range = basis.degree_range(kdeg);
+    let nk = range.len();
+    let off = range.start;
+    let mut op = DMatrix::<f64>::zeros(nk, nk);
+    for col in 0..nk {
+        let beta = *basis.exponents(off + col);
         for i in 0..n {
-            for j in 0..m {
-                for d in 1..kdeg {
-                    mul_add_degree(&basis, &gd[i * m + j], &u[j], d, 1.0, &mut h[i]);
-                }
+            if beta[i] == 0 {
+                continue;
             }
-        }
-        // Right-hand side: the degree-k part of J_x h + l + u^T R u / 2.
-        let mut res = ld.clone();
-        for (i, hi) in h.iter().enumerate() {
-            let jx = derivative(&basis, &jv, i);
-            mul_add_degree(&basis, &jx, hi, kdeg, 1.0, &mut res);
-        }
-        for j in 0..m {
-            for jj in 0..m {
-                mul_add_degree(&basis, &u[j], &u[jj], kdeg, 0.5 * rm[(j, jj)], &mut res);
-            }
-        }
-        let range = basis.degree_range(kdeg);
-        let nk = range.len();
-        let off = range.start;
-        // The operator J -> J_x (A - B K) x on homogeneous polynomials of degree k.
-        let mut op = DMatrix::<f64>::zeros(nk, nk);
-        for col in 0..nk {
-            let beta = *basis.exponents(off + col);
-            for i in 0..n {
-                if beta[i] == 0 {
+            for jv_ in 0..n {
+                let c = beta[i] as f64 * ac[(i, jv_)];
+                if c == 0.0 {
                     continue;
                 }
-                for jv_ in 0..n {
-                    let c = beta[i] as f64 * ac[(i, jv_)];
-                    if c == 0.0 {
-                        continue;
-                    }
-                    let mut e = beta;
-                    e[i] -= 1;
-                    e[jv_] += 1;
-                    if let Some(row) = basis.index(&e) {
-                        op[(row - off, col)] += c;
-                    }
+                let mut e = beta;
+                e[i] -= 1;
+                e[jv_] += 1;
+                if let Some(row) = basis.index(&e) {
+                    op[(row - off, col)] += c;
                 }
-            }
-        }
-        let rhs = DMatrix::from_iterator(nk, 1, res[range.clone()].iter().map(|v| -v));
-        let sol = op.lu().solve(&rhs).ok_or(Error::Solver {
-            reason: "Lukes recursion: singular operator (closed loop not asymptotically stable)",
-        })?;
-        jv[range.clone()].copy_from_slice(sol.as_slice());
-        // u^[k-1] = -R^-1 [g^T J_x^T]^[k-1].
-        let jx: Vec<Vec<f64>> = (0..n).map(|i| derivative(&basis, &jv, i)).collect();
-        let mut w = vec![vec![0.0; basis.len()]; m];
-        for (j, wj) in w.iter_mut().enumerate() {
-            for (i, jxi) in jx.iter().enumerate() {
-                mul_add_degree(&basis, &gd[i * m + j], jxi, kdeg - 1, 1.0, wj);
-            }
-        }
-        for ix in basis.degree_range(kdeg - 1) {
-            for (j, uj) in u.iter_mut().enumerate() {
-                uj[ix] = -(0..m).map(|jj| r_inv[(j, jj)] * w[jj][ix]).sum::<f64>();
             }
         }
     }
+    op
+}
 
+/// The entries of a matrix of sparse polynomials (row-major, `cols` columns) as [`MatrixTerm`]s.
+fn matrix_terms(polys: &[Sparse], cols: usize) -> Vec<MatrixTerm> {
+    let mut out = Vec::new();
+    for (ix, p) in polys.iter().enumerate() {
+        for &(exps, coeff) in p {
+            if coeff != 0.0 {
+                out.push(MatrixTerm {
+                    row: (ix / cols) as u8,
+                    col: (ix % cols) as u8,
+                    exps,
+                    coeff,
+                });
+            }
+        }
+    }
+    out
+}
+
+/// A matrix as a row-major vector.
+fn row_major(x: &DMatrix<f64>) -> Vec<f64> {
+    x.transpose().as_slice().to_vec()
+}
+
+/// The [`PolynomialLaw`]: `u^[1..K]`, `J^[2..K+1]`, the linear part and the problem's terms (kept for
+/// [`PolynomialLaw::hjb_residual`]); an error if the recursion overflowed.
+fn assemble(
+    problem: &Problem,
+    degree: usize,
+    l: Sparse,
+    series: &Series,
+    quad: &Quadratic,
+) -> Result<PolynomialLaw> {
+    let (basis, top) = (&series.basis, degree + 1);
     let u_range = basis.degree_range(1).start..basis.degree_range(degree).end;
     let v_range = basis.degree_range(2).start..basis.degree_range(top).end;
     let u_exps = basis.all_exponents()[u_range.clone()].to_vec();
-    let mut u_coeffs = Vec::with_capacity(u_exps.len() * m);
+    let mut u_coeffs = Vec::with_capacity(u_exps.len() * series.m);
     for ix in u_range {
-        for uj in &u {
+        for uj in &series.u {
             u_coeffs.push(uj[ix]);
         }
     }
     let v_exps = basis.all_exponents()[v_range.clone()].to_vec();
-    let v_coeffs = jv[v_range].to_vec();
+    let v_coeffs = series.jv[v_range].to_vec();
     if u_coeffs.iter().chain(&v_coeffs).any(|c| !c.is_finite()) {
         return Err(Error::Solver {
             reason: "Lukes recursion overflowed: rescale the problem",
         });
     }
-    let matrix_terms = |polys: &[Sparse], cols: usize| -> Vec<MatrixTerm> {
-        let mut out = Vec::new();
-        for (ix, p) in polys.iter().enumerate() {
-            for &(exps, coeff) in p {
-                if coeff != 0.0 {
-                    out.push(MatrixTerm {
-                        row: (ix / cols) as u8,
-                        col: (ix % cols) as u8,
-                        exps,
-                        coeff,
-                    });
-                }
-            }
-        }
-        out
-    };
-    let f_terms = matrix_terms(f, 1);
-    let g_terms = matrix_terms(g, m);
+    let f_terms = matrix_terms(&problem.f, 1);
+    let g_terms = matrix_terms(&problem.g, problem.m);
     let term_top = f_terms
         .iter()
         .chain(&g_terms)
         .map(|t| degree_of(&t.exps))
         .chain(l.iter().map(|(e, _)| degree_of(e)))
         .fold(top, usize::max);
-    let row_major = |x: &DMatrix<f64>| -> Vec<f64> { x.transpose().as_slice().to_vec() };
     Ok(PolynomialLaw {
-        n,
-        m,
+        n: problem.n,
+        m: problem.m,
         degree,
         u_exps,
         u_coeffs,
         v_exps,
         v_coeffs,
-        gain: row_major(&k),
-        riccati: row_major(&p),
+        gain: row_major(&quad.k),
+        riccati: row_major(&quad.p),
         f_terms,
         g_terms,
         l_terms: l.into_iter().filter(|(_, c)| *c != 0.0).collect(),
-        r_inv: row_major(&r_inv),
+        r_inv: row_major(&quad.r_inv),
         top: term_top,
     })
 }

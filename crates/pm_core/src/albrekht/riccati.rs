@@ -31,24 +31,45 @@ pub fn care(
         reason: "Riccati: R is singular",
     })?;
     let g = b * &r_inv * b.transpose();
+    let w = matrix_sign(hamiltonian(a, &g, q))?;
+    let p = symmetric(&stable_graph(&w, n)?);
+    if !is_hurwitz(&(a - &g * &p)) {
+        return Err(Error::Solver {
+            reason: "Riccati: the sign-function solution is not stabilising",
+        });
+    }
+    let equation = Equation {
+        a,
+        b,
+        q,
+        r,
+        r_inv: &r_inv,
+        g: &g,
+    };
+    let p = newton_kleinman(&equation, p);
+    if p.iter().any(|v| !v.is_finite()) {
+        return Err(Error::Solver {
+            reason: "Riccati: non-finite solution",
+        });
+    }
+    Ok(p)
+}
+
+/// The Hamiltonian `H = [[A, -G], [-Q, -A^T]]` (2n x 2n).
+fn hamiltonian(a: &DMatrix<f64>, g: &DMatrix<f64>, q: &DMatrix<f64>) -> DMatrix<f64> {
+    let n = a.nrows();
     let mut z = DMatrix::zeros(2 * n, 2 * n);
     z.view_mut((0, 0), (n, n)).copy_from(a);
-    z.view_mut((0, n), (n, n)).copy_from(&(-&g));
+    z.view_mut((0, n), (n, n)).copy_from(&(-g));
     z.view_mut((n, 0), (n, n)).copy_from(&(-q));
     z.view_mut((n, n), (n, n)).copy_from(&(-a.transpose()));
-    let mut converged = false;
+    z
+}
+
+/// `sign(Z)` by Newton's iteration with determinant scaling, to relative change `1e-13`.
+fn matrix_sign(mut z: DMatrix<f64>) -> Result<DMatrix<f64>> {
     for _ in 0..SIGN_ITERATIONS {
-        let lu = z.clone().lu();
-        let det = lu.determinant().abs();
-        let zi = lu.try_inverse().ok_or(Error::Solver {
-            reason: "Riccati: the Hamiltonian has eigenvalues on the imaginary axis",
-        })?;
-        let c = if det.is_finite() && det > 0.0 {
-            det.powf(1.0 / (2 * n) as f64)
-        } else {
-            1.0
-        };
-        let next = (&z / c + &zi * c) * 0.5;
+        let next = sign_step(&z)?;
         let change = (&next - &z).abs().sum();
         let size = next.abs().sum();
         z = next;
@@ -56,48 +77,80 @@ pub fn care(
             break;
         }
         if change <= 1e-13 * size {
-            converged = true;
-            break;
+            return Ok(z);
         }
     }
-    if !converged {
-        return Err(Error::Solver {
-            reason: "Riccati: the matrix sign iteration did not converge",
-        });
-    }
+    Err(Error::Solver {
+        reason: "Riccati: the matrix sign iteration did not converge",
+    })
+}
+
+/// One scaled Newton step of the sign iteration: `(Z / c + c Z^-1) / 2`, `c = |det Z|^(1/2n)`.
+fn sign_step(z: &DMatrix<f64>) -> Result<DMatrix<f64>> {
+    let lu = z.clone().lu();
+    let det = lu.determinant().abs();
+    let zi = lu.try_inverse().ok_or(Error::Solver {
+        reason: "Riccati: the Hamiltonian has eigenvalues on the imaginary axis",
+    })?;
+    let c = if det.is_finite() && det > 0.0 {
+        det.powf(1.0 / z.nrows() as f64)
+    } else {
+        1.0
+    };
+    Ok((z / c + &zi * c) * 0.5)
+}
+
+/// `P` from the stable subspace `[I; P]` of `W = sign(H)`: least squares (QR) of
+/// `[W12; W22 + I] P = -[W11 + I; W21]`.
+fn stable_graph(w: &DMatrix<f64>, n: usize) -> Result<DMatrix<f64>> {
     let mut lhs = DMatrix::zeros(2 * n, n);
     lhs.view_mut((0, 0), (n, n))
-        .copy_from(&z.view((0, n), (n, n)));
+        .copy_from(&w.view((0, n), (n, n)));
     lhs.view_mut((n, 0), (n, n))
-        .copy_from(&(z.view((n, n), (n, n)) + DMatrix::identity(n, n)));
+        .copy_from(&(w.view((n, n), (n, n)) + DMatrix::identity(n, n)));
     let mut rhs = DMatrix::zeros(2 * n, n);
     rhs.view_mut((0, 0), (n, n))
-        .copy_from(&(-(z.view((0, 0), (n, n)) + DMatrix::identity(n, n))));
+        .copy_from(&(-(w.view((0, 0), (n, n)) + DMatrix::identity(n, n))));
     rhs.view_mut((n, 0), (n, n))
-        .copy_from(&(-z.view((n, 0), (n, n))));
+        .copy_from(&(-w.view((n, 0), (n, n))));
     let qr = lhs.qr();
     let qtb = qr.q().transpose() * rhs;
-    let p = qr.r().solve_upper_triangular(&qtb).ok_or(Error::Solver {
+    qr.r().solve_upper_triangular(&qtb).ok_or(Error::Solver {
         reason: "Riccati: the stable subspace is not a graph [I; P]",
-    })?;
-    let mut p = symmetric(&p);
-    if !is_hurwitz(&(a - &g * &p)) {
-        return Err(Error::Solver {
-            reason: "Riccati: the sign-function solution is not stabilising",
-        });
-    }
-    // Newton-Kleinman refinement while it reduces the Riccati residual.
-    let mut best = residual(a, &g, q, &p);
+    })
+}
+
+/// The data of the Riccati equation: `A`, `B`, `Q`, `R`, `R^-1` and `G = B R^-1 B^T`.
+struct Equation<'a> {
+    a: &'a DMatrix<f64>,
+    b: &'a DMatrix<f64>,
+    q: &'a DMatrix<f64>,
+    r: &'a DMatrix<f64>,
+    r_inv: &'a DMatrix<f64>,
+    g: &'a DMatrix<f64>,
+}
+
+/// Newton-Kleinman refinement of a stabilising `p` while it reduces the Riccati residual.
+fn newton_kleinman(eq: &Equation, mut p: DMatrix<f64>) -> DMatrix<f64> {
+    let Equation {
+        a,
+        b,
+        q,
+        r,
+        r_inv,
+        g,
+    } = *eq;
+    let mut best = residual(a, g, q, &p);
     for _ in 0..NK_ITERATIONS {
-        let k = &r_inv * b.transpose() * &p;
+        let k = r_inv * b.transpose() * &p;
         let ak = a - b * &k;
         let c = q + k.transpose() * r * &k;
         let next = match lyapunov(&ak, &c) {
             Some(x) => x,
             None => break,
         };
-        let res = residual(a, &g, q, &next);
-        if res.is_nan() || res >= best || !is_hurwitz(&(a - &g * &next)) {
+        let res = residual(a, g, q, &next);
+        if res.is_nan() || res >= best || !is_hurwitz(&(a - g * &next)) {
             break;
         }
         let step = (&next - &p).abs().max();
@@ -107,12 +160,7 @@ pub fn care(
             break;
         }
     }
-    if p.iter().any(|v| !v.is_finite()) {
-        return Err(Error::Solver {
-            reason: "Riccati: non-finite solution",
-        });
-    }
-    Ok(p)
+    p
 }
 
 /// Max-abs residual of the Riccati equation.
