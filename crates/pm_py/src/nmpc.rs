@@ -15,6 +15,51 @@ use pm_core::params::AxisModel;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+/// `controller.intermediate_points`: a list of whole numbers >= 0.
+fn points_arg(v: &Bound<'_, PyAny>) -> PyResult<Vec<usize>> {
+    v.extract::<Vec<i64>>()
+        .map_err(|_| invalid("controller.intermediate_points: must be a list of integers"))?
+        .into_iter()
+        .map(|i| non_negative_int(i, "controller.intermediate_points"))
+        .collect()
+}
+
+/// `controller.pressure_limits`: two numbers.
+fn limits_arg(v: &Bound<'_, PyAny>) -> PyResult<[f64; 2]> {
+    v.extract::<Vec<f64>>()
+        .ok()
+        .and_then(|l| <[f64; 2]>::try_from(l.as_slice()).ok())
+        .ok_or_else(|| {
+            invalid("controller.pressure_limits: must be [p_min, p_max] (two numbers, Pa)")
+        })
+}
+
+/// The NMPC of `cfg` on the datasheet model, or on `model` (a `[controller.model]` table, normalised by
+/// the schema; its mass replaces `cfg.model_mass`).
+fn nmpc_on(cfg: NmpcConfig, model: Option<&Bound<'_, PyAny>>) -> PyResult<Nmpc> {
+    let Some(m) = model else {
+        return Nmpc::new(cfg).py_err();
+    };
+    let m = m
+        .cast::<PyDict>()
+        .map_err(|_| invalid("model: must be a table of [controller.model] keys"))?;
+    let table = m
+        .py()
+        .import("pm_axis.schema")?
+        .getattr("normalise_table")?
+        .call1((m, "controller.model"))?
+        .cast_into::<PyDict>()?;
+    let model = crate::config::controller_model(&table)?;
+    Nmpc::with_model(
+        NmpcConfig {
+            model_mass: model.axis.mass,
+            ..cfg
+        },
+        model.axis,
+    )
+    .py_err()
+}
+
 /// The NMPC of the carriage position and mean pressure on the datasheet model.
 #[pyclass(name = "Nmpc", module = "pm_axis._core")]
 pub struct PyNmpc {
@@ -114,22 +159,11 @@ impl PyNmpc {
         };
         let intermediate_points = match intermediate_points {
             None => d.intermediate_points.clone(),
-            Some(v) => v
-                .extract::<Vec<i64>>()
-                .map_err(|_| invalid("controller.intermediate_points: must be a list of integers"))?
-                .into_iter()
-                .map(|i| non_negative_int(i, "controller.intermediate_points"))
-                .collect::<PyResult<Vec<_>>>()?,
+            Some(v) => points_arg(v)?,
         };
         let pressure_limits = match pressure_limits {
             None => d.pressure_limits,
-            Some(v) => v
-                .extract::<Vec<f64>>()
-                .ok()
-                .and_then(|l| <[f64; 2]>::try_from(l.as_slice()).ok())
-                .ok_or_else(|| {
-                    invalid("controller.pressure_limits: must be [p_min, p_max] (two numbers, Pa)")
-                })?,
+            Some(v) => limits_arg(v)?,
         };
         let cfg = NmpcConfig {
             horizon: arg_int(horizon, "controller.horizon", d.horizon)?,
@@ -155,35 +189,7 @@ impl PyNmpc {
             initialisation,
             model_mass: arg_f64(model_mass, "model_mass", d.model_mass)?,
         };
-        let model = match model {
-            None => None,
-            Some(m) => Some(
-                m.cast::<pyo3::types::PyDict>()
-                    .map_err(|_| invalid("model: must be a table of [controller.model] keys"))?
-                    .clone(),
-            ),
-        };
-        let model = model.as_ref();
-        let inner = match model {
-            None => Nmpc::new(cfg).py_err()?,
-            Some(m) => {
-                let py = m.py();
-                let table = py
-                    .import("pm_axis.schema")?
-                    .getattr("normalise_table")?
-                    .call1((m, "controller.model"))?
-                    .cast_into::<pyo3::types::PyDict>()?;
-                let model = crate::config::controller_model(&table)?;
-                Nmpc::with_model(
-                    NmpcConfig {
-                        model_mass: model.axis.mass,
-                        ..cfg
-                    },
-                    model.axis,
-                )
-                .py_err()?
-            }
-        };
+        let inner = nmpc_on(cfg, model)?;
         let targets = vec![[0.0; 2]; inner.error_points()];
         Ok(PyNmpc { inner, targets })
     }
