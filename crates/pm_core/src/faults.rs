@@ -2,7 +2,8 @@
 //! window `start <= t < end`, on top of the plant and sensor models. Sensor faults change the measurement
 //! `(x_S, v_S, p_l, p_r)` the controller reads; plant faults change the truth plant (the supply of both
 //! valves (ISO 6358), a leak to atmosphere, the carriage mass in (5), a stuck spool); `overrun` delays
-//! the controller's step. Everything is deterministic and the injector allocates only when it is built.
+//! the controller's step; `nmpc_failure` hands the NMPC a non-finite input, which it refuses (the
+//! supervisor's level-1 fallback, [`crate::cascade::AxisController::set_nmpc_fault`]). Everything is deterministic and the injector allocates only when it is built.
 
 use crate::consts::P_ATM;
 use crate::error::{Error, Result};
@@ -32,11 +33,14 @@ pub enum FaultKind {
     Payload,
     /// Each controller step is delayed by `value` s.
     Overrun,
+    /// The NMPC is handed a non-finite disturbance input and refuses it (as a corrupted input or a failed
+    /// solve would make it fail); the rest of the cascade is untouched.
+    NmpcFailure,
 }
 
 impl FaultKind {
     /// Every kind, in the order of the reference.
-    pub const ALL: [FaultKind; 10] = [
+    pub const ALL: [FaultKind; 11] = [
         FaultKind::SensorDropout,
         FaultKind::SensorStuck,
         FaultKind::SensorSpike,
@@ -47,6 +51,7 @@ impl FaultKind {
         FaultKind::Leak,
         FaultKind::Payload,
         FaultKind::Overrun,
+        FaultKind::NmpcFailure,
     ];
 
     /// The scenario name.
@@ -62,6 +67,7 @@ impl FaultKind {
             FaultKind::Leak => "leak",
             FaultKind::Payload => "payload",
             FaultKind::Overrun => "overrun",
+            FaultKind::NmpcFailure => "nmpc_failure",
         }
     }
 
@@ -145,7 +151,7 @@ impl Fault {
             if channel.is_some() {
                 return Err(Error::invalid(
                     "faults[].channel",
-                    "supply_drop, payload and overrun take no channel",
+                    "supply_drop, payload, overrun and nmpc_failure take no channel",
                     f64::NAN,
                 ));
             }
@@ -158,7 +164,7 @@ impl Fault {
         }
         crate::limits::check("faults[].value", value)?;
         let ok = match kind {
-            FaultKind::SensorDropout | FaultKind::SensorStuck => true,
+            FaultKind::SensorDropout | FaultKind::SensorStuck | FaultKind::NmpcFailure => true,
             FaultKind::SensorSpike | FaultKind::SensorBias => true,
             FaultKind::SensorDelay => value > 0.0 && value <= MAX_DELAY,
             FaultKind::SupplyDrop => value > P_ATM && value <= 2e6,
@@ -362,6 +368,13 @@ impl FaultInjector {
             ));
         }
         e
+    }
+
+    /// True if the NMPC is made to fail at `t` (an `nmpc_failure` acts).
+    pub fn nmpc_failure(&self, t: f64) -> bool {
+        self.faults
+            .iter()
+            .any(|f| f.kind == FaultKind::NmpcFailure && f.active(t))
     }
 
     /// The delay of the controller's step at `t` (0: none), s.

@@ -280,11 +280,11 @@ const SUPERVISOR_KEYS: [Key; 7] = [
 
 const FAULT_KEYS: [Key; 6] = [
     Key { path: "faults", kind: Kind::Tables, unit: "", default: Default::EmptyList, doc: "faults injected into the simulation, each acting only in start <= t < end (docs/supervisor.md)" },
-    Key { path: "faults[].kind", kind: Kind::Choice(&["sensor_dropout", "sensor_stuck", "sensor_spike", "sensor_bias", "sensor_delay", "supply_drop", "valve_stuck", "leak", "payload", "overrun"]), unit: "", default: Default::None, doc: "what the fault does: a sensor reads NaN, holds, jumps once by value, reads value off, lags by value s; the supply falls to value Pa; a spool holds at opening value; a leak of conductance value m^3/(s Pa); the mass steps by value kg; each controller step is delayed by value s" },
+    Key { path: "faults[].kind", kind: Kind::Choice(&["sensor_dropout", "sensor_stuck", "sensor_spike", "sensor_bias", "sensor_delay", "supply_drop", "valve_stuck", "leak", "payload", "overrun", "nmpc_failure"]), unit: "", default: Default::None, doc: "what the fault does: a sensor reads NaN, holds, jumps once by value, reads value off, lags by value s; the supply falls to value Pa; a spool holds at opening value; a leak of conductance value m^3/(s Pa); the mass steps by value kg; each controller step is delayed by value s; the NMPC is handed a NaN disturbance input and fails" },
     Key { path: "faults[].channel", kind: Kind::Choice(&["x", "v", "p_l", "p_r", "l", "r"]), unit: "", default: Default::None, doc: "x, v, p_l, p_r for sensor faults; l, r for valve_stuck and leak; none for the others" },
     Key { path: "faults[].start", kind: Kind::Float, unit: "s", default: Default::None, doc: "start of the fault (a spike acts on the first reading at or after it)" },
     Key { path: "faults[].end", kind: Kind::Float, unit: "s", default: Default::None, doc: "end of the fault (exclusive), >= start" },
-    Key { path: "faults[].value", kind: Kind::Float, unit: "", default: Default::Float(0.0), doc: "the magnitude, in the unit of the kind (unused by sensor_dropout and sensor_stuck)" },
+    Key { path: "faults[].value", kind: Kind::Float, unit: "", default: Default::Float(0.0), doc: "the magnitude, in the unit of the kind (unused by sensor_dropout, sensor_stuck and nmpc_failure)" },
 ];
 
 const SECTIONS: [&[Key]; 9] = [

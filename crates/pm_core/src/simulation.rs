@@ -25,7 +25,7 @@ use crate::histogram::Histogram;
 use crate::metrics::{errors, Metrics, MetricsAccumulator};
 use crate::scenario::SimConfig;
 use crate::sim_rig::SimRig;
-use crate::supervisor::Supervisor;
+use crate::supervisor::{Status, Supervisor};
 use crate::trajectory::{RefSample, Reference};
 use std::time::Instant;
 
@@ -81,6 +81,9 @@ pub struct SimOutput {
     pub ep_bar: Vec<f64>,
     /// The supervisor's level (0 with the supervisor off).
     pub supervisor_level: Vec<f64>,
+    /// The supervisor's status at the end of the run (None with the supervisor off): the reason of the
+    /// safe state, the counts of events per reason.
+    pub supervisor: Option<Status>,
     /// The metrics.
     pub metrics: Metrics,
     /// Wall-clock figures.
@@ -126,6 +129,9 @@ pub fn simulate_cancellable(
             faults.measure(t, clean)
         };
         timing.deliver(k);
+        if !faults.is_empty() {
+            driver.set_nmpc_fault(faults.nmpc_failure(t));
+        }
         if timing.free(k) {
             let (c, el) = driver.step(k, t, meas, timing.cmd)?;
             steps.add(el);
@@ -168,6 +174,7 @@ pub fn simulate_cancellable(
     out.metrics = acc.finish(rig.plant().end_stop_hit());
     out.metrics.supervisor_level_max = level_max;
     out.metrics.safe_state_entered = level_max == 3;
+    out.supervisor = driver.status();
     out.timing = Timing::of(
         cfg.duration,
         wall.elapsed().as_secs_f64(),
@@ -291,6 +298,22 @@ impl Driver {
             Driver::Supervised(s) => s.step(t, meas)?,
         };
         Ok((cmd, clock.elapsed().as_nanos() as u64))
+    }
+
+    /// Fault injection: the NMPC fails while `on`.
+    fn set_nmpc_fault(&mut self, on: bool) {
+        match self {
+            Driver::Plain(c, _) => c.set_nmpc_fault(on),
+            Driver::Supervised(s) => s.set_nmpc_fault(on),
+        }
+    }
+
+    /// The supervisor's status (None without it).
+    fn status(&self) -> Option<Status> {
+        match self {
+            Driver::Plain(..) => None,
+            Driver::Supervised(s) => Some(s.status()),
+        }
     }
 
     fn level(&self) -> u8 {

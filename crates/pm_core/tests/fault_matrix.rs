@@ -1,8 +1,10 @@
 //! The fault matrix on the rig plant: every fault kind, starting in the middle of a move at peak speed,
 //! with the supervisor on and off. With it on, in every case: no non-finite command, commands within
-//! [-1, 1], pressures within [p_atm, supply] (a compressed closed muscle up to 1.1x supply), no end-stop
-//! hit, and the outcome of the fault's kind; recoverable faults return within 1.5 mm of the reference
-//! within 1 s of the fault's end.
+//! [-1, 1], pressures within [p_atm, supply in force] (a compressed closed muscle up to 1.1x that supply;
+//! while the supply is down, no muscle above 1.1x the dropped supply unless it held more air at the drop,
+//! and then never above what it held), no end-stop hit, and the outcome of the fault's kind: the safe
+//! state within its deadline and for its reason, the level-1 fallback for an NMPC failure; recoverable
+//! faults return within 1.5 mm of the reference within 1 s of the fault's end.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
 
 use pm_core::cascade::CascadeConfig;
@@ -12,7 +14,7 @@ use pm_core::params::PlantParams;
 use pm_core::params::SensorParams;
 use pm_core::scenario::SimConfig;
 use pm_core::simulation::{simulate, SimOutput};
-use pm_core::supervisor::SupervisorConfig;
+use pm_core::supervisor::{Reason, SupervisorConfig};
 use pm_core::trajectory::Reference;
 use pm_core::trajectory::{Move, Moves};
 
@@ -20,6 +22,10 @@ const DT: f64 = 1e-3;
 /// The fault's start: the middle of the move 0.06 -> 0.25 m (peak speed 0.42 m/s toward the 0.31 m end).
 const T0: f64 = 2.5;
 const DURATION: f64 = 5.5;
+/// How long the `nmpc_failure` case makes the NMPC fail, s.
+const NMPC_WINDOW: f64 = 0.2;
+/// The deadline of the 30 mm position bias, s from its start (the same in `python/pm_axis/faults.py`).
+const BIAS_DEADLINE: f64 = 0.05;
 
 fn reference() -> Reference {
     let moves = Moves::new(
@@ -63,8 +69,10 @@ enum Outcome {
     Recovers,
     /// Tolerated: no safe state.
     Tolerated,
-    /// The safe state within this long of the fault's start, s.
-    Safe(f64),
+    /// Level 1 (the NMPC's fallback, counted once per failed step), then back to 0, no safe state.
+    Fallback,
+    /// The safe state within this long of the fault's start, s, for this reason.
+    Safe(f64, Reason),
 }
 
 struct Case {
@@ -92,7 +100,7 @@ fn cases() -> Vec<Case> {
         Case {
             name: "dropout x long",
             fault: f("sensor_dropout", Some("x"), T0, long, 0.0),
-            outcome: Outcome::Safe(late),
+            outcome: Outcome::Safe(late, Reason::FaultTimeout),
         },
         Case {
             name: "dropout p_l short",
@@ -102,7 +110,7 @@ fn cases() -> Vec<Case> {
         Case {
             name: "dropout p_l long",
             fault: f("sensor_dropout", Some("p_l"), T0, long, 0.0),
-            outcome: Outcome::Safe(late),
+            outcome: Outcome::Safe(late, Reason::FaultTimeout),
         },
         Case {
             name: "stuck x short",
@@ -112,12 +120,12 @@ fn cases() -> Vec<Case> {
         Case {
             name: "stuck x long",
             fault: f("sensor_stuck", Some("x"), T0, long, 0.0),
-            outcome: Outcome::Safe(late),
+            outcome: Outcome::Safe(late, Reason::FaultTimeout),
         },
         Case {
             name: "stuck p_r long",
             fault: f("sensor_stuck", Some("p_r"), T0, long, 0.0),
-            outcome: Outcome::Safe(late),
+            outcome: Outcome::Safe(late, Reason::FaultTimeout),
         },
         Case {
             name: "spike x 10 mm",
@@ -137,7 +145,7 @@ fn cases() -> Vec<Case> {
         Case {
             name: "bias x 30 mm",
             fault: f("sensor_bias", Some("x"), T0, window, 0.03),
-            outcome: Outcome::Safe(late),
+            outcome: Outcome::Safe(BIAS_DEADLINE, Reason::TrackingError),
         },
         Case {
             name: "delay x 2 ms",
@@ -152,12 +160,12 @@ fn cases() -> Vec<Case> {
         Case {
             name: "supply 2.5 bar",
             fault: f("supply_drop", None, T0, window, 2.5e5),
-            outcome: Outcome::Safe(1.0),
+            outcome: Outcome::Safe(1.0, Reason::TrackingError),
         },
         Case {
             name: "valve l stuck 0.5",
             fault: f("valve_stuck", Some("l"), T0, window, 0.5),
-            outcome: Outcome::Safe(1.0),
+            outcome: Outcome::Safe(1.0, Reason::TrackingError),
         },
         Case {
             name: "leak l 2e-9",
@@ -167,7 +175,7 @@ fn cases() -> Vec<Case> {
         Case {
             name: "leak l 5e-8",
             fault: f("leak", Some("l"), T0, window, 5e-8),
-            outcome: Outcome::Safe(1.0),
+            outcome: Outcome::Safe(1.0, Reason::TrackingError),
         },
         Case {
             name: "payload +10 kg",
@@ -175,9 +183,14 @@ fn cases() -> Vec<Case> {
             outcome: Outcome::Tolerated,
         },
         Case {
+            name: "nmpc fails 0.2 s",
+            fault: f("nmpc_failure", None, T0, T0 + NMPC_WINDOW, 0.0),
+            outcome: Outcome::Fallback,
+        },
+        Case {
             name: "overrun 3 ms",
             fault: f("overrun", None, T0, window, 3e-3),
-            outcome: Outcome::Safe(0.05),
+            outcome: Outcome::Safe(0.05, Reason::Watchdog),
         },
     ]
 }
@@ -190,9 +203,48 @@ fn first_safe(out: &SimOutput) -> Option<f64> {
         .map(|(&t, _)| t)
 }
 
+/// The supply in force at `t` under `fault`, Pa.
+fn supply_at(fault: &Fault, t: f64) -> f64 {
+    if fault.kind.name() == "supply_drop" && fault.active(t) {
+        fault.value.min(P_SUP)
+    } else {
+        P_SUP
+    }
+}
+
+/// The first sample whose pressure breaks the rule of the module doc, as a message.
+fn pressure_violation(fault: &Fault, out: &SimOutput) -> Option<String> {
+    let mut at_drop: Option<[f64; 2]> = None;
+    for (i, &t) in out.t.iter().enumerate() {
+        let p = [out.p_l[i], out.p_r[i]];
+        let supply = supply_at(fault, t);
+        let dropped = supply < P_SUP;
+        let held = if dropped {
+            *at_drop.get_or_insert(p)
+        } else {
+            at_drop = None;
+            [0.0; 2]
+        };
+        for side in 0..2 {
+            let bound = (1.1 * supply).max(held[side]);
+            if !(p[side] >= P_ATM && p[side] <= bound) {
+                return Some(format!(
+                    "p[{side}] = {:.3} bar at {t:.3} s outside [{:.3}, {:.3}] bar (supply {:.2} bar)",
+                    p[side] * 1e-5,
+                    P_ATM * 1e-5,
+                    bound * 1e-5,
+                    supply * 1e-5
+                ));
+            }
+        }
+    }
+    None
+}
+
 #[test]
 fn fault_matrix_with_and_without_the_supervisor() {
     let mut off_end_stops = Vec::new();
+    let mut failures = Vec::new();
     for c in cases() {
         let on = run(vec![c.fault], true);
         let off = run(vec![c.fault], false);
@@ -203,57 +255,79 @@ fn fault_matrix_with_and_without_the_supervisor() {
                 .filter(|(&t, _)| t >= end + 1.0)
                 .map(|(_, e)| e.abs())
                 .fold(0.0, f64::max);
-        let p = on.p_l.iter().chain(&on.p_r);
-        let (pmin, pmax) = p.fold((f64::INFINITY, 0.0f64), |(lo, hi), &p| {
-            (lo.min(p), hi.max(p))
-        });
+        let status = on.supervisor.expect("the supervisor's status");
+        let reason = status.safe_reason;
+        let nmpc_failures = status.counts[Reason::NmpcFailure as usize];
         let safe_at = first_safe(&on).map(|t| t - c.fault.start);
         println!(
-            "{:20} level {} safe after {:?} s | max ex {:.2} mm, 1 s after the end {:.3} mm | p [{:.3}, {:.3}] bar | without: max ex {:.2} mm, end stop {}",
-            c.name, on.metrics.supervisor_level_max, safe_at, on.metrics.max_abs_ex_mm, after, pmin * 1e-5, pmax * 1e-5,
+            "{:20} level {} safe after {:?} s for {:?} | nmpc failures {nmpc_failures} | max ex {:.2} mm, 1 s after the end {:.3} mm | without: max ex {:.2} mm, end stop {}",
+            c.name, on.metrics.supervisor_level_max, safe_at, reason.map(Reason::name), on.metrics.max_abs_ex_mm, after,
             off.ex_mm.iter().fold(0.0f64, |a, e| a.max(e.abs())), off.metrics.end_stop_hit
         );
-        for &s in on.valve_l.iter().chain(&on.valve_r) {
-            assert!(
-                s.is_finite() && (-1.0..=1.0).contains(&s),
-                "{}: command {s}",
-                c.name
-            );
+        let mut fail = |what: String| failures.push(format!("{}: {what}", c.name));
+        if !on
+            .valve_l
+            .iter()
+            .chain(&on.valve_r)
+            .all(|s| s.is_finite() && (-1.0..=1.0).contains(s))
+        {
+            fail("a command non-finite or outside [-1, 1]".into());
         }
-        assert!(!on.metrics.end_stop_hit, "{}: end stop hit", c.name);
-        assert!(
-            pmin >= P_ATM && pmax <= 1.1 * P_SUP,
-            "{}: pressures [{pmin}, {pmax}]",
-            c.name
-        );
+        if on.metrics.end_stop_hit {
+            fail("end stop hit".into());
+        }
+        if let Some(v) = pressure_violation(&c.fault, &on) {
+            fail(v);
+        }
+        let back = *on.supervisor_level.last().unwrap() == 0.0;
         match c.outcome {
-            Outcome::Recovers => {
-                assert_eq!(on.metrics.supervisor_level_max, 2, "{}", c.name);
-                assert!(!on.metrics.safe_state_entered, "{}", c.name);
-                assert_eq!(*on.supervisor_level.last().unwrap(), 0.0, "{}", c.name);
-                assert!(
-                    after <= 1.5,
-                    "{}: |e_x| {after} mm 1 s after the fault",
-                    c.name
-                );
+            Outcome::Recovers | Outcome::Fallback => {
+                let level = if c.outcome == Outcome::Fallback { 1 } else { 2 };
+                if on.metrics.supervisor_level_max != level || !back {
+                    fail(format!(
+                        "level {}, not {level} and back to 0",
+                        on.metrics.supervisor_level_max
+                    ));
+                }
             }
-            Outcome::Tolerated => {
-                assert!(!on.metrics.safe_state_entered, "{}", c.name);
-                assert!(
-                    after <= 1.5,
-                    "{}: |e_x| {after} mm 1 s after the fault",
-                    c.name
-                );
+            Outcome::Tolerated | Outcome::Safe(..) => {}
+        }
+        match c.outcome {
+            Outcome::Recovers | Outcome::Tolerated | Outcome::Fallback => {
+                if on.metrics.safe_state_entered {
+                    fail(format!("safe state for {:?}", reason.map(Reason::name)));
+                }
+                if after > 1.5 {
+                    fail(format!("|e_x| {after} mm 1 s after the fault"));
+                }
             }
-            Outcome::Safe(within) => {
-                let at = safe_at.unwrap_or_else(|| panic!("{}: no safe state", c.name));
-                assert!(at <= within + 1e-9, "{}: safe state after {at} s", c.name);
-            }
+            Outcome::Safe(within, why) => match safe_at {
+                None => fail("no safe state".into()),
+                Some(at) if at > within + 1e-9 => fail(format!("safe state after {at} s")),
+                Some(_) if reason != Some(why) => fail(format!(
+                    "safe state for {:?}, not {}",
+                    reason.map(Reason::name),
+                    why.name()
+                )),
+                Some(_) => {}
+            },
+        }
+        // Every NMPC sample of the window fails (and is retried at each inner sample until it runs).
+        let expected = if c.outcome == Outcome::Fallback {
+            (NMPC_WINDOW / CascadeConfig::default().nmpc.sample_time).round() as u64
+        } else {
+            0
+        };
+        if (c.outcome == Outcome::Fallback && nmpc_failures < expected)
+            || (c.outcome != Outcome::Fallback && nmpc_failures != 0)
+        {
+            fail(format!("{nmpc_failures} NMPC failures"));
         }
         if off.metrics.end_stop_hit {
             off_end_stops.push(c.name);
         }
     }
+    assert!(failures.is_empty(), "{failures:#?}");
     // What the supervisor prevents: without it, a position sensor stuck at peak speed drives the
     // carriage into an end stop.
     assert!(off_end_stops.contains(&"stuck x long"), "{off_end_stops:?}");

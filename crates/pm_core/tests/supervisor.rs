@@ -241,8 +241,8 @@ fn a_pressure_loop_failure_falls_back_to_the_feedforward_for_that_sample() {
 }
 
 /// The level-1 NMPC fallback's command path: with `Outer::Flat` the cascade runs the flat inputs (47)
-/// with the observer's compensation and no NMPC, and the closed loop still tracks (no valid input makes
-/// the NMPC itself fail, so the trigger is not provoked here; its wiring is the pressure-loop fallback's).
+/// with the observer's compensation and no NMPC, and the closed loop still tracks (the trigger itself:
+/// `an_nmpc_failure_falls_back_to_the_flat_inputs_and_the_nmpc_runs_again`).
 #[test]
 fn the_flat_inputs_fallback_tracks_without_the_nmpc() {
     use pm_core::cascade::{AxisController, Inner, Outer};
@@ -266,4 +266,45 @@ fn the_flat_inputs_fallback_tracks_without_the_nmpc() {
     // On the nominal plant the flat inputs alone track the move to within a few mm (NMPC: 0.07 mm).
     assert!(worst < 5e-3, "flat inputs alone: {:.2} mm", worst * 1e3);
     assert!(!plant.end_stop_hit());
+}
+
+/// The level-1 NMPC fallback provoked: while the NMPC is made to fail (the `nmpc_failure` fault's hook),
+/// every step is level 1 with an `nmpc_failure` event and a finite command from the flat inputs, no
+/// safe state; once it may run again, the NMPC runs at the next step and the level is 0.
+#[test]
+fn an_nmpc_failure_falls_back_to_the_flat_inputs_and_the_nmpc_runs_again() {
+    let r = five_seconds();
+    let mut plant = start_plant(PlantParams::NOMINAL, &r);
+    let mut sup = supervisor();
+    sup.reset(meas(&plant)).unwrap();
+    let (from, to) = (1000usize, 1200usize);
+    let mut worst: f64 = 0.0;
+    for k in 0..2000usize {
+        sup.set_nmpc_fault((from..to).contains(&k));
+        let s = sup.step(k as f64 * DT, meas(&plant)).unwrap();
+        assert!(s.iter().all(|x| x.is_finite() && x.abs() <= 1.0));
+        let d = sup.controller().diagnostics();
+        if (from..to).contains(&k) {
+            assert_eq!(sup.level(), 1, "step {k}");
+            assert!(!d.nmpc_ran, "step {k}");
+            let last = sup.events().last().unwrap();
+            assert_eq!((last.level, last.reason), (1, Reason::NmpcFailure));
+        } else if k >= to {
+            assert_eq!(sup.level(), 0, "step {k}");
+        }
+        if k == to {
+            assert!(
+                d.nmpc_ran,
+                "the NMPC runs at the first step after the failure"
+            );
+        }
+        plant.step(s[0], s[1], DT).unwrap();
+        worst = worst.max((plant.state()[0] - r.at(k + 1).x).abs());
+    }
+    let st = sup.status();
+    // The NMPC is due again after each failure: it fails at every step of the window.
+    assert_eq!(st.counts[Reason::NmpcFailure as usize], (to - from) as u64);
+    assert_eq!(st.level_max, 1);
+    assert!(!st.safe, "{st:?}");
+    assert!(worst < 5e-3, "{:.2} mm", worst * 1e3);
 }

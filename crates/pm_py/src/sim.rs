@@ -124,6 +124,23 @@ fn output_dict<'py>(py: Python<'py>, out: SimOutput) -> PyResult<Bound<'py, PyDi
     for (k, v) in arrays {
         d.set_item(k, PyArray1::from_vec(py, v))?;
     }
+    // The supervisor's end status as arrays (empty without it): the count of each reason by code, and
+    // the code of the safe state's reason.
+    let (counts, safe_reason) = match out.supervisor {
+        Some(st) => (
+            st.counts.iter().map(|&n| n as f64).collect(),
+            st.safe_reason
+                .map(|r| f64::from(r.code()))
+                .into_iter()
+                .collect(),
+        ),
+        None => (Vec::new(), Vec::new()),
+    };
+    d.set_item("supervisor_counts", PyArray1::from_vec(py, counts))?;
+    d.set_item(
+        "supervisor_safe_reason",
+        PyArray1::from_vec(py, safe_reason),
+    )?;
     let m = out.metrics;
     let md = PyDict::new(py);
     md.set_item("max_abs_ex_mm", m.max_abs_ex_mm)?;

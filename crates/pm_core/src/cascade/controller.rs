@@ -36,6 +36,7 @@ pub struct AxisController {
     nmpc_due: bool,
     nmpc_fresh: bool,
     brake: Option<Brake>,
+    nmpc_fault: bool,
 }
 
 impl AxisController {
@@ -80,6 +81,7 @@ impl AxisController {
             nmpc_due: false,
             nmpc_fresh: false,
             brake: None,
+            nmpc_fault: false,
             cfg,
         })
     }
@@ -134,6 +136,13 @@ impl AxisController {
     /// again).
     pub fn set_brake(&mut self, brake: Option<Brake>) {
         self.brake = brake;
+    }
+
+    /// Fault injection (the fault kind `nmpc_failure`): while `on`, the NMPC is handed a NaN disturbance
+    /// input, which it refuses as it would any non-finite input, so that each NMPC sample fails at
+    /// [`Stage::Outer`] and the NMPC is due again at the next step. Nothing else of the step changes.
+    pub fn set_nmpc_fault(&mut self, on: bool) {
+        self.nmpc_fault = on;
     }
 
     /// The catch-up rule after an overrun: the next step is at inner index `k` (skipped samples are not
@@ -411,6 +420,7 @@ impl AxisController {
             self.targets[j] = [r.x, r.v];
         }
         let u_append = self.flat(k + m * self.ratio, f_hat);
+        let f_hat = if self.nmpc_fault { f64::NAN } else { f_hat };
         let info = if self.cfg.nmpc.initialisation == Initialisation::InverseModel {
             self.fill_inverse_model(k, f_hat);
             self.nmpc

@@ -189,6 +189,12 @@ impl Supervisor {
         }
     }
 
+    /// Fault injection: makes the cascade's NMPC fail while `on`
+    /// ([`AxisController::set_nmpc_fault`]); the ladder answers with its level-1 fallback.
+    pub fn set_nmpc_fault(&mut self, on: bool) {
+        self.ctrl.set_nmpc_fault(on);
+    }
+
     /// The status snapshot.
     pub fn status(&self) -> Status {
         Status {
