@@ -1,17 +1,21 @@
 """The supervisor from Python: step never raises for four floats and gives finite commands in [-1, 1];
 only a bad t raises InvalidInput; the scenario keys [supervisor] and [[faults]]; simulate with the
-supervisor on; the fault matrix with its rules (every kind, with the supervisor on and off)."""
+supervisor on; the fault matrix with its rules (every kind, with the supervisor on and off): the NMPC's
+level-1 fallback, the safe state's reason, the pressures against the supply in force, how a stopped
+carriage came to rest."""
 
 from __future__ import annotations
 
 import math
 import random
+from dataclasses import replace
 
 import pytest
 
 import pm_axis
 from pm_axis import InvalidInput, Scenario, Supervisor, simulate
-from pm_axis.faults import CASES, run_case
+from pm_axis.analysis import RIG_BOUNDS
+from pm_axis.faults import CASES, DL_MAX, Case, _pressure_violation, matrix_scenario, rest_cells, run_case
 from pm_axis.plant import Plant
 from pm_axis.supervisor import REASONS
 
@@ -91,3 +95,47 @@ def test_simulate_without_faults_is_the_same_with_the_supervisor() -> None:
 def test_fault_matrix(case) -> None:  # type: ignore[no-untyped-def]
     row = run_case(case)
     assert row.violations() == [], row
+
+
+def _case(name: str) -> Case:
+    return next(c for c in CASES if c.name == name)
+
+
+def test_an_nmpc_failure_gives_the_level_one_fallback_and_the_nmpc_runs_again() -> None:
+    case = _case("nmpc_failure, 0.2 s")
+    out = simulate(matrix_scenario(case, True))
+    level = out.extra["supervisor_level"]
+    window = (out.t >= case.fault["start"]) & (out.t < case.fault["end"])
+    assert set(level[window]) == {1.0}
+    assert set(level[~window]) == {0.0}
+    counts = dict(zip(REASONS, out.extra["supervisor_counts"], strict=True))
+    # The NMPC is due again after each failure: it fails at every inner sample of the window.
+    assert counts["nmpc_failure"] == int(window.sum())
+    assert len(out.extra["supervisor_safe_reason"]) == 0
+    assert out.metrics["supervisor_level_max"] == 1 and not out.metrics["safe_state_entered"]
+    with pytest.raises(InvalidInput, match=r"faults\[0\].channel"):
+        Scenario({"faults": [{"kind": "nmpc_failure", "channel": "x", "start": 0, "end": 1}]})
+
+
+def test_the_matrix_checks_the_reason_and_the_supply_in_force() -> None:
+    case = _case("supply_drop to 2.5 bar")
+    row = run_case(case)
+    assert row.violations() == []
+    assert replace(row, safe_reason="watchdog").violations() == ["safe state for watchdog, not tracking_error"]
+    # The same run held to a supply of 1.2 bar from t = 0: the muscles hold more than 1.1 x 1.2 bar, which the
+    # rule of 1.1 x the nominal supply would not see.
+    on = simulate(matrix_scenario(case, True))
+    assert _pressure_violation({**case.fault, "start": 0.0, "value": 1.2e5}, on) is not None
+    assert _pressure_violation(case.fault, on) is None
+
+
+def test_a_safe_state_case_reports_how_the_carriage_came_to_rest() -> None:
+    row = run_case(_case("sensor_dropout x, 0.5 s"))
+    assert row.safe_reason == "fault_timeout" and row.rest is not None
+    # Up to the safe state the error is the tracking error; after it the trajectory moves on without the carriage.
+    on = simulate(matrix_scenario(row.case, True))
+    assert row.max_ex_mm <= RIG_BOUNDS["max_abs_ex_mm"] < on.metrics["max_abs_ex_mm"]
+    assert row.rest.after_s is not None and 0.0 < row.rest.after_s < 1.5
+    assert row.rest.peak_speed >= 0.4
+    assert 10.0 < row.rest.end_stop_mm < 0.5 * DL_MAX * 1e3
+    assert rest_cells(row)[0] == f"{row.rest.after_s * 1e3:.0f}"

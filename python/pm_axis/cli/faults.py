@@ -30,7 +30,7 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
 
 def cmd_faults(args: argparse.Namespace) -> int:
     """The fault matrix; exit 1 if a case breaks the matrix's rules."""
-    from ..faults import matrix_markdown, run_matrix
+    from ..faults import matrix_markdown, rest_cells, run_matrix
 
     rows = run_matrix(progress=None if args.quiet else progress)
     if args.json:
@@ -43,6 +43,11 @@ def cmd_faults(args: argparse.Namespace) -> int:
                         "level": r.level,
                         "max_abs_ex_mm": r.max_ex_mm,
                         "outcome": r.outcome_text(),
+                        "safe_reason": r.safe_reason,
+                        "nmpc_failures": r.nmpc_failures,
+                        "to_rest_s": None if r.rest is None else r.rest.after_s,
+                        "peak_speed_after_fault": None if r.rest is None else r.rest.peak_speed,
+                        "end_stop_distance_at_rest_mm": None if r.rest is None else r.rest.end_stop_mm,
                         "without_supervisor_max_abs_ex_mm": r.off_max_ex_mm,
                         "without_supervisor_end_stop_hit": r.off_end_stop,
                         "violations": r.violations(),
@@ -57,10 +62,26 @@ def cmd_faults(args: argparse.Namespace) -> int:
         print(
             text_table(
                 [
-                    (r.case.name, str(r.level), f"{r.max_ex_mm:.2f}", r.outcome_text(), f"{r.off_max_ex_mm:.2f}")
+                    (
+                        r.case.name,
+                        str(r.level),
+                        f"{r.max_ex_mm:.2f}",
+                        r.outcome_text(),
+                        *rest_cells(r),
+                        f"{r.off_max_ex_mm:.2f}",
+                    )
                     for r in rows
                 ],
-                ("fault", "level", "max |e_x| mm", "outcome", "without: max |e_x| mm"),
+                (
+                    "fault",
+                    "level",
+                    "max |e_x| mm",
+                    "outcome",
+                    "to rest ms",
+                    "peak speed m/s",
+                    "end stop at rest mm",
+                    "without: max |e_x| mm",
+                ),
             )
         )
     bad = [f"{r.case.name}: {', '.join(r.violations())}" for r in rows if r.violations()]
