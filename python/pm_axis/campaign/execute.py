@@ -1,5 +1,6 @@
 """Running a campaign: `run_one` (one run as a table row, what the workers execute) and `run` (every run,
-on a thread pool, any `concurrent.futures.Executor` or a Dask client; Ctrl-C keeps the finished rows)."""
+on a thread pool, any `concurrent.futures.Executor` or a Dask client; Ctrl-C keeps the finished rows and
+stops the running simulations on threads only)."""
 
 from __future__ import annotations
 
@@ -59,7 +60,7 @@ def run_one(index: int, scenario: dict[str, Any], arrays: bool = False, cancel: 
 
 
 class CampaignInterrupted(KeyboardInterrupt):
-    """Ctrl-C during `run`: the running simulations were stopped; ``result`` holds the finished rows."""
+    """Ctrl-C during `run`: ``result`` holds the finished rows (which runs were stopped: `run`)."""
 
     def __init__(self, result: CampaignResult) -> None:
         super().__init__(f"campaign interrupted after {len(result.table)} of {len(result.campaign)} runs")
@@ -102,8 +103,20 @@ def run(
     ``executor``: None, a local thread pool with one thread per core (`simulate` releases the GIL);
     ``"serial"``; any `concurrent.futures.Executor`; or a ``dask.distributed.Client``. ``arrays=True``
     keeps each run's recorded arrays (``result.arrays``); otherwise runs record none. A run that fails or
-    diverges is a row with its status. Ctrl-C stops the running simulations and raises
-    `CampaignInterrupted` holding the finished rows.
+    diverges is a row with its status.
+
+    Ctrl-C raises `CampaignInterrupted` holding the rows of the runs that had finished. What happens to the
+    others depends on where they run:
+
+    - ``"serial"``, the own thread pool (None) or a `concurrent.futures.ThreadPoolExecutor`: the running
+      simulations stop at their next inner sample (a shared cancel token) and the queued ones never start;
+      the own pool is shut down before `run` returns.
+    - any other `concurrent.futures.Executor` (a ``ProcessPoolExecutor``): the queued runs are cancelled,
+      but the token does not reach other processes, so the runs already executing go on to their end in
+      their workers (unless the workers receive the Ctrl-C themselves, as a terminal's foreground process
+      group does) and their rows are lost; the executor is the caller's and stays open.
+    - a Dask client: the runs are cancelled with ``client.cancel``; Dask drops the queued ones, but a run
+      already executing on a worker cannot be interrupted there and runs to its end, its row discarded.
     """
     jobs = c.jobs(arrays)
     token = CancelToken()
