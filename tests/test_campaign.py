@@ -47,18 +47,39 @@ def test_runs_derive_from_seed_and_index_only():
     other = cp.Campaign(SHORT, grid=a.grid, samples=a.samples, n=2, seed=8)
     assert other.job(3).scenario != a.job(3).scenario
     # the grid's last key runs fastest, each point gets its n samples
-    assert [(j.varied["plant.mass"], j.varied["plant.friction"]) for j in a.jobs()][:4] == [
+    assert [(j.varied["plant.mass"], j.varied["plant.friction factor"]) for j in a.jobs()][:4] == [
         (20.0, 0.5),
         (20.0, 0.5),
         (20.0, 2.0),
         (20.0, 2.0),
     ]
     for j in a.jobs():
-        f = j.varied["plant.valve.sonic_conductance"]
+        f = j.varied["plant.valve.sonic_conductance factor"]
         assert 0.7 <= f <= 1.3
         base = SHORT["plant"]["valve"]["sonic_conductance"]
         assert j.scenario["plant"]["valve"]["sonic_conductance"] == pytest.approx(base * f)
         assert 40 <= j.scenario["controller"]["observer_bandwidth"] <= 80
+
+
+def test_a_scaled_keys_column_is_named_for_the_factor_it_holds(tmp_path):
+    c = cp.Campaign(
+        SHORT,
+        grid={"plant.valve.sonic_conductance": ["x1.3"], "plant.mass": [25.0]},
+        samples={"plant.friction": "x0.5..2"},
+        n=1,
+    )
+    assert c.varied == ["plant.valve.sonic_conductance factor", "plant.mass", "plant.friction factor", "sensors.seed"]
+    assert c.grid_keys == ["plant.valve.sonic_conductance factor", "plant.mass"]
+    j = c.job(0)
+    assert j.varied["plant.valve.sonic_conductance factor"] == 1.3
+    assert "plant.valve.sonic_conductance" not in j.varied
+    assert j.scenario["plant"]["valve"]["sonic_conductance"] == pytest.approx(
+        1.3 * SHORT["plant"]["valve"]["sonic_conductance"]
+    )
+    header = cp.CampaignResult(c, []).to_csv(tmp_path / "t.csv").read_text().splitlines()[0]
+    assert header.startswith("index,plant.valve.sonic_conductance factor,plant.mass,plant.friction factor,")
+    with pytest.raises(InvalidInput, match=r"grid.plant.mass: mixes scale factors"):
+        cp.Campaign(SHORT, grid={"plant.mass": ["x1.1", 30.0]})
 
 
 def test_scaling_a_table_scales_every_member_and_false_stays_off():
@@ -141,7 +162,12 @@ def test_the_table_is_the_same_serially_on_threads_and_on_an_executor():
     threads = cp.run(c, progress=False).table
     with ThreadPoolExecutor(3) as ex:
         pool = cp.run(c, ex, progress=False).table
-    assert list(serial.columns[:4]) == ["index", "plant.mass", "plant.friction", "plant.valve.sonic_conductance"]
+    assert list(serial.columns[:4]) == [
+        "index",
+        "plant.mass",
+        "plant.friction factor",
+        "plant.valve.sonic_conductance factor",
+    ]
     assert (serial["status"] == "ok").all()
     assert no_timing(serial).equals(no_timing(threads))
     assert no_timing(serial).equals(no_timing(pool))
@@ -171,7 +197,8 @@ def test_results_write_csv_and_parquet_and_draw(tmp_path):
     pq = pd.read_parquet(r.to_parquet(tmp_path / "r.parquet"))
     assert pq["status"].tolist() == r.table["status"].tolist()
     w = r.worst("plant.mass", "plant.friction")
-    assert w.loc[2.0, 45.0] == r.table.query("`plant.mass` == 45 and `plant.friction` == 2")["max_abs_ex_mm"].max()
+    worst = r.table.query("`plant.mass` == 45 and `plant.friction factor` == 2")["max_abs_ex_mm"].max()
+    assert w.loc[2.0, 45.0] == worst
     pytest.importorskip("matplotlib")
     r.heatmap("plant.mass", "plant.friction", path=tmp_path / "h.png")
     r.plot("plant.mass", "max_abs_ex_mm", hue="plant.friction", path=tmp_path / "p.png")

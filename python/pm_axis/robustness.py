@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from .analysis import PAPER
-from .campaign import Campaign, CampaignResult, run, worst_of, worst_table
+from .campaign import Campaign, CampaignResult, factor_column, run, worst_of, worst_table
 from .scenario import Scenario
 
 __all__ = ["GRID", "PRESETS", "SCENARIOS", "campaign", "markdown", "figure", "robustness"]
@@ -32,8 +32,10 @@ GRID: dict[str, list[Any]] = {
     "plant.friction": ["x0.5", "x1", "x2"],
 }
 
-#: The grid point of the scenario itself.
-NOMINAL = {"plant.mass": 30.0, "plant.valve.sonic_conductance": 1.0, "plant.friction": 1.0}
+#: The table columns of the grid (the scaled keys' columns hold their factors).
+COLUMNS = ["plant.mass", factor_column("plant.valve.sonic_conductance"), factor_column("plant.friction")]
+#: The grid point of the scenario itself (by column).
+NOMINAL = dict(zip(COLUMNS, (30.0, 1.0, 1.0), strict=True))
 
 _SEED = 2026
 
@@ -77,7 +79,7 @@ def _mm(v: float, status: str = "ok") -> str:
 
 def worse_points(t: Any, metric: str = "max_abs_ex_mm") -> list[str]:
     """The grid points (observer included) where ``tuned`` has a larger ``metric`` than ``paper``."""
-    keys = ["controller.observer", *GRID]
+    keys = ["controller.observer", *COLUMNS]
     p = _key_index(t[t["controller.preset"] == "paper"], keys)
     q = _key_index(t[t["controller.preset"] == "tuned"], keys)
     out = []

@@ -8,7 +8,8 @@ sample is drawn from ``{"uniform": [lo, hi]}``, ``{"normal": [mean, sd]}``, ``{"
 ``{"scale": <any numeric distribution>}``. Scaling a table key (``plant.friction``) scales every float
 member of it (integer members such as ``plant.hysteresis.elements`` are counts and stay); a table that is
 ``false`` (off) stays off, since a zero force scaled is zero. A scaled integer key is rounded. The column
-of a scaled key holds the factor.
+of a scaled key holds the factor and is named for it: ``"plant.friction factor"`` (`factor_column`); a
+grid key takes factors or values, not both.
 
 Run ``i``'s scenario depends only on the campaign (base, grid, samples, ``n``, ``seed``) and ``i``: its
 samples come from a generator seeded with ``(seed, i)``, and so does ``sensors.seed`` unless the campaign
@@ -26,6 +27,7 @@ from __future__ import annotations
 # here beside `__all__`, which the API reference lists).
 from .execute import STATUSES as STATUSES
 from .execute import CampaignInterrupted, run, run_one
+from .keys import factor_column as factor_column
 from .result import TIMING_COLUMNS as TIMING_COLUMNS
 from .result import CampaignResult
 from .result import worst_of as worst_of

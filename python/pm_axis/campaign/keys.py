@@ -24,6 +24,7 @@ __all__ = [
     "check_key",
     "check_scalable",
     "column_value",
+    "factor_column",
     "get_value",
     "grid_value",
     "parse_distribution",
@@ -185,6 +186,12 @@ def assign(d: dict[str, Any], key: str, value: Any, relative: bool) -> None:
     elif schema.KEYS[key]["kind"] == "int" and isinstance(value, float) and value.is_integer():
         value = int(value)
     _set_value(d, key, value)
+
+
+def factor_column(key: str) -> str:
+    """The table column of ``key`` varied by a scale factor (``"x0.5"``, ``"x0.7..1.3"``): it holds the
+    factor, so it is named for it (``"plant.friction factor"``), not for the key's value."""
+    return f"{key} factor"
 
 
 def column_value(v: Any) -> Any:

@@ -10,6 +10,7 @@ from typing import Any
 
 from ..errors import InvalidInput, PmAxisError
 from ..simulation import METRICS
+from .keys import factor_column
 from .spec import Campaign
 
 __all__ = ["TIMING_COLUMNS", "CampaignResult", "worst_of", "worst_table"]
@@ -18,11 +19,19 @@ __all__ = ["TIMING_COLUMNS", "CampaignResult", "worst_of", "worst_table"]
 TIMING_COLUMNS = ("wall_s",)
 
 
+def column(table: Any, k: str, where: str) -> str:
+    """The column of ``k``: ``k`` itself, or the factor column of a key varied by a scale factor."""
+    if k in table.columns:
+        return k
+    if factor_column(k) in table.columns:
+        return factor_column(k)
+    raise InvalidInput(f"{where}: {k!r} is not a column of the table")
+
+
 def worst_table(table: Any, x: str, y: str, metric: str = "max_abs_ex_mm") -> Any:
-    """`CampaignResult.worst` of a table (or a selection of its rows)."""
-    for k in (x, y):
-        if k not in table.columns:
-            raise InvalidInput(f"heatmap: {k!r} is not a column of the table")
+    """`CampaignResult.worst` of a table (or a selection of its rows); ``x`` and ``y`` name columns or the
+    keys of factor columns."""
+    x, y = column(table, x, "heatmap"), column(table, y, "heatmap")
     t = table.copy()
     t[metric] = t[metric].astype(float).where(t["status"] == "ok", math.inf)
     return t.pivot_table(index=y, columns=x, values=metric, aggfunc="max")
@@ -86,9 +95,8 @@ class CampaignResult:
         """``y`` against ``x``, one series per value of ``hue``; saved to ``path`` if given; returns the figure."""
         from ..plots_campaign import scatter
 
-        for k in (x, y, hue):
-            if k is not None and k not in self.table.columns:
-                raise InvalidInput(f"plot: {k!r} is not a column of the table")
+        x, y = column(self.table, x, "plot"), column(self.table, y, "plot")
+        hue = None if hue is None else column(self.table, hue, "plot")
         return scatter(self.table, x, y, hue, path=path, ax=ax)
 
 

@@ -21,6 +21,7 @@ from .keys import (
     check_key,
     check_scalable,
     column_value,
+    factor_column,
     get_value,
     grid_value,
     parse_distribution,
@@ -66,6 +67,10 @@ class Campaign:
             if not isinstance(values, list | tuple) or not values:
                 raise InvalidInput(f"grid.{k}: must be a non-empty list of values")
             parsed = [grid_value(v, f"grid.{k}[{i}]") for i, v in enumerate(values)]
+            if len({rel for _, rel in parsed}) > 1:
+                raise InvalidInput(
+                    f"grid.{k}: mixes scale factors ('x0.5') and values; its column holds one or the other"
+                )
             for i, (v, rel) in enumerate(parsed):
                 if rel:
                     check_scalable(k, "grid")
@@ -126,14 +131,17 @@ class Campaign:
 
     @property
     def varied(self) -> list[str]:
-        """The varied keys, in column order (grid keys, sample keys, then ``sensors.seed``)."""
-        keys = [k for k, _ in self._grid] + [k for k, _ in self._samples]
+        """The columns of the varied keys, in order (grid keys, sample keys, then ``sensors.seed``): a key's
+        dotted path, or `factor_column` of it for a key varied by a scale factor (the column holds the
+        factor, not the key's value)."""
+        keys = [factor_column(k) if v[0][1] else k for k, v in self._grid]
+        keys += [factor_column(k) if d.relative else k for k, d in self._samples]
         return keys if SEED_KEY in keys else [*keys, SEED_KEY]
 
     @property
     def grid_keys(self) -> list[str]:
-        """The grid's keys, in order."""
-        return [k for k, _ in self._grid]
+        """The columns of the grid's keys, in order (see `varied`)."""
+        return [factor_column(k) if v[0][1] else k for k, v in self._grid]
 
     def __len__(self) -> int:
         return math.prod(len(v) for _, v in self._grid) * self.n
@@ -153,12 +161,15 @@ class Campaign:
             point, j = divmod(point, len(values))
             v, rel = values[j]
             assign(d, k, v, rel)
-            varied[k] = v
+            varied[factor_column(k) if rel else k] = v
         rng = np.random.default_rng([self.seed, index])
         for k, dist in self._samples:
             v = dist.sample(rng)
             assign(d, k, v, dist.relative)
-            varied[k] = v if dist.relative else get_value(d, k)
+            if dist.relative:
+                varied[factor_column(k)] = v
+            else:
+                varied[k] = get_value(d, k)
         seed = int(rng.integers(0, 2**63 - 1))
         if SEED_KEY not in varied:
             d["sensors"]["seed"] = seed
