@@ -260,3 +260,30 @@ def test_the_tuned_preset_halves_the_paper_settings_error_on_rig_hard():
         return m["max_abs_ex_mm"]
 
     assert max_ex("tuned") <= 0.5 * max_ex("paper")
+
+
+def _factors(values):
+    return [float(str(v).lstrip("x")) for v in values]
+
+
+def test_tunes_held_out_cases_lie_inside_and_outside_the_training_box():
+    from pm_axis import tune
+
+    for k, train in tune.TRAINING.items():
+        lo, hi = min(_factors(train)), max(_factors(train))
+        assert all(lo < v < hi for v in _factors(tune.HELD_OUT[k])), k
+        assert all(v < lo or v > hi for v in _factors(tune.OUTSIDE[k])), k
+    assert "mass 15 and 50 kg, valve x0.6 and x1.4" in tune._points_text(tune.OUTSIDE)
+
+
+def test_robustness_worst_off_the_corners_leaves_out_the_training_cases():
+    import itertools
+
+    from pm_axis import robustness, tune
+
+    grid = [_factors(v) for v in robustness.GRID.values()]
+    table = pd.DataFrame(list(itertools.product(*grid)), columns=robustness.COLUMNS)
+    off = robustness.off_corners(table)
+    assert len(table) - len(off) == 8
+    corners = set(itertools.product(*(_factors(v) for v in tune.TRAINING.values())))
+    assert corners == set(map(tuple, table.drop(off.index).to_numpy().tolist()))

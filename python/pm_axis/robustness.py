@@ -17,7 +17,7 @@ from .analysis import PAPER
 from .campaign import Campaign, CampaignResult, factor_column, run, worst_of, worst_table
 from .scenario import Scenario
 
-__all__ = ["GRID", "PRESETS", "SCENARIOS", "campaign", "markdown", "figure", "robustness"]
+__all__ = ["CORNERS", "GRID", "PRESETS", "SCENARIOS", "campaign", "markdown", "figure", "off_corners", "robustness"]
 
 #: The scenarios of the campaign.
 SCENARIOS: tuple[str, ...] = ("rig", "rig_hard")
@@ -34,6 +34,12 @@ GRID: dict[str, list[Any]] = {
 
 #: The table columns of the grid (the scaled keys' columns hold their factors).
 COLUMNS = ["plant.mass", factor_column("plant.valve.sonic_conductance"), factor_column("plant.friction")]
+#: The grid's corners by column: the extremes of each key (the factors as numbers); they are the training
+#: cases of `pm_axis.tune`, which found the ``tuned`` preset.
+CORNERS = {
+    c: (min(vals), max(vals))
+    for c, vals in ((c, [float(str(v).lstrip("x")) for v in GRID[k]]) for c, k in zip(COLUMNS, GRID, strict=True))
+}
 #: The grid point of the scenario itself (by column).
 NOMINAL = dict(zip(COLUMNS, (30.0, 1.0, 1.0), strict=True))
 
@@ -71,6 +77,15 @@ def _nominal(rows: Any) -> Any:
     return sel.iloc[0]
 
 
+def off_corners(rows: Any) -> Any:
+    """The rows of ``rows`` not at a corner of the grid (`CORNERS`): the cases ``tuned`` was not tuned on."""
+    at = None
+    for c, ends in CORNERS.items():
+        on = rows[c].isin(ends)
+        at = on if at is None else at & on
+    return rows if at is None else rows[~at]
+
+
 def _mm(v: float, status: str = "ok") -> str:
     if status != "ok" or not math.isfinite(v):
         return "diverged" if status in ("ok", "diverged", "end_stop") else status
@@ -103,8 +118,8 @@ def markdown(results: dict[str, CampaignResult]) -> str:
     """The README's robustness tables: the scenario's own point and the worst over the grid, for each
     preset with and without the observer, beside the paper's figures; then where ``tuned`` is worse."""
     header = "| scenario | controller | observer | max \\|e_x\\| at the scenario [mm] | worst over the grid [mm] | "
-    header += "median over the grid [mm] | paper's rig [mm] |"
-    lines = [header, "| --- | --- | --- | ---: | ---: | ---: | ---: |"]
+    header += "worst off the grid's corners [mm] | median over the grid [mm] | paper's rig [mm] |"
+    lines = [header, "| --- | --- | --- | ---: | ---: | ---: | ---: | ---: |"]
     for name, r in results.items():
         t = r.table
         for preset in PRESETS:
@@ -122,6 +137,7 @@ def markdown(results: dict[str, CampaignResult]) -> str:
                     "on" if observer else "off",
                     _mm(float(nom["max_abs_ex_mm"]), str(nom["status"])),
                     _mm(worst_of(rows)),
+                    _mm(worst_of(off_corners(rows))),
                     _mm(median),
                     f"~{paper:g}",
                 ]
@@ -131,7 +147,9 @@ def markdown(results: dict[str, CampaignResult]) -> str:
     lines.append(
         f"The grid: {n} plants per scenario (mass {', '.join(f'{m:g}' for m in GRID['plant.mass'])} kg; valve "
         "conductance x0.7, x1, x1.3; friction x0.5, x1, x2), each with and without the observer; a diverged run "
-        "makes the worst case diverged."
+        "makes the worst case diverged. The worst over the grid includes its 8 corners (mass 20 and 45 kg, valve "
+        "x0.7 and x1.3, friction x0.5 and x2), which are the training cases `tuned` was tuned on (`pm-axis tune`); "
+        "the worst off the corners leaves them out."
     )
     for name, r in results.items():
         worse = worse_points(r.table)

@@ -7,9 +7,11 @@ The training set is the corners of the robustness grid (mass 20 and 45 kg, valve
 x1.3, friction x0.5 and x2) on ``rig`` and ``rig_hard``, with the sensor seeds of campaign seed
 `TRAIN_SEED`. The search starts from the paper's settings and random ones, then moves one setting at a
 time (`search`). A candidate is only accepted if the ``rig`` scenario itself still meets every rig bound.
-The result is judged on held-out cases: inner points of the grid (mass 25 and 40 kg, valve x0.85 and
-x1.15, friction x0.7 and x1.4) with the seeds of `HELD_OUT_SEED`. The settings found ship as the
-controller preset ``tuned`` (`pm_axis.scenario.CONTROLLER_PRESETS`).
+The result is judged on held-out cases with the seeds of `HELD_OUT_SEED`: inner points of the training box
+(`HELD_OUT`: mass 25 and 40 kg, valve x0.85 and x1.15, friction x0.7 and x1.4; interpolation), and points
+outside it in every key (`OUTSIDE`: mass 15 and 50 kg, valve x0.6 and x1.4, friction x0.4 and x2.5;
+extrapolation). The settings found ship as the controller preset ``tuned``
+(`pm_axis.scenario.CONTROLLER_PRESETS`).
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ from .analysis import RIG_BOUNDS
 from .campaign import Campaign, run, run_one, worst_of
 from .scenario import CONTROLLER_PRESETS, PRESET_KEYS, Scenario
 
-__all__ = ["HELD_OUT", "SPACE", "TRAINING", "Search", "evaluate", "report", "search"]
+__all__ = ["HELD_OUT", "OUTSIDE", "SPACE", "TRAINING", "Search", "evaluate", "report", "search"]
 
 #: The scenarios tuned on and judged on.
 SCENARIOS: tuple[str, ...] = ("rig", "rig_hard")
@@ -46,7 +48,7 @@ SPACE: dict[str, list[Any]] = {
     "iterations": [1, 2, 3],
 }
 
-#: The training plants (grid corners) and the held-out ones (inner points).
+#: The training plants (grid corners), the held-out ones inside their box (inner points) and outside it.
 TRAINING: dict[str, list[Any]] = {
     "plant.mass": [20.0, 45.0],
     "plant.valve.sonic_conductance": ["x0.7", "x1.3"],
@@ -56,6 +58,11 @@ HELD_OUT: dict[str, list[Any]] = {
     "plant.mass": [25.0, 40.0],
     "plant.valve.sonic_conductance": ["x0.85", "x1.15"],
     "plant.friction": ["x0.7", "x1.4"],
+}
+OUTSIDE: dict[str, list[Any]] = {
+    "plant.mass": [15.0, 50.0],
+    "plant.valve.sonic_conductance": ["x0.6", "x1.4"],
+    "plant.friction": ["x0.4", "x2.5"],
 }
 TRAIN_SEED = 1
 HELD_OUT_SEED = 2
@@ -149,7 +156,7 @@ def search(
 
 def report(settings: dict[str, dict[str, Any]], executor: Any = None) -> list[dict[str, Any]]:
     """For each named settings (``{"paper": {...}, "tuned": {...}}``): the metrics on each scenario, and the
-    worst max |e_x| on the training and the held-out cases."""
+    worst max |e_x| on the training cases and on the held-out cases inside and outside their box."""
     out = []
     for name, s in settings.items():
         row: dict[str, Any] = {"settings": name}
@@ -160,6 +167,7 @@ def report(settings: dict[str, dict[str, Any]], executor: Any = None) -> list[di
             )
         row["training"] = evaluate(s, TRAINING, TRAIN_SEED, executor)["by_scenario"]
         row["held_out"] = evaluate(s, HELD_OUT, HELD_OUT_SEED, executor)["by_scenario"]
+        row["outside"] = evaluate(s, OUTSIDE, HELD_OUT_SEED, executor)["by_scenario"]
         out.append(row)
     return out
 
@@ -181,6 +189,20 @@ def settings_text(s: dict[str, Any]) -> str:
         return f"{x:g}" if isinstance(x, float) else str(x)
 
     return ", ".join(f"{k} = {v(s[k])}" for k in PRESET_KEYS if k in s)
+
+
+def _points_text(points: dict[str, list[Any]]) -> str:
+    """``mass 20 and 45 kg, valve x0.7 and x1.3, friction x0.5 and x2`` of a grid of `TRAINING`'s keys."""
+    names = {
+        "plant.mass": ("mass", " kg"),
+        "plant.valve.sonic_conductance": ("valve", ""),
+        "plant.friction": ("friction", ""),
+    }
+    parts = []
+    for k, values in points.items():
+        name, unit = names[k]
+        parts.append(f"{name} {' and '.join(v if isinstance(v, str) else f'{v:g}' for v in values)}{unit}")
+    return ", ".join(parts)
 
 
 def report_markdown(rows: list[dict[str, Any]]) -> str:
@@ -215,6 +237,15 @@ def report_markdown(rows: list[dict[str, Any]]) -> str:
     for sc in SCENARIOS:
         add(f"training cases on `{sc}`, worst max \\|e_x\\| [mm]", [_mm(r["training"][sc]) for r in rows])
         add(f"held-out cases on `{sc}`, worst max \\|e_x\\| [mm]", [_mm(r["held_out"][sc]) for r in rows])
+        add(
+            f"held-out cases outside the training box on `{sc}`, worst max \\|e_x\\| [mm]",
+            [_mm(r["outside"][sc]) for r in rows],
+        )
+    lines.append("")
+    lines.append(
+        f"Training cases: the corners of the robustness grid ({_points_text(TRAINING)}). Held-out cases: inside "
+        f"their box ({_points_text(HELD_OUT)}), and outside it in every key ({_points_text(OUTSIDE)})."
+    )
     lines.append("")
     for r in rows:
         s = CONTROLLER_PRESETS.get(r["settings"])
