@@ -139,3 +139,14 @@ def test_a_safe_state_case_reports_how_the_carriage_came_to_rest() -> None:
     assert row.rest.peak_speed >= 0.4
     assert 10.0 < row.rest.end_stop_mm < 0.5 * DL_MAX * 1e3
     assert rest_cells(row)[0] == f"{row.rest.after_s * 1e3:.0f}"
+
+
+def test_the_reproduce_table_shows_the_supervisors_rows_only_for_supervised_runs() -> None:
+    from pm_axis.cli.reproduce import reproduce_markdown
+
+    short = Scenario.builtin("nominal").replace(duration=1.0, record_interval=0.0)
+    plain = reproduce_markdown({"nominal": simulate(short)})
+    assert "supervisor level" not in plain and "safe state" not in plain
+    assert "without the supervisor" in plain
+    supervised = reproduce_markdown({"nominal": simulate(short.replace(supervisor={"enabled": True}))})
+    assert "| supervisor level | 0 |" in supervised and "| safe state | no |" in supervised

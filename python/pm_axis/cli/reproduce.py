@@ -52,7 +52,17 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
     r.set_defaults(func=cmd_reproduce)
 
 
+#: The metrics of the supervisor: 0 and no in every run without it, so left out of a table of such runs.
+SUPERVISOR_METRICS = ("supervisor_level_max", "safe_state_entered")
+
+
+def _supervised(r: Any) -> bool:
+    return bool(r.scenario.to_dict()["supervisor"]["enabled"])
+
+
 def _metric_rows(results: dict[str, Any]) -> list[tuple[str, ...]]:
+    """The table's rows: every metric, the supervisor's only if a run has it (the built-ins run without)."""
+    supervised = any(_supervised(r) for r in results.values())
     return [
         (
             metric_label(m),
@@ -60,6 +70,7 @@ def _metric_rows(results: dict[str, Any]) -> list[tuple[str, ...]]:
             PAPER_COLUMN.get(m.name, ""),
         )
         for m in METRICS
+        if supervised or m.name not in SUPERVISOR_METRICS
     ]
 
 
@@ -87,6 +98,8 @@ def reproduce_markdown(results: dict[str, Any]) -> str:
             f"~{PAPER['max_abs_ex_mm_no_observer']:g} mm."
         )
     lines.append(f"- The rig bounds: {bounds_text()}.")
+    if not any(_supervised(r) for r in results.values()):
+        lines.append("- The runs are without the supervisor (`[supervisor]`; its fault matrix: `pm-axis faults`).")
     return "\n".join(lines)
 
 
