@@ -24,6 +24,15 @@ fn supervisor() -> Supervisor {
     .unwrap()
 }
 
+/// The five-second reference, a plant at its start and the supervisor reset to it.
+fn started(params: PlantParams) -> (pm_core::trajectory::Reference, Plant, Supervisor) {
+    let r = five_seconds();
+    let plant = start_plant(params, &r);
+    let mut sup = supervisor();
+    sup.reset(meas(&plant)).unwrap();
+    (r, plant, sup)
+}
+
 fn meas(p: &Plant) -> [f64; 4] {
     let s = p.state();
     [s[0], s[1], s[2], s[3]]
@@ -46,10 +55,7 @@ const WILD: [f64; 12] = [
 
 #[test]
 fn step_never_fails_for_any_measurement_and_commands_stay_finite_and_bounded() {
-    let r = five_seconds();
-    let mut plant = start_plant(PlantParams::RIG, &r);
-    let mut sup = supervisor();
-    sup.reset(meas(&plant)).unwrap();
+    let (_, mut plant, mut sup) = started(PlantParams::RIG);
     let mut rng = Rng::new(3);
     for k in 0..3000 {
         let mut y = meas(&plant);
@@ -273,10 +279,7 @@ fn the_flat_inputs_fallback_tracks_without_the_nmpc() {
 /// safe state; once it may run again, the NMPC runs at the next step and the level is 0.
 #[test]
 fn an_nmpc_failure_falls_back_to_the_flat_inputs_and_the_nmpc_runs_again() {
-    let r = five_seconds();
-    let mut plant = start_plant(PlantParams::NOMINAL, &r);
-    let mut sup = supervisor();
-    sup.reset(meas(&plant)).unwrap();
+    let (r, mut plant, mut sup) = started(PlantParams::NOMINAL);
     let (from, to) = (1000usize, 1200usize);
     let mut worst: f64 = 0.0;
     for k in 0..2000usize {
