@@ -99,6 +99,8 @@ def fit_force_map(datasets: Sequence[RigData], min_force: float = 10.0) -> FitRe
         rms=float(np.sqrt(np.mean(r**2))),
         unit="N",
         n_points=int(use.sum()),
+        residuals=r,
+        segments=[int(u.sum()) for u in np.split(use, np.cumsum([len(y) for y in rows_y])[:-1])],
     )
     for (name, p, _side), xm, y in zip(labels, rows_x, rows_y, strict=True):
         fit.traces.append(Trace(name, p / 1e5, y, np.maximum(xm @ coef, 0.0), "pressure (bar)", "force (N)"))

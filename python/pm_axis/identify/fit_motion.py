@@ -12,6 +12,7 @@ uncertainty (and, for the mass, the friction's).
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -24,11 +25,13 @@ from .fit_force import force_map_of
 from .fit_result import FitResult, Trace, covariance, jacobian, propagate, require_points
 from .rigdata import RigData
 
-__all__ = ["fit_friction", "fit_mass", "friction_of", "FRICTION_NAMES"]
+__all__ = ["fit_friction", "fit_mass", "friction_of", "motion_covariance", "FRICTION_BOUNDS", "FRICTION_NAMES"]
 
 FRICTION_NAMES = ["coulomb", "static", "stribeck_velocity", "viscous"]
 _LOWER = np.array([0.0, 0.0, 1e-3, 0.0])
 _UPPER = np.array([1e4, 1e4, 1.0, 1e5])
+#: (name, lower, upper) of the friction fit's bounds; a value at one is suspect.
+FRICTION_BOUNDS = [(n, float(lo), float(hi)) for n, lo, hi in zip(FRICTION_NAMES, _LOWER, _UPPER, strict=True)]
 
 
 def friction_of(fit: FitResult) -> dict[str, float]:
@@ -49,12 +52,19 @@ class _Windows:
     t: list[NDArray[np.float64]]
 
     def friction_integral(self, th: NDArray[np.float64]) -> NDArray[np.float64]:
-        return np.array(
-            [
-                np.trapezoid(_model.friction(th[0], th[1], th[2], th[3], v), t)
-                for v, t in zip(self.v, self.t, strict=True)
-            ]
-        )
+        """The trapezoid integral of the friction force over each window (one kernel call for all)."""
+        if not self.v:
+            return np.zeros(0)
+        v, t = np.concatenate(self.v), np.concatenate(self.t)
+        f = _model.friction(th[0], th[1], th[2], th[3], v)
+        pairs = 0.5 * (f[1:] + f[:-1]) * np.diff(t)
+        starts = np.cumsum([0] + [len(x) for x in self.v[:-1]])
+        pairs[starts[1:] - 1] = 0.0  # the pair across two windows
+        return np.add.reduceat(np.append(pairs, 0.0), starts)
+
+    def runs(self) -> list[int]:
+        """Lengths of the runs of windows of one experiment each, in time order."""
+        return [len(list(g)) for _, g in itertools.groupby(self.names)]
 
     def subset(self, keep: NDArray[np.bool_]) -> _Windows:
         idx = np.flatnonzero(keep)
@@ -70,7 +80,10 @@ class _Windows:
 
 
 def _windows(tests: Sequence[RigData], force_map: dict[str, list[float]], window: float, v_min: float) -> _Windows:
-    names, dv, i_net, dur, vm, vs, ts = [], [], [], [], [], [], []
+    names: list[str] = []
+    dv, i_net, dur, vm = [], [], [], []
+    vs: list[NDArray[np.float64]] = []
+    ts: list[NDArray[np.float64]] = []
     for d in tests:
         v = d.velocity()
         f_l = _model.force(force_map["fbar"], force_map["f"], "l", d.x, d.p_l)
@@ -79,19 +92,26 @@ def _windows(tests: Sequence[RigData], force_map: dict[str, list[float]], window
         net = f_l - f_r
         dt = float(np.median(np.diff(d.t)))
         w = max(int(round(window / dt)), 2)
-        for k0 in range(0, len(d.t) - w, w):
-            sl = slice(k0, k0 + w + 1)
-            vv = v[sl]
-            if not ok[sl].all() or np.min(np.abs(vv)) < v_min or np.ptp(np.sign(vv)) != 0:
-                continue
-            names.append(d.name)
-            dv.append(vv[-1] - vv[0])
-            i_net.append(np.trapezoid(net[sl], d.t[sl]))
-            dur.append(d.t[sl][-1] - d.t[sl][0])
-            vm.append(float(np.mean(vv)))
-            vs.append(vv)
-            ts.append(d.t[sl])
-    return _Windows(names, np.array(dv), np.array(i_net), np.array(dur), np.array(vm), vs, ts)
+        # windows of w intervals that share no sample: the velocity noise of a shared end sample would make
+        # neighbouring residuals correlated (-1/2), and their covariance too large
+        idx = np.arange(0, len(d.t) - w, w + 1)[:, None] + np.arange(w + 1)
+        if not len(idx):
+            continue
+        vv, tt = v[idx], d.t[idx]
+        keep = ok[idx].all(axis=1) & (np.abs(vv).min(axis=1) >= v_min) & (np.ptp(np.sign(vv), axis=1) == 0)
+        vv, tt, idx = vv[keep], tt[keep], idx[keep]
+        names += [d.name] * len(idx)
+        dv.append(vv[:, -1] - vv[:, 0])
+        i_net.append(np.trapezoid(net[idx], tt, axis=1))
+        dur.append(tt[:, -1] - tt[:, 0])
+        vm.append(vv.mean(axis=1))
+        vs += list(vv)
+        ts += list(tt)
+
+    def cat(parts: list[NDArray[np.float64]]) -> NDArray[np.float64]:
+        return np.concatenate(parts) if parts else np.zeros(0)
+
+    return _Windows(names, cat(dv), cat(i_net), cat(dur), cat(vm), vs, ts)
 
 
 def _force_map(force_map: FitResult | dict[str, list[float]]) -> tuple[dict[str, list[float]], FitResult | None]:
@@ -158,7 +178,17 @@ def fit_friction(
         deps_c.append(mass.covariance)
     if deps_j:
         cov = propagate(res.jac, cov, deps_j, deps_c)
-    fit = FitResult(list(FRICTION_NAMES), th, cov, float(np.sqrt(np.mean(r**2))), "N", len(r), fixed={"mass": m})
+    fit = FitResult(
+        list(FRICTION_NAMES),
+        th,
+        cov,
+        float(np.sqrt(np.mean(r**2))),
+        "N",
+        len(r),
+        fixed={"mass": m},
+        residuals=r,
+        segments=win.runs(),
+    )
     order = np.argsort(win.v_mean)
     fit.traces.append(
         Trace(
@@ -226,7 +256,9 @@ def fit_mass(
         deps_c.append(fr_fit.covariance)
     if deps_j:
         cov = propagate(j, cov, deps_j, deps_c)
-    fit = FitResult(["mass"], np.array([m]), cov, float(np.sqrt(np.mean(r**2))), "N", len(r))
+    fit = FitResult(
+        ["mass"], np.array([m]), cov, float(np.sqrt(np.mean(r**2))), "N", len(r), residuals=r, segments=win.runs()
+    )
     a = win.dv / win.dur
     order = np.argsort(a)
     fit.traces.append(
@@ -240,3 +272,66 @@ def fit_mass(
         )
     )
     return fit
+
+
+def motion_covariance(
+    datasets: Sequence[RigData],
+    force_map: FitResult,
+    friction: FitResult,
+    mass: FitResult,
+    window: float = 0.05,
+    v_min: float = 0.005,
+    max_acceleration: float = 0.3,
+) -> NDArray[np.float64]:
+    """The joint covariance (5 x 5: friction's four, then the mass) of `fit_friction` and `fit_mass` solved in
+    turn to their common point, with the force map's uncertainty.
+
+    The two fits are one estimator: the friction's normal equations ``A_f^T r_f(theta) = 0`` on the
+    constant-velocity windows and the mass's ``A_m^T r_m(theta) = 0`` on the accelerating ones, both
+    residuals depending on all of ``theta = (friction, mass)`` and on the force map ``c``. To first order
+    ``G dtheta = -g - D dc`` with ``G`` the equations' Jacobian in ``theta`` and ``D`` in ``c``, so
+    ``C_theta = G^-1 (S + D C_c D^T) G^-T`` with ``S`` the sandwich of each set of windows (independent data).
+    Carrying each fit's standard error into the other instead would count the force map twice and miss that
+    the two see its error with opposite signs.
+    """
+    f_tests = [d for d in datasets if d.purpose == "friction"]
+    m_tests = [d for d in datasets if d.purpose == "mass"]
+    c0 = np.asarray(force_map.values, dtype=np.float64)
+    th0 = np.append(friction.values, mass.value("mass"))
+
+    def fmap(c: NDArray[np.float64]) -> dict[str, list[float]]:
+        return {"fbar": list(c[:4]), "f": list(c[4:])}
+
+    def win_f(c: NDArray[np.float64]) -> _Windows:
+        w = _windows(f_tests, fmap(c), window, v_min)
+        return w.subset(np.abs(w.dv / np.where(w.dur > 0, w.dur, 1.0)) <= max_acceleration)
+
+    wf0, wm0 = win_f(c0), _windows(m_tests, fmap(c0), window, v_min)
+
+    def resid(th: NDArray[np.float64], wf: _Windows, wm: _Windows) -> NDArray[np.float64]:
+        rf = (wf.i_net - th[4] * wf.dv - wf.friction_integral(th[:4])) / wf.dur
+        rm = (wm.i_net - wm.friction_integral(th[:4]) - th[4] * wm.dv) / wm.dur
+        return np.concatenate([rf, rm])
+
+    def by_map(c: NDArray[np.float64]) -> NDArray[np.float64]:
+        wf, wm = win_f(c), _windows(m_tests, fmap(c), window, v_min)
+        if len(wf.dv) != len(wf0.dv) or len(wm.dv) != len(wm0.dv):  # the selection never moves for such steps
+            return resid(th0, wf0, wm0)
+        return resid(th0, wf, wm)
+
+    nf = len(wf0.dv)
+    r = resid(th0, wf0, wm0)
+    j = jacobian(lambda th: resid(th, wf0, wm0), th0, np.maximum(np.abs(th0), 1e-6) * 1e-4)
+    jc = jacobian(by_map, c0, np.maximum(np.abs(c0), 1e-12) * 1e-3)
+    a = np.zeros_like(j)  # the directions of the two fits' normal equations
+    a[:nf, :4] = j[:nf, :4]
+    a[nf:, 4] = j[nf:, 4]
+    g = a.T @ j
+    ar = a * r[:, None]
+    s = np.zeros((5, 5))
+    for rows, k in ((slice(0, nf), 4), (slice(nf, None), 1)):
+        n = len(r[rows])
+        s += ar[rows].T @ ar[rows] * (n / max(n - k, 1))
+    d = a.T @ jc
+    g_inv = np.linalg.pinv(g)
+    return g_inv @ (s + d @ force_map.covariance @ d.T) @ g_inv.T

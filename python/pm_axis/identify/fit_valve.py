@@ -68,6 +68,33 @@ class _Trace:
         return _model.held_pressures(vol, valve, th[3], self.x, self.dt, self.cmds, start, n, temp)
 
 
+#: The coarse grid `start_guess` scans: sonic conductances (m^3/(s Pa)) and spool time constants (s).
+_C_GRID = np.geomspace(1e-9, 1e-6, 16)
+_TAU_GRID = (1e-3, 1e-2)
+#: The critical ratio the fit starts from: the middle of its physical range, not any valve's value.
+_B_START = 0.5
+
+
+def start_guess(
+    tests: Sequence[_Trace], vol: dict[str, Any], p0s: NDArray[np.float64], n: float, temp: float
+) -> NDArray[np.float64]:
+    """Where the fit starts, from the data alone: the supply pressure just above the highest measured pressure,
+    the critical ratio at `_B_START`, and the sonic conductance and time constant of the coarse grid
+    (`_C_GRID` x `_TAU_GRID`) whose simulated traces fit the measured ones best."""
+    p_sup = max(max(float(tr.p.max()) for tr in tests) + 5e3, 1.5e5)
+    best, th_best = np.inf, np.array([_C_GRID[0], _B_START, _TAU_GRID[0], p_sup])
+    for c in _C_GRID:
+        for tau in _TAU_GRID:
+            th = np.array([c, _B_START, tau, p_sup])
+            sse = 0.0
+            for tr, p0 in zip(tests, p0s, strict=True):
+                sim = tr.simulate(vol, th, float(p0), n, temp)
+                sse += sum(float(np.sum((sim[:, k] - tr.p[:, k]) ** 2)) for k in tr.sides)
+            if sse < best:
+                best, th_best = sse, th
+    return np.clip(th_best, _LOWER * 1.01, _UPPER * 0.99)
+
+
 def fit_valve(
     datasets: Sequence[RigData],
     volume: FitResult | dict[str, Any],
@@ -103,9 +130,8 @@ def fit_valve(
             out += [sim[:, k] - tr.p[:, k] for k in tr.sides]
         return np.concatenate(out)
 
-    p_max = max(float(tr.p.max()) for tr in tests)
-    th0 = np.clip(np.array([2.75e-8, 0.3, 3e-3, max(p_max + 5e3, 1.5e5)]), _LOWER * 1.01, _UPPER * 0.99)
     p0s = np.array([tr.p0[tr.sides[0]] for tr in tests])
+    th0 = start_guess(tests, vol, p0s, polytropic_exponent, temperature)
     k = len(tests)
     lower = np.concatenate([_LOWER, np.full(k, 2e4)])
     upper = np.concatenate([_UPPER, np.full(k, 2e6)])
@@ -134,6 +160,8 @@ def fit_valve(
         unit="Pa",
         n_points=n_pts,
         fixed={"polytropic_exponent": float(polytropic_exponent), "temperature": float(temperature)},
+        residuals=r,
+        segments=[len(tr.t) for tr in tests for _ in tr.sides],
     )
     _add_traces(fit, tests, r)
     return fit

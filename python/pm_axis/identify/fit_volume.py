@@ -168,6 +168,8 @@ def fit_volume_map(
         unit="Pa",
         n_points=n_pts,
         fixed={"b0": float(b0), "polytropic_exponent": n},
+        residuals=r,
+        segments=[len(s[1]) for s in segs],
     )
     _add_traces(fit, segs, r)
     return fit

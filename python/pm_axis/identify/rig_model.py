@@ -15,13 +15,13 @@ from ..errors import InvalidInput
 from ..scenario import Scenario
 from . import _model
 from .fit_force import fit_force_map, force_map_of
-from .fit_motion import fit_friction, fit_mass, friction_of
+from .fit_motion import FRICTION_BOUNDS, fit_friction, fit_mass, friction_of, motion_covariance
 from .fit_result import FitResult
 from .fit_valve import fit_valve, valve_of
 from .fit_volume import DATASHEET_VOLUME, fit_volume_map, volume_map_of
 from .rigdata import RigData
 
-__all__ = ["RigModel", "identify_rig", "as_plant", "MODEL_KEYS", "PASS_THROUGH"]
+__all__ = ["RigModel", "identify_rig", "as_plant", "MODEL_KEYS"]
 
 MODEL_KEYS = (
     "force_map",
@@ -33,8 +33,6 @@ MODEL_KEYS = (
     "polytropic_exponent",
     "temperature",
 )
-#: Model keys a scenario's `[plant]` may not take yet; `as_plant` drops them only if the scenario refuses them.
-PASS_THROUGH = ("volume_map", "polytropic_exponent", "temperature")
 
 
 @dataclass
@@ -77,6 +75,22 @@ class RigModel:
         """Standard error of every fitted value, by fit and parameter name."""
         return {k: dict(zip(f.names, map(float, f.std_errors), strict=True)) for k, f in self.fits.items()}
 
+    def warnings(self) -> list[str]:
+        """What makes a fit doubtful: residuals that are not white (`FitResult.checks`) and values outside the
+        model's assumptions (static friction below Coulomb's, a value at a nonzero bound of its fit)."""
+        out = [w for k, f in self.fits.items() for w in f.checks(k)]
+        fr = self.friction.as_dict()
+        if fr["static"] < fr["coulomb"] - 3 * self.friction.std_error("static"):
+            out.append(
+                f"friction: static force {fr['static']:.3g} N below the Coulomb force {fr['coulomb']:.3g} N: outside "
+                "the Stribeck model (static >= Coulomb); an effect the model lacks went into the friction"
+            )
+        for name, lo, hi in FRICTION_BOUNDS:
+            v = fr[name]
+            if (lo > 0 and v <= lo * (1 + 1e-6)) or v >= hi * (1 - 1e-6):  # 0 is a physical value
+                out.append(f"friction: {name} {v:.3g} at a bound of its fit ({lo:g}..{hi:g})")
+        return out
+
     def to_toml(self, path: str | Path | None = None, section: str | None = None) -> str:
         """The model keys as TOML (under ``[section]`` if given, e.g. ``"plant"``); written to ``path`` if given."""
         text = _toml(self.to_dict(), section)
@@ -107,7 +121,7 @@ def identify_rig(
     Order: volume map (closed-valve motions and ``reference_volume``, the muscle's volume at one contraction,
     default the datasheet muscle's), valve (with that volume), force map (force tests), friction (with the
     force map and ``prior_mass``), mass (with force map and friction), then friction and mass once more with
-    the fitted mass.
+    the fitted mass; the covariance of friction and mass is their joint one (`motion_covariance`).
     """
     if not datasets:
         raise InvalidInput("datasets: no experiments given")
@@ -126,27 +140,16 @@ def identify_rig(
     mass = fit_mass(datasets, fmap, fric)
     fric = fit_friction(datasets, fmap, mass)
     mass = fit_mass(datasets, fmap, fric)
+    cov = motion_covariance(datasets, fmap, fric, mass)
+    fric.covariance, mass.covariance = cov[:4, :4], cov[4:, 4:]
     return RigModel(fmap, vol, valve, fric, mass, float(polytropic_exponent), float(temperature))
 
 
-def as_plant(model: Mapping[str, Any], base: Mapping[str, Any] | None = None) -> tuple[dict[str, Any], list[str]]:
-    """A scenario ``plant`` table from model keys (merged over ``base``), and the keys left out.
-
-    Keys of `PASS_THROUGH` are kept when the scenario takes them and left out (returned) only when it refuses
-    them as unknown; any other refusal raises.
-    """
+def as_plant(model: Mapping[str, Any], base: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """A scenario ``plant`` table from model keys (merged over ``base``), checked by the scenario."""
     plant = {**copy.deepcopy(dict(base or {})), **copy.deepcopy(dict(model))}
-    dropped: list[str] = []
-    while True:
-        try:
-            Scenario.from_dict({"plant": plant})
-            return plant, dropped
-        except InvalidInput as e:
-            key = next((k for k in PASS_THROUGH if str(e).startswith(f"plant.{k}: unknown key")), None)
-            if key is None or key not in plant:
-                raise
-            plant.pop(key)
-            dropped.append(key)
+    Scenario.from_dict({"plant": plant})
+    return plant
 
 
 def _value(v: Any) -> str:
