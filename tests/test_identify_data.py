@@ -144,12 +144,15 @@ def test_csv_files_to_model_toml_to_simulate(tmp_path: Path, capsys: pytest.Capt
     model = tomllib.loads(out.read_text())
     assert set(model) == set(identify.MODEL_KEYS)
     assert model["mass"] == pytest.approx(34.0, rel=0.03)
-    plant, dropped = identify.as_plant(model)
-    assert set(dropped) <= {"volume_map", "polytropic_exponent", "temperature"}
+    plant = identify.as_plant(model)
+    assert plant["volume_map"] == model["volume_map"]
     traj = {"x0": 0.155, "p_mean0": 4e5, "moves": [{"start": 0.2, "duration": 0.6, "x": 0.1}]}
     res = pm_axis.simulate({"plant": plant, "trajectory": traj, "duration": 1.2})
     assert res.scenario["plant"]["mass"] == pytest.approx(model["mass"])
     assert np.all(np.isfinite(res.x)) and abs(res.x[-1] - 0.1) < 2e-3
+    assert _run(["identify", "fit", str(tmp_path / "missing"), "--out", str(out)]) == 2
+    assert "does not exist" in capsys.readouterr().err
+    (tmp_path / "empty").mkdir()
     assert _run(["identify", "fit", str(tmp_path / "empty"), "--out", str(out)]) == 2
     assert "no *.csv" in capsys.readouterr().err
 

@@ -75,20 +75,32 @@ def cli_md() -> str:
     with _columns():
         p = build_parser()
         sub = next(a for a in p._actions if isinstance(a, argparse._SubParsersAction))
-        helps = {c.dest: c.help for c in sub._choices_actions}
         out = [HEADER, "# Command line: `pm-axis`\n\n", f"{p.description}\n\n"]
         out.append("```text\n" + p.format_usage() + "```\n\n")
         out.append("## Exit codes\n\n" + _table(("code", "meaning"), [(str(c), w) for c, w in EXIT_CODES]) + "\n")
         out.append("Every failure is one line on stderr, `pm-axis: error: ...`, naming the argument, key or file.\n\n")
         out.append("## Options of `pm-axis`\n\n" + _table(("option", "default", "meaning"), _arguments(p)) + "\n")
-        for name, sp in sub.choices.items():
-            h = helps.get(name) or ""
-            out.append(f"## `pm-axis {name}`\n\n{h[:1].upper()}{h[1:]}.")
-            if sp.description:
-                out.append(f" {sp.description}")
-            out.append("\n\n```text\n" + sp.format_usage() + "```\n\n")
-            out.append(_table(("argument", "default", "meaning"), _arguments(sp)) + "\n")
+        out += _commands(sub, "pm-axis", "##")
     return "".join(out).rstrip() + "\n"
+
+
+def _commands(sub: argparse._SubParsersAction[Any], prog: str, level: str) -> list[str]:
+    """A section per command of ``sub`` (and a subsection per command of its own subcommands)."""
+    helps = {c.dest: c.help for c in sub._choices_actions}
+    out = []
+    for name, sp in sub.choices.items():
+        h = helps.get(name) or ""
+        out.append(f"{level} `{prog} {name}`\n\n{h[:1].upper()}{h[1:]}.")
+        if sp.description:
+            out.append(f" {sp.description}")
+        out.append("\n\n```text\n" + sp.format_usage() + "```\n\n")
+        rows = _arguments(sp)
+        if rows:
+            out.append(_table(("argument", "default", "meaning"), rows) + "\n")
+        inner = next((a for a in sp._actions if isinstance(a, argparse._SubParsersAction)), None)
+        if inner is not None:
+            out += _commands(inner, f"{prog} {name}", level + "#")
+    return out
 
 
 # ---- docs/api.md ---------------------------------------------------------------------------------------

@@ -1,35 +1,66 @@
-"""``pm-axis identify``: write the test programs, fit recorded experiments, or rehearse on a virtual rig.
-
-- ``identify experiments --out DIR``: one CSV file per test program (the `RigData` column format);
-- ``identify fit DIR --out model.toml [--report report.png]``: fit every ``*.csv`` in DIR (recorded
-  experiments with their ``# purpose:`` line) and write the model keys;
-- ``identify demo``: identify a scenario's plant (default ``rig``) from its virtual rig and print true
-  against fitted values.
-"""
+"""``pm-axis identify``: write the test programs (``experiments``), fit recorded experiments to a model
+(``fit``), or rehearse the whole identification on a scenario's virtual rig (``demo``). The fits need scipy
+(the ``identify`` extra)."""
 
 from __future__ import annotations
 
 import argparse
-import sys
+import os
 from pathlib import Path
 from typing import Any
 
-from ..errors import InvalidInput
+from .common import (
+    SCENARIO_HELP,
+    CliError,
+    add_command,
+    bounded_int,
+    load_scenario,
+    plot_file,
+    progress,
+    save,
+    writable_file,
+)
 
-__all__ = ["add_parser", "cmd_identify"]
+__all__ = ["add_parser", "cmd_identify", "SECTIONS"]
+
+#: The TOML tables `fit --section` may write the model keys under (the scenario sections taking them).
+SECTIONS = ("plant", "controller.model")
+
+_DESCRIPTIONS = {
+    "identify": "Identifies a rig's model: write the test programs (experiments), fit the recorded experiments to "
+    "the model keys of a scenario's [plant] (fit), or rehearse both on a scenario's virtual rig (demo). The fits "
+    "need scipy: pip install 'pm-axis[identify]'.",
+    "experiments": "Writes one CSV file per test program (the column format `fit` reads) into DIR, created if "
+    "missing: force tests, valve fill and vent steps, closed-valve motions, constant-velocity and acceleration runs.",
+    "fit": "Fits every *.csv in DIR (recorded experiments, each with its '# purpose:' line) and writes the model "
+    "keys as TOML; prints every value with its standard error and each fit's residual checks.",
+    "demo": "Identifies a scenario's plant from its virtual rig (the scenario's plant and measuring chain), "
+    "prints true against fitted values, and runs the scenario's closed loop with the datasheet and with the "
+    "identified controller model.",
+}
 
 
 def add_parser(subparsers: argparse._SubParsersAction[Any]) -> argparse.ArgumentParser:
     """Register ``identify`` and its three commands on ``subparsers``."""
-    p = subparsers.add_parser("identify", help="identify a rig: test programs, fits, demo", description=__doc__)
-    sub = p.add_subparsers(dest="identify_command", required=True)
-    e = sub.add_parser("experiments", help="write the test programs as CSV files")
-    e.add_argument("--out", required=True, type=Path, help="directory to write the programs to")
-    f = sub.add_parser("fit", help="fit recorded experiments (CSV files) to a model")
-    f.add_argument("dir", type=Path, help="directory of recorded experiments (*.csv)")
-    f.add_argument("--out", required=True, type=Path, help="model TOML file to write")
-    f.add_argument("--report", type=Path, help="figure of data against the fitted model (needs matplotlib)")
-    f.add_argument("--section", default=None, help="write the keys under this TOML table, e.g. plant")
+    p = add_command(
+        subparsers, "identify", help="identify a rig: test programs, fits, demo", description=_DESCRIPTIONS["identify"]
+    )
+    sub = p.add_subparsers(dest="action", required=True, metavar="{experiments,fit,demo}")
+    e = add_command(
+        sub, "experiments", help="write the test programs as CSV files", description=_DESCRIPTIONS["experiments"]
+    )
+    e.add_argument("--out", required=True, metavar="DIR", help="folder to write the programs to (no existing file)")
+    f = add_command(
+        sub, "fit", help="fit recorded experiments (CSV files) to a model", description=_DESCRIPTIONS["fit"]
+    )
+    f.add_argument("dir", metavar="DIR", help="folder of recorded experiments (*.csv)")
+    f.add_argument("--out", required=True, metavar="FILE", help="model TOML file to write")
+    f.add_argument(
+        "--report", metavar="FILE", help="figure of data against the fitted model; format from the extension"
+    )
+    f.add_argument(
+        "--section", choices=SECTIONS, default=None, help="write the keys under this TOML table (default: none)"
+    )
     f.add_argument(
         "--reference-volume",
         nargs=2,
@@ -37,10 +68,17 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> argparse.Argument
         metavar=("CONTRACTION", "VOLUME"),
         help="the muscle's volume (m^3) at one contraction (m), at atmospheric pressure; default the datasheet's",
     )
-    d = sub.add_parser("demo", help="identify a scenario's plant from its virtual rig; print true vs fitted")
-    d.add_argument("--scenario", default="rig", help="built-in name or TOML path (default rig)")
-    d.add_argument("--seed", type=int, default=0)
-    d.add_argument("--out", type=Path, help="also write the fitted model TOML here")
+    d = add_command(
+        sub,
+        "demo",
+        help="identify a scenario's plant from its virtual rig; print true vs fitted",
+        description=_DESCRIPTIONS["demo"],
+    )
+    d.add_argument("--scenario", default="rig", help=f"{SCENARIO_HELP} (default: rig)")
+    d.add_argument(
+        "--seed", type=bounded_int(0, 2**63 - 1), default=0, help="seed of the virtual rig's noise, >= 0 (default: 0)"
+    )
+    d.add_argument("--out", metavar="FILE", help="also write the fitted model TOML here")
     d.add_argument(
         "--markdown", action="store_true", help="markdown tables, with the closed loop of the identified model"
     )
@@ -49,61 +87,117 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> argparse.Argument
     return p
 
 
-def cmd_identify(args: argparse.Namespace) -> int:
-    """Run the parsed ``identify`` command; returns the exit code."""
-    from ..identify import (
-        DATASHEET_VOLUME,
-        RigData,
-        comparison,
-        experiments,
-        format_table,
-        identify_rig,
-        truth_of,
-        virtual_rig,
-    )
+def _need_scipy() -> None:
+    try:
+        import scipy  # noqa: F401
+    except ImportError:
+        raise CliError("identification needs scipy: pip install 'pm-axis[identify]'") from None
+
+
+def _probe(arg: str, option: str) -> Path:
+    """`writable_file`, and a file really opened for writing there (removed again if it did not exist)."""
+    p = writable_file(arg, option)
+    existed = p.exists()
+    try:
+        with open(p, "a", encoding="utf-8"):
+            pass
+    except OSError as e:
+        raise CliError(f"{option}: cannot write {arg!r} ({e.strerror})") from None
+    if not existed:
+        p.unlink()
+    return p
+
+
+def _program_folder(arg: str) -> Path:
+    p = Path(arg)
+    if p.exists() and not p.is_dir():
+        raise CliError(f"--out: {arg!r} exists and is not a directory")
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise CliError(f"--out: cannot create directory {arg!r} ({e.strerror})") from None
+    if not os.access(p, os.W_OK):
+        raise CliError(f"--out: directory {arg!r} is not writable")
+    return p
+
+
+def _experiments(args: argparse.Namespace) -> int:
+    from ..identify import experiments
+
+    out = _program_folder(args.out)
+    progs = experiments()
+    for prog in progs:
+        path = out / f"{prog.name}.csv"
+        save("--out", path, lambda prog=prog, path=path: (prog.to_csv(path), path)[1])
+    print(f"wrote {len(progs)} programs to {out}")
+    return 0
+
+
+def _fit(args: argparse.Namespace) -> int:
+    folder = Path(args.dir)
+    if not folder.is_dir():
+        why = "is not a directory" if folder.exists() else "does not exist"
+        raise CliError(f"DIR: {args.dir!r} {why}")
+    files = sorted(folder.glob("*.csv"))
+    if not files:
+        raise CliError(f"DIR: {args.dir!r}: no *.csv experiment files")
+    out = _probe(args.out, "--out")
+    report = plot_file(args.report, "--report") if args.report else None
+    _need_scipy()
+    from ..identify import DATASHEET_VOLUME, RigData, identify_rig
+
+    data = [RigData.from_csv(f) for f in files]
+    ref = tuple(args.reference_volume) if args.reference_volume else DATASHEET_VOLUME
+    model = identify_rig(data, reference_volume=ref)
+    save("--out", out, lambda: (model.to_toml(out, section=args.section), out)[1])
+    print(model.summary())
+    for w in model.warnings():
+        progress(f"pm-axis: warning: {w}")
+    print(f"wrote {out}")
+    if report is not None:
+
+        def draw() -> Path:
+            model.report(report)
+            return report
+
+        save("--report", report, draw)
+        print(f"wrote {report}")
+    return 0
+
+
+def _demo(args: argparse.Namespace) -> int:
+    sc = load_scenario(args.scenario)
+    out = _probe(args.out, "--out") if args.out else None
+    _need_scipy()
+    from ..identify import comparison, experiments, format_table, identify_rig, truth_of, virtual_rig
     from ..identify.compare import closed_loop, format_markdown
 
-    if args.identify_command == "experiments":
-        args.out.mkdir(parents=True, exist_ok=True)
-        progs = experiments()
-        for prog in progs:
-            prog.to_csv(args.out / f"{prog.name}.csv")
-        print(f"wrote {len(progs)} programs to {args.out}")
-    elif args.identify_command == "fit":
-        files = sorted(args.dir.glob("*.csv"))
-        if not files:
-            raise InvalidInput(f"{args.dir}: no *.csv experiment files")
-        data = [RigData.from_csv(f) for f in files]
-        ref = tuple(args.reference_volume) if args.reference_volume else DATASHEET_VOLUME
-        model = identify_rig(data, reference_volume=ref)
-        model.to_toml(args.out, section=args.section)
-        print(model.summary())
-        print(f"wrote {args.out}")
-        if args.report:
-            model.report(args.report)
-            print(f"wrote {args.report}")
+    if not args.quiet:
+        progress(f"identifying {sc.name} on its virtual rig ...")
+    data = virtual_rig(sc, experiments(), seed=args.seed)
+    model = identify_rig(data)
+    rows = comparison(model, truth_of(sc))
+    loop = closed_loop(model, sc)
+    if args.markdown:
+        print(f"`{sc.name}`'s plant identified from {len(data)} virtual-rig experiments (seed {args.seed}):\n")
+        print(format_markdown(rows))
+        print("\nThe paper's controller with the identified model as `[controller.model]` (max |e_x|, mm):\n")
+        print("| scenario | datasheet model | identified model |\n| --- | ---: | ---: |")
+        for name, before, after in loop:
+            print(f"| {name} | {before:.3f} | {after:.3f} |")
     else:
-        if not args.quiet:
-            print(f"identifying {args.scenario} on its virtual rig ...", file=sys.stderr, flush=True)
-        data = virtual_rig(args.scenario, experiments(), seed=args.seed)
-        model = identify_rig(data)
-        rows = comparison(model, truth_of(args.scenario))
-        loop = closed_loop(model)
-        if args.markdown:
-            print(
-                f"`{args.scenario}`'s plant identified from {len(data)} virtual-rig experiments (seed {args.seed}):\n"
-            )
-            print(format_markdown(rows))
-            print("\nThe paper's controller with the identified model as `[controller.model]` (max |e_x|, mm):\n")
-            print("| scenario | datasheet model | identified model |\n| --- | ---: | ---: |")
-            for name, before, after in loop:
-                print(f"| {name} | {before:.3f} | {after:.3f} |")
-        else:
-            print(f"scenario {args.scenario}: {len(data)} virtual-rig experiments, seed {args.seed}")
-            print(format_table(rows))
-            print()
-            for name, before, after in loop:
-                print(f"{name}: max |e_x| {before:.3f} mm with the datasheet model, {after:.3f} mm identified")
-        if args.out:
-            model.to_toml(args.out)
+        print(f"scenario {sc.name}: {len(data)} virtual-rig experiments, seed {args.seed}")
+        print(format_table(rows))
+        print()
+        for name, before, after in loop:
+            print(f"{name}: max |e_x| {before:.3f} mm with the datasheet model, {after:.3f} mm identified")
+    for w in model.warnings():
+        progress(f"pm-axis: warning: {w}")
+    if out is not None:
+        save("--out", out, lambda: (model.to_toml(out), out)[1])
     return 0
+
+
+def cmd_identify(args: argparse.Namespace) -> int:
+    """Run the parsed ``identify`` command; returns the exit code."""
+    return {"experiments": _experiments, "fit": _fit, "demo": _demo}[args.action](args)

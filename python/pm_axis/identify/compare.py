@@ -105,18 +105,17 @@ def format_markdown(rows: list[tuple[str, float, float, float, str]]) -> str:
     return "\n".join(out)
 
 
-def closed_loop(
-    model: RigModel, scenarios: tuple[str, ...] = ("rig", "rig_no_observer")
-) -> list[tuple[str, float, float]]:
-    """For each built-in scenario: its max position error (mm) with the datasheet controller model and with
-    ``model`` as ``[controller.model]``, every other setting the paper's."""
-    from ..scenario import Scenario
+def closed_loop(model: RigModel, scenario: Scenario | str | dict[str, Any] = "rig") -> list[tuple[str, float, float]]:
+    """The max position error (mm) of ``scenario`` (the one identified) and of the same scenario without the
+    observer's compensation, each with the datasheet controller model and with ``model`` as
+    ``[controller.model]``, every other setting the scenario's."""
     from ..simulation import simulate
 
+    base = as_scenario(scenario)
+    no_obs = base.replace(name=f"{base.name}_no_observer", controller={"observer": False})
     rows = []
-    for name in scenarios:
-        base = Scenario.builtin(name)
-        before = simulate(base).metrics["max_abs_ex_mm"]
-        after = simulate(base.replace(controller={"model": model.to_dict()})).metrics["max_abs_ex_mm"]
-        rows.append((name, float(before), float(after)))
+    for sc in (base, no_obs):
+        before = simulate(sc).metrics["max_abs_ex_mm"]
+        after = simulate(sc.replace(controller={"model": model.to_dict()})).metrics["max_abs_ex_mm"]
+        rows.append((sc.name, float(before), float(after)))
     return rows

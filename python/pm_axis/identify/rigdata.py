@@ -221,6 +221,8 @@ def read_table(path: Path) -> tuple[dict[str, str], dict[str, NDArray[np.float64
         lines = path.read_text(encoding="utf-8").splitlines()
     except OSError as e:
         raise InvalidInput(f"{path}: cannot read ({e.strerror})") from None
+    except UnicodeDecodeError as e:
+        raise InvalidInput(f"{path}: not UTF-8 text (byte {e.start}); a CSV table of numbers is expected") from None
     meta: dict[str, str] = {}
     i = 0
     while i < len(lines) and lines[i].startswith("#"):
