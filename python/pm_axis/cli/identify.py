@@ -5,7 +5,6 @@
 from __future__ import annotations
 
 import argparse
-import os
 from pathlib import Path
 from typing import Any
 
@@ -109,15 +108,16 @@ def _probe(arg: str, option: str) -> Path:
 
 
 def _program_folder(arg: str) -> Path:
+    """The folder of ``experiments --out``, created if missing, a file really written there (and removed)."""
     p = Path(arg)
-    if p.exists() and not p.is_dir():
-        raise CliError(f"--out: {arg!r} exists and is not a directory")
-    try:
-        p.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise CliError(f"--out: cannot create directory {arg!r} ({e.strerror})") from None
-    if not os.access(p, os.W_OK):
-        raise CliError(f"--out: directory {arg!r} is not writable")
+    if not p.is_dir():
+        if p.exists():
+            raise CliError(f"--out: {arg!r} exists and is not a directory")
+        try:
+            p.mkdir(parents=True)
+        except OSError as e:
+            raise CliError(f"--out: cannot create directory {arg!r} ({e.strerror})") from None
+    _probe(str(p / ".pm-axis-write-check"), "--out")
     return p
 
 
