@@ -1,7 +1,9 @@
-"""Each fit of `pm_axis.identify` against the known truth of a virtual rig (rig sensor noise)."""
+"""Each fit of `pm_axis.identify` against the known truth of a virtual rig (rig sensor noise): accuracy, and
+standard errors that mean what they say over many noise seeds (the coverage test)."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -13,6 +15,7 @@ from identify_common import CUSTOM_PLANT, scenario, short_programs  # noqa: E402
 
 import pm_axis  # noqa: E402
 from pm_axis import identify  # noqa: E402
+from pm_axis.identify import fit_valve  # noqa: E402
 
 PLANTS = {
     "custom": CUSTOM_PLANT,
@@ -20,59 +23,101 @@ PLANTS = {
 }
 
 
+#: The noise seeds of the coverage test, per plant (fixed: the test is deterministic).
+SEEDS = {"custom": range(100, 120), "rig": range(200, 220)}
+#: (plant, fit) whose standard errors miss the coverage criterion over these seeds (measured, see the report
+#: of issue 19): the valve's critical ratio spreads 1.38-1.44 and |z| < 2 in 86-90 %, rig's mass spreads 0.59
+#: (its standard error about 1.7 times too large). The test asserts that they still miss it, so that a fix
+#: shows up as a failure asking to remove them from here.
+KNOWN_MISSES = {("custom", "valve"), ("rig", "valve"), ("rig", "mass")}
+
+
+def _true_values(truth: dict[str, Any]) -> dict[str, np.ndarray]:
+    """The true value of every fitted parameter, by fit, in each fit's order of names."""
+    v, fr = truth["valve"], truth["friction"]
+    return {
+        "force_map": np.array(truth["force_map"]["fbar"] + truth["force_map"]["f"]),
+        "volume_map": np.array(truth["volume_map"]["a"] + [truth["volume_map"]["b1"]]),
+        "valve": np.array([v["sonic_conductance"], v["critical_ratio"], v["time_constant"], truth["supply_pressure"]]),
+        "friction": np.array([fr[k] for k in ("coulomb", "static", "stribeck_velocity", "viscous")]),
+        "mass": np.array([truth["mass"]]),
+    }
+
+
+@dataclass
+class Seeds:
+    """The identified models of one plant over `SEEDS`, the truth, and z = (fit - true) / std error by fit."""
+
+    plant: str
+    models: list[identify.RigModel]
+    truth: dict[str, Any]
+    z: dict[str, np.ndarray]
+
+
 @pytest.fixture(scope="module", params=list(PLANTS))
-def identified(request: pytest.FixtureRequest) -> tuple[identify.RigModel, dict[str, Any]]:
+def seeds(request: pytest.FixtureRequest) -> Seeds:
     sc = scenario(PLANTS[request.param])
-    data = identify.virtual_rig(sc, short_programs(), seed=12)
-    return identify.identify_rig(data), identify.truth_of(sc)
+    truth = identify.truth_of(sc)
+    true = _true_values(truth)
+    models = [identify.identify_rig(identify.virtual_rig(sc, short_programs(), seed=s)) for s in SEEDS[request.param]]
+    z = {k: np.array([(m.fits[k].values - true[k]) / m.fits[k].std_errors for m in models]) for k in true}
+    return Seeds(request.param, models, truth, z)
 
 
-def test_force_map_within_one_percent_of_the_largest_force(identified: Any) -> None:
-    model, truth = identified
-    assert identify.force_map_error(model.to_dict()["force_map"], truth["force_map"]) < 0.01
-    fit = model.force_map
-    true = np.array(truth["force_map"]["fbar"] + truth["force_map"]["f"])
-    assert np.all(np.abs(fit.values - true) <= 3 * fit.std_errors)
+def test_standard_errors_cover_the_truth_over_many_seeds(seeds: Seeds) -> None:
+    """Over the seeds z spreads like a standard normal for every parameter: its standard deviation between
+    0.7 and 1.4, and at least 90 % of |z| below 2 in every fit (95 % expected); the `KNOWN_MISSES` within
+    0.5..1.5 and 85 %."""
+    for fit, z in seeds.z.items():
+        names = seeds.models[0].fits[fit].names
+        spread = dict(zip(names, z.std(axis=0).round(2), strict=True))
+        inside = float(np.mean(np.abs(z) < 2))
+        calibrated = all(0.7 <= s <= 1.4 for s in spread.values()) and inside >= 0.9
+        where = f"{seeds.plant} {fit}: z spreads {spread}, |z| < 2 in {inside:.0%}"
+        if (seeds.plant, fit) in KNOWN_MISSES:
+            assert not calibrated, f"{where}: calibrated now, remove it from KNOWN_MISSES"
+            assert all(0.5 <= s <= 1.5 for s in spread.values()) and inside >= 0.85, where
+        else:
+            assert calibrated, where
 
 
-def test_volume_map_within_two_percent(identified: Any) -> None:
-    model, truth = identified
-    assert identify.volume_error(model.to_dict()["volume_map"], truth["volume_map"]) < 0.02
-    true = np.array(truth["volume_map"]["a"] + [truth["volume_map"]["b1"]])
-    fit = model.volume_map
-    assert np.all(np.abs(fit.values - true) <= 3 * fit.std_errors)
+def test_every_seed_within_the_accuracy_targets(seeds: Seeds) -> None:
+    truth = seeds.truth
+    for m in seeds.models:
+        d = m.to_dict()
+        assert identify.force_map_error(d["force_map"], truth["force_map"]) < 0.01
+        assert identify.volume_error(d["volume_map"], truth["volume_map"]) < 0.02
+        v = truth["valve"]
+        assert abs(d["valve"]["sonic_conductance"] / v["sonic_conductance"] - 1) < 0.03
+        assert abs(d["valve"]["critical_ratio"] - v["critical_ratio"]) < 0.03
+        assert abs(d["valve"]["time_constant"] / v["time_constant"] - 1) < 0.15
+        for k in ("coulomb", "viscous"):
+            assert abs(d["friction"][k] / truth["friction"][k] - 1) < 0.15, k
+        assert abs(d["mass"] / truth["mass"] - 1) < 0.03
+        assert m.warnings() == []
 
 
-def test_valve_within_targets_and_three_standard_errors(identified: Any) -> None:
-    model, truth = identified
-    d, v = model.to_dict(), truth["valve"]
-    assert abs(d["valve"]["sonic_conductance"] / v["sonic_conductance"] - 1) < 0.03
-    assert abs(d["valve"]["critical_ratio"] - v["critical_ratio"]) < 0.03
-    assert abs(d["valve"]["time_constant"] / v["time_constant"] - 1) < 0.15
-    se = model.std_errors()["valve"]
-    for k in ("sonic_conductance", "critical_ratio", "time_constant"):
-        assert abs(d["valve"][k] - v[k]) <= 3 * se[k], k
-    assert abs(d["supply_pressure"] - truth["supply_pressure"]) <= 3 * se["supply_pressure"]
-
-
-def test_friction_and_mass_within_targets_and_three_standard_errors(identified: Any) -> None:
-    model, truth = identified
-    d, se = model.to_dict(), model.std_errors()
-    for k in ("coulomb", "viscous"):
-        assert abs(d["friction"][k] / truth["friction"][k] - 1) < 0.15, k
-    for k in ("coulomb", "static", "stribeck_velocity", "viscous"):
-        assert abs(d["friction"][k] - truth["friction"][k]) <= 3 * se["friction"][k], k
-    assert abs(d["mass"] / truth["mass"] - 1) < 0.03
-    assert abs(d["mass"] - truth["mass"]) <= 3 * se["mass"]["mass"]
-
-
-def test_model_dict_has_exactly_the_model_keys(identified: Any) -> None:
-    model, _ = identified
-    d = model.to_dict()
+def test_model_dict_has_exactly_the_model_keys(seeds: Seeds) -> None:
+    d = seeds.models[0].to_dict()
     assert tuple(d) == identify.MODEL_KEYS
     assert set(d["valve"]) == {"sonic_conductance", "critical_ratio", "time_constant"}
     assert set(d["friction"]) == {"coulomb", "static", "stribeck_velocity", "viscous"}
     assert set(d["volume_map"]) == {"a", "b0", "b1"}
+
+
+def test_the_valve_fit_starts_from_the_data_not_from_a_scenario() -> None:
+    """rig's valve is the datasheet's (C, b) with a 3 ms spool lag: the fit's start is none of them."""
+    sc = scenario(PLANTS["rig"])
+    progs = [p for p in short_programs() if p.purpose in ("volume_map", "valve")]
+    data = identify.virtual_rig(sc, progs, seed=1)
+    vol = identify.fit_volume.volume_map_of(identify.fit_volume_map(data))
+    tests = [fit_valve._Trace(d) for d in data if d.purpose == "valve"]
+    p0s = np.array([tr.p0[tr.sides[0]] for tr in tests])
+    pre = identify._model.PRESETS
+    start = fit_valve.start_guess(tests, vol, p0s, pre["polytropic_exponent"], pre["temperature"])
+    true = identify.truth_of(sc)["valve"]
+    for k, name in enumerate(("sonic_conductance", "critical_ratio", "time_constant")):
+        assert abs(start[k] / true[name] - 1) > 0.05, name
 
 
 def test_friction_error_includes_the_force_map_uncertainty() -> None:
@@ -89,12 +134,7 @@ def test_friction_error_includes_the_force_map_uncertainty() -> None:
 def test_a_volume_map_of_its_own_is_recovered_from_one_stated_volume() -> None:
     vol = {"a": [5.5e-4, 2.2e-3, -2.0e-3, -1.0e-3], "b0": 0.99, "b1": 0.8e-7}
     sc = scenario({**CUSTOM_PLANT, "volume_map": vol})
-    try:
-        pm_axis.Scenario.from_dict(sc)
-    except pm_axis.InvalidInput as e:
-        if "plant.volume_map" in str(e):
-            pytest.skip(f"the scenario's [plant] does not take volume_map yet ({e})")
-        raise
+    pm_axis.Scenario.from_dict(sc)
     progs = [p for p in short_programs() if p.purpose in ("volume_map", "valve")]
     data = identify.virtual_rig(sc, progs, seed=2)
     dl_ref = 0.1
