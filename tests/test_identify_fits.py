@@ -15,7 +15,7 @@ from identify_common import CUSTOM_PLANT, scenario, short_programs  # noqa: E402
 
 import pm_axis  # noqa: E402
 from pm_axis import identify  # noqa: E402
-from pm_axis.identify import fit_valve  # noqa: E402
+from pm_axis.identify.fit_valve import _Trace, start_guess  # noqa: E402
 
 PLANTS = {
     "custom": CUSTOM_PLANT,
@@ -111,10 +111,10 @@ def test_the_valve_fit_starts_from_the_data_not_from_a_scenario() -> None:
     progs = [p for p in short_programs() if p.purpose in ("volume_map", "valve")]
     data = identify.virtual_rig(sc, progs, seed=1)
     vol = identify.fit_volume.volume_map_of(identify.fit_volume_map(data))
-    tests = [fit_valve._Trace(d) for d in data if d.purpose == "valve"]
+    tests = [_Trace(d) for d in data if d.purpose == "valve"]
     p0s = np.array([tr.p0[tr.sides[0]] for tr in tests])
     pre = identify._model.PRESETS
-    start = fit_valve.start_guess(tests, vol, p0s, pre["polytropic_exponent"], pre["temperature"])
+    start = start_guess(tests, vol, p0s, pre["polytropic_exponent"], pre["temperature"])
     true = identify.truth_of(sc)["valve"]
     for k, name in enumerate(("sonic_conductance", "critical_ratio", "time_constant")):
         assert abs(start[k] / true[name] - 1) > 0.05, name
