@@ -172,7 +172,7 @@ def test_ctrl_c_exits_130_with_interrupted_and_no_traceback(tmp_path):
     os.kill(p.pid, signal.SIGINT)
     out, err = p.communicate(timeout=300)
     assert p.returncode == 130, (p.returncode, err)
-    assert err.strip().splitlines() == ["interrupted"], err
+    assert err.strip().splitlines() == ["pm-axis: error: interrupted"], err
     assert out == ""
 
 
@@ -186,3 +186,37 @@ def test_schema_prints_every_key_as_markdown_and_json():
     keys = json.loads(js.stdout)
     assert isinstance(keys, list) and all(isinstance(k, dict) for k in keys)
     assert any("controller.horizon" in json.dumps(k) for k in keys)
+
+
+def test_tune_names_a_diverged_search_diverged_never_inf_mm(monkeypatch, capsys):
+    import math
+
+    from pm_axis import tune
+    from pm_axis.simulation import mm_text
+
+    assert mm_text(math.inf) == "diverged" and mm_text(math.nan) == "diverged" and mm_text(1.0564) == "1.056 mm"
+    monkeypatch.setattr(tune, "search", lambda *a, **k: tune.Search({"horizon": 8}, math.inf, []))
+    monkeypatch.setattr(tune, "report", lambda *a, **k: [])
+    monkeypatch.setattr(tune, "report_markdown", lambda rows: "")
+    assert main(["tune", "--quiet", "--workers", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "found (worst training max |e_x| diverged, 0 candidates)" in out and "inf" not in out, out
+
+
+def test_simulate_shows_its_progress_on_a_terminal_only(monkeypatch, capsys):
+    assert main(["simulate", "nominal"]) == 0
+    assert "% of" not in capsys.readouterr().err  # not a terminal: the start line only
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: True)
+    assert main(["simulate", "nominal"]) == 0
+    err = capsys.readouterr().err
+    assert "nominal: 100.0 % of" in err, err
+    assert main(["simulate", "nominal", "--quiet"]) == 0
+    assert "% of" not in capsys.readouterr().err
+
+
+def test_simulate_reads_a_scenario_file_with_a_base(tmp_path):
+    (tmp_path / "rig_m20.toml").write_text('base = "rig"\n[controller]\nhorizon = 20\n')
+    r = _run("simulate", "rig_m20.toml", "--json", "--quiet", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    want = pm_axis.simulate(pm_axis.Scenario.builtin("rig").replace(name="rig_m20", controller={"horizon": 20}))
+    assert json.loads(r.stdout)["metrics"]["max_abs_ex_mm"] == want.metrics["max_abs_ex_mm"]

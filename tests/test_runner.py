@@ -175,13 +175,16 @@ def test_cli_run_ctrl_c_exits_130_interrupted() -> None:
     from pathlib import Path
 
     exe = shutil.which("pm-axis") or str(Path(sys.executable).with_name("pm-axis"))
-    p = subprocess.Popen([exe, "run", "rig", "--realtime", "--seconds", "600"], stderr=subprocess.PIPE, text=True)
+    p = subprocess.Popen(
+        [exe, "run", "rig", "--realtime", "--seconds", "600"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
     assert p.stderr is not None
     assert p.stderr.readline().startswith("running rig")  # the loop is started right after this line
     p.send_signal(signal.SIGINT)
-    err = p.stderr.read()
-    assert p.wait(timeout=60) == 130
-    assert err.strip().endswith("interrupted") and "Traceback" not in err
+    out, err = p.communicate(timeout=60)
+    assert p.returncode == 130
+    assert err.strip().splitlines()[-1] == "pm-axis: error: interrupted" and "Traceback" not in err
+    assert "lateness" in out and "overruns" in out  # the timing statistics gathered before Ctrl-C
 
 
 def test_runner_takes_the_supervisor_and_stops_in_its_safe_state() -> None:

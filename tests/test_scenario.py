@@ -130,6 +130,11 @@ BAD = [
     ({"plant": {"polytropic_exponent": 1.6}}, "plant.polytropic_exponent"),
     ({"record_interval": 1.5e-3}, "record_interval"),
     ({"duration": 1e5}, "duration: would record more than 5e6 samples"),
+    ({"duration": 2e5, "record_interval": 0.0}, "duration: must be within (0, 100000]"),
+    (
+        {"duration": 1e5, "record_interval": 0.0, "controller": {"inner_sample_time": 5e-4, "sample_time": 5e-3}},
+        "duration: needs more than 1e8 inner samples",
+    ),
     ({"controller": {"observer_estimate": "late"}}, "controller.observer_estimate"),
     ({"controller": {"pressure_law": "coupled"}}, "controller.pressure_law"),
     ({"controller": {"pressure_law": {"mean_bandwidth": -1.0}}}, "controller.pressure_law.mean_bandwidth"),
@@ -208,3 +213,34 @@ def test_scenario_inputs_of_the_wrong_kind():
     with pytest.raises(InvalidInput, match=r"trajectory.moves\[0\].duration"):
         pm_axis.Trajectory({"x0": 0.1, "moves": [{"start": 1.0, "duration": -1.0, "x": 0.2}]})
     assert pm_axis.Trajectory({"x0": 0.1}).p_mean0 == 4e5
+
+
+def test_a_scenario_file_starts_from_a_built_in_in_three_lines(tmp_path):
+    (tmp_path / "rig_m8.toml").write_text('base = "rig"\n[controller]\nhorizon = 8\n')
+    sc = Scenario.from_toml(tmp_path / "rig_m8.toml")
+    assert sc == Scenario.builtin("rig").replace(controller={"horizon": 8})
+    assert "base" not in sc.to_dict()
+    # a file on a file (relative to it), tables merged key by key, the name of the file given
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "sub" / "heavier.toml").write_text('base = "../rig_m8.toml"\nname = "h"\n[plant]\nmass = 40.0\n')
+    h = Scenario.from_toml(tmp_path / "sub" / "heavier.toml")
+    assert h == Scenario.builtin("rig").replace(name="h", controller={"horizon": 8}, plant={"mass": 40.0})
+    assert h["plant"]["force_map"] == Scenario.builtin("rig")["plant"]["force_map"]
+    assert Scenario.from_dict({"base": "rig_hard", "name": "x"})["sensors"] == Scenario.builtin("rig_hard")["sensors"]
+
+
+@pytest.mark.parametrize(
+    ("base", "message"),
+    [("rigg", "base: 'rigg' is neither a built-in scenario"), (3, "base: must be a built-in scenario name")],
+)
+def test_a_bad_base_is_named(base, message):
+    with pytest.raises(InvalidInput) as e:
+        Scenario.from_dict({"base": base})
+    assert str(e.value).startswith(message), str(e.value)
+
+
+def test_a_base_that_starts_from_itself_is_named(tmp_path):
+    (tmp_path / "a.toml").write_text('base = "b.toml"\n')
+    (tmp_path / "b.toml").write_text('base = "a.toml"\n')
+    with pytest.raises(InvalidInput, match="starts from itself"):
+        Scenario.from_toml(tmp_path / "a.toml")

@@ -19,7 +19,16 @@ from .errors import InvalidInput
 from .schema import defaults, normalise_table
 from .trajectory import Trajectory, normalise_trajectory, resolve_trajectory, trajectory_end
 
-__all__ = ["Scenario", "BUILTIN_NAMES", "BUILTINS", "CONTROLLER_PRESETS", "RIG_FRICTION", "as_scenario", "set_preset"]
+__all__ = [
+    "Scenario",
+    "BUILTIN_NAMES",
+    "BUILTINS",
+    "CONTROLLER_PRESETS",
+    "RIG_FRICTION",
+    "as_scenario",
+    "set_preset",
+    "with_base",
+]
 
 #: The friction of the ``rig`` scenario (the members' defaults of ``plant.friction``).
 RIG_FRICTION: dict[str, float] = defaults("plant.friction")
@@ -153,6 +162,32 @@ def _merge(base: dict[str, Any], new: Mapping[str, Any]) -> dict[str, Any]:
     return out
 
 
+def with_base(data: Mapping[str, Any], root: Path | None = None, _seen: tuple[Path, ...] = ()) -> dict[str, Any]:
+    """``data`` over the keys of its ``base`` (a built-in name, or a scenario file relative to ``root``, which
+    may have a base of its own), merged as `Scenario.replace` merges; without ``base``, ``data`` itself."""
+    if "base" not in data:
+        return dict(data)
+    base, rest = data["base"], {k: v for k, v in data.items() if k != "base"}
+    if not isinstance(base, str):
+        raise InvalidInput(f"base: must be a built-in scenario name or a scenario file, got {base!r}")
+    if base in BUILTINS:
+        under = copy.deepcopy(BUILTINS[base])
+    else:
+        p = Path(base) if root is None or Path(base).is_absolute() else root / base
+        if not p.is_file():
+            raise InvalidInput(f"base: {base!r} is neither a built-in scenario ({', '.join(BUILTINS)}) nor a file")
+        if p.resolve() in _seen:
+            raise InvalidInput(f"base: {base!r} starts from itself")
+        under = with_base(read_toml(p, f"base: {base!r}"), p.parent, (*_seen, p.resolve()))
+        under.setdefault("name", p.stem)
+    c, uc = rest.get("controller"), under.get("controller")
+    if isinstance(c, Mapping) and isinstance(uc, dict):  # either pressure_weights or pressure_bandwidth
+        for k, other in (("pressure_weights", "pressure_bandwidth"), ("pressure_bandwidth", "pressure_weights")):
+            if k in c:
+                uc.pop(other, None)
+    return _merge(under, rest)
+
+
 def parse_toml(raw: bytes, label: str) -> dict[str, Any]:
     """The TOML document in ``raw`` (UTF-8); `InvalidInput` starting with ``label`` if it is not."""
     try:
@@ -213,8 +248,8 @@ class Scenario:
 
     @classmethod
     def from_toml(cls, path: str | Path) -> Scenario:
-        """A scenario from a TOML file (UTF-8)."""
-        return cls(read_toml(path))
+        """A scenario from a TOML file (UTF-8); its ``base``, if a file, is read relative to it."""
+        return cls(with_base(read_toml(path), Path(path).parent))
 
     @classmethod
     def builtin(cls, name: str) -> Scenario:
@@ -279,6 +314,8 @@ class Scenario:
 
     @staticmethod
     def _normalise(data: Mapping[str, Any]) -> dict[str, Any]:
+        if isinstance(data, Mapping):
+            data = with_base(data)
         c = data.get("controller", {}) if isinstance(data, Mapping) else {}
         if isinstance(c, Mapping) and "pressure_weights" in c and "pressure_bandwidth" in c:
             raise InvalidInput("controller.pressure_weights: give either pressure_weights or pressure_bandwidth")

@@ -24,6 +24,7 @@ RENAMED = {"controller.model_mass": "controller.model.mass"}
 
 #: Keys without a default that may be left out (derived, alternatives, or one of a pair).
 _OPTIONAL = {
+    "base",
     "duration",
     "faults[].channel",
     "controller.pressure_weights",
@@ -218,13 +219,16 @@ def as_json() -> list[dict[str, Any]]:
     return copy.deepcopy(list(KEYS.values()))
 
 
-def markdown() -> str:
-    """The reference table of every scenario key (``pm-axis schema --markdown``)."""
+def markdown(prefix: str = "") -> str:
+    """The reference table of every scenario key (``pm-axis schema --markdown``), or of the keys under
+    ``prefix`` (e.g. ``"supervisor"``: the table and its members)."""
     lines = [
         "| key | type | unit | default | allowed | what it does |",
         "| --- | --- | --- | --- | --- | --- |",
     ]
     for p, k in KEYS.items():
+        if prefix and not (p == prefix or p.startswith((f"{prefix}.", f"{prefix}[]"))):
+            continue
         cells = [f"`{p}`", k["kind"], k["unit"], _default_text(k), _allowed_text(k), k["doc"].replace("|", "\\|")]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"

@@ -33,6 +33,7 @@ __all__ = [
     "SimResult",
     "diverged",
     "divergence",
+    "mm_text",
     "simulate",
 ]
 
@@ -139,6 +140,12 @@ def divergence(m: dict[str, Any]) -> str | None:
     if not all(math.isfinite(v) for v in values) or m["max_abs_ex_mm"] > DIVERGED_MM:
         return "diverged"
     return None
+
+
+def mm_text(v: float, fmt: str = "{:.3f}") -> str:
+    """A position error in mm as text (``"1.056 mm"``); an infinite or NaN one (a diverged run or start) is
+    ``"diverged"``, as in every table."""
+    return f"{fmt.format(v)} mm" if math.isfinite(v) else "diverged"
 
 
 @dataclass

@@ -73,7 +73,8 @@ const CONTROLLER_MODEL: [Bound; 13] = model_bounds!("controller.model.");
 
 #[rustfmt::skip]
 const OTHER: [Bound; 50] = [
-    Bound { path: "duration", range: open_closed(0.0, 1e6) },
+    // 1e8 inner samples (MAX_SAMPLES) at the default inner_sample_time of 1 ms: the one rule of `duration`
+    Bound { path: "duration", range: open_closed(0.0, 1e5) },
     Bound { path: "record_interval", range: closed(0.0, 3600.0) },
     Bound { path: "plant.integration_step", range: open_closed(0.0, 1e-2) },
     Bound { path: "plant.hysteresis.force", range: closed(0.0, 1e4) },

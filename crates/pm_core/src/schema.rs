@@ -144,14 +144,12 @@ macro_rules! model_keys {
 }
 
 const PLANT_MODEL: [Key; 20] = model_keys!("plant.", "of the simulated plant");
-const CONTROLLER_MODEL: [Key; 20] = model_keys!(
-    "controller.model.",
-    "in the controller's model (friction and valve.time_constant are accepted so that one model file serves both sections, but the controller does not use them: the observer estimates the friction force, and the inverse valve characteristic is static)"
-);
+const CONTROLLER_MODEL: [Key; 20] = model_keys!("controller.model.", "in the controller's model");
 
-const TOP: [Key; 3] = [
+const TOP: [Key; 4] = [
+    Key { path: "base", kind: Kind::Str, unit: "", default: Default::None, doc: "start from this built-in scenario (nominal, rig, rig_no_observer, rig_hard, rig_hard_no_observer) or scenario file (a path relative to this file): the other keys of this file override its keys, tables key by key (trajectory, force_map and volume_map whole); e.g. base = \"rig\" with [controller] horizon = 8" },
     Key { path: "name", kind: Kind::Str, unit: "", default: Default::Str("nominal"), doc: "the scenario's name, shown in tables and figures" },
-    Key { path: "duration", kind: Kind::Float, unit: "s", default: Default::None, doc: "simulated time; default: end of the last move + 2 s; at most 1e8 inner samples and 5e6 recorded samples" },
+    Key { path: "duration", kind: Kind::Float, unit: "s", default: Default::None, doc: "simulated time; default: end of the last move + 2 s; at most 1e8 inner samples (duration / controller.inner_sample_time: the range is that at the default 1 ms, a shorter inner_sample_time allows less) and 5e6 recorded samples (duration / record_interval)" },
     Key { path: "record_interval", kind: Kind::Float, unit: "s", default: Default::Float(5e-3), doc: "interval of the recorded arrays, a whole multiple of controller.inner_sample_time; 0: no arrays, metrics only" },
 ];
 
@@ -228,7 +226,7 @@ const SENSOR_KEYS: [Key; 11] = [
 const CONTROLLER_KEYS: [Key; 28] = [
     Key { path: "controller", kind: Kind::Table, unit: "", default: Default::Table, doc: "the cascade controller" },
     Key { path: "controller.preset", kind: Kind::Choice(&["paper", "tuned"]), unit: "", default: Default::Str("paper"), doc: "a named set of controller settings: paper (the defaults, the paper's settings) or tuned (found by pm-axis tune: horizon, pressure loops, initialisation, discretisation, observer bandwidth, iterations); controller keys given beside it override it" },
-    Key { path: "controller.model", kind: Kind::Table, unit: "", default: Default::Table, doc: "the controller's model of the axis (the same keys as [plant] but integration_step); default: the datasheet model" },
+    Key { path: "controller.model", kind: Kind::Table, unit: "", default: Default::Table, doc: "the controller's model of the axis (the same keys as [plant] but integration_step); default: the datasheet model. friction and valve.time_constant are accepted so that one model file serves both sections, but the controller does not use them: the observer estimates the friction force, and the inverse valve characteristic is static" },
     Key { path: "controller.horizon", kind: Kind::Int, unit: "", default: Default::Int(15), doc: "prediction horizon M in samples (17); M t_s at most 1 s; M = 1 is refused: its Euler-predicted position does not depend on the inputs, and with heun the closed loop runs into an end stop" },
     Key { path: "controller.sample_time", kind: Kind::Float, unit: "s", default: Default::Float(5e-3), doc: "NMPC sample time t_s, a whole multiple of inner_sample_time" },
     Key { path: "controller.inner_sample_time", kind: Kind::Float, unit: "s", default: Default::Float(1e-3), doc: "sample time Dt of the pressure loops and the observer" },

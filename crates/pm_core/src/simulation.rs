@@ -17,7 +17,7 @@
 //! faults are injected (a loop without a supervisor has nothing better); without faults such an error
 //! ends the run.
 
-use crate::cancel::Cancel;
+use crate::cancel::{Cancel, PROGRESS_EVERY};
 use crate::cascade::{AxisController, Diagnostics};
 use crate::error::{Error, Result};
 use crate::faults::FaultInjector;
@@ -117,6 +117,9 @@ pub fn simulate_cancellable(
     let mut timing = StepTiming::default();
     for k in 0..n {
         cancel.check()?;
+        if k % PROGRESS_EVERY == 0 {
+            cancel.report(k, n);
+        }
         let t = k as f64 * dt;
         let s = rig.plant().state();
         let clean = if k == 0 { meas0 } else { rig.measure()? };
@@ -165,6 +168,7 @@ pub fn simulate_cancellable(
         };
         rig.advance(applied)?;
     }
+    cancel.report(n, n);
     out.metrics = acc.finish(rig.plant().end_stop_hit());
     out.metrics.supervisor_level_max = level_max;
     out.metrics.safe_state_entered = level_max == 3;

@@ -46,6 +46,13 @@ impl PyCancel {
     fn cancelled(&self) -> bool {
         self.inner.is_cancelled()
     }
+
+    /// The fraction of its inner samples that the simulation given this token has done, in [0, 1]; None
+    /// before it started.
+    #[getter]
+    fn progress(&self) -> Option<f64> {
+        self.inner.progress()
+    }
 }
 
 /// Runs `job` in a worker thread without the GIL. The calling thread wakes every 20 ms to run Python's

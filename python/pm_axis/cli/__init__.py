@@ -56,7 +56,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = build_parser().parse_args(argv)
         return int(args.func(args))
     except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
+        print("pm-axis: error: interrupted", file=sys.stderr)
         return 130
     except (CliError, InvalidInput) as e:
         print(f"pm-axis: error: {e}", file=sys.stderr)

@@ -172,6 +172,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
     """Search the controller settings (or, with --report, compare the shipped presets)."""
     from .. import tune
     from ..scenario import CONTROLLER_PRESETS
+    from ..simulation import mm_text
 
     _need_pandas()
     ex, close = executor(args)
@@ -180,7 +181,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
         settings = {k: CONTROLLER_PRESETS[k] for k in ("paper", "tuned")}
         if not args.report:
             found = tune.search(ex, passes=args.passes, starts=args.starts, progress=report)
-            print(f"found (worst training max |e_x| {found.cost:.3f} mm, {len(found.tried)} candidates):")
+            print(f"found (worst training max |e_x| {mm_text(found.cost)}, {len(found.tried)} candidates):")
             print(f"  [controller] {tune.settings_text(found.settings)}")
             settings = {"paper": CONTROLLER_PRESETS["paper"], "found": found.settings}
         rows = tune.report(settings, ex)
@@ -219,7 +220,7 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
         subparsers,
         "robustness",
         help="the paper's and the tuned controller over mass, valve and friction, with and without observer",
-        description="Runs the built-in robustness campaign: carriage mass 20 to 45 kg, valve conductance +-30 %%, "
+        description="Runs the built-in robustness campaign: carriage mass 20 to 45 kg, valve conductance +-30 %, "
         "friction 0.5x to 2x, observer on and off, presets paper and tuned. Diverged runs are reported, exit 0.",
     )
     r.add_argument(

@@ -15,7 +15,7 @@ from typing import Any
 
 from ..analysis import RIG_BOUNDS
 from ..errors import InvalidInput, PmAxisError
-from ..scenario import BUILTIN_NAMES, Scenario, parse_toml
+from ..scenario import BUILTIN_NAMES, Scenario, parse_toml, with_base
 from ..simulation import METRICS, Metric, divergence
 
 __all__ = [
@@ -96,7 +96,7 @@ def load_scenario(arg: str) -> Scenario:
         progress(f"pm-axis: notice: scenario file {arg!r} is empty: every key takes its default (nominal)")
     data.setdefault("name", p.stem)
     try:
-        return Scenario.from_dict(data)
+        return Scenario.from_dict(with_base(data, p.parent))
     except InvalidInput as e:
         raise InvalidInput(f"scenario file {arg!r}: {e}") from None
 

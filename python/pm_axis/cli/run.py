@@ -94,29 +94,31 @@ def cmd_run(args: argparse.Namespace) -> int:
         priority=args.priority,
     )
     live = sys.stderr.isatty() and not args.quiet and not args.json
-    if not args.quiet:
-        pace = "real time" if args.realtime else "as fast as possible"
-        progress(f"running {sc.name} for {args.seconds:g} s ({pace}, period {ctrl.inner_sample_time * 1e3:g} ms) ...")
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        runner.start(args.seconds)
-    for w in caught:
-        progress(f"pm-axis: warning: {w.message}")
+    interrupted = False
     try:
+        if not args.quiet:
+            pace = "real time" if args.realtime else "as fast as possible"
+            progress(
+                f"running {sc.name} for {args.seconds:g} s ({pace}, period {ctrl.inner_sample_time * 1e3:g} ms) ..."
+            )
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            runner.start(args.seconds)
+        for w in caught:
+            progress(f"pm-axis: warning: {w.message}")
         while runner.running:
             if live:
                 print("\r" + _status_line(runner.status()), end="", file=sys.stderr, flush=True)
             time.sleep(0.2)
-        stats = runner.stop()
     except KeyboardInterrupt:
-        runner.stop()
-        if live:
-            print(file=sys.stderr)
-        raise
+        interrupted = True
+    stats = runner.stop()
     if live:
         print("\r" + _status_line(runner.status()), file=sys.stderr, flush=True)
     if args.json:
-        dump({"scenario": sc.name, "status": runner.status(), "stats": stats})
+        dump({"scenario": sc.name, "status": runner.status(), "stats": stats, "interrupted": interrupted})
     else:
         print(stats_table(stats))
+    if interrupted:  # the statistics gathered until Ctrl-C are printed, then exit code 130
+        raise KeyboardInterrupt
     return 0

@@ -4,6 +4,8 @@ diverged) and ``pm-axis demo`` (the scenario's plant driven open loop, no contro
 from __future__ import annotations
 
 import argparse
+import sys
+import threading
 from typing import Any
 
 import numpy as np
@@ -30,6 +32,8 @@ __all__ = ["DEMO_DT", "DEMO_DURATION", "add_parser", "cmd_demo", "cmd_simulate"]
 #: `demo --duration` bounds, s: at least one 1 ms sample, at most what the demo records in memory.
 DEMO_DURATION = (1e-3, 600.0)
 DEMO_DT = 1e-3
+#: How often a long `simulate` on a terminal shows its progress, s.
+LIVE_EVERY = 0.5
 
 
 def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
@@ -88,7 +92,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     plot = plot_file(args.plot) if args.plot else None
     if not args.quiet:
         progress(f"simulating {sc.name} ({sc.duration:g} s, T_P = {_t_p_ms(sc):g} ms) ...")
-    r = simulate(sc)
+    live = sys.stderr.isatty() and not args.quiet and not args.json  # the rule of `run`'s live status
+    r = _simulate_live(sc) if live else simulate(sc)
     d = divergence(r.metrics)
     if args.json:
         dump({"scenario": sc.name, "metrics": r.metrics, "diverged": d is not None, "timing": r.timing})
@@ -109,6 +114,42 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         progress(f"pm-axis: warning: {sc.name}: the run diverged: {why} (exit code 3)")
         return 3
     return 0
+
+
+def _simulate_live(sc: Scenario) -> Any:
+    """`simulate` in a worker thread while this one shows its progress on stderr every `LIVE_EVERY` s (and
+    at the end); Ctrl-C cancels the run and is raised."""
+    from ..simulation import CancelToken, simulate
+
+    token = CancelToken()
+    box: dict[str, Any] = {}
+
+    def job() -> None:
+        try:
+            box["result"] = simulate(sc, token)
+        except BaseException as e:  # raised again in this thread
+            box["error"] = e
+
+    def show() -> None:
+        p = token.progress
+        if p is not None:
+            print(f"\r{sc.name}: {p * 100:5.1f} % of {sc.duration:g} s simulated", end="", file=sys.stderr, flush=True)
+
+    worker = threading.Thread(target=job, name="pm-axis simulate", daemon=True)
+    worker.start()
+    try:
+        while worker.is_alive():
+            worker.join(LIVE_EVERY)
+            show()
+    except KeyboardInterrupt:
+        token.cancel()
+        worker.join()
+        raise
+    finally:
+        print(file=sys.stderr, flush=True)
+    if "error" in box:
+        raise box["error"]
+    return box["result"]
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
