@@ -79,11 +79,16 @@ def test_the_timing_section_names_its_machine_and_date():
     assert re.search(r"\b20\d\d-\d\d-\d\d\b", head) and "2-core" in head, head
 
 
-def test_readme_example_runs():
-    blocks = re.findall(r"```python\n(.*?)```", TEXT, re.S)
-    assert blocks
-    for code in blocks:
-        exec(compile(code, "README.md", "exec"), {})
+PYTHON_BLOCKS = re.findall(r"```python\n(.*?)```", TEXT, re.S)
+
+
+@pytest.mark.parametrize("i", range(len(PYTHON_BLOCKS)))
+def test_readme_example_runs_as_a_script(i, tmp_path):
+    # pasted into a file and run: in its own process, as `python script.py` (Dask's workers import it again)
+    script = tmp_path / f"readme_block_{i}.py"
+    script.write_text(PYTHON_BLOCKS[i], encoding="utf-8")
+    r = subprocess.run([sys.executable, str(script)], cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, (PYTHON_BLOCKS[i], r.stderr[-3000:])
 
 
 def test_the_error_examples_are_what_the_package_raises():
@@ -124,3 +129,25 @@ def test_the_main_jobs_output_folder_is_ignored():
         ["git", "check-ignore", "-q", f"{out.group(1)}/fig4_rig.png"], cwd=ROOT, check=False, capture_output=True
     )
     assert r.returncode == 0, f"{out.group(1)}/ is not git-ignored"
+
+
+def test_the_first_screen_names_the_extras_each_feature_needs():
+    extras = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["optional-dependencies"]
+    assert any(d.startswith("pyarrow") for d in extras["campaign"])  # Parquet output of a campaign
+    names = lambda ds: {re.split(r"[<>=\[]", d)[0] for d in ds}  # noqa: E731
+    features = {k for k in extras if k not in ("all", "test", "compare")}
+    assert names(extras["all"]) == set().union(*(names(extras[k]) for k in features))
+    first = "\n".join(TEXT.splitlines()[:20])
+    users_of = {"identify": ["identify"], "campaign": ["campaign", "robustness", "tune"], "dask": ["Dask"]}
+    for extra, users in users_of.items():
+        line = next((ln for ln in first.splitlines() if f'".[{extra}]"' in ln), "")
+        assert all(u in line for u in users), (extra, line)
+    assert '".[all]"' in first
+
+
+def test_the_readme_links_the_hand_written_pages_wherever_it_names_them():
+    text = BLOCK.sub("", TEXT)
+    unlinked = re.sub(r"\[[^\]]*\]\([^)]*\)", "", text)
+    for page in ("effects.md", "supervisor.md", "runner.md", "lukes.md"):
+        assert f"](docs/{page})" in text, page
+        assert f"docs/{page}" not in unlinked, f"docs/{page} named without a link"

@@ -165,33 +165,67 @@ def _member_row(cls: type, name: str, v: Any) -> tuple[str, str]:
     return (f"`{name}`", first_line(v))
 
 
+#: The modules of the public API beyond ``pm_axis.__all__``: each name of their ``__all__`` is documented.
+API_MODULES = (
+    "pm_axis.lukes",
+    "pm_axis.runner",
+    "pm_axis.campaign",
+    "pm_axis.robustness",
+    "pm_axis.tune",
+    "pm_axis.faults",
+    "pm_axis.identify",
+)
+
+
+def _entry(qual: str, obj: Any) -> str:
+    """One name's section of docs/api.md: its signature, first doc line and (a class) its members."""
+    name = qual.rsplit(".", 1)[-1]
+    out = [f"\n## `{qual}`\n\n"]
+    if inspect.isclass(obj):
+        bases = [b.__name__ for b in obj.__bases__ if b is not object and not b.__module__.endswith("._core")]
+        base = f" ({', '.join(bases)})" if bases else ""
+        sig = "" if issubclass(obj, BaseException) else signature(obj)
+        out.append(f"```python\nclass {name}{sig}{base}\n```\n\n{first_line(obj)}\n")
+        rows = [_member_row(obj, m, v) for m, v in _members(obj)]
+        if rows:
+            out.append("\n" + _table(("member", "what"), rows))
+    elif inspect.ismodule(obj):
+        out.append(f"{first_line(obj)}\n\n")
+        fns = [(f"`{f}{signature(getattr(obj, f))}`", first_line(getattr(obj, f))) for f in obj.__all__]
+        out.append(_table(("function", "what"), fns))
+    elif callable(obj):
+        out.append(f"```python\n{name}{signature(obj)}\n```\n\n{first_line(obj)}\n")
+    else:
+        out.append(f"`{name} = {_short_repr(obj)}`\n")
+    return "".join(out)
+
+
+def _short_repr(obj: Any, limit: int = 200) -> str:
+    text = " ".join(repr(obj).split())
+    return text if len(text) <= limit else text[: limit - 5] + " ...)"
+
+
 def api_md() -> str:
-    """docs/api.md: each name of `pm_axis.__all__` with its signature and first doc line, by introspection."""
+    """docs/api.md: each name of `pm_axis.__all__` and of the `API_MODULES`' ``__all__`` with its signature and
+    first doc line, by introspection."""
+    import importlib
+
     import pm_axis
 
     out = [HEADER, "# Python API: `pm_axis`\n\n", first_line(pm_axis) + "\n\n"]
     out.append(
         _table(("name", "kind", "what"), [(f"`{n}`", _kind(getattr(pm_axis, n)), _what(n)) for n in pm_axis.__all__])
     )
+    mods = [(m, importlib.import_module(m)) for m in API_MODULES]
+    out.append("\nModules (each name of their `__all__` is below):\n\n")
+    out.append(_table(("module", "what"), [(f"[`{m}`](#{m.replace('.', '')})", first_line(mod)) for m, mod in mods]))
     for n in pm_axis.__all__:
-        obj = getattr(pm_axis, n)
-        out.append(f"\n## `pm_axis.{n}`\n\n")
-        if inspect.isclass(obj):
-            bases = [b.__name__ for b in obj.__bases__ if b is not object and not b.__module__.endswith("._core")]
-            base = f" ({', '.join(bases)})" if bases else ""
-            sig = "" if issubclass(obj, BaseException) else signature(obj)
-            out.append(f"```python\nclass {n}{sig}{base}\n```\n\n{first_line(obj)}\n")
-            rows = [_member_row(obj, name, v) for name, v in _members(obj)]
-            if rows:
-                out.append("\n" + _table(("member", "what"), rows))
-        elif inspect.ismodule(obj):
-            out.append(f"{first_line(obj)}\n\n")
-            fns = [(f"`{f}{signature(getattr(obj, f))}`", first_line(getattr(obj, f))) for f in obj.__all__]
-            out.append(_table(("function", "what"), fns))
-        elif callable(obj):
-            out.append(f"```python\n{n}{signature(obj)}\n```\n\n{first_line(obj)}\n")
-        else:
-            out.append(f"`{n} = {obj!r}`\n")
+        if f"pm_axis.{n}" not in API_MODULES:
+            out.append(_entry(f"pm_axis.{n}", getattr(pm_axis, n)))
+    for m, mod in mods:
+        out.append(f"\n# `{m}`\n\n{first_line(mod)}\n")
+        for n in mod.__all__:
+            out.append(_entry(f"{m}.{n}", getattr(mod, n)))
     return "".join(out).rstrip() + "\n"
 
 
@@ -303,6 +337,116 @@ def schema_md() -> str:
 
 # ---- the index and the README --------------------------------------------------------------------------
 
+# ---- figures -------------------------------------------------------------------------------------------
+
+#: docs/ figure -> what it shows. Each is drawn by `figures` with a JSON file of the numbers it shows beside
+#: it (``fig4_rig.png`` -> ``fig4_rig.json``), which the docs test compares with a fresh computation.
+FIGURES: dict[str, str] = {
+    "fig4_rig.png": "Fig. 4 on `rig`: references and tracking errors (`pm-axis reproduce --out`)",
+    "fig5_observer.png": "Fig. 5: the position error with and without the observer (`pm-axis reproduce --out`)",
+    "robustness.png": "max |e_x| over the robustness grid (`pm-axis robustness --out`)",
+}
+
+
+def figure_json(png: str) -> str:
+    """The numbers file of the figure ``png``."""
+    return png.removesuffix(".png") + ".json"
+
+
+def figures() -> dict[str, tuple[dict[str, Any], Callable[[Path], Any]]]:
+    """Every figure of `FIGURES`: the numbers it shows and a function drawing it at a path; one run of
+    `pm_axis.analysis.reproduce` and of the robustness campaign."""
+    from . import plots
+    from . import robustness as rb
+    from .analysis import reproduce
+
+    res = reproduce(progress=None)
+    rob = rb.robustness(progress=False)
+    on, off = res["rig"], res["rig_no_observer"]
+    out: dict[str, tuple[dict[str, Any], Callable[[Path], Any]]] = {
+        "fig4_rig.png": (plots.fig4_numbers(on), lambda p: plots.fig4(on, p)),
+        "fig5_observer.png": (plots.fig5_numbers(on, off), lambda p: plots.fig5(on, off, p)),
+        "robustness.png": (rb.figure_numbers(rob), lambda p: rb.figure(rob, p)),
+    }
+    assert list(out) == list(FIGURES)
+    return out
+
+
+def _numbers_text(png: str, numbers: dict[str, Any]) -> str:
+    doc = {"generated": f"by `python -m pm_axis.docgen`: the numbers docs/{png} shows", "shows": numbers}
+    return json.dumps(doc, indent=2, ensure_ascii=False) + "\n"
+
+
+# ---- hand-written pages with generated sections --------------------------------------------------------
+
+#: A generated section of a hand-written page: ``<!-- begin: keys PREFIX -->`` (the schema's rows of the
+#: keys under PREFIX) or ``<!-- begin: pm-axis ... -->`` (the command's output).
+SECTION = re.compile(r"(<!-- begin: ((?:keys|values|defaults|pm-axis) [^>]*?) -->\n)(.*?)(<!-- end -->)", re.S)
+
+#: docs/ pages written by hand -> title; their marked sections are generated (`sections`).
+PAGES: dict[str, str] = {
+    "architecture.md": "how the code is layered, one inner sample through it, where to add things",
+    "effects.md": "the plant and sensor effects: equations, and the values of `rig_hard`",
+    "supervisor.md": "the supervisor: contract, ladder, thresholds, safe actions, faults",
+    "runner.md": "the real-time runner: loop, timing, IO, Ctrl-C",
+    "lukes.md": "Lukes' H2-optimal law: the scalar law and the multivariable solver",
+}
+
+
+def _at(d: Any, path: str) -> Any:
+    for k in path.split("."):
+        if not isinstance(d, dict) or k not in d:
+            return None
+        d = d[k]
+    return d
+
+
+def _values(name: str, prefixes: list[str]) -> str:
+    """The keys under ``prefixes`` (schema leaves) with their value in ``nominal`` and in the built-in ``name``."""
+    from .scenario import Scenario
+    from .schema import KEYS
+
+    base, sc = Scenario.builtin("nominal").to_dict(), Scenario.builtin(name).to_dict()
+    rows = []
+    for p, k in KEYS.items():
+        if "[]" in p or k["kind"] == "table" or not any(p == q or p.startswith(q + ".") for q in prefixes):
+            continue
+        a, b = _at(base, p), _at(sc, p)
+        rows.append((f"`{p}`", "(off)" if a is None else _value(a), "(off)" if b is None else _value(b), k["unit"]))
+    return _table(("key", "nominal", name, "unit"), rows)
+
+
+def _defaults(name: str) -> str:
+    """The parameters of the public callable ``pm_axis.NAME`` that have defaults, with them."""
+    import pm_axis
+
+    obj: Any = pm_axis
+    for part in name.removeprefix("pm_axis.").split("."):
+        obj = getattr(obj, part)
+    sig = inspect.signature(obj)
+    rows = [(f"`{p.name}`", f"`{p.default!r}`") for p in sig.parameters.values() if p.default is not p.empty]
+    return _table(("parameter", "default"), rows)
+
+
+def _section(marker: str) -> str:
+    from . import schema
+
+    kind, _, rest = marker.partition(" ")
+    if kind == "keys":
+        return str(schema.markdown(rest.strip()))
+    if kind == "values":
+        name, *prefixes = rest.split()
+        return _values(name, prefixes)
+    if kind == "defaults":
+        return _defaults(rest.strip())
+    return command_output(marker)
+
+
+def sections(text: str) -> str:
+    """A hand-written page with every generated section replaced by its generated text."""
+    return SECTION.sub(lambda m: m.group(1) + _section(m.group(2)) + m.group(4), text)
+
+
 #: docs/ file -> (title, generator).
 FILES: dict[str, tuple[str, Callable[[], str]]] = {
     "cli.md": ("the command line: every command, option and exit code", cli_md),
@@ -314,19 +458,45 @@ FILES: dict[str, tuple[str, Callable[[], str]]] = {
 
 
 def index_md() -> str:
-    """docs/README.md: the index of the generated reference."""
+    """docs/README.md: the index of every page and figure of docs/."""
     rows = [(f"[{f}]({f})", title) for f, (title, _) in FILES.items()]
+    pages = [(f"[{f}]({f})", title) for f, title in PAGES.items()]
+    figs = [
+        (f"[{f}]({f})", f"{what}; its numbers: [{figure_json(f)}]({figure_json(f)})") for f, what in FIGURES.items()
+    ]
     return (
         HEADER + "# pm-axis reference\n\nGenerated from the code (`python -m pm_axis.docgen`; a test fails when a "
-        "file here and its generated text differ).\n\n" + _table(("file", "what"), rows)
+        "file here and its generated text differ).\n\n"
+        + _table(("file", "what"), rows)
+        + "\nWritten by hand; their tables of keys, thresholds, defaults and measured figures are generated "
+        "sections (between `<!-- begin: ... -->` and `<!-- end -->`):\n\n"
+        + _table(("file", "what"), pages)
+        + "\nFigures, drawn by `python -m pm_axis.docgen` with the numbers each shows (the test compares "
+        "those with a fresh run):\n\n" + _table(("figure", "what"), figs)
     )
 
 
-def generated() -> dict[str, str]:
-    """Every docs/ file's generated text, by file name."""
+def _generate(root: Path | None = None) -> tuple[dict[str, str], dict[str, Callable[[Path], Any]]]:
+    """Every docs/ file's generated text by file name (the hand-written pages of ``root``'s docs/ with their
+    sections filled in), and the figures' drawing functions."""
+    root = Path(".") if root is None else root
     out = {f: gen() for f, (_, gen) in FILES.items()}
     out["README.md"] = index_md()
-    return out
+    for page in PAGES:
+        p = root / "docs" / page
+        if p.exists():
+            out[page] = sections(p.read_text(encoding="utf-8"))
+    draws = {}
+    for png, (numbers, draw) in figures().items():
+        out[figure_json(png)] = _numbers_text(png, numbers)
+        draws[png] = draw
+    return out, draws
+
+
+def generated(root: Path | None = None) -> dict[str, str]:
+    """Every docs/ file's generated text, by file name (the figures' numbers files included); the
+    hand-written pages are read from ``root`` (default: the current folder)."""
+    return _generate(root)[0]
 
 
 def command_output(command: str) -> str:
@@ -353,10 +523,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--check", action="store_true", help="write nothing; exit 1 if a file is stale")
     a = ap.parse_args(argv)
     root = Path(a.root)
-    files = {root / "docs" / f: text for f, text in generated().items()}
+    texts, draws = _generate(root)
+    files = {root / "docs" / f: text for f, text in texts.items()}
     rd = root / "README.md"
     files[rd] = readme(rd.read_text(encoding="utf-8"))
     stale = [p for p, text in files.items() if not p.exists() or p.read_text(encoding="utf-8") != text]
+    # a figure is redrawn when the numbers it shows changed, or it is missing
+    redraw = [png for png in draws if root / "docs" / figure_json(png) in stale or not (root / "docs" / png).exists()]
     for p in stale:
         if a.check:
             print(f"stale: {p}", file=sys.stderr)
@@ -364,7 +537,13 @@ def main(argv: list[str] | None = None) -> int:
             p.parent.mkdir(parents=True, exist_ok=True)
             p.write_text(files[p], encoding="utf-8")
             print(f"wrote {p}")
-    return 1 if a.check and stale else 0
+    for png in redraw:
+        if a.check:
+            print(f"stale: {root / 'docs' / png}", file=sys.stderr)
+        else:
+            draws[png](root / "docs" / png)
+            print(f"drew {root / 'docs' / png}")
+    return 1 if a.check and (stale or redraw) else 0
 
 
 if __name__ == "__main__":

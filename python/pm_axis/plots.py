@@ -47,6 +47,28 @@ def _save(fig: Any, path: str | Path) -> Path:
     return p
 
 
+def fig4_numbers(r: SimResult) -> dict[str, str]:
+    """The numbers `fig4` shows (its title), as it shows them: what docgen writes beside the figure."""
+    m = r.metrics
+    return {
+        "scenario": r.scenario.name,
+        "horizon": horizon_text(r),
+        "max |e_x| [mm]": f"{m['max_abs_ex_mm']:.2f}",
+        "max |e_p| [bar]": f"{m['max_abs_ep_bar']:.3f}",
+    }
+
+
+def fig5_numbers(with_obs: SimResult, without: SimResult) -> dict[str, str]:
+    """The numbers `fig5` shows (title and legend), as it shows them."""
+    return {
+        "with observer": with_obs.scenario.name,
+        "without observer": without.scenario.name,
+        "horizon": horizon_text(with_obs),
+        "max |e_x| with observer [mm]": f"{with_obs.metrics['max_abs_ex_mm']:.2f}",
+        "max |e_x| without observer [mm]": f"{without.metrics['max_abs_ex_mm']:.2f}",
+    }
+
+
 def fig4(r: SimResult, path: str | Path) -> Path:
     """Like the paper's Fig. 4: references and the tracking errors of position and mean pressure."""
     plt = _plt()
@@ -64,10 +86,10 @@ def fig4(r: SimResult, path: str | Path) -> Path:
     ax[3].plot(r.t, r.ep_bar, lw=1)
     ax[3].set_ylabel("e_p [bar]")
     ax[3].set_xlabel("t [s]")
-    m = r.metrics
+    n = fig4_numbers(r)
     fig.suptitle(
-        f"{r.scenario.name}: reference trajectories and tracking errors ({horizon_text(r)})\n"
-        f"max |e_x| = {m['max_abs_ex_mm']:.2f} mm, max |e_p| = {m['max_abs_ep_bar']:.3f} bar"
+        f"{n['scenario']}: reference trajectories and tracking errors ({n['horizon']})\n"
+        f"max |e_x| = {n['max |e_x| [mm]']} mm, max |e_p| = {n['max |e_p| [bar]']} bar"
     )
     for a in ax:
         a.grid(alpha=0.3)
@@ -77,41 +99,58 @@ def fig4(r: SimResult, path: str | Path) -> Path:
 def fig5(with_obs: SimResult, without: SimResult, path: str | Path) -> Path:
     """Like the paper's Fig. 5: position error with and without the disturbance observer."""
     plt = _plt()
+    n = fig5_numbers(with_obs, without)
     fig, ax = plt.subplots(figsize=(9, 4))
     ax.plot(
         without.t,
         without.ex_mm,
         lw=1,
-        label=f"{without.scenario.name}: without observer (max {without.metrics['max_abs_ex_mm']:.2f} mm)",
+        label=f"{n['without observer']}: without observer (max {n['max |e_x| without observer [mm]']} mm)",
     )
     ax.plot(
         with_obs.t,
         with_obs.ex_mm,
         lw=1,
-        label=f"{with_obs.scenario.name}: with observer (max {with_obs.metrics['max_abs_ex_mm']:.2f} mm)",
+        label=f"{n['with observer']}: with observer (max {n['max |e_x| with observer [mm]']} mm)",
     )
     ax.set_xlabel("t [s]")
     ax.set_ylabel("e_x [mm]")
     ax.set_title(
-        f"Position error with ({with_obs.scenario.name}) and without ({without.scenario.name}) disturbance "
-        f"observer\n{horizon_text(with_obs)}"
+        f"Position error with ({n['with observer']}) and without ({n['without observer']}) disturbance "
+        f"observer\n{n['horizon']}"
     )
     ax.legend(loc="upper right")
     ax.grid(alpha=0.3)
     return _save(fig, path)
 
 
-def finding_figure(f: Finding, path: str | Path, clip_mm: float = 20.0) -> Path:
-    """Position error of every run of a study, clipped to +-clip_mm so diverging runs stay readable."""
+def finding_figure(f: Finding, path: str | Path) -> Path:
+    """Position error of every run of a study. A diverged run (chaotic errors, see
+    `pm_axis.simulation.divergence`) is drawn only up to where it leaves the axis (the largest error of the
+    runs that did not diverge), marked there and named as diverged in the legend; the axis fits the rest."""
+    import numpy as np
+
+    from .simulation import divergence
+
     plt = _plt()
-    fig, ax = plt.subplots(figsize=(9, 4.5))
+    fig, ax = plt.subplots(figsize=(10, 4.5), layout="constrained")
+    finite = [float(np.max(np.abs(r.ex_mm))) for r in f.runs.values() if not divergence(r.metrics) and len(r.ex_mm)]
+    lim = 1.1 * max(finite) if finite and max(finite) > 0 else 20.0
     for label, r in f.runs.items():
-        ax.plot(r.t, r.ex_mm.clip(-clip_mm, clip_mm), lw=0.8, label=f"{label}: max {fmt_ex(r.metrics)}")
-    ax.set_ylim(-clip_mm * 1.05, clip_mm * 1.05)
+        d = divergence(r.metrics)
+        if not d:
+            ax.plot(r.t, r.ex_mm, lw=0.8, label=f"{label}: max |e_x| {fmt_ex(r.metrics)}")
+            continue
+        out = np.flatnonzero(~(np.abs(r.ex_mm) <= lim))
+        end = int(out[0]) if len(out) else len(r.ex_mm)
+        (line,) = ax.plot(r.t[:end], r.ex_mm[:end], lw=0.8, ls="--", label=f"{label}: {d}")
+        if end < len(r.ex_mm):
+            ax.plot(r.t[end], np.clip(r.ex_mm[end], -lim, lim), "x", color=line.get_color(), ms=8)
+    ax.set_ylim(-lim, lim)
     ax.set_xlabel("t [s]")
-    ax.set_ylabel(f"e_x [mm] (clipped at +-{clip_mm:g})")
+    ax.set_ylabel("e_x [mm]")
     names = sorted({r.scenario.name for r in f.runs.values()})
-    ax.set_title(f"{f.title} ({', '.join(names)}): position error\npaper: {f.paper}")
-    ax.legend(loc="upper right", fontsize=7)
+    ax.set_title(f"{f.title} ({', '.join(names)}): position error\npaper: {f.paper}", fontsize=10)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, title="run", title_fontsize=8)
     ax.grid(alpha=0.3)
     return _save(fig, path)

@@ -62,8 +62,7 @@ def heatmap(
             dark = not finite[i, j] or float(norm(v[i, j])) < 0.6
             ax.text(j, i, text, ha="center", va="center", color="w" if dark else "k")
     (fig or ax.figure).colorbar(im, ax=ax, label=f"worst {_LABEL.get(metric, metric)}")
-    if title:
-        ax.set_title(title, fontsize=10)
+    ax.set_title(title or f"worst {_LABEL.get(metric, metric)} per ({x}, {y}), over every other key", fontsize=10)
     if path is not None and fig is not None:
         fig.savefig(path, dpi=120)
         plt.close(fig)
@@ -84,6 +83,7 @@ def scatter(table: Any, x: str, y: str, hue: str | None, path: str | Path | None
     ax.set_xlabel(x)
     ax.set_ylabel(_LABEL.get(y, y))
     ax.grid(alpha=0.3)
+    ax.set_title(f"{_LABEL.get(y, y)} against {x}" + (f", by {hue}" if hue else ""), fontsize=10)
     if hue is not None:
         ax.legend(fontsize=8)
     if path is not None and fig is not None:

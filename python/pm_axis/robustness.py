@@ -17,7 +17,7 @@ from .analysis import PAPER
 from .campaign import Campaign, CampaignResult, run, worst_of, worst_table
 from .scenario import Scenario
 
-__all__ = ["GRID", "PRESETS", "SCENARIOS", "campaign", "markdown", "figure", "robustness"]
+__all__ = ["GRID", "PRESETS", "SCENARIOS", "campaign", "markdown", "figure", "figure_numbers", "robustness"]
 
 #: The scenarios of the campaign.
 SCENARIOS: tuple[str, ...] = ("rig", "rig_hard")
@@ -163,6 +163,39 @@ def _bar(v: float) -> str:
     return f"{v:.4f}" if math.isfinite(v) else "diverged"
 
 
+def _panels(results: dict[str, CampaignResult]) -> list[tuple[str, str, Any]]:
+    """(scenario, panel title, worst table over mass and valve conductance) of every panel of `figure`."""
+    return [
+        (
+            name,
+            f"{name}, {preset}, observer {'on' if observer else 'off'}",
+            worst_table(_rows(r.table, preset, observer), "plant.mass", "plant.valve.sonic_conductance"),
+        )
+        for name, r in results.items()
+        for preset in PRESETS
+        for observer in (True, False)
+    ]
+
+
+def _g(v: Any) -> str:
+    return f"{v:g}" if isinstance(v, int | float) else str(v)
+
+
+def figure_numbers(results: dict[str, CampaignResult]) -> dict[str, Any]:
+    """The numbers `figure` shows, as its cells show them (mm, two decimals; ``div``: a run diverged or
+    failed): what docgen writes beside the figure."""
+    out: dict[str, Any] = {}
+    for _, title, w in _panels(results):
+        v = w.to_numpy(dtype=float)
+        out[title] = {
+            f"valve conductance x{_g(y)}": {
+                f"{_g(x)} kg": f"{c:.2f}" if math.isfinite(c) else "div" for x, c in zip(w.columns, row, strict=True)
+            }
+            for y, row in zip(w.index, v, strict=True)
+        }
+    return out
+
+
 def figure(results: dict[str, CampaignResult], path: str | Path) -> Path:
     """One heatmap per scenario, preset and observer setting: the max |e_x| over mass and valve conductance,
     the worst over the friction factors."""
@@ -173,13 +206,14 @@ def figure(results: dict[str, CampaignResult], path: str | Path) -> Path:
     fig, axes = plt.subplots(
         len(results), len(combos), figsize=(4.2 * len(combos), 3.4 * len(results)), squeeze=False, layout="constrained"
     )
-    for i, (name, r) in enumerate(results.items()):
+    panels = iter(_panels(results))
+    for i, r in enumerate(results.values()):
         ok = r.table.loc[r.table["status"] == "ok", "max_abs_ex_mm"]
         limits = (float(ok.min()), float(ok.max())) if len(ok) else None
-        for j, (preset, observer) in enumerate(combos):
-            title = f"{name}, {preset}, observer {'on' if observer else 'off'}"
+        for j in range(len(combos)):
+            _, title, worst = next(panels)
             heatmap(
-                worst_table(_rows(r.table, preset, observer), "plant.mass", "plant.valve.sonic_conductance"),
+                worst,
                 "plant.mass [kg]",
                 "valve conductance factor",
                 "max_abs_ex_mm",
@@ -187,7 +221,10 @@ def figure(results: dict[str, CampaignResult], path: str | Path) -> Path:
                 title=title,
                 limits=limits,
             )
-    fig.suptitle("max |e_x| over the robustness grid, worst over friction x0.5, x1, x2 (log colour scale per row)")
+    fig.suptitle(
+        "max |e_x| [mm] over the robustness grid, worst over friction "
+        f"{', '.join(GRID['plant.friction'])} (log colour scale per row)"
+    )
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return Path(path)
