@@ -203,6 +203,18 @@ def test_tune_names_a_diverged_search_diverged_never_inf_mm(monkeypatch, capsys)
     assert "found (worst training max |e_x| diverged, 0 candidates)" in out and "inf" not in out, out
 
 
+def test_tunes_progress_names_diverged_starts_diverged(monkeypatch):
+    import math
+
+    from pm_axis import tune
+
+    monkeypatch.setattr(tune, "evaluate", lambda *a, **k: {"worst": math.inf, "rig_fails": []})
+    lines: list[str] = []
+    tune.search(passes=1, starts=2, progress=lines.append)
+    assert lines and all("inf" not in line for line in lines), lines
+    assert "start 1/2: diverged (best diverged)" in lines
+
+
 def test_simulate_shows_its_progress_on_a_terminal_only(monkeypatch, capsys):
     assert main(["simulate", "nominal"]) == 0
     assert "% of" not in capsys.readouterr().err  # not a terminal: the start line only

@@ -27,6 +27,7 @@ import numpy as np
 from .analysis import RIG_BOUNDS
 from .campaign import Campaign, run, run_one, worst_of
 from .scenario import CONTROLLER_PRESETS, PRESET_KEYS, Scenario
+from .simulation import mm_text
 
 __all__ = ["HELD_OUT", "OUTSIDE", "SPACE", "TRAINING", "Search", "evaluate", "report", "search"]
 
@@ -130,7 +131,7 @@ def search(
     best = {k: copy.deepcopy(v) for k, v in CONTROLLER_PRESETS["paper"].items()}
     cost = cost_of(best)
     if progress:
-        progress(f"paper settings: worst training max |e_x| {cost:.3f} mm")
+        progress(f"paper settings: worst training max |e_x| {mm_text(cost)}")
     rng = np.random.default_rng(seed)
     for i in range(starts):
         cand = _random(rng)
@@ -138,7 +139,7 @@ def search(
         if c < cost:
             best, cost = cand, c
         if progress:
-            progress(f"start {i + 1}/{starts}: {c:.3f} mm (best {cost:.3f} mm)")
+            progress(f"start {i + 1}/{starts}: {mm_text(c)} (best {mm_text(cost)})")
     for p in range(passes):
         changed = False
         for key in PRESET_KEYS:
@@ -148,7 +149,7 @@ def search(
                 if c < cost:
                     best, cost, changed = cand, c, True
             if progress:
-                progress(f"pass {p + 1}, {key}: best {best[key]!r}, worst training max |e_x| {cost:.3f} mm")
+                progress(f"pass {p + 1}, {key}: best {best[key]!r}, worst training max |e_x| {mm_text(cost)}")
         if not changed:
             break
     return Search(best, cost, tried)
