@@ -402,6 +402,7 @@ PAGES: dict[str, str] = {
     "supervisor.md": "the supervisor: contract, ladder, thresholds, safe actions, faults",
     "runner.md": "the real-time runner: loop, timing, IO, Ctrl-C",
     "lukes.md": "Lukes' H2-optimal law: the scalar law and the multivariable solver",
+    "identify.md": "rig identification: what the standard errors assume and when a fit is flagged",
 }
 
 
