@@ -142,10 +142,10 @@ def divergence(m: dict[str, Any]) -> str | None:
     return None
 
 
-def mm_text(v: float, fmt: str = "{:.3f}") -> str:
-    """A position error in mm as text (``"1.056 mm"``); an infinite or NaN one (a diverged run or start) is
-    ``"diverged"``, as in every table."""
-    return f"{fmt.format(v)} mm" if math.isfinite(v) else "diverged"
+def mm_text(v: float, fmt: str = "{:.3f}", unit: str = " mm") -> str:
+    """A position error in mm as text (``"1.056 mm"``; ``unit=""`` in a table whose header names the unit);
+    an infinite or NaN one (a diverged run or start) is ``"diverged"``, as in every table."""
+    return f"{fmt.format(v)}{unit}" if math.isfinite(v) else "diverged"
 
 
 @dataclass

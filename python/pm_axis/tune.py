@@ -175,8 +175,8 @@ def report(settings: dict[str, dict[str, Any]], executor: Any = None) -> list[di
 
 def _mm(m: dict[str, Any] | float) -> str:
     if isinstance(m, dict):
-        return "diverged" if m["status"] != "ok" else f"{m['max_abs_ex_mm']:.3f}"
-    return "diverged" if not math.isfinite(m) else f"{m:.3f}"
+        return "diverged" if m["status"] != "ok" else mm_text(m["max_abs_ex_mm"], unit="")
+    return mm_text(m, unit="")
 
 
 def settings_text(s: dict[str, Any]) -> str:

@@ -195,11 +195,18 @@ impl PressureController {
         p_d: f64,
         dp_d: f64,
     ) -> Result<PressureOutput> {
-        self.check(x_s, v_s, p, p_d, dp_d)?;
-        let v = if self.options.motion_terms { v_s } else { 0.0 };
-        let u_ff = self.flat_input(x_s, v, p_d, dp_d) - law.feedback(p_d);
+        let u_ff = self.checked_flat_input(x_s, v_s, p, p_d, dp_d)? - law.feedback(p_d);
         let u_fb = law.feedback(p);
         self.actuate(u_ff, u_fb, p)
+    }
+
+    /// The feedforward (16) at `p_d` after checking the inputs ([`PressureController::check`]); the motion
+    /// term only with `motion_terms`.
+    #[inline]
+    fn checked_flat_input(&self, x_s: f64, v_s: f64, p: f64, p_d: f64, dp_d: f64) -> Result<f64> {
+        self.check(x_s, v_s, p, p_d, dp_d)?;
+        let v = if self.options.motion_terms { v_s } else { 0.0 };
+        Ok(self.flat_input(x_s, v, p_d, dp_d))
     }
 
     /// The output for the input `u = u_ff + u_fb` (W) at the measured pressure `p`: mass flow and the
@@ -239,10 +246,8 @@ impl PressureController {
         dp_d: f64,
         v_fb: f64,
     ) -> Result<PressureOutput> {
-        self.check(x_s, v_s, p, p_d, dp_d)?;
-        let v = if self.options.motion_terms { v_s } else { 0.0 };
+        let u_ff = self.checked_flat_input(x_s, v_s, p, p_d, dp_d)?;
         let s = &law.schedule;
-        let u_ff = self.flat_input(x_s, v, p_d, dp_d);
         let motion = |q: f64| (s.k1 + s.k2 * q) * q;
         let u_fb = motion(p) - motion(p_d) + v_fb;
         self.actuate(u_ff, u_fb, p)
