@@ -28,12 +28,14 @@ pub mod pressure;
 pub mod range;
 pub mod runner;
 pub mod scenario;
+pub mod scenario_file;
 pub mod schema;
 pub mod sensors;
 pub mod sim_rig;
 pub mod simulation;
 pub mod supervisor;
 pub mod trajectory;
+pub mod value;
 pub mod valve;
 
 pub use error::{Error, Result};

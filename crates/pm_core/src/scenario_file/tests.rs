@@ -1,0 +1,85 @@
+//! The scenario rules as a user meets them: built-ins, `base`, presets, defaults and one-line errors
+//! naming the key.
+
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use super::*;
+
+fn err(text: &str) -> String {
+    match ScenarioFile::from_toml(text) {
+        Ok(_) => panic!("accepted: {text}"),
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn every_builtin_resolves_and_rig_is_rig() {
+    for name in BUILTIN_NAMES {
+        let s = ScenarioFile::builtin(name).unwrap();
+        assert_eq!(s.name, name);
+    }
+    let rig = ScenarioFile::builtin("rig").unwrap();
+    assert_eq!(rig.sim.sensors.position_noise, 2e-6);
+    assert!(rig.sim.plant.model().friction.is_some());
+    assert_eq!(rig.sim.duration, 29.4);
+    assert_eq!(rig.moves.moves().len(), 15);
+    let e = ScenarioFile::builtin("rigg").unwrap_err().to_string();
+    assert!(
+        e.starts_with("scenario: unknown built-in 'rigg' (known: nominal, rig,"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_file_over_its_base_is_the_base_with_the_keys_changed() {
+    let s = ScenarioFile::from_toml("base = \"rig\"\n[controller]\nhorizon = 8\n").unwrap();
+    assert_eq!(s.name, "rig");
+    assert_eq!(s.sim.controller.nmpc.horizon, 8);
+    assert_eq!(s.sim.sensors.position_noise, 2e-6);
+    let tuned = ScenarioFile::from_toml("[controller]\npreset = \"tuned\"\nhorizon = 9\n").unwrap();
+    assert_eq!(tuned.sim.controller.nmpc.horizon, 9);
+    assert_eq!(tuned.sim.controller.observer_bandwidth, 120.0);
+}
+
+#[test]
+fn errors_name_the_key_as_python_does() {
+    assert_eq!(
+        err("[plant.valve]\ntime_constant = -0.001\n"),
+        "plant.valve.time_constant: must be within [0, 1], got -0.001"
+    );
+    assert!(err("[plant]\nmas = 3\n")
+        .starts_with("plant.mas: unknown key (known: integration_step, hysteresis,"));
+    assert_eq!(
+        err("[controller]\nhorizon = \"8\"\n"),
+        "controller.horizon: must be an integer, got str '8'"
+    );
+    assert_eq!(
+        err("[controller]\nmodel_mass = 3.0\n"),
+        "controller.model_mass: was replaced by controller.model.mass"
+    );
+    assert_eq!(
+        err("base = \"nope\"\n"),
+        "base: 'nope' is neither a built-in scenario (nominal, rig, rig_no_observer, rig_hard, rig_hard_no_observer) nor a file"
+    );
+    assert!(
+        err("a = [1,\n").starts_with("scenario: not valid TOML ("),
+        "{}",
+        err("a = [1,\n")
+    );
+    assert_eq!(
+        err("[[trajectory.moves]]\nstart = 1.0\nduration = 1.0\n"),
+        "trajectory.moves[0]: a move takes exactly one target, x or p_mean"
+    );
+}
+
+#[test]
+fn defaults_fill_every_table() {
+    let s = ScenarioFile::from_toml("").unwrap();
+    assert_eq!(s.name, "nominal");
+    let c = s.tree.get("controller").unwrap();
+    assert_eq!(c.get("horizon"), Some(&Value::Int(15)));
+    assert_eq!(c.get("preset"), Some(&Value::Str("paper".into())));
+    assert_eq!(s.tree.get("duration"), Some(&Value::Float(29.4)));
+    let traj = s.tree.get("trajectory").unwrap();
+    assert_eq!(traj.get("preset"), Some(&Value::Str("paper".into())));
+}
