@@ -70,7 +70,7 @@ def test_scenario_dicts_raise_only_invalid_input(d: dict[str, Any]) -> None:
     try:
         sc = Scenario.from_dict(d)
         AxisController(sc)
-        _core.check_scenario(sc.resolved())
+        _core.normalise_scenario(sc.to_dict())
     except EXPECTED:
         pass
 

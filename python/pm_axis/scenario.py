@@ -9,15 +9,14 @@ silently ignored. Rules that relate several keys are checked by the Rust core, w
 from __future__ import annotations
 
 import copy
-import tomllib
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 from . import _core
 from .errors import InvalidInput
-from .schema import defaults, normalise_table
-from .trajectory import Trajectory, normalise_trajectory, resolve_trajectory, trajectory_end
+from .schema import defaults
+from .trajectory import resolve_trajectory
 
 __all__ = [
     "Scenario",
@@ -33,51 +32,9 @@ __all__ = [
 #: The friction of the ``rig`` scenario (the members' defaults of ``plant.friction``).
 RIG_FRICTION: dict[str, float] = defaults("plant.friction")
 
-_RIG_OVERRIDES: dict[str, Any] = {
-    "name": "rig",
-    "plant": {"force_map": "martens", "friction": dict(RIG_FRICTION), "valve": {"time_constant": 3e-3}},
-    "sensors": {"position_noise": 2e-6, "velocity_noise": 1e-3, "pressure_noise": 500.0},
-}
-
-#: The built-in scenarios as the keys they set (everything else is the default).
-BUILTINS: dict[str, dict[str, Any]] = {
-    "nominal": {"name": "nominal"},
-    "rig": _RIG_OVERRIDES,
-    "rig_no_observer": {**_RIG_OVERRIDES, "name": "rig_no_observer", "controller": {"observer": False}},
-}
-
-# rig_hard: rig with every plant and sensor effect at a plausible value for the paper's hardware (the values
-# and their reasoning are in docs/effects.md), and a plant that differs from the controller's (datasheet)
-# model in volume map and valve as a real part differs from its datasheet. Frozen before any tuning.
-_RIG_HARD_OVERRIDES: dict[str, Any] = {
-    "name": "rig_hard",
-    "plant": {
-        "force_map": "martens",
-        "friction": dict(RIG_FRICTION),
-        "valve": {"time_constant": 3e-3, "sonic_conductance": 2.5e-8, "critical_ratio": 0.35},
-        "volume_map": {"a": [4.886e-4 + 2.5e-5, 2.620e-3, -2.822e-3, -3.786e-4], "b0": 0.99, "b1": 1.0e-7},
-        "hysteresis": {"force": 25.0, "deflection": 5e-3, "elements": 8, "reference_pressure": 5e5},
-        "supply_reservoir": {"volume": 2e-3, "line_conductance": 2.0e-7, "polytropic_exponent": 1.26},
-    },
-    "sensors": {
-        "position_noise": 2e-6,
-        "velocity_noise": 1e-3,
-        "pressure_noise": 500.0,
-        "position_delay": 2e-4,
-        "pressure_delay": 1.5e-3,
-        "position_resolution": 5e-6,
-        "pressure_resolution": 1e6 / 4096,
-        "velocity": "encoder",
-        "velocity_filter": 2e-3,
-    },
-    "controller": {"compute_delay": 5e-4},
-}
-BUILTINS["rig_hard"] = _RIG_HARD_OVERRIDES
-BUILTINS["rig_hard_no_observer"] = {
-    **_RIG_HARD_OVERRIDES,
-    "name": "rig_hard_no_observer",
-    "controller": {**_RIG_HARD_OVERRIDES["controller"], "observer": False},
-}
+#: The built-in scenarios as the keys they set (everything else is the default), as the core defines them
+#: (`pm_core::scenario_file`).
+BUILTINS: dict[str, dict[str, Any]] = _core.builtin_scenarios()
 
 BUILTIN_NAMES = tuple(BUILTINS)
 
@@ -94,50 +51,17 @@ BUILTIN_DOCS: dict[str, str] = {
     "rig_hard_no_observer": "rig_hard with the disturbance observer's compensation off",
 }
 
-_REPLACED_WHOLE = ("trajectory", "force_map", "volume_map")
+#: The controller presets (``controller.preset``), as the core defines them: ``paper`` is the paper's
+#: settings (the schema's defaults); ``tuned`` was found by ``pm-axis tune`` (the worst max |e_x| over its
+#: training set of robustness cases), and its held-out and rig figures are in the README's Robustness
+#: section.
+CONTROLLER_PRESETS: dict[str, dict[str, Any]] = _core.controller_presets()
 
 #: The keys a controller preset sets (``controller.preset``): the settings `pm-axis tune` searches.
-PRESET_KEYS = (
-    "horizon",
-    "pressure_bandwidth",
-    "pressure_law",
-    "initialisation",
-    "discretisation",
-    "observer_bandwidth",
-    "iterations",
-)
-
-#: The controller presets: ``paper`` is the paper's settings (the schema's defaults); ``tuned`` was found
-#: by ``pm-axis tune`` (the worst max |e_x| over its training set of robustness cases), and its held-out
-#: and rig figures are in the README's Robustness section.
-CONTROLLER_PRESETS: dict[str, dict[str, Any]] = {
-    "paper": {k: defaults("controller")[k] for k in PRESET_KEYS},
-    "tuned": {
-        "horizon": 15,
-        "pressure_bandwidth": 300.0,
-        "pressure_law": "scalar",
-        "initialisation": "shift",
-        "discretisation": "heun",
-        "observer_bandwidth": 120.0,
-        "iterations": 1,
-    },
-}
+PRESET_KEYS = tuple(CONTROLLER_PRESETS["paper"])
 
 
 _PRESET_NAMES = ", ".join(map(repr, CONTROLLER_PRESETS))
-
-
-def _with_preset(c: Mapping[str, Any]) -> dict[str, Any]:
-    """A ``[controller]`` table with its preset's settings filled in under the keys given beside it."""
-    out = dict(c)
-    preset = out.get("preset", "paper")
-    if not isinstance(preset, str) or preset not in CONTROLLER_PRESETS:
-        raise InvalidInput(f"controller.preset: must be one of {_PRESET_NAMES}, got {preset!r}")
-    for k, v in CONTROLLER_PRESETS[preset].items():
-        if k == "pressure_bandwidth" and "pressure_weights" in out:
-            continue
-        out.setdefault(k, copy.deepcopy(v))
-    return out
 
 
 def set_preset(controller: dict[str, Any], preset: str) -> None:
@@ -152,66 +76,29 @@ def set_preset(controller: dict[str, Any], preset: str) -> None:
     controller["preset"] = preset
 
 
-def _merge(base: dict[str, Any], new: Mapping[str, Any]) -> dict[str, Any]:
-    out = dict(base)
-    for k, v in new.items():
-        if isinstance(v, Mapping) and isinstance(out.get(k), dict) and k not in _REPLACED_WHOLE:
-            out[k] = _merge(out[k], v)
-        else:
-            out[k] = copy.deepcopy(v)
+def _merge(base: Mapping[str, Any], new: Mapping[str, Any]) -> dict[str, Any]:
+    out: dict[str, Any] = _core.merge(base, new)
     return out
 
 
-def with_base(data: Mapping[str, Any], root: Path | None = None, _seen: tuple[Path, ...] = ()) -> dict[str, Any]:
+def with_base(data: Mapping[str, Any], root: Path | None = None) -> dict[str, Any]:
     """``data`` over the keys of its ``base`` (a built-in name, or a scenario file relative to ``root``, which
     may have a base of its own), merged as `Scenario.replace` merges; without ``base``, ``data`` itself."""
-    if "base" not in data:
-        return dict(data)
-    base, rest = data["base"], {k: v for k, v in data.items() if k != "base"}
-    if not isinstance(base, str):
-        raise InvalidInput(f"base: must be a built-in scenario name or a scenario file, got {base!r}")
-    if base in BUILTINS:
-        under = copy.deepcopy(BUILTINS[base])
-    else:
-        p = Path(base) if root is None or Path(base).is_absolute() else root / base
-        if not p.is_file():
-            raise InvalidInput(f"base: {base!r} is neither a built-in scenario ({', '.join(BUILTINS)}) nor a file")
-        if p.resolve() in _seen:
-            raise InvalidInput(f"base: {base!r} starts from itself")
-        under = with_base(read_toml(p, f"base: {base!r}"), p.parent, (*_seen, p.resolve()))
-        under.setdefault("name", p.stem)
-    c, uc = rest.get("controller"), under.get("controller")
-    if isinstance(c, Mapping) and isinstance(uc, dict):  # either pressure_weights or pressure_bandwidth
-        for k, other in (("pressure_weights", "pressure_bandwidth"), ("pressure_bandwidth", "pressure_weights")):
-            if k in c:
-                uc.pop(other, None)
-    return _merge(under, rest)
+    out: dict[str, Any] = _core.with_base(data, None if root is None else str(root))
+    return out
 
 
 def parse_toml(raw: bytes, label: str) -> dict[str, Any]:
     """The TOML document in ``raw`` (UTF-8); `InvalidInput` starting with ``label`` if it is not."""
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as e:
-        raise InvalidInput(f"{label}: not UTF-8 text (byte 0x{raw[e.start]:02x} at offset {e.start})") from None
-    try:
-        return tomllib.loads(text)
-    except tomllib.TOMLDecodeError as e:
-        raise InvalidInput(f"{label}: not valid TOML ({e})") from None
+    out: dict[str, Any] = _core.parse_toml(raw, label)
+    return out
 
 
 def read_toml(path: str | Path, label: str | None = None) -> dict[str, Any]:
     """The TOML file at ``path``; `InvalidInput` naming the file (or ``label``) if it cannot be read or parsed.
-    The one reader of scenario and campaign files."""
-    p = Path(path)
-    label = label or str(p)
-    try:
-        raw = p.read_bytes()
-    except IsADirectoryError:
-        raise InvalidInput(f"{label}: is a folder, not a TOML file") from None
-    except OSError as e:
-        raise InvalidInput(f"{label}: cannot read ({e.strerror})") from None
-    return parse_toml(raw, label)
+    The one reader of scenario and campaign files (the core's, as for the C interface)."""
+    out: dict[str, Any] = _core.read_toml(str(path), label)
+    return out
 
 
 def as_scenario(s: Scenario | str | Path | Mapping[str, Any] | None) -> Scenario:
@@ -237,7 +124,7 @@ class Scenario:
     """One closed-loop experiment; every key and its default are listed in ``docs/schema.md``."""
 
     def __init__(self, data: Mapping[str, Any] | None = None) -> None:
-        self._d = self._normalise({} if data is None else data)
+        self._d: dict[str, Any] = _core.normalise_scenario({} if data is None else data)
 
     # -- constructors --------------------------------------------------------------------------------
 
@@ -249,7 +136,9 @@ class Scenario:
     @classmethod
     def from_toml(cls, path: str | Path) -> Scenario:
         """A scenario from a TOML file (UTF-8); its ``base``, if a file, is read relative to it."""
-        return cls(with_base(read_toml(path), Path(path).parent))
+        s = cls.__new__(cls)
+        s._d = _core.scenario_file(str(path))
+        return s
 
     @classmethod
     def builtin(cls, name: str) -> Scenario:
@@ -309,28 +198,3 @@ class Scenario:
             if "pressure_bandwidth" in c:
                 d["controller"].pop("pressure_weights", None)
         return Scenario(_merge(d, sections))
-
-    # -- validation ----------------------------------------------------------------------------------
-
-    @staticmethod
-    def _normalise(data: Mapping[str, Any]) -> dict[str, Any]:
-        if isinstance(data, Mapping):
-            data = with_base(data)
-        c = data.get("controller", {}) if isinstance(data, Mapping) else {}
-        if isinstance(c, Mapping) and "pressure_weights" in c and "pressure_bandwidth" in c:
-            raise InvalidInput("controller.pressure_weights: give either pressure_weights or pressure_bandwidth")
-        if isinstance(data, Mapping) and isinstance(c, Mapping):
-            data = {**data, "controller": _with_preset(c)}
-        out = normalise_table(data, "", skip=("trajectory",))
-        if "pressure_weights" in out["controller"]:
-            out["controller"].pop("pressure_bandwidth")
-        out["trajectory"] = normalise_trajectory(data.get("trajectory", {"preset": "paper"}), "trajectory")
-        if "duration" not in out:
-            out["duration"] = round(trajectory_end(out["trajectory"]) + 2.0, 9)
-        # Rules that relate several keys (sample grid, horizon bounds, maps valid on the stroke, run length
-        # and memory bounds): the Rust core checks them and names the key.
-        resolved = {**out, "trajectory": resolve_trajectory(out["trajectory"])}
-        _core.check_scenario(resolved)
-        ctrl = out["controller"]
-        Trajectory(out["trajectory"]).check_pressures(tuple(ctrl["pressure_limits"]), ctrl["model"])
-        return out

@@ -9,7 +9,6 @@ the polynomial itself is evaluated by the Rust kernel (`pm_core::trajectory`), v
 
 from __future__ import annotations
 
-import copy
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -18,8 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import _core
-from .errors import InvalidInput
-from .schema import check_value, key, normalise_table
+from .schema import key, normalise_table
 
 __all__ = [
     "PRESETS",
@@ -39,72 +37,31 @@ X_RANGE = (key("trajectory.moves[].x")["range"][0], key("trajectory.moves[].x")[
 _lo, _hi = key("controller.pressure_limits")["default"]
 PRESSURE_LIMITS: tuple[float, float] = (float(_lo), float(_hi))
 
-PRESETS: dict[str, dict[str, Any]] = {
-    "paper": {
-        "x0": 0.155,
-        "p_mean0": 4e5,
-        "moves": [
-            {"start": 1.0, "duration": 1.0, "x": 0.02},
-            {"start": 3.0, "duration": 1.5, "x": 0.29},
-            {"start": 5.5, "duration": 1.5, "x": 0.02},
-            {"start": 8.0, "duration": 1.0, "x": 0.155},
-            {"start": 10.0, "duration": 1.0, "p_mean": 5e5},
-            {"start": 12.0, "duration": 0.3, "x": 0.135},
-            {"start": 13.0, "duration": 0.3, "x": 0.115},
-            {"start": 14.0, "duration": 0.3, "x": 0.095},
-            {"start": 15.0, "duration": 0.6, "x": 0.155},
-            {"start": 16.6, "duration": 1.0, "p_mean": 4e5},
-            {"start": 18.6, "duration": 1.0, "x": 0.05},
-            {"start": 20.6, "duration": 1.0, "x": 0.25},
-            {"start": 22.6, "duration": 1.0, "x": 0.08},
-            {"start": 24.6, "duration": 1.0, "x": 0.2},
-            {"start": 26.6, "duration": 0.8, "x": 0.155},
-        ],
-    }
-}
+PRESETS: dict[str, dict[str, Any]] = _core.trajectory_presets()
 
 
 def resolve_trajectory(spec: Mapping[str, Any]) -> dict[str, Any]:
     """The trajectory ``{x0, p_mean0, moves}`` of a normalised table (a preset replaced by its moves)."""
-    if "preset" in spec:
-        return copy.deepcopy(PRESETS[spec["preset"]])
-    return copy.deepcopy(dict(spec))
+    out: dict[str, Any] = _core.resolve_trajectory(spec)
+    return out
 
 
 def trajectory_end(spec: Mapping[str, Any]) -> float:
     """End time of the last move (0 for a trajectory without moves)."""
-    moves = resolve_trajectory(spec)["moves"]
-    return max((m["start"] + m["duration"] for m in moves), default=0.0)
+    return float(_core.trajectory_end(spec))
 
 
 def check_moves(spec: Mapping[str, Any], key: str = "trajectory") -> None:
     """Raise `InvalidInput` naming the move for a move without exactly one target or overlapping moves of
-    one channel (ranges are the schema's, checked by `normalise_trajectory`)."""
-    s = resolve_trajectory(spec)
-    last_end = {"x": -np.inf, "p_mean": -np.inf}
-    for i, m in enumerate(s["moves"]):
-        if ("x" in m) == ("p_mean" in m):
-            raise InvalidInput(f"{key}.moves[{i}]: a move takes exactly one target, x or p_mean")
-    order = sorted(range(len(s["moves"])), key=lambda i: s["moves"][i]["start"])
-    for i in order:
-        m = s["moves"][i]
-        ch = "x" if "x" in m else "p_mean"
-        if m["start"] < last_end[ch] - 1e-12:
-            raise InvalidInput(f"{key}.moves[{i}]: overlaps the previous {ch} move")
-        last_end[ch] = m["start"] + m["duration"]
+    one channel (and for keys the schema refuses)."""
+    normalise_trajectory(spec, key)
 
 
 def normalise_trajectory(v: Any, key: str = "trajectory") -> dict[str, Any]:
     """A trajectory table checked key by key by the schema (types, ranges, a known preset, exactly one
     target per move, no overlap), with defaults filled in; raises `InvalidInput` naming the key. A preset
     stays ``{"preset": name}``."""
-    if isinstance(v, Mapping) and "preset" in v:
-        if len(v) > 1:
-            other = next(k for k in v if k != "preset")
-            raise InvalidInput(f"{key}.{other}: a preset trajectory takes no other keys")
-        return {"preset": check_value("trajectory.preset", v["preset"], f"{key}.preset")}
-    out = normalise_table(v, "trajectory", key, skip=("trajectory.preset",))
-    check_moves(out, key)
+    out: dict[str, Any] = _core.normalise_trajectory(v, key)
     return out
 
 
@@ -179,20 +136,7 @@ class Trajectory:
         Checked in Rust on the grid ``dt``, sample by sample."""
         m = normalise_table({} if model is None else model, "controller.model")
         traj = {"x0": self.x0, "p_mean0": self.p_mean0, "moves": self.moves}
-        hit = _core.pressure_violation(traj, m, (float(limits[0]), float(limits[1])), dt)
-        if hit is None:
-            return
-        t, side_i, value = hit
-        side = ("p_l", "p_r")[side_i]
-        lo, hi = limits
-        # The move responsible: the one running at t, else the last one finished before t.
-        active = [i for i, mv in enumerate(self.moves) if mv["start"] <= t <= mv["start"] + mv["duration"]]
-        earlier = [i for i, mv in enumerate(self.moves) if mv["start"] <= t]
-        where = f"{key}.moves[{(active or earlier)[-1]}]" if (active or earlier) else f"{key}.x0"
-        raise InvalidInput(
-            f"{where}: needs {side} = {value:.4g} Pa at t = {t:.3f} s (flat inverse model (47)), outside the "
-            f"pressure limits [{lo:g}, {hi:g}] Pa"
-        )
+        _core.check_pressures(traj, m, (float(limits[0]), float(limits[1])), dt, key)
 
     def on_grid(self, dt: float, duration: float) -> Reference:
         """The reference on the grid ``0, dt, 2 dt, ...`` up to ``duration`` (the inner grid for Rust)."""

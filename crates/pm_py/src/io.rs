@@ -2,7 +2,7 @@
 //! (`SimIO(scenario, realtime)`) and a Python driver (`CallbackIO(read, write)`, which takes the GIL for
 //! its two calls per cycle).
 
-use crate::controller_config::sim_config;
+use crate::config::sim_config;
 use crate::errors::{invalid, IntoPy};
 use pm_core::runner::{Io, SimIo};
 use pm_core::trajectory::Reference;

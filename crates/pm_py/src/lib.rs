@@ -3,7 +3,6 @@
 
 mod args;
 mod config;
-mod controller_config;
 mod errors;
 mod identify;
 mod io;
@@ -11,11 +10,13 @@ mod lukes;
 mod nmpc;
 mod plant;
 mod runner;
+mod scenario_file;
 mod schema;
 mod sim;
 mod step_info;
 mod supervisor;
 mod trajectory;
+mod value;
 
 use pyo3::prelude::*;
 
@@ -30,13 +31,11 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(lukes::pressure_feedback_law, m)?)?;
     m.add_class::<sim::PyAxisController>()?;
     m.add_function(wrap_pyfunction!(sim::simulate, m)?)?;
-    m.add_function(wrap_pyfunction!(sim::check_scenario, m)?)?;
     m.add_class::<nmpc::PyNmpc>()?;
     m.add_class::<step_info::PyNmpcStepInfo>()?;
     m.add_function(wrap_pyfunction!(nmpc::desired_pressures, m)?)?;
     m.add_function(wrap_pyfunction!(schema::schema, m)?)?;
     m.add_class::<sim::PyCancel>()?;
-    m.add_function(wrap_pyfunction!(trajectory::pressure_violation, m)?)?;
     m.add_function(wrap_pyfunction!(trajectory::sample_moves, m)?)?;
     m.add_function(wrap_pyfunction!(identify::model_presets, m)?)?;
     m.add_function(wrap_pyfunction!(identify::force_map_eval, m)?)?;
@@ -50,6 +49,22 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<runner::PyRunner>()?;
     m.add_class::<io::PySimIo>()?;
     m.add_class::<io::PyCallbackIo>()?;
+    m.add_function(wrap_pyfunction!(scenario_file::normalise_scenario, m)?)?;
+    m.add_function(wrap_pyfunction!(scenario_file::scenario_file, m)?)?;
+    m.add_function(wrap_pyfunction!(scenario_file::normalise_table, m)?)?;
+    m.add_function(wrap_pyfunction!(scenario_file::check_value, m)?)?;
+    m.add_function(wrap_pyfunction!(scenario_file::defaults, m)?)?;
+    m.add_function(wrap_pyfunction!(scenario_file::normalise_trajectory, m)?)?;
+    m.add_function(wrap_pyfunction!(scenario_file::resolve_trajectory, m)?)?;
+    m.add_function(wrap_pyfunction!(scenario_file::trajectory_end, m)?)?;
+    m.add_function(wrap_pyfunction!(scenario_file::with_base, m)?)?;
+    m.add_function(wrap_pyfunction!(scenario_file::merge, m)?)?;
+    m.add_function(wrap_pyfunction!(scenario_file::builtin_scenarios, m)?)?;
+    m.add_function(wrap_pyfunction!(scenario_file::controller_presets, m)?)?;
+    m.add_function(wrap_pyfunction!(scenario_file::trajectory_presets, m)?)?;
+    m.add_function(wrap_pyfunction!(scenario_file::parse_toml, m)?)?;
+    m.add_function(wrap_pyfunction!(scenario_file::read_toml, m)?)?;
+    m.add_function(wrap_pyfunction!(scenario_file::check_pressures, m)?)?;
     // Further modules register here, one line each.
     Ok(())
 }

@@ -5,7 +5,7 @@ use crate::args::{
     arg_f64, arg_int, arg_str, array_arg, flat, horizon_vec, non_negative_int, pair, pair_arg,
     pair_fast, ArrayIn,
 };
-use crate::controller_config::penalty_of;
+use crate::config::penalty_of;
 use crate::errors::{invalid, IntoPy};
 use crate::step_info::PyNmpcStepInfo;
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyUntypedArrayMethods};

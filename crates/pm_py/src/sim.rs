@@ -3,7 +3,7 @@
 //! cancel flag as `CancelToken`.
 
 use crate::config::table_of;
-use crate::controller_config::{cascade_config, moves_of, sim_config};
+use crate::config::{cascade_config, moves_of, sim_config};
 use crate::errors::{invalid, IntoPy, SolverError};
 use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
 use pm_core::cancel::Cancel;
@@ -186,18 +186,6 @@ pub fn simulate<'py>(
     let t = token.clone();
     let out = run_watched(py, &token, move || simulate_cancellable(&cfg, r, &t))?;
     output_dict(py, out)
-}
-
-/// Validates a normalised scenario (trajectory resolved): every rule that relates several keys.
-#[pyfunction]
-pub fn check_scenario(scenario: &Bound<'_, PyDict>) -> PyResult<()> {
-    let (cfg, moves) = sim_config(scenario)?;
-    AxisController::new(
-        cfg.controller.clone(),
-        Reference::from_moves(moves, cfg.controller.inner_sample_time).py_err()?,
-    )
-    .py_err()
-    .map(|_| ())
 }
 
 /// Four floats from a tuple or list of four numbers, or a float64 array of shape (4,), without the

@@ -2,7 +2,7 @@
 //! detectors and the watchdog live in `pm_core::supervisor`.
 
 use crate::config::table_of;
-use crate::controller_config::{cascade_config, moves_of, supervisor_config};
+use crate::config::{cascade_config, moves_of, supervisor_config};
 use crate::errors::IntoPy;
 use crate::sim::measurement_of;
 use pm_core::supervisor::{Event, Reason, Supervisor};

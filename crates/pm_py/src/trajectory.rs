@@ -1,5 +1,5 @@
 //! Python access to the reference moves: `sample_moves` evaluates the rest-to-rest polynomial in Rust,
-//! vectorised over a time array; `pressure_violation` checks the pressures (47) a trajectory needs.
+//! vectorised over a time array.
 
 use crate::errors::{invalid, IntoPy};
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1};
@@ -57,21 +57,4 @@ pub fn sample_moves<'py>(
         out.extend_from_slice(&traj.at(Channel::MeanPressure, ti));
     }
     PyArray1::from_vec(py, out).reshape([t.len(), 8])
-}
-
-/// The first time on the grid `k dt` (up to the end of the last move plus `dt`) where a pressure (47)
-/// that the resolved `trajectory` table needs on the controller's `model` table (F_U = 0) leaves
-/// `limits`: `(t, side, value)` with side 0 for p_l and 1 for p_r, or None.
-#[pyfunction]
-pub fn pressure_violation(
-    trajectory: &Bound<'_, pyo3::types::PyDict>,
-    model: &Bound<'_, pyo3::types::PyDict>,
-    limits: (f64, f64),
-    dt: f64,
-) -> PyResult<Option<(f64, usize, f64)>> {
-    let moves = crate::controller_config::moves_of(trajectory)?;
-    let m = crate::config::controller_model(model)?;
-    moves
-        .pressure_violation(&m.axis, [limits.0, limits.1], dt)
-        .py_err()
 }

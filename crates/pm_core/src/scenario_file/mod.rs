@@ -24,7 +24,7 @@ pub use convert_controller::{
 };
 pub use convert_model::{controller_model, plant_params, sensor_params};
 pub use normalise::{check_value, defaults, normalise_table, range_text, RENAMED};
-pub use resolve::{normalise_trajectory, resolve_trajectory, trajectory_end, with_base};
+pub use resolve::{merge, normalise_trajectory, resolve_trajectory, trajectory_end, with_base};
 pub use toml_in::{parse_toml, parse_toml_bytes, read_toml};
 
 use crate::cascade::AxisController;
