@@ -1,0 +1,71 @@
+#!/usr/bin/env bash
+# Builds libpm_axis (release) and installs it into PREFIX for C and C++ users:
+#   PREFIX/include/pm_axis.h, pm_axis.hpp
+#   PREFIX/lib/libpm_axis.a, libpm_axis.so
+#   PREFIX/lib/pkgconfig/pm_axis.pc                 (pkg-config --cflags --libs pm_axis)
+#   PREFIX/lib/cmake/pm_axis/pm_axisConfig.cmake    (find_package(pm_axis): pm_axis::pm_axis, pm_axis::static)
+# Usage: crates/pm_capi/install.sh PREFIX   (CARGO_TARGET_DIR is honoured)
+set -euo pipefail
+prefix="${1:?usage: install.sh PREFIX}"
+root="$(cd "$(dirname "$0")/../.." && pwd)"
+target="${CARGO_TARGET_DIR:-$root/target}"
+mkdir -p "$prefix"
+prefix="$(cd "$prefix" && pwd)"
+version="$(sed -n 's/^version = "\(.*\)"/\1/p' "$root/Cargo.toml" | head -1)"
+
+(cd "$root" && cargo build --release --quiet -p pm_capi)
+# The system libraries a static libpm_axis needs (the Rust standard library's), as rustc names them.
+static_libs="$(cd "$root" && cargo rustc --release --quiet -p pm_capi --lib --crate-type staticlib -- --print native-static-libs 2>&1 \
+  | sed -n 's/.*native-static-libs: //p' | tail -1)"
+static_libs="${static_libs:--lgcc_s -lutil -lrt -lpthread -lm -ldl -lc}"
+
+install -d "$prefix/include" "$prefix/lib/pkgconfig" "$prefix/lib/cmake/pm_axis"
+install -m 644 "$root/include/pm_axis.h" "$root/include/pm_axis.hpp" "$prefix/include/"
+install -m 644 "$target/release/libpm_axis.a" "$prefix/lib/"
+install -m 755 "$target/release/libpm_axis.so" "$prefix/lib/"
+
+cat > "$prefix/lib/pkgconfig/pm_axis.pc" <<PC
+prefix=$prefix
+includedir=\${prefix}/include
+libdir=\${prefix}/lib
+
+Name: pm_axis
+Description: NMPC cascade controller of a pneumatic-muscle axis (C ABI of pm-axis)
+Version: $version
+Cflags: -I\${includedir}
+Libs: -L\${libdir} -Wl,-rpath,\${libdir} -lpm_axis
+Libs.private: $static_libs
+PC
+
+cat > "$prefix/lib/cmake/pm_axis/pm_axisConfig.cmake" <<'CM'
+# pm_axis: the C ABI of pm-axis. Targets: pm_axis::pm_axis (shared), pm_axis::static.
+get_filename_component(_pmx_prefix "${CMAKE_CURRENT_LIST_DIR}/../../.." ABSOLUTE)
+if(NOT TARGET pm_axis::pm_axis)
+  add_library(pm_axis::pm_axis SHARED IMPORTED)
+  set_target_properties(pm_axis::pm_axis PROPERTIES
+    IMPORTED_LOCATION "${_pmx_prefix}/lib/libpm_axis.so"
+    IMPORTED_NO_SONAME TRUE
+    INTERFACE_INCLUDE_DIRECTORIES "${_pmx_prefix}/include")
+endif()
+if(NOT TARGET pm_axis::static)
+  add_library(pm_axis::static STATIC IMPORTED)
+  set_target_properties(pm_axis::static PROPERTIES
+    IMPORTED_LOCATION "${_pmx_prefix}/lib/libpm_axis.a"
+    INTERFACE_INCLUDE_DIRECTORIES "${_pmx_prefix}/include"
+    INTERFACE_LINK_LIBRARIES "pthread;dl;m")
+endif()
+unset(_pmx_prefix)
+set(pm_axis_FOUND TRUE)
+CM
+cat > "$prefix/lib/cmake/pm_axis/pm_axisConfigVersion.cmake" <<CMV
+set(PACKAGE_VERSION "$version")
+if(PACKAGE_FIND_VERSION VERSION_GREATER PACKAGE_VERSION)
+  set(PACKAGE_VERSION_COMPATIBLE FALSE)
+else()
+  set(PACKAGE_VERSION_COMPATIBLE TRUE)
+  if(PACKAGE_FIND_VERSION STREQUAL PACKAGE_VERSION)
+    set(PACKAGE_VERSION_EXACT TRUE)
+  endif()
+endif()
+CMV
+echo "installed libpm_axis $version into $prefix"

@@ -1,0 +1,217 @@
+// pm_axis.hpp: header-only C++17 wrapper of the pm-axis C ABI (pm_axis.h). Move-only RAII classes over
+// the C handles; constructors throw pmx::Error (status and message); step() returns a pmx_status and
+// never throws, for a real-time loop. Threading and real-time rules: those of pm_axis.h.
+#ifndef PM_AXIS_HPP
+#define PM_AXIS_HPP
+
+#include <array>
+#include <cstddef>
+#include <stdexcept>
+#include <string>
+#include <utility>
+
+#include "pm_axis.h"
+
+namespace pmx {
+
+/// A measurement (x_S, v_S, p_l, p_r): m, m/s, Pa, Pa.
+using Measurement = std::array<double, PMX_MEASUREMENT_LEN>;
+/// A command (s_l, s_r), spool positions in [-1, 1].
+using Command = std::array<double, PMX_COMMAND_LEN>;
+/// A plant state (x_S, v_S, p_l, p_r, s_l, s_r).
+using State = std::array<double, PMX_STATE_LEN>;
+
+/// A failed construction (or a failed call of the throwing helpers): the status and the message.
+class Error : public std::runtime_error {
+public:
+    Error(pmx_status status, const std::string& message)
+        : std::runtime_error(message), status_(status) {}
+    pmx_status status() const noexcept { return status_; }
+
+private:
+    pmx_status status_;
+};
+
+namespace detail {
+constexpr std::size_t kErrLen = 512;
+
+template <class H, class Free>
+class Handle {
+public:
+    Handle() noexcept = default;
+    explicit Handle(H* h) noexcept : h_(h) {}
+    Handle(const Handle&) = delete;
+    Handle& operator=(const Handle&) = delete;
+    Handle(Handle&& o) noexcept : h_(std::exchange(o.h_, nullptr)) {}
+    Handle& operator=(Handle&& o) noexcept {
+        if (this != &o) {
+            Free{}(h_);
+            h_ = std::exchange(o.h_, nullptr);
+        }
+        return *this;
+    }
+    ~Handle() { Free{}(h_); }
+    H* get() const noexcept { return h_; }
+
+private:
+    H* h_ = nullptr;
+};
+
+struct FreeConfig { void operator()(pmx_config* h) const noexcept { pmx_config_free(h); } };
+struct FreeController { void operator()(pmx_controller* h) const noexcept { pmx_controller_free(h); } };
+struct FreeSupervisor { void operator()(pmx_supervisor* h) const noexcept { pmx_supervisor_free(h); } };
+struct FreePlant { void operator()(pmx_plant* h) const noexcept { pmx_plant_free(h); } };
+struct FreeRig { void operator()(pmx_rig* h) const noexcept { pmx_rig_free(h); } };
+
+/// Calls a C constructor `make(out, err, err_len)`; throws Error on failure.
+template <class H, class Make>
+H* construct(Make make) {
+    H* out = nullptr;
+    char err[kErrLen] = {0};
+    pmx_status s = make(&out, err, sizeof err);
+    if (s != PMX_OK) throw Error(s, err);
+    return out;
+}
+
+/// The last-error text of a handle through its `*_last_error` function.
+template <class H, class F>
+std::string last_error(const H* h, F f) {
+    std::string s(f(h, nullptr, 0), '\0');
+    f(h, s.data(), s.size() + 1);
+    return s;
+}
+}  // namespace detail
+
+/// The package version, the same as `pm-axis --version`.
+inline std::string version() { return pmx_version(); }
+
+/// A validated scenario (the same TOML and built-ins as pm-axis).
+class Config {
+public:
+    /// A built-in scenario: nominal, rig, rig_no_observer, rig_hard, rig_hard_no_observer.
+    static Config builtin(const std::string& name) {
+        return Config(detail::construct<pmx_config>([&](pmx_config** o, char* e, std::size_t n) {
+            return pmx_config_builtin(name.c_str(), o, e, n);
+        }));
+    }
+    /// A scenario from its TOML text.
+    static Config from_toml(const std::string& toml) {
+        return Config(detail::construct<pmx_config>([&](pmx_config** o, char* e, std::size_t n) {
+            return pmx_config_from_toml(toml.data(), toml.size(), o, e, n);
+        }));
+    }
+    /// Inner sample time Dt, s.
+    double inner_sample_time() const noexcept { return pmx_config_inner_sample_time(get()); }
+    /// The scenario's duration, s.
+    double duration() const noexcept { return pmx_config_duration(get()); }
+    /// The number of inner samples of the scenario's run.
+    std::size_t sample_count() const noexcept { return pmx_config_sample_count(get()); }
+    const pmx_config* get() const noexcept { return h_.get(); }
+
+private:
+    explicit Config(pmx_config* h) : h_(h) {}
+    detail::Handle<pmx_config, detail::FreeConfig> h_;
+};
+
+/// The cascade (AxisController) of a scenario.
+class Controller {
+public:
+    explicit Controller(const Config& c)
+        : h_(detail::construct<pmx_controller>([&](pmx_controller** o, char* e, std::size_t n) {
+              return pmx_controller_new(c.get(), o, e, n);
+          })) {}
+    /// The plant's start state (rest at the reference's start, pressures at (47)).
+    State start_state() const {
+        State s{};
+        check(pmx_controller_start_state(h_.get(), s.data(), s.size()));
+        return s;
+    }
+    /// Restarts at t = 0; never throws.
+    pmx_status reset(const Measurement& m) noexcept { return pmx_controller_reset(h_.get(), m.data()); }
+    /// One inner sample; `command` is written only on PMX_OK. Never throws, allocates nothing.
+    pmx_status step(double t, const Measurement& m, Command& command) noexcept {
+        return pmx_controller_step(h_.get(), t, m.data(), command.data());
+    }
+    /// The last failed call's message (allocates: not for the real-time path).
+    std::string last_error() const { return detail::last_error(h_.get(), pmx_controller_last_error); }
+    pmx_controller* get() const noexcept { return h_.get(); }
+
+private:
+    void check(pmx_status s) const {
+        if (s != PMX_OK) throw Error(s, last_error());
+    }
+    detail::Handle<pmx_controller, detail::FreeController> h_;
+};
+
+/// The supervisor around the cascade of a scenario.
+class Supervisor {
+public:
+    explicit Supervisor(const Config& c)
+        : h_(detail::construct<pmx_supervisor>([&](pmx_supervisor** o, char* e, std::size_t n) {
+              return pmx_supervisor_new(c.get(), o, e, n);
+          })) {}
+    pmx_status reset(const Measurement& m) noexcept { return pmx_supervisor_reset(h_.get(), m.data()); }
+    /// One step; finite commands whatever the measurement; fails only for a bad t. Never throws.
+    pmx_status step(double t, const Measurement& m, Command& command) noexcept {
+        return pmx_supervisor_step(h_.get(), t, m.data(), command.data());
+    }
+    pmx_status reset_fault() noexcept { return pmx_supervisor_reset_fault(h_.get()); }
+    /// The status snapshot (allocates nothing; never throws: check the returned status).
+    pmx_status status(pmx_supervisor_report& out) const noexcept {
+        out.size = sizeof out;
+        return pmx_supervisor_status(h_.get(), &out);
+    }
+    std::string last_error() const { return detail::last_error(h_.get(), pmx_supervisor_last_error); }
+    pmx_supervisor* get() const noexcept { return h_.get(); }
+
+private:
+    detail::Handle<pmx_supervisor, detail::FreeSupervisor> h_;
+};
+
+/// The truth plant of a scenario.
+class Plant {
+public:
+    explicit Plant(const Config& c)
+        : h_(detail::construct<pmx_plant>([&](pmx_plant** o, char* e, std::size_t n) {
+              return pmx_plant_new(c.get(), o, e, n);
+          })) {}
+    pmx_status set_state(const State& s) noexcept { return pmx_plant_set_state(h_.get(), s.data(), s.size()); }
+    State state() const noexcept {
+        State s{};
+        pmx_plant_state(h_.get(), s.data(), s.size());
+        return s;
+    }
+    pmx_status step(double s_l, double s_r, double dt) noexcept { return pmx_plant_step(h_.get(), s_l, s_r, dt); }
+    pmx_status step(const Command& c, double dt) noexcept { return step(c[0], c[1], dt); }
+    double time() const noexcept { return pmx_plant_time(h_.get()); }
+    std::string last_error() const { return detail::last_error(h_.get(), pmx_plant_last_error); }
+    pmx_plant* get() const noexcept { return h_.get(); }
+
+private:
+    detail::Handle<pmx_plant, detail::FreePlant> h_;
+};
+
+/// The simulated rig of a scenario (measuring chain, noise, faults) with the run's metrics.
+class Rig {
+public:
+    explicit Rig(const Config& c)
+        : h_(detail::construct<pmx_rig>([&](pmx_rig** o, char* e, std::size_t n) {
+              return pmx_rig_new(c.get(), o, e, n);
+          })) {}
+    pmx_status measure(Measurement& m) noexcept { return pmx_rig_measure(h_.get(), m.data()); }
+    pmx_status advance(const Command& c) noexcept { return pmx_rig_advance(h_.get(), c.data()); }
+    double time() const noexcept { return pmx_rig_time(h_.get()); }
+    pmx_status metrics(pmx_metrics& out) const noexcept {
+        out.size = sizeof out;
+        return pmx_rig_metrics(h_.get(), &out);
+    }
+    std::string last_error() const { return detail::last_error(h_.get(), pmx_rig_last_error); }
+    pmx_rig* get() const noexcept { return h_.get(); }
+
+private:
+    detail::Handle<pmx_rig, detail::FreeRig> h_;
+};
+
+}  // namespace pmx
+
+#endif  // PM_AXIS_HPP
