@@ -14,10 +14,9 @@ prefix="$(cd "$prefix" && pwd)"
 version="$(sed -n 's/^version = "\(.*\)"/\1/p' "$root/Cargo.toml" | head -1)"
 
 (cd "$root" && cargo build --release --quiet -p pm_capi)
-# The system libraries a static libpm_axis needs (the Rust standard library's), as rustc names them.
-static_libs="$(cd "$root" && cargo rustc --release --quiet -p pm_capi --lib --crate-type staticlib -- --print native-static-libs 2>&1 \
-  | sed -n 's/.*native-static-libs: //p' | tail -1)"
-static_libs="${static_libs:--lgcc_s -lutil -lrt -lpthread -lm -ldl -lc}"
+# The system libraries a static libpm_axis needs (the Rust standard library's on Linux/glibc, as
+# `cargo rustc --crate-type staticlib -- --print native-static-libs` lists them).
+static_libs="-lgcc_s -lutil -lrt -lpthread -lm -ldl -lc"
 
 install -d "$prefix/include" "$prefix/lib/pkgconfig" "$prefix/lib/cmake/pm_axis"
 install -m 644 "$root/include/pm_axis.h" "$root/include/pm_axis.hpp" "$prefix/include/"

@@ -4,6 +4,7 @@
  * RMS e_x, max |e_p|: deterministic, the same as `pm-axis simulate`) and the supervisor's step time.
  *
  * Usage: closed_loop [FILE.toml | --builtin NAME]   (default: the TOML text below) */
+#define _POSIX_C_SOURCE 199309L /* clock_gettime */
 #include <pm_axis.h>
 
 #include <stdio.h>

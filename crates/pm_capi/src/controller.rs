@@ -174,3 +174,9 @@ pub unsafe extern "C" fn pmx_controller_free(h: *mut pmx_controller) {
     // SAFETY: forwarded from the caller's guarantee.
     unsafe { free(h) }
 }
+
+/// The Rust `AxisController` that `pmx_controller_new` wraps for the config `c` (for Rust benches and
+/// tests comparing the two paths; not part of the C ABI).
+pub fn axis_controller(c: &pmx_config) -> Result<AxisController, String> {
+    controller_of(c).map_err(|Failure(_, e)| e.to_string())
+}

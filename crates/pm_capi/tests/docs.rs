@@ -25,7 +25,11 @@ fn items(header: &str) -> Vec<(String, String)> {
             if t == "*/" {
                 break;
             }
-            doc.push(t.strip_prefix("* ").unwrap_or(t.trim_start_matches('*')).to_string());
+            doc.push(
+                t.strip_prefix("* ")
+                    .unwrap_or(t.trim_start_matches('*'))
+                    .to_string(),
+            );
         }
         let decl = lines.next().unwrap_or_default().trim().to_string();
         out.push((doc.join("\n"), decl));
@@ -73,7 +77,13 @@ fn functions_section(items: &[(String, String)]) -> String {
         if !decl.contains('(') || decl.starts_with('#') {
             continue;
         }
-        let name = decl.split('(').next().unwrap().split_whitespace().last().unwrap();
+        let name = decl
+            .split('(')
+            .next()
+            .unwrap()
+            .split_whitespace()
+            .last()
+            .unwrap();
         let name = name.trim_start_matches('*');
         let g = match name.split('_').nth(1).unwrap_or("") {
             "config" => "Configs",
@@ -87,14 +97,22 @@ fn functions_section(items: &[(String, String)]) -> String {
             writeln!(s, "### {g}\n").unwrap();
             group = g;
         }
-        writeln!(s, "#### `{name}`\n\n```c\n{decl}\n```\n\n{}\n", contract(doc)).unwrap();
+        writeln!(
+            s,
+            "#### `{name}`\n\n```c\n{decl}\n```\n\n{}\n",
+            contract(doc)
+        )
+        .unwrap();
     }
     s
 }
 
 fn replace_section(page: &str, tag: &str, body: &str) -> String {
     let begin = format!("<!-- begin: {tag} -->\n");
-    let i = page.find(&begin).unwrap_or_else(|| panic!("docs/c_api.md lacks {begin:?}")) + begin.len();
+    let i = page
+        .find(&begin)
+        .unwrap_or_else(|| panic!("docs/c_api.md lacks {begin:?}"))
+        + begin.len();
     let j = i + page[i..].find("<!-- end -->").expect("no end marker");
     format!("{}{}{}", &page[..i], body, &page[j..])
 }
@@ -123,7 +141,10 @@ fn every_function_has_a_contract() {
     let documented: Vec<_> = items(&header).into_iter().map(|(_, d)| d).collect();
     for l in header.lines() {
         if l.contains("pmx_") && l.contains('(') && !l.starts_with(' ') && !l.starts_with('/') {
-            assert!(documented.iter().any(|d| d == l.trim()), "{l} has no doc comment");
+            assert!(
+                documented.iter().any(|d| d == l.trim()),
+                "{l} has no doc comment"
+            );
         }
     }
 }
