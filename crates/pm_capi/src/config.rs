@@ -5,9 +5,7 @@ use crate::ffi::{catch_or, construct, free, null, Failure, LastError, PMX_INVALI
 use crate::pmx_status;
 use std::ffi::{c_char, CStr};
 
-// The scenario normalisation: the temporary shim until `pm_core::scenario_file` is merged (then:
-// `use pm_core::scenario_file;` and delete config_shim.rs).
-use crate::config_shim as scenario_file;
+use pm_core::scenario_file;
 
 /// A validated scenario: the plant, sensors, controller, supervisor, faults, duration and trajectory.
 /// Opaque; made by `pmx_config_from_toml` or `pmx_config_builtin`, freed by `pmx_config_free`.

@@ -13,7 +13,6 @@
 #![allow(non_camel_case_types)] // C names: pmx_config, pmx_status, ...
 
 mod config;
-mod config_shim;
 mod controller;
 mod ffi;
 mod plant;

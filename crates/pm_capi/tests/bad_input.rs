@@ -340,7 +340,7 @@ fn unknown_builtin_and_error_buffers_of_length_0_and_1() {
             PMX_INVALID_INPUT
         );
         assert!(
-            text(&big).starts_with("scenario: unknown built-in \"bogus\""),
+            text(&big).starts_with("scenario: unknown built-in 'bogus'"),
             "{}",
             text(&big)
         );
@@ -409,8 +409,7 @@ fn short_state_buffers_give_buffer_too_small_and_the_length_needed() {
     }
 }
 
-/// Needs `pm_core::scenario_file` (TOML parsing); fails until it is merged (the temporary shim
-/// refuses every TOML text).
+/// The scenario errors are pm_core::scenario_file's, with Python's texts.
 #[test]
 fn malformed_toml_and_unknown_key_name_the_problem() {
     let (s, c, e) = from_toml("[controller\nhorizon = 8");
@@ -441,7 +440,6 @@ fn malformed_toml_and_unknown_key_name_the_problem() {
     assert_eq!(s, PMX_INVALID_INPUT);
 }
 
-/// Needs `pm_core::scenario_file` (the `rig` built-ins); fails until it is merged.
 #[test]
 fn every_builtin_loads() {
     for name in [
