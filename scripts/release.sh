@@ -49,7 +49,10 @@ mkdir -p "$out"
 wheel="$(ls "$out"/*.whl)"
 .venv-release/bin/auditwheel show "$wheel" | tee "$out/auditwheel.txt"
 
-if [ -d crates/pm_capi ] && [ -x scripts/capi_package.sh ]; then
+host="$(rustc -vV | sed -n 's/^host: //p')"
+if [ "$target" != "$host" ]; then
+    echo "(no C package: it is built natively; run this script on a $target machine)"
+elif [ -d crates/pm_capi ] && [ -x scripts/capi_package.sh ]; then
     scripts/capi_package.sh --target "$target" --out "$out" --name "pm_axis-capi-$version-$arch"
 else
     echo "(no C package: crates/pm_capi or scripts/capi_package.sh is not in this tree)"

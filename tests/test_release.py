@@ -1,0 +1,99 @@
+"""The release: one version everywhere, and the artefacts scripts/release.sh builds (the portable wheel's
+tag and the shared libraries it needs, the sdist's file list, the C package's contents). `.ci/run` builds
+them and points ``PM_AXIS_DIST`` at them; there (``CI=true``) a missing artefact fails."""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+import tarfile
+import tomllib
+import zipfile
+from pathlib import Path
+
+import pytest
+
+import pm_axis
+
+ROOT = Path(__file__).resolve().parents[1]
+VERSION = tomllib.loads((ROOT / "Cargo.toml").read_text())["workspace"]["package"]["version"]
+WHEEL_TAG = "cp311-abi3-manylinux2014_x86_64.manylinux_2_17_x86_64"
+#: The system libraries the wheel's extension links (auditwheel show): all in the manylinux2014 set.
+WHEEL_LIBRARIES = {"libc.so.6", "libm.so.6", "libpthread.so.0", "libdl.so.2"}
+
+
+def _dist() -> Path:
+    d = os.environ.get("PM_AXIS_DIST")
+    if d is None or not Path(d).is_dir():
+        if os.environ.get("CI") == "true":
+            pytest.fail("PM_AXIS_DIST must name the folder scripts/release.sh built (.ci/run sets it)")
+        pytest.skip("no release artefacts: run scripts/release.sh and set PM_AXIS_DIST")
+    return Path(d)
+
+
+def _one(folder: Path, pattern: str) -> Path:
+    found = sorted(folder.glob(pattern))
+    assert len(found) == 1, f"{pattern} in {folder}: {found}"
+    return found[0]
+
+
+def test_the_version_is_written_once():
+    pyproject = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    assert "version" not in pyproject and "version" in pyproject["dynamic"]
+    assert pm_axis.__version__ == VERSION
+    out = subprocess.run([sys.executable, "-m", "pm_axis.cli", "--version"], capture_output=True, text=True)
+    assert out.stdout.strip() == f"pm-axis {VERSION}", out.stdout + out.stderr
+    changelog = (ROOT / "CHANGELOG.md").read_text()
+    assert re.search(rf"^## \[{re.escape(VERSION)}\] - \d{{4}}-\d{{2}}-\d{{2}}$", changelog, re.M), VERSION
+
+
+def test_the_wheel_is_portable_abi3_manylinux2014():
+    wheel = _one(_dist(), "pm_axis-*.whl")
+    assert wheel.name == f"pm_axis-{VERSION}-{WHEEL_TAG}.whl"
+    report = (wheel.parent / "auditwheel.txt").read_text()
+    assert 'is consistent with the following platform tag:\n"manylinux_2_17_x86_64"' in report, report
+    libs = set(re.findall(r"(lib[\w+-]+\.so\.\d+)\s+with\s+versions", report))
+    assert libs == WHEEL_LIBRARIES, report
+    with zipfile.ZipFile(wheel) as z:
+        names = set(z.namelist())
+    assert "pm_axis/_core.abi3.so" in names and "pm_axis/py.typed" in names and "pm_axis/_core.pyi" in names
+    assert f"pm_axis-{VERSION}.dist-info/licenses/LICENSE" in names, sorted(n for n in names if "dist-info" in n)
+
+
+def _tracked(*folders: str) -> set[str]:
+    out = subprocess.run(["git", "ls-files", *folders], cwd=ROOT, capture_output=True, text=True, check=True)
+    return set(out.stdout.split())
+
+
+def test_the_sdist_holds_exactly_what_the_build_needs():
+    sdist = _one(_dist(), f"pm_axis-{VERSION}.tar.gz")
+    with tarfile.open(sdist) as t:
+        names = {n.split("/", 1)[1] for n in t.getnames() if "/" in n and t.getmember(n).isfile()}
+    rust = {p for p in _tracked("crates/pm_core/src", "crates/pm_py/src") if p.endswith(".rs")}
+    python = _tracked("python/pm_axis")
+    fixed = {"Cargo.toml", "Cargo.lock", "pyproject.toml", "README.md", "LICENSE", "PKG-INFO"}
+    fixed |= {"crates/pm_core/Cargo.toml", "crates/pm_py/Cargo.toml"}
+    assert names == rust | python | fixed, (sorted(names - (rust | python | fixed)), sorted((rust | python | fixed) - names))
+
+
+def test_the_c_package_has_headers_libraries_package_files_examples_and_licence():
+    pkg = _one(_dist(), f"pm_axis-capi-{VERSION}-x86_64-linux-gnu.tar.gz")
+    with tarfile.open(pkg) as t:
+        names = {n.split("/", 1)[1] for n in t.getnames() if "/" in n and t.getmember(n).isfile()}
+    want = {
+        "include/pm_axis.h",
+        "include/pm_axis.hpp",
+        "lib/libpm_axis.a",
+        "lib/libpm_axis.so",
+        "lib/pkgconfig/pm_axis.pc",
+        "lib/cmake/pm_axis/pm_axisConfig.cmake",
+        "lib/cmake/pm_axis/pm_axisConfigVersion.cmake",
+        "share/pm_axis/c_api.md",
+        "share/pm_axis/examples/CMakeLists.txt",
+        "share/pm_axis/examples/c/closed_loop.c",
+        "share/pm_axis/examples/cpp/closed_loop.cpp",
+        "LICENSE",
+    }
+    assert names == want, (sorted(names - want), sorted(want - names))
