@@ -36,6 +36,7 @@ __all__ = [
     "Runner",
     "SimIO",
     "CallbackIO",
+    "SimRig",
 ]
 
 __version__: str
@@ -270,6 +271,24 @@ class Supervisor:
     def inner_sample_time(self) -> float: ...
 
 def supervisor_reasons() -> list[str]: ...
+
+@final
+class SimRig:
+    def __new__(
+        cls,
+        scenario: dict[str, Any],
+        state: tuple[float, float, float, float, float, float] | list[float],
+        hold: float | None = None,
+        path: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]] | None = None,
+    ) -> SimRig: ...
+    @property
+    def sample_time(self) -> float: ...
+    @property
+    def state(self) -> NDArray[np.float64]: ...
+    def muscle_forces(self) -> NDArray[np.float64]: ...
+    def measure(self) -> NDArray[np.float64]: ...
+    def advance(self, s_l: float, s_r: float) -> None: ...
+    def run(self, commands: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]: ...
 
 @disjoint_base
 class SimIO:

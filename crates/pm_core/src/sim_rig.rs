@@ -8,7 +8,7 @@
 use crate::cascade::start_state_of;
 use crate::effects::{CommandQueue, MeasurementChain};
 use crate::error::Result;
-use crate::plant::Plant;
+use crate::plant::{Motion, Plant};
 use crate::scenario::SimConfig;
 use crate::sensors::Sensors;
 use crate::trajectory::Reference;
@@ -27,10 +27,19 @@ pub struct SimRig {
 impl SimRig {
     /// The plant, measurement chain and sensors of `cfg`, started for the controller's `reference`.
     pub fn new(cfg: &SimConfig, reference: &Reference) -> Result<Self> {
+        let start = start_state_of(&cfg.controller.model.axis, reference);
+        Self::with_start(cfg, start, Motion::Free)
+    }
+
+    /// The plant, measurement chain and sensors of `cfg`, started at `state` with the carriage moving
+    /// as `motion` says (a test bench holding or driving it; the carriage is put on its path at once),
+    /// the measurement chain's history starting there.
+    pub fn with_start(cfg: &SimConfig, state: [f64; 6], motion: Motion) -> Result<Self> {
         cfg.controller.validate()?;
         let dt = cfg.controller.inner_sample_time;
         let mut plant = Plant::new(cfg.plant)?;
-        plant.set_state(start_state_of(&cfg.controller.model.axis, reference))?;
+        plant.set_state(state)?;
+        plant.set_motion(motion)?;
         let chain = MeasurementChain::new(
             cfg.effects,
             dt,

@@ -13,6 +13,7 @@ mod plant;
 mod runner;
 mod schema;
 mod sim;
+mod sim_rig;
 mod step_info;
 mod supervisor;
 mod trajectory;
@@ -50,6 +51,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<runner::PyRunner>()?;
     m.add_class::<io::PySimIo>()?;
     m.add_class::<io::PyCallbackIo>()?;
+    m.add_class::<sim_rig::PySimRig>()?;
     // Further modules register here, one line each.
     Ok(())
 }

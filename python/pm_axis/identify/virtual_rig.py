@@ -1,9 +1,12 @@
-"""`virtual_rig`: run test programs on a scenario's simulated plant and record what a real rig records.
+"""`virtual_rig`: run test programs on a scenario's simulated rig and record what a real rig records.
 
-Every sample (the program's grid, 1 kHz by default) records the scenario's noisy sensors (position,
-velocity, both pressures), the valve commands, and for force tests a load cell reading the tension of the
-muscle under test with its own noise. Closed-loop programs run the scenario's cascade controller on the
-program's reference. The plant is the scenario's `[plant]`; nothing a fit reads comes from elsewhere.
+Every sample (the program's grid, which must be the controller's inner sample time) records the readings of
+the scenario's measurement chain, the one `simulate` uses (`pm_axis._core.SimRig`): the sensors' noise
+(seeded per program), sensor delays, quantised readings, the velocity measured or derived from the encoder,
+and the computation delay between a command and its effect. It also records the valve commands and, for
+force tests, a load cell reading the tension of the muscle under test with its own noise. Closed-loop
+programs run the scenario's cascade controller on the program's reference. The plant is the scenario's
+`[plant]`; nothing a fit reads comes from elsewhere.
 """
 
 from __future__ import annotations
@@ -15,7 +18,6 @@ import numpy as np
 
 from .. import _core
 from ..errors import InvalidInput
-from ..plant import Plant
 from ..scenario import Scenario, as_scenario
 from ._model import P_ATM
 from .programs import Program
@@ -30,17 +32,26 @@ def virtual_rig(
     seed: int = 0,
     force_noise: float = 2.0,
 ) -> list[RigData]:
-    """One `RigData` per program, recorded on the scenario's plant with its sensor noise (seeded)."""
+    """One `RigData` per program, recorded through the scenario's measurement chain (noise seeded by ``seed``
+    and the program's index; the scenario's own ``sensors.seed`` is not used)."""
     sc = as_scenario(scenario)
-    sens = sc["sensors"]
-    sd = np.array([sens["position_noise"], sens["velocity_noise"], sens["pressure_noise"], sens["pressure_noise"]])
+    if int(seed) < 0:
+        raise InvalidInput(f"seed: must be >= 0, got {seed}")
     out = []
     for i, prog in enumerate(programs):
-        rng = np.random.default_rng([seed, i])
+        cfg = sc.resolved()
+        ss = np.random.SeedSequence([int(seed), i])
+        cfg["sensors"]["seed"] = int(ss.generate_state(1, np.uint64)[0] >> np.uint64(1))
+        dt = cfg["controller"]["inner_sample_time"]
+        if abs(prog.dt - dt) > 1e-9 * dt:
+            raise InvalidInput(
+                f"program {prog.name!r}: sampled at {prog.dt} s, the controller's inner sample time is {dt} s"
+            )
+        rng = np.random.default_rng(ss)
         if prog.kind == "closed_loop":
-            out.append(_closed_loop(sc, prog, rng, sd))
+            out.append(_closed_loop(cfg, prog))
         else:
-            out.append(_open_loop(sc, prog, rng, sd, force_noise))
+            out.append(_open_loop(cfg, prog, rng, force_noise))
     return out
 
 
@@ -59,58 +70,42 @@ def _record(prog: Program, y: np.ndarray, cmds: np.ndarray, **extra: np.ndarray)
     return RigData.from_arrays(prog.name, prog.purpose, cols, muscle=prog.muscle, meta=meta)
 
 
-def _open_loop(sc: Scenario, prog: Program, rng: np.random.Generator, sd: np.ndarray, force_noise: float) -> RigData:
-    plant = Plant(sc)
+def _open_loop(cfg: dict[str, Any], prog: Program, rng: np.random.Generator, force_noise: float) -> RigData:
+    """A bench or valve program: the carriage held (or driven along ``x_held``), the muscles vented at the
+    start, the commands applied sample by sample."""
     xh = prog.columns["x_held"]
-    plant.set_state([xh[0], 0.0, P_ATM, P_ATM, 0.0, 0.0])
+    start = [float(xh[0]), 0.0, P_ATM, P_ATM, 0.0, 0.0]
     if np.all(xh == xh[0]):
-        plant.hold(float(xh[0]))
+        rig = _core.SimRig(cfg, start, hold=float(xh[0]))
     else:
-        plant.prescribe(prog.t, xh)
+        rig = _core.SimRig(cfg, start, path=(prog.t, xh, np.gradient(xh, prog.t)))
     cmds = np.column_stack([prog.columns["s_l"], prog.columns["s_r"]])
-    n, dt = len(prog.t), prog.dt
-    y = np.empty((n, 4))
-    f = np.empty(n)
-    k_m = 0 if prog.muscle == "l" else 1
-    noise = rng.standard_normal((n, 4)) * sd
-    fnoise = rng.standard_normal(n) * force_noise
-    for k in range(n):
-        y[k] = plant.state[:4]
-        f[k] = plant.muscle_forces()[k_m]
-        if k + 1 < n:
-            plant.step(cmds[k, 0], cmds[k, 1], dt)
+    y, forces = rig.run(cmds)
     extra = {"x_held": xh}
     if prog.purpose == "force_map":
-        extra["force"] = f + fnoise
-    return _record(prog, y + noise, cmds, **extra)
+        f = forces[:, 0 if prog.muscle == "l" else 1]
+        extra["force"] = f + rng.standard_normal(len(f)) * force_noise
+    return _record(prog, y, cmds, **extra)
 
 
-def _closed_loop(sc: Scenario, prog: Program, rng: np.random.Generator, sd: np.ndarray) -> RigData:
-    c = sc["controller"]
+def _closed_loop(cfg: dict[str, Any], prog: Program) -> RigData:
+    c = cfg["controller"]
     dt = c["inner_sample_time"]
-    if abs(prog.dt - dt) > 1e-12:
-        raise InvalidInput(
-            f"program {prog.name!r}: sampled at {prog.dt} s, the controller's inner sample time is {dt} s"
-        )
     pad = int(np.ceil(c["horizon"] * c["sample_time"] / dt)) + 2
     ref = {k: prog.columns[k] for k in ("x_ref", "v_ref", "a_ref", "p_mean_ref")}
     x = np.append(ref["x_ref"], np.full(pad, ref["x_ref"][-1]))
     v = np.append(ref["v_ref"], np.zeros(pad))
     a = np.append(ref["a_ref"], np.zeros(pad))
     pm = np.append(ref["p_mean_ref"], np.full(pad, ref["p_mean_ref"][-1]))
-    ctrl = _core.AxisController(sc.resolved(), (x.tolist(), v.tolist(), a.tolist(), pm.tolist()))
-    plant = Plant(sc)
-    plant.set_state(ctrl.start_state())
+    ctrl = _core.AxisController(cfg, (x.tolist(), v.tolist(), a.tolist(), pm.tolist()))
+    rig = _core.SimRig(cfg, list(ctrl.start_state()))
     n = len(prog.t)
     y = np.empty((n, 4))
     cmds = np.empty((n, 2))
-    noise = rng.standard_normal((n, 4)) * sd
     for k in range(n):
-        meas = plant.state[:4] + noise[k]
-        y[k] = meas
+        y[k] = rig.measure()
         if k == 0:
-            ctrl.reset(meas)
-        cmds[k] = ctrl.step(k * dt, meas)
-        if k + 1 < n:
-            plant.step(cmds[k, 0], cmds[k, 1], dt)
+            ctrl.reset(y[k])
+        cmds[k] = ctrl.step(k * dt, y[k])
+        rig.advance(cmds[k, 0], cmds[k, 1])
     return _record(prog, y, cmds)
