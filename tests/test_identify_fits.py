@@ -25,11 +25,6 @@ PLANTS = {
 
 #: The noise seeds of the coverage test, per plant (fixed: the test is deterministic).
 SEEDS = {"custom": range(100, 120), "rig": range(200, 220)}
-#: (plant, fit) whose standard errors miss the coverage criterion over these seeds (measured, see the report
-#: of issue 19): the valve's critical ratio spreads 1.38-1.44 and |z| < 2 in 86-90 %, rig's mass spreads 0.59
-#: (its standard error about 1.7 times too large). The test asserts that they still miss it, so that a fix
-#: shows up as a failure asking to remove them from here.
-KNOWN_MISSES = {("custom", "valve"), ("rig", "valve"), ("rig", "mass")}
 
 
 def _true_values(truth: dict[str, Any]) -> dict[str, np.ndarray]:
@@ -65,20 +60,18 @@ def seeds(request: pytest.FixtureRequest) -> Seeds:
 
 
 def test_standard_errors_cover_the_truth_over_many_seeds(seeds: Seeds) -> None:
-    """Over the seeds z spreads like a standard normal for every parameter: its standard deviation between
-    0.7 and 1.4, and at least 90 % of |z| below 2 in every fit (95 % expected); the `KNOWN_MISSES` within
-    0.5..1.5 and 85 %."""
+    """Over the seeds z spreads like a standard normal for every parameter of every fit: its standard
+    deviation between 0.7 and 1.4, at least 90 % of |z| below 2 in every fit (95 % expected), and no bias:
+    its mean within 3 standard errors of a mean of 0 (the force map's pressure noise read as part of the map
+    by ordinary least squares put it at 0.6-0.8 on the custom plant)."""
     for fit, z in seeds.z.items():
         names = seeds.models[0].fits[fit].names
         spread = dict(zip(names, z.std(axis=0).round(2), strict=True))
+        mean = dict(zip(names, z.mean(axis=0).round(2), strict=True))
         inside = float(np.mean(np.abs(z) < 2))
-        calibrated = all(0.7 <= s <= 1.4 for s in spread.values()) and inside >= 0.9
-        where = f"{seeds.plant} {fit}: z spreads {spread}, |z| < 2 in {inside:.0%}"
-        if (seeds.plant, fit) in KNOWN_MISSES:
-            assert not calibrated, f"{where}: calibrated now, remove it from KNOWN_MISSES"
-            assert all(0.5 <= s <= 1.5 for s in spread.values()) and inside >= 0.85, where
-        else:
-            assert calibrated, where
+        where = f"{seeds.plant} {fit}: z spreads {spread}, means {mean}, |z| < 2 in {inside:.0%}"
+        assert all(0.7 <= s <= 1.4 for s in spread.values()) and inside >= 0.9, where
+        assert all(abs(m) <= 3 / np.sqrt(len(z)) for m in mean.values()), where
 
 
 def test_every_seed_within_the_accuracy_targets(seeds: Seeds) -> None:

@@ -9,14 +9,15 @@ controller's model). Nonlinear fits need scipy (the ``identify`` extra).
 Standard errors (`FitResult.std_errors`, `RigModel.std_errors`) assume that the model is the rig's, so that
 the residuals are measurement noise, independent from point to point (the friction and mass windows share no
 sample) though not necessarily of one variance (the covariance is the sandwich estimate from the residuals),
-and that each fit is linear enough near its optimum. They carry the uncertainty of the fits a fit uses (the
-volume map's into the valve's, the force map's into friction and mass, whose covariance is joint). On a
-virtual rig whose plant is the model, (fit - true) / std error then spreads close to a standard normal over
-noise seeds (`tests/test_identify_fits.py` checks 20 seeds of two plants; docs/identify.md has the details
-and the known exceptions). On a rig with effects the model lacks
-(hysteresis, delays, a supply that sags) they do not hold: `RigModel.warnings` flags a fit whose residuals are
-not white (a lag-1 autocorrelation far from 0) or whose values sit outside the model's assumptions (static
-friction below Coulomb's, a value at a bound), and ``pm-axis identify`` prints these warnings.
+that no regressor carries noise of its own (the force map, whose regressors hold the measured pressure, is
+fitted with instrumental variables), and that each fit is linear enough near its optimum. They carry the
+uncertainty of the fits a fit uses (the volume map's into the valve's, the force map's into friction and mass,
+whose covariance is joint). On a virtual rig whose plant is the model, (fit - true) / std error then spreads
+close to a standard normal over noise seeds (`tests/test_identify_fits.py` checks 20 seeds of two plants;
+docs/identify.md has the details). On a rig with effects the model lacks (hysteresis, delays, a supply that
+sags) they do not hold: `RigModel.warnings` flags a fit whose residuals are not white (a lag-1 autocorrelation
+far from 0) or whose values sit outside the model's assumptions (static friction below Coulomb's, a value at a
+bound), and ``pm-axis identify`` prints these warnings.
 """
 
 from .compare import comparison, force_map_error, format_table, truth_of, volume_error

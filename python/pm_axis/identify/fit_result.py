@@ -2,8 +2,9 @@
 
 What the standard errors assume: the model is the rig's (the residuals are measurement noise only), the
 residuals are independent (their variances may differ from point to point: the covariance is the sandwich
-``(J^T J)^-1 J^T diag(r^2) J (J^T J)^-1``, estimated from the residuals), and the fit is linear enough near
-its optimum for that to be its covariance. Over many noise seeds of a
+``(J^T J)^-1 J^T diag(r^2) J (J^T J)^-1``, estimated from the residuals; for a fit by instrumental
+variables the instrumental sandwich, see `covariance`), and the fit is linear enough near its optimum for
+that to be its covariance. Over many noise seeds of a
 virtual rig, ``(fit - true) / std error`` then spreads like a standard normal. `FitResult.checks` flags a fit
 whose residuals are not white (their lag-1 autocorrelation within an experiment, which a missing effect
 such as hysteresis or a delay makes positive): its standard errors are then too small and its values may
@@ -149,14 +150,21 @@ def propagate(
     return cov
 
 
-def covariance(j: NDArray[np.float64], r: NDArray[np.float64]) -> NDArray[np.float64]:
+def covariance(
+    j: NDArray[np.float64], r: NDArray[np.float64], z: NDArray[np.float64] | None = None
+) -> NDArray[np.float64]:
     """The sandwich ``(J^T J)^-1 J^T diag(r^2) J (J^T J)^-1 n / (n - p)``: independent residuals whose variance
     may differ from point to point (a pressure's noise weighs more on a thicker muscle's force); for residuals
-    of one variance it is ``s^2 (J^T J)^-1`` with ``s^2 = |r|^2 / (n - p)``."""
+    of one variance it is ``s^2 (J^T J)^-1`` with ``s^2 = |r|^2 / (n - p)``. With instruments ``z`` (the
+    shape of ``J``; an estimate solving ``Z^T r = 0``) it is ``(Z^T J)^-1 Z^T diag(r^2) Z (J^T Z)^-1 n / (n - p)``."""
     n, p = j.shape
-    inv = _inv_normal(j)
-    jr = j * r[:, None]
-    return inv @ (jr.T @ jr) @ inv * (n / max(n - p, 1))
+    if z is None:
+        inv = _inv_normal(j)
+        jr = j * r[:, None]
+        return inv @ (jr.T @ jr) @ inv * (n / max(n - p, 1))
+    inv = np.linalg.pinv(z.T @ j)
+    zr = z * r[:, None]
+    return inv @ (zr.T @ zr) @ inv.T * (n / max(n - p, 1))
 
 
 def _inv_normal(j: NDArray[np.float64]) -> NDArray[np.float64]:
