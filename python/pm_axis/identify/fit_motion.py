@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 
 from ..errors import InvalidInput
 from . import _model
-from .fit_force import force_map_of
+from .fit_force import force_map_of, force_regressors
 from .fit_result import FitResult, Trace, covariance, jacobian, propagate, require_points
 from .rigdata import RigData
 
@@ -41,11 +41,13 @@ def friction_of(fit: FitResult) -> dict[str, float]:
 
 @dataclass
 class _Windows:
-    """Per window: velocity change, net-force integral, duration; per sample: velocity (for F_R)."""
+    """Per window: velocity change, net-force integral and its derivative in the force map's coefficients (the
+map is linear in them), duration; per sample: velocity (for F_R)."""
 
     names: list[str]
     dv: NDArray[np.float64]
     i_net: NDArray[np.float64]
+    i_basis: NDArray[np.float64]
     dur: NDArray[np.float64]
     v_mean: NDArray[np.float64]
     v: list[NDArray[np.float64]]
@@ -72,6 +74,7 @@ class _Windows:
             [self.names[i] for i in idx],
             self.dv[idx],
             self.i_net[idx],
+            self.i_basis[idx],
             self.dur[idx],
             self.v_mean[idx],
             [self.v[i] for i in idx],
@@ -81,15 +84,15 @@ class _Windows:
 
 def _windows(tests: Sequence[RigData], force_map: dict[str, list[float]], window: float, v_min: float) -> _Windows:
     names: list[str] = []
-    dv, i_net, dur, vm = [], [], [], []
+    dv, i_net, i_basis, dur, vm = [], [], [], [], []
     vs: list[NDArray[np.float64]] = []
     ts: list[NDArray[np.float64]] = []
     for d in tests:
         v = d.velocity()
-        f_l = _model.force(force_map["fbar"], force_map["f"], "l", d.x, d.p_l)
-        f_r = _model.force(force_map["fbar"], force_map["f"], "r", d.x, d.p_r)
-        ok = (f_l > 0) & (f_r > 0)
-        net = f_l - f_r
+        c = np.array(list(force_map["fbar"]) + list(force_map["f"]), dtype=np.float64)
+        reg_l, reg_r = force_regressors("l", d.x, d.p_l), force_regressors("r", d.x, d.p_r)
+        ok = (reg_l @ c > 0) & (reg_r @ c > 0)
+        reg = reg_l - reg_r
         dt = float(np.median(np.diff(d.t)))
         w = max(int(round(window / dt)), 2)
         # windows of w intervals that share no sample: the velocity noise of a shared end sample would make
@@ -102,7 +105,9 @@ def _windows(tests: Sequence[RigData], force_map: dict[str, list[float]], window
         vv, tt, idx = vv[keep], tt[keep], idx[keep]
         names += [d.name] * len(idx)
         dv.append(vv[:, -1] - vv[:, 0])
-        i_net.append(np.trapezoid(net[idx], tt, axis=1))
+        basis = np.trapezoid(reg[idx], tt[:, :, None], axis=1)
+        i_basis.append(basis)
+        i_net.append(basis @ c)
         dur.append(tt[:, -1] - tt[:, 0])
         vm.append(vv.mean(axis=1))
         vs += list(vv)
@@ -111,7 +116,8 @@ def _windows(tests: Sequence[RigData], force_map: dict[str, list[float]], window
     def cat(parts: list[NDArray[np.float64]]) -> NDArray[np.float64]:
         return np.concatenate(parts) if parts else np.zeros(0)
 
-    return _Windows(names, cat(dv), cat(i_net), cat(dur), cat(vm), vs, ts)
+    ib = np.concatenate(i_basis) if i_basis else np.zeros((0, 8))
+    return _Windows(names, cat(dv), cat(i_net), ib, cat(dur), cat(vm), vs, ts)
 
 
 def _force_map(force_map: FitResult | dict[str, list[float]]) -> tuple[dict[str, list[float]], FitResult | None]:
@@ -163,15 +169,8 @@ def fit_friction(
     r = resid(th)
     cov = covariance(res.jac, r)
     deps_j, deps_c = [], []
-    if fm_fit is not None:
-
-        def by_map(c: NDArray[np.float64]) -> NDArray[np.float64]:
-            w = windows({"fbar": list(c[:4]), "f": list(c[4:])})
-            if len(w.dv) != len(win.dv):  # a step so small never moves the selection; guard all the same
-                return resid(th)
-            return resid(th, w)
-
-        deps_j.append(jacobian(by_map, fm_fit.values, np.maximum(np.abs(fm_fit.values), 1e-12) * 1e-3))
+    if fm_fit is not None:  # the residuals are linear in the force map (the window selection held)
+        deps_j.append(win.i_basis / win.dur[:, None])
         deps_c.append(fm_fit.covariance)
     if isinstance(mass, FitResult):
         deps_j.append(jacobian(lambda mv: resid(th, win, float(mv[0])), np.array([m]), np.array([1e-3 * m])))
@@ -237,15 +236,8 @@ def fit_mass(
     m, r, j = solve(win, th_f)
     cov = covariance(j, r)
     deps_j, deps_c = [], []
-    if fm_fit is not None:
-
-        def by_map(c: NDArray[np.float64]) -> NDArray[np.float64]:
-            w = _windows(tests, {"fbar": list(c[:4]), "f": list(c[4:])}, window, v_min)
-            if len(w.dv) != len(win.dv):
-                return r
-            return (w.i_net - w.friction_integral(th_f)) / w.dur - m * w.dv / w.dur
-
-        deps_j.append(jacobian(by_map, fm_fit.values, np.maximum(np.abs(fm_fit.values), 1e-12) * 1e-3))
+    if fm_fit is not None:  # the residuals are linear in the force map (the window selection held)
+        deps_j.append(win.i_basis / win.dur[:, None])
         deps_c.append(fm_fit.covariance)
     if fr_fit is not None:
 
@@ -313,16 +305,11 @@ def motion_covariance(
         rm = (wm.i_net - wm.friction_integral(th[:4]) - th[4] * wm.dv) / wm.dur
         return np.concatenate([rf, rm])
 
-    def by_map(c: NDArray[np.float64]) -> NDArray[np.float64]:
-        wf, wm = win_f(c), _windows(m_tests, fmap(c), window, v_min)
-        if len(wf.dv) != len(wf0.dv) or len(wm.dv) != len(wm0.dv):  # the selection never moves for such steps
-            return resid(th0, wf0, wm0)
-        return resid(th0, wf, wm)
-
     nf = len(wf0.dv)
     r = resid(th0, wf0, wm0)
     j = jacobian(lambda th: resid(th, wf0, wm0), th0, np.maximum(np.abs(th0), 1e-6) * 1e-4)
-    jc = jacobian(by_map, c0, np.maximum(np.abs(c0), 1e-12) * 1e-3)
+    # the residuals are linear in the force map (the window selection held)
+    jc = np.vstack([wf0.i_basis / wf0.dur[:, None], wm0.i_basis / wm0.dur[:, None]])
     a = np.zeros_like(j)  # the directions of the two fits' normal equations
     a[:nf, :4] = j[:nf, :4]
     a[nf:, 4] = j[nf:, 4]
