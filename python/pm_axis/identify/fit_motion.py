@@ -42,7 +42,7 @@ def friction_of(fit: FitResult) -> dict[str, float]:
 @dataclass
 class _Windows:
     """Per window: velocity change, net-force integral and its derivative in the force map's coefficients (the
-map is linear in them), duration; per sample: velocity (for F_R)."""
+    map is linear in them), duration; per sample: velocity (for F_R)."""
 
     names: list[str]
     dv: NDArray[np.float64]
