@@ -10,6 +10,9 @@ use pm_core::sim_rig::SimRig;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+/// The readings (N, 4) and true muscle forces (N, 2) of an open-loop program.
+type Record<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>);
+
 /// The rig of a scenario on its inner sample grid.
 #[pyclass(name = "SimRig", module = "pm_axis._core")]
 pub struct PySimRig {
@@ -80,7 +83,7 @@ impl PySimRig {
         &mut self,
         py: Python<'py>,
         commands: PyReadonlyArray2<'py, f64>,
-    ) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>)> {
+    ) -> PyResult<Record<'py>> {
         let view = commands.as_array();
         if view.ncols() != 2 {
             return Err(invalid(format!(

@@ -162,9 +162,9 @@ def covariance(
         inv = _inv_normal(j)
         jr = j * r[:, None]
         return inv @ (jr.T @ jr) @ inv * (n / max(n - p, 1))
-    inv = np.linalg.pinv(z.T @ j)
+    zj = np.asarray(np.linalg.pinv(z.T @ j), dtype=np.float64)
     zr = z * r[:, None]
-    return inv @ (zr.T @ zr) @ inv.T * (n / max(n - p, 1))
+    return zj @ (zr.T @ zr) @ zj.T * (n / max(n - p, 1))
 
 
 def _inv_normal(j: NDArray[np.float64]) -> NDArray[np.float64]:
