@@ -22,16 +22,18 @@ def test_identified_controller_model_beats_the_datasheet_model_on_rig():
 
 
 def test_a_rig_with_effects_the_model_lacks_is_flagged_and_checked_on_itself():
-    """rig_hard's hysteresis goes into the friction (Coulomb ~45 N against 15 N) and its supply reservoir into
-    the valve: the fits' residuals are not white, and the warnings say so; the closed-loop check runs on
-    rig_hard itself (and without its observer), not on rig."""
+    """rig_hard's data come through its measurement chain (delays, quantisers, encoder velocity): its hysteresis
+    goes into the friction (Coulomb ~45 N against 15 N) and the load cell's forces, its supply reservoir and
+    pressure delay into the valve, its quantised pressures into the volume map: every one of these fits'
+    residuals is not white, and the warnings say so; the closed-loop check runs on rig_hard itself (and
+    without its observer), not on rig."""
     from identify_common import short_programs
 
     data = identify.virtual_rig("rig_hard", short_programs(), seed=0)
     model = identify.identify_rig(data)
     warnings = model.warnings()
-    assert any(w.startswith("friction: the residuals are not white") for w in warnings), warnings
-    assert any(w.startswith("valve: the residuals are not white") for w in warnings), warnings
+    for fit in ("force_map", "volume_map", "valve", "friction"):
+        assert any(w.startswith(f"{fit}: the residuals are not white") for w in warnings), (fit, warnings)
     rows = closed_loop(model, "rig_hard")
     assert [name for name, _, _ in rows] == ["rig_hard", "rig_hard_no_observer"]
     clean = identify.identify_rig(identify.virtual_rig("rig", short_programs(), seed=0))
