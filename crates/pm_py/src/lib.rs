@@ -13,6 +13,7 @@ mod runner;
 mod scenario_file;
 mod schema;
 mod sim;
+mod sim_rig;
 mod step_info;
 mod supervisor;
 mod trajectory;
@@ -65,6 +66,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(scenario_file::parse_toml, m)?)?;
     m.add_function(wrap_pyfunction!(scenario_file::read_toml, m)?)?;
     m.add_function(wrap_pyfunction!(scenario_file::check_pressures, m)?)?;
+    m.add_class::<sim_rig::PySimRig>()?;
     // Further modules register here, one line each.
     Ok(())
 }
