@@ -3,6 +3,7 @@
  * prints the median time per step over ROUNDS replays. crates/pm_capi/examples/step_replay.rs does the
  * same through the Rust AxisController::step it wraps; run the two in turn (benches/capi_overhead.sh).
  * Build: cc -O2 step_replay.c $(pkg-config --cflags --libs pm_axis) */
+#define _POSIX_C_SOURCE 199309L
 #include <pm_axis.h>
 #include <stdio.h>
 #include <stdlib.h>
