@@ -403,6 +403,8 @@ PAGES: dict[str, str] = {
     "runner.md": "the real-time runner: loop, timing, IO, Ctrl-C",
     "lukes.md": "Lukes' H2-optimal law: the scalar law and the multivariable solver",
     "identify.md": "rig identification: what the standard errors assume and when a fit is flagged",
+    "c_api.md": "the C and C++ interface: every function, status codes, real-time rules, a periodic task "
+    "(its status and function tables are generated from include/pm_axis.h by `cargo test -p pm_capi`)",
 }
 
 
