@@ -75,7 +75,8 @@ def test_the_sdist_holds_exactly_what_the_build_needs():
     python = _tracked("python/pm_axis")
     fixed = {"Cargo.toml", "Cargo.lock", "pyproject.toml", "README.md", "LICENSE", "PKG-INFO"}
     fixed |= {"crates/pm_core/Cargo.toml", "crates/pm_py/Cargo.toml"}
-    assert names == rust | python | fixed, (sorted(names - (rust | python | fixed)), sorted((rust | python | fixed) - names))
+    want = rust | python | fixed
+    assert names == want, (sorted(names - want), sorted(want - names))
 
 
 def test_the_c_package_has_headers_libraries_package_files_examples_and_licence():
