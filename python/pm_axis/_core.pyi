@@ -31,6 +31,7 @@ __all__ = [
     "PolynomialLaw",
     "Supervisor",
     "supervisor_reasons",
+    "supervisor_thresholds",
     "Runner",
     "SimIO",
     "CallbackIO",
@@ -281,6 +282,7 @@ class Supervisor:
     def inner_sample_time(self) -> float: ...
 
 def supervisor_reasons() -> list[str]: ...
+def supervisor_thresholds() -> dict[str, Any]: ...
 
 @final
 class SimRig:

@@ -393,7 +393,9 @@ def _numbers_text(png: str, numbers: dict[str, Any]) -> str:
 
 #: A generated section of a hand-written page: ``<!-- begin: keys PREFIX -->`` (the schema's rows of the
 #: keys under PREFIX) or ``<!-- begin: pm-axis ... -->`` (the command's output).
-SECTION = re.compile(r"(<!-- begin: ((?:keys|values|defaults|pm-axis) [^>]*?) -->\n)(.*?)(<!-- end -->)", re.S)
+SECTION = re.compile(
+    r"(<!-- begin: ((?:keys|values|defaults|thresholds|pm-axis) [^>]*?) -->\n)(.*?)(<!-- end -->)", re.S
+)
 
 #: docs/ pages written by hand -> title; their marked sections are generated (`sections`).
 PAGES: dict[str, str] = {
@@ -443,6 +445,60 @@ def _defaults(name: str) -> str:
     return _table(("parameter", "default"), rows)
 
 
+def _thresholds(which: str) -> str:
+    """The supervisor's detector (``detectors``) or trigger (``triggers``) table, its numbers from the core's
+    constants (`pm_axis._core.supervisor_thresholds`)."""
+    from . import _core
+
+    t = _core.supervisor_thresholds()
+    noise, tol = t["noise_margin"], t["stuck_tolerance"]
+    if which == "detectors":
+        rows = [
+            ("`non_finite`", "NaN or inf"),
+            (
+                "`out_of_range`",
+                f"a position more than {t['x_range'] * 1e3:g} mm outside the stroke [0, {t['stroke']:g} m]; a speed "
+                f"above {t['v_range']:g} m/s; a pressure below {t['p_range_low'] / 1e5:g} bar or above twice the "
+                "supply: readings no sound sensor of the axis gives",
+            ),
+            (
+                "`spike`",
+                "a jump from the value used at the previous step larger than the physics allows in the time between "
+                f"them: `rate_max * elapsed + noise`, with `rate_max` a speed of {t['v_physical']:g} m/s (five times "
+                "the paper's peak speed), the largest muscle force over the mass, and the largest pressure rate (3) "
+                f"through a fully open valve at {t['v_physical']:g} m/s; `noise` {noise[0] * 1e3:g} mm, "
+                f"{noise[1]:g} m/s, {noise[2] / 1e5:g} bar. A faulty channel whose reading agrees within that bound "
+                "with its own previous reading is sound again, so a step change is a one-sample fault and then left "
+                "to level 3",
+            ),
+            (
+                "`stuck`",
+                f"a reading bit-identical for {t['stuck_time'] * 1e3:g} ms while the model's rate at the last used "
+                f"measurement and command says it must have moved by more than {tol[0] * 1e3:g} mm, {tol[1]:g} m/s "
+                f"or {tol[2] / 1e5:g} bar over that time; a stuck channel stays faulty until its reading changes",
+            ),
+        ]
+        return _table(("detector", "threshold"), rows)
+    rows = [
+        ("`fault_timeout`", "a measurement fault lasts longer than `hold_time`"),
+        ("`end_stop`", "the position within `stop_margin` of an end stop"),
+        ("`tracking_error`", "|e_x| of the used position above `max_tracking_error`"),
+        (
+            "`pressure_limit`",
+            f"a sound pressure below {t['p_limit_low']:g} p_atm or above {t['p_limit_high']:g} times the supply",
+        ),
+        (
+            "`pressure_lost`",
+            f"a pressure loop at full opening more than {t['pressure_lost'] / 1e5:g} bar from its desired pressure "
+            "for longer than `hold_time`",
+        ),
+        ("`watchdog`", "`max_overruns` overruns in a row"),
+        ("`controller_failure`", "no fallback of the cascade gives a finite command"),
+        ("`not_reset`", "a step before `reset`"),
+    ]
+    return _table(("trigger (`safe_reason`)", "threshold"), rows)
+
+
 def _section(marker: str) -> str:
     from . import schema
 
@@ -454,6 +510,8 @@ def _section(marker: str) -> str:
         return _values(name, prefixes)
     if kind == "defaults":
         return _defaults(rest.strip())
+    if kind == "thresholds":
+        return _thresholds(rest.strip())
     return command_output(marker)
 
 

@@ -47,6 +47,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<lukes::PyPolynomialLaw>()?;
     m.add_class::<supervisor::PySupervisor>()?;
     m.add_function(wrap_pyfunction!(supervisor::supervisor_reasons, m)?)?;
+    m.add_function(wrap_pyfunction!(supervisor::supervisor_thresholds, m)?)?;
     m.add_class::<runner::PyRunner>()?;
     m.add_class::<io::PySimIo>()?;
     m.add_class::<io::PyCallbackIo>()?;

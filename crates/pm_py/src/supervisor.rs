@@ -18,6 +18,26 @@ pub fn supervisor_reasons() -> Vec<&'static str> {
     Reason::ALL.iter().map(|r| r.name()).collect()
 }
 
+/// The supervisor's fixed detector and trigger thresholds (`pm_core::supervisor::detect`), SI units, by
+/// the constant's name in lower case (for the reference, docs/supervisor.md).
+#[pyfunction]
+pub fn supervisor_thresholds(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+    use pm_core::supervisor::detect as d;
+    let out = PyDict::new(py);
+    out.set_item("stroke", pm_core::consts::DL_MAX)?;
+    out.set_item("x_range", d::X_RANGE)?;
+    out.set_item("v_range", d::V_RANGE)?;
+    out.set_item("p_range_low", d::P_RANGE_LOW)?;
+    out.set_item("v_physical", d::V_PHYSICAL)?;
+    out.set_item("noise_margin", d::NOISE_MARGIN.to_vec())?;
+    out.set_item("stuck_time", d::STUCK_TIME)?;
+    out.set_item("stuck_tolerance", d::STUCK_TOLERANCE.to_vec())?;
+    out.set_item("p_limit_low", d::P_LIMIT_LOW)?;
+    out.set_item("p_limit_high", d::P_LIMIT_HIGH)?;
+    out.set_item("pressure_lost", d::PRESSURE_LOST)?;
+    Ok(out)
+}
+
 fn event_dict<'py>(py: Python<'py>, e: &Event) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("t", e.t)?;
