@@ -79,57 +79,44 @@ fn rig_hard(name: &str, observer: bool) -> Value {
     if !observer {
         controller.push(("observer", Value::Bool(false)));
     }
-    table(vec![
-        ("name", s(name)),
+    let volume_map = table(vec![
+        (
+            "a",
+            floats(&[4.886e-4 + 2.5e-5, 2.620e-3, -2.822e-3, -3.786e-4]),
+        ),
+        ("b0", f(0.99)),
+        ("b1", f(1.0e-7)),
+    ]);
+    let hysteresis = table(vec![
+        ("force", f(25.0)),
+        ("deflection", f(5e-3)),
+        ("elements", Value::Int(8)),
+        ("reference_pressure", f(5e5)),
+    ]);
+    let reservoir = table(vec![
+        ("volume", f(2e-3)),
+        ("line_conductance", f(2.0e-7)),
+        ("polytropic_exponent", f(1.26)),
+    ]);
+    let more = table(vec![
         (
             "plant",
             table(vec![
-                ("force_map", s("martens")),
-                ("friction", defaults("plant.friction")),
                 (
                     "valve",
                     table(vec![
-                        ("time_constant", f(3e-3)),
                         ("sonic_conductance", f(2.5e-8)),
                         ("critical_ratio", f(0.35)),
                     ]),
                 ),
-                (
-                    "volume_map",
-                    table(vec![
-                        (
-                            "a",
-                            floats(&[4.886e-4 + 2.5e-5, 2.620e-3, -2.822e-3, -3.786e-4]),
-                        ),
-                        ("b0", f(0.99)),
-                        ("b1", f(1.0e-7)),
-                    ]),
-                ),
-                (
-                    "hysteresis",
-                    table(vec![
-                        ("force", f(25.0)),
-                        ("deflection", f(5e-3)),
-                        ("elements", Value::Int(8)),
-                        ("reference_pressure", f(5e5)),
-                    ]),
-                ),
-                (
-                    "supply_reservoir",
-                    table(vec![
-                        ("volume", f(2e-3)),
-                        ("line_conductance", f(2.0e-7)),
-                        ("polytropic_exponent", f(1.26)),
-                    ]),
-                ),
+                ("volume_map", volume_map),
+                ("hysteresis", hysteresis),
+                ("supply_reservoir", reservoir),
             ]),
         ),
         (
             "sensors",
             table(vec![
-                ("position_noise", f(2e-6)),
-                ("velocity_noise", f(1e-3)),
-                ("pressure_noise", f(500.0)),
                 ("position_delay", f(2e-4)),
                 ("pressure_delay", f(1.5e-3)),
                 ("position_resolution", f(5e-6)),
@@ -139,7 +126,8 @@ fn rig_hard(name: &str, observer: bool) -> Value {
             ]),
         ),
         ("controller", table(controller)),
-    ])
+    ]);
+    super::merge::merge(&rig(name), &more)
 }
 
 /// The keys built-in scenario `name` sets over the defaults (None for an unknown name).

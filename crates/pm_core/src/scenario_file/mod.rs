@@ -10,6 +10,7 @@ mod builtins;
 mod config_error;
 mod convert_controller;
 mod convert_model;
+mod merge;
 mod normalise;
 mod resolve;
 mod toml_in;
@@ -23,8 +24,9 @@ pub use convert_controller::{
     cascade_config, faults_of, moves_of, nmpc_config, penalty_of, sim_config, supervisor_config,
 };
 pub use convert_model::{controller_model, plant_params, sensor_params};
+pub use merge::merge;
 pub use normalise::{check_value, defaults, normalise_table, range_text, RENAMED};
-pub use resolve::{merge, normalise_trajectory, resolve_trajectory, trajectory_end, with_base};
+pub use resolve::{normalise_trajectory, resolve_trajectory, trajectory_end, with_base};
 pub use toml_in::{parse_toml, parse_toml_bytes, read_toml};
 
 use crate::cascade::AxisController;

@@ -4,34 +4,14 @@
 
 use super::builtins::{builtin_overrides, controller_preset, trajectory_preset, BUILTIN_NAMES};
 use super::config_error::ConfigError;
+use super::merge::merge;
 use super::normalise::{check_value, normalise_table};
 use super::toml_in::read_toml;
 use crate::value::{str_repr, Value};
 use std::path::{Path, PathBuf};
 
-/// Keys whose tables are replaced whole by a merge, never merged key by key.
-const REPLACED_WHOLE: [&str; 3] = ["trajectory", "force_map", "volume_map"];
-
 fn fail<T>(msg: String) -> Result<T, ConfigError> {
     Err(ConfigError::Invalid(msg))
-}
-
-/// `new` over `base`: tables merge key by key at every depth, except the [`REPLACED_WHOLE`] ones and
-/// plain values, which `new` replaces.
-pub fn merge(base: &Value, new: &Value) -> Value {
-    let mut out = base.clone();
-    for (k, v) in new.members() {
-        let merged = match out.get(k) {
-            Some(old)
-                if v.is_table() && old.is_table() && !REPLACED_WHOLE.contains(&k.as_str()) =>
-            {
-                merge(old, v)
-            }
-            _ => v.clone(),
-        };
-        out.set(k, merged);
-    }
-    out
 }
 
 /// `data` over the keys of its `base` (a built-in name, or a scenario file relative to `root`, which may
