@@ -16,6 +16,8 @@ __all__ = [
     "pressure_feedback_law",
     "AxisController",
     "simulate",
+    "metrics_of",
+    "recording_topics",
     "Nmpc",
     "NmpcStepInfo",
     "desired_pressures",
@@ -114,7 +116,27 @@ def pressure_feedback_law(
     pressure_bandwidth: float = 80.0,
     pressure_weights: tuple[float, float] | None = None,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]: ...
-def simulate(scenario: dict[str, Any], cancel: CancelToken | None = None) -> dict[str, Any]: ...
+def simulate(
+    scenario: dict[str, Any],
+    cancel: CancelToken | None = None,
+    record: str | None = None,
+    force: bool = False,
+    run_info: tuple[str, str] | None = None,
+) -> dict[str, Any]: ...
+def metrics_of(
+    k: Sequence[int],
+    t: Sequence[float],
+    x: Sequence[float],
+    p_l: Sequence[float],
+    p_r: Sequence[float],
+    x_ref: Sequence[float],
+    p_mean_ref: Sequence[float],
+    nmpc_ratio: int,
+    duration: float,
+    end_stop_hit: bool,
+    supervisor_level_max: int,
+) -> dict[str, Any]: ...
+def recording_topics() -> list[tuple[str, str, str, list[tuple[str, str, str, str]]]]: ...
 
 @disjoint_base
 class AxisController:

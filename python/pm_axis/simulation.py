@@ -12,8 +12,10 @@ beside the result that holds them; `pm_axis.analysis` and every table use these.
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, cast
 
 import numpy as np
@@ -185,12 +187,26 @@ class SimResult:
         return divergence(self.metrics) is not None
 
 
-def simulate(scenario: Scenario | str | dict[str, Any], cancel: _core.CancelToken | None = None) -> SimResult:
+def simulate(
+    scenario: Scenario | str | dict[str, Any],
+    cancel: _core.CancelToken | None = None,
+    record: str | Path | None = None,
+    force: bool = False,
+) -> SimResult:
     """Run a scenario's closed loop (truth plant, sensors, controller) in Rust and return its metrics and
     recorded arrays. Ctrl-C (on the main thread) or ``cancel.cancel()`` (from any thread) stops it with
-    ``KeyboardInterrupt``."""
+    ``KeyboardInterrupt``.
+
+    ``record``: an MCAP file (docs/recording.md) that gets every sample of ``record_interval`` as the run
+    goes, the resolved scenario and, at the end, the metrics; an existing file is replaced only with
+    ``force``, and the path is checked before the run starts (`pm_axis.InvalidInput`)."""
     sc = as_scenario(scenario)
-    out = _core.simulate(sc.resolved(), cancel)
+    resolved = sc.resolved()
+    if record is None:
+        out = _core.simulate(resolved, cancel)
+    else:
+        info = (json.dumps(resolved, indent=1), _core.__version__)
+        out = _core.simulate(resolved, cancel, str(record), force, info)
     arrays = {k: out.pop(k) for k in ARRAYS}
     metrics, timing = out.pop("metrics"), out.pop("timing")
     return SimResult(scenario=sc, metrics=metrics, timing=timing, extra=out, **arrays)

@@ -12,6 +12,10 @@
 //! `end_stop_hit`; with the supervisor (`[supervisor] enabled`): `supervisor_level_max`,
 //! `safe_state_entered`.
 //!
+//! A [`SampleSink`] given to [`simulate_with`] sees every recorded sample (the measurement as the
+//! controller received it, the command, the reference, the controller's diagnostics, the supervisor and
+//! the truth state) as the run goes: the recording writer outside this crate is one; the core does no IO.
+//!
 //! Faults (`[[faults]]`, [`crate::faults`]) act on the measurement, the plant and the controller's
 //! timing. Without the supervisor, a measurement the cascade refuses keeps the previous command while
 //! faults are injected (a loop without a supervisor has nothing better); without faults such an error
@@ -27,7 +31,10 @@ use crate::scenario::SimConfig;
 use crate::sim_rig::SimRig;
 use crate::supervisor::{Status, Supervisor};
 use crate::trajectory::{RefSample, Reference};
+pub use sink::{NoSink, Sample, SampleSink};
 use std::time::Instant;
+
+mod sink;
 
 /// Wall-clock figures (never part of the metrics).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -102,6 +109,17 @@ pub fn simulate_cancellable(
     reference: Reference,
     cancel: &Cancel,
 ) -> Result<SimOutput> {
+    simulate_with(cfg, reference, cancel, &mut NoSink)
+}
+
+/// [`simulate_cancellable`], handing every recorded sample to `sink` as it goes (an error of the sink
+/// ends the run with it).
+pub fn simulate_with(
+    cfg: &SimConfig,
+    reference: Reference,
+    cancel: &Cancel,
+    sink: &mut dyn SampleSink,
+) -> Result<SimOutput> {
     let wall = Instant::now();
     let (n, every) = cfg.samples()?;
     let dt = cfg.controller.inner_sample_time;
@@ -164,6 +182,17 @@ pub fn simulate_cancellable(
                     level,
                 };
                 out.record(&row, ctrl.diagnostics());
+                sink.sample(&Sample {
+                    k: k as u64,
+                    t,
+                    measurement: meas,
+                    command: timing.cmd,
+                    reference: r,
+                    diagnostics: ctrl.diagnostics(),
+                    supervisor: driver.supervisor(),
+                    truth: s,
+                    end_stop_hit: rig.plant().end_stop_hit(),
+                })?;
             }
         }
         let applied = if faults.is_empty() {
@@ -317,6 +346,14 @@ impl Driver {
         match self {
             Driver::Plain(..) => None,
             Driver::Supervised(s) => Some(s.status()),
+        }
+    }
+
+    /// The supervisor (None without it).
+    fn supervisor(&self) -> Option<&Supervisor> {
+        match self {
+            Driver::Plain(..) => None,
+            Driver::Supervised(s) => Some(s),
         }
     }
 

@@ -9,6 +9,7 @@ mod io;
 mod lukes;
 mod nmpc;
 mod plant;
+mod record;
 mod runner;
 mod scenario_file;
 mod schema;
@@ -32,6 +33,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(lukes::pressure_feedback_law, m)?)?;
     m.add_class::<sim::PyAxisController>()?;
     m.add_function(wrap_pyfunction!(sim::simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(record::metrics_of, m)?)?;
+    m.add_function(wrap_pyfunction!(record::recording_topics, m)?)?;
     m.add_class::<nmpc::PyNmpc>()?;
     m.add_class::<step_info::PyNmpcStepInfo>()?;
     m.add_function(wrap_pyfunction!(nmpc::desired_pressures, m)?)?;

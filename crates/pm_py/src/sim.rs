@@ -8,10 +8,12 @@ use crate::errors::{invalid, IntoPy, SolverError};
 use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
 use pm_core::cancel::Cancel;
 use pm_core::cascade::AxisController;
-use pm_core::simulation::{simulate_cancellable, SimOutput};
+use pm_core::simulation::{simulate_with, NoSink, SampleSink, SimOutput};
 use pm_core::trajectory::Reference;
+use pm_record::{metrics_json, Recorder};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyFloat, PyList, PyTuple};
+use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
@@ -172,19 +174,51 @@ fn output_dict<'py>(py: Python<'py>, out: SimOutput) -> PyResult<Bound<'py, PyDi
 }
 
 /// Runs the closed loop of a normalised scenario (trajectory resolved to its moves), the reference
-/// evaluated in Rust; stops with `KeyboardInterrupt` on Ctrl-C or when `cancel` is set.
+/// evaluated in Rust; stops with `KeyboardInterrupt` on Ctrl-C or when `cancel` is set. With `record`
+/// (a path) every recorded sample is written there as the run goes (`run_info = (scenario text,
+/// version)`); an existing file is replaced only with `force`, and the path is checked first.
 #[pyfunction]
-#[pyo3(signature = (scenario, cancel = None))]
+#[pyo3(signature = (scenario, cancel = None, record = None, force = false, run_info = None))]
 pub fn simulate<'py>(
     py: Python<'py>,
     scenario: &Bound<'py, PyDict>,
     cancel: Option<PyRef<'py, PyCancel>>,
+    record: Option<PathBuf>,
+    force: bool,
+    run_info: Option<(String, String)>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let (cfg, moves) = sim_config(scenario)?;
     let r = Reference::from_moves(moves, cfg.controller.inner_sample_time).py_err()?;
     let token = cancel.map(|c| c.inner.clone()).unwrap_or_default();
     let t = token.clone();
-    let out = run_watched(py, &token, move || simulate_cancellable(&cfg, r, &t))?;
+    let Some(path) = record else {
+        let out = run_watched(py, &token, move || simulate_with(&cfg, r, &t, &mut NoSink))?;
+        return output_dict(py, out);
+    };
+    let (_, every) = cfg.samples().py_err()?;
+    if every == 0 {
+        return Err(invalid("record: needs record_interval > 0"));
+    }
+    let (text, version) = run_info.unwrap_or_default();
+    let ratio = cfg.controller.ratio().py_err()?;
+    let mut rec = crate::record::open(
+        &path,
+        force,
+        text,
+        version,
+        cfg.controller.inner_sample_time,
+        ratio,
+    )?;
+    let sink: &mut Recorder = &mut rec;
+    let out = run_watched(py, &token, move || {
+        simulate_with(&cfg, r, &t, sink as &mut dyn SampleSink)
+    });
+    let out = match (out, rec.error()) {
+        (Err(_), Some(e)) => return Err(invalid(e.to_string())),
+        (out, _) => out?,
+    };
+    rec.finish(&metrics_json(&out.metrics))
+        .map_err(|e| invalid(e.to_string()))?;
     output_dict(py, out)
 }
 

@@ -1,0 +1,103 @@
+//! Python access to recordings: `simulate`'s recording file (created, checked, written as the run goes,
+//! finished with the run's metrics) and `metrics_of`, the metrics recomputed from recorded samples by the
+//! core's own accumulator.
+
+use crate::errors::invalid;
+use pm_core::metrics::{errors, MetricsAccumulator};
+use pm_record::{create, Recorder, RunInfo};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use std::path::Path;
+use std::time::{SystemTime, UNIX_EPOCH};
+
+/// Opens the recording at `path` for a run of `source` (the file checked before the run starts).
+pub fn open(
+    path: &Path,
+    force: bool,
+    scenario: String,
+    version: String,
+    inner_sample_time: f64,
+    nmpc_ratio: usize,
+) -> PyResult<Recorder> {
+    let file = create(path, force).map_err(|e| invalid(e.to_string()))?;
+    let start_ns = SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos() as u64);
+    let info = RunInfo {
+        scenario,
+        version,
+        start_ns,
+        inner_sample_time,
+        nmpc_ratio: nmpc_ratio as u64,
+        source: "simulate".into(),
+    };
+    Recorder::new(file, &info).map_err(|e| invalid(e.to_string()))
+}
+
+/// The metrics of recorded samples (the truth state and the reference at inner indices `k`; the NMPC
+/// samples are those with `k % nmpc_ratio == 0`), accumulated by the core's `MetricsAccumulator`.
+#[pyfunction]
+#[allow(clippy::too_many_arguments)]
+pub fn metrics_of<'py>(
+    py: Python<'py>,
+    k: Vec<u64>,
+    t: Vec<f64>,
+    x: Vec<f64>,
+    p_l: Vec<f64>,
+    p_r: Vec<f64>,
+    x_ref: Vec<f64>,
+    p_mean_ref: Vec<f64>,
+    nmpc_ratio: u64,
+    duration: f64,
+    end_stop_hit: bool,
+    supervisor_level_max: u8,
+) -> PyResult<Bound<'py, PyDict>> {
+    let n = k.len();
+    if [&t, &x, &p_l, &p_r, &x_ref, &p_mean_ref]
+        .iter()
+        .any(|v| v.len() != n)
+    {
+        return Err(invalid("metrics_of: the arrays must have the same length"));
+    }
+    if nmpc_ratio == 0 {
+        return Err(invalid("metrics_of: nmpc_ratio must be at least 1"));
+    }
+    let mut acc = MetricsAccumulator::new(duration);
+    for i in 0..n {
+        if k[i] % nmpc_ratio == 0 {
+            let s = [x[i], 0.0, p_l[i], p_r[i], 0.0, 0.0];
+            acc.add(t[i], errors(&s, x_ref[i], p_mean_ref[i]));
+        }
+    }
+    let m = acc.finish(end_stop_hit);
+    let d = PyDict::new(py);
+    d.set_item("max_abs_ex_mm", m.max_abs_ex_mm)?;
+    d.set_item("rms_ex_mm", m.rms_ex_mm)?;
+    d.set_item("max_abs_ep_bar", m.max_abs_ep_bar)?;
+    d.set_item("ss_abs_ex_mm", m.ss_abs_ex_mm)?;
+    d.set_item("ss_abs_ep_bar", m.ss_abs_ep_bar)?;
+    d.set_item("end_stop_hit", m.end_stop_hit)?;
+    d.set_item("supervisor_level_max", supervisor_level_max)?;
+    d.set_item("safe_state_entered", supervisor_level_max == 3)?;
+    Ok(d)
+}
+
+/// Field rows of a topic: (name, kind, unit, doc).
+type FieldRows = Vec<(&'static str, &'static str, &'static str, &'static str)>;
+
+/// The topics of a recording: (topic, schema name, doc, [(field, kind, unit, doc)]), for the reader and
+/// docs/recording.md.
+#[pyfunction]
+pub fn recording_topics() -> Vec<(&'static str, &'static str, &'static str, FieldRows)> {
+    pm_record::topics::TOPICS
+        .iter()
+        .map(|t| {
+            let fields = t
+                .fields
+                .iter()
+                .map(|f| (f.name, f.kind.name(), f.unit, f.doc))
+                .collect();
+            (t.name, t.schema, t.doc, fields)
+        })
+        .collect()
+}

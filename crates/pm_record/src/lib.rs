@@ -1,0 +1,17 @@
+//! pm_record: recordings of pm-axis runs in MCAP (docs/recording.md), written beside the simulation and
+//! the runner, never inside the controller (the cascade, the NMPC and the supervisor do no IO).
+//!
+//! [`Recorder`] writes one sample at a time: JSON messages on the topics of [`topics::TOPICS`] with
+//! `jsonschema` schemas (Foxglove and PlotJuggler plot them without configuration), LZ4 chunks closed at
+//! least every second of log time and flushed, the run's scenario, version and start time as Metadata at
+//! the start, the run's own metrics as Metadata at a clean end, then the summary and index.
+
+pub mod crc32;
+mod file;
+pub mod json;
+pub mod mcap;
+mod recorder;
+pub mod topics;
+
+pub use file::{create, RecordError};
+pub use recorder::{metrics_json, Recorder, RunInfo, CHUNK_SPAN_NS};
