@@ -18,6 +18,7 @@ __all__ = [
     "simulate",
     "metrics_of",
     "recording_topics",
+    "errors_of",
     "Nmpc",
     "NmpcStepInfo",
     "desired_pressures",
@@ -136,6 +137,9 @@ def metrics_of(
     end_stop_hit: bool,
     supervisor_level_max: int,
 ) -> dict[str, Any]: ...
+def errors_of(
+    x: Sequence[float], p_l: Sequence[float], p_r: Sequence[float], x_ref: Sequence[float], p_mean_ref: Sequence[float]
+) -> tuple[list[float], list[float]]: ...
 def recording_topics() -> list[tuple[str, str, str, list[tuple[str, str, str, str]]]]: ...
 
 @disjoint_base

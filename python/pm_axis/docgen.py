@@ -394,7 +394,7 @@ def _numbers_text(png: str, numbers: dict[str, Any]) -> str:
 #: A generated section of a hand-written page: ``<!-- begin: keys PREFIX -->`` (the schema's rows of the
 #: keys under PREFIX) or ``<!-- begin: pm-axis ... -->`` (the command's output).
 SECTION = re.compile(
-    r"(<!-- begin: ((?:keys|values|defaults|thresholds|pm-axis) [^>]*?) -->\n)(.*?)(<!-- end -->)", re.S
+    r"(<!-- begin: ((?:keys|values|defaults|thresholds|topics|pm-axis) [^>]*?) -->\n)(.*?)(<!-- end -->)", re.S
 )
 
 #: docs/ pages written by hand -> title; their marked sections are generated (`sections`).
@@ -404,6 +404,7 @@ PAGES: dict[str, str] = {
     "supervisor.md": "the supervisor: contract, ladder, thresholds, safe actions, faults",
     "runner.md": "the real-time runner: loop, timing, IO, Ctrl-C",
     "lukes.md": "Lukes' H2-optimal law: the scalar law and the multivariable solver",
+    "recording.md": "recordings of runs (MCAP): topics, fields, units, Foxglove, PlotJuggler, pandas",
     "identify.md": "rig identification: what the standard errors assume and when a fit is flagged",
     "c_api.md": "the C and C++ interface: every function, status codes, real-time rules, a periodic task "
     "(its status and function tables are generated from include/pm_axis.h by `cargo test -p pm_capi`)",
@@ -499,6 +500,21 @@ def _thresholds(which: str) -> str:
     return _table(("trigger (`safe_reason`)", "threshold"), rows)
 
 
+def _topics(which: str) -> str:
+    """The topics of a recording (``list``) or the fields of each (``fields``), from the writer's own table
+    (`pm_axis._core.recording_topics`)."""
+    from . import _core
+
+    topics = _core.recording_topics()
+    if which == "list":
+        return _table(("topic", "schema", "written"), [(f"`{t}`", f"`{s}`", doc) for t, s, doc, _ in topics])
+    parts = []
+    for t, _, _, fields in topics:
+        rows = [(f"`{n}`", kind, unit or "-", doc) for n, kind, unit, doc in fields]
+        parts.append(f"`{t}`:\n\n" + _table(("field", "kind", "unit", "meaning"), rows))
+    return "\n".join(parts)
+
+
 def _section(marker: str) -> str:
     from . import schema
 
@@ -512,6 +528,8 @@ def _section(marker: str) -> str:
         return _defaults(rest.strip())
     if kind == "thresholds":
         return _thresholds(rest.strip())
+    if kind == "topics":
+        return _topics(rest.strip())
     return command_output(marker)
 
 

@@ -25,6 +25,7 @@ from . import _core
 from .errors import InvalidInput
 from .identify import RigData
 from .scenario import Scenario
+from .simulation import SimResult
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -100,6 +101,35 @@ class Recording:
             duration,
             end_stop,
             level_max,
+        )
+
+    def to_result(self) -> SimResult:
+        """The recording as a `pm_axis.SimResult` (for `pm_axis.plots.fig4` and the tables): the truth state
+        where recorded, else the measurement; the metrics recomputed (`metrics`)."""
+        meas, cmd, ref, ctrl = (self.frame(n) for n in ("measurement", "command", "reference", "controller"))
+        truth = self.frame("truth")
+        src = truth if len(truth) else meas.rename(columns={"x_s": "x", "v_s": "v"})
+
+        def col(df: pd.DataFrame, name: str) -> np.ndarray:
+            return df[name].to_numpy(np.float64)
+
+        x, p_l, p_r = col(src, "x"), col(src, "p_l"), col(src, "p_r")
+        ex, ep = _core.errors_of(list(x), list(p_l), list(p_r), list(col(ref, "x_d")), list(col(ref, "p_mean_d")))
+        return SimResult(
+            scenario=self.scenario,
+            t=meas.index.to_numpy(np.float64),
+            x=x,
+            v=col(src, "v"),
+            p_l=p_l,
+            p_r=p_r,
+            x_ref=col(ref, "x_d"),
+            p_mean_ref=col(ref, "p_mean_d"),
+            f_hat=col(ctrl, "f_hat"),
+            valve_l=col(cmd, "s_l"),
+            valve_r=col(cmd, "s_r"),
+            metrics=self.metrics(),
+            timing={},
+            extra={"ex_mm": np.asarray(ex), "ep_bar": np.asarray(ep)},
         )
 
     def to_rigdata(self, purpose: str = "valve", name: str | None = None) -> RigData:

@@ -101,3 +101,30 @@ pub fn recording_topics() -> Vec<(&'static str, &'static str, &'static str, Fiel
         })
         .collect()
 }
+
+/// The tracking errors of recorded samples, `(e_x in mm, e_p in bar)` each, by the core's `errors`.
+#[pyfunction]
+pub fn errors_of(
+    x: Vec<f64>,
+    p_l: Vec<f64>,
+    p_r: Vec<f64>,
+    x_ref: Vec<f64>,
+    p_mean_ref: Vec<f64>,
+) -> PyResult<(Vec<f64>, Vec<f64>)> {
+    let n = x.len();
+    if [&p_l, &p_r, &x_ref, &p_mean_ref]
+        .iter()
+        .any(|v| v.len() != n)
+    {
+        return Err(invalid("errors_of: the arrays must have the same length"));
+    }
+    Ok((0..n)
+        .map(|i| {
+            errors(
+                &[x[i], 0.0, p_l[i], p_r[i], 0.0, 0.0],
+                x_ref[i],
+                p_mean_ref[i],
+            )
+        })
+        .unzip())
+}

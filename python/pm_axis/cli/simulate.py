@@ -51,6 +51,12 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
         "--plot", metavar="FILE", help="write a Fig. 4-like figure; the format from the extension (png, pdf, svg, ...)"
     )
     s.add_argument("--quiet", action="store_true", help="no progress messages")
+    s.add_argument(
+        "--record",
+        metavar="FILE",
+        help="write every sample of record_interval to an MCAP recording as the run goes (docs/recording.md)",
+    )
+    s.add_argument("--force", action="store_true", help="with --record: replace an existing file")
     s.set_defaults(func=cmd_simulate)
 
     lo, hi = DEMO_DURATION
@@ -93,7 +99,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if not args.quiet:
         progress(f"simulating {sc.name} ({sc.duration:g} s, T_P = {_t_p_ms(sc):g} ms) ...")
     live = sys.stderr.isatty() and not args.quiet and not args.json  # the rule of `run`'s live status
-    r = _simulate_live(sc) if live else simulate(sc)
+    rec = {"record": args.record, "force": args.force} if args.record else {}
+    r = _simulate_live(sc, rec) if live else simulate(sc, **rec)
     d = divergence(r.metrics)
     if args.json:
         dump({"scenario": sc.name, "metrics": r.metrics, "diverged": d is not None, "timing": r.timing})
@@ -101,6 +108,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         rows = [(metric_label(m), metric_value(r.metrics, m.name, m.fmt)) for m in METRICS]
         print(text_table(rows, (sc.name, "value")))
         print(timing_line(sc.name, r))
+    if args.record:
+        progress(f"recording: {args.record}")
     if plot is not None:
         from .. import plots
 
@@ -116,7 +125,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
-def _simulate_live(sc: Scenario) -> Any:
+def _simulate_live(sc: Scenario, rec: dict[str, Any]) -> Any:
     """`simulate` in a worker thread while this one shows its progress on stderr every `LIVE_EVERY` s (and
     at the end); Ctrl-C cancels the run and is raised."""
     from ..simulation import CancelToken, simulate
@@ -126,7 +135,7 @@ def _simulate_live(sc: Scenario) -> Any:
 
     def job() -> None:
         try:
-            box["result"] = simulate(sc, token)
+            box["result"] = simulate(sc, token, **rec)
         except BaseException as e:  # raised again in this thread
             box["error"] = e
 
