@@ -166,3 +166,11 @@ def test_files_that_are_not_pm_axis_recordings_are_refused(tmp_path: Path) -> No
         w.finish()
     with pytest.raises(InvalidInput, match="without pm-axis topics"):
         recording.read(other)
+
+
+def test_with_arrays_off_the_samples_are_only_written(tmp_path: Path) -> None:
+    res = pm_axis.simulate(_scenario(), record=tmp_path / "only.mcap", arrays=False)
+    assert len(res.t) == 0 and len(res.x) == 0
+    rec = recording.read(tmp_path / "only.mcap")
+    assert len(rec.frame("measurement")) == 3000
+    assert rec.stored_metrics == res.metrics

@@ -123,6 +123,7 @@ def simulate(
     record: str | None = None,
     force: bool = False,
     run_info: tuple[str, str] | None = None,
+    arrays: bool = True,
 ) -> dict[str, Any]: ...
 def metrics_of(
     k: Sequence[int],

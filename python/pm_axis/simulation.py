@@ -192,6 +192,7 @@ def simulate(
     cancel: _core.CancelToken | None = None,
     record: str | Path | None = None,
     force: bool = False,
+    arrays: bool = True,
 ) -> SimResult:
     """Run a scenario's closed loop (truth plant, sensors, controller) in Rust and return its metrics and
     recorded arrays. Ctrl-C (on the main thread) or ``cancel.cancel()`` (from any thread) stops it with
@@ -199,14 +200,16 @@ def simulate(
 
     ``record``: an MCAP file (docs/recording.md) that gets every sample of ``record_interval`` as the run
     goes, the resolved scenario and, at the end, the metrics; an existing file is replaced only with
-    ``force``, and the path is checked before the run starts (`pm_axis.InvalidInput`)."""
+    ``force``, and the path is checked before the run starts (`pm_axis.InvalidInput`). With a recording,
+    ``arrays=False`` keeps the result's arrays empty: the samples are only written, so memory stays bounded
+    whatever the duration."""
     sc = as_scenario(scenario)
     resolved = sc.resolved()
     if record is None:
         out = _core.simulate(resolved, cancel)
     else:
         info = (json.dumps(resolved, indent=1), _core.__version__)
-        out = _core.simulate(resolved, cancel, str(record), force, info)
+        out = _core.simulate(resolved, cancel, str(record), force, info, arrays)
     arrays = {k: out.pop(k) for k in ARRAYS}
     metrics, timing = out.pop("metrics"), out.pop("timing")
     return SimResult(scenario=sc, metrics=metrics, timing=timing, extra=out, **arrays)

@@ -109,16 +109,18 @@ pub fn simulate_cancellable(
     reference: Reference,
     cancel: &Cancel,
 ) -> Result<SimOutput> {
-    simulate_with(cfg, reference, cancel, &mut NoSink)
+    simulate_with(cfg, reference, cancel, &mut NoSink, true)
 }
 
 /// [`simulate_cancellable`], handing every recorded sample to `sink` as it goes (an error of the sink
-/// ends the run with it).
+/// ends the run with it). With `keep_arrays` false the output's arrays stay empty: memory is then bounded
+/// whatever the duration (the samples go to the sink only).
 pub fn simulate_with(
     cfg: &SimConfig,
     reference: Reference,
     cancel: &Cancel,
     sink: &mut dyn SampleSink,
+    keep_arrays: bool,
 ) -> Result<SimOutput> {
     let wall = Instant::now();
     let (n, every) = cfg.samples()?;
@@ -128,7 +130,12 @@ pub fn simulate_with(
     let ctrl = AxisController::new(cfg.controller.clone(), reference)?;
     let mut faults = FaultInjector::new(&cfg.faults, dt, cfg.plant)?;
     let mut driver = Driver::new(cfg, ctrl, !faults.is_empty())?;
-    let mut out = SimOutput::with_capacity(if every == 0 { 0 } else { n.div_ceil(every) });
+    let kept = if every == 0 || !keep_arrays {
+        0
+    } else {
+        n.div_ceil(every)
+    };
+    let mut out = SimOutput::with_capacity(kept);
     let mut acc = MetricsAccumulator::new(cfg.duration);
     let (mut steps, mut nmpc_steps) = (Histogram::new(), Histogram::new());
     let mut level_max = 0u8;
@@ -181,7 +188,9 @@ pub fn simulate_with(
                     e,
                     level,
                 };
-                out.record(&row, ctrl.diagnostics());
+                if keep_arrays {
+                    out.record(&row, ctrl.diagnostics());
+                }
                 sink.sample(&Sample {
                     k: k as u64,
                     t,

@@ -176,9 +176,10 @@ fn output_dict<'py>(py: Python<'py>, out: SimOutput) -> PyResult<Bound<'py, PyDi
 /// Runs the closed loop of a normalised scenario (trajectory resolved to its moves), the reference
 /// evaluated in Rust; stops with `KeyboardInterrupt` on Ctrl-C or when `cancel` is set. With `record`
 /// (a path) every recorded sample is written there as the run goes (`run_info = (scenario text,
-/// version)`); an existing file is replaced only with `force`, and the path is checked first.
+/// version)`); an existing file is replaced only with `force`, and the path is checked first; with
+/// `arrays` false the result's arrays stay empty (memory bounded whatever the duration).
 #[pyfunction]
-#[pyo3(signature = (scenario, cancel = None, record = None, force = false, run_info = None))]
+#[pyo3(signature = (scenario, cancel = None, record = None, force = false, run_info = None, arrays = true))]
 pub fn simulate<'py>(
     py: Python<'py>,
     scenario: &Bound<'py, PyDict>,
@@ -186,13 +187,16 @@ pub fn simulate<'py>(
     record: Option<PathBuf>,
     force: bool,
     run_info: Option<(String, String)>,
+    arrays: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     let (cfg, moves) = sim_config(scenario)?;
     let r = Reference::from_moves(moves, cfg.controller.inner_sample_time).py_err()?;
     let token = cancel.map(|c| c.inner.clone()).unwrap_or_default();
     let t = token.clone();
     let Some(path) = record else {
-        let out = run_watched(py, &token, move || simulate_with(&cfg, r, &t, &mut NoSink))?;
+        let out = run_watched(py, &token, move || {
+            simulate_with(&cfg, r, &t, &mut NoSink, true)
+        })?;
         return output_dict(py, out);
     };
     let (_, every) = cfg.samples().py_err()?;
@@ -211,7 +215,7 @@ pub fn simulate<'py>(
     )?;
     let sink: &mut Recorder = &mut rec;
     let out = run_watched(py, &token, move || {
-        simulate_with(&cfg, r, &t, sink as &mut dyn SampleSink)
+        simulate_with(&cfg, r, &t, sink as &mut dyn SampleSink, arrays)
     });
     let out = match (out, rec.error()) {
         (Err(_), Some(e)) => return Err(invalid(e.to_string())),

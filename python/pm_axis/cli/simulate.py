@@ -99,7 +99,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if not args.quiet:
         progress(f"simulating {sc.name} ({sc.duration:g} s, T_P = {_t_p_ms(sc):g} ms) ...")
     live = sys.stderr.isatty() and not args.quiet and not args.json  # the rule of `run`'s live status
-    rec = {"record": args.record, "force": args.force} if args.record else {}
+    # With a recording and no figure, the samples are only written (memory bounded whatever the duration).
+    rec = {"record": args.record, "force": args.force, "arrays": plot is not None} if args.record else {}
     r = _simulate_live(sc, rec) if live else simulate(sc, **rec)
     d = divergence(r.metrics)
     if args.json:
