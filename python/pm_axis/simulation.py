@@ -210,9 +210,9 @@ def simulate(
     else:
         info = (json.dumps(resolved, indent=1), _core.__version__)
         out = _core.simulate(resolved, cancel, str(record), force, info, arrays)
-    arrays = {k: out.pop(k) for k in ARRAYS}
+    recorded = {k: out.pop(k) for k in ARRAYS}
     metrics, timing = out.pop("metrics"), out.pop("timing")
-    return SimResult(scenario=sc, metrics=metrics, timing=timing, extra=out, **arrays)
+    return SimResult(scenario=sc, metrics=metrics, timing=timing, extra=out, **recorded)
 
 
 class AxisController(_core.AxisController):
