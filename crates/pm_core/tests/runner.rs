@@ -10,7 +10,9 @@ use pm_core::cascade::{AxisController, CascadeConfig};
 use pm_core::params::LoopEffects;
 use pm_core::params::PlantParams;
 use pm_core::params::SensorParams;
-use pm_core::runner::{run_loop, End, Io, LoopConfig, Phase, Shared, SimIo, Wait, CLOSED};
+use pm_core::runner::{
+    run_loop, End, Io, LoopConfig, LoopSample, Phase, SampleRing, Shared, SimIo, Wait, CLOSED,
+};
 use pm_core::scenario::SimConfig;
 use pm_core::simulation::simulate;
 use pm_core::supervisor::{Supervisor, SupervisorConfig};
@@ -367,4 +369,77 @@ fn a_paced_run_serves_every_deadline_or_counts_it_missed() {
     let late = shared.lateness.histogram();
     assert_eq!(late.count(), s.cycles);
     assert!(s.overruns <= s.cycles);
+}
+
+#[test]
+fn the_loop_allocates_nothing_with_recording_and_fills_the_ring_in_order() {
+    let (mut ctrl, mut io) = parts(2.0);
+    io.commands.reserve(2001);
+    let ring = std::sync::Arc::new(SampleRing::new(4096));
+    let shared = Shared::with_recording(ring.clone());
+    let cancel = Cancel::new();
+    let (end, counts) = alloc_counter::measure(|| {
+        run_loop(&mut ctrl, &mut io, &loop_config(2000), &shared, &cancel)
+    });
+    assert_eq!(end.unwrap(), End::Completed);
+    assert_eq!(counts.tuple(), (0, 0, 0));
+    assert_eq!((ring.pushed(), ring.dropped()), (2000, 0));
+    for k in 0..2000u64 {
+        let s = ring.pop().unwrap();
+        assert_eq!(s.k, k);
+        assert_eq!(s.command, io.commands[k as usize]);
+    }
+    assert!(ring.pop().is_none());
+}
+
+#[test]
+fn a_full_ring_drops_and_counts_and_frees_slots_as_they_are_popped() {
+    let ring = SampleRing::new(3);
+    let s = |k: u64| LoopSample {
+        k,
+        t: k as f64,
+        ..LoopSample::default()
+    };
+    assert!(ring.push(&s(0)) && ring.push(&s(1)) && ring.push(&s(2)));
+    assert!(!ring.push(&s(3)));
+    assert_eq!(ring.dropped(), 1);
+    assert_eq!(ring.pop().map(|x| x.k), Some(0));
+    assert!(ring.push(&s(4)));
+    let ks: Vec<u64> = std::iter::from_fn(|| ring.pop()).map(|x| x.k).collect();
+    assert_eq!(ks, [1, 2, 4]);
+}
+
+#[test]
+fn a_consumer_thread_gets_every_sample_a_producer_pushes_in_order() {
+    let ring = std::sync::Arc::new(SampleRing::new(64));
+    let consumer = {
+        let ring = ring.clone();
+        std::thread::spawn(move || {
+            let mut got = Vec::new();
+            while got.len() < 100_000 {
+                if let Some(s) = ring.pop() {
+                    assert_eq!(s.t, s.k as f64 * 0.5);
+                    got.push(s.k);
+                } else {
+                    std::thread::yield_now();
+                }
+            }
+            got
+        })
+    };
+    let mut k = 0u64;
+    while k < 100_000 {
+        let s = LoopSample {
+            k,
+            t: k as f64 * 0.5,
+            ..LoopSample::default()
+        };
+        if ring.push(&s) {
+            k += 1;
+        } else {
+            std::thread::yield_now();
+        }
+    }
+    let got = consumer.join().unwrap();
+    assert!(got.iter().copied().eq(0..100_000));
 }

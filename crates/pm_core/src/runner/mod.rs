@@ -22,12 +22,14 @@
 
 mod controller;
 mod io;
+mod ring;
 pub mod rt;
 mod shared;
 mod sim_io;
 
 pub use controller::Controller;
 pub use io::Io;
+pub use ring::{LoopSample, SampleRing};
 pub use shared::{AtomicHistogram, Phase, Sched, Shared, Status};
 pub use sim_io::SimIo;
 
@@ -192,6 +194,22 @@ fn cycle_loop(
         st.measurement = meas;
         st.command = cmd;
         st.level = ctrl.level();
+        if let Some(ring) = shared.recording() {
+            // Into the preallocated ring only (a full ring drops the sample and counts it).
+            ring.push(&LoopSample {
+                k,
+                t: st.t,
+                measurement: meas,
+                command: cmd,
+                level: st.level,
+                times_ns: [
+                    since(wake, t_read),
+                    since(t_read, t_comp),
+                    since(t_comp, end),
+                ],
+                lateness: st.lateness,
+            });
+        }
         let next = k + 1;
         if paced && end > t0 + next * p_ns {
             st.overruns += 1;

@@ -132,6 +132,8 @@ pub struct Shared {
     pub jitter: AtomicHistogram,
     /// Scheduling outcome: -1 not yet known, 0 SCHED_FIFO, 1 not requested, else 100 + errno.
     sched: AtomicI64,
+    /// The recording ring the loop pushes each cycle into, when recording.
+    recording: Option<std::sync::Arc<super::ring::SampleRing>>,
 }
 
 impl Default for Shared {
@@ -165,7 +167,22 @@ impl Shared {
             lateness: AtomicHistogram::new(),
             jitter: AtomicHistogram::new(),
             sched: AtomicI64::new(-1),
+            recording: None,
         }
+    }
+
+    /// Idle, with the recording ring `ring` that the loop pushes every cycle into.
+    pub fn with_recording(ring: std::sync::Arc<super::ring::SampleRing>) -> Self {
+        Shared {
+            recording: Some(ring),
+            ..Self::new()
+        }
+    }
+
+    /// The recording ring, if any.
+    #[inline]
+    pub fn recording(&self) -> Option<&super::ring::SampleRing> {
+        self.recording.as_deref()
     }
 
     /// Clears the histograms and the snapshot before a run (no loop running).
