@@ -67,14 +67,34 @@ def _tracked(*folders: str) -> set[str]:
     return set(out.stdout.split())
 
 
+def _crates_of_the_binding() -> list[str]:
+    """The binding crate and every workspace crate it depends on, directly or through another."""
+    paths = {
+        name: dep["path"]
+        for name, dep in tomllib.loads((ROOT / "Cargo.toml").read_text())["workspace"]["dependencies"].items()
+        if isinstance(dep, dict) and "path" in dep
+    }
+    todo, seen = ["crates/pm_py"], []
+    while todo:
+        crate = todo.pop()
+        if crate in seen:
+            continue
+        seen.append(crate)
+        deps = tomllib.loads((ROOT / crate / "Cargo.toml").read_text()).get("dependencies", {})
+        todo += [paths[d] for d in deps if d in paths]
+    return sorted(seen)
+
+
 def test_the_sdist_holds_exactly_what_the_build_needs():
     sdist = _one(_dist(), f"pm_axis-{VERSION}.tar.gz")
     with tarfile.open(sdist) as t:
         names = {n.split("/", 1)[1] for n in t.getnames() if "/" in n and t.getmember(n).isfile()}
-    rust = {p for p in _tracked("crates/pm_core/src", "crates/pm_py/src") if p.endswith(".rs")}
+    crates = _crates_of_the_binding()
+    assert "crates/pm_core" in crates
+    rust = {p for p in _tracked(*(f"{c}/src" for c in crates)) if p.endswith(".rs")}
     python = _tracked("python/pm_axis")
     fixed = {"Cargo.toml", "Cargo.lock", "pyproject.toml", "README.md", "LICENSE", "PKG-INFO"}
-    fixed |= {"crates/pm_core/Cargo.toml", "crates/pm_py/Cargo.toml"}
+    fixed |= {f"{c}/Cargo.toml" for c in crates}
     want = rust | python | fixed
     assert names == want, (sorted(names - want), sorted(want - names))
 
