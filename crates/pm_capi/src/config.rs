@@ -51,7 +51,7 @@ pub unsafe extern "C" fn pmx_config_from_toml(
                 LastError::Static("toml: not valid UTF-8"),
             )
         })?;
-        let file = scenario_file::from_toml(text).map_err(config_error)?;
+        let file = scenario_file::ScenarioFile::from_toml(text).map_err(config_error)?;
         Ok(pmx_config { file })
     };
     // SAFETY: forwarded from the caller's guarantees.
@@ -85,7 +85,7 @@ pub unsafe extern "C" fn pmx_config_builtin(
                 LastError::Static("name: not valid UTF-8"),
             )
         })?;
-        let file = scenario_file::builtin(name).map_err(config_error)?;
+        let file = scenario_file::ScenarioFile::builtin(name).map_err(config_error)?;
         Ok(pmx_config { file })
     };
     // SAFETY: forwarded from the caller's guarantees.

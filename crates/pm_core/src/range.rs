@@ -1,5 +1,7 @@
 //! An interval of allowed numbers (the range of a scenario key), and its notation in error messages and
-//! the reference, e.g. `(0, 1e4]`.
+//! the reference, e.g. `(0, 1e+04]`.
+
+use crate::value::g_format;
 
 /// An interval of allowed numbers.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -30,13 +32,14 @@ impl Range {
             })
     }
 
-    /// The interval in the notation of the reference, e.g. `(0, 1e4]`.
+    /// The interval in the notation of the reference and of every error message, its bounds in
+    /// Python's `g` format, e.g. `(0, 1e+04]`, `[0, 1]`.
     pub fn text(&self) -> String {
         format!(
             "{}{}, {}{}",
             if self.lo_inclusive { "[" } else { "(" },
-            self.lo,
-            self.hi,
+            g_format(self.lo, 6),
+            g_format(self.hi, 6),
             if self.hi_inclusive { "]" } else { ")" }
         )
     }

@@ -5,7 +5,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use pm_core::cancel::Cancel;
-use pm_core::scenario_file::from_toml;
+use pm_core::scenario_file::ScenarioFile;
 use pm_core::simulation::simulate_with;
 use pm_core::trajectory::Reference;
 use pm_record::mcap::MAGIC;
@@ -21,7 +21,8 @@ fn tmp(name: &str) -> std::path::PathBuf {
 
 #[test]
 fn a_recorded_run_writes_every_sample_and_a_complete_file() {
-    let sc = from_toml("base = \"rig\"\nduration = 2.5\nrecord_interval = 0.001\n").unwrap();
+    let sc = ScenarioFile::from_toml("base = \"rig\"\nduration = 2.5\nrecord_interval = 0.001\n")
+        .unwrap();
     let cfg = sc.sim.clone();
     let r = Reference::from_moves(sc.moves.clone(), cfg.controller.inner_sample_time).unwrap();
     let path = tmp("run.mcap");

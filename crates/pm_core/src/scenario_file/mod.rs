@@ -25,7 +25,7 @@ pub use convert_controller::{
 };
 pub use convert_model::{controller_model, plant_params, sensor_params};
 pub use merge::merge;
-pub use normalise::{check_value, defaults, normalise_table, range_text, RENAMED};
+pub use normalise::{check_value, defaults, normalise_table, RENAMED};
 pub use resolve::{normalise_trajectory, resolve_trajectory, trajectory_end, with_base};
 pub use toml_in::{parse_toml, parse_toml_bytes, read_toml};
 
@@ -157,21 +157,6 @@ impl ScenarioFile {
             ))),
         }
     }
-}
-
-/// The scenario of a TOML document (see [`ScenarioFile::from_toml`]).
-pub fn from_toml(text: &str) -> Result<ScenarioFile, ConfigError> {
-    ScenarioFile::from_toml(text)
-}
-
-/// A built-in scenario (see [`ScenarioFile::builtin`]).
-pub fn builtin(name: &str) -> Result<ScenarioFile, ConfigError> {
-    ScenarioFile::builtin(name)
-}
-
-/// The full tree of `data` without the checks that build the controller (see [`ScenarioFile`]).
-pub fn normalise_tree(data: &Value, root: Option<&Path>) -> Result<Value, ConfigError> {
-    resolve::normalise_tree(data, root)
 }
 
 #[cfg(test)]

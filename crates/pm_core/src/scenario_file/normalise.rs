@@ -5,7 +5,7 @@
 use super::config_error::ConfigError;
 use crate::range::Range;
 use crate::schema::{self, Default, Key, Kind};
-use crate::value::{g_format, Value};
+use crate::value::Value;
 
 /// Keys that were replaced, with the key to use instead.
 pub const RENAMED: [(&str, &str); 1] = [("controller.model_mass", "controller.model.mass")];
@@ -68,17 +68,6 @@ pub fn defaults(path: &str) -> Value {
     out
 }
 
-/// A range as the reference writes it, e.g. `(0, 1e+04]` (Python's `g` format of the bounds).
-pub fn range_text(r: &Range) -> String {
-    format!(
-        "{}{}, {}{}",
-        if r.lo_inclusive { "[" } else { "(" },
-        g_format(r.lo, 6),
-        g_format(r.hi, 6),
-        if r.hi_inclusive { "]" } else { ")" }
-    )
-}
-
 fn in_range(x: f64, r: Option<&Range>) -> bool {
     r.is_none_or(|r| {
         (if r.lo_inclusive { x >= r.lo } else { x > r.lo })
@@ -98,7 +87,7 @@ fn number(v: &Value, shown: &str, r: Option<&Range>) -> Result<Value, ConfigErro
         return fail(format!("{shown}: must be finite, got {}", v.repr()));
     }
     if !in_range(f, r) {
-        let r = r.map(range_text).unwrap_or_default();
+        let r = r.map(Range::text).unwrap_or_default();
         return fail(format!("{shown}: must be within {r}, got {}", v.repr()));
     }
     Ok(Value::Float(f))
@@ -113,7 +102,7 @@ fn integer(v: &Value, shown: &str, r: Option<&Range>) -> Result<Value, ConfigErr
         ));
     };
     if !in_range(*i as f64, r) {
-        let r = r.map(range_text).unwrap_or_default();
+        let r = r.map(Range::text).unwrap_or_default();
         return fail(format!("{shown}: must be within {r}, got {i}"));
     }
     Ok(Value::Int(*i))
