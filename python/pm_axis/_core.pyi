@@ -23,6 +23,7 @@ __all__ = [
     "NmpcStepInfo",
     "desired_pressures",
     "schema",
+    "range_text",
     "sample_moves",
     "CancelToken",
     "model_presets",
@@ -85,6 +86,7 @@ class Plant:
 
 def check_plant(config: dict[str, Any]) -> None: ...
 def schema() -> list[dict[str, Any]]: ...
+def range_text(path: str) -> str | None: ...
 
 @final
 class CancelToken:

@@ -37,11 +37,6 @@ def defaults(path: str) -> dict[str, Any]:
     return out
 
 
-def _range_text(r: list[Any] | tuple[Any, ...]) -> str:
-    lo, lo_in, hi, hi_inclusive = r
-    return f"{'[' if lo_in else '('}{lo:g}, {hi:g}{']' if hi_inclusive else ')'}"
-
-
 def check_value(path: str, v: Any, shown: str | None = None) -> Any:
     """``v`` checked and normalised as the key at ``path`` (``shown`` names it in errors); the core's
     check (`pm_core::scenario_file`), the same for TOML files, dicts and the C interface."""
@@ -74,7 +69,7 @@ def _allowed_text(k: dict[str, Any]) -> str:
     if k["choices"]:
         parts.append(" \\| ".join(f'"{c}"' for c in k["choices"]))
     if k["range"] is not None:
-        parts.append(_range_text(k["range"]))
+        parts.append(str(_core.range_text(k["path"])))  # the core's notation, as in its error messages
     if k["length"]:
         parts.append(f"{k['length']} items")
     return "; ".join(parts)

@@ -40,6 +40,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<step_info::PyNmpcStepInfo>()?;
     m.add_function(wrap_pyfunction!(nmpc::desired_pressures, m)?)?;
     m.add_function(wrap_pyfunction!(schema::schema, m)?)?;
+    m.add_function(wrap_pyfunction!(schema::range_text, m)?)?;
     m.add_class::<sim::PyCancel>()?;
     m.add_function(wrap_pyfunction!(trajectory::sample_moves, m)?)?;
     m.add_function(wrap_pyfunction!(identify::model_presets, m)?)?;

@@ -53,3 +53,12 @@ pub fn schema(py: Python<'_>) -> PyResult<Bound<'_, PyList>> {
     }
     Ok(out)
 }
+
+/// The range of the key at `path` in the reference's notation (e.g. `(0, 1e+04]`), or None for a key
+/// without one (the core's `Range::text`, the notation of its error messages).
+#[pyfunction]
+pub fn range_text(path: &str) -> Option<String> {
+    pm_core::schema::key(path)
+        .and_then(|k| k.range())
+        .map(|r| r.text())
+}
