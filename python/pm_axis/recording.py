@@ -52,6 +52,9 @@ class Recording:
     truncated: bool
     stored_metrics: dict[str, Any] | None
     rows: dict[str, list[dict[str, Any]]] = field(repr=False)
+    #: What the caller attached to the run (``record_meta=``, e.g. an identification program's ``name`` and
+    #: ``purpose``), the ``pm_axis.user`` metadata.
+    meta: dict[str, str] = field(default_factory=dict)
 
     @property
     def topics(self) -> list[str]:
@@ -203,4 +206,5 @@ def read(path: str | Path) -> Recording:
         truncated=not complete,
         stored_metrics=json.loads(stored["json"]) if stored else None,
         rows=rows,
+        meta=meta.get("pm_axis.user", {}),
     )
