@@ -11,7 +11,6 @@ import pytest
 from pm_axis.cli import main
 
 pytest.importorskip("mcap")
-pytest.importorskip("lz4")
 
 
 def _scenario(tmp: Path) -> str:

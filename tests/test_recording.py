@@ -13,7 +13,6 @@ import pm_axis
 from pm_axis import InvalidInput, recording
 
 mcap_reader = pytest.importorskip("mcap.reader")
-pytest.importorskip("lz4")
 
 DT = 0.001
 

@@ -355,6 +355,10 @@ class Runner:
         spin: float = 2e-4,
         priority: int = 80,
         settle_limit: float = 5.0,
+        record: str | None = None,
+        force: bool = False,
+        run_info: tuple[str, str] | None = None,
+        record_meta: dict[str, str] | None = None,
     ) -> Runner: ...
     def start(self, seconds: float | None = None) -> None: ...
     def run(self, seconds: float) -> dict[str, Any]: ...

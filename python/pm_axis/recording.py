@@ -5,7 +5,7 @@ topics of `TOPICS` (``/pm_axis/measurement``, ``/pm_axis/command``, ...), the re
 pm-axis version and the start time as the ``pm_axis.run`` metadata, and at a clean end the run's own
 metrics as ``pm_axis.metrics``. The file is read record by record with the upstream ``mcap`` package, so
 a truncated file (a killed run) gives every sample up to its last complete chunk and says that it was
-truncated. Reading needs the ``record`` extra (``mcap``, ``lz4``, ``pandas``).
+truncated. Reading needs the ``record`` extra (``mcap``, which reads the zstd chunks, and ``pandas``).
 
 `Recording.metrics()` recomputes the metrics of `pm_axis.simulation.METRICS` from the recorded samples with
 the core's own accumulator (`_core.metrics_of`): the truth plant state in a simulation, the measurement of

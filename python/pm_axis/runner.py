@@ -6,20 +6,75 @@ the wall clock with ``realtime=True``; unpaced it reproduces `simulate` sample f
 `CallbackIO(read, write)` wraps a Python driver of real hardware (the loop then takes the GIL twice per
 cycle, for the two calls, so other Python threads add to its latency). ``stop()``, an exception in the IO,
 a controller error and Ctrl-C all end with both valves closed. See docs/runner.md.
+
+``Runner(..., record="run.mcap")`` records every cycle of the run into an MCAP file (docs/recording.md): the
+loop pushes each cycle into a preallocated lock-free ring, a writer thread outside the loop writes the file.
 """
 
 from __future__ import annotations
 
+import json
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
 from typing import Any, cast
 
 from . import _core
+from .errors import InvalidInput
 from .scenario import Scenario, as_scenario
 
 __all__ = ["CallbackIO", "Runner", "SimIO", "stats_table"]
 
-Runner = _core.Runner
+
+
+def _scenario_of(controller: object, io: object) -> Scenario:
+    for owner in (controller, io):
+        sc = getattr(owner, "scenario", None)
+        if isinstance(sc, Scenario):
+            return sc
+    raise InvalidInput(
+        "record: needs the run's scenario: a controller made with pm_axis.AxisController(scenario) or "
+        "pm_axis.Supervisor(scenario), or a pm_axis.SimIO(scenario)"
+    )
+
+
+class Runner(_core.Runner):
+    """The real-time loop: reads ``io``, steps ``controller`` and writes the spool commands every ``period``
+    s on absolute deadlines, in its own thread without the GIL (docs/runner.md).
+
+    ``record``: an MCAP file (docs/recording.md) that gets every cycle of the run: the measurement, the
+    commands, the reference, the controller's desired pressures and observer, the NMPC's diagnostics, the
+    supervisor's state and the loop's timing. It is created (and checked) here; an existing file is replaced
+    only with ``force``. One recording holds one run. ``record_meta``: text pairs stored with it (the
+    ``pm_axis.user`` metadata, `Recording.meta`). The run's scenario (stored too) is the controller's, else
+    the SimIO's.
+    """
+
+    def __new__(
+        cls,
+        controller: _core.AxisController | _core.Supervisor,
+        io: _core.SimIO | _core.CallbackIO,
+        period: float,
+        *,
+        wait: str = "spin",
+        spin: float = 2e-4,
+        priority: int = 80,
+        settle_limit: float = 5.0,
+        record: str | Path | None = None,
+        force: bool = False,
+        record_meta: Mapping[str, str] | None = None,
+    ) -> Runner:
+        opts: dict[str, Any] = {"wait": wait, "spin": spin, "priority": priority, "settle_limit": settle_limit}
+        if record is not None:
+            sc = _scenario_of(controller, io)
+            meta = {str(k): str(v) for k, v in (record_meta or {}).items()}
+            info = (json.dumps(sc.resolved(), indent=1), _core.__version__)
+            opts.update(record=str(record), force=bool(force), run_info=info, record_meta=meta)
+        return cast("Runner", super().__new__(cls, controller, io, period, **opts))
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        pass
+
 
 
 class SimIO(_core.SimIO):

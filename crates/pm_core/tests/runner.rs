@@ -443,3 +443,94 @@ fn a_consumer_thread_gets_every_sample_a_producer_pushes_in_order() {
     let got = consumer.join().unwrap();
     assert!(got.iter().copied().eq(0..100_000));
 }
+
+#[test]
+fn a_sample_crosses_the_ring_whole_with_its_nmpc_and_supervisor_parts() {
+    use pm_core::runner::{NmpcSample, SupervisorSample};
+    use pm_core::supervisor::{Reason, SafeAction};
+    let ring = SampleRing::new(2);
+    let full = LoopSample {
+        k: 17,
+        t: 0.017,
+        measurement: [0.1, -0.2, 3e5, 4e5],
+        command: [0.25, -1.0],
+        level: 3,
+        reference: [0.15, 0.3, -2.0, 4e5],
+        p_desired: [3.1e5, 4.2e5],
+        f_hat: [-12.5, -13.0],
+        nmpc: Some(NmpcSample {
+            error_norm_before: 1.5,
+            error_norm_after: f64::NAN,
+            iterations: 2,
+            u_apply: [3e5, 4e5],
+            step_width: 0.5,
+            mu: 1e-3,
+        }),
+        supervisor: Some(SupervisorSample {
+            safe: true,
+            reason: Some(Reason::Stopped),
+            action: Some(SafeAction::CloseValves),
+        }),
+        times_ns: [1000, 2500, 300],
+        lateness: 2.5e-6,
+    };
+    let plain = LoopSample {
+        k: 18,
+        nmpc: None,
+        supervisor: Some(SupervisorSample::default()),
+        ..full
+    };
+    assert!(ring.push(&full) && ring.push(&plain));
+    let a = ring.pop().unwrap();
+    let n = a.nmpc.unwrap();
+    assert!(n.error_norm_after.is_nan());
+    let nan_free = |s: LoopSample| LoopSample { nmpc: None, ..s };
+    assert_eq!(nan_free(a), nan_free(full));
+    assert_eq!(
+        NmpcSample {
+            error_norm_after: 0.0,
+            ..n
+        },
+        NmpcSample {
+            error_norm_after: 0.0,
+            ..full.nmpc.unwrap()
+        }
+    );
+    assert_eq!(ring.pop().unwrap(), plain);
+}
+
+#[test]
+fn an_unpaced_push_waits_for_room_and_a_closed_ring_drops_instead() {
+    let ring = Arc::new(SampleRing::new(4));
+    let consumer = {
+        let ring = ring.clone();
+        std::thread::spawn(move || {
+            let mut got = Vec::new();
+            while got.len() < 1000 {
+                match ring.pop() {
+                    Some(s) => got.push(s.k),
+                    None => std::thread::yield_now(),
+                }
+            }
+            ring.close();
+            got
+        })
+    };
+    for k in 0..1000u64 {
+        assert!(ring.push_waiting(&LoopSample {
+            k,
+            ..LoopSample::default()
+        }));
+    }
+    let got = consumer.join().unwrap();
+    assert!(got.iter().copied().eq(0..1000));
+    assert_eq!(ring.dropped(), 0);
+    // Closed by its consumer: pushes into the full ring drop (and are counted) rather than wait.
+    for k in 0..6u64 {
+        ring.push_waiting(&LoopSample {
+            k,
+            ..LoopSample::default()
+        });
+    }
+    assert_eq!((ring.pushed(), ring.dropped()), (1004, 2));
+}

@@ -11,6 +11,7 @@ mod nmpc;
 mod plant;
 mod record;
 mod runner;
+mod runner_record;
 mod scenario_file;
 mod schema;
 mod sim;

@@ -10,7 +10,14 @@ use pyo3::types::PyDict;
 use std::path::Path;
 use std::time::{SystemTime, UNIX_EPOCH};
 
-/// Opens the recording at `path` for a run of `source` (the file checked before the run starts).
+/// The wall-clock time, ns since the Unix epoch (a recording's start time).
+pub fn now_ns() -> u64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos() as u64)
+}
+
+/// Opens the recording at `path` for a run of `simulate` (the file checked before the run starts).
 pub fn open(
     path: &Path,
     force: bool,
@@ -20,16 +27,14 @@ pub fn open(
     nmpc_ratio: usize,
 ) -> PyResult<Recorder> {
     let file = create(path, force).map_err(|e| invalid(e.to_string()))?;
-    let start_ns = SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .map_or(0, |d| d.as_nanos() as u64);
     let info = RunInfo {
         scenario,
         version,
-        start_ns,
+        start_ns: now_ns(),
         inner_sample_time,
         nmpc_ratio: nmpc_ratio as u64,
         source: "simulate".into(),
+        user: Vec::new(),
     };
     Recorder::new(file, &info).map_err(|e| invalid(e.to_string()))
 }

@@ -5,6 +5,7 @@
 
 use crate::errors::{invalid, IntoPy, SolverError};
 use crate::io::{io_of, ErrorSlot};
+use crate::runner_record::{Counters, RunnerRecording};
 use crate::sim::PyAxisController;
 use pm_core::cancel::Cancel;
 use pm_core::histogram::Histogram;
@@ -14,7 +15,9 @@ use pm_core::runner::{
 use pyo3::exceptions::PyRuntimeWarning;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use std::collections::BTreeMap;
 use std::ffi::CString;
+use std::path::PathBuf;
 use std::sync::{Arc, Condvar, Mutex};
 use std::thread::JoinHandle;
 use std::time::Duration;
@@ -66,7 +69,7 @@ type Outcome = (Parts, pm_core::Result<End>);
 /// on absolute deadlines, in its own thread without the GIL (see docs/runner.md). `period` must equal
 /// the controller's inner sample time; `stop()`, Ctrl-C, an IO exception and a controller error all
 /// end with the valves closed.
-#[pyclass(name = "Runner", module = "pm_axis._core", frozen)]
+#[pyclass(name = "Runner", module = "pm_axis._core", frozen, subclass)]
 pub struct PyRunner {
     /// The controller and the IO while no loop runs (the loop thread owns them while it runs; the
     /// mutex is only taken here, by the owner, never in the loop).
@@ -80,6 +83,8 @@ pub struct PyRunner {
     wait_name: &'static str,
     error: ErrorSlot,
     paced: bool,
+    /// The recording, when asked for (taken at the start and the end of a run, never in the loop).
+    recording: Option<Mutex<RunnerRecording>>,
 }
 
 fn controller_of(c: &Bound<'_, PyAny>) -> PyResult<Box<dyn Controller>> {
@@ -144,6 +149,7 @@ impl PyRunner {
         if let Ok(mut p) = self.parts.lock() {
             *p = Some(parts);
         }
+        self.finish_recording(py)?;
         match r {
             Ok(End::SettleTimeout) => PyErr::warn(
                 py,
@@ -157,6 +163,28 @@ impl PyRunner {
                 Err(own.unwrap_or_else(|| crate::errors::to_py(e)))
             }
         }
+    }
+
+    /// The end of a recorded run: the writer drains the ring and writes the summary; its troubles are
+    /// warnings.
+    fn finish_recording(&self, py: Python<'_>) -> PyResult<()> {
+        let Some(rec) = &self.recording else {
+            return Ok(());
+        };
+        let s = self.shared.status();
+        let counters = Counters {
+            cycles: s.cycles,
+            overruns: s.overruns,
+            missed: s.missed,
+            period_us: self.cfg.period * 1e6,
+            paced: self.paced,
+        };
+        let warnings = py.detach(|| rec.lock().ok().map(|mut r| r.finish(&counters)));
+        for w in warnings.unwrap_or_default() {
+            let msg = CString::new(w).unwrap_or_default();
+            PyErr::warn(py, &py.get_type::<PyRuntimeWarning>(), &msg, 1)?;
+        }
+        Ok(())
     }
 
     /// Waits until the run ends, watching for Ctrl-C every poll interval (which stops the loop safely,
@@ -179,8 +207,13 @@ impl PyRunner {
     /// every `period` s, which must equal the controller's inner sample time. `wait` = "sleep" (to
     /// the absolute deadline) or "spin" (sleep to `spin` s before it, then spin); `priority` 1..99
     /// asks for SCHED_FIFO (0: the default policy); `settle_limit` bounds the safe stop, s.
+    /// `record`: an MCAP file that gets every cycle of the (one) run, created and checked here (an
+    /// existing file only with `force`); `run_info = (scenario text, version)`, `record_meta` the
+    /// `pm_axis.user` metadata.
     #[new]
-    #[pyo3(signature = (controller, io, period, *, wait = "spin", spin = 2e-4, priority = 80, settle_limit = 5.0))]
+    #[pyo3(signature = (controller, io, period, *, wait = "spin", spin = 2e-4, priority = 80, settle_limit = 5.0,
+                        record = None, force = false, run_info = None, record_meta = None))]
+    #[allow(clippy::too_many_arguments)]
     fn new(
         controller: &Bound<'_, PyAny>,
         io: &Bound<'_, PyAny>,
@@ -189,6 +222,10 @@ impl PyRunner {
         spin: f64,
         priority: i32,
         settle_limit: f64,
+        record: Option<PathBuf>,
+        force: bool,
+        run_info: Option<(String, String)>,
+        record_meta: Option<BTreeMap<String, String>>,
     ) -> PyResult<Self> {
         let error = ErrorSlot::default();
         let ctrl = controller_of(controller)?;
@@ -226,11 +263,32 @@ impl PyRunner {
             )));
         }
         let paced = io.paced();
+        let recording = match record {
+            Some(path) => {
+                let (scenario, version) = run_info.unwrap_or_default();
+                let dt = ctrl.inner_sample_time();
+                let info = pm_record::RunInfo {
+                    scenario,
+                    version,
+                    start_ns: 0,
+                    inner_sample_time: dt,
+                    nmpc_ratio: ctrl.nmpc_ratio(),
+                    source: "runner".into(),
+                    user: record_meta.unwrap_or_default().into_iter().collect(),
+                };
+                Some(RunnerRecording::new(&path, force, info)?)
+            }
+            None => None,
+        };
+        let shared = match &recording {
+            Some(r) => Shared::with_recording(r.ring.clone()),
+            None => Shared::new(),
+        };
         Ok(PyRunner {
             parts: Mutex::new(Some((ctrl, io))),
             thread: Mutex::new(None),
             finished: Arc::default(),
-            shared: Arc::new(Shared::new()),
+            shared: Arc::new(shared),
             cancel: Mutex::new(Cancel::new()),
             cfg: LoopConfig {
                 period,
@@ -242,6 +300,7 @@ impl PyRunner {
             wait_name,
             error,
             paced,
+            recording: recording.map(Mutex::new),
         })
     }
 
@@ -262,6 +321,18 @@ impl PyRunner {
                 "Runner: its controller was lost by a failed run",
             ));
         };
+        if let Some(rec) = &self.recording {
+            let started = rec
+                .lock()
+                .map_err(|_| invalid("Runner: its recording was lost"))
+                .and_then(|mut r| r.start());
+            if let Err(e) = started {
+                if let Ok(mut p) = self.parts.lock() {
+                    *p = Some((ctrl, io));
+                }
+                return Err(e);
+            }
+        }
         self.shared.clear();
         let cancel = Cancel::new();
         if let Ok(mut c) = self.cancel.lock() {
@@ -406,6 +477,10 @@ impl PyRunner {
             },
         )?;
         d.set_item("sched", self.sched_text())?;
+        d.set_item(
+            "recording_dropped",
+            self.shared.recording().map_or(0, |r| r.dropped()),
+        )?;
         Ok(d)
     }
 

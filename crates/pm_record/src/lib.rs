@@ -2,7 +2,7 @@
 //! the runner, never inside the controller (the cascade, the NMPC and the supervisor do no IO).
 //!
 //! [`Recorder`] writes one sample at a time: JSON messages on the topics of [`topics::TOPICS`] with
-//! `jsonschema` schemas (Foxglove and PlotJuggler plot them without configuration), LZ4 chunks closed at
+//! `jsonschema` schemas (Foxglove and PlotJuggler plot them without configuration), zstd chunks closed at
 //! least every second of log time and flushed, the run's scenario, version and start time as Metadata at
 //! the start, the run's own metrics as Metadata at a clean end, then the summary and index.
 
@@ -11,7 +11,9 @@ mod file;
 pub mod json;
 pub mod mcap;
 mod recorder;
+mod ring_writer;
 pub mod topics;
 
 pub use file::{create, RecordError};
 pub use recorder::{metrics_json, Recorder, RunInfo, CHUNK_SPAN_NS};
+pub use ring_writer::RingWriter;

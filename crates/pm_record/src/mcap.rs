@@ -1,5 +1,5 @@
 //! A minimal MCAP writer (format version 0, docs/recording.md): magic, Header, the Schemas and Channels
-//! at the start of the data section, Metadata records, Messages in LZ4-compressed Chunks each followed by
+//! at the start of the data section, Metadata records, Messages in zstd-compressed Chunks each followed by
 //! its MessageIndex records, then DataEnd, the summary (Schemas, Channels, Statistics, ChunkIndexes,
 //! MetadataIndexes), the SummaryOffsets, the Footer and the magic again. Each closed chunk is flushed to
 //! the file, so a killed writer leaves a file readable up to its last chunk.
@@ -24,6 +24,11 @@ const OP_METADATA: u8 = 0x0C;
 const OP_METADATA_INDEX: u8 = 0x0D;
 const OP_SUMMARY_OFFSET: u8 = 0x0E;
 const OP_DATA_END: u8 = 0x0F;
+
+/// The chunks' compression: zstd, which every MCAP reader supports.
+const COMPRESSION: &str = "zstd";
+/// Its level: 1, the fastest (a second of a 1 kHz run compresses in a few ms).
+const ZSTD_LEVEL: i32 = 1;
 
 /// Appends a u32-length-prefixed string.
 fn put_str(b: &mut Vec<u8>, s: &str) {
@@ -75,7 +80,6 @@ pub struct McapWriter<W: Write> {
     counts: BTreeMap<u16, u64>,
     times: Option<(u64, u64)>,
     sequence: u32,
-    scratch: Vec<u8>,
 }
 
 impl<W: Write> McapWriter<W> {
@@ -101,7 +105,6 @@ impl<W: Write> McapWriter<W> {
             counts: BTreeMap::new(),
             times: None,
             sequence: 0,
-            scratch: Vec::new(),
         })
     }
 
@@ -180,6 +183,11 @@ impl<W: Write> McapWriter<W> {
         Ok(())
     }
 
+    /// The output.
+    pub fn get_ref(&self) -> &W {
+        &self.out
+    }
+
     /// The open chunk's span of log times, ns, and its uncompressed size, bytes.
     pub fn open_chunk(&self) -> (u64, usize) {
         let span = self.chunk_times.map_or(0, |(a, b)| b - a);
@@ -191,16 +199,13 @@ impl<W: Write> McapWriter<W> {
         let Some((start, end)) = self.chunk_times.take() else {
             return Ok(());
         };
-        self.scratch.clear();
-        let mut enc = lz4_flex::frame::FrameEncoder::new(std::mem::take(&mut self.scratch));
-        enc.write_all(&self.chunk)?;
-        let compressed = enc.finish().map_err(io::Error::other)?;
+        let compressed = zstd::bulk::compress(&self.chunk, ZSTD_LEVEL)?;
         let mut c = Vec::with_capacity(compressed.len() + 64);
         c.extend_from_slice(&start.to_le_bytes());
         c.extend_from_slice(&end.to_le_bytes());
         c.extend_from_slice(&(self.chunk.len() as u64).to_le_bytes());
         c.extend_from_slice(&crc32(&self.chunk).to_le_bytes());
-        put_str(&mut c, "lz4");
+        put_str(&mut c, COMPRESSION);
         c.extend_from_slice(&(compressed.len() as u64).to_le_bytes());
         c.extend_from_slice(&compressed);
         let mut b = Vec::with_capacity(c.len() + 9);
@@ -232,7 +237,6 @@ impl<W: Write> McapWriter<W> {
             compressed: compressed.len() as u64,
             uncompressed: self.chunk.len() as u64,
         });
-        self.scratch = compressed;
         self.chunk.clear();
         self.emit(&b)?;
         self.out.flush()
@@ -328,7 +332,7 @@ fn chunk_index(c: &ChunkIndex) -> Vec<u8> {
         b.extend_from_slice(&o.to_le_bytes());
     }
     b.extend_from_slice(&c.message_index_length.to_le_bytes());
-    put_str(&mut b, "lz4");
+    put_str(&mut b, COMPRESSION);
     b.extend_from_slice(&c.compressed.to_le_bytes());
     b.extend_from_slice(&c.uncompressed.to_le_bytes());
     b

@@ -5,8 +5,10 @@ use crate::file::RecordError;
 use crate::json::{object, Value};
 use crate::mcap::McapWriter;
 use crate::topics::{
-    json_schema, COMMAND, CONTROLLER, MEASUREMENT, NMPC, REFERENCE, SUPERVISOR, TOPICS, TRUTH,
+    json_schema, COMMAND, CONTROLLER, MEASUREMENT, NMPC, REFERENCE, SUPERVISOR, TIMING, TOPICS,
+    TRUTH,
 };
+use pm_core::runner::{LoopSample, NmpcSample, SupervisorSample};
 use pm_core::simulation::{Sample, SampleSink};
 use pm_core::Error;
 use std::fs::File;
@@ -32,6 +34,18 @@ pub struct RunInfo {
     pub nmpc_ratio: u64,
     /// "simulate" or "runner".
     pub source: String,
+    /// What the caller attaches to the run (written as the `pm_axis.user` metadata when not empty).
+    pub user: Vec<(String, String)>,
+}
+
+/// What a row has besides the controller's topics.
+#[derive(Clone, Copy)]
+enum Extra {
+    None,
+    /// A simulation's truth plant state and end-stop flag.
+    Truth([f64; 6], bool),
+    /// A runner cycle's timing.
+    Timing,
 }
 
 /// Writes the samples of a run into an MCAP file.
@@ -42,6 +56,7 @@ pub struct Recorder {
     start_ns: u64,
     error: Option<String>,
     samples: u64,
+    sync: bool,
 }
 
 fn io_err(e: io::Error) -> RecordError {
@@ -78,6 +93,14 @@ impl Recorder {
             ],
         )
         .map_err(io_err)?;
+        if !info.user.is_empty() {
+            let pairs: Vec<(&str, &str)> = info
+                .user
+                .iter()
+                .map(|(k, v)| (k.as_str(), v.as_str()))
+                .collect();
+            w.metadata("pm_axis.user", &pairs).map_err(io_err)?;
+        }
         Ok(Recorder {
             w,
             ids,
@@ -85,7 +108,26 @@ impl Recorder {
             start_ns: info.start_ns,
             error: None,
             samples: 0,
+            sync: false,
         })
+    }
+
+    /// Asks that every closed chunk also reach the disk (`fsync`), not only the operating system:
+    /// what a recording of a real rig needs to survive a power cut (the runner's writer thread).
+    pub fn sync_chunks(&mut self, on: bool) {
+        self.sync = on;
+    }
+
+    /// Closes the open chunk, if it holds messages (flushed, and synced when asked).
+    pub fn close_chunk(&mut self) -> io::Result<()> {
+        if self.w.open_chunk().1 == 0 {
+            return Ok(());
+        }
+        self.w.close_chunk()?;
+        if self.sync {
+            self.w.get_ref().get_ref().sync_data()?;
+        }
+        Ok(())
     }
 
     /// The samples written so far.
@@ -107,11 +149,47 @@ impl Recorder {
         self.w.message(self.ids[topic], log, self.buf.as_bytes())
     }
 
-    /// Writes the messages of one sample; `truth` only in simulation.
+    /// Writes the messages of one sample of a simulation (with the truth plant's state when `truth`).
     pub fn write(&mut self, s: &Sample<'_>, truth: bool) -> io::Result<()> {
+        let d = s.diagnostics;
+        let r = s.reference;
+        let row = LoopSample {
+            k: s.k,
+            t: s.t,
+            measurement: s.measurement,
+            command: s.command,
+            level: s.supervisor.map_or(0, |sv| sv.status().level),
+            reference: [r.x, r.v, r.a, r.p_mean],
+            p_desired: d.p_desired,
+            f_hat: [d.f_hat, d.f_hat_observer],
+            nmpc: d.nmpc.filter(|_| d.nmpc_ran).as_ref().map(NmpcSample::of),
+            supervisor: s.supervisor.map(|sv| {
+                let st = sv.status();
+                SupervisorSample {
+                    safe: st.safe,
+                    reason: st.safe_reason,
+                    action: st.action,
+                }
+            }),
+            ..LoopSample::default()
+        };
+        let extra = if truth {
+            Extra::Truth(s.truth, s.end_stop_hit)
+        } else {
+            Extra::None
+        };
+        self.write_row(&row, extra)
+    }
+
+    /// Writes the messages of one cycle of the runner's loop, its timing included.
+    pub fn write_cycle(&mut self, s: &LoopSample) -> io::Result<()> {
+        self.write_row(s, Extra::Timing)
+    }
+
+    fn write_row(&mut self, s: &LoopSample, extra: Extra) -> io::Result<()> {
         use Value::{Bool, Int, Num, Text};
         let log = self.start_ns + (s.t * 1e9).round().max(0.0) as u64;
-        let (m, c, r, d) = (s.measurement, s.command, s.reference, s.diagnostics);
+        let (m, c, r) = (s.measurement, s.command, s.reference);
         let t = Num(s.t);
         self.put(
             MEASUREMENT,
@@ -122,20 +200,15 @@ impl Recorder {
         self.put(
             REFERENCE,
             log,
-            &[t, Num(r.x), Num(r.v), Num(r.a), Num(r.p_mean)],
+            &[t, Num(r[0]), Num(r[1]), Num(r[2]), Num(r[3])],
         )?;
+        let (p, f) = (s.p_desired, s.f_hat);
         self.put(
             CONTROLLER,
             log,
-            &[
-                t,
-                Num(d.p_desired[0]),
-                Num(d.p_desired[1]),
-                Num(d.f_hat),
-                Num(d.f_hat_observer),
-            ],
+            &[t, Num(p[0]), Num(p[1]), Num(f[0]), Num(f[1])],
         )?;
-        if let (true, Some(i)) = (d.nmpc_ran, d.nmpc) {
+        if let Some(i) = s.nmpc {
             self.put(
                 NMPC,
                 log,
@@ -143,7 +216,7 @@ impl Recorder {
                     t,
                     Num(i.error_norm_before),
                     Num(i.error_norm_after),
-                    Int(i.iterations as u64),
+                    Int(i.iterations),
                     Num(i.u_apply[0]),
                     Num(i.u_apply[1]),
                     Num(i.step_width),
@@ -152,22 +225,20 @@ impl Recorder {
             )?;
         }
         if let Some(sv) = s.supervisor {
-            let st = sv.status();
             self.put(
                 SUPERVISOR,
                 log,
                 &[
                     t,
-                    Int(u64::from(st.level)),
-                    Bool(st.safe),
-                    Text(st.safe_reason.map(|r| r.name())),
-                    Text(st.action.map(|a| a.name())),
+                    Int(u64::from(s.level)),
+                    Bool(sv.safe),
+                    Text(sv.reason.map(|r| r.name())),
+                    Text(sv.action.map(|a| a.name())),
                 ],
             )?;
         }
-        if truth {
-            let x = s.truth;
-            self.put(
+        match extra {
+            Extra::Truth(x, hit) => self.put(
                 TRUTH,
                 log,
                 &[
@@ -178,26 +249,42 @@ impl Recorder {
                     Num(x[3]),
                     Num(x[4]),
                     Num(x[5]),
-                    Bool(s.end_stop_hit),
+                    Bool(hit),
                 ],
-            )?;
+            )?,
+            Extra::Timing => {
+                let us = |ns: u64| Num(ns as f64 * 1e-3);
+                let [rd, cp, wr] = s.times_ns;
+                self.put(
+                    TIMING,
+                    log,
+                    &[t, us(rd), us(cp), us(wr), Num(s.lateness * 1e6)],
+                )?;
+            }
+            Extra::None => {}
         }
         self.samples += 1;
         let (span, bytes) = self.w.open_chunk();
         if span >= CHUNK_SPAN_NS || bytes >= CHUNK_BYTES {
-            self.w.close_chunk()?;
+            self.close_chunk()?;
         }
         Ok(())
     }
 
     /// A clean end: the run's own metrics (a JSON object) as Metadata, then the summary and index.
-    pub fn finish(mut self, metrics_json: &str) -> Result<(), RecordError> {
+    pub fn finish(self, metrics_json: &str) -> Result<(), RecordError> {
+        self.finish_with(&[("pm_axis.metrics", metrics_json)])
+    }
+
+    /// A clean end: each `(name, JSON object)` as a Metadata record (its one key `json`), then the
+    /// summary and index.
+    pub fn finish_with(mut self, metadata: &[(&str, &str)]) -> Result<(), RecordError> {
         if let Some(e) = self.error.take() {
             return Err(RecordError(e));
         }
-        self.w
-            .metadata("pm_axis.metrics", &[("json", metrics_json)])
-            .map_err(io_err)?;
+        for (name, json) in metadata {
+            self.w.metadata(name, &[("json", json)]).map_err(io_err)?;
+        }
         self.w.finish().map_err(io_err)?;
         Ok(())
     }

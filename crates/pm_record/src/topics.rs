@@ -90,6 +90,8 @@ pub const NMPC: usize = 4;
 pub const SUPERVISOR: usize = 5;
 /// See [`MEASUREMENT`].
 pub const TRUTH: usize = 6;
+/// See [`MEASUREMENT`].
+pub const TIMING: usize = 7;
 
 /// Every topic, in channel order.
 pub const TOPICS: &[Topic] = &[
@@ -180,6 +182,18 @@ pub const TOPICS: &[Topic] = &[
             f("s_l", Number, "", "true left spool position"),
             f("s_r", Number, "", "true right spool position"),
             f("end_stop_hit", Boolean, "", "true once the carriage touched an end stop"),
+        ],
+    },
+    Topic {
+        name: "/pm_axis/timing",
+        schema: "pm_axis.Timing",
+        doc: "every cycle of a runner recording: the loop's read, compute and write times and its lateness",
+        fields: &[
+            T,
+            f("read_us", Number, "us", "time to read the measurement"),
+            f("compute_us", Number, "us", "time of the controller's step"),
+            f("write_us", Number, "us", "time to write the commands"),
+            f("lateness_us", Number, "us", "wake-up minus deadline (null when the loop is not paced)"),
         ],
     },
 ];

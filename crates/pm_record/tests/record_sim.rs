@@ -33,6 +33,7 @@ fn a_recorded_run_writes_every_sample_and_a_complete_file() {
         inner_sample_time: cfg.controller.inner_sample_time,
         nmpc_ratio: cfg.controller.ratio().unwrap() as u64,
         source: "simulate".into(),
+        user: Vec::new(),
     };
     let mut rec = Recorder::new(create(&path, false).unwrap(), &info).unwrap();
     let out = simulate_with(&cfg, r, &Cancel::new(), &mut rec, false).unwrap();

@@ -58,6 +58,12 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
         metavar="N",
         help="SCHED_FIFO priority 1..99, 0 for the default policy (default: 80; a warning if refused)",
     )
+    rn.add_argument(
+        "--record",
+        metavar="FILE",
+        help="record every cycle into an MCAP file as the loop runs (docs/recording.md)",
+    )
+    rn.add_argument("--force", action="store_true", help="with --record: replace an existing file")
     rn.add_argument("--json", action="store_true", help="machine-readable output")
     rn.add_argument("--quiet", action="store_true", help="no progress messages or live status")
     rn.set_defaults(func=cmd_run)
@@ -92,6 +98,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         wait=args.wait,
         spin=args.spin * 1e-6,
         priority=args.priority,
+        record=args.record,
+        force=args.force,
     )
     live = sys.stderr.isatty() and not args.quiet and not args.json
     interrupted = False
@@ -101,6 +109,8 @@ def cmd_run(args: argparse.Namespace) -> int:
             progress(
                 f"running {sc.name} for {args.seconds:g} s ({pace}, period {ctrl.inner_sample_time * 1e3:g} ms) ..."
             )
+            if args.record:
+                progress(f"recording: {args.record}")
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             runner.start(args.seconds)
@@ -112,13 +122,19 @@ def cmd_run(args: argparse.Namespace) -> int:
             time.sleep(0.2)
     except KeyboardInterrupt:
         interrupted = True
-    stats = runner.stop()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        stats = runner.stop()
+    for w in caught:
+        progress(f"pm-axis: warning: {w.message}")
     if live:
         print("\r" + _status_line(runner.status()), file=sys.stderr, flush=True)
     if args.json:
         dump({"scenario": sc.name, "status": runner.status(), "stats": stats, "interrupted": interrupted})
     else:
         print(stats_table(stats))
+        if args.record:
+            print(f"recorded {args.record} ({stats['recording_dropped']} samples dropped)")
     if interrupted:  # the statistics gathered until Ctrl-C are printed, then exit code 130
         raise KeyboardInterrupt
     return 0

@@ -1,6 +1,7 @@
 //! What the runner needs of a controller, implemented by the plain cascade ([`AxisController`]); the
 //! supervisor implements it too, with its own safe state.
 
+use super::ring::{LoopSample, NmpcSample, SupervisorSample};
 use crate::cascade::AxisController;
 use crate::error::Result;
 
@@ -12,6 +13,8 @@ pub trait Controller: Send {
     fn step(&mut self, t: f64, measurement: [f64; 4]) -> Result<[f64; 2]>;
     /// The period the controller is designed for, s.
     fn inner_sample_time(&self) -> f64;
+    /// Periods per NMPC sample.
+    fn nmpc_ratio(&self) -> u64;
     /// Asks for the safe state. Returns true if there is nothing more to run (the loop then closes the
     /// valves at once); false if the controller needs further steps to get there.
     fn enter_safe(&mut self) -> bool;
@@ -21,6 +24,10 @@ pub trait Controller: Send {
     fn level(&self) -> u8 {
         0
     }
+    /// Fills in what the last step did for the recording: the step's index and time, the reference,
+    /// the desired pressures, the observer, the NMPC's diagnostics and the supervisor's safe state
+    /// (copies only: no allocation).
+    fn record(&self, s: &mut LoopSample);
 }
 
 /// The plain cascade: its safe state is both valves closed, reached at once. It expects every inner
@@ -39,12 +46,27 @@ impl Controller for AxisController {
         self.config().inner_sample_time
     }
 
+    fn nmpc_ratio(&self) -> u64 {
+        self.ratio() as u64
+    }
+
     fn enter_safe(&mut self) -> bool {
         true
     }
 
     fn in_safe_state(&self) -> bool {
         true
+    }
+
+    fn record(&self, s: &mut LoopSample) {
+        let d = self.diagnostics();
+        let r = self.reference().at(d.index as usize);
+        s.k = d.index;
+        s.t = d.index as f64 * self.config().inner_sample_time;
+        s.reference = [r.x, r.v, r.a, r.p_mean];
+        s.p_desired = d.p_desired;
+        s.f_hat = [d.f_hat, d.f_hat_observer];
+        s.nmpc = d.nmpc.filter(|_| d.nmpc_ran).as_ref().map(NmpcSample::of);
     }
 }
 
@@ -63,6 +85,10 @@ impl Controller for crate::supervisor::Supervisor {
         self.controller().config().inner_sample_time
     }
 
+    fn nmpc_ratio(&self) -> u64 {
+        self.controller().ratio() as u64
+    }
+
     fn enter_safe(&mut self) -> bool {
         self.request_safe()
     }
@@ -73,5 +99,18 @@ impl Controller for crate::supervisor::Supervisor {
 
     fn level(&self) -> u8 {
         crate::supervisor::Supervisor::level(self)
+    }
+
+    fn record(&self, s: &mut LoopSample) {
+        let (k, t) = (s.k, s.t);
+        self.controller().record(s);
+        // The deadline's index and time: the supervisor serves deadlines, not the cascade's count.
+        (s.k, s.t) = (k, t);
+        let st = self.status();
+        s.supervisor = Some(SupervisorSample {
+            safe: st.safe,
+            reason: st.safe_reason,
+            action: st.action,
+        });
     }
 }

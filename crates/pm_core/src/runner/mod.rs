@@ -29,7 +29,7 @@ mod sim_io;
 
 pub use controller::Controller;
 pub use io::Io;
-pub use ring::{LoopSample, SampleRing};
+pub use ring::{LoopSample, NmpcSample, SampleRing, SupervisorSample};
 pub use shared::{AtomicHistogram, Phase, Sched, Shared, Status};
 pub use sim_io::SimIo;
 
@@ -195,8 +195,8 @@ fn cycle_loop(
         st.command = cmd;
         st.level = ctrl.level();
         if let Some(ring) = shared.recording() {
-            // Into the preallocated ring only (a full ring drops the sample and counts it).
-            ring.push(&LoopSample {
+            // Into the preallocated ring only (paced, a full ring drops the sample and counts it).
+            let mut rec = LoopSample {
                 k,
                 t: st.t,
                 measurement: meas,
@@ -208,7 +208,15 @@ fn cycle_loop(
                     since(t_comp, end),
                 ],
                 lateness: st.lateness,
-            });
+                ..LoopSample::default()
+            };
+            ctrl.record(&mut rec);
+            if paced {
+                ring.push(&rec);
+            } else {
+                // Not real time: wait for the writer rather than drop.
+                ring.push_waiting(&rec);
+            }
         }
         let next = k + 1;
         if paced && end > t0 + next * p_ns {

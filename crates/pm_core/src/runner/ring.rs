@@ -1,21 +1,68 @@
 //! The recording ring of the real-time loop: a preallocated, bounded, lock-free single-producer
 //! single-consumer queue of [`LoopSample`]s. The loop thread pushes one sample per cycle and nothing else
 //! (atomic stores into preallocated slots: no allocation, no lock, no system call); a writer thread
-//! outside the loop pops them. A push into a full ring drops the sample and counts it.
+//! outside the loop pops them. A push into a full ring drops the sample and counts it; a loop that is
+//! not real time (unpaced) waits for room instead ([`SampleRing::push_waiting`]).
 //!
-//! Each slot is `FIELDS` atomic words (the sample's numbers as f64 bits); `head` counts the samples
-//! pushed, `tail` those popped. The producer writes a slot, then publishes it with a release store of
-//! `head`; the consumer reads `head` with acquire, copies the slot, then frees it with a release store of
-//! `tail`, which the producer reads with acquire before reusing the slot.
+//! Each slot is `FIELDS` atomic words (the sample's numbers as f64 bits, its flags and codes packed in
+//! one word); `head` counts the samples pushed, `tail` those popped. The producer writes a slot, then
+//! publishes it with a release store of `head`; the consumer reads `head` with acquire, copies the slot,
+//! then frees it with a release store of `tail`, which the producer reads with acquire before reusing
+//! the slot.
 
-use std::sync::atomic::{AtomicU64, Ordering};
+use crate::nmpc::StepInfo;
+use crate::supervisor::{Reason, SafeAction};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+
+/// What the NMPC did at a cycle it ran.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct NmpcSample {
+    /// |e| at the initial input vector.
+    pub error_norm_before: f64,
+    /// |e| at the improved vector (NaN with Armijo off).
+    pub error_norm_after: f64,
+    /// Iterations done.
+    pub iterations: u64,
+    /// The applied input u_k, Pa.
+    pub u_apply: [f64; 2],
+    /// Step width of the last iteration.
+    pub step_width: f64,
+    /// Regularisation of the last iteration.
+    pub mu: f64,
+}
+
+impl NmpcSample {
+    /// The recorded part of an NMPC step's diagnostics.
+    pub fn of(i: &StepInfo) -> Self {
+        NmpcSample {
+            error_norm_before: i.error_norm_before,
+            error_norm_after: i.error_norm_after,
+            iterations: i.iterations as u64,
+            u_apply: i.u_apply,
+            step_width: i.step_width,
+            mu: i.mu,
+        }
+    }
+}
+
+/// The supervisor's safe state at a cycle (its level is [`LoopSample::level`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct SupervisorSample {
+    /// True while the safe state is latched.
+    pub safe: bool,
+    /// The reason of the safe state.
+    pub reason: Option<Reason>,
+    /// The safe action.
+    pub action: Option<SafeAction>,
+}
 
 /// One cycle of the loop as recorded.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct LoopSample {
-    /// The deadline's index.
+    /// The inner sample index of the step (the deadline's index for the supervisor, the cascade's
+    /// own count for a plain cascade, which serves every sample in order).
     pub k: u64,
-    /// The deadline served, s from the start.
+    /// Its time, s from the start.
     pub t: f64,
     /// The measurement `(x_S, v_S, p_l, p_r)` as the controller received it.
     pub measurement: [f64; 4],
@@ -23,44 +70,114 @@ pub struct LoopSample {
     pub command: [f64; 2],
     /// The controller's level.
     pub level: u8,
+    /// The reference `(x, v, a, p_mean)` at the step.
+    pub reference: [f64; 4],
+    /// The desired pressures handed to the pressure loops, Pa.
+    pub p_desired: [f64; 2],
+    /// The disturbance estimate used and the observer's estimate, N.
+    pub f_hat: [f64; 2],
+    /// The NMPC's diagnostics, at a cycle it ran.
+    pub nmpc: Option<NmpcSample>,
+    /// The supervisor's safe state, when it runs.
+    pub supervisor: Option<SupervisorSample>,
     /// Read, compute and write times, ns.
     pub times_ns: [u64; 3],
     /// Wake-up minus deadline, s (NaN when not paced).
     pub lateness: f64,
 }
 
-const FIELDS: usize = 13;
+const FIELDS: usize = 28;
+const NMPC_BIT: u64 = 1 << 8;
+const SUPERVISOR_BIT: u64 = 1 << 9;
+const SAFE_BIT: u64 = 1 << 10;
+
+/// `code + 1` of an optional code (0: none), and back.
+fn code_of(c: Option<u8>) -> u64 {
+    c.map_or(0, |c| u64::from(c) + 1)
+}
+
+fn of_code<T: Copy>(w: u64, all: &[T]) -> Option<T> {
+    (w as usize)
+        .checked_sub(1)
+        .and_then(|i| all.get(i).copied())
+}
 
 impl LoopSample {
     fn words(&self) -> [u64; FIELDS] {
-        let m = self.measurement;
+        let (m, r) = (self.measurement, self.reference);
+        let n = self.nmpc.unwrap_or_default();
+        let mut flags = u64::from(self.level);
+        if self.nmpc.is_some() {
+            flags |= NMPC_BIT;
+        }
+        if let Some(s) = self.supervisor {
+            flags |= SUPERVISOR_BIT;
+            if s.safe {
+                flags |= SAFE_BIT;
+            }
+            flags |= code_of(s.reason.map(Reason::code)) << 16;
+            flags |= code_of(s.action.map(|a| a as u8)) << 24;
+        }
+        let b = f64::to_bits;
         [
             self.k,
-            self.t.to_bits(),
-            m[0].to_bits(),
-            m[1].to_bits(),
-            m[2].to_bits(),
-            m[3].to_bits(),
-            self.command[0].to_bits(),
-            self.command[1].to_bits(),
-            u64::from(self.level),
+            b(self.t),
+            b(m[0]),
+            b(m[1]),
+            b(m[2]),
+            b(m[3]),
+            b(self.command[0]),
+            b(self.command[1]),
+            flags,
+            b(r[0]),
+            b(r[1]),
+            b(r[2]),
+            b(r[3]),
+            b(self.p_desired[0]),
+            b(self.p_desired[1]),
+            b(self.f_hat[0]),
+            b(self.f_hat[1]),
+            b(n.error_norm_before),
+            b(n.error_norm_after),
+            n.iterations,
+            b(n.u_apply[0]),
+            b(n.u_apply[1]),
+            b(n.step_width),
+            b(n.mu),
             self.times_ns[0],
             self.times_ns[1],
             self.times_ns[2],
-            self.lateness.to_bits(),
+            b(self.lateness),
         ]
     }
 
     fn of(w: &[u64; FIELDS]) -> Self {
         let f = |i: usize| f64::from_bits(w[i]);
+        let flags = w[8];
         LoopSample {
             k: w[0],
             t: f(1),
             measurement: [f(2), f(3), f(4), f(5)],
             command: [f(6), f(7)],
-            level: w[8] as u8,
-            times_ns: [w[9], w[10], w[11]],
-            lateness: f(12),
+            level: (flags & 0xff) as u8,
+            reference: [f(9), f(10), f(11), f(12)],
+            p_desired: [f(13), f(14)],
+            f_hat: [f(15), f(16)],
+            nmpc: (flags & NMPC_BIT != 0).then(|| NmpcSample {
+                error_norm_before: f(17),
+                error_norm_after: f(18),
+                iterations: w[19],
+                u_apply: [f(20), f(21)],
+                step_width: f(22),
+                mu: f(23),
+            }),
+            supervisor: (flags & SUPERVISOR_BIT != 0).then(|| SupervisorSample {
+                safe: flags & SAFE_BIT != 0,
+                reason: of_code((flags >> 16) & 0xff, &Reason::ALL),
+                action: of_code((flags >> 24) & 0xff, &SafeAction::ALL),
+            }),
+            times_ns: [w[24], w[25], w[26]],
+            lateness: f(27),
         }
     }
 }
@@ -73,6 +190,7 @@ pub struct SampleRing {
     head: AtomicU64,
     tail: AtomicU64,
     dropped: AtomicU64,
+    closed: AtomicBool,
 }
 
 impl SampleRing {
@@ -85,6 +203,7 @@ impl SampleRing {
             head: AtomicU64::new(0),
             tail: AtomicU64::new(0),
             dropped: AtomicU64::new(0),
+            closed: AtomicBool::new(false),
         }
     }
 
@@ -107,6 +226,23 @@ impl SampleRing {
         }
         self.head.store(head + 1, Ordering::Release);
         true
+    }
+
+    /// Producer side, for a loop that is not real time (unpaced): waits (yielding the CPU) while the
+    /// ring is full, so that every sample reaches the consumer, unless the consumer has closed the ring
+    /// ([`SampleRing::close`]: the sample is then dropped and counted).
+    pub fn push_waiting(&self, s: &LoopSample) -> bool {
+        while self.head.load(Ordering::Relaxed) - self.tail.load(Ordering::Acquire) >= self.capacity
+            && !self.closed.load(Ordering::Acquire)
+        {
+            std::thread::yield_now();
+        }
+        self.push(s)
+    }
+
+    /// Consumer side: no more samples will be taken (the writer stopped); a waiting push drops.
+    pub fn close(&self) {
+        self.closed.store(true, Ordering::Release);
     }
 
     /// Consumer side: the oldest queued sample, if any.

@@ -112,6 +112,13 @@ pub enum SafeAction {
 }
 
 impl SafeAction {
+    /// Every action, by code (`action as u8`).
+    pub const ALL: [SafeAction; 3] = [
+        SafeAction::Brake,
+        SafeAction::HoldPressures,
+        SafeAction::CloseValves,
+    ];
+
     /// The name (snake case).
     pub fn name(self) -> &'static str {
         match self {

@@ -1,0 +1,101 @@
+//! The runner's recording (`Runner(..., record=path)`): the file is created and checked when the
+//! runner is made; a run starts the writer thread (`pm_record::RingWriter`) that drains the loop's ring;
+//! the run's end drains the rest and writes the loop's counters and the summary. One recording holds one
+//! run. What went wrong with the recording (a write error, dropped samples) is a warning at the end of
+//! the run, never a reason to stop the axis.
+
+use crate::errors::invalid;
+use pm_core::runner::SampleRing;
+use pm_record::json::{object, Value};
+use pm_record::{create, Recorder, RingWriter, RunInfo};
+use pyo3::prelude::*;
+use std::fs::File;
+use std::path::Path;
+use std::sync::Arc;
+
+/// Samples the ring holds: 8.192 s at 1 kHz, far more than the writer thread ever falls behind.
+pub const RING_CAPACITY: usize = 8192;
+
+/// A runner's recording: the file until its run starts, then the writer thread.
+pub struct RunnerRecording {
+    pending: Option<(File, RunInfo)>,
+    writer: Option<RingWriter>,
+    /// The ring the loop pushes into.
+    pub ring: Arc<SampleRing>,
+}
+
+/// The loop's counters at the end of a run, as written into the recording.
+pub struct Counters {
+    pub cycles: u64,
+    pub overruns: u64,
+    pub missed: u64,
+    pub period_us: f64,
+    pub paced: bool,
+}
+
+impl RunnerRecording {
+    /// Creates the file at `path` (its folder must exist; an existing file only with `force`).
+    pub fn new(path: &Path, force: bool, info: RunInfo) -> PyResult<Self> {
+        let file = create(path, force).map_err(|e| invalid(e.to_string()))?;
+        Ok(RunnerRecording {
+            pending: Some((file, info)),
+            writer: None,
+            ring: Arc::new(SampleRing::new(RING_CAPACITY)),
+        })
+    }
+
+    /// Starts the writer thread of the run about to start (its start time now).
+    pub fn start(&mut self) -> PyResult<()> {
+        let Some((file, mut info)) = self.pending.take() else {
+            return Err(invalid(
+                "Runner: its recording holds one run (make a new Runner with another record= file)",
+            ));
+        };
+        info.start_ns = crate::record::now_ns();
+        let rec = Recorder::new(file, &info).map_err(|e| invalid(e.to_string()))?;
+        self.writer = Some(RingWriter::spawn(self.ring.clone(), rec).map_err(|e| invalid(e.0))?);
+        Ok(())
+    }
+
+    /// After the loop ended: the rest of the ring, the counters and the summary. Returns the warnings
+    /// (a write error; samples dropped).
+    pub fn finish(&mut self, c: &Counters) -> Vec<String> {
+        let Some(w) = self.writer.take() else {
+            return Vec::new();
+        };
+        let dropped = self.ring.dropped();
+        let mut json = String::new();
+        object(
+            &mut json,
+            [
+                "cycles",
+                "overruns",
+                "missed_deadlines",
+                "recording_dropped",
+                "period_us",
+                "paced",
+            ]
+            .into_iter(),
+            &[
+                Value::Int(c.cycles),
+                Value::Int(c.overruns),
+                Value::Int(c.missed),
+                Value::Int(dropped),
+                Value::Num(c.period_us),
+                Value::Bool(c.paced),
+            ],
+        );
+        let mut warnings = Vec::new();
+        if let Err(e) = w.finish(&self.ring, &[("pm_axis.runner", &json)]) {
+            warnings.push(format!(
+                "{e}; the recording ends at its last complete chunk"
+            ));
+        }
+        if dropped > 0 {
+            warnings.push(format!(
+                "record: {dropped} samples were dropped (the recording's writer could not keep up); the recording counts them"
+            ));
+        }
+        warnings
+    }
+}

@@ -1,0 +1,183 @@
+"""Recordings of the real-time runner (docs/recording.md): every cycle reaches the file through the writer
+thread, the upstream `mcap` reader finds every topic, an unpaced `SimIO` run records exactly the samples a
+`simulate` recording holds, a run killed with SIGKILL leaves every second but the last and a run stopped with
+Ctrl-C leaves every sample and the summary. No wall-clock thresholds: the loop's timing with and without
+recording is measured by benches/bench_runner_recording.py."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import pm_axis
+from pm_axis import AxisController, CallbackIO, InvalidInput, Runner, SimIO, Supervisor, _core, recording
+
+mcap_reader = pytest.importorskip("mcap.reader")
+pytest.importorskip("pandas")
+
+SECONDS = 3.0
+EVERY_CYCLE = ("measurement", "command", "reference", "controller", "timing")
+
+
+def _scenario(**kw: object) -> pm_axis.Scenario:
+    return pm_axis.Scenario.builtin("rig").replace(duration=SECONDS, **kw)
+
+
+@pytest.fixture(scope="module")
+def runner_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict, Path, Path]:
+    tmp = tmp_path_factory.mktemp("rr")
+    sc = _scenario()
+    ctrl = AxisController(sc)
+    path = tmp / "runner.mcap"
+    runner = Runner(ctrl, SimIO(sc), ctrl.inner_sample_time, record=path, record_meta={"program": "p", "n": "1"})
+    stats = runner.run(SECONDS)
+    sim = tmp / "simulate.mcap"
+    pm_axis.simulate(sc.replace(record_interval=ctrl.inner_sample_time), record=sim)
+    return stats, path, sim
+
+
+def _counts(path: Path) -> tuple[dict[str, int], object]:
+    with path.open("rb") as fh:
+        reader = mcap_reader.make_reader(fh)
+        summary = reader.get_summary()
+        counts: dict[str, int] = {}
+        for _, channel, _ in reader.iter_messages():
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+    return counts, summary
+
+
+def test_the_upstream_reader_finds_one_message_per_cycle_on_every_topic(runner_run) -> None:
+    stats, path, _ = runner_run
+    n = stats["cycles"]
+    assert n == 3000 and stats["recording_dropped"] == 0
+    counts, summary = _counts(path)
+    assert summary is not None, "a clean stop writes the summary"
+    for c in summary.channels.values():
+        assert summary.schemas[c.schema_id].encoding == "jsonschema" and c.message_encoding == "json"
+    for name in EVERY_CYCLE:
+        assert counts[f"/pm_axis/{name}"] == n, name
+    assert counts["/pm_axis/nmpc"] == n // 5  # every t_s = 5 Dt
+    assert "/pm_axis/truth" not in counts and "/pm_axis/supervisor" not in counts
+    assert {ci.compression for ci in summary.chunk_indexes} == {"zstd"}
+
+
+def test_an_unpaced_simio_run_records_what_simulate_records(runner_run) -> None:
+    _, path, sim = runner_run
+    run, ref = recording.read(path), recording.read(sim)
+    assert (run.source, ref.source) == ("runner", "simulate")
+    assert run.meta == {"program": "p", "n": "1"} and ref.meta == {}
+    assert not run.truncated and run.stored_metrics is None
+    for topic in ("measurement", "command", "reference", "controller", "nmpc"):
+        a, b = run.frame(topic), ref.frame(topic)
+        np.testing.assert_array_equal(a.index.to_numpy(), b.index.to_numpy())
+        np.testing.assert_array_equal(a.to_numpy(np.float64), b.to_numpy(np.float64), err_msg=topic)
+    # Without a truth plant the metrics come from the measurement.
+    assert run.metrics()["max_abs_ex_mm"] == pytest.approx(1.06, abs=0.05)
+    timing = run.frame("timing")
+    assert len(timing) == 3000 and timing["lateness_us"].isna().all()  # not paced
+    assert (timing[["read_us", "compute_us", "write_us"]] >= 0).all().all()
+
+
+def test_the_loops_counters_are_stored_at_the_end(runner_run) -> None:
+    stats, path, _ = runner_run
+    with path.open("rb") as fh:
+        meta = {m.name: dict(m.metadata) for m in mcap_reader.make_reader(fh).iter_metadata()}
+    counters = json.loads(meta["pm_axis.runner"]["json"])
+    assert counters["cycles"] == stats["cycles"] and counters["recording_dropped"] == 0
+    assert counters["paced"] is False and counters["period_us"] == 1000.0
+
+
+def test_the_supervisors_state_is_recorded_every_cycle(tmp_path: Path) -> None:
+    sc = _scenario(supervisor={"enabled": True})
+    sup = Supervisor(sc)
+    path = tmp_path / "sup.mcap"
+    stats = Runner(sup, SimIO(sc), sup.inner_sample_time, record=path).run(1.0)
+    frame = recording.read(path).frame("supervisor")
+    assert len(frame) == stats["cycles"] == 1000
+    assert (frame["level"] == 0).all() and not frame["safe"].any() and frame["reason"].isna().all()
+
+
+def test_a_recording_holds_one_run(tmp_path: Path) -> None:
+    sc = _scenario()
+    ctrl = AxisController(sc)
+    runner = Runner(ctrl, SimIO(sc), ctrl.inner_sample_time, record=tmp_path / "one.mcap")
+    runner.run(0.1)
+    with pytest.raises(InvalidInput, match="recording holds one run"):
+        runner.run(0.1)
+
+
+def test_the_output_path_is_checked_when_the_runner_is_made(tmp_path: Path) -> None:
+    sc = _scenario()
+    ctrl = AxisController(sc)
+    kept = tmp_path / "kept.mcap"
+    kept.write_bytes(b"keep me")
+    with pytest.raises(InvalidInput, match="exists"):
+        Runner(ctrl, SimIO(sc), ctrl.inner_sample_time, record=kept)
+    assert kept.read_bytes() == b"keep me"
+    with pytest.raises(InvalidInput, match="does not exist"):
+        Runner(ctrl, SimIO(sc), ctrl.inner_sample_time, record=tmp_path / "no" / "such.mcap")
+    Runner(ctrl, SimIO(sc), ctrl.inner_sample_time, record=kept, force=True).run(0.05)
+    assert recording.read(kept).frame("measurement").shape[0] == 50
+
+
+def test_recording_needs_the_runs_scenario(tmp_path: Path) -> None:
+    sc = _scenario()
+    bare = _core.AxisController(sc.resolved())
+    io = CallbackIO(lambda: (0.155, 0.0, 4e5, 4e5), lambda s_l, s_r: None)
+    with pytest.raises(InvalidInput, match="needs the run's scenario"):
+        Runner(bare, io, 1e-3, record=tmp_path / "x.mcap")
+    assert not (tmp_path / "x.mcap").exists()
+
+
+def _start_recording_run(path: Path) -> subprocess.Popen[str]:
+    exe = shutil.which("pm-axis") or str(Path(sys.executable).with_name("pm-axis"))
+    p = subprocess.Popen(
+        [exe, "run", "rig", "--realtime", "--seconds", "30", "--record", str(path), "--json"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        # Ctrl-C must reach the child as KeyboardInterrupt even when this process ignores SIGINT.
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
+    assert p.stderr is not None
+    assert p.stderr.readline().startswith("running rig")
+    assert p.stderr.readline().startswith("recording:")  # the loop starts right after these lines
+    return p
+
+
+def test_a_killed_run_leaves_every_second_but_the_last(tmp_path: Path) -> None:
+    path = tmp_path / "killed.mcap"
+    p = _start_recording_run(path)
+    time.sleep(5.0)
+    p.kill()
+    p.communicate(timeout=60)
+    rec = recording.read(path)
+    assert rec.truncated
+    meas = rec.frame("measurement")
+    # Chunks close every second of the run: at least the first 4 of the 5 seconds are on disk, in order.
+    assert meas.index[-1] >= 4.0 - 1e-9
+    np.testing.assert_array_equal(meas["k"].to_numpy(), np.arange(len(meas)))
+
+
+def test_a_run_stopped_with_ctrl_c_leaves_every_sample_and_the_summary(tmp_path: Path) -> None:
+    path = tmp_path / "stopped.mcap"
+    p = _start_recording_run(path)
+    time.sleep(2.0)
+    p.send_signal(signal.SIGINT)
+    out, err = p.communicate(timeout=60)
+    assert p.returncode == 130, err
+    stats = json.loads(out)["stats"]
+    rec = recording.read(path)
+    assert not rec.truncated
+    counts, summary = _counts(path)
+    assert summary is not None
+    assert stats["recording_dropped"] == 0
+    assert counts["/pm_axis/measurement"] == stats["cycles"] == len(rec.frame("timing"))
