@@ -181,3 +181,19 @@ def test_a_run_stopped_with_ctrl_c_leaves_every_sample_and_the_summary(tmp_path:
     assert summary is not None
     assert stats["recording_dropped"] == 0
     assert counts["/pm_axis/measurement"] == stats["cycles"] == len(rec.frame("timing"))
+
+
+@pytest.mark.parametrize("where", ["exists", "missing/run.mcap", "/proc/pm_axis_run.mcap"])
+def test_cli_run_record_to_a_bad_path_is_one_line_and_exit_2(tmp_path: Path, capsys, where: str) -> None:
+    from pm_axis.cli import main
+
+    path = Path(where) if where.startswith("/") else tmp_path / where
+    if where == "exists":
+        path.write_bytes(b"keep me")
+    assert main(["run", "rig", "--seconds", "0.01", "--record", str(path), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("pm-axis: error: record:"), err
+    if where == "exists":
+        assert path.read_bytes() == b"keep me"
+        assert main(["run", "rig", "--seconds", "0.01", "--record", str(path), "--force", "--quiet"]) == 0
+        assert recording.read(path).source == "runner"

@@ -3,9 +3,10 @@
 A recording is an MCAP file written by `simulate(..., record=...)` (and the runner): JSON messages on the
 topics of `TOPICS` (``/pm_axis/measurement``, ``/pm_axis/command``, ...), the resolved scenario, the
 pm-axis version and the start time as the ``pm_axis.run`` metadata, and at a clean end the run's own
-metrics as ``pm_axis.metrics``. The file is read record by record with the upstream ``mcap`` package, so
-a truncated file (a killed run) gives every sample up to its last complete chunk and says that it was
-truncated. Reading needs the ``record`` extra (``mcap``, which reads the zstd chunks, and ``pandas``).
+metrics as ``pm_axis.metrics``. The file is read by the core (`_core.read_recording`: the records in order,
+the zstd chunks decompressed, the messages parsed into one column per field, the GIL released), so a
+truncated file (a killed run) gives every sample up to its last complete chunk and says that it was
+truncated. `Recording.frame` needs pandas (the ``record`` extra); everything else only numpy.
 
 `Recording.metrics()` recomputes the metrics of `pm_axis.simulation.METRICS` from the recorded samples with
 the core's own accumulator (`_core.metrics_of`): the truth plant state in a simulation, the measurement of
@@ -51,7 +52,8 @@ class Recording:
     source: str
     truncated: bool
     stored_metrics: dict[str, Any] | None
-    rows: dict[str, list[dict[str, Any]]] = field(repr=False)
+    #: Per topic, its fields' values in message order (numpy arrays; lists of texts).
+    columns: dict[str, dict[str, Any]] = field(repr=False)
     #: What the caller attached to the run (``record_meta=``, e.g. an identification program's ``name`` and
     #: ``purpose``), the ``pm_axis.user`` metadata.
     meta: dict[str, str] = field(default_factory=dict)
@@ -59,77 +61,75 @@ class Recording:
     @property
     def topics(self) -> list[str]:
         """The topics that hold messages, in the order of `TOPICS`."""
-        return [t[0] for t in TOPICS if self.rows.get(t[0])]
+        return [t[0] for t in TOPICS if len(self.columns[t[0]]["t"])]
 
-    def frame(self, topic: str) -> pd.DataFrame:
-        """The messages of ``topic`` (``/pm_axis/measurement`` or its last part ``measurement``) as a pandas
-        DataFrame indexed by time ``t`` (s); null numbers read as NaN."""
-        import pandas as pd
-
+    def _name(self, topic: str) -> str:
         name = topic if topic.startswith("/") else f"/pm_axis/{topic}"
         if name not in _NAMES:
             raise InvalidInput(f"topic: must be one of {', '.join(sorted(_NAMES))}, got {topic!r}")
-        rows = self.rows.get(name, [])
-        fields = next(t[3] for t in TOPICS if t[0] == name)
-        df = pd.DataFrame.from_records(rows, columns=[f[0] for f in fields])
-        for f in fields:
-            if f[1] == "number":
-                df[f[0]] = df[f[0]].astype(np.float64)
-        return df.set_index("t")
+        return name
+
+    def column(self, topic: str, field: str) -> Any:
+        """The values of ``field`` of ``topic`` in message order: a numpy array (a list for texts)."""
+        cols = self.columns[self._name(topic)]
+        if field not in cols:
+            raise InvalidInput(f"field: {topic} has {', '.join(cols)}, got {field!r}")
+        return cols[field]
+
+    def frame(self, topic: str) -> pd.DataFrame:
+        """The messages of ``topic`` (``/pm_axis/measurement`` or its last part ``measurement``) as a pandas
+        DataFrame indexed by time ``t`` (s); null numbers read as NaN. Needs pandas (the ``record`` extra)."""
+        name = self._name(topic)
+        try:
+            import pandas as pd
+        except ImportError as e:  # pragma: no cover - depends on the installed extras
+            raise InvalidInput("recording: frames need pandas (pip install 'pm-axis[record]')") from e
+        return pd.DataFrame(self.columns[name]).set_index("t")
+
+    def _state(self) -> tuple[Any, Any, Any, Any]:
+        """``(x, v, p_l, p_r)``: the truth state where recorded, else the measurement."""
+        if len(self.column("truth", "t")):
+            return tuple(self.column("truth", f) for f in ("x", "v", "p_l", "p_r"))  # type: ignore[return-value]
+        return tuple(self.column("measurement", f) for f in ("x_s", "v_s", "p_l", "p_r"))  # type: ignore[return-value]
 
     def metrics(self) -> dict[str, Any]:
         """The metrics recomputed from the recorded samples (the truth state where recorded, else the
         measurement) by the core's accumulator."""
-        ref = self.frame("reference")
-        meas = self.frame("measurement")
-        truth = self.frame("truth")
-        if len(truth):
-            x, p_l, p_r = truth["x"], truth["p_l"], truth["p_r"]
-            end_stop = bool(truth["end_stop_hit"].iloc[-1])
-        else:
-            x, p_l, p_r = meas["x_s"], meas["p_l"], meas["p_r"]
-            end_stop = False
-        sup = self.frame("supervisor")
-        level_max = int(sup["level"].max()) if len(sup) else 0
-        duration = float(self.scenario["duration"])
+        x, _, p_l, p_r = self._state()
+        hit = self.column("truth", "end_stop_hit")
+        level = self.column("supervisor", "level")
         return _core.metrics_of(
-            [int(k) for k in meas["k"]],
-            list(meas.index.to_numpy(np.float64)),
-            list(x.to_numpy(np.float64)),
-            list(p_l.to_numpy(np.float64)),
-            list(p_r.to_numpy(np.float64)),
-            list(ref["x_d"].to_numpy(np.float64)),
-            list(ref["p_mean_d"].to_numpy(np.float64)),
+            self.column("measurement", "k").tolist(),
+            self.column("measurement", "t").tolist(),
+            x.tolist(),
+            p_l.tolist(),
+            p_r.tolist(),
+            self.column("reference", "x_d").tolist(),
+            self.column("reference", "p_mean_d").tolist(),
             self.nmpc_ratio,
-            duration,
-            end_stop,
-            level_max,
+            float(self.scenario["duration"]),
+            bool(hit[-1]) if len(hit) else False,
+            int(level.max()) if len(level) else 0,
         )
 
     def to_result(self) -> SimResult:
         """The recording as a `pm_axis.SimResult` (for `pm_axis.plots.fig4` and the tables): the truth state
         where recorded, else the measurement; the metrics recomputed (`metrics`)."""
-        meas, cmd, ref, ctrl = (self.frame(n) for n in ("measurement", "command", "reference", "controller"))
-        truth = self.frame("truth")
-        src = truth if len(truth) else meas.rename(columns={"x_s": "x", "v_s": "v"})
-
-        def col(df: pd.DataFrame, name: str) -> np.ndarray:
-            return df[name].to_numpy(np.float64)
-
-        x, p_l, p_r = col(src, "x"), col(src, "p_l"), col(src, "p_r")
-        ex, ep = _core.errors_of(list(x), list(p_l), list(p_r), list(col(ref, "x_d")), list(col(ref, "p_mean_d")))
+        x, v, p_l, p_r = self._state()
+        x_ref, p_mean_ref = self.column("reference", "x_d"), self.column("reference", "p_mean_d")
+        ex, ep = _core.errors_of(x.tolist(), p_l.tolist(), p_r.tolist(), x_ref.tolist(), p_mean_ref.tolist())
         return SimResult(
             scenario=self.scenario,
-            t=meas.index.to_numpy(np.float64),
+            t=self.column("measurement", "t"),
             x=x,
-            v=col(src, "v"),
+            v=v,
             p_l=p_l,
             p_r=p_r,
-            x_ref=col(ref, "x_d"),
-            p_mean_ref=col(ref, "p_mean_d"),
-            f_hat=col(ctrl, "f_hat"),
-            valve_l=col(cmd, "s_l"),
-            valve_r=col(cmd, "s_r"),
+            x_ref=x_ref,
+            p_mean_ref=p_mean_ref,
+            f_hat=self.column("controller", "f_hat"),
+            valve_l=self.column("command", "s_l"),
+            valve_r=self.column("command", "s_r"),
             metrics=self.metrics(),
             timing={},
             extra={"ex_mm": np.asarray(ex), "ep_bar": np.asarray(ep)},
@@ -152,47 +152,16 @@ class Recording:
         )
 
 
-def _mcap() -> Any:
-    try:
-        from mcap.stream_reader import StreamReader
-    except ImportError as e:  # pragma: no cover - depends on the installed extras
-        raise InvalidInput("recording: reading needs the 'record' extra (pip install 'pm-axis[record]')") from e
-    return StreamReader
-
-
 def read(path: str | Path) -> Recording:
     """Read the recording at ``path``. `pm_axis.InvalidInput` for a missing file, a file that is not MCAP or
     an MCAP file without pm-axis topics."""
-    from mcap import records as r
-
     p = Path(path)
     if not p.is_file():
         raise InvalidInput(f"recording: {p} does not exist")
-    with p.open("rb") as fh:
-        if fh.read(8) != b"\x89MCAP0\r\n":
-            raise InvalidInput(f"recording: {p} is not an MCAP file")
-    topics: dict[int, str] = {}
-    rows: dict[str, list[dict[str, Any]]] = {}
-    meta: dict[str, dict[str, str]] = {}
-    complete = False
-    with p.open("rb") as fh:
-        reader = _mcap()(fh)
-        try:
-            for rec in reader.records:
-                if isinstance(rec, r.Channel):
-                    topics[rec.id] = rec.topic
-                elif isinstance(rec, r.Message):
-                    name = topics.get(rec.channel_id)
-                    if name in _NAMES:
-                        rows.setdefault(name, []).append(json.loads(rec.data))
-                elif isinstance(rec, r.Metadata):
-                    meta[rec.name] = dict(rec.metadata)
-                elif isinstance(rec, r.Footer):
-                    complete = True
-        except Exception:  # noqa: BLE001 - any failure past the last complete record is a truncation
-            complete = False
+    raw = _core.read_recording(str(p))
+    meta: dict[str, dict[str, str]] = raw["metadata"]
     run = meta.get("pm_axis.run")
-    if run is None or not (set(topics.values()) & _NAMES):
+    if run is None or not (set(raw["channels"]) & _NAMES):
         raise InvalidInput(f"recording: {p} is an MCAP file without pm-axis topics")
     stored = meta.get("pm_axis.metrics")
     return Recording(
@@ -203,8 +172,8 @@ def read(path: str | Path) -> Recording:
         inner_sample_time=float(run["inner_sample_time"]),
         nmpc_ratio=int(run["nmpc_ratio"]),
         source=run.get("source", ""),
-        truncated=not complete,
+        truncated=not raw["complete"],
         stored_metrics=json.loads(stored["json"]) if stored else None,
-        rows=rows,
+        columns=raw["columns"],
         meta=meta.get("pm_axis.user", {}),
     )

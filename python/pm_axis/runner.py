@@ -26,7 +26,6 @@ from .scenario import Scenario, as_scenario
 __all__ = ["CallbackIO", "Runner", "SimIO", "stats_table"]
 
 
-
 def _scenario_of(controller: object, io: object) -> Scenario:
     for owner in (controller, io):
         sc = getattr(owner, "scenario", None)
@@ -40,7 +39,9 @@ def _scenario_of(controller: object, io: object) -> Scenario:
 
 class Runner(_core.Runner):
     """The real-time loop: reads ``io``, steps ``controller`` and writes the spool commands every ``period``
-    s on absolute deadlines, in its own thread without the GIL (docs/runner.md).
+    s on absolute deadlines, in its own thread without the GIL (docs/runner.md). ``period`` must equal the
+    controller's inner sample time; ``stop()``, Ctrl-C, an IO exception and a controller error all end with
+    the valves closed.
 
     ``record``: an MCAP file (docs/recording.md) that gets every cycle of the run: the measurement, the
     commands, the reference, the controller's desired pressures and observer, the NMPC's diagnostics, the
@@ -74,7 +75,6 @@ class Runner(_core.Runner):
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         pass
-
 
 
 class SimIO(_core.SimIO):

@@ -35,6 +35,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<sim::PyAxisController>()?;
     m.add_function(wrap_pyfunction!(sim::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(record::metrics_of, m)?)?;
+    m.add_function(wrap_pyfunction!(record::read_recording, m)?)?;
     m.add_function(wrap_pyfunction!(record::errors_of, m)?)?;
     m.add_function(wrap_pyfunction!(record::recording_topics, m)?)?;
     m.add_class::<nmpc::PyNmpc>()?;

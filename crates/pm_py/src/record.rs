@@ -3,11 +3,15 @@
 //! core's own accumulator.
 
 use crate::errors::invalid;
+use numpy::PyArray1;
 use pm_core::metrics::{errors, MetricsAccumulator};
+use pm_record::reader::Column;
+use pm_record::topics::TOPICS;
 use pm_record::{create, Recorder, RunInfo};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use std::path::Path;
+use pyo3::types::PyList;
+use std::path::{Path, PathBuf};
 use std::time::{SystemTime, UNIX_EPOCH};
 
 /// The wall-clock time, ns since the Unix epoch (a recording's start time).
@@ -132,4 +136,45 @@ pub fn errors_of(
             )
         })
         .unzip())
+}
+
+/// Reads the recording at `path` (GIL released): `{"columns": {topic: {field: array or list}}, "channels":
+/// [topic], "metadata": {name: {key: value}}, "complete": bool}`; InvalidInput for a file that cannot be
+/// read or is not MCAP.
+#[pyfunction]
+pub fn read_recording<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyDict>> {
+    let shown = path.display().to_string();
+    let bytes = py
+        .detach(|| std::fs::read(&path))
+        .map_err(|e| invalid(format!("recording: cannot read {shown}: {e}")))?;
+    let c = py
+        .detach(|| pm_record::reader::read(&bytes))
+        .map_err(|e| invalid(format!("recording: {shown} {e}")))?;
+    let cols = PyDict::new(py);
+    for (topic, columns) in TOPICS.iter().zip(c.columns) {
+        let d = PyDict::new(py);
+        for (field, col) in topic.fields.iter().zip(columns) {
+            match col {
+                Column::Number(v) => d.set_item(field.name, PyArray1::from_vec(py, v))?,
+                Column::Integer(v) => d.set_item(field.name, PyArray1::from_vec(py, v))?,
+                Column::Boolean(v) => d.set_item(field.name, PyArray1::from_vec(py, v))?,
+                Column::Text(v) => d.set_item(field.name, PyList::new(py, v)?)?,
+            }
+        }
+        cols.set_item(topic.name, d)?;
+    }
+    let meta = PyDict::new(py);
+    for (name, pairs) in c.metadata {
+        let d = PyDict::new(py);
+        for (k, v) in pairs {
+            d.set_item(k, v)?;
+        }
+        meta.set_item(name, d)?;
+    }
+    let out = PyDict::new(py);
+    out.set_item("columns", cols)?;
+    out.set_item("channels", c.channels)?;
+    out.set_item("metadata", meta)?;
+    out.set_item("complete", c.complete)?;
+    Ok(out)
 }

@@ -10,6 +10,7 @@ pub mod crc32;
 mod file;
 pub mod json;
 pub mod mcap;
+pub mod reader;
 mod recorder;
 mod ring_writer;
 pub mod topics;
