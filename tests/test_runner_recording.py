@@ -93,6 +93,7 @@ def test_the_loops_counters_are_stored_at_the_end(runner_run) -> None:
     counters = json.loads(meta["pm_axis.runner"]["json"])
     assert counters["cycles"] == stats["cycles"] and counters["recording_dropped"] == 0
     assert counters["paced"] is False and counters["period_us"] == 1000.0
+    assert recording.read(path).runner == counters
 
 
 def test_the_supervisors_state_is_recorded_every_cycle(tmp_path: Path) -> None:
@@ -197,3 +198,13 @@ def test_cli_run_record_to_a_bad_path_is_one_line_and_exit_2(tmp_path: Path, cap
         assert path.read_bytes() == b"keep me"
         assert main(["run", "rig", "--seconds", "0.01", "--record", str(path), "--force", "--quiet"]) == 0
         assert recording.read(path).source == "runner"
+
+
+def test_cli_metrics_of_a_runner_recording_shows_the_loops_counters(runner_run, capsys) -> None:
+    from pm_axis.cli import main
+
+    _, path, _ = runner_run
+    capsys.readouterr()
+    assert main(["metrics", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "runner: 3000 cycles, 0 overruns, 0 missed deadlines, 0 samples dropped by the recording" in out

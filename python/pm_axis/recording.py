@@ -54,6 +54,9 @@ class Recording:
     stored_metrics: dict[str, Any] | None
     #: Per topic, its fields' values in message order (numpy arrays; lists of texts).
     columns: dict[str, dict[str, Any]] = field(repr=False)
+    #: The runner's counters at a clean end (``cycles``, ``overruns``, ``missed_deadlines``,
+    #: ``recording_dropped``, ``period_us``, ``paced``; the ``pm_axis.runner`` metadata), else None.
+    runner: dict[str, Any] | None = None
     #: What the caller attached to the run (``record_meta=``, e.g. an identification program's ``name`` and
     #: ``purpose``), the ``pm_axis.user`` metadata.
     meta: dict[str, str] = field(default_factory=dict)
@@ -176,4 +179,5 @@ def read(path: str | Path) -> Recording:
         stored_metrics=json.loads(stored["json"]) if stored else None,
         columns=raw["columns"],
         meta=meta.get("pm_axis.user", {}),
+        runner=json.loads(meta["pm_axis.runner"]["json"]) if "pm_axis.runner" in meta else None,
     )

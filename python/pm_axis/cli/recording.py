@@ -59,6 +59,7 @@ def cmd_metrics(args: argparse.Namespace) -> int:
                 "truncated": rec.truncated,
                 "metrics": again,
                 "run_metrics": stored,
+                "runner": rec.runner,
             }
         )
         return 0
@@ -67,6 +68,12 @@ def cmd_metrics(args: argparse.Namespace) -> int:
         for m in METRICS
     ]
     print(text_table(rows, (name, "from the samples", "the run's")))
+    if rec.runner is not None:
+        c = rec.runner
+        print(
+            f"runner: {c['cycles']} cycles, {c['overruns']} overruns, {c['missed_deadlines']} missed deadlines, "
+            f"{c['recording_dropped']} samples dropped by the recording"
+        )
     return 0
 
 
