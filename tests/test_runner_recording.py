@@ -145,8 +145,6 @@ def _start_recording_run(path: Path) -> subprocess.Popen[str]:
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
-        # Ctrl-C must reach the child as KeyboardInterrupt even when this process ignores SIGINT.
-        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     assert p.stderr is not None
     assert p.stderr.readline().startswith("running rig")
