@@ -120,6 +120,18 @@ def test_a_truncated_file_reads_up_to_its_last_chunk_and_says_so(run, tmp_path: 
     np.testing.assert_array_equal(meas.index.to_numpy(), res.t[: len(meas)])
 
 
+def test_a_file_cut_before_its_first_chunk_holds_no_samples_and_is_refused(run, tmp_path: Path) -> None:
+    _, path = run
+    data = path.read_bytes()
+    cut = tmp_path / "early.mcap"
+    # The header, schemas, channels and the run's metadata (a few kB), and part of the first chunk (1 s of
+    # samples, some 200 kB).
+    at = data.index(b"pm_axis.run")
+    cut.write_bytes(data[: at + 20000])
+    with pytest.raises(InvalidInput, match="holds no samples \\(cut short before its first complete chunk\\)"):
+        recording.read(cut)
+
+
 def test_an_existing_file_is_kept_without_force_and_replaced_with_it(tmp_path: Path) -> None:
     path = tmp_path / "old.mcap"
     path.write_bytes(b"keep me")

@@ -156,8 +156,8 @@ class Recording:
 
 
 def read(path: str | Path) -> Recording:
-    """Read the recording at ``path``. `pm_axis.InvalidInput` for a missing file, a file that is not MCAP or
-    an MCAP file without pm-axis topics."""
+    """Read the recording at ``path``. `pm_axis.InvalidInput` for a missing file, a file that is not MCAP, an
+    MCAP file without pm-axis topics, or one that holds no sample."""
     p = Path(path)
     if not p.is_file():
         raise InvalidInput(f"recording: {p} does not exist")
@@ -166,6 +166,9 @@ def read(path: str | Path) -> Recording:
     run = meta.get("pm_axis.run")
     if run is None or not (set(raw["channels"]) & _NAMES):
         raise InvalidInput(f"recording: {p} is an MCAP file without pm-axis topics")
+    if not len(raw["columns"]["/pm_axis/measurement"]["t"]):
+        cut = "" if raw["complete"] else " (cut short before its first complete chunk)"
+        raise InvalidInput(f"recording: {p} holds no samples{cut}")
     stored = meta.get("pm_axis.metrics")
     return Recording(
         path=p,
