@@ -17,6 +17,7 @@ __all__ = [
     "AxisController",
     "simulate",
     "metrics_of",
+    "read_recording",
     "recording_topics",
     "errors_of",
     "Nmpc",
@@ -344,7 +345,7 @@ class SimIO:
 class CallbackIO:
     def __new__(cls, read: Any, write: Any) -> CallbackIO: ...
 
-@final
+@disjoint_base
 class Runner:
     def __new__(
         cls,

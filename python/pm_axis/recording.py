@@ -92,8 +92,8 @@ class Recording:
     def _state(self) -> tuple[Any, Any, Any, Any]:
         """``(x, v, p_l, p_r)``: the truth state where recorded, else the measurement."""
         if len(self.column("truth", "t")):
-            return tuple(self.column("truth", f) for f in ("x", "v", "p_l", "p_r"))  # type: ignore[return-value]
-        return tuple(self.column("measurement", f) for f in ("x_s", "v_s", "p_l", "p_r"))  # type: ignore[return-value]
+            return tuple(self.column("truth", f) for f in ("x", "v", "p_l", "p_r"))
+        return tuple(self.column("measurement", f) for f in ("x_s", "v_s", "p_l", "p_r"))
 
     def metrics(self) -> dict[str, Any]:
         """The metrics recomputed from the recorded samples (the truth state where recorded, else the
