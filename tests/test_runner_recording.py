@@ -115,7 +115,7 @@ def test_a_recording_holds_one_run(tmp_path: Path) -> None:
         runner.run(0.1)
 
 
-def test_the_output_path_is_checked_when_the_runner_is_made(tmp_path: Path) -> None:
+def test_the_output_path_is_checked_when_the_runner_is_made_and_written_when_it_runs(tmp_path: Path) -> None:
     sc = _scenario()
     ctrl = AxisController(sc)
     kept = tmp_path / "kept.mcap"
@@ -125,7 +125,11 @@ def test_the_output_path_is_checked_when_the_runner_is_made(tmp_path: Path) -> N
     assert kept.read_bytes() == b"keep me"
     with pytest.raises(InvalidInput, match="does not exist"):
         Runner(ctrl, SimIO(sc), ctrl.inner_sample_time, record=tmp_path / "no" / "such.mcap")
-    Runner(ctrl, SimIO(sc), ctrl.inner_sample_time, record=kept, force=True).run(0.05)
+    # Checked, not touched, until the run starts: a runner that never runs leaves nothing behind.
+    replacing = Runner(ctrl, SimIO(sc), ctrl.inner_sample_time, record=kept, force=True)
+    Runner(ctrl, SimIO(sc), ctrl.inner_sample_time, record=tmp_path / "never.mcap")
+    assert kept.read_bytes() == b"keep me" and not (tmp_path / "never.mcap").exists()
+    replacing.run(0.05)
     assert recording.read(kept).frame("measurement").shape[0] == 50
 
 

@@ -1,5 +1,6 @@
-//! The runner's recording (`Runner(..., record=path)`): the file is created and checked when the
-//! runner is made; a run starts the writer thread (`pm_record::RingWriter`) that drains the loop's ring;
+//! The runner's recording (`Runner(..., record=path)`): the path is checked when the runner is made
+//! (nothing is created or changed until its run starts); the run creates the file and starts the writer
+//! thread (`pm_record::RingWriter`) that drains the loop's ring;
 //! the run's end drains the rest and writes the loop's counters and the summary. One recording holds one
 //! run. What went wrong with the recording (a write error, dropped samples) is a warning at the end of
 //! the run, never a reason to stop the axis.
@@ -7,10 +8,9 @@
 use crate::errors::invalid;
 use pm_core::runner::SampleRing;
 use pm_record::json::{object, Value};
-use pm_record::{create, Recorder, RingWriter, RunInfo};
+use pm_record::{check, create, Recorder, RingWriter, RunInfo};
 use pyo3::prelude::*;
-use std::fs::File;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 /// Samples the ring holds: 8.192 s at 1 kHz, far more than the writer thread ever falls behind.
@@ -18,7 +18,7 @@ pub const RING_CAPACITY: usize = 8192;
 
 /// A runner's recording: the file until its run starts, then the writer thread.
 pub struct RunnerRecording {
-    pending: Option<(File, RunInfo)>,
+    pending: Option<(PathBuf, bool, RunInfo)>,
     writer: Option<RingWriter>,
     /// The ring the loop pushes into.
     pub ring: Arc<SampleRing>,
@@ -34,24 +34,32 @@ pub struct Counters {
 }
 
 impl RunnerRecording {
-    /// Creates the file at `path` (its folder must exist; an existing file only with `force`).
+    /// Checks the path (its folder must exist; an existing file only with `force`).
     pub fn new(path: &Path, force: bool, info: RunInfo) -> PyResult<Self> {
-        let file = create(path, force).map_err(|e| invalid(e.to_string()))?;
+        check(path, force).map_err(|e| invalid(e.to_string()))?;
         Ok(RunnerRecording {
-            pending: Some((file, info)),
+            pending: Some((path.to_path_buf(), force, info)),
             writer: None,
             ring: Arc::new(SampleRing::new(RING_CAPACITY)),
         })
     }
 
-    /// Starts the writer thread of the run about to start (its start time now).
+    /// Creates the file and starts the writer thread of the run about to start (its start time now).
     pub fn start(&mut self) -> PyResult<()> {
-        let Some((file, mut info)) = self.pending.take() else {
+        let Some((path, force, mut info)) = self.pending.take() else {
             return Err(invalid(
                 "Runner: its recording holds one run (make a new Runner with another record= file)",
             ));
         };
         info.start_ns = crate::record::now_ns();
+        let file = match create(&path, force) {
+            Ok(f) => f,
+            Err(e) => {
+                // Nothing was written: the run may be started again once the path is fixed.
+                self.pending = Some((path, force, info));
+                return Err(invalid(e.to_string()));
+            }
+        };
         let rec = Recorder::new(file, &info).map_err(|e| invalid(e.to_string()))?;
         self.writer = Some(RingWriter::spawn(self.ring.clone(), rec).map_err(|e| invalid(e.0))?);
         Ok(())

@@ -1,5 +1,5 @@
 //! The output file of a recording, checked before a run starts: its folder exists, an existing file is
-//! replaced only when asked, the file can be written.
+//! replaced only when asked, the file can be written ([`check`] without creating it, [`create`]).
 
 use std::fmt;
 use std::fs::{File, OpenOptions};
@@ -16,6 +16,21 @@ impl fmt::Display for RecordError {
 }
 
 impl std::error::Error for RecordError {}
+
+/// Checks that [`create`] would succeed at `path` now, and leaves the file system as it was (an existing
+/// file untouched, no new file left behind): what a runner made long before its run checks.
+pub fn check(path: &Path, force: bool) -> Result<(), RecordError> {
+    if path.exists() && force && !path.is_dir() {
+        return OpenOptions::new()
+            .write(true)
+            .open(path)
+            .map(drop)
+            .map_err(|e| RecordError(format!("record: cannot write {}: {e}", path.display())));
+    }
+    create(path, force)?;
+    std::fs::remove_file(path)
+        .map_err(|e| RecordError(format!("record: cannot write {}: {e}", path.display())))
+}
 
 /// Creates the file at `path`: its folder must exist; an existing file is an error unless `force`.
 pub fn create(path: &Path, force: bool) -> Result<File, RecordError> {

@@ -15,6 +15,6 @@ mod recorder;
 mod ring_writer;
 pub mod topics;
 
-pub use file::{create, RecordError};
+pub use file::{check, create, RecordError};
 pub use recorder::{metrics_json, Recorder, RunInfo, CHUNK_SPAN_NS};
 pub use ring_writer::RingWriter;
