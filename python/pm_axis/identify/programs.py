@@ -191,6 +191,48 @@ def _mass_test(durations: Sequence[float], lo: float, hi: float, dt: float) -> P
     return Program("mass", "mass", "closed_loop", t, cols)
 
 
+def _reference(
+    x0: float, p_mean0: float, moves: Sequence[dict[str, float]], t: NDArray[np.float64]
+) -> dict[str, NDArray[np.float64]]:
+    """The closed-loop reference columns of ``moves`` (each with ``start``, ``duration`` and ``x`` or ``p_mean``)."""
+    out = _core.sample_moves(
+        x0,
+        p_mean0,
+        np.array([0 if "x" in m else 1 for m in moves], dtype=np.int64),
+        np.array([m["start"] for m in moves], dtype=np.float64),
+        np.array([m["duration"] for m in moves], dtype=np.float64),
+        np.array([m["x"] if "x" in m else m["p_mean"] for m in moves], dtype=np.float64),
+        t,
+    )
+    r = np.asarray(out, dtype=np.float64)
+    return {"x_ref": r[:, 0], "v_ref": r[:, 1], "a_ref": r[:, 2], "p_mean_ref": r[:, 4]}
+
+
+def _sweep_test(
+    positions: tuple[float, float], mean_pressures: tuple[float, float], durations: Sequence[float], dt: float
+) -> Program:
+    """Moves between ``positions`` (m), one per duration of ``durations`` (s), 0.3 s apart, ending at mid-stroke,
+    while the mean-pressure reference moves between ``mean_pressures`` (Pa) all along, half a move behind: the
+    position, the acceleration and the mean pressure vary independently."""
+    lo, hi = positions
+    rest = 0.3
+    starts = np.concatenate([[0.5], 0.5 + np.cumsum([d + rest for d in durations])])[: len(durations)]
+    targets = [(lo, hi)[i % 2] for i in range(len(durations) - 1)] + [0.5 * (X_RANGE[0] + X_RANGE[1])]
+    moves: list[dict[str, float]] = [
+        {"start": float(s), "duration": float(d), "x": float(x)}
+        for s, d, x in zip(starts, durations, targets, strict=True)
+    ]
+    mids = [float(s + 0.5 * d) for s, d in zip(starts, durations, strict=True)]
+    end = float(starts[-1] + durations[-1] + rest)
+    for i, m in enumerate(mids):
+        stop = mids[i + 1] - 0.05 if i + 1 < len(mids) else end
+        moves.append({"start": m, "duration": stop - m, "p_mean": float(mean_pressures[i % 2])})
+    t = _grid(end + 0.2, dt)
+    p0 = 0.5 * (mean_pressures[0] + mean_pressures[1])
+    cols = _reference(0.5 * (X_RANGE[0] + X_RANGE[1]), p0, moves, t)
+    return Program(f"sweep_{lo * 1e3:03.0f}_{hi * 1e3:03.0f}mm", "closed_loop", "closed_loop", t, cols)
+
+
 def experiments(
     *,
     dt: float = 1e-3,
@@ -208,6 +250,11 @@ def experiments(
     friction_ramp: float = 0.25,
     mass_durations: Sequence[float] = (0.8, 0.6, 0.45),
     mass_stroke: tuple[float, float] = (0.06, 0.25),
+    sweeps: Sequence[tuple[tuple[float, float], tuple[float, float]]] = (
+        ((0.03, 0.28), (3.75e5, 4.5e5)),
+        ((0.08, 0.23), (3.5e5, 5.5e5)),
+    ),
+    sweep_durations: Sequence[float] = (1.2, 1.0, 0.8, 1.5, 0.7, 1.0),
 ) -> list[Program]:
     """The identification programs for a rig like the paper's (stroke 0.31 m, 7 bar supply, ~30 kg).
 
@@ -221,7 +268,13 @@ def experiments(
       opening), one run per pair: different pressure levels;
     - constant-velocity moves in closed loop, a +v/-v pair at each of ``friction_speeds`` (m/s) over the
       same positions around mid-stroke;
-    - acceleration runs in closed loop: moves over ``mass_stroke`` with the ``mass_durations`` (s).
+    - acceleration runs in closed loop: moves over ``mass_stroke`` with the ``mass_durations`` (s);
+    - sweeps in closed loop (purpose ``closed_loop``, for the fit from motion alone, `fit_force_difference`):
+      for each ``((x_lo, x_hi), (p_lo, p_hi))`` of ``sweeps``, moves between the two positions (m) with the
+      ``sweep_durations`` (s) while the mean-pressure reference moves between the two levels (Pa), half a move
+      behind. The default levels keep both muscles pulling (neither force near the plant's clip at 0) and
+      both pressures within the controller's limits on a rig like the paper's: 3.75..4.5 bar over nearly the
+      whole stroke, 3.5..5.5 bar around mid-stroke.
     """
     progs: list[Program] = []
     for m in ("l", "r"):
@@ -236,4 +289,7 @@ def experiments(
         progs.append(_friction_test(v, friction_ramp, dt))
     if mass_durations:
         progs.append(_mass_test(mass_durations, *mass_stroke, dt))
+    if sweep_durations:
+        for xs, ps in sweeps:
+            progs.append(_sweep_test(xs, ps, sweep_durations, dt))
     return progs

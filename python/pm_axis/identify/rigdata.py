@@ -16,7 +16,9 @@ x_held   m      position the bench holds or moves the carriage to (bench and hel
 ======== ====== ============================================================================
 
 ``purpose`` names the fit the experiment serves: ``force_map``, ``volume_map``, ``valve``, ``friction``
-or ``mass``; ``muscle`` (``l`` or ``r``) the muscle a force test loads.
+or ``mass``, or ``closed_loop`` for any other run of the closed loop on a free carriage (what the fit from
+motion alone, `fit_force_difference`, reads besides the friction and mass runs; a recording of a run
+without a program's purpose is one); ``muscle`` (``l`` or ``r``) the muscle a force test loads.
 """
 
 from __future__ import annotations
@@ -45,7 +47,7 @@ COLUMNS: dict[str, str] = {
 }
 REQUIRED = ("t", "x", "p_l", "p_r", "s_l", "s_r")
 OPTIONAL = ("v", "force", "x_held")
-PURPOSES = ("force_map", "volume_map", "valve", "friction", "mass")
+PURPOSES = ("force_map", "volume_map", "valve", "friction", "mass", "closed_loop")
 
 # Plausible ranges of each channel in SI units; a value outside says "wrong unit" (bar, mm, kN, ms).
 _RANGES: dict[str, tuple[float, float, str]] = {
