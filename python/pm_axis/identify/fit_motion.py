@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
@@ -52,6 +52,9 @@ class _Windows:
     v_mean: NDArray[np.float64]
     v: list[NDArray[np.float64]]
     t: list[NDArray[np.float64]]
+    #: Per window: mean measured position and mean pressure (p_l + p_r) / 2.
+    x_mean: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
+    p_mean: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
 
     def friction_integral(self, th: NDArray[np.float64]) -> NDArray[np.float64]:
         """The trapezoid integral of the friction force over each window (one kernel call for all)."""
@@ -79,19 +82,25 @@ class _Windows:
             self.v_mean[idx],
             [self.v[i] for i in idx],
             [self.t[i] for i in idx],
+            self.x_mean[idx],
+            self.p_mean[idx],
         )
 
 
-def _windows(tests: Sequence[RigData], force_map: dict[str, list[float]], window: float, v_min: float) -> _Windows:
+def _windows(
+    tests: Sequence[RigData], force_map: dict[str, list[float]], window: float, v_min: float, min_force: float = 0.0
+) -> _Windows:
+    """The windows of ``window`` s of ``tests`` whose velocity keeps its sign with ``|v| >= v_min`` and where
+    both muscles' forces by ``force_map`` exceed ``min_force`` (N) throughout (the plant clips a force at 0)."""
     names: list[str] = []
-    dv, i_net, i_basis, dur, vm = [], [], [], [], []
+    dv, i_net, i_basis, dur, vm, xm, pm = [], [], [], [], [], [], []
     vs: list[NDArray[np.float64]] = []
     ts: list[NDArray[np.float64]] = []
     for d in tests:
         v = d.velocity()
         c = np.array(list(force_map["fbar"]) + list(force_map["f"]), dtype=np.float64)
         reg_l, reg_r = force_regressors("l", d.x, d.p_l), force_regressors("r", d.x, d.p_r)
-        ok = (reg_l @ c > 0) & (reg_r @ c > 0)
+        ok = (reg_l @ c > min_force) & (reg_r @ c > min_force)
         reg = reg_l - reg_r
         dt = float(np.median(np.diff(d.t)))
         w = max(int(round(window / dt)), 2)
@@ -110,6 +119,8 @@ def _windows(tests: Sequence[RigData], force_map: dict[str, list[float]], window
         i_net.append(basis @ c)
         dur.append(tt[:, -1] - tt[:, 0])
         vm.append(vv.mean(axis=1))
+        xm.append(d.x[idx].mean(axis=1))
+        pm.append(0.5 * (d.p_l[idx] + d.p_r[idx]).mean(axis=1))
         vs += list(vv)
         ts += list(tt)
 
@@ -117,7 +128,7 @@ def _windows(tests: Sequence[RigData], force_map: dict[str, list[float]], window
         return np.concatenate(parts) if parts else np.zeros(0)
 
     ib = np.concatenate(i_basis) if i_basis else np.zeros((0, 8))
-    return _Windows(names, cat(dv), cat(i_net), ib, cat(dur), cat(vm), vs, ts)
+    return _Windows(names, cat(dv), cat(i_net), ib, cat(dur), cat(vm), vs, ts, cat(xm), cat(pm))
 
 
 def _force_map(force_map: FitResult | dict[str, list[float]]) -> tuple[dict[str, list[float]], FitResult | None]:
