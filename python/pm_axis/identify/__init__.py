@@ -18,10 +18,17 @@ docs/identify.md has the details). On a rig with effects the model lacks (hyster
 sags) they do not hold: `RigModel.warnings` flags a fit whose residuals are not white (a lag-1 autocorrelation
 far from 0) or whose values sit outside the model's assumptions (static friction below Coulomb's, a value at a
 bound), and ``pm-axis identify`` prints these warnings.
+
+Without a load cell (recordings of the runner: closed-loop runs of a free carriage), `identify_rig` fits what
+motion determines, jointly: the force map's part that the force difference F_l - F_r holds (Fbar and the
+part of f odd about mid-stroke; f's even part cancels and stays the datasheet's) and the friction, with the
+mass fixed (motion sees force / mass only), and leaves the volume map and valve out of the model unless their
+experiments are there too (`fit_force_difference`, docs/identify.md "From recordings").
 """
 
-from .compare import comparison, force_map_error, format_table, truth_of, volume_error
+from .compare import comparison, force_difference_error, force_map_error, format_table, truth_of, volume_error
 from .fit_force import fit_force_map
+from .fit_force_motion import fit_force_difference
 from .fit_motion import fit_friction, fit_mass
 from .fit_result import FitResult, Trace
 from .fit_valve import fit_valve
@@ -43,11 +50,13 @@ __all__ = [
     "as_plant",
     "comparison",
     "experiments",
+    "fit_force_difference",
     "fit_force_map",
     "fit_friction",
     "fit_mass",
     "fit_valve",
     "fit_volume_map",
+    "force_difference_error",
     "force_map_error",
     "format_table",
     "identify_rig",

@@ -11,9 +11,18 @@ import numpy as np
 from ..scenario import Scenario, as_scenario
 from ..trajectory import PRESSURE_LIMITS, X_RANGE
 from . import _model
+from .fit_force_motion import force_difference
 from .rig_model import RigModel
 
-__all__ = ["truth_of", "force_map_error", "volume_error", "comparison", "format_table", "WORKING_RANGE"]
+__all__ = [
+    "truth_of",
+    "force_map_error",
+    "force_difference_error",
+    "volume_error",
+    "comparison",
+    "format_table",
+    "WORKING_RANGE",
+]
 
 #: Contraction (m) and absolute pressure (Pa) ranges on which the maps are compared.
 WORKING_RANGE = (X_RANGE, PRESSURE_LIMITS)
@@ -51,6 +60,17 @@ def force_map_error(fitted: dict[str, list[float]], true: dict[str, list[float]]
     return float(np.max(np.abs(ff - ft)[pos]) / np.max(ft))
 
 
+def force_difference_error(fitted: dict[str, list[float]], true: dict[str, list[float]], n: int = 30) -> float:
+    """Largest |(F_l - F_r)_fit - (F_l - F_r)_true| of the unclipped maps on the working range (every position
+    and each muscle's pressure on its own, an n^3 grid), relative to the largest true |F_l - F_r| there: the
+    accuracy of what closed-loop motion determines (`fit_force_difference`)."""
+    (x0, x1), (p0, p1) = WORKING_RANGE
+    x, p_l, p_r = (a.ravel() for a in np.meshgrid(np.linspace(x0, x1, n), *(2 * [np.linspace(p0, p1, n)])))
+    ft = force_difference(true, x, p_l, p_r)
+    ff = force_difference(fitted, x, p_l, p_r)
+    return float(np.max(np.abs(ff - ft)) / np.max(np.abs(ft)))
+
+
 def volume_error(fitted: dict[str, Any], true: dict[str, Any]) -> float:
     """Largest |V_fit - V_true| / V_true on the working range."""
     dl, p = _grid()
@@ -60,19 +80,37 @@ def volume_error(fitted: dict[str, Any], true: dict[str, Any]) -> float:
 
 
 def comparison(model: RigModel, truth: dict[str, Any]) -> list[tuple[str, float, float, float, str]]:
-    """Rows (quantity, true, fitted, standard error, unit); the maps as their largest relative error."""
+    """Rows (quantity, true, fitted, standard error, unit); the maps as their largest relative error. A model from
+    motion alone has the force difference's error for the force map's, its fixed mass (no standard error) and
+    no rows for the fits it lacks."""
     d = model.to_dict()
     se = model.std_errors()
-    rows: list[tuple[str, float, float, float, str]] = [
-        ("force map error (of max force)", 0.0, force_map_error(d["force_map"], truth["force_map"]), float("nan"), ""),
-        ("volume map error", 0.0, volume_error(d["volume_map"], truth["volume_map"]), float("nan"), ""),
-        ("mass", truth["mass"], d["mass"], se["mass"]["mass"], "kg"),
-    ]
-    for k, u in (("sonic_conductance", "m^3/(s Pa)"), ("critical_ratio", ""), ("time_constant", "s")):
-        rows.append((f"valve {k}", truth["valve"][k], d["valve"][k], se["valve"][k], u))
-    rows.append(
-        ("supply_pressure", truth["supply_pressure"], d["supply_pressure"], se["valve"]["supply_pressure"], "Pa")
-    )
+    rows: list[tuple[str, float, float, float, str]] = []
+    if model.from_motion:
+        err = force_difference_error(d["force_map"], truth["force_map"])
+        rows.append(("force difference error (of max |F_l - F_r|)", 0.0, err, float("nan"), ""))
+    else:
+        rows.append(
+            (
+                "force map error (of max force)",
+                0.0,
+                force_map_error(d["force_map"], truth["force_map"]),
+                float("nan"),
+                "",
+            )
+        )
+    if "volume_map" in d:
+        rows.append(("volume map error", 0.0, volume_error(d["volume_map"], truth["volume_map"]), float("nan"), ""))
+    if model.from_motion:
+        rows.append(("mass (fixed)", truth["mass"], d["mass"], float("nan"), "kg"))
+    else:
+        rows.append(("mass", truth["mass"], d["mass"], se["mass"]["mass"], "kg"))
+    if "valve" in d:
+        for k, u in (("sonic_conductance", "m^3/(s Pa)"), ("critical_ratio", ""), ("time_constant", "s")):
+            rows.append((f"valve {k}", truth["valve"][k], d["valve"][k], se["valve"][k], u))
+        rows.append(
+            ("supply_pressure", truth["supply_pressure"], d["supply_pressure"], se["valve"]["supply_pressure"], "Pa")
+        )
     for k, u in (("coulomb", "N"), ("static", "N"), ("stribeck_velocity", "m/s"), ("viscous", "N s/m")):
         rows.append((f"friction {k}", truth["friction"][k], d["friction"][k], se["friction"][k], u))
     return rows
@@ -83,6 +121,11 @@ def _is_error_row(name: str) -> bool:
     return name.endswith("error") or "error (" in name
 
 
+def _se(s: float) -> str:
+    """A standard error for the tables; none (a fixed value) is blank."""
+    return f"{s:.2g}" if np.isfinite(s) else ""
+
+
 def format_table(rows: list[tuple[str, float, float, float, str]]) -> str:
     """A plain-text table of `comparison` rows."""
     out = [f"{'quantity':<32} {'true':>12} {'fitted':>12} {'std error':>10}  unit", "-" * 76]
@@ -90,7 +133,7 @@ def format_table(rows: list[tuple[str, float, float, float, str]]) -> str:
         if _is_error_row(name):
             out.append(f"{name:<32} {'':>12} {f * 100:>11.3f}% {'':>10}")
         else:
-            out.append(f"{name:<32} {t:>12.5g} {f:>12.5g} {s:>10.2g}  {u}")
+            out.append(f"{name:<32} {t:>12.5g} {f:>12.5g} {_se(s):>10}  {u}")
     return "\n".join(out)
 
 
@@ -101,7 +144,7 @@ def format_markdown(rows: list[tuple[str, float, float, float, str]]) -> str:
         if _is_error_row(name):
             out.append(f"| {name} | | {f * 100:.3f} % | | |")
         else:
-            out.append(f"| {name} | {t:.5g} | {f:.5g} | {s:.2g} | {u} |")
+            out.append(f"| {name} | {t:.5g} | {f:.5g} | {_se(s)} | {u} |")
     return "\n".join(out)
 
 

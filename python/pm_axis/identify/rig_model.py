@@ -1,13 +1,18 @@
 """`identify_rig`: every fit in the order they depend on each other, giving a `RigModel`: the model keys of a
 scenario's ``[plant]`` (and of the controller's model): force map (4), volume map (2), mass (5), valve,
 supply pressure, friction, polytropic exponent and temperature of (3).
+
+Two routes, by the data: with force tests (a load cell), every fit from its own experiments; without, from
+closed-loop runs of a free carriage alone (what recordings of the runner give): the force map's part that
+F_l - F_r holds and the friction (`fit_force_difference`), the mass fixed, and the volume map and valve only
+if their experiments are there too (the model then leaves them out, and `RigModel.notes` says so).
 """
 
 from __future__ import annotations
 
 import copy
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -15,6 +20,7 @@ from ..errors import InvalidInput
 from ..scenario import Scenario
 from . import _model
 from .fit_force import fit_force_map, force_map_of
+from .fit_force_motion import MOTION_PURPOSES, fit_force_difference, split_motion_fit
 from .fit_motion import FRICTION_BOUNDS, fit_friction, fit_mass, friction_of, motion_covariance
 from .fit_result import FitResult
 from .fit_valve import fit_valve, valve_of
@@ -22,6 +28,9 @@ from .fit_volume import DATASHEET_VOLUME, fit_volume_map, volume_map_of
 from .rigdata import RigData
 
 __all__ = ["RigModel", "identify_rig", "as_plant", "MODEL_KEYS"]
+
+#: The purposes the route with force tests needs, every one.
+_CSV_PURPOSES = ("force_map", "volume_map", "valve", "friction", "mass")
 
 MODEL_KEYS = (
     "force_map",
@@ -37,39 +46,59 @@ MODEL_KEYS = (
 
 @dataclass
 class RigModel:
-    """An identified rig: one `FitResult` per fit, and the fixed gas parameters."""
+    """An identified rig: one `FitResult` per fit, and the fixed gas parameters.
+
+    From closed-loop motion alone (no force test) the volume map and valve are None unless their experiments
+    were there, ``mass`` is the fixed mass (kg) the force map and friction are relative to, and `notes` says
+    what was not fitted and why; `to_dict` then holds only what was identified."""
 
     force_map: FitResult
-    volume_map: FitResult
-    valve: FitResult
+    volume_map: FitResult | None
+    valve: FitResult | None
     friction: FitResult
-    mass: FitResult
+    mass: FitResult | float
     polytropic_exponent: float
     temperature: float
+    #: What the data did not determine, one line each (`summary` ends with them).
+    notes: list[str] = field(default_factory=list)
 
     @property
     def fits(self) -> dict[str, FitResult]:
-        return {
+        """The fits made, by name (a fit the data did not allow is absent)."""
+        out = {
             "force_map": self.force_map,
             "volume_map": self.volume_map,
             "valve": self.valve,
             "friction": self.friction,
             "mass": self.mass,
         }
+        return {k: f for k, f in out.items() if isinstance(f, FitResult)}
+
+    @property
+    def from_motion(self) -> bool:
+        """Whether the force map and friction come from closed-loop motion alone (the mass then fixed)."""
+        return not isinstance(self.mass, FitResult)
+
+    @property
+    def mass_value(self) -> float:
+        """The carriage mass, kg: fitted, or fixed (from motion alone)."""
+        return self.mass.value("mass") if isinstance(self.mass, FitResult) else float(self.mass)
 
     def to_dict(self) -> dict[str, Any]:
-        """The model keys, usable as a scenario's ``plant`` or as the controller's model."""
-        valve, supply = valve_of(self.valve)
-        return {
-            "force_map": force_map_of(self.force_map),
-            "volume_map": volume_map_of(self.volume_map),
-            "mass": self.mass.value("mass"),
-            "valve": valve,
-            "supply_pressure": supply,
-            "friction": friction_of(self.friction),
-            "polytropic_exponent": float(self.polytropic_exponent),
-            "temperature": float(self.temperature),
-        }
+        """The model keys, usable as a scenario's ``plant`` or as the controller's model: every key the data
+        determined (without a volume map and valve fit, neither they, the supply pressure nor the gas
+        constants of (3) they use)."""
+        out: dict[str, Any] = {"force_map": force_map_of(self.force_map)}
+        if self.volume_map is not None:
+            out["volume_map"] = volume_map_of(self.volume_map)
+        out["mass"] = self.mass_value
+        if self.valve is not None:
+            out["valve"], out["supply_pressure"] = valve_of(self.valve)
+        out["friction"] = friction_of(self.friction)
+        if self.volume_map is not None or self.valve is not None:
+            out["polytropic_exponent"] = float(self.polytropic_exponent)
+            out["temperature"] = float(self.temperature)
+        return out
 
     def std_errors(self) -> dict[str, dict[str, float]]:
         """Standard error of every fitted value, by fit and parameter name."""
@@ -99,8 +128,8 @@ class RigModel:
         return text
 
     def summary(self) -> str:
-        """Every fit's values, standard errors and residual RMS."""
-        return "\n".join(f"{k}:\n{f.summary()}" for k, f in self.fits.items())
+        """Every fit's values, standard errors and residual RMS, then the `notes`."""
+        return "\n".join([f"{k}:\n{f.summary()}" for k, f in self.fits.items()] + [f"note: {n}" for n in self.notes])
 
     def report(self, path: str | Path) -> None:
         """A figure: data against fitted model for each experiment, with residuals (needs matplotlib)."""
@@ -115,34 +144,77 @@ def identify_rig(
     polytropic_exponent: float = _model.PRESETS["polytropic_exponent"],
     temperature: float = _model.PRESETS["temperature"],
     prior_mass: float = 30.0,
+    base_force_map: str | Mapping[str, Sequence[float]] = "datasheet",
 ) -> RigModel:
-    """Identify the rig from its recorded experiments (one `RigData` each, every purpose present).
+    """Identify the rig from its recorded experiments (one `RigData` each).
 
-    Order: volume map (closed-valve motions and ``reference_volume``, the muscle's volume at one contraction,
-    default the datasheet muscle's), valve (with that volume), force map (force tests), friction (with the
-    force map and ``prior_mass``), mass (with force map and friction), then friction and mass once more with
-    the fitted mass; the covariance of friction and mass is their joint one (`motion_covariance`).
+    With force tests (purpose ``force_map``) every purpose must be present; the order: volume map
+    (closed-valve motions and ``reference_volume``, the muscle's volume at one contraction, default the
+    datasheet muscle's), valve (with that volume), force map (force tests), friction (with the force map and
+    ``prior_mass``), mass (with force map and friction), then friction and mass once more with the fitted
+    mass; the covariance of friction and mass is their joint one (`motion_covariance`). Runs of purpose
+    ``closed_loop`` are not used on this route.
+
+    Without force tests, from closed-loop runs (purposes ``friction``, ``mass``, ``closed_loop``; recordings):
+    the force map's part the force difference F_l - F_r determines and the friction, jointly
+    (`fit_force_difference`), with the mass fixed at ``prior_mass`` and the rest of the force map
+    ``base_force_map``'s; the volume map and valve as above if their experiments are among the data, else left
+    out of the model (`RigModel.notes` says what was not fitted).
     """
     if not datasets:
         raise InvalidInput("datasets: no experiments given")
-    have = {d.purpose for d in datasets}
-    missing = [p for p in ("force_map", "volume_map", "valve", "friction", "mass") if p not in have]
-    if missing:
-        raise InvalidInput(f"datasets: no experiment for {', '.join(missing)} (have: {', '.join(sorted(have))})")
     names = [d.name for d in datasets]
     dup = {n for n in names if names.count(n) > 1}
     if dup:
         raise InvalidInput(f"datasets: experiment names must be unique ({', '.join(sorted(dup))} repeat)")
-    vol = fit_volume_map(datasets, reference_volume, polytropic_exponent)
-    valve = fit_valve(datasets, vol, polytropic_exponent, temperature)
-    fmap = fit_force_map(datasets)
-    fric = fit_friction(datasets, fmap, prior_mass)
-    mass = fit_mass(datasets, fmap, fric)
-    fric = fit_friction(datasets, fmap, mass)
-    mass = fit_mass(datasets, fmap, fric)
-    cov = motion_covariance(datasets, fmap, fric, mass)
-    fric.covariance, mass.covariance = cov[:4, :4], cov[4:, 4:]
-    return RigModel(fmap, vol, valve, fric, mass, float(polytropic_exponent), float(temperature))
+    have = {d.purpose for d in datasets}
+    n, temp = float(polytropic_exponent), float(temperature)
+    if "force_map" in have or not have & set(MOTION_PURPOSES):
+        missing = [p for p in _CSV_PURPOSES if p not in have]
+        if missing:
+            raise InvalidInput(f"datasets: no experiment for {', '.join(missing)} (have: {', '.join(sorted(have))})")
+        vol = fit_volume_map(datasets, reference_volume, polytropic_exponent)
+        valve = fit_valve(datasets, vol, polytropic_exponent, temperature)
+        fmap = fit_force_map(datasets)
+        fric = fit_friction(datasets, fmap, prior_mass)
+        mass = fit_mass(datasets, fmap, fric)
+        fric = fit_friction(datasets, fmap, mass)
+        mass = fit_mass(datasets, fmap, fric)
+        cov = motion_covariance(datasets, fmap, fric, mass)
+        fric.covariance, mass.covariance = cov[:4, :4], cov[4:, 4:]
+        return RigModel(fmap, vol, valve, fric, mass, n, temp)
+    return _from_motion(datasets, reference_volume, n, temp, float(prior_mass), base_force_map)
+
+
+def _from_motion(
+    datasets: Sequence[RigData],
+    reference_volume: tuple[float, ...],
+    n: float,
+    temp: float,
+    mass: float,
+    base_force_map: str | Mapping[str, Sequence[float]],
+) -> RigModel:
+    """`identify_rig` without force tests: the force difference and friction from the closed-loop runs, the
+    volume map and valve where their experiments are, notes on what was not fitted."""
+    have = {d.purpose for d in datasets}
+    base = f"the {base_force_map} map" if isinstance(base_force_map, str) else "the base map"
+    notes = [
+        "force_map: from closed-loop motion alone (no force test): Fbar and the part of f odd about mid-stroke "
+        f"fitted; f's even part cancels in F_l - F_r (not identifiable) and is {base}'s",
+        f"mass: {mass:g} kg, fixed (motion alone sees force / mass: the force map and friction are relative to it)",
+    ]
+    fmap, fric = split_motion_fit(fit_force_difference(datasets, base_force_map, mass))
+    vol = fit_volume_map(datasets, reference_volume, n) if "volume_map" in have else None
+    valve = fit_valve(datasets, vol, n, temp) if vol is not None and "valve" in have else None
+    if vol is None:
+        notes.append(
+            "volume_map: not identified (no closed-valve motion, purpose volume_map, among the data; closed-loop "
+            "runs do not give one): left out of the model"
+        )
+    if valve is None:
+        why = "no valve test, purpose valve, among the data" if "valve" not in have else "it needs the volume map"
+        notes.append(f"valve: not identified ({why}): left out of the model, with the supply pressure")
+    return RigModel(fmap, vol, valve, fric, mass, n, temp, notes)
 
 
 def as_plant(model: Mapping[str, Any], base: Mapping[str, Any] | None = None) -> dict[str, Any]:
