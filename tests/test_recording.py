@@ -98,7 +98,7 @@ def test_to_rigdata_holds_the_measurements_and_commands(run) -> None:
     meas = rec.frame("measurement")
     np.testing.assert_array_equal(rd.x, meas["x_s"].to_numpy())
     np.testing.assert_array_equal(rd.s_l, res.valve_l)
-    assert rd.purpose == "valve"
+    assert rd.purpose == "closed_loop" and rd.name == path.stem  # no program in the meta: any closed-loop run
 
 
 def test_a_coarser_interval_still_reports_the_runs_metrics(tmp_path: Path) -> None:

@@ -135,12 +135,17 @@ class Recording:
             extra={"ex_mm": np.asarray(ex), "ep_bar": np.asarray(ep)},
         )
 
-    def to_rigdata(self, purpose: str = "valve", name: str | None = None) -> RigData:
-        """The recorded measurements and commands as `pm_axis.identify.RigData` (for ``purpose``'s fit)."""
+    def to_rigdata(self, purpose: str | None = None, name: str | None = None) -> RigData:
+        """The recorded measurements and commands as `pm_axis.identify.RigData`, for ``purpose``'s fit.
+
+        Without ``purpose`` or ``name``: the ``purpose`` and ``program`` of `meta` (what the runner stores for an
+        identification program, ``record_meta={"program": ..., "purpose": ...}``), else ``closed_loop`` (any run
+        of the closed loop: a recording always is one) and the file's stem.
+        """
         meas, cmd = self.frame("measurement"), self.frame("command")
         return RigData(
-            name=name or self.path.stem,
-            purpose=purpose,
+            name=name or self.meta.get("program") or self.path.stem,
+            purpose=purpose or self.meta.get("purpose") or "closed_loop",
             t=meas.index.to_numpy(np.float64),
             x=meas["x_s"].to_numpy(np.float64),
             v=meas["v_s"].to_numpy(np.float64),
