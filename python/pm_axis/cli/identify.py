@@ -24,6 +24,8 @@ __all__ = ["add_parser", "cmd_identify", "SECTIONS"]
 
 #: The TOML tables `fit --section` may write the model keys under (the scenario sections taking them).
 SECTIONS = ("plant", "controller.model")
+#: What `fit` reads: CSV experiments and MCAP recordings.
+_SUFFIXES = (".csv", ".mcap")
 
 _DESCRIPTIONS = {
     "identify": "Identifies a rig's model: write the test programs (experiments), fit the recorded experiments to "
@@ -31,8 +33,12 @@ _DESCRIPTIONS = {
     "need scipy: pip install 'pm-axis[identify]'.",
     "experiments": "Writes one CSV file per test program (the column format `fit` reads) into DIR, created if "
     "missing: force tests, valve fill and vent steps, closed-valve motions, constant-velocity and acceleration runs.",
-    "fit": "Fits every *.csv in DIR (recorded experiments, each with its '# purpose:' line) and writes the model "
-    "keys as TOML; prints every value with its standard error and each fit's residual checks.",
+    "fit": "Fits recorded experiments and writes the model keys as TOML; prints every value with its standard "
+    "error, each fit's residual checks and what the data did not determine. Each PATH is a folder (its *.csv "
+    "experiments, each with its '# purpose:' line, and its *.mcap recordings of runs) or one such file. With "
+    "force tests every fit is made; from closed-loop runs alone (recordings) the force map's part that F_l - F_r "
+    "holds and the friction, the mass fixed, and no volume map or valve unless their experiments are given too "
+    "(docs/identify.md, From recordings).",
     "demo": "Identifies a scenario's plant from its virtual rig (the scenario's plant and measuring chain), "
     "prints true against fitted values, and runs the scenario's closed loop with the datasheet and with the "
     "identified controller model.",
@@ -50,9 +56,17 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> argparse.Argument
     )
     e.add_argument("--out", required=True, metavar="DIR", help="folder to write the programs to (no existing file)")
     f = add_command(
-        sub, "fit", help="fit recorded experiments (CSV files) to a model", description=_DESCRIPTIONS["fit"]
+        sub,
+        "fit",
+        help="fit recorded experiments (CSV files, MCAP recordings) to a model",
+        description=_DESCRIPTIONS["fit"],
     )
-    f.add_argument("dir", metavar="DIR", help="folder of recorded experiments (*.csv)")
+    f.add_argument(
+        "paths",
+        nargs="+",
+        metavar="PATH",
+        help="a folder of recorded experiments (*.csv) and recordings (*.mcap), or one such file; several may be given",
+    )
     f.add_argument("--out", required=True, metavar="FILE", help="model TOML file to write")
     f.add_argument(
         "--report", metavar="FILE", help="figure of data against the fitted model; format from the extension"
@@ -133,20 +147,53 @@ def _experiments(args: argparse.Namespace) -> int:
     return 0
 
 
+def _inputs(paths: list[str]) -> list[Path]:
+    """The experiment files of ``paths``: each a folder (its *.csv and *.mcap, sorted) or one such file."""
+    files: list[Path] = []
+    for arg in paths:
+        p = Path(arg)
+        if p.is_dir():
+            found = sorted(f for f in p.iterdir() if f.suffix in _SUFFIXES and f.is_file())
+            if not found:
+                raise CliError(f"PATH: {arg!r}: no *.csv experiment files or *.mcap recordings")
+            files += found
+        elif p.is_file():
+            if p.suffix not in _SUFFIXES:
+                raise CliError(f"PATH: {arg!r}: neither a folder, a *.csv experiment nor a *.mcap recording")
+            files.append(p)
+        else:
+            raise CliError(f"PATH: {arg!r} does not exist")
+    seen: set[Path] = set()
+    unique = []
+    for f in files:  # a file given twice (itself and in its folder) is read once
+        if f.resolve() not in seen:
+            seen.add(f.resolve())
+            unique.append(f)
+    return unique
+
+
+def _read_experiment(path: Path) -> Any:
+    """A `RigData` of a CSV experiment or of a recording (its program's name and purpose, else closed_loop)."""
+    from ..identify import RigData
+
+    if path.suffix == ".csv":
+        return RigData.from_csv(path)
+    from ..recording import read
+
+    rec = read(path)
+    if rec.truncated:
+        progress(f"pm-axis: warning: {path}: truncated (read up to its last complete chunk)")
+    return rec.to_rigdata()
+
+
 def _fit(args: argparse.Namespace) -> int:
-    folder = Path(args.dir)
-    if not folder.is_dir():
-        why = "is not a directory" if folder.exists() else "does not exist"
-        raise CliError(f"DIR: {args.dir!r} {why}")
-    files = sorted(folder.glob("*.csv"))
-    if not files:
-        raise CliError(f"DIR: {args.dir!r}: no *.csv experiment files")
+    files = _inputs(args.paths)
     out = _probe(args.out, "--out")
     report = plot_file(args.report, "--report") if args.report else None
     _need_scipy()
-    from ..identify import DATASHEET_VOLUME, RigData, identify_rig
+    from ..identify import DATASHEET_VOLUME, identify_rig
 
-    data = [RigData.from_csv(f) for f in files]
+    data = [_read_experiment(f) for f in files]
     ref = tuple(args.reference_volume) if args.reference_volume else DATASHEET_VOLUME
     model = identify_rig(data, reference_volume=ref)
     save("--out", out, lambda: (model.to_toml(out, section=args.section), out)[1])
