@@ -36,7 +36,7 @@ from .fit_volume import DATASHEET_VOLUME, fit_volume_map
 from .programs import Program, experiments
 from .rig_model import MODEL_KEYS, RigModel, as_plant, identify_rig
 from .rigdata import COLUMNS, RigData
-from .virtual_rig import virtual_rig
+from .virtual_rig import closed_loop_setup, virtual_rig
 
 __all__ = [
     "COLUMNS",
@@ -48,6 +48,7 @@ __all__ = [
     "RigModel",
     "Trace",
     "as_plant",
+    "closed_loop_setup",
     "comparison",
     "experiments",
     "fit_force_difference",

@@ -23,7 +23,7 @@ from ._model import P_ATM
 from .programs import Program
 from .rigdata import RigData
 
-__all__ = ["virtual_rig"]
+__all__ = ["virtual_rig", "closed_loop_setup"]
 
 
 def virtual_rig(
@@ -88,16 +88,52 @@ def _open_loop(cfg: dict[str, Any], prog: Program, rng: np.random.Generator, for
     return _record(prog, y, cmds, **extra)
 
 
-def _closed_loop(cfg: dict[str, Any], prog: Program) -> RigData:
+def _reference(cfg: dict[str, Any], prog: Program) -> tuple[list[float], list[float], list[float], list[float]]:
+    """The program's reference padded past its end by the controller's horizon (at rest, the last position and
+    mean pressure held), as `_core.AxisController` takes it."""
     c = cfg["controller"]
-    dt = c["inner_sample_time"]
-    pad = int(np.ceil(c["horizon"] * c["sample_time"] / dt)) + 2
+    pad = int(np.ceil(c["horizon"] * c["sample_time"] / c["inner_sample_time"])) + 2
     ref = {k: prog.columns[k] for k in ("x_ref", "v_ref", "a_ref", "p_mean_ref")}
     x = np.append(ref["x_ref"], np.full(pad, ref["x_ref"][-1]))
     v = np.append(ref["v_ref"], np.zeros(pad))
     a = np.append(ref["a_ref"], np.zeros(pad))
     pm = np.append(ref["p_mean_ref"], np.full(pad, ref["p_mean_ref"][-1]))
-    ctrl = _core.AxisController(cfg, (x.tolist(), v.tolist(), a.tolist(), pm.tolist()))
+    return x.tolist(), v.tolist(), a.tolist(), pm.tolist()
+
+
+def closed_loop_setup(
+    scenario: Scenario | str | Mapping[str, Any] | None, program: Program, seed: int | None = None
+) -> tuple[Scenario, _core.AxisController]:
+    """What plays the closed-loop ``program`` on ``scenario``'s plant with the runner: the scenario, its trajectory
+    starting where the program starts (`SimIO` starts the plant there) and its duration the program's
+    (``sensors.seed`` set to ``seed`` if given), and the `pm_axis._core.AxisController` following the program's
+    reference. Play and record it with ``Runner(ctrl, SimIO(sc), ctrl.inner_sample_time, record=path,
+    record_meta={"program": program.name, "purpose": program.purpose})`` and ``run(program.duration)``."""
+    if program.kind != "closed_loop":
+        raise InvalidInput(
+            f"program {program.name!r}: a {program.kind} program holds or drives the carriage; only closed-loop "
+            "programs run on a free carriage"
+        )
+    c = program.columns
+    change: dict[str, Any] = {
+        "trajectory": {"x0": float(c["x_ref"][0]), "p_mean0": float(c["p_mean_ref"][0]), "moves": []},
+        "duration": program.duration,
+    }
+    if seed is not None:
+        change["sensors"] = {"seed": int(seed)}
+    sc = as_scenario(scenario).replace(**change)
+    cfg = sc.resolved()
+    dt = cfg["controller"]["inner_sample_time"]
+    if abs(program.dt - dt) > 1e-9 * dt:
+        raise InvalidInput(
+            f"program {program.name!r}: sampled at {program.dt} s, the controller's inner sample time is {dt} s"
+        )
+    return sc, _core.AxisController(cfg, _reference(cfg, program))
+
+
+def _closed_loop(cfg: dict[str, Any], prog: Program) -> RigData:
+    dt = cfg["controller"]["inner_sample_time"]
+    ctrl = _core.AxisController(cfg, _reference(cfg, prog))
     rig = _core.SimRig(cfg, list(ctrl.start_state()))
     n = len(prog.t)
     y = np.empty((n, 4))
