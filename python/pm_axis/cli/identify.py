@@ -41,7 +41,8 @@ _DESCRIPTIONS = {
     "(docs/identify.md, From recordings).",
     "demo": "Identifies a scenario's plant from its virtual rig (the scenario's plant and measuring chain), "
     "prints true against fitted values, and runs the scenario's closed loop with the datasheet and with the "
-    "identified controller model.",
+    "identified controller model. With --closed-loop-only from the closed-loop programs alone, as from "
+    "recordings of the runner.",
 }
 
 
@@ -92,6 +93,12 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> argparse.Argument
         "--seed", type=bounded_int(0, 2**63 - 1), default=0, help="seed of the virtual rig's noise, >= 0 (default: 0)"
     )
     d.add_argument("--out", metavar="FILE", help="also write the fitted model TOML here")
+    d.add_argument(
+        "--closed-loop-only",
+        action="store_true",
+        help="only the closed-loop programs (what the runner plays and records): the force map's part in F_l - F_r "
+        "and the friction, the mass fixed, no valve or volume map",
+    )
     d.add_argument(
         "--markdown", action="store_true", help="markdown tables, with the closed loop of the identified model"
     )
@@ -221,20 +228,29 @@ def _demo(args: argparse.Namespace) -> int:
 
     if not args.quiet:
         progress(f"identifying {sc.name} on its virtual rig ...")
-    data = virtual_rig(sc, experiments(), seed=args.seed)
+    # the force tests' route does not use the sweeps (purpose closed_loop); closed-loop only: no force test
+    progs = [
+        p for p in experiments() if (p.kind == "closed_loop" if args.closed_loop_only else p.purpose != "closed_loop")
+    ]
+    data = virtual_rig(sc, progs, seed=args.seed)
     model = identify_rig(data)
     rows = comparison(model, truth_of(sc))
     loop = closed_loop(model, sc)
+    what = "closed-loop virtual-rig runs alone" if args.closed_loop_only else "virtual-rig experiments"
     if args.markdown:
-        print(f"`{sc.name}`'s plant identified from {len(data)} virtual-rig experiments (seed {args.seed}):\n")
+        print(f"`{sc.name}`'s plant identified from {len(data)} {what} (seed {args.seed}):\n")
         print(format_markdown(rows))
+        if model.notes:
+            print("\n" + "\n".join(f"- {n}" for n in model.notes))
         print("\nThe paper's controller with the identified model as `[controller.model]` (max |e_x|, mm):\n")
         print("| scenario | datasheet model | identified model |\n| --- | ---: | ---: |")
         for name, before, after in loop:
             print(f"| {name} | {before:.3f} | {after:.3f} |")
     else:
-        print(f"scenario {sc.name}: {len(data)} virtual-rig experiments, seed {args.seed}")
+        print(f"scenario {sc.name}: {len(data)} {what}, seed {args.seed}")
         print(format_table(rows))
+        for n in model.notes:
+            print(f"note: {n}")
         print()
         for name, before, after in loop:
             print(f"{name}: max |e_x| {before:.3f} mm with the datasheet model, {after:.3f} mm identified")

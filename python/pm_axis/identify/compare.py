@@ -88,7 +88,7 @@ def comparison(model: RigModel, truth: dict[str, Any]) -> list[tuple[str, float,
     rows: list[tuple[str, float, float, float, str]] = []
     if model.from_motion:
         err = force_difference_error(d["force_map"], truth["force_map"])
-        rows.append(("force difference error (of max |F_l - F_r|)", 0.0, err, float("nan"), ""))
+        rows.append(("F_l - F_r error (of its max)", 0.0, err, float("nan"), ""))
     else:
         rows.append(
             (
