@@ -236,24 +236,25 @@ def _runner_records() -> bool:
 
 
 def _play(prog: identify.Program, path: Path, seed: int) -> None:
-    """Play a closed-loop program with the runner on rig's `SimIO` (the plant started at the program's start),
-    recording every cycle with the program's name and purpose."""
-    x, v, a, p = (prog.columns[k] for k in ("x_ref", "v_ref", "a_ref", "p_mean_ref"))
-    start = {"x0": float(x[0]), "p_mean0": float(p[0]), "moves": []}
-    sc = pm_axis.Scenario.builtin("rig").replace(trajectory=start, duration=prog.duration, sensors={"seed": seed})
-    cfg = sc.resolved()
-    c = cfg["controller"]
-    pad = int(np.ceil(c["horizon"] * c["sample_time"] / prog.dt)) + 2  # as virtual_rig pads the reference
-    ref = (
-        np.append(x, np.full(pad, x[-1])).tolist(),
-        np.append(v, np.zeros(pad)).tolist(),
-        np.append(a, np.zeros(pad)).tolist(),
-        np.append(p, np.full(pad, p[-1])).tolist(),
-    )
-    ctrl = pm_axis._core.AxisController(cfg, ref)
+    """Play a closed-loop program with the runner on rig's `SimIO`, recording every cycle with the program's name
+    and purpose."""
+    sc, ctrl = identify.closed_loop_setup("rig", prog, seed=seed)
     meta = {"program": prog.name, "purpose": prog.purpose}
-    runner = pm_axis.Runner(ctrl, pm_axis.SimIO(sc), prog.dt, record=path, record_meta=meta)
+    runner = pm_axis.Runner(ctrl, pm_axis.SimIO(sc), ctrl.inner_sample_time, record=path, record_meta=meta)
     runner.run(prog.duration)
+
+
+def test_closed_loop_setup_starts_the_plant_where_the_program_starts() -> None:
+    prog = next(p for p in _closed_loop_programs() if p.name == "friction_080mm_s")
+    sc, ctrl = identify.closed_loop_setup("rig", prog, seed=3)
+    assert sc["duration"] == pytest.approx(prog.duration) and sc["sensors"]["seed"] == 3
+    start = ctrl.start_state()
+    assert start[0] == pytest.approx(prog.columns["x_ref"][0])
+    res = pm_axis.simulate(sc)  # what SimIO starts from: simulate's start
+    assert (res.x[0], res.p_l[0], res.p_r[0]) == pytest.approx(tuple(start[[0, 2, 3]]))
+    bench = next(p for p in identify.experiments() if p.kind == "bench")
+    with pytest.raises(InvalidInput, match="only closed-loop programs run on a free carriage"):
+        identify.closed_loop_setup("rig", bench)
 
 
 @pytest.mark.skipif(
