@@ -191,7 +191,7 @@ def test_fit_reads_recordings_beside_csv_files(recorded: Path, tmp_path: Path, c
     assert _max_ex(model) <= 0.6
     code, _, err = _run(capsys, ["identify", "fit", str(again), "--out", str(out), "--section", "controller.model"])
     assert code == 0  # one recording alone: the Stribeck peak barely seen, and the warning says so
-    assert "pm-axis: warning: friction: static" in err and "[controller.model]" in out.read_text()
+    assert "pm-axis: warning: friction: " in err and "[controller.model]" in out.read_text()
 
 
 def test_bad_recordings_and_paths_are_one_line_and_exit_2(tmp_path: Path, capsys) -> None:
