@@ -1,8 +1,9 @@
 """Identification from recordings (issue 21): closed-loop runs of a free carriage alone, what the runner records
 with `SimIO` on `rig` (no load cell, no held carriage), give through `identify_rig` and `pm-axis identify fit`
 the force map's part that F_l - F_r holds and the friction, the mass fixed, no valve or volume map; and a
-controller model as good as the CSV route's: on `rig` max |e_x| 0.423 mm with it (at most 0.6 mm asked; the
-datasheet model 1.056 mm, the true force map 0.424 mm, the CSV route about 0.42 mm).
+controller model as good as the CSV route's: on `rig` max |e_x| 0.426 mm with it (seed 300; 0.423 mm at the
+demo's seed 0; at most 0.6 mm asked; the datasheet model 1.056 mm, the true force map 0.424 mm, the CSV route
+0.426 mm).
 
 The closed-loop programs run on `virtual_rig` (the measurement chain `SimIO` has) where the runner cannot
 record yet; the runner's own recordings are checked when `Runner` takes ``record=``."""
@@ -30,7 +31,8 @@ from pm_axis.identify.fit_force_motion import odd_part  # noqa: E402
 
 TRUE_MAP = _model.plant_force_map("martens")  # rig's plant; the rest of rig's plant is the datasheet's
 TRUE_FRICTION = {"coulomb": 15.0, "static": 20.0, "stribeck_velocity": 0.02, "viscous": 50.0}
-#: The noise seeds of the coverage test (fixed: the test is deterministic); the first is the one checked in closed loop.
+#: The noise seeds of the coverage test (fixed: the test is deterministic); the first one's model is checked in closed
+#: loop and against the plant's force difference.
 SEEDS = range(300, 320)
 
 
@@ -69,7 +71,7 @@ def test_closed_loop_runs_alone_give_a_controller_model_as_good_as_the_csv_route
 
 def test_the_force_difference_is_the_plants_over_the_working_range(seeds) -> None:
     """F_l - F_r of the fitted map against the plant's, every position and each pressure on its own over the
-    working range: 0.11 % of the largest |F_l - F_r| (the datasheet map's is off by 12 %)."""
+    working range: 0.12 % of the largest |F_l - F_r| (seed 300; the datasheet map's is off by 11.5 %)."""
     fitted = seeds[0].to_dict()["force_map"]
     err = force_difference_error(fitted, TRUE_MAP)
     assert err < 0.01, f"force difference error {err:.3%}"
