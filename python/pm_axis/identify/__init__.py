@@ -18,10 +18,17 @@ docs/identify.md has the details). On a rig with effects the model lacks (hyster
 sags) they do not hold: `RigModel.warnings` flags a fit whose residuals are not white (a lag-1 autocorrelation
 far from 0) or whose values sit outside the model's assumptions (static friction below Coulomb's, a value at a
 bound), and ``pm-axis identify`` prints these warnings.
+
+Without a load cell (recordings of the runner: closed-loop runs of a free carriage), `identify_rig` fits what
+motion determines, jointly: the force map's part that the force difference F_l - F_r holds (Fbar and the
+part of f odd about mid-stroke; f's even part cancels and stays the datasheet's) and the friction, with the
+mass fixed (motion sees force / mass only), and leaves the volume map and valve out of the model unless their
+experiments are there too (`fit_force_difference`, docs/identify.md "From recordings").
 """
 
-from .compare import comparison, force_map_error, format_table, truth_of, volume_error
+from .compare import comparison, force_difference_error, force_map_error, format_table, truth_of, volume_error
 from .fit_force import fit_force_map
+from .fit_force_motion import fit_force_difference
 from .fit_motion import fit_friction, fit_mass
 from .fit_result import FitResult, Trace
 from .fit_valve import fit_valve
@@ -29,7 +36,7 @@ from .fit_volume import DATASHEET_VOLUME, fit_volume_map
 from .programs import Program, experiments
 from .rig_model import MODEL_KEYS, RigModel, as_plant, identify_rig
 from .rigdata import COLUMNS, RigData
-from .virtual_rig import virtual_rig
+from .virtual_rig import closed_loop_setup, virtual_rig
 
 __all__ = [
     "COLUMNS",
@@ -41,13 +48,16 @@ __all__ = [
     "RigModel",
     "Trace",
     "as_plant",
+    "closed_loop_setup",
     "comparison",
     "experiments",
+    "fit_force_difference",
     "fit_force_map",
     "fit_friction",
     "fit_mass",
     "fit_valve",
     "fit_volume_map",
+    "force_difference_error",
     "force_map_error",
     "format_table",
     "identify_rig",
