@@ -11,7 +11,6 @@ record yet; the runner's own recordings are checked when `Runner` takes ``record
 from __future__ import annotations
 
 import dataclasses
-import inspect
 import tomllib
 from pathlib import Path
 
@@ -230,13 +229,6 @@ def test_bad_recordings_and_paths_are_one_line_and_exit_2(tmp_path: Path, capsys
 # ---- the runner's recordings ---------------------------------------------------------------------------------
 
 
-def _runner_records() -> bool:
-    try:
-        return "record" in inspect.signature(pm_axis.Runner).parameters
-    except (TypeError, ValueError):
-        return False
-
-
 def _play(prog: identify.Program, path: Path, seed: int) -> None:
     """Play a closed-loop program with the runner on rig's `SimIO`, recording every cycle with the program's name
     and purpose."""
@@ -259,13 +251,11 @@ def test_closed_loop_setup_starts_the_plant_where_the_program_starts() -> None:
         identify.closed_loop_setup("rig", bench)
 
 
-@pytest.mark.skipif(
-    not _runner_records(), reason="pm_axis.Runner takes no record= yet (issue 21: the runner's recorder, in progress)"
-)
 def test_programs_played_by_the_runner_and_recorded_fit_a_model_as_good(tmp_path: Path, capsys) -> None:
-    """The loop closes: `pm-axis identify experiments`' closed-loop sweeps and acceleration run played by the
-    runner with SimIO on rig, recorded, fitted by `pm-axis identify fit`, give a controller model within 0.6 mm."""
-    progs = [p for p in _closed_loop_programs() if p.purpose in ("closed_loop", "mass")]
+    """The loop closes: every closed-loop program of `pm-axis identify experiments` (the sweeps, the friction
+    runs, the acceleration run) played by the runner with SimIO on rig, recorded, fitted by `pm-axis identify
+    fit`, gives a controller model within 0.6 mm."""
+    progs = _closed_loop_programs()
     for i, prog in enumerate(progs):
         _play(prog, tmp_path / f"{prog.name}.mcap", seed=i + 1)
     rd = recording.read(tmp_path / f"{progs[0].name}.mcap").to_rigdata()

@@ -35,6 +35,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     run_loop(&mut ctrl, &mut io, &lc, &shared, &Cancel::new())?;
     let pushed = shared.recording().map_or(0, |r| r.pushed());
-    println!("cycles {cycles}, recording {}, pushed {pushed}", if on { "on" } else { "off" });
+    println!(
+        "cycles {cycles}, recording {}, pushed {pushed}",
+        if on { "on" } else { "off" }
+    );
     Ok(())
 }
