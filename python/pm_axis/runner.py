@@ -46,9 +46,9 @@ class Runner(_core.Runner):
     ``record``: an MCAP file (docs/recording.md) that gets every cycle of the run: the measurement, the
     commands, the reference, the controller's desired pressures and observer, the NMPC's diagnostics, the
     supervisor's state and the loop's timing. The path is checked here (its folder must exist; an existing
-    file is replaced only with ``force``) and the file written when the run starts. One recording holds one run. ``record_meta``: text pairs stored with it (the
-    ``pm_axis.user`` metadata, `Recording.meta`). The run's scenario (stored too) is the controller's, else
-    the SimIO's.
+    file is replaced only with ``force``) and the file written when the run starts. One recording holds one
+    run. ``record_meta``: text pairs stored with it (the ``pm_axis.user`` metadata, `Recording.meta`). The
+    run's scenario (stored too) is the controller's, else the SimIO's.
     """
 
     def __new__(
