@@ -405,7 +405,7 @@ PAGES: dict[str, str] = {
     "runner.md": "the real-time runner: loop, timing, IO, Ctrl-C",
     "lukes.md": "Lukes' H2-optimal law: the scalar law and the multivariable solver",
     "recording.md": "recordings of runs (MCAP): topics, fields, units, Foxglove, PlotJuggler, pandas",
-    "identify.md": "rig identification: the standard errors, when a fit is flagged, what closed-loop recordings determine",
+    "identify.md": "rig identification: the standard errors, flagged fits, what closed-loop recordings determine",
     "c_api.md": "the C and C++ interface: every function, status codes, real-time rules, a periodic task "
     "(its status and function tables are generated from include/pm_axis.h by `cargo test -p pm_capi`)",
 }
