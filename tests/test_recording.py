@@ -67,6 +67,18 @@ def test_metrics_recomputed_from_the_samples_equal_the_run_and_are_stored(run) -
             assert again[k] == pytest.approx(v, rel=1e-12, abs=0.0), k
 
 
+def test_the_stored_scenario_is_a_scenario_file_that_runs_the_same_run_again(run, tmp_path: Path) -> None:
+    res, path = run
+    with path.open("rb") as fh:
+        meta = {m.name: dict(m.metadata) for m in mcap_reader.make_reader(fh).iter_metadata()}
+    text = meta["pm_axis.run"]["scenario"]
+    assert text.startswith('name = "rig"')  # TOML text, the keys of a scenario file
+    (tmp_path / "again.toml").write_text(text)
+    again = pm_axis.simulate(pm_axis.Scenario.from_toml(tmp_path / "again.toml"))
+    assert again.metrics == res.metrics
+    assert recording.read(path).scenario.resolved() == _scenario().resolved()
+
+
 def test_frames_equal_the_result_arrays(run) -> None:
     res, path = run
     rec = recording.read(path)

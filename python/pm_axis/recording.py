@@ -160,6 +160,13 @@ class Recording:
         )
 
 
+def _scenario(text: str, path: Path) -> Scenario:
+    """The recording's scenario: TOML text (JSON in recordings of pm-axis 0.1.0)."""
+    if text.lstrip().startswith("{"):
+        return Scenario.from_dict(json.loads(text))
+    return Scenario.from_dict(_core.parse_toml(text.encode(), f"recording {path}: its scenario"))
+
+
 def read(path: str | Path) -> Recording:
     """Read the recording at ``path``. `pm_axis.InvalidInput` for a missing file, a file that is not MCAP, an
     MCAP file without pm-axis topics, or one that holds no sample."""
@@ -177,7 +184,7 @@ def read(path: str | Path) -> Recording:
     stored = meta.get("pm_axis.metrics")
     return Recording(
         path=p,
-        scenario=Scenario.from_dict(json.loads(run["scenario"])),
+        scenario=_scenario(run["scenario"], p),
         version=run.get("version", ""),
         start_time_ns=int(run.get("start_time_ns", "0")),
         inner_sample_time=float(run["inner_sample_time"]),

@@ -13,7 +13,6 @@ loop pushes each cycle into a preallocated lock-free ring, a writer thread outsi
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
@@ -69,7 +68,7 @@ class Runner(_core.Runner):
         if record is not None:
             sc = _scenario_of(controller, io)
             meta = {str(k): str(v) for k, v in (record_meta or {}).items()}
-            info = (json.dumps(sc.resolved(), indent=1), _core.__version__)
+            info = (_core.scenario_toml(sc.resolved()), _core.__version__)
             opts.update(record=str(record), force=bool(force), run_info=info, record_meta=meta)
         return cast("Runner", super().__new__(cls, controller, io, period, **opts))
 

@@ -12,7 +12,6 @@ beside the result that holds them; `pm_axis.analysis` and every table use these.
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -208,7 +207,7 @@ def simulate(
     if record is None:
         out = _core.simulate(resolved, cancel)
     else:
-        info = (json.dumps(resolved, indent=1), _core.__version__)
+        info = (_core.scenario_toml(resolved), _core.__version__)
         out = _core.simulate(resolved, cancel, str(record), force, info, arrays)
     recorded = {k: out.pop(k) for k in ARRAYS}
     metrics, timing = out.pop("metrics"), out.pop("timing")

@@ -117,6 +117,12 @@ pub fn merge<'py>(
     to_py(py, &sf::merge(&to_value(base)?, &to_value(new)?))
 }
 
+/// A scenario tree (a normalised scenario's dict) as TOML text, keys in order, numbers exact.
+#[pyfunction]
+pub fn scenario_toml(tree: &Bound<'_, PyAny>) -> PyResult<String> {
+    Ok(sf::toml_text(&to_value(tree)?))
+}
+
 fn named<'py>(
     py: Python<'py>,
     names: &[&str],

@@ -14,6 +14,7 @@ mod merge;
 mod normalise;
 mod resolve;
 mod toml_in;
+mod toml_out;
 
 pub use builtins::{
     builtin_overrides, controller_preset, trajectory_preset, BUILTIN_NAMES,
@@ -28,6 +29,7 @@ pub use merge::merge;
 pub use normalise::{check_value, defaults, normalise_table, RENAMED};
 pub use resolve::{normalise_trajectory, resolve_trajectory, trajectory_end, with_base};
 pub use toml_in::{parse_toml, parse_toml_bytes, read_toml};
+pub use toml_out::toml_text;
 
 use crate::cascade::AxisController;
 use crate::params::AxisModel;
