@@ -127,7 +127,7 @@ def test_a_truncated_file_reads_up_to_its_last_chunk_and_says_so(run, tmp_path: 
     rec = recording.read(cut)
     assert rec.truncated and rec.stored_metrics is None
     meas = rec.frame("measurement")
-    # Whole chunks of 1 s each: at least one, fewer than all.
+    # Whole chunks of 1000 samples (1 s at 1 kHz) each: at least one, fewer than all.
     assert 1000 <= len(meas) < len(res.t)
     np.testing.assert_array_equal(meas.index.to_numpy(), res.t[: len(meas)])
 

@@ -16,5 +16,5 @@ mod ring_writer;
 pub mod topics;
 
 pub use file::{check, create, RecordError};
-pub use recorder::{metrics_json, Recorder, RunInfo, CHUNK_SPAN_NS};
+pub use recorder::{metrics_json, Recorder, RunInfo, CHUNK_SAMPLES, CHUNK_SPAN_NS};
 pub use ring_writer::RingWriter;

@@ -14,8 +14,12 @@ use pm_core::Error;
 use std::fs::File;
 use std::io::{self, BufWriter};
 
-/// A chunk is closed once its messages span this much log time, ns (or at [`CHUNK_BYTES`]).
+/// A runner's chunk is closed once its messages span this much log time, ns (or at [`CHUNK_BYTES`]).
 pub const CHUNK_SPAN_NS: u64 = 1_000_000_000;
+/// A simulation's chunk is closed once it holds this many samples (1 s at 1 kHz; a simulation runs
+/// faster than real time, so this is well under a second of its wall time), or at [`CHUNK_BYTES`]: a
+/// sparse recording of a long run then makes few chunks, and its summary's chunk index stays small.
+pub const CHUNK_SAMPLES: u64 = 1000;
 /// A chunk is closed once it holds this many uncompressed bytes.
 const CHUNK_BYTES: usize = 4 << 20;
 
@@ -56,6 +60,7 @@ pub struct Recorder {
     start_ns: u64,
     error: Option<String>,
     samples: u64,
+    in_chunk: u64,
     sync: bool,
 }
 
@@ -108,12 +113,14 @@ impl Recorder {
             start_ns: info.start_ns,
             error: None,
             samples: 0,
+            in_chunk: 0,
             sync: false,
         })
     }
 
-    /// Asks that every closed chunk also reach the disk (`fsync`), not only the operating system:
-    /// what a recording of a real rig needs to survive a power cut (the runner's writer thread).
+    /// The runner's chunks: closed every second of log time (the loop's time is the wall clock's), and
+    /// synced to the disk (`fsync`), not only handed to the operating system: what a recording of a
+    /// real rig needs to survive a power cut (the runner's writer thread).
     pub fn sync_chunks(&mut self, on: bool) {
         self.sync = on;
     }
@@ -124,6 +131,7 @@ impl Recorder {
             return Ok(());
         }
         self.w.close_chunk()?;
+        self.in_chunk = 0;
         if self.sync {
             self.w.get_ref().get_ref().sync_data()?;
         }
@@ -264,8 +272,14 @@ impl Recorder {
             Extra::None => {}
         }
         self.samples += 1;
+        self.in_chunk += 1;
         let (span, bytes) = self.w.open_chunk();
-        if span >= CHUNK_SPAN_NS || bytes >= CHUNK_BYTES {
+        let full = if self.sync {
+            span >= CHUNK_SPAN_NS
+        } else {
+            self.in_chunk >= CHUNK_SAMPLES
+        };
+        if full || bytes >= CHUNK_BYTES {
             self.close_chunk()?;
         }
         Ok(())

@@ -1,6 +1,6 @@
 //! A simulation recorded through the sink: one sample per record_interval reaches the file, the arrays
 //! stay empty when not kept, the file is a complete MCAP file (magic at both ends, footer) whose chunks
-//! are closed every second of log time, and the output path is checked.
+//! hold 1000 samples each (1 s at 1 kHz), and the output path is checked.
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
@@ -46,7 +46,7 @@ fn a_recorded_run_writes_every_sample_and_a_complete_file() {
     // Footer: opcode 0x02 with 20 bytes of content just before the closing magic.
     let footer = bytes.len() - 8 - 29;
     assert_eq!(bytes[footer], 0x02);
-    // Chunks (opcode 0x06 records) closed every second of log time: 2.5 s give three.
+    // Chunks (opcode 0x06 records) of 1000 samples: 2500 samples give three.
     let mut at = 8;
     let mut chunks = 0;
     while at < footer {
