@@ -624,3 +624,19 @@ fn longest_horizon_runs() {
     print_metrics("nominal, M = 200", &o.metrics);
     assert!(o.metrics.max_abs_ex_mm.is_finite() && !o.metrics.end_stop_hit);
 }
+
+/// The model's rates (the supervisor's fault-path prediction) take the disturbance as the observer and
+/// the NMPC do, `m dv/dt = F - F_U`: at the pressures (47) holds the carriage with, against an estimated
+/// disturbance, the predicted acceleration is zero, and a larger estimate decelerates.
+#[test]
+fn the_models_rates_hold_still_at_the_flat_pressures_against_the_disturbance() {
+    let c = AxisController::new(CascadeConfig::default(), one_move(1.0)).unwrap();
+    let m = c.model();
+    for (x, f_u) in [(0.1, 40.0), (0.155, -25.0), (0.25, 0.0)] {
+        let [p_l, p_r] = pm_core::flat::desired_pressures(m, x, 0.0, 4e5, f_u);
+        let a = c.rates([x, 0.0, p_l, p_r], [0.0, 0.0], f_u)[1];
+        assert!(a.abs() < 1e-9, "x {x}, F_U {f_u}: a = {a}");
+        let more = c.rates([x, 0.0, p_l, p_r], [0.0, 0.0], f_u + 30.0)[1];
+        assert!((more + 30.0 / m.mass).abs() < 1e-9, "{more}");
+    }
+}

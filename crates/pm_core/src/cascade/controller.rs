@@ -161,15 +161,15 @@ impl AxisController {
     }
 
     /// The rates `d/dt (x_S, v_S, p_l, p_r)` of the controller's model at `y` with the spools at `spool`
-    /// and the disturbance estimate `f_hat`: (5) without friction and end stops, (3) with the valve
-    /// model.
+    /// and the disturbance estimate `f_hat` (the observer's `F_U_hat`): (5) as the observer and the
+    /// NMPC take it, `m dv/dt = F - F_U`, without friction and end stops; (3) with the valve model.
     pub fn rates(&self, y: [f64; 4], spool: [f64; 2], f_hat: f64) -> [f64; 4] {
         let m = &self.model;
         let [x, v, p_l, p_r] = y;
         let valve = self.loops.get(Side::Left).valve();
         [
             v,
-            (m.net_force(x, p_l, p_r) + f_hat) / m.mass,
+            (m.net_force(x, p_l, p_r) - f_hat) / m.mass,
             m.pressure_rate(Side::Left, x, v, p_l, valve.mass_flow(spool[0], p_l)),
             m.pressure_rate(Side::Right, x, v, p_r, valve.mass_flow(spool[1], p_r)),
         ]
