@@ -83,3 +83,26 @@ fn defaults_fill_every_table() {
     let traj = s.tree.get("trajectory").unwrap();
     assert_eq!(traj.get("preset"), Some(&Value::Str("paper".into())));
 }
+
+/// The tree with every table's keys sorted (TOML puts a table's plain keys before its sub-tables).
+fn sorted(v: &Value) -> Value {
+    match v {
+        Value::Table(m) => {
+            let mut m: Vec<_> = m.iter().map(|(k, v)| (k.clone(), sorted(v))).collect();
+            m.sort_by(|a, b| a.0.cmp(&b.0));
+            Value::Table(m)
+        }
+        Value::List(l) => Value::List(l.iter().map(sorted).collect()),
+        other => other.clone(),
+    }
+}
+
+#[test]
+fn every_builtin_written_as_toml_reads_back_as_the_same_tree() {
+    for name in ["nominal", "rig", "rig_hard"] {
+        let tree = ScenarioFile::builtin(name).unwrap().tree;
+        let text = toml_text(&tree);
+        let back = parse_toml(&text, "back").unwrap();
+        assert_eq!(sorted(&back), sorted(&tree), "{name}:\n{text}");
+    }
+}

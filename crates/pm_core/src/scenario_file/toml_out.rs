@@ -33,31 +33,8 @@ pub fn toml_text(tree: &Value) -> String {
 #[cfg(test)]
 #[allow(clippy::unwrap_used)]
 mod tests {
+    use super::super::toml_in::parse_toml;
     use super::*;
-    use crate::scenario_file::{parse_toml, ScenarioFile};
-
-    /// The tree with every table's keys sorted (TOML puts a table's plain keys before its sub-tables).
-    fn sorted(v: &Value) -> Value {
-        match v {
-            Value::Table(m) => {
-                let mut m: Vec<_> = m.iter().map(|(k, v)| (k.clone(), sorted(v))).collect();
-                m.sort_by(|a, b| a.0.cmp(&b.0));
-                Value::Table(m)
-            }
-            Value::List(l) => Value::List(l.iter().map(sorted).collect()),
-            other => other.clone(),
-        }
-    }
-
-    #[test]
-    fn every_builtin_reads_back_as_the_same_tree() {
-        for name in ["nominal", "rig", "rig_hard"] {
-            let tree = ScenarioFile::builtin(name).unwrap().tree;
-            let text = toml_text(&tree);
-            let back = parse_toml(&text, "back").unwrap();
-            assert_eq!(sorted(&back), sorted(&tree), "{name}:\n{text}");
-        }
-    }
 
     #[test]
     fn awkward_numbers_keep_their_value() {
