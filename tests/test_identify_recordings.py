@@ -196,21 +196,14 @@ def test_fit_reads_recordings_beside_csv_files(recorded: Path, tmp_path: Path, c
 
 
 def test_bad_recordings_and_paths_are_one_line_and_exit_2(tmp_path: Path, capsys) -> None:
-    from mcap.writer import Writer
+    from mcap_files import other_programs_recording
 
     out = str(tmp_path / "m.toml")
     text = tmp_path / "notes.mcap"
     text.write_text("not a recording\n")
     assert "is not an MCAP file" in _error(capsys, ["identify", "fit", str(text), "--out", out])
-    other = tmp_path / "other" / "other.mcap"
-    other.parent.mkdir()
-    with other.open("wb") as fh:
-        w = Writer(fh)
-        w.start()
-        sid = w.register_schema(name="Other", encoding="jsonschema", data=b"{}")
-        cid = w.register_channel(topic="/other", message_encoding="json", schema_id=sid)
-        w.add_message(cid, log_time=0, data=b"{}", publish_time=0)
-        w.finish()
+    (tmp_path / "other").mkdir()
+    other = other_programs_recording(tmp_path / "other" / "other.mcap")
     assert "without pm-axis topics" in _error(capsys, ["identify", "fit", str(other.parent), "--out", out])
     notes = tmp_path / "notes.txt"
     notes.write_text("x")

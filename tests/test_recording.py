@@ -171,7 +171,7 @@ def test_recording_needs_a_record_interval(tmp_path: Path) -> None:
 
 
 def test_files_that_are_not_pm_axis_recordings_are_refused(tmp_path: Path) -> None:
-    from mcap.writer import Writer
+    from mcap_files import other_programs_recording
 
     with pytest.raises(InvalidInput, match="does not exist"):
         recording.read(tmp_path / "none.mcap")
@@ -179,14 +179,7 @@ def test_files_that_are_not_pm_axis_recordings_are_refused(tmp_path: Path) -> No
     text.write_text("not a recording\n")
     with pytest.raises(InvalidInput, match="not an MCAP file"):
         recording.read(text)
-    other = tmp_path / "other.mcap"
-    with other.open("wb") as fh:
-        w = Writer(fh)
-        w.start()
-        sid = w.register_schema(name="Other", encoding="jsonschema", data=b"{}")
-        cid = w.register_channel(topic="/other", message_encoding="json", schema_id=sid)
-        w.add_message(cid, log_time=0, data=b"{}", publish_time=0)
-        w.finish()
+    other = other_programs_recording(tmp_path / "other.mcap")
     with pytest.raises(InvalidInput, match="without pm-axis topics"):
         recording.read(other)
 

@@ -145,17 +145,17 @@ class Recording:
         identification program, ``record_meta={"program": ..., "purpose": ...}``), else ``closed_loop`` (any run
         of the closed loop: a recording always is one) and the file's stem.
         """
-        meas, cmd = self.frame("measurement"), self.frame("command")
+        meas = {f: self.column("measurement", f) for f in ("t", "x_s", "v_s", "p_l", "p_r")}
         return RigData(
             name=name or self.meta.get("program") or self.path.stem,
             purpose=purpose or self.meta.get("purpose") or "closed_loop",
-            t=meas.index.to_numpy(np.float64),
-            x=meas["x_s"].to_numpy(np.float64),
-            v=meas["v_s"].to_numpy(np.float64),
-            p_l=meas["p_l"].to_numpy(np.float64),
-            p_r=meas["p_r"].to_numpy(np.float64),
-            s_l=cmd["s_l"].to_numpy(np.float64),
-            s_r=cmd["s_r"].to_numpy(np.float64),
+            t=meas["t"],
+            x=meas["x_s"],
+            v=meas["v_s"],
+            p_l=meas["p_l"],
+            p_r=meas["p_r"],
+            s_l=self.column("command", "s_l"),
+            s_r=self.column("command", "s_r"),
             meta={"recording": str(self.path), "source": self.source},
         )
 

@@ -207,8 +207,8 @@ impl PyRunner {
     /// every `period` s, which must equal the controller's inner sample time. `wait` = "sleep" (to
     /// the absolute deadline) or "spin" (sleep to `spin` s before it, then spin); `priority` 1..99
     /// asks for SCHED_FIFO (0: the default policy); `settle_limit` bounds the safe stop, s.
-    /// `record`: an MCAP file that gets every cycle of the (one) run, created and checked here (an
-    /// existing file only with `force`); `run_info = (scenario text, version)`, `record_meta` the
+    /// `record`: an MCAP file that gets every cycle of the (one) run, checked here (an existing file
+    /// only with `force`) and written when the run starts; `run_info = (scenario text, version)`, `record_meta` the
     /// `pm_axis.user` metadata.
     #[new]
     #[pyo3(signature = (controller, io, period, *, wait = "spin", spin = 2e-4, priority = 80, settle_limit = 5.0,

@@ -16,7 +16,7 @@ use std::sync::Arc;
 /// Samples the ring holds: 8.192 s at 1 kHz, far more than the writer thread ever falls behind.
 pub const RING_CAPACITY: usize = 8192;
 
-/// A runner's recording: the file until its run starts, then the writer thread.
+/// A runner's recording: its checked path until its run starts, then the writer thread.
 pub struct RunnerRecording {
     pending: Option<(PathBuf, bool, RunInfo)>,
     writer: Option<RingWriter>,

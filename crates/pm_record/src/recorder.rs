@@ -61,7 +61,7 @@ pub struct Recorder {
     error: Option<String>,
     samples: u64,
     in_chunk: u64,
-    sync: bool,
+    real_time: bool,
 }
 
 fn io_err(e: io::Error) -> RecordError {
@@ -114,25 +114,25 @@ impl Recorder {
             error: None,
             samples: 0,
             in_chunk: 0,
-            sync: false,
+            real_time: false,
         })
     }
 
-    /// The runner's chunks: closed every second of log time (the loop's time is the wall clock's), and
-    /// synced to the disk (`fsync`), not only handed to the operating system: what a recording of a
-    /// real rig needs to survive a power cut (the runner's writer thread).
-    pub fn sync_chunks(&mut self, on: bool) {
-        self.sync = on;
+    /// A real-time run's chunks (the runner's writer thread): closed every second of log time, which is
+    /// then the wall clock's, instead of every [`CHUNK_SAMPLES`], and synced to the disk (`fsync`), not
+    /// only handed to the operating system: what a recording of a real rig needs to survive a power cut.
+    pub fn real_time(&mut self) {
+        self.real_time = true;
     }
 
-    /// Closes the open chunk, if it holds messages (flushed, and synced when asked).
+    /// Closes the open chunk, if it holds messages (flushed; synced in real time).
     pub fn close_chunk(&mut self) -> io::Result<()> {
         if self.w.open_chunk().1 == 0 {
             return Ok(());
         }
         self.w.close_chunk()?;
         self.in_chunk = 0;
-        if self.sync {
+        if self.real_time {
             self.w.get_ref().get_ref().sync_data()?;
         }
         Ok(())
@@ -170,15 +170,8 @@ impl Recorder {
             reference: [r.x, r.v, r.a, r.p_mean],
             p_desired: d.p_desired,
             f_hat: [d.f_hat, d.f_hat_observer],
-            nmpc: d.nmpc.filter(|_| d.nmpc_ran).as_ref().map(NmpcSample::of),
-            supervisor: s.supervisor.map(|sv| {
-                let st = sv.status();
-                SupervisorSample {
-                    safe: st.safe,
-                    reason: st.safe_reason,
-                    action: st.action,
-                }
-            }),
+            nmpc: NmpcSample::of_step(d),
+            supervisor: s.supervisor.map(|sv| SupervisorSample::of(&sv.status())),
             ..LoopSample::default()
         };
         let extra = if truth {
@@ -274,7 +267,7 @@ impl Recorder {
         self.samples += 1;
         self.in_chunk += 1;
         let (span, bytes) = self.w.open_chunk();
-        let full = if self.sync {
+        let full = if self.real_time {
             span >= CHUNK_SPAN_NS
         } else {
             self.in_chunk >= CHUNK_SAMPLES

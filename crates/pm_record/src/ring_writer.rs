@@ -55,9 +55,9 @@ fn run(ring: &SampleRing, rec: &mut Recorder, stop: &AtomicBool) -> Result<(), R
 }
 
 impl RingWriter {
-    /// Starts the thread writing `ring`'s samples into `rec` (every closed chunk synced to the disk).
+    /// Starts the thread writing `ring`'s samples into `rec` (real-time chunks: a second each, synced).
     pub fn spawn(ring: Arc<SampleRing>, mut rec: Recorder) -> Result<Self, RecordError> {
-        rec.sync_chunks(true);
+        rec.real_time();
         let stop = Arc::new(AtomicBool::new(false));
         let flag = stop.clone();
         let thread = std::thread::Builder::new()

@@ -6,11 +6,14 @@ from __future__ import annotations
 import argparse
 import math
 import sys
-from typing import Any
+from collections.abc import Callable
+from typing import Any, TypeVar
 
 from .common import SCENARIO_HELP, add_command, bounded_float, bounded_int, dump, load_scenario, progress
 
 __all__ = ["RUN_SECONDS", "add_parser", "cmd_run"]
+
+T = TypeVar("T")
 
 #: `run --seconds` bounds, s.
 RUN_SECONDS = (1e-3, 86400.0)
@@ -79,11 +82,23 @@ def _status_line(st: dict[str, Any]) -> str:
     )
 
 
+def _warning_lines(call: Callable[[], T]) -> T:
+    """``call()``, its warnings (SCHED_FIFO refused, a recording's troubles) printed as ``pm-axis: warning:``
+    lines."""
+    import warnings
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        out = call()
+    for w in caught:
+        progress(f"pm-axis: warning: {w.message}")
+    return out
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     """The scenario's controller against its simulated plant in the real-time runner: live status on a
     terminal, then the timing table. Ctrl-C stops the loop with the valves closed (exit code 130)."""
     import time
-    import warnings
 
     from ..runner import Runner, SimIO, stats_table
     from ..simulation import AxisController
@@ -111,22 +126,14 @@ def cmd_run(args: argparse.Namespace) -> int:
             )
             if args.record:
                 progress(f"recording: {args.record}")
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always")
-            runner.start(args.seconds)
-        for w in caught:
-            progress(f"pm-axis: warning: {w.message}")
+        _warning_lines(lambda: runner.start(args.seconds))
         while runner.running:
             if live:
                 print("\r" + _status_line(runner.status()), end="", file=sys.stderr, flush=True)
             time.sleep(0.2)
     except KeyboardInterrupt:
         interrupted = True
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        stats = runner.stop()
-    for w in caught:
-        progress(f"pm-axis: warning: {w.message}")
+    stats = _warning_lines(runner.stop)
     if live:
         print("\r" + _status_line(runner.status()), file=sys.stderr, flush=True)
     if args.json:

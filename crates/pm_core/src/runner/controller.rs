@@ -66,7 +66,7 @@ impl Controller for AxisController {
         s.reference = [r.x, r.v, r.a, r.p_mean];
         s.p_desired = d.p_desired;
         s.f_hat = [d.f_hat, d.f_hat_observer];
-        s.nmpc = d.nmpc.filter(|_| d.nmpc_ran).as_ref().map(NmpcSample::of);
+        s.nmpc = NmpcSample::of_step(d);
     }
 }
 
@@ -106,11 +106,6 @@ impl Controller for crate::supervisor::Supervisor {
         self.controller().record(s);
         // The deadline's index and time: the supervisor serves deadlines, not the cascade's count.
         (s.k, s.t) = (k, t);
-        let st = self.status();
-        s.supervisor = Some(SupervisorSample {
-            safe: st.safe,
-            reason: st.safe_reason,
-            action: st.action,
-        });
+        s.supervisor = Some(SupervisorSample::of(&self.status()));
     }
 }

@@ -10,8 +10,9 @@
 //! then frees it with a release store of `tail`, which the producer reads with acquire before reusing
 //! the slot.
 
+use crate::cascade::Diagnostics;
 use crate::nmpc::StepInfo;
-use crate::supervisor::{Reason, SafeAction};
+use crate::supervisor::{Reason, SafeAction, Status};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
 /// What the NMPC did at a cycle it ran.
@@ -41,6 +42,22 @@ impl NmpcSample {
             u_apply: i.u_apply,
             step_width: i.step_width,
             mu: i.mu,
+        }
+    }
+
+    /// What the NMPC did in the step `d` describes, if it ran in it.
+    pub fn of_step(d: &Diagnostics) -> Option<Self> {
+        d.nmpc.filter(|_| d.nmpc_ran).as_ref().map(Self::of)
+    }
+}
+
+impl SupervisorSample {
+    /// The recorded part of the supervisor's status.
+    pub fn of(st: &Status) -> Self {
+        SupervisorSample {
+            safe: st.safe,
+            reason: st.safe_reason,
+            action: st.action,
         }
     }
 }
@@ -207,6 +224,12 @@ impl SampleRing {
         }
     }
 
+    /// Producer side: no slot is free with `head` samples pushed.
+    #[inline]
+    fn full(&self, head: u64) -> bool {
+        head - self.tail.load(Ordering::Acquire) >= self.capacity
+    }
+
     /// Its capacity, samples.
     pub fn capacity(&self) -> usize {
         self.capacity as usize
@@ -216,7 +239,7 @@ impl SampleRing {
     #[inline]
     pub fn push(&self, s: &LoopSample) -> bool {
         let head = self.head.load(Ordering::Relaxed);
-        if head - self.tail.load(Ordering::Acquire) >= self.capacity {
+        if self.full(head) {
             self.dropped.fetch_add(1, Ordering::Relaxed);
             return false;
         }
@@ -232,9 +255,7 @@ impl SampleRing {
     /// ring is full, so that every sample reaches the consumer, unless the consumer has closed the ring
     /// ([`SampleRing::close`]: the sample is then dropped and counted).
     pub fn push_waiting(&self, s: &LoopSample) -> bool {
-        while self.head.load(Ordering::Relaxed) - self.tail.load(Ordering::Acquire) >= self.capacity
-            && !self.closed.load(Ordering::Acquire)
-        {
+        while self.full(self.head.load(Ordering::Relaxed)) && !self.closed.load(Ordering::Acquire) {
             std::thread::yield_now();
         }
         self.push(s)
