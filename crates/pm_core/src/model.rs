@@ -77,12 +77,36 @@ const TANH_IS_ONE: f64 = 20.0;
 /// `x` from which `exp(-x)` is 0 in f64 (below half the smallest subnormal from `x > 745.14`).
 const EXP_IS_ZERO: f64 = 746.0;
 
+/// Width of the plant's zero-velocity transition: `tanh(v / 1e-3)` in [`FrictionParams::force`].
+pub const PLANT_FRICTION_SMOOTHING: f64 = 1e-3;
+
+/// Width `v_eps` of the zero-velocity transition of the controller's friction model, m/s: the controller
+/// (the flat inputs (47), the NMPC's prediction model (44) and the disturbance observer) uses
+/// [`FrictionParams::smoothed`] with `tanh(v / v_eps)` in place of the plant's `tanh(v / 1e-3)`.
+///
+/// Why wider than the plant's: the NMPC's Euler step (45) of `m dv/dt = -F_R(v)` near `v = 0` multiplies
+/// the velocity by `1 - t_s F_R'(0)/m`, `F_R'(0) = d_v + F_S / v_eps`; with the plant's 1e-3 m/s that factor
+/// is -2.3 at t_s = 5 ms (the predicted velocity flips sign and grows every sample), with 0.01 m/s it is
+/// 0.66. And the observer evaluates the friction at the measured velocity: at rest a velocity noise of
+/// 1e-3 m/s moves `F_S tanh(v / v_eps)` by about 15 N with the plant's width, by 2 N with 0.01 m/s. The
+/// price: below about `2 v_eps` the model's friction is smaller than the plant's; the observer takes the
+/// difference. The paper's moves pass that band in a few tens of ms at start and end (the measured
+/// figures of docs/effects.md).
+pub const CONTROLLER_FRICTION_SMOOTHING: f64 = 0.01;
+
 impl FrictionParams {
-    /// Guideway friction force at velocity `v` (acts against the motion).
+    /// Guideway friction force at velocity `v` (acts against the motion): the plant's,
+    /// `tanh(v / 1e-3)` at zero velocity.
     #[inline(always)]
     pub fn force(&self, v: f64) -> f64 {
+        self.smoothed(v, PLANT_FRICTION_SMOOTHING)
+    }
+
+    /// `F_R = d_v v + (F_C + (F_S - F_C) exp(-(v/v_s)^2)) tanh(v / v_eps)` at velocity `v`.
+    #[inline(always)]
+    pub fn smoothed(&self, v: f64, v_eps: f64) -> f64 {
         let r = v / self.stribeck_velocity;
-        let z = v / 1e-3;
+        let z = v / v_eps;
         // Where tanh(z) rounds to +-1 (|z| >= 19.1) and exp(-r^2) to 0 (r^2 > 745.9) neither is evaluated:
         // the same value, bit for bit, without the two transcendental calls.
         let direction = if z.abs() >= TANH_IS_ONE {
@@ -94,6 +118,52 @@ impl FrictionParams {
         let stribeck = if r2 >= EXP_IS_ZERO { 0.0 } else { (-r2).exp() };
         self.viscous * v
             + (self.coulomb + (self.static_force - self.coulomb) * stribeck) * direction
+    }
+
+    /// [`FrictionParams::smoothed`] and its derivative `dF_R/dv` at velocity `v`.
+    #[inline(always)]
+    pub fn smoothed_with_slope(&self, v: f64, v_eps: f64) -> (f64, f64) {
+        let r = v / self.stribeck_velocity;
+        let z = v / v_eps;
+        // tanh(z) = +-1 and its derivative 1 - tanh^2 below 2^-54 from |z| >= 20: taken as 0.
+        let (direction, d_direction) = if z.abs() >= TANH_IS_ONE {
+            (z.signum(), 0.0)
+        } else {
+            let t = z.tanh();
+            (t, (1.0 - t * t) / v_eps)
+        };
+        let r2 = r * r;
+        let stribeck = if r2 >= EXP_IS_ZERO { 0.0 } else { (-r2).exp() };
+        let jump = self.static_force - self.coulomb;
+        let level = self.coulomb + jump * stribeck;
+        // d/dv exp(-(v/v_s)^2) = -2 r / v_s exp(-r^2).
+        let d_level = -2.0 * jump * stribeck * r / self.stribeck_velocity;
+        (
+            self.viscous * v + level * direction,
+            self.viscous + d_level * direction + level * d_direction,
+        )
+    }
+
+    /// An upper bound of `|dF_R/dv|` of [`FrictionParams::smoothed`] over all velocities:
+    /// `d_v + max(F_C, F_S) / v_eps + |F_S - F_C| sqrt(2/e) / v_s` (the tanh term's slope is largest at 0,
+    /// the Stribeck term's at `v_s / sqrt(2)`).
+    pub fn max_slope(&self, v_eps: f64) -> f64 {
+        let peak = self.coulomb.max(self.static_force);
+        let stribeck = (self.static_force - self.coulomb).abs()
+            * (2.0 / std::f64::consts::E).sqrt()
+            / self.stribeck_velocity;
+        self.viscous + peak / v_eps + stribeck
+    }
+
+    /// The same friction with every force scaled by `k` (e.g. `1/m`: the friction's acceleration).
+    #[inline]
+    pub fn scaled(&self, k: f64) -> FrictionParams {
+        FrictionParams {
+            coulomb: self.coulomb * k,
+            static_force: self.static_force * k,
+            stribeck_velocity: self.stribeck_velocity,
+            viscous: self.viscous * k,
+        }
     }
 }
 
@@ -133,6 +203,54 @@ mod tests {
             -1e300,
         ] {
             assert_eq!(f.force(v).to_bits(), formula(v).to_bits(), "v = {v}");
+        }
+    }
+
+    #[test]
+    fn the_smoothed_friction_is_the_formula_and_its_slope_the_derivative() {
+        let rig = FrictionParams::RIG;
+        // Static force below the Coulomb force: the Stribeck term rises with the speed.
+        let odd = FrictionParams {
+            coulomb: 30.0,
+            static_force: 10.0,
+            stribeck_velocity: 0.05,
+            viscous: 5.0,
+        };
+        let v_eps = CONTROLLER_FRICTION_SMOOTHING;
+        for f in [rig, odd] {
+            let formula = |v: f64| {
+                let r = v / f.stribeck_velocity;
+                f.viscous * v
+                    + (f.coulomb + (f.static_force - f.coulomb) * (-r * r).exp())
+                        * (v / v_eps).tanh()
+            };
+            let bound = f.max_slope(v_eps);
+            let mut steepest: f64 = 0.0;
+            for k in -40_000..=40_000 {
+                let v = f64::from(k) * 1e-5;
+                let (force, slope) = f.smoothed_with_slope(v, v_eps);
+                assert_eq!(force.to_bits(), f.smoothed(v, v_eps).to_bits(), "v = {v}");
+                assert!(
+                    (force - formula(v)).abs() <= 1e-12 * (1.0 + force.abs()),
+                    "v = {v}"
+                );
+                let h = 1e-7;
+                let fd = (formula(v + h) - formula(v - h)) / (2.0 * h);
+                assert!(
+                    (slope - fd).abs() <= 1e-5 * (1.0 + slope.abs()),
+                    "v = {v}: {slope} vs {fd}"
+                );
+                assert!(slope <= bound, "v = {v}: {slope} above the bound {bound}");
+                steepest = steepest.max(slope);
+            }
+            if f == rig {
+                // The bound is not far above the steepest slope (at v = 0: d_v + F_S / v_eps).
+                assert!(steepest > 0.9 * bound, "{steepest} vs {bound}");
+            }
+        }
+        // The plant's friction is the smoothed one at 1e-3 m/s.
+        for v in [-0.3, -1e-3, 0.0, 2e-4, 0.015, 1.0] {
+            assert_eq!(rig.force(v).to_bits(), rig.smoothed(v, 1e-3).to_bits());
         }
     }
 
