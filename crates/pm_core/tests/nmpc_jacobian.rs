@@ -4,10 +4,22 @@
 mod nmpc_common;
 use nmpc_common::{rest_horizon, Rng};
 use pm_core::nmpc::{Discretisation, Nmpc, NmpcConfig};
+use pm_core::params::FrictionParams;
 
 fn check(cfg: NmpcConfig, with_violations: bool) -> f64 {
+    check_at(cfg, with_violations, None, 0.05)
+}
+
+/// The check at the start velocity `v0` with the prediction model's friction `friction`.
+fn check_at(
+    cfg: NmpcConfig,
+    with_violations: bool,
+    friction: Option<FrictionParams>,
+    v0: f64,
+) -> f64 {
     let m = cfg.horizon;
     let mut nmpc = Nmpc::new(cfg.clone()).unwrap();
+    nmpc.set_friction(friction).unwrap();
     let rows = nmpc.rows();
     let mut rng = Rng(0x9e3779b97f4a7c15 ^ m as u64);
     let mut u = rest_horizon(0.155, 4e5, m);
@@ -24,7 +36,7 @@ fn check(cfg: NmpcConfig, with_violations: bool) -> f64 {
             }
         }
     }
-    let (x0, f_hat) = ([0.12, 0.05], 17.0);
+    let (x0, f_hat) = ([0.12, v0], 17.0);
     let targets = vec![[0.1, 0.0]; nmpc.error_points()];
     let u_append = [3.9e5, 4.3e5];
     let mut jac = vec![0.0; rows * 2 * m];
@@ -54,8 +66,9 @@ fn check(cfg: NmpcConfig, with_violations: bool) -> f64 {
     }
     let rel = (diff2 / norm2).sqrt();
     println!(
-        "M={m:3} {:?} rows={rows} penalty={:?} points={:?} mean_w={}: |J-J_fd|/|J| = {rel:.3e}",
+        "M={m:3} {:?} friction={} v0={v0} rows={rows} penalty={:?} points={:?} mean_w={}: |J-J_fd|/|J| = {rel:.3e}",
         cfg.discretisation,
+        friction.is_some(),
         cfg.constraint_penalty,
         cfg.intermediate_points,
         cfg.mean_pressure_weight
@@ -107,6 +120,40 @@ fn jacobian_matches_central_differences() {
             };
             check(extra.clone(), true);
             check(extra, false);
+        }
+    }
+}
+
+/// With friction in the prediction model the stage Jacobians carry `da/dv = -F_R'(v)/m`: checked moving
+/// (0.05 m/s), inside the zero-velocity smoothing band (4 mm/s, where F_R' is largest), at rest and moving
+/// backwards, for Euler and Heun, with the terminal rows only and with every extra row.
+#[test]
+fn jacobian_with_friction_matches_central_differences() {
+    let doubled = FrictionParams {
+        coulomb: 30.0,
+        static_force: 40.0,
+        viscous: 100.0,
+        ..FrictionParams::RIG
+    };
+    for friction in [FrictionParams::RIG, doubled] {
+        for disc in [Discretisation::Euler, Discretisation::Heun] {
+            for m in [5usize, 15] {
+                for v0 in [0.05, 0.004, 0.0, -0.03] {
+                    let base = NmpcConfig {
+                        horizon: m,
+                        discretisation: disc,
+                        ..NmpcConfig::default()
+                    };
+                    check_at(base.clone(), false, Some(friction), v0);
+                    let extra = NmpcConfig {
+                        constraint_penalty: Some(1e-12),
+                        intermediate_points: vec![1, m / 2],
+                        mean_pressure_weight: 1e-7,
+                        ..base
+                    };
+                    check_at(extra, true, Some(friction), v0);
+                }
+            }
         }
     }
 }

@@ -9,6 +9,11 @@
 //! input (33) and the shift with the appended desired input (31). With the inverse-model initialisation
 //! (41)-(43) the caller passes the (47) vector over the horizon instead of the shifted one.
 //!
+//! The prediction model may carry the guideway friction of the controller's model ([`Nmpc::set_friction`],
+//! `[controller.model] friction`): the predicted acceleration then includes `-F_R(v)/m` of the predicted
+//! velocity, smoothed at zero velocity, and the Jacobian its derivative. Without it (the default) every
+//! result is the paper's frictionless model's, bit for bit.
+//!
 //! Choices where the paper is silent: the improved vector is clamped after every iteration (so each
 //! linearisation point is feasible; the penalty rows then act through the Armijo trials and on an appended
 //! `u_d` outside the limits); the appended `u_d` itself is not clamped; the mean-pressure row's target is
@@ -35,7 +40,7 @@ pub use config::{Discretisation, Initialisation, NmpcConfig, MAX_HORIZON, MAX_IT
 pub use info::StepInfo;
 pub use rollout::{Dynamics, Stage};
 pub use solver::{ARMIJO_C, ARMIJO_HALVINGS};
-pub use state::Nmpc;
+pub use state::{check_friction, Nmpc};
 
 use crate::error::{finite, Error, Result};
 use checks::{check_pair, check_slice};

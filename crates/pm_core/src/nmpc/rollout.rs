@@ -2,11 +2,17 @@
 //! Euler (45) or Heun, the rollout (19) and the analytic stage Jacobians A_i, B_i (35)-(36).
 //!
 //! State `[x_S, v_S]`, input `[p_l, p_r]`; acceleration
-//! `a = (Fbar(x) p_l - f(x) - Fbar(dl_max - x) p_r + f(dl_max - x) - F_U_hat) / m` on the unclipped
+//! `a = (Fbar(x) p_l - f(x) - Fbar(dl_max - x) p_r + f(dl_max - x) - F_R(v) - F_U_hat) / m` on the unclipped
 //! datasheet polynomials. The coefficients are divided by m once, at construction.
+//!
+//! `F_R(v)` is the friction of the controller's model (`[controller.model] friction`, none by default),
+//! smoothed at zero velocity as [`crate::model::CONTROLLER_FRICTION_SMOOTHING`] says; with it the stage
+//! Jacobian gains `da/dv = -F_R'(v)/m` (Euler: `A = [[1, t_s], [t_s a_x, 1 + t_s a_v]]`). Without it every
+//! function here is the frictionless model's, operation for operation.
 
 use super::config::Discretisation;
-use crate::params::AxisModel;
+use crate::model::CONTROLLER_FRICTION_SMOOTHING as V_EPS;
+use crate::params::{AxisModel, FrictionParams};
 
 /// A 2x2 matrix, row-major `[m00, m01, m10, m11]`.
 pub type M2 = [f64; 4];
@@ -72,6 +78,8 @@ pub struct Dynamics {
     inv_mass: f64,
     ts: f64,
     heun: bool,
+    /// The model's friction with its forces divided by m (None: frictionless).
+    friction: Option<FrictionParams>,
 }
 
 impl Dynamics {
@@ -90,7 +98,20 @@ impl Dynamics {
             inv_mass,
             ts,
             heun: disc == Discretisation::Heun,
+            friction: None,
         }
+    }
+
+    /// Sets the friction of the model (None: frictionless, the default); no allocation.
+    #[inline]
+    pub fn set_friction(&mut self, friction: Option<&FrictionParams>) {
+        self.friction = friction.map(|f| f.scaled(self.inv_mass));
+    }
+
+    /// The friction's acceleration `F_R/m` (the friction with its forces divided by m), if any.
+    #[inline(always)]
+    pub fn friction_acc(&self) -> Option<&FrictionParams> {
+        self.friction.as_ref()
     }
 
     /// `F_U_hat / m`, the form the stage functions take the disturbance in.
@@ -147,15 +168,52 @@ impl Dynamics {
     }
 
     /// One Euler step (45), state only.
-    #[inline(always)]
+    #[inline]
     pub fn step_euler(&self, s: [f64; 2], u: [f64; 2], fu: f64) -> [f64; 2] {
+        match &self.friction {
+            None => self.euler(s, u, fu),
+            Some(f) => self.euler_fr(s, u, fu, f),
+        }
+    }
+
+    /// One Heun step, state only (see [`Dynamics::step_heun_d`]).
+    #[inline]
+    pub fn step_heun(&self, s: [f64; 2], u: [f64; 2], fu: f64) -> [f64; 2] {
+        match &self.friction {
+            None => self.heun(s, u, fu),
+            Some(f) => self.heun_fr(s, u, fu, f),
+        }
+    }
+
+    /// One Euler step with its `A`, `B` (35)-(36).
+    #[inline]
+    pub fn step_euler_d(&self, s: [f64; 2], u: [f64; 2], fu: f64) -> ([f64; 2], Stage) {
+        match &self.friction {
+            None => self.euler_d(s, u, fu),
+            Some(f) => self.euler_fr_d(s, u, fu, f),
+        }
+    }
+
+    /// One Heun step with its `A`, `B` by the chain rule through the predictor.
+    #[inline]
+    pub fn step_heun_d(&self, s: [f64; 2], u: [f64; 2], fu: f64) -> ([f64; 2], Stage) {
+        match &self.friction {
+            None => self.heun_d(s, u, fu),
+            Some(f) => self.heun_fr_d(s, u, fu, f),
+        }
+    }
+
+    /// One Euler step (45) of the frictionless model, state only.
+    #[inline(always)]
+    fn euler(&self, s: [f64; 2], u: [f64; 2], fu: f64) -> [f64; 2] {
         let a = self.acc(s[0], u[0], u[1], fu);
         [s[0] + self.ts * s[1], s[1] + self.ts * a]
     }
 
-    /// One Heun step, state only: `k1 = f(x, u)`, `k2 = f(x + t_s k1, u)`, `x+ = x + t_s/2 (k1 + k2)`.
+    /// One Heun step of the frictionless model, state only: `k1 = f(x, u)`, `k2 = f(x + t_s k1, u)`,
+    /// `x+ = x + t_s/2 (k1 + k2)`.
     #[inline(always)]
-    pub fn step_heun(&self, s: [f64; 2], u: [f64; 2], fu: f64) -> [f64; 2] {
+    fn heun(&self, s: [f64; 2], u: [f64; 2], fu: f64) -> [f64; 2] {
         let ts = self.ts;
         let a1 = self.acc(s[0], u[0], u[1], fu);
         let (xp, vp) = (s[0] + ts * s[1], s[1] + ts * a1);
@@ -163,9 +221,10 @@ impl Dynamics {
         [s[0] + 0.5 * ts * (s[1] + vp), s[1] + 0.5 * ts * (a1 + a2)]
     }
 
-    /// One Euler step with `A = [[1, t_s], [t_s a_x, 1]]`, `B = [[0, 0], [t_s a_l, t_s a_r]]`.
+    /// One Euler step of the frictionless model with `A = [[1, t_s], [t_s a_x, 1]]`,
+    /// `B = [[0, 0], [t_s a_l, t_s a_r]]`.
     #[inline(always)]
-    pub fn step_euler_d(&self, s: [f64; 2], u: [f64; 2], fu: f64) -> ([f64; 2], Stage) {
+    fn euler_d(&self, s: [f64; 2], u: [f64; 2], fu: f64) -> ([f64; 2], Stage) {
         let ts = self.ts;
         let d = self.acc_d(s[0], u[0], u[1], fu);
         let next = [s[0] + ts * s[1], s[1] + ts * d.a];
@@ -176,10 +235,11 @@ impl Dynamics {
         (next, st)
     }
 
-    /// One Heun step with its A, B by the chain rule through the predictor (the predicted position
-    /// `x + t_s v` does not depend on the input, so `B = t_s/2 [[t_s a_l1, t_s a_r1], [a_l1 + a_l2, a_r1 + a_r2]]`).
+    /// One Heun step of the frictionless model with its A, B by the chain rule through the predictor (the
+    /// predicted position `x + t_s v` does not depend on the input, so
+    /// `B = t_s/2 [[t_s a_l1, t_s a_r1], [a_l1 + a_l2, a_r1 + a_r2]]`).
     #[inline(always)]
-    pub fn step_heun_d(&self, s: [f64; 2], u: [f64; 2], fu: f64) -> ([f64; 2], Stage) {
+    fn heun_d(&self, s: [f64; 2], u: [f64; 2], fu: f64) -> ([f64; 2], Stage) {
         let ts = self.ts;
         let h = 0.5 * ts;
         let d1 = self.acc_d(s[0], u[0], u[1], fu);
@@ -203,14 +263,99 @@ impl Dynamics {
         (next, st)
     }
 
+    /// One Euler step (45) with the friction `f` (forces divided by m), state only.
+    #[inline(always)]
+    fn euler_fr(&self, s: [f64; 2], u: [f64; 2], fu: f64, f: &FrictionParams) -> [f64; 2] {
+        let a = self.acc(s[0], u[0], u[1], fu) - f.smoothed(s[1], V_EPS);
+        [s[0] + self.ts * s[1], s[1] + self.ts * a]
+    }
+
+    /// One Heun step with the friction `f`, state only.
+    #[inline(always)]
+    fn heun_fr(&self, s: [f64; 2], u: [f64; 2], fu: f64, f: &FrictionParams) -> [f64; 2] {
+        let ts = self.ts;
+        let a1 = self.acc(s[0], u[0], u[1], fu) - f.smoothed(s[1], V_EPS);
+        let (xp, vp) = (s[0] + ts * s[1], s[1] + ts * a1);
+        let a2 = self.acc(xp, u[0], u[1], fu) - f.smoothed(vp, V_EPS);
+        [s[0] + 0.5 * ts * (s[1] + vp), s[1] + 0.5 * ts * (a1 + a2)]
+    }
+
+    /// One Euler step with the friction `f`: `A = [[1, t_s], [t_s a_x, 1 + t_s a_v]]`,
+    /// `a_v = -F_R'(v)/m`, `B = [[0, 0], [t_s a_l, t_s a_r]]`.
+    #[inline(always)]
+    fn euler_fr_d(
+        &self,
+        s: [f64; 2],
+        u: [f64; 2],
+        fu: f64,
+        f: &FrictionParams,
+    ) -> ([f64; 2], Stage) {
+        let ts = self.ts;
+        let d = self.acc_d(s[0], u[0], u[1], fu);
+        let (fr, slope) = f.smoothed_with_slope(s[1], V_EPS);
+        let next = [s[0] + ts * s[1], s[1] + ts * (d.a - fr)];
+        let st = Stage {
+            a: [1.0, ts, ts * d.ax, 1.0 - ts * slope],
+            b: [0.0, 0.0, ts * d.al, ts * d.ar],
+        };
+        (next, st)
+    }
+
+    /// One Heun step with the friction `f` and its A, B by the chain rule through the predictor
+    /// `(x_p, v_p) = (x + t_s v, v + t_s a_1)`, with `a_v = -F_R'(v)/m` at `v` (1) and `v_p` (2):
+    /// `A = [[1 + h t_s a_x1, t_s + h t_s a_v1], [h (a_x1 + a_x2 + t_s a_v2 a_x1),
+    /// 1 + h (a_v1 + t_s a_x2 + a_v2 (1 + t_s a_v1))]]`, `B` row 0 `h t_s b_1`, row 1
+    /// `h (b_1 + b_2 + t_s a_v2 b_1)`, `h = t_s/2`.
+    #[inline(always)]
+    fn heun_fr_d(
+        &self,
+        s: [f64; 2],
+        u: [f64; 2],
+        fu: f64,
+        f: &FrictionParams,
+    ) -> ([f64; 2], Stage) {
+        let ts = self.ts;
+        let h = 0.5 * ts;
+        let d1 = self.acc_d(s[0], u[0], u[1], fu);
+        let (f1, s1) = f.smoothed_with_slope(s[1], V_EPS);
+        let (a1, av1) = (d1.a - f1, -s1);
+        let (xp, vp) = (s[0] + ts * s[1], s[1] + ts * a1);
+        let d2 = self.acc_d(xp, u[0], u[1], fu);
+        let (f2, s2) = f.smoothed_with_slope(vp, V_EPS);
+        let (a2, av2) = (d2.a - f2, -s2);
+        let next = [s[0] + h * (s[1] + vp), s[1] + h * (a1 + a2)];
+        let st = Stage {
+            a: [
+                1.0 + h * ts * d1.ax,
+                ts + h * ts * av1,
+                h * (d1.ax + d2.ax + ts * av2 * d1.ax),
+                // (h t_s) a_x2 first, as the frictionless step has it: with a zero friction the same
+                // value bit for bit.
+                1.0 + (h * ts * d2.ax + h * (av1 + av2 * (1.0 + ts * av1))),
+            ],
+            b: [
+                h * ts * d1.al,
+                h * ts * d1.ar,
+                h * (d1.al + d2.al + ts * av2 * d1.al),
+                h * (d1.ar + d2.ar + ts * av2 * d1.ar),
+            ],
+        };
+        (next, st)
+    }
+
     /// Rollout (19): `xs[0] = x0`, `xs[i+1] = f(xs[i], u_{i+1})`; `u` holds `M` stacked pairs and
     /// `xs` has `M + 1` entries.
     #[inline]
     pub fn rollout(&self, x0: [f64; 2], u: &[f64], fu: f64, xs: &mut [[f64; 2]]) {
-        if self.heun {
-            self.rollout_with(x0, u, fu, xs, Self::step_heun)
-        } else {
-            self.rollout_with(x0, u, fu, xs, Self::step_euler)
+        match (self.heun, &self.friction) {
+            (false, None) => self.rollout_with(x0, u, fu, xs, Self::euler),
+            (true, None) => self.rollout_with(x0, u, fu, xs, Self::heun),
+            (false, Some(f)) => {
+                self.rollout_with(x0, u, fu, xs, |d, s, u, fu| d.euler_fr(s, u, fu, f))
+            }
+            (true, Some(f)) => {
+                self.rollout_with(x0, u, fu, xs, |d, s, u, fu| d.heun_fr(s, u, fu, f))
+            }
         }
     }
 
@@ -243,10 +388,15 @@ impl Dynamics {
         xs: &mut [[f64; 2]],
         stages: &mut [Stage],
     ) {
-        if self.heun {
-            self.rollout_d_with(x0, u, fu, xs, stages, Self::step_heun_d)
-        } else {
-            self.rollout_d_with(x0, u, fu, xs, stages, Self::step_euler_d)
+        match (self.heun, &self.friction) {
+            (false, None) => self.rollout_d_with(x0, u, fu, xs, stages, Self::euler_d),
+            (true, None) => self.rollout_d_with(x0, u, fu, xs, stages, Self::heun_d),
+            (false, Some(f)) => self.rollout_d_with(x0, u, fu, xs, stages, |d, s, u, fu| {
+                d.euler_fr_d(s, u, fu, f)
+            }),
+            (true, Some(f)) => self.rollout_d_with(x0, u, fu, xs, stages, |d, s, u, fu| {
+                d.heun_fr_d(s, u, fu, f)
+            }),
         }
     }
 

@@ -31,7 +31,7 @@ pub(crate) struct Layout {
     pub rows: usize,
     /// Half-open column range `[lo, hi)` holding the nonzeros of each row.
     pub ranges: Vec<(usize, usize)>,
-    /// `Some(t_s)` for Euler: `A = [[1, t_s], [*, 1]]`, `B = [[0, 0], [*, *]]` are exploited.
+    /// `Some(t_s)` for Euler: `A = [[1, t_s], [*, *]]`, `B = [[0, 0], [*, *]]` are exploited.
     pub euler_ts: Option<f64>,
 }
 
@@ -154,18 +154,19 @@ impl Layout {
                 .zip(r1[..2 * k].chunks_exact_mut(2))
                 .rev();
             if let Some(ts) = self.euler_ts {
-                // B = [[0, 0], [b2, b3]], A = [[1, t_s], [a2, 1]].
+                // B = [[0, 0], [b2, b3]], A = [[1, t_s], [a2, a3]] (a3 = 1 without friction in the
+                // model: p * 1.0 is p exactly, so the frictionless result is unchanged bit for bit).
                 for ((st, c0), c1) in blocks {
-                    let (a2, b2, b3) = (st.a[2], st.b[2], st.b[3]);
+                    let (a2, a3, b2, b3) = (st.a[2], st.a[3], st.b[2], st.b[3]);
                     c0[0] = p[1] * b2;
                     c0[1] = p[1] * b3;
                     c1[0] = p[3] * b2;
                     c1[1] = p[3] * b3;
                     p = [
                         p[0] + p[1] * a2,
-                        p[0] * ts + p[1],
+                        p[0] * ts + p[1] * a3,
                         p[2] + p[3] * a2,
-                        p[2] * ts + p[3],
+                        p[2] * ts + p[3] * a3,
                     ];
                 }
             } else {

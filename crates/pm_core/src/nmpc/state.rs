@@ -8,13 +8,16 @@ use super::solver::{Layout, Linear};
 use super::terminal;
 use crate::error::{Error, Result};
 use crate::limits::Section;
-use crate::params::AxisModel;
+use crate::model::CONTROLLER_FRICTION_SMOOTHING;
+use crate::params::{AxisModel, FrictionParams};
 
 /// The NMPC with its horizon and all work buffers.
 #[derive(Debug, Clone)]
 pub struct Nmpc {
     pub(super) cfg: NmpcConfig,
     pub(super) model: AxisModel,
+    /// The friction of the prediction model (None: frictionless, the default).
+    pub(super) friction: Option<FrictionParams>,
     pub(super) dynamics: Dynamics,
     pub(super) lay: Layout,
     pub(super) lin: Linear,
@@ -84,9 +87,30 @@ impl Nmpc {
             e_try: vec![0.0; rows],
             cfg,
             model,
+            friction: None,
             dynamics,
             lay,
         })
+    }
+
+    /// Sets the guideway friction of the prediction model (44): `a` gains `-F_R(v)/m`, `F_R` smoothed at
+    /// zero velocity ([`FrictionParams::smoothed`] with [`CONTROLLER_FRICTION_SMOOTHING`]), and the stage
+    /// Jacobians its derivative. None (the default) is the paper's frictionless model. No allocation, so
+    /// an online estimator may call it between samples; an invalid friction (see [`check_friction`]) is
+    /// `InvalidInput` naming the `controller.model.friction` key and changes nothing.
+    pub fn set_friction(&mut self, friction: Option<FrictionParams>) -> Result<()> {
+        if let Some(f) = &friction {
+            check_friction(f, self.cfg.sample_time, self.model.mass)?;
+        }
+        self.friction = friction;
+        self.dynamics.set_friction(friction.as_ref());
+        self.scaled.set_friction(&self.dynamics);
+        Ok(())
+    }
+
+    /// The friction of the prediction model, if any.
+    pub fn friction(&self) -> Option<&FrictionParams> {
+        self.friction.as_ref()
     }
 
     /// The settings.
@@ -94,7 +118,7 @@ impl Nmpc {
         &self.cfg
     }
 
-    /// The controller's axis model.
+    /// The controller's axis model (its friction: [`Nmpc::friction`]).
     pub fn model(&self) -> &AxisModel {
         &self.model
     }
@@ -134,4 +158,23 @@ impl Nmpc {
         };
         info
     }
+}
+
+/// Checks a friction of the controller's model: every member within its range
+/// (`controller.model.friction.*`), and the smoothed friction's largest slope small enough for the
+/// prediction model's sample time: `t_s max|F_R'| / m < 1` ([`FrictionParams::max_slope`]). Beyond it one
+/// Euler step (45) of `m dv/dt = -F_R(v)` overshoots zero velocity (the factor `1 - t_s F_R'/m` is
+/// negative), and the prediction near rest alternates in sign. At t_s = 5 ms and 30 kg the default friction
+/// (15 N, 20 N, 0.02 m/s, 50 N s/m) gives 0.38, twice it 0.75.
+pub fn check_friction(f: &FrictionParams, sample_time: f64, mass: f64) -> Result<()> {
+    f.validate(Section::ControllerModel)?;
+    let damping = sample_time * f.max_slope(CONTROLLER_FRICTION_SMOOTHING) / mass;
+    if damping.is_nan() || damping >= 1.0 {
+        return Err(Error::invalid(
+            "controller.model.friction",
+            "is too steep for the NMPC's sample time: t_s (d_v + max(F_C, F_S)/v_eps + |F_S - F_C| sqrt(2/e)/v_s) / mass must be below 1 (v_eps = 0.01 m/s, the controller's smoothing at zero velocity; from 1 on, one Euler step (45) of the friction alone reverses the predicted velocity)",
+            damping,
+        ));
+    }
+    Ok(())
 }

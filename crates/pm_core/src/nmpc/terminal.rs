@@ -15,13 +15,27 @@
 //!
 //! The regularised 2x2 system `(S + mu I) lambda = e` (28) is solved in closed form. The results are the
 //! general path's to rounding (the sums run in another order).
+//!
+//! With friction in the controller's model, `A_i[1][1] = 1 + t_s a_v` is no longer 1: pass 1 stores it
+//! and pass 2 multiplies by it. The passes are generic over whether the model has friction, so that the
+//! frictionless model runs exactly the operations it ran before friction was added.
 
 use super::info::NON_FINITE_PREDICTION;
 use super::rollout::Dynamics;
+use crate::model::CONTROLLER_FRICTION_SMOOTHING as V_EPS;
+use crate::params::FrictionParams;
 
-/// One stage: after pass 1 `[a, b_l, b_r, 0]` (`A_i[1][0]`, `B_i[1][0]`, `B_i[1][1]`), after pass 2 the
-/// column block `[J_0,2i, J_0,2i+1, J_1,2i, J_1,2i+1]`.
+/// One stage: after pass 1 `[a, b_l, b_r, a_11]` (`A_i[1][0]`, `B_i[1][0]`, `B_i[1][1]`, and `A_i[1][1]`
+/// with friction, else 0), after pass 2 the column block `[J_0,2i, J_0,2i+1, J_1,2i, J_1,2i+1]`.
 pub(super) type Slot = [f64; 4];
+
+/// Without friction: the placeholder of [`Scaled`]'s friction.
+const NO_FRICTION: FrictionParams = FrictionParams {
+    coulomb: 0.0,
+    static_force: 0.0,
+    stribeck_velocity: 1.0,
+    viscous: 0.0,
+};
 
 /// The Euler model (45) in the scaled state `(x, w = t_s v)`: `x+ = x + w`, `w+ = w + t_s^2 a(x, u)`, which
 /// takes the multiplications by `t_s` off the state's dependency chain. The cubic coefficients of
@@ -40,6 +54,10 @@ pub(super) struct Scaled {
     inv_ts: f64,
     /// `G(0)` without the disturbance (`gh[0] = t_s^2 (g0 - F_U/m)`).
     g0: f64,
+    /// The model has friction.
+    has_friction: bool,
+    /// Its `t_s^2 F_R / m` (the forces scaled by `t_s^2 / m`; [`NO_FRICTION`] without).
+    friction: FrictionParams,
 }
 
 impl Scaled {
@@ -49,7 +67,7 @@ impl Scaled {
         let (l, r, g) = dynamics.cubics();
         let t2 = ts * ts;
         let inv_ts = 1.0 / ts;
-        Scaled {
+        let mut sc = Scaled {
             lh: l.map(|c| c * t2),
             rh: r.map(|c| c * t2),
             gh: g.map(|c| c * t2),
@@ -59,7 +77,19 @@ impl Scaled {
             ts,
             inv_ts,
             g0: g[0],
-        }
+            has_friction: false,
+            friction: NO_FRICTION,
+        };
+        sc.set_friction(dynamics);
+        sc
+    }
+
+    /// Takes the friction of `dynamics` (none: frictionless); no allocation.
+    #[inline]
+    pub fn set_friction(&mut self, dynamics: &Dynamics) {
+        let acc = dynamics.friction_acc();
+        self.has_friction = acc.is_some();
+        self.friction = acc.map_or(NO_FRICTION, |f| f.scaled(self.ts * self.ts));
     }
 
     /// The disturbance acceleration `F_U/m` held over the horizon.
@@ -86,17 +116,39 @@ fn estrin(c: &[f64; 4], x: f64, x2: f64) -> f64 {
     (c[0] + c[1] * x) + x2 * (c[2] + c[3] * x)
 }
 
-/// Pass 1: the rollout from `x0` under the 2M inputs `v`, storing each stage's `[a, b_l, b_r]` in
+/// Pass 1: the rollout from `x0` under the 2M inputs `v`, storing each stage's `[a, b_l, b_r, a_11]` in
 /// `slots`; returns the terminal state `x_M`.
 #[inline]
 pub(super) fn linearise(sc: &Scaled, x0: [f64; 2], v: &[f64], slots: &mut [Slot]) -> [f64; 2] {
+    if sc.has_friction {
+        linearise_with::<true>(sc, x0, v, slots)
+    } else {
+        linearise_with::<false>(sc, x0, v, slots)
+    }
+}
+
+#[inline(always)]
+fn linearise_with<const FRICTION: bool>(
+    sc: &Scaled,
+    x0: [f64; 2],
+    v: &[f64],
+    slots: &mut [Slot],
+) -> [f64; 2] {
     let (mut x, mut w) = (x0[0], sc.ts * x0[1]);
     for (p, o) in v.chunks_exact(2).zip(slots.iter_mut()) {
         let c = sc.coeffs(p[0], p[1]);
         let x2 = x * x;
-        let acc = estrin(&c, x, x2);
+        let mut acc = estrin(&c, x, x2);
         let ax = (sc.dk[0] * c[1]) + x * ((sc.dk[1] * c[2]) + (sc.dk[2] * c[3]) * x);
-        *o = [ax, estrin(&sc.lt, x, x2), -estrin(&sc.rt, x, x2), 0.0];
+        let a11 = if FRICTION {
+            // t_s^2 F_R/m and its slope in v; A_11 = 1 - t_s F_R'/m.
+            let (f, slope) = sc.friction.smoothed_with_slope(w * sc.inv_ts, V_EPS);
+            acc -= f;
+            1.0 - slope * sc.inv_ts
+        } else {
+            0.0
+        };
+        *o = [ax, estrin(&sc.lt, x, x2), -estrin(&sc.rt, x, x2), a11];
         let xn = x + w;
         w += acc;
         x = xn;
@@ -108,13 +160,22 @@ pub(super) fn linearise(sc: &Scaled, x0: [f64; 2], v: &[f64], slots: &mut [Slot]
 /// `S = J J^T` as `[S_00, S_01, S_11]`.
 #[inline]
 pub(super) fn jacobian_gram(sc: &Scaled, slots: &mut [Slot]) -> [f64; 3] {
+    if sc.has_friction {
+        jacobian_gram_with::<true>(sc, slots)
+    } else {
+        jacobian_gram_with::<false>(sc, slots)
+    }
+}
+
+#[inline(always)]
+fn jacobian_gram_with<const FRICTION: bool>(sc: &Scaled, slots: &mut [Slot]) -> [f64; 3] {
     let ts = sc.ts;
     // Rows of P: (p0, p1) = P[0], (p2, p3) = P[1]; start at the identity.
     let (mut p0, mut p1, mut p2, mut p3) = (1.0, 0.0, 0.0, 1.0);
     // Separate sums for the p_l and p_r columns (two shorter dependency chains).
     let mut acc = [0.0; 6];
     for o in slots.iter_mut().rev() {
-        let [a, bl, br, _] = *o;
+        let [a, bl, br, a11] = *o;
         let j = [p1 * bl, p1 * br, p3 * bl, p3 * br];
         acc[0] += j[0] * j[0];
         acc[1] += j[1] * j[1];
@@ -123,7 +184,16 @@ pub(super) fn jacobian_gram(sc: &Scaled, slots: &mut [Slot]) -> [f64; 3] {
         acc[4] += j[2] * j[2];
         acc[5] += j[3] * j[3];
         *o = j;
-        (p0, p1, p2, p3) = (p0 + p1 * a, p0 * ts + p1, p2 + p3 * a, p2 * ts + p3);
+        (p0, p1, p2, p3) = if FRICTION {
+            (
+                p0 + p1 * a,
+                p0 * ts + p1 * a11,
+                p2 + p3 * a,
+                p2 * ts + p3 * a11,
+            )
+        } else {
+            (p0 + p1 * a, p0 * ts + p1, p2 + p3 * a, p2 * ts + p3)
+        };
     }
     [acc[0] + acc[1], acc[2] + acc[3], acc[4] + acc[5]]
 }
@@ -198,6 +268,23 @@ pub(super) fn step_and_trial(
     du: &mut [f64],
     v_try: &mut [f64],
 ) -> ([f64; 2], f64) {
+    if sc.has_friction {
+        step_and_trial_with::<true>(sc, x0, v, slots, lam, du, v_try)
+    } else {
+        step_and_trial_with::<false>(sc, x0, v, slots, lam, du, v_try)
+    }
+}
+
+#[inline(always)]
+fn step_and_trial_with<const FRICTION: bool>(
+    sc: &Scaled,
+    x0: [f64; 2],
+    v: &[f64],
+    slots: &[Slot],
+    lam: [f64; 2],
+    du: &mut [f64],
+    v_try: &mut [f64],
+) -> ([f64; 2], f64) {
     let (mut x, mut w) = (x0[0], sc.ts * x0[1]);
     let (mut q0, mut q1) = (0.0, 0.0);
     for (((p, j), d), t) in v
@@ -213,7 +300,10 @@ pub(super) fn step_and_trial(
         t[0] = t0;
         t[1] = t1;
         let c = sc.coeffs(t0, t1);
-        let acc = estrin(&c, x, x * x);
+        let mut acc = estrin(&c, x, x * x);
+        if FRICTION {
+            acc -= sc.friction.smoothed(w * sc.inv_ts, V_EPS);
+        }
         let xn = x + w;
         w += acc;
         x = xn;

@@ -4,12 +4,31 @@
 
 use super::{Nmpc, NmpcConfig};
 use crate::flat::desired_pressures;
-use crate::params::AxisModel;
+use crate::params::{AxisModel, FrictionParams};
 
 /// The terminal-rows path and the general path give the same step to rounding, with and without
 /// Armijo halvings, clamping and several iterations.
 #[test]
 fn matches_the_general_path() {
+    matches_the_general_path_with(None, 0.01);
+}
+
+/// The same with friction in the prediction model, moving (0.2 m/s), inside the smoothing band (5 mm/s)
+/// and at rest.
+#[test]
+fn matches_the_general_path_with_friction() {
+    let doubled = FrictionParams {
+        coulomb: 30.0,
+        static_force: 40.0,
+        ..FrictionParams::RIG
+    };
+    for v0 in [0.2, 0.005, 0.0, -0.03] {
+        matches_the_general_path_with(Some(FrictionParams::RIG), v0);
+        matches_the_general_path_with(Some(doubled), v0);
+    }
+}
+
+fn matches_the_general_path_with(friction: Option<FrictionParams>, v0: f64) {
     let model = AxisModel::NOMINAL;
     for (m, armijo, iterations, x_goal, f_hat) in [
         (5, true, 1, 0.16, 0.0),
@@ -31,6 +50,8 @@ fn matches_the_general_path() {
         let mut general = Nmpc::new(cfg).unwrap();
         assert!(fast.terminal);
         general.terminal = false;
+        fast.set_friction(friction).unwrap();
+        general.set_friction(friction).unwrap();
         let u0: Vec<f64> = (0..m)
             .flat_map(|i| desired_pressures(&model, 0.155 + 1e-4 * i as f64, 0.3, 4e5, 0.0))
             .collect();
@@ -39,7 +60,7 @@ fn matches_the_general_path() {
             c.reset(&u0).unwrap();
         }
         for k in 0..3 {
-            let x0 = [0.155 + 1e-3 * k as f64, 0.01];
+            let x0 = [0.155 + 1e-3 * k as f64, v0];
             let target = [[x_goal, 0.0]];
             let a = fast.step(x0, &target, ua, f_hat, None).unwrap();
             let b = general.step(x0, &target, ua, f_hat, None).unwrap();
