@@ -11,10 +11,16 @@
 //! `z_{k+1} - lambda m v_k`, which already contains the current measurement (the default), or the one
 //! before it, `z_k - lambda m v_k`. Both are causal. On a plant 10 kg heavier than the model, with
 //! simultaneous moves, the first gives 1.93 mm against 2.62 mm max position error.
+//!
+//! With friction in the controller's model ([`DisturbanceObserver::set_friction`]) the model of (5) is
+//! `m dv/dt = F - F_R(v) - F_U`: `F` is replaced by `F - F_R(v)` at the measured velocity (smoothed at
+//! zero velocity as the rest of the controller's model, [`crate::model::CONTROLLER_FRICTION_SMOOTHING`]),
+//! so that the estimate is what the model's friction leaves of the disturbance, not the whole of it.
 
 use crate::error::{finite, Error, Result};
 use crate::limits::check;
-use crate::params::AxisModel;
+use crate::model::CONTROLLER_FRICTION_SMOOTHING;
+use crate::params::{AxisModel, FrictionParams};
 
 /// Which Euler estimate a sample uses (`controller.observer_estimate`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -68,6 +74,7 @@ pub struct DisturbanceObserver {
     f_hat: f64,
     started: bool,
     estimate: ObserverEstimate,
+    friction: Option<FrictionParams>,
 }
 
 impl DisturbanceObserver {
@@ -90,7 +97,20 @@ impl DisturbanceObserver {
             f_hat: 0.0,
             started: false,
             estimate: ObserverEstimate::BeforeUpdate,
+            friction: None,
         })
+    }
+
+    /// Sets the friction of the observer's model (None: the paper's frictionless model, the default);
+    /// no allocation. The estimate is not reset: it moves to the new remainder at the observer's
+    /// bandwidth.
+    pub fn set_friction(&mut self, friction: Option<FrictionParams>) {
+        self.friction = friction;
+    }
+
+    /// The friction of the observer's model, if any.
+    pub fn friction(&self) -> Option<&FrictionParams> {
+        self.friction.as_ref()
     }
 
     /// The same observer using the estimate `e` (a new observer uses [`ObserverEstimate::BeforeUpdate`];
@@ -131,7 +151,10 @@ impl DisturbanceObserver {
         let mv = self.lambda * self.model.mass * v;
         // F_U_hat = 0 at the start.
         let z = if self.started { self.z } else { mv };
-        let force = self.model.net_force(x, p_l, p_r);
+        let mut force = self.model.net_force(x, p_l, p_r);
+        if let Some(f) = &self.friction {
+            force -= f.smoothed(v, CONTROLLER_FRICTION_SMOOTHING);
+        }
         let z_next = z + self.dt * self.lambda * (force - (z - mv));
         let f_hat = match self.estimate {
             ObserverEstimate::AfterUpdate => z_next - mv,
@@ -176,6 +199,36 @@ mod tests {
         let e17 = (f_u - est[17]) / f_u;
         assert!((e17 - (-1.0f64).exp()).abs() < 0.05, "{e17}");
         assert!((est[199] - f_u).abs() < 1e-3, "{}", est[199]);
+    }
+
+    /// A carriage moving at 0.05 m/s against the model's friction (smoothed) and a constant disturbance,
+    /// the pressures those of (47): with the friction in the observer's model the estimate is the
+    /// disturbance alone, without it the disturbance and the friction.
+    #[test]
+    fn with_the_model_friction_estimates_what_remains() {
+        let model = AxisModel::NOMINAL;
+        let fr = FrictionParams::RIG;
+        let (f_u, v) = (25.0, 0.05);
+        let f_r = fr.smoothed(v, CONTROLLER_FRICTION_SMOOTHING);
+        let run = |friction: Option<FrictionParams>| {
+            let mut obs = DisturbanceObserver::new(model, 60.0, 1e-3).unwrap();
+            obs.set_friction(friction);
+            let mut last = 0.0;
+            for k in 0..500 {
+                let x = 0.1 + v * k as f64 * 1e-3;
+                let p = crate::flat::desired_pressures(&model, x, 0.0, 4e5, f_r + f_u);
+                last = obs.update([x, v, p[0], p[1]]).unwrap();
+            }
+            last
+        };
+        assert!(f_r > 15.0, "{f_r}");
+        let (with, without) = (run(Some(fr)), run(None));
+        assert!((with - f_u).abs() < 1e-6, "{with}");
+        assert!(
+            (without - f_u - f_r).abs() < 1e-6,
+            "{without} vs {}",
+            f_u + f_r
+        );
     }
 
     #[test]
