@@ -1,6 +1,7 @@
 //! A counting global allocator: 100,000 closed-loop samples of `AxisController::step` (and of the plant
 //! stepped alongside) allocate, reallocate and free nothing, with the default settings and with every
-//! NMPC option on (real-time rule: no heap allocation in a controller step).
+//! NMPC option on, each also with friction in the controller's model and with the model's friction
+//! replaced at run time every NMPC sample (real-time rule: no heap allocation in a controller step).
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
 
 mod alloc_counter;
@@ -8,7 +9,7 @@ mod cascade_common;
 use cascade_common::{measure, mv_p, mv_x, reference, start_plant, Move, DT};
 use pm_core::cascade::{AxisController, CascadeConfig};
 use pm_core::nmpc::{Discretisation, Initialisation, NmpcConfig};
-use pm_core::params::PlantParams;
+use pm_core::params::{FrictionParams, ModelParams, PlantParams};
 use pm_core::pressure::{PressureOptions, PressureTuning};
 use pm_core::trajectory::Reference;
 const SAMPLES: usize = 100_000;
@@ -30,7 +31,7 @@ fn busy_reference() -> Reference {
 
 /// Runs `SAMPLES` closed-loop samples on the rig plant; returns the counts of the loop (controller step
 /// and plant step) and the largest position error after 0.5 s, m.
-fn run(cfg: CascadeConfig, r: &Reference) -> ((usize, usize, usize), f64) {
+fn run(cfg: CascadeConfig, r: &Reference, update_friction: bool) -> ((usize, usize, usize), f64) {
     let mut plant = start_plant(PlantParams::RIG, r);
     let mut ctrl = AxisController::new(cfg, r.clone()).unwrap();
     ctrl.reset(measure(&plant)).unwrap();
@@ -38,6 +39,15 @@ fn run(cfg: CascadeConfig, r: &Reference) -> ((usize, usize, usize), f64) {
         let mut worst: f64 = 0.0;
         let mut nmpc_samples = 0usize;
         for k in 0..SAMPLES {
+            if update_friction && k % 5 == 0 {
+                // What an online estimator does: a new friction of the model every NMPC sample.
+                let scale = 0.9 + 0.2 * ((k / 5) % 3) as f64 / 2.0;
+                let f = FrictionParams {
+                    coulomb: FrictionParams::RIG.coulomb * scale,
+                    ..FrictionParams::RIG
+                };
+                ctrl.set_model_friction(Some(f)).unwrap();
+            }
             let s = ctrl.step(k as f64 * DT, measure(&plant)).unwrap();
             nmpc_samples += usize::from(ctrl.diagnostics().nmpc_ran);
             plant.step(s[0], s[1], DT).unwrap();
@@ -78,17 +88,34 @@ fn no_allocation_in_closed_loop_steps() {
         tuning: PressureTuning::Bandwidth(400.0),
         ..PressureOptions::default()
     };
+    let friction = |cfg: CascadeConfig| CascadeConfig {
+        model: ModelParams {
+            friction: Some(FrictionParams::RIG),
+            ..cfg.model
+        },
+        ..cfg
+    };
+    let every_fast = CascadeConfig {
+        nmpc: every_option.clone(),
+        pressure: fast_loops,
+        ..CascadeConfig::default()
+    };
     let configs = [
-        ("default", CascadeConfig::default(), true),
+        ("default", CascadeConfig::default(), true, false),
         (
-            "every NMPC option",
-            CascadeConfig {
-                nmpc: every_option.clone(),
-                pressure: fast_loops,
-                ..CascadeConfig::default()
-            },
+            "default, friction",
+            friction(CascadeConfig::default()),
+            true,
+            false,
+        ),
+        (
+            "friction updated",
+            friction(CascadeConfig::default()),
+            true,
             true,
         ),
+        ("every, friction", friction(every_fast.clone()), true, true),
+        ("every NMPC option", every_fast, true, false),
         (
             "every option, 80/s",
             CascadeConfig {
@@ -96,11 +123,12 @@ fn no_allocation_in_closed_loop_steps() {
                 ..CascadeConfig::default()
             },
             false,
+            false,
         ),
     ];
-    for (name, cfg, tracks) in configs {
+    for (name, cfg, tracks, update) in configs {
         cfg.validate().unwrap();
-        let (counts, worst) = run(cfg, &r);
+        let (counts, worst) = run(cfg, &r, update);
         println!(
             "{name:18}: {SAMPLES} steps, allocations {}, reallocations {}, frees {}; max |ex| {:.3} mm",
             counts.0,

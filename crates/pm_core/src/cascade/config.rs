@@ -3,7 +3,7 @@
 
 use crate::error::{positive, Error, Result};
 use crate::limits::{check_horizon, Section};
-use crate::nmpc::NmpcConfig;
+use crate::nmpc::{check_friction, NmpcConfig};
 use crate::observer::{DisturbanceObserver, ObserverEstimate};
 use crate::params::ModelParams;
 use crate::pressure::PressureOptions;
@@ -60,8 +60,9 @@ pub struct CascadeConfig {
     pub pressure_reference: PressureReference,
     /// Which Euler form of the observer a sample uses (`controller.observer_estimate`).
     pub observer_estimate: ObserverEstimate,
-    /// The controller's model of the axis, valves and supply (`[controller.model]`; its friction and
-    /// valve time constant are not used).
+    /// The controller's model of the axis, valves, supply and friction (`[controller.model]`; its valve
+    /// time constant is not used). Its friction, if any, enters the flat inputs (47), the NMPC's prediction
+    /// model and the observer, smoothed at zero velocity.
     pub model: ModelParams,
 }
 
@@ -109,6 +110,9 @@ impl CascadeConfig {
     pub fn validate(&self) -> Result<()> {
         self.ratio()?;
         self.model.validate(Section::ControllerModel)?;
+        if let Some(f) = &self.model.friction {
+            check_friction(f, self.nmpc.sample_time, self.model.axis.mass)?;
+        }
         check_horizon(self.nmpc.horizon, self.nmpc.sample_time)?;
         self.nmpc.validate()?;
         self.pressure_options().validate()?;

@@ -6,10 +6,10 @@ use super::measurement::{check_measurement, MAX_PRESSURE, MAX_SPEED, X_MARGIN};
 use super::step::{Diagnostics, Inner, Outer, Stage, StepFailure};
 use crate::error::{finite, Error, Result};
 use crate::flat::desired_pressures;
-use crate::model::Side;
-use crate::nmpc::{Initialisation, Nmpc};
+use crate::model::{Side, CONTROLLER_FRICTION_SMOOTHING};
+use crate::nmpc::{check_friction, Initialisation, Nmpc};
 use crate::observer::DisturbanceObserver;
-use crate::params::AxisModel;
+use crate::params::{AxisModel, FrictionParams};
 use crate::pressure::PressureLoops;
 use crate::trajectory::{Brake, RefSample, Reference};
 
@@ -45,11 +45,13 @@ impl AxisController {
         cfg.validate()?;
         let ratio = cfg.ratio()?;
         let model = cfg.model.axis;
-        let nmpc = Nmpc::with_model(cfg.nmpc.clone(), model)?;
+        let mut nmpc = Nmpc::with_model(cfg.nmpc.clone(), model)?;
+        nmpc.set_friction(cfg.model.friction)?;
         let loops = PressureLoops::new(model, cfg.pressure_options())?;
-        let observer =
+        let mut observer =
             DisturbanceObserver::new(model, cfg.observer_bandwidth, cfg.inner_sample_time)?
                 .with_estimate(cfg.observer_estimate);
+        observer.set_friction(cfg.model.friction);
         if let Some(dt) = reference.grid_step() {
             if (dt - cfg.inner_sample_time).abs() > 1e-12 * dt {
                 return Err(Error::invalid(
@@ -91,9 +93,29 @@ impl AxisController {
         &self.cfg
     }
 
-    /// The controller's axis model (`[controller.model]`).
+    /// The controller's axis model (`[controller.model]`; its friction: [`AxisController::model_friction`]).
     pub fn model(&self) -> &AxisModel {
         &self.model
+    }
+
+    /// The guideway friction of the controller's model (`[controller.model] friction`; None: none, the
+    /// default), which the flat inputs (47), the NMPC's prediction model and the observer use.
+    pub fn model_friction(&self) -> Option<&FrictionParams> {
+        self.cfg.model.friction.as_ref()
+    }
+
+    /// Replaces the friction of the controller's model at run time (an online estimator's update; None:
+    /// none): the next step's flat inputs (47), NMPC prediction and observer use it. No allocation, bounded
+    /// work. An invalid friction (a member outside its range, or too steep for the NMPC's sample time, see
+    /// [`check_friction`]) is `InvalidInput` naming the key, and nothing changes.
+    pub fn set_model_friction(&mut self, friction: Option<FrictionParams>) -> Result<()> {
+        if let Some(f) = &friction {
+            check_friction(f, self.cfg.nmpc.sample_time, self.model.mass)?;
+        }
+        self.nmpc.set_friction(friction)?;
+        self.observer.set_friction(friction);
+        self.cfg.model.friction = friction;
+        Ok(())
     }
 
     /// The reference arrays.
@@ -202,11 +224,17 @@ impl AxisController {
         z
     }
 
-    /// Desired pressures (47) at inner index `k` with disturbance estimate `f_hat`.
+    /// Desired pressures (47) at inner index `k` with disturbance estimate `f_hat`, and with the model's
+    /// friction the friction force of the reference velocity (smoothed at zero velocity) beside it:
+    /// `m a_d + F_R(v_d) + F_U_hat` in place of `m a_d`.
     #[inline]
     fn flat(&self, k: usize, f_hat: f64) -> [f64; 2] {
         let r = self.reference_at(k);
-        desired_pressures(&self.model, r.x, r.a, r.p_mean, f_hat)
+        let force = match &self.cfg.model.friction {
+            None => f_hat,
+            Some(f) => f_hat + f.smoothed(r.v, CONTROLLER_FRICTION_SMOOTHING),
+        };
+        desired_pressures(&self.model, r.x, r.a, r.p_mean, force)
     }
 
     /// Fills `u_init` with (47) over the horizon of the NMPC sample at inner index `k`.

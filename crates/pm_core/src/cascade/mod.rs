@@ -4,6 +4,13 @@
 //! sample (or read from arrays sampled on the inner grid). Every part takes its model from the
 //! controller's model (`[controller.model]`, default the datasheet model).
 //!
+//! Friction feedforward: with `[controller.model] friction` given, the flat inputs (47) take
+//! `m a_d + F_R(v_d) + F_U_hat` (the friction of the reference velocity), the NMPC predicts with the
+//! friction of the predicted velocity, and the observer estimates what remains of F_U beside the
+//! friction of the measured velocity; `F_R` is the model's friction smoothed at zero velocity
+//! ([`crate::model::CONTROLLER_FRICTION_SMOOTHING`]). [`AxisController::set_model_friction`] replaces it
+//! at run time. Without it (the default) nothing of this runs.
+//!
 //! Between two NMPC samples the desired pressures are interpolated from the applied input `u_1` toward the
 //! next one `u_2` of the improved horizon: `p_d(t) = u_1 + (t - t_k)(u_2 - u_1)/t_s`.
 //! Horizon stage `i` (1-based) of the sample at `t_k` belongs to the reference at `t_k + (i-1) t_s`; the
