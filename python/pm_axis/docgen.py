@@ -392,9 +392,11 @@ def _numbers_text(png: str, numbers: dict[str, Any]) -> str:
 # ---- hand-written pages with generated sections --------------------------------------------------------
 
 #: A generated section of a hand-written page: ``<!-- begin: keys PREFIX -->`` (the schema's rows of the
-#: keys under PREFIX) or ``<!-- begin: pm-axis ... -->`` (the command's output).
+#: keys under PREFIX), ``<!-- begin: measured friction_feedforward -->`` (closed-loop runs, `_measured`) or
+#: ``<!-- begin: pm-axis ... -->`` (the command's output).
 SECTION = re.compile(
-    r"(<!-- begin: ((?:keys|values|defaults|thresholds|topics|pm-axis) [^>]*?) -->\n)(.*?)(<!-- end -->)", re.S
+    r"(<!-- begin: ((?:keys|values|defaults|thresholds|topics|measured|pm-axis) [^>]*?) -->\n)(.*?)(<!-- end -->)",
+    re.S,
 )
 
 #: docs/ pages written by hand -> title; their marked sections are generated (`sections`).
@@ -515,6 +517,57 @@ def _topics(which: str) -> str:
     return "\n".join(parts)
 
 
+#: The model frictions of the friction-feedforward table: (label, ``[controller.model] friction``).
+_MODEL_FRICTIONS: list[tuple[str, Any]] = [
+    ("none (default)", False),
+    ("true (the plant's)", True),
+    ("x0.5", {"coulomb": 7.5, "static": 10.0, "stribeck_velocity": 0.02, "viscous": 25.0}),
+    ("x2", {"coulomb": 30.0, "static": 40.0, "stribeck_velocity": 0.02, "viscous": 100.0}),
+    ("true, viscous 0", {"coulomb": 15.0, "static": 20.0, "stribeck_velocity": 0.02, "viscous": 0.0}),
+]
+
+
+def _measured(which: str) -> str:
+    """A table of closed-loop figures (``friction_feedforward``): max and rms |e_x| and max |e_x| while the carriage
+    is held through the paper trajectory's mean-pressure moves, for the model frictions of `_MODEL_FRICTIONS` on
+    `rig` and `rig_hard` (paper and tuned settings), and with and without the plant's friction in the model on
+    `rig_no_observer` and on `nominal` with the plant's friction on, and `nominal` itself (a frictionless plant)."""
+    import numpy as np
+
+    from .scenario import Scenario
+    from .simulation import simulate
+
+    if which != "friction_feedforward":
+        raise ValueError(f"unknown measured section {which!r}")
+    cases = [(n, p, {}) for n in ("rig", "rig_hard") for p in ("paper", "tuned")]
+    cases += [("rig_no_observer", "paper", {}), ("nominal", "paper", {"plant": {"friction": True}})]
+    cases.append(("nominal", "paper", {}))
+    rows = []
+    for name, preset, more in cases:
+        for label, friction in _MODEL_FRICTIONS:
+            if name in ("nominal", "rig_no_observer") and label not in ("none (default)", "true (the plant's)"):
+                continue
+            if name == "nominal" and not more and friction is not False:
+                continue
+            sc = Scenario.builtin(name).replace(controller={"preset": preset, "model": {"friction": friction}}, **more)
+            r = simulate(sc)
+            e = np.abs(r.x - r.x_ref) * 1e3
+            held = ((r.t >= 10.0) & (r.t < 11.9)) | ((r.t >= 16.6) & (r.t < 18.5))
+            where = f"`{name}`" + (", plant friction on" if more else "")
+            rows.append(
+                (
+                    where,
+                    preset,
+                    label,
+                    f"{r.metrics['max_abs_ex_mm']:.3f}",
+                    f"{r.metrics['rms_ex_mm']:.3f}",
+                    f"{float(e[held].max()):.3f}",
+                )
+            )
+    header = ("scenario", "settings", "model friction", "max \\|e_x\\| (mm)", "rms e_x (mm)", "held (mm)")
+    return _table(header, rows)
+
+
 def _section(marker: str) -> str:
     from . import schema
 
@@ -530,6 +583,8 @@ def _section(marker: str) -> str:
         return _thresholds(rest.strip())
     if kind == "topics":
         return _topics(rest.strip())
+    if kind == "measured":
+        return _measured(rest.strip())
     return command_output(marker)
 
 

@@ -117,7 +117,7 @@ const RESERVOIR: ReservoirParams = ReservoirParams::DEFAULT;
 
 /// The model keys of one section (`plant.` or `controller.model.`): the same keys, the same meaning.
 macro_rules! model_keys {
-    ($p:literal, $who:literal) => {
+    ($p:literal, $who:literal, $friction_use:literal) => {
         [
             Key { path: concat!($p, "force_map"), kind: Kind::PresetOrTable(&["datasheet", "martens"]), unit: "", default: Default::Str("datasheet"), doc: concat!("force characteristic (4) of both muscles ", $who, ": a preset or {fbar, f}; Fbar must be > 0 on the stroke") },
             Key { path: concat!($p, "force_map.fbar"), kind: Kind::Floats(4), unit: "m^(2-k)", default: Default::None, doc: "coefficients c0..c3 of Fbar(dl) in F = Fbar(dl) p - f(dl), p absolute" },
@@ -130,7 +130,7 @@ macro_rules! model_keys {
             Key { path: concat!($p, "supply_pressure"), kind: Kind::Float, unit: "Pa", default: Default::Float(P_SUP), doc: concat!("absolute supply pressure of both valves ", $who) },
             Key { path: concat!($p, "polytropic_exponent"), kind: Kind::Float, unit: "1", default: Default::Float(POLYTROPIC_EXPONENT), doc: "polytropic exponent n of the pressure dynamics (3): 1 isothermal, 1.4 adiabatic" },
             Key { path: concat!($p, "temperature"), kind: Kind::Float, unit: "K", default: Default::Float(T0), doc: "air temperature T0 in the pressure dynamics (3)" },
-            Key { path: concat!($p, "friction"), kind: Kind::BoolOrTable, unit: "", default: Default::Bool(false), doc: concat!("guideway friction (5) F_R = d_v v + (F_C + (F_S - F_C) exp(-(v/v_s)^2)) tanh(v/1e-3) ", $who, "; true: the members' defaults") },
+            Key { path: concat!($p, "friction"), kind: Kind::BoolOrTable, unit: "", default: Default::Bool(false), doc: concat!("guideway friction (5) F_R = d_v v + (F_C + (F_S - F_C) exp(-(v/v_s)^2)) tanh(v/1e-3) ", $who, "; true: the members' defaults", $friction_use) },
             Key { path: concat!($p, "friction.coulomb"), kind: Kind::Float, unit: "N", default: Default::Float(RIG_FRICTION.coulomb), doc: "Coulomb force F_C" },
             Key { path: concat!($p, "friction.static"), kind: Kind::Float, unit: "N", default: Default::Float(RIG_FRICTION.static_force), doc: "static (breakaway) force F_S" },
             Key { path: concat!($p, "friction.stribeck_velocity"), kind: Kind::Float, unit: "m/s", default: Default::Float(RIG_FRICTION.stribeck_velocity), doc: "Stribeck velocity v_s" },
@@ -143,8 +143,12 @@ macro_rules! model_keys {
     };
 }
 
-const PLANT_MODEL: [Key; 20] = model_keys!("plant.", "of the simulated plant");
-const CONTROLLER_MODEL: [Key; 20] = model_keys!("controller.model.", "in the controller's model");
+const PLANT_MODEL: [Key; 20] = model_keys!("plant.", "of the simulated plant", "");
+const CONTROLLER_MODEL: [Key; 20] = model_keys!(
+    "controller.model.",
+    "in the controller's model",
+    ". Friction feedforward: the flat inputs (47) add the friction of the reference velocity, the NMPC predicts with the friction of the predicted velocity and the observer estimates what remains, each with tanh(v/0.01) in place of tanh(v/1e-3) (smoothed at zero velocity; docs/effects.md); t_s (d_v + max(F_C, F_S)/0.01 + |F_S - F_C| sqrt(2/e)/v_s)/mass must be below 1"
+);
 
 const TOP: [Key; 4] = [
     Key { path: "base", kind: Kind::Str, unit: "", default: Default::None, doc: "start from this built-in scenario (nominal, rig, rig_no_observer, rig_hard, rig_hard_no_observer) or scenario file (a path relative to this file): the other keys of this file override its keys, tables key by key (trajectory, force_map and volume_map whole); e.g. base = \"rig\" with [controller] horizon = 8" },
@@ -226,7 +230,7 @@ const SENSOR_KEYS: [Key; 11] = [
 const CONTROLLER_KEYS: [Key; 28] = [
     Key { path: "controller", kind: Kind::Table, unit: "", default: Default::Table, doc: "the cascade controller" },
     Key { path: "controller.preset", kind: Kind::Choice(&["paper", "tuned"]), unit: "", default: Default::Str("paper"), doc: "a named set of controller settings: paper (the defaults, the paper's settings) or tuned (found by pm-axis tune: horizon, pressure loops, initialisation, discretisation, observer bandwidth, iterations); controller keys given beside it override it" },
-    Key { path: "controller.model", kind: Kind::Table, unit: "", default: Default::Table, doc: "the controller's model of the axis (the same keys as [plant] but integration_step); default: the datasheet model. friction and valve.time_constant are accepted so that one model file serves both sections, but the controller does not use them: the observer estimates the friction force, and the inverse valve characteristic is static" },
+    Key { path: "controller.model", kind: Kind::Table, unit: "", default: Default::Table, doc: "the controller's model of the axis (the same keys as [plant] but integration_step); default: the datasheet model without friction. friction, when given, is the controller's friction feedforward (controller.model.friction); valve.time_constant is accepted so that one model file serves both sections, but the controller does not use it: the inverse valve characteristic is static" },
     Key { path: "controller.horizon", kind: Kind::Int, unit: "", default: Default::Int(15), doc: "prediction horizon M in samples (17); M t_s at most 1 s; M = 1 is refused: its Euler-predicted position does not depend on the inputs, and with heun the closed loop runs into an end stop" },
     Key { path: "controller.sample_time", kind: Kind::Float, unit: "s", default: Default::Float(5e-3), doc: "NMPC sample time t_s, a whole multiple of inner_sample_time" },
     Key { path: "controller.inner_sample_time", kind: Kind::Float, unit: "s", default: Default::Float(1e-3), doc: "sample time Dt of the pressure loops and the observer" },
