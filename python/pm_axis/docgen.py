@@ -539,7 +539,7 @@ def _measured(which: str) -> str:
 
     if which != "friction_feedforward":
         raise ValueError(f"unknown measured section {which!r}")
-    cases = [(n, p, {}) for n in ("rig", "rig_hard") for p in ("paper", "tuned")]
+    cases: list[tuple[str, str, dict[str, Any]]] = [(n, p, {}) for n in ("rig", "rig_hard") for p in ("paper", "tuned")]
     cases += [("rig_no_observer", "paper", {}), ("nominal", "paper", {"plant": {"friction": True}})]
     cases.append(("nominal", "paper", {}))
     rows = []
