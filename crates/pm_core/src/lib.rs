@@ -15,6 +15,7 @@ pub mod faults;
 pub mod flat;
 pub mod histogram;
 pub mod identify;
+pub mod learning;
 pub mod limits;
 pub mod lukes;
 pub mod metrics;

@@ -72,7 +72,7 @@ const CONTROLLER_LISTS: [&str; 3] = model_lists!("controller.model.");
 const CONTROLLER_MODEL: [Bound; 13] = model_bounds!("controller.model.");
 
 #[rustfmt::skip]
-const OTHER: [Bound; 50] = [
+const OTHER: [Bound; 58] = [
     // 1e8 inner samples (MAX_SAMPLES) at the default inner_sample_time of 1 ms: the one rule of `duration`
     Bound { path: "duration", range: open_closed(0.0, 1e5) },
     Bound { path: "record_interval", range: closed(0.0, 3600.0) },
@@ -110,6 +110,14 @@ const OTHER: [Bound; 50] = [
     Bound { path: "controller.pressure_law.difference_bandwidth", range: open_closed(0.0, 1e4) },
     Bound { path: "controller.observer_bandwidth", range: open_closed(0.0, 1e4) },
     Bound { path: "controller.compute_delay", range: closed(0.0, 0.1) },
+    Bound { path: "controller.model.hysteresis.force", range: closed(0.0, 1e4) },
+    Bound { path: "controller.model.hysteresis.deflection", range: open_closed(0.0, 0.1) },
+    Bound { path: "controller.model.hysteresis.elements", range: closed(1.0, 64.0) },
+    Bound { path: "controller.model.hysteresis.reference_pressure", range: open_closed(0.0, 2e6) },
+    Bound { path: "controller.learning.forgetting_factor", range: open_closed(0.0, 1.0) },
+    Bound { path: "controller.learning.excitation", range: closed(0.0, 10.0) },
+    Bound { path: "controller.learning.update_interval", range: open_closed(0.0, 10.0) },
+    Bound { path: "controller.learning.filter_time_constant", range: open_closed(0.0, 1.0) },
     Bound { path: "trajectory.x0", range: closed(0.02, 0.29) },
     Bound { path: "trajectory.p_mean0", range: open(P_ATM, P_SUP) },
     Bound { path: "trajectory.moves[].start", range: closed(0.0, 1e6) },

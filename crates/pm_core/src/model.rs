@@ -80,19 +80,31 @@ const EXP_IS_ZERO: f64 = 746.0;
 /// Width of the plant's zero-velocity transition: `tanh(v / 1e-3)` in [`FrictionParams::force`].
 pub const PLANT_FRICTION_SMOOTHING: f64 = 1e-3;
 
-/// Width `v_eps` of the zero-velocity transition of the controller's friction model, m/s: the controller
-/// (the flat inputs (47), the NMPC's prediction model (44) and the disturbance observer) uses
-/// [`FrictionParams::smoothed`] with `tanh(v / v_eps)` in place of the plant's `tanh(v / 1e-3)`.
+/// Width `v_eps` of the zero-velocity transition of the NMPC's friction model, m/s: its prediction
+/// model (44) uses [`FrictionParams::smoothed`] with `tanh(v / v_eps)` in place of the plant's
+/// `tanh(v / 1e-3)` (the observer and the flat inputs (47) use [`OBSERVER_FRICTION_SMOOTHING`] and
+/// [`FEEDFORWARD_FRICTION_SMOOTHING`]).
 ///
 /// Why wider than the plant's: the NMPC's Euler step (45) of `m dv/dt = -F_R(v)` near `v = 0` multiplies
 /// the velocity by `1 - t_s F_R'(0)/m`, `F_R'(0) = d_v + F_S / v_eps`; with the plant's 1e-3 m/s that factor
 /// is -2.3 at t_s = 5 ms (the predicted velocity flips sign and grows every sample), with 0.01 m/s it is
-/// 0.66. And the observer evaluates the friction at the measured velocity: at rest a velocity noise of
-/// 1e-3 m/s moves `F_S tanh(v / v_eps)` by about 15 N with the plant's width, by 2 N with 0.01 m/s. The
-/// price: below about `2 v_eps` the model's friction is smaller than the plant's; the observer takes the
-/// difference. The paper's moves pass that band in a few tens of ms at start and end (the measured
-/// figures of docs/effects.md).
+/// 0.66 (the rule of `nmpc::check_friction`).
 pub const CONTROLLER_FRICTION_SMOOTHING: f64 = 0.01;
+
+/// The observer's and the online estimator's `v_eps`: they evaluate the model's friction at the measured
+/// velocity, and the plant's friction rises to the breakaway force within a few mm/s. With the NMPC's
+/// 0.01 m/s the observer took the difference at every start, below about 0.02 m/s, and gave it back as an
+/// over-compensation once the carriage moved: on `rig` with the true friction the paper's settings reached
+/// 0.572 mm and `tuned` 0.254 mm max |e_x|, with 2 mm/s 0.506 and 0.216 mm (3 mm/s: 0.506, 0.220; 1 mm/s:
+/// 0.506, 0.242, where the velocity noise of 1 mm/s starts to show). No sample time limits it: the
+/// observer's Euler step does not integrate the friction.
+pub const OBSERVER_FRICTION_SMOOTHING: f64 = 0.002;
+
+/// The `v_eps` of the friction feedforward in the flat inputs (47), `F_R(v_d)` of the reference
+/// velocity, which has no noise: close to the plant's, within the velocity the reference passes in one
+/// inner sample at the start of a move (`rig_hard`'s `tuned` max |e_x| 0.453 mm with 0.01 m/s, 0.387 mm
+/// with 3 mm/s, 0.396 mm with 1 mm/s).
+pub const FEEDFORWARD_FRICTION_SMOOTHING: f64 = 0.003;
 
 impl FrictionParams {
     /// Guideway friction force at velocity `v` (acts against the motion): the plant's,

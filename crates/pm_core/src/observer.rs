@@ -14,12 +14,12 @@
 //!
 //! With friction in the controller's model ([`DisturbanceObserver::set_friction`]) the model of (5) is
 //! `m dv/dt = F - F_R(v) - F_U`: `F` is replaced by `F - F_R(v)` at the measured velocity (smoothed at
-//! zero velocity as the rest of the controller's model, [`crate::model::CONTROLLER_FRICTION_SMOOTHING`]),
-//! so that the estimate is what the model's friction leaves of the disturbance, not the whole of it.
+//! zero velocity, [`crate::model::OBSERVER_FRICTION_SMOOTHING`], narrower than the NMPC's), so that the
+//! estimate is what the model's friction leaves of the disturbance, not the whole of it.
 
 use crate::error::{finite, Error, Result};
 use crate::limits::check;
-use crate::model::CONTROLLER_FRICTION_SMOOTHING;
+use crate::model::OBSERVER_FRICTION_SMOOTHING;
 use crate::params::{AxisModel, FrictionParams};
 
 /// Which Euler estimate a sample uses (`controller.observer_estimate`).
@@ -108,6 +108,47 @@ impl DisturbanceObserver {
         self.friction = friction;
     }
 
+    /// Replaces the observer's model (force map, mass) and friction, e.g. by a learned one; no allocation.
+    /// With the measurement `meas` at which the change happens, the estimate moves by the change of the
+    /// model's force there, `F_U_hat' = F_U_hat + (F' - F_R'(v)) - (F - F_R(v))`: the remainder the new
+    /// model leaves, at once instead of at the observer's bandwidth, so that the force the controller asks
+    /// for stays continuous (bumpless). Without a measurement the estimate stays.
+    pub fn set_model(
+        &mut self,
+        model: AxisModel,
+        friction: Option<FrictionParams>,
+        meas: Option<[f64; 4]>,
+    ) {
+        if let Some(m) = meas {
+            let before = self.model_force(m);
+            let mv = self.lambda * self.model.mass * m[1];
+            let (old_model, old_friction) = (self.model, self.friction);
+            self.model = model;
+            self.friction = friction;
+            let shift = self.model_force(m) - before + self.lambda * self.model.mass * m[1] - mv;
+            if shift.is_finite() {
+                self.z += shift;
+            } else {
+                self.model = old_model;
+                self.friction = old_friction;
+            }
+        } else {
+            self.model = model;
+            self.friction = friction;
+        }
+    }
+
+    /// The model's force `F - F_R(v)` at the measurement `(x_S, v_S, p_l, p_r)`.
+    #[inline]
+    fn model_force(&self, meas: [f64; 4]) -> f64 {
+        let [x, v, p_l, p_r] = meas;
+        let force = self.model.net_force(x, p_l, p_r);
+        match &self.friction {
+            Some(f) => force - f.smoothed(v, OBSERVER_FRICTION_SMOOTHING),
+            None => force,
+        }
+    }
+
     /// The friction of the observer's model, if any.
     pub fn friction(&self) -> Option<&FrictionParams> {
         self.friction.as_ref()
@@ -151,10 +192,7 @@ impl DisturbanceObserver {
         let mv = self.lambda * self.model.mass * v;
         // F_U_hat = 0 at the start.
         let z = if self.started { self.z } else { mv };
-        let mut force = self.model.net_force(x, p_l, p_r);
-        if let Some(f) = &self.friction {
-            force -= f.smoothed(v, CONTROLLER_FRICTION_SMOOTHING);
-        }
+        let force = self.model_force(meas);
         let z_next = z + self.dt * self.lambda * (force - (z - mv));
         let f_hat = match self.estimate {
             ObserverEstimate::AfterUpdate => z_next - mv,
@@ -209,7 +247,7 @@ mod tests {
         let model = AxisModel::NOMINAL;
         let fr = FrictionParams::RIG;
         let (f_u, v) = (25.0, 0.05);
-        let f_r = fr.smoothed(v, CONTROLLER_FRICTION_SMOOTHING);
+        let f_r = fr.smoothed(v, OBSERVER_FRICTION_SMOOTHING);
         let run = |friction: Option<FrictionParams>| {
             let mut obs = DisturbanceObserver::new(model, 60.0, 1e-3).unwrap();
             obs.set_friction(friction);

@@ -8,6 +8,7 @@
 //! ...) stay in the code that needs them; the doc line of each such key states the rule.
 
 use crate::consts::{POLYTROPIC_EXPONENT, P_SUP, T0};
+use crate::learning::LearningConfig;
 use crate::limits::Range;
 use crate::params::{
     FrictionParams, HysteresisParams, PlantParams, ReservoirParams, SensorParams, ValveParams,
@@ -147,7 +148,7 @@ const PLANT_MODEL: [Key; 20] = model_keys!("plant.", "of the simulated plant", "
 const CONTROLLER_MODEL: [Key; 20] = model_keys!(
     "controller.model.",
     "in the controller's model",
-    ". Friction feedforward: the flat inputs (47) add the friction of the reference velocity, the NMPC predicts with the friction of the predicted velocity and the observer estimates what remains, each with tanh(v/0.01) in place of tanh(v/1e-3) (smoothed at zero velocity; docs/effects.md); t_s (d_v + max(F_C, F_S)/0.01 + |F_S - F_C| sqrt(2/e)/v_s)/mass must be below 1"
+    ". Friction feedforward: the flat inputs (47) add the friction of the reference velocity, the NMPC predicts with the friction of the predicted velocity and the observer estimates what remains, smoothed at zero velocity with tanh(v/v_eps) in place of tanh(v/1e-3): v_eps = 0.003 m/s in (47), 0.01 m/s in the NMPC, 0.002 m/s in the observer (docs/effects.md); t_s (d_v + max(F_C, F_S)/0.01 + |F_S - F_C| sqrt(2/e)/v_s)/mass must be below 1"
 );
 
 const TOP: [Key; 4] = [
@@ -258,6 +259,31 @@ const CONTROLLER_KEYS: [Key; 28] = [
     Key { path: "controller.pressure_reference", kind: Kind::Choice(&["ramp", "hold"]), unit: "", default: Default::Str("ramp"), doc: "desired pressures between NMPC samples: ramp from u_1 toward u_2, or u_1 held" },
 ];
 
+const LEARN: LearningConfig = LearningConfig::OFF;
+
+const CONTROLLER_EXTRA: [Key; 20] = [
+    Key { path: "controller.model.hysteresis", kind: Kind::BoolOrTable, unit: "", default: Default::Bool(false), doc: "hysteresis feedforward: the Maxwell-slip model of plant.hysteresis run on each muscle's measured contraction every inner sample, its force F_H part of the force characteristic of the flat inputs (47), the NMPC (F_H held over the horizon) and the observer (docs/learning.md); true: the members' defaults" },
+    Key { path: "controller.model.hysteresis.force", kind: Kind::Float, unit: "N", default: Default::Float(HYST.force), doc: "slip force F_s of all elements together at reference_pressure" },
+    Key { path: "controller.model.hysteresis.deflection", kind: Kind::Float, unit: "m", default: Default::Float(HYST.deflection), doc: "contraction delta over which the loop saturates" },
+    Key { path: "controller.model.hysteresis.elements", kind: Kind::Int, unit: "", default: Default::Int(HYST.elements as i64), doc: "number N of elasto-slide elements" },
+    Key { path: "controller.model.hysteresis.reference_pressure", kind: Kind::Float, unit: "Pa", default: Default::Float(HYST.reference_pressure), doc: "gauge pressure p_ref at which the slip force is `force`" },
+    Key { path: "controller.learning", kind: Kind::Table, unit: "", default: Default::Table, doc: "online identification of the carriage equation (5) while the controller runs: recursive least squares on filtered regressors; the flat inputs (47), the NMPC, the observer and the supervisor's prediction use the learned model (docs/learning.md)" },
+    Key { path: "controller.learning.enabled", kind: Kind::Bool, unit: "", default: Default::Bool(LEARN.enabled), doc: "learn while running (off: the paper's controller)" },
+    Key { path: "controller.learning.force_map", kind: Kind::Bool, unit: "", default: Default::Bool(LEARN.force_map), doc: "learn the force map (4): Fbar at four contractions and the odd part of f about mid-stroke (f's even part cancels in F_l - F_r and stays the model's)" },
+    Key { path: "controller.learning.friction", kind: Kind::Bool, unit: "", default: Default::Bool(LEARN.friction), doc: "learn the friction's Coulomb force and viscous coefficient (F_S - F_C and v_s stay the model's; without friction in the model F_S = F_C, v_s = 0.02 m/s); the learned friction is the controller's friction feedforward" },
+    Key { path: "controller.learning.mass", kind: Kind::Bool, unit: "", default: Default::Bool(LEARN.mass), doc: "learn the mass; only with force_map = false, since (5) determines only the ratio of the forces to the mass" },
+    Key { path: "controller.learning.forgetting_factor", kind: Kind::Float, unit: "1", default: Default::Float(LEARN.forgetting_factor), doc: "RLS forgetting factor per update: the memory is update_interval / (1 - forgetting_factor) of excited motion (50 s at the defaults); 1: none" },
+    Key { path: "controller.learning.excitation", kind: Kind::Float, unit: "m/s", default: Default::Float(LEARN.excitation), doc: "least filtered speed |v| at which a sample updates the estimate (no learning, no drift, while the axis holds still)" },
+    Key { path: "controller.learning.update_interval", kind: Kind::Float, unit: "s", default: Default::Float(LEARN.update_interval), doc: "interval of the RLS updates and of the learned model's use, a whole multiple of inner_sample_time" },
+    Key { path: "controller.learning.filter_time_constant", kind: Kind::Float, unit: "s", default: Default::Float(LEARN.filter_time_constant), doc: "time constant of the first-order filter of the regressors and the velocity (the acceleration is the filtered velocity's derivative)" },
+    Key { path: "controller.learning.bounds", kind: Kind::Table, unit: "", default: Default::Table, doc: "bounds [lo, hi] of the learned values; each must contain the model's value" },
+    Key { path: "controller.learning.bounds.fbar", kind: Kind::Floats(2), unit: "1", default: Default::Floats(&LearningConfig::FBAR_FACTORS), doc: "factors on the model's Fbar at the contractions 0, d/3, 2d/3, d" },
+    Key { path: "controller.learning.bounds.f_odd", kind: Kind::Floats(2), unit: "N", default: Default::None, doc: "both coefficients c1, c3 of the learned odd part of f, c1 s + c3 s^3 with s = (2 dl - dl_max)/dl_max; default: +- the largest |f| of the model on the stroke" },
+    Key { path: "controller.learning.bounds.coulomb", kind: Kind::Floats(2), unit: "N", default: Default::None, doc: "Coulomb force; default: from 0 to the largest the NMPC's sample time admits (controller.model.friction's rule) with the viscous coefficient at its upper bound" },
+    Key { path: "controller.learning.bounds.viscous", kind: Kind::Floats(2), unit: "N s/m", default: Default::None, doc: "viscous coefficient; default: [0, 200] (or up to the model's, if larger)" },
+    Key { path: "controller.learning.bounds.mass", kind: Kind::Floats(2), unit: "kg", default: Default::None, doc: "mass; default: a factor 0.5..2 around the model's" },
+];
+
 const TRAJECTORY_KEYS: [Key; 9] = [
     Key { path: "trajectory", kind: Kind::Table, unit: "", default: Default::Table, doc: "the reference: a preset, or x0, p_mean0 and moves (rest-to-rest polynomial 35s^4 - 84s^5 + 70s^6 - 20s^7); the pressures (47) it needs must stay within controller.pressure_limits" },
     Key { path: "trajectory.preset", kind: Kind::Choice(&["paper"]), unit: "", default: Default::Str("paper"), doc: "a named trajectory (paper: shaped like the paper's Fig. 4, 29.4 s); takes no other keys" },
@@ -289,13 +315,14 @@ const FAULT_KEYS: [Key; 6] = [
     Key { path: "faults[].value", kind: Kind::Float, unit: "", default: Default::Float(0.0), doc: "the magnitude, in the unit of the kind (unused by sensor_dropout, sensor_stuck and nmpc_failure)" },
 ];
 
-const SECTIONS: [&[Key]; 9] = [
+const SECTIONS: [&[Key]; 10] = [
     &TOP,
     &PLANT_ONLY,
     &PLANT_MODEL,
     &SENSOR_KEYS,
     &CONTROLLER_KEYS,
     &CONTROLLER_MODEL,
+    &CONTROLLER_EXTRA,
     &TRAJECTORY_KEYS,
     &SUPERVISOR_KEYS,
     &FAULT_KEYS,

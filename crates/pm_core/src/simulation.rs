@@ -26,7 +26,9 @@ use crate::cascade::{AxisController, Diagnostics};
 use crate::error::{Error, Result};
 use crate::faults::FaultInjector;
 use crate::histogram::Histogram;
+use crate::learning::{LearningCounts, N_SLOTS};
 use crate::metrics::{errors, Metrics, MetricsAccumulator};
+use crate::params::{AxisModel, FrictionParams};
 use crate::scenario::SimConfig;
 use crate::sim_rig::SimRig;
 use crate::supervisor::{Status, Supervisor};
@@ -91,10 +93,41 @@ pub struct SimOutput {
     /// The supervisor's status at the end of the run (None with the supervisor off): the reason of the
     /// safe state, the counts of events per reason.
     pub supervisor: Option<Status>,
+    /// With learning on: the learned values at each recorded sample, in [`crate::learning::Slot::ALL`] order (empty
+    /// without learning).
+    pub learning: Vec<[f64; N_SLOTS]>,
+    /// With learning on: the model in use at the end of the run, its friction, and what the estimator
+    /// did.
+    pub learned: Option<Learned>,
     /// The metrics.
     pub metrics: Metrics,
     /// Wall-clock figures.
     pub timing: Timing,
+}
+
+/// The learned model at the end of a run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Learned {
+    /// The axis model in use (force map and mass).
+    pub model: AxisModel,
+    /// Its friction.
+    pub friction: Option<FrictionParams>,
+    /// The estimator's counts.
+    pub counts: LearningCounts,
+    /// The learned values, in [`crate::learning::Slot::ALL`] order.
+    pub values: [f64; N_SLOTS],
+}
+
+impl Learned {
+    /// What `ctrl` has learned, with learning on.
+    pub fn of(ctrl: &AxisController) -> Option<Learned> {
+        ctrl.learning().map(|est| Learned {
+            model: *ctrl.model(),
+            friction: ctrl.model_friction().copied(),
+            counts: est.counts(),
+            values: *est.values(),
+        })
+    }
 }
 
 /// Runs the closed loop for `cfg.duration` on `reference` (the moves evaluated on the inner grid, or
@@ -135,7 +168,7 @@ pub fn simulate_with(
     } else {
         n.div_ceil(every)
     };
-    let mut out = SimOutput::with_capacity(kept);
+    let mut out = SimOutput::with_capacity(kept, cfg.controller.learning.enabled);
     let mut acc = MetricsAccumulator::new(cfg.duration);
     let (mut steps, mut nmpc_steps) = (Histogram::new(), Histogram::new());
     let mut level_max = 0u8;
@@ -190,6 +223,9 @@ pub fn simulate_with(
                 };
                 if keep_arrays {
                     out.record(&row, ctrl.diagnostics());
+                    if let Some(est) = ctrl.learning() {
+                        out.learning.push(*est.values());
+                    }
                 }
                 sink.sample(&Sample {
                     k: k as u64,
@@ -217,6 +253,7 @@ pub fn simulate_with(
     out.metrics.supervisor_level_max = level_max;
     out.metrics.safe_state_entered = level_max == 3;
     out.supervisor = driver.status();
+    out.learned = Learned::of(driver.controller());
     out.timing = Timing::of(
         cfg.duration,
         wall.elapsed().as_secs_f64(),
@@ -383,10 +420,13 @@ impl Driver {
 
 impl SimOutput {
     /// Empty arrays with room for `n` records each.
-    fn with_capacity(n: usize) -> Self {
+    fn with_capacity(n: usize, learning: bool) -> Self {
         let mut out = SimOutput::default();
         for v in out.arrays_mut() {
             v.reserve_exact(n);
+        }
+        if learning {
+            out.learning.reserve_exact(n);
         }
         out
     }

@@ -6,7 +6,7 @@
 mod cascade_common;
 use cascade_common::{five_seconds, measure, start_plant, DT};
 use pm_core::cascade::{AxisController, CascadeConfig, Inner, Outer};
-use pm_core::model::CONTROLLER_FRICTION_SMOOTHING;
+use pm_core::model::FEEDFORWARD_FRICTION_SMOOTHING;
 use pm_core::nmpc::{Discretisation, Initialisation, NmpcConfig};
 use pm_core::params::{FrictionParams, ModelParams, PlantParams};
 use pm_core::pressure::{PressureOptions, PressureTuning};
@@ -176,14 +176,14 @@ fn friction_enters_only_through_its_force() {
 /// tanh(v / 0.01)`.
 fn hand_friction(f: &FrictionParams, v: f64) -> f64 {
     let r = v / f.stribeck_velocity;
-    f.viscous * v + (f.coulomb + (f.static_force - f.coulomb) * (-r * r).exp()) * (v / 0.01).tanh()
+    f.viscous * v + (f.coulomb + (f.static_force - f.coulomb) * (-r * r).exp()) * (v / 0.003).tanh()
 }
 
 /// On the flat path (the supervisor's level without the NMPC), the desired pressures are (47) written out
 /// by hand with `m a_d + F_R(v_d) + F_U_hat`: along 5 s of moves on the rig plant, every sample.
 #[test]
 fn the_flat_inputs_add_the_friction_of_the_reference_velocity() {
-    assert_eq!(CONTROLLER_FRICTION_SMOOTHING, 0.01);
+    assert_eq!(FEEDFORWARD_FRICTION_SMOOTHING, 0.003);
     let friction = FrictionParams {
         coulomb: 12.0,
         static_force: 21.0,

@@ -2,10 +2,11 @@
 //! sample time and the controller's model, and how the desired pressures are formed between NMPC samples.
 
 use crate::error::{positive, Error, Result};
+use crate::learning::{LearningConfig, OnlineEstimator};
 use crate::limits::{check_horizon, Section};
 use crate::nmpc::{check_friction, NmpcConfig};
 use crate::observer::{DisturbanceObserver, ObserverEstimate};
-use crate::params::ModelParams;
+use crate::params::{HysteresisParams, ModelParams, CONTROLLER_HYSTERESIS};
 use crate::pressure::PressureOptions;
 
 /// How the desired pressures of the inner loops are formed between two NMPC samples.
@@ -64,6 +65,10 @@ pub struct CascadeConfig {
     /// time constant is not used). Its friction, if any, enters the flat inputs (47), the NMPC's prediction
     /// model and the observer, smoothed at zero velocity.
     pub model: ModelParams,
+    /// The hysteresis of the controller's force model (`controller.model.hysteresis`; None: none).
+    pub hysteresis: Option<HysteresisParams>,
+    /// Online learning of the model (`[controller.learning]`; off by default).
+    pub learning: LearningConfig,
 }
 
 impl Default for CascadeConfig {
@@ -77,6 +82,8 @@ impl Default for CascadeConfig {
             pressure_reference: PressureReference::Ramp,
             observer_estimate: ObserverEstimate::AfterUpdate,
             model: ModelParams::NOMINAL,
+            hysteresis: None,
+            learning: LearningConfig::OFF,
         }
     }
 }
@@ -121,6 +128,20 @@ impl CascadeConfig {
             self.observer_bandwidth,
             self.inner_sample_time,
         )?;
+        if let Some(h) = self.hysteresis {
+            h.validated_at(&CONTROLLER_HYSTERESIS)?;
+        }
+        if self.learning.enabled {
+            OnlineEstimator::new(
+                self.learning,
+                &self.model.axis,
+                self.model.friction.as_ref(),
+                self.inner_sample_time,
+                self.nmpc.sample_time,
+            )?;
+        } else {
+            self.learning.validate(self.inner_sample_time)?;
+        }
         Ok(())
     }
 }

@@ -6,7 +6,8 @@ use super::measurement::{check_measurement, MAX_PRESSURE, MAX_SPEED, X_MARGIN};
 use super::step::{Diagnostics, Inner, Outer, Stage, StepFailure};
 use crate::error::{finite, Error, Result};
 use crate::flat::desired_pressures;
-use crate::model::{Side, CONTROLLER_FRICTION_SMOOTHING};
+use crate::learning::OnlineEstimator;
+use crate::model::{Side, FEEDFORWARD_FRICTION_SMOOTHING, OBSERVER_FRICTION_SMOOTHING};
 use crate::nmpc::{check_friction, Initialisation, Nmpc};
 use crate::observer::DisturbanceObserver;
 use crate::params::{AxisModel, FrictionParams};
@@ -37,6 +38,12 @@ pub struct AxisController {
     nmpc_fresh: bool,
     brake: Option<Brake>,
     nmpc_fault: bool,
+    /// The friction of the model in use (the configured one, or the learned one).
+    friction: Option<FrictionParams>,
+    /// The online estimator (`[controller.learning]` enabled).
+    learning: Option<OnlineEstimator>,
+    /// The supervisor holds learning for this step (its level 2 and above).
+    learning_hold: bool,
 }
 
 impl AxisController {
@@ -61,6 +68,17 @@ impl AxisController {
                 ));
             }
         }
+        let learning = if cfg.learning.enabled {
+            Some(OnlineEstimator::new(
+                cfg.learning,
+                &model,
+                cfg.model.friction.as_ref(),
+                cfg.inner_sample_time,
+                cfg.nmpc.sample_time,
+            )?)
+        } else {
+            None
+        };
         let m = cfg.nmpc.horizon;
         let mut points = cfg.nmpc.intermediate_points.clone();
         points.push(m);
@@ -84,6 +102,9 @@ impl AxisController {
             nmpc_fresh: false,
             brake: None,
             nmpc_fault: false,
+            friction: cfg.model.friction,
+            learning,
+            learning_hold: false,
             cfg,
         })
     }
@@ -93,15 +114,54 @@ impl AxisController {
         &self.cfg
     }
 
-    /// The controller's axis model (`[controller.model]`; its friction: [`AxisController::model_friction`]).
+    /// The controller's axis model in use: `[controller.model]`, or with learning on the learned one (its
+    /// friction: [`AxisController::model_friction`]).
     pub fn model(&self) -> &AxisModel {
         &self.model
     }
 
-    /// The guideway friction of the controller's model (`[controller.model] friction`; None: none, the
-    /// default), which the flat inputs (47), the NMPC's prediction model and the observer use.
+    /// The guideway friction of the controller's model in use (`[controller.model] friction`, or the
+    /// learned one; None: none, the default), which the flat inputs (47), the NMPC's prediction model and
+    /// the observer use.
     pub fn model_friction(&self) -> Option<&FrictionParams> {
-        self.cfg.model.friction.as_ref()
+        self.friction.as_ref()
+    }
+
+    /// The online estimator, with learning on.
+    pub fn learning(&self) -> Option<&OnlineEstimator> {
+        self.learning.as_ref()
+    }
+
+    /// Holds learning for the next steps while `hold` (the supervisor's levels 2 and 3: a faulty or
+    /// replaced measurement must not teach the model).
+    pub fn set_learning_hold(&mut self, hold: bool) {
+        self.learning_hold = hold;
+    }
+
+    /// Back to the configured model: the estimator restarts from it and its prior.
+    pub fn reset_learning(&mut self) {
+        if let Some(est) = &mut self.learning {
+            est.restart();
+            let (model, friction) = (self.cfg.model.axis, self.cfg.model.friction);
+            if self.nmpc.set_model(model, friction).is_ok() {
+                self.observer.set_model(model, friction, None);
+                self.model = model;
+                self.friction = friction;
+            }
+        }
+    }
+
+    /// Puts the learned `model` and `friction` in use: the NMPC's prediction model, the observer (its
+    /// estimate moved by the change of the model's force at the measurement `meas`, so that the force the
+    /// controller asks for stays continuous), the flat inputs (47) and the supervisor's prediction. The
+    /// estimator checked the model; one the NMPC refuses changes nothing.
+    fn use_model(&mut self, model: AxisModel, friction: Option<FrictionParams>, meas: [f64; 4]) {
+        if self.nmpc.set_model(model, friction).is_err() {
+            return;
+        }
+        self.observer.set_model(model, friction, Some(meas));
+        self.model = model;
+        self.friction = friction;
     }
 
     /// Replaces the friction of the controller's model at run time (an online estimator's update; None:
@@ -114,7 +174,7 @@ impl AxisController {
         }
         self.nmpc.set_friction(friction)?;
         self.observer.set_friction(friction);
-        self.cfg.model.friction = friction;
+        self.friction = friction;
         Ok(())
     }
 
@@ -182,16 +242,22 @@ impl AxisController {
         self.next = k;
     }
 
-    /// The rates `d/dt (x_S, v_S, p_l, p_r)` of the controller's model at `y` with the spools at `spool`
-    /// and the disturbance estimate `f_hat` (the observer's `F_U_hat`): (5) as the observer and the
-    /// NMPC take it, `m dv/dt = F - F_U`, without friction and end stops; (3) with the valve model.
+    /// The rates `d/dt (x_S, v_S, p_l, p_r)` of the controller's model in use at `y` with the spools at
+    /// `spool` and the disturbance estimate `f_hat` (the observer's `F_U_hat`): (5) as the observer and
+    /// the NMPC take it, `m dv/dt = F - F_R(v) - F_U` (the model's friction, if any, smoothed; no end
+    /// stops); (3) with the valve model.
     pub fn rates(&self, y: [f64; 4], spool: [f64; 2], f_hat: f64) -> [f64; 4] {
         let m = &self.model;
         let [x, v, p_l, p_r] = y;
         let valve = self.loops.get(Side::Left).valve();
         [
             v,
-            (m.net_force(x, p_l, p_r) - f_hat) / m.mass,
+            (m.net_force(x, p_l, p_r)
+                - self
+                    .friction
+                    .map_or(0.0, |f| f.smoothed(v, OBSERVER_FRICTION_SMOOTHING))
+                - f_hat)
+                / m.mass,
             m.pressure_rate(Side::Left, x, v, p_l, valve.mass_flow(spool[0], p_l)),
             m.pressure_rate(Side::Right, x, v, p_r, valve.mass_flow(spool[1], p_r)),
         ]
@@ -230,9 +296,9 @@ impl AxisController {
     #[inline]
     fn flat(&self, k: usize, f_hat: f64) -> [f64; 2] {
         let r = self.reference_at(k);
-        let force = match &self.cfg.model.friction {
+        let force = match &self.friction {
             None => f_hat,
-            Some(f) => f_hat + f.smoothed(r.v, CONTROLLER_FRICTION_SMOOTHING),
+            Some(f) => f_hat + f.smoothed(r.v, FEEDFORWARD_FRICTION_SMOOTHING),
         };
         desired_pressures(&self.model, r.x, r.a, r.p_mean, force)
     }
@@ -262,6 +328,10 @@ impl AxisController {
         self.nmpc_due = false;
         self.nmpc_fresh = false;
         self.brake = None;
+        self.learning_hold = false;
+        if let Some(est) = &mut self.learning {
+            est.restart_filters();
+        }
         Ok(())
     }
 
@@ -331,6 +401,18 @@ impl AxisController {
         }
         self.observer.commit(obs);
         self.nmpc_fresh = false;
+        let learned = self.learning.as_mut().and_then(|est| {
+            est.observe(
+                meas,
+                &self.model,
+                self.friction.as_ref(),
+                self.learning_hold,
+            )
+            .then(|| est.model())
+        });
+        if let Some((model, friction)) = learned {
+            self.use_model(model, friction, meas);
+        }
         self.diag = Diagnostics {
             index: self.next,
             f_hat,

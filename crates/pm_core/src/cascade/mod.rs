@@ -7,9 +7,16 @@
 //! Friction feedforward: with `[controller.model] friction` given, the flat inputs (47) take
 //! `m a_d + F_R(v_d) + F_U_hat` (the friction of the reference velocity), the NMPC predicts with the
 //! friction of the predicted velocity, and the observer estimates what remains of F_U beside the
-//! friction of the measured velocity; `F_R` is the model's friction smoothed at zero velocity
-//! ([`crate::model::CONTROLLER_FRICTION_SMOOTHING`]). [`AxisController::set_model_friction`] replaces it
-//! at run time. Without it (the default) nothing of this runs.
+//! friction of the measured velocity; `F_R` is the model's friction smoothed at zero velocity (each part
+//! its own width, `crate::model::FEEDFORWARD_FRICTION_SMOOTHING`, `CONTROLLER_FRICTION_SMOOTHING`,
+//! `OBSERVER_FRICTION_SMOOTHING`). [`AxisController::set_model_friction`] replaces it at run time.
+//! Without it (the default) nothing of this runs.
+//!
+//! Online learning (`[controller.learning]`, [`crate::learning`]): after each successful step the
+//! estimator takes the measurement; when its estimate changes, the learned force map, mass and friction
+//! replace the model of the flat inputs (47), the NMPC's prediction model, the observer (bumpless: its
+//! estimate moves by the change of the model's force) and the supervisor's prediction
+//! ([`AxisController::rates`]). The pressure loops use the volume map (3), which is not learned.
 //!
 //! Between two NMPC samples the desired pressures are interpolated from the applied input `u_1` toward the
 //! next one `u_2` of the improved horizon: `p_d(t) = u_1 + (t - t_k)(u_2 - u_1)/t_s`.

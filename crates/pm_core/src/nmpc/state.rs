@@ -108,6 +108,24 @@ impl Nmpc {
         Ok(())
     }
 
+    /// Replaces the prediction model (44) (force map, mass) and its friction, e.g. by a learned one: the
+    /// next sample predicts with them. No allocation. A model that fails its checks (Fbar > 0 on the
+    /// stroke, a friction the sample time admits, see [`check_friction`]) is `InvalidInput` and changes
+    /// nothing.
+    pub fn set_model(&mut self, model: AxisModel, friction: Option<FrictionParams>) -> Result<()> {
+        model.validate(Section::ControllerModel)?;
+        if let Some(f) = &friction {
+            check_friction(f, self.cfg.sample_time, model.mass)?;
+        }
+        let mut dynamics = Dynamics::new(&model, self.cfg.sample_time, self.cfg.discretisation);
+        dynamics.set_friction(friction.as_ref());
+        self.model = model;
+        self.friction = friction;
+        self.dynamics = dynamics;
+        self.scaled = terminal::Scaled::new(&self.dynamics);
+        Ok(())
+    }
+
     /// The friction of the prediction model, if any.
     pub fn friction(&self) -> Option<&FrictionParams> {
         self.friction.as_ref()

@@ -31,18 +31,21 @@ impl HysteresisParams {
         reference_pressure: 5e5,
     };
 
-    /// Checks every field against the schema's ranges.
+    /// Checks every field against the schema's ranges (the keys of `plant.hysteresis`).
     pub fn validated(self) -> Result<Self> {
-        check("plant.hysteresis.force", self.force)?;
-        check("plant.hysteresis.deflection", self.deflection)?;
-        check("plant.hysteresis.elements", self.elements as f64)?;
-        check(
-            "plant.hysteresis.reference_pressure",
-            self.reference_pressure,
-        )?;
+        self.validated_at(&PLANT_HYSTERESIS)
+    }
+
+    /// Checks every field against the schema's ranges, errors naming the keys `keys`
+    /// ([`PLANT_HYSTERESIS`] or [`CONTROLLER_HYSTERESIS`]).
+    pub fn validated_at(self, keys: &HysteresisKeys) -> Result<Self> {
+        check(keys.force, self.force)?;
+        check(keys.deflection, self.deflection)?;
+        check(keys.elements, self.elements as f64)?;
+        check(keys.reference_pressure, self.reference_pressure)?;
         if self.elements > MAX_ELEMENTS {
             return Err(Error::invalid(
-                "plant.hysteresis.elements",
+                keys.elements,
                 "at most 64 elements",
                 self.elements as f64,
             ));
@@ -50,6 +53,35 @@ impl HysteresisParams {
         Ok(self)
     }
 }
+
+/// The scenario keys of a hysteresis table.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct HysteresisKeys {
+    /// The slip force's key.
+    pub force: &'static str,
+    /// The deflection's key.
+    pub deflection: &'static str,
+    /// The element count's key.
+    pub elements: &'static str,
+    /// The reference pressure's key.
+    pub reference_pressure: &'static str,
+}
+
+/// The keys of `plant.hysteresis`.
+pub const PLANT_HYSTERESIS: HysteresisKeys = HysteresisKeys {
+    force: "plant.hysteresis.force",
+    deflection: "plant.hysteresis.deflection",
+    elements: "plant.hysteresis.elements",
+    reference_pressure: "plant.hysteresis.reference_pressure",
+};
+
+/// The keys of `controller.model.hysteresis`.
+pub const CONTROLLER_HYSTERESIS: HysteresisKeys = HysteresisKeys {
+    force: "controller.model.hysteresis.force",
+    deflection: "controller.model.hysteresis.deflection",
+    elements: "controller.model.hysteresis.elements",
+    reference_pressure: "controller.model.hysteresis.reference_pressure",
+};
 
 /// Parameters of each supply reservoir (`plant.supply_reservoir`).
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -10,7 +10,8 @@ mod effects;
 mod sensors;
 
 pub use effects::{
-    HysteresisParams, LoopEffects, PlantEffects, ReservoirParams, VelocitySource, MAX_ELEMENTS,
+    HysteresisKeys, HysteresisParams, LoopEffects, PlantEffects, ReservoirParams, VelocitySource,
+    CONTROLLER_HYSTERESIS, MAX_ELEMENTS, PLANT_HYSTERESIS,
 };
 pub use sensors::SensorParams;
 

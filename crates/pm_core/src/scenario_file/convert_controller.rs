@@ -4,14 +4,16 @@
 
 use super::config_error::ConfigError;
 use super::convert_model::{
-    bad, bool_of, controller_model, f64_of, floats_of, loop_effects, plant_params, sensor_params,
-    str_of, table_of, usize_of,
+    bad, bool_of, controller_model, f64_of, floats_of, hysteresis_of, loop_effects, plant_params,
+    sensor_params, str_of, table_of, usize_of,
 };
 use crate::cascade::{CascadeConfig, PressureReference};
 use crate::error::Error;
 use crate::faults::Fault;
+use crate::learning::{BoundsGiven, LearningConfig};
 use crate::nmpc::{Discretisation, Initialisation, NmpcConfig};
 use crate::observer::ObserverEstimate;
+use crate::params::CONTROLLER_HYSTERESIS;
 use crate::pressure::{PressureLaw, PressureOptions, PressureTuning};
 use crate::scenario::SimConfig;
 use crate::supervisor::SupervisorConfig;
@@ -121,15 +123,54 @@ fn pressure_law(d: &Value) -> Result<PressureLaw, ConfigError> {
     }
 }
 
+/// The `[controller.learning]` settings (absent: off).
+fn learning_config(d: &Value) -> Result<LearningConfig, ConfigError> {
+    let Some(l) = d.get("learning") else {
+        return Ok(LearningConfig::OFF);
+    };
+    let path = |k: &str| format!("controller.learning.{k}");
+    let b = table_of(l, "bounds", "controller.learning.bounds")?;
+    let pair = |k: &str| -> Result<Option<[f64; 2]>, ConfigError> {
+        if b.get(k).is_none() {
+            return Ok(None);
+        }
+        let v = floats_of(b, k, &format!("controller.learning.bounds.{k}"))?;
+        match v.as_slice() {
+            [lo, hi] => Ok(Some([*lo, *hi])),
+            _ => bad(format!("controller.learning.bounds.{k}: must be [lo, hi]")),
+        }
+    };
+    Ok(LearningConfig {
+        enabled: bool_of(l, "enabled", &path("enabled"))?,
+        force_map: bool_of(l, "force_map", &path("force_map"))?,
+        friction: bool_of(l, "friction", &path("friction"))?,
+        mass: bool_of(l, "mass", &path("mass"))?,
+        forgetting_factor: f64_of(l, "forgetting_factor", &path("forgetting_factor"))?,
+        excitation: f64_of(l, "excitation", &path("excitation"))?,
+        update_interval: f64_of(l, "update_interval", &path("update_interval"))?,
+        filter_time_constant: f64_of(l, "filter_time_constant", &path("filter_time_constant"))?,
+        bounds: BoundsGiven {
+            fbar: pair("fbar")?,
+            f_odd: pair("f_odd")?,
+            coulomb: pair("coulomb")?,
+            viscous: pair("viscous")?,
+            mass: pair("mass")?,
+        },
+    })
+}
+
 /// Cascade settings from the normalised `[controller]` table (its model from `[controller.model]`),
 /// validated.
 pub fn cascade_config(d: &Value) -> Result<CascadeConfig, ConfigError> {
-    let model = controller_model(table_of(d, "model", "controller.model")?)?;
+    let model_table = table_of(d, "model", "controller.model")?;
+    let model = controller_model(model_table)?;
     let mut nmpc = nmpc_config(d)?;
     nmpc.model_mass = model.axis.mass;
     let cfg = CascadeConfig {
         nmpc,
         model,
+        hysteresis: hysteresis_of(model_table, &CONTROLLER_HYSTERESIS)?,
+        learning: learning_config(d)?,
         inner_sample_time: f64_of(d, "inner_sample_time", "controller.inner_sample_time")?,
         pressure: PressureOptions {
             lukes_degree: usize_of(d, "lukes_degree", "controller.lukes_degree")?,

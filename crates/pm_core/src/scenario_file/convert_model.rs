@@ -5,8 +5,9 @@ use super::config_error::ConfigError;
 use crate::consts::GAS_CONSTANT;
 use crate::limits::Section;
 use crate::params::{
-    ForceMap, FrictionParams, HysteresisParams, LoopEffects, ModelParams, PlantEffects,
-    PlantParams, ReservoirParams, SensorParams, ValveParams, VelocitySource, VolumeMap,
+    ForceMap, FrictionParams, HysteresisKeys, HysteresisParams, LoopEffects, ModelParams,
+    PlantEffects, PlantParams, ReservoirParams, SensorParams, ValveParams, VelocitySource,
+    VolumeMap, PLANT_HYSTERESIS,
 };
 use crate::poly::Cubic;
 use crate::value::Value;
@@ -176,19 +177,28 @@ pub fn model_params(d: &Value, section: Section) -> Result<ModelParams, ConfigEr
     Ok(m)
 }
 
+/// The `hysteresis` member of table `d` (false: none) with the keys `keys`, validated.
+pub fn hysteresis_of(
+    d: &Value,
+    keys: &HysteresisKeys,
+) -> Result<Option<HysteresisParams>, ConfigError> {
+    let table = keys.force.trim_end_matches(".force");
+    match optional_table(d, "hysteresis", table)? {
+        None => Ok(None),
+        Some(h) => Ok(Some(
+            HysteresisParams {
+                force: f64_of(h, "force", keys.force)?,
+                deflection: f64_of(h, "deflection", keys.deflection)?,
+                elements: usize_of(h, "elements", keys.elements)?,
+                reference_pressure: f64_of(h, "reference_pressure", keys.reference_pressure)?,
+            }
+            .validated_at(keys)?,
+        )),
+    }
+}
+
 fn plant_effects(d: &Value) -> Result<PlantEffects, ConfigError> {
-    let hysteresis = match optional_table(d, "hysteresis", "plant.hysteresis")? {
-        None => None,
-        Some(h) => {
-            let path = |k: &str| format!("plant.hysteresis.{k}");
-            Some(HysteresisParams {
-                force: f64_of(h, "force", &path("force"))?,
-                deflection: f64_of(h, "deflection", &path("deflection"))?,
-                elements: usize_of(h, "elements", &path("elements"))?,
-                reference_pressure: f64_of(h, "reference_pressure", &path("reference_pressure"))?,
-            })
-        }
-    };
+    let hysteresis = hysteresis_of(d, &PLANT_HYSTERESIS)?;
     let reservoir = match optional_table(d, "supply_reservoir", "plant.supply_reservoir")? {
         None => None,
         Some(r) => {

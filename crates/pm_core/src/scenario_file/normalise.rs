@@ -11,8 +11,12 @@ use crate::value::Value;
 pub const RENAMED: [(&str, &str); 1] = [("controller.model_mass", "controller.model.mass")];
 
 /// Keys without a default that may be left out (derived, alternatives, or one of a pair).
-const OPTIONAL: [&str; 6] = [
+const OPTIONAL: [&str; 10] = [
     "base",
+    "controller.learning.bounds.f_odd",
+    "controller.learning.bounds.coulomb",
+    "controller.learning.bounds.viscous",
+    "controller.learning.bounds.mass",
     "duration",
     "faults[].channel",
     "controller.pressure_weights",

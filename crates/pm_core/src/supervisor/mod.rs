@@ -270,6 +270,9 @@ impl Supervisor {
             self.triggers(t, k, y);
         }
         self.fallback = false;
+        // A faulty (replaced) measurement or the safe state must not teach the model.
+        self.ctrl
+            .set_learning_hold(self.safe.is_some() || self.mon.iter().any(|m| m.fault.is_some()));
         let cmd = self.command(t, k, y);
         let cmd = [sanitise(cmd[0]), sanitise(cmd[1])];
         self.level = if self.safe.is_some() {

@@ -1,0 +1,238 @@
+//! The learned parameters of the carriage equation (5) and its regressors in them.
+//!
+//! `m a = F_l - F_r - F_R(v) - F_U` with the force map (4) `F = Fbar(dl) p - f(dl)` is affine in these
+//! physical values ([`Slot`]):
+//! - `Fbar` at the contractions `0, d/3, 2 d/3, d` (m^2, `d = dl_max`): the cubic Fbar through them;
+//! - the odd part of f about mid-stroke, `delta_f(dl) = c_1 s + c_3 s^3` with `s = (2 dl - d)/d` (N), added
+//!   to the model's f. `F_l - F_r` holds f only as `f(x) - f(d - x)`, f's odd part: its even part (f0
+//!   exactly, and of f1, f2 only `f1 + d f2`) cancels and stays the model's;
+//! - the friction's Coulomb force `F_C` and viscous coefficient `d_v` (the model's `F_S - F_C` and `v_s`
+//!   kept; without friction in the model, `F_S = F_C` and the rig's `v_s`), smoothed at zero velocity as
+//!   the controller's friction is;
+//! - the mass `m` (kg). With the whole force map learned it must stay fixed: (5) determines only forces
+//!   over mass.
+//!
+//! The regressor of a slot is the partial derivative of the residual `F_l - F_r - F_R(v) - m a` by its
+//! value.
+
+use crate::model::OBSERVER_FRICTION_SMOOTHING;
+use crate::params::{AxisModel, FrictionParams};
+use crate::poly::Cubic;
+
+/// Number of slots.
+pub const N_SLOTS: usize = 9;
+
+/// One learned value.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Slot {
+    /// Fbar at contraction 0, m^2.
+    Fbar0 = 0,
+    /// Fbar at d/3.
+    Fbar1,
+    /// Fbar at 2d/3.
+    Fbar2,
+    /// Fbar at d.
+    Fbar3,
+    /// Coefficient c_1 of f's learned odd part, N.
+    FOdd1,
+    /// Coefficient c_3 of f's learned odd part, N.
+    FOdd3,
+    /// Coulomb force F_C, N.
+    Coulomb,
+    /// Viscous coefficient d_v, N s/m.
+    Viscous,
+    /// Mass, kg.
+    Mass,
+}
+
+impl Slot {
+    /// Every slot in order.
+    pub const ALL: [Slot; N_SLOTS] = [
+        Slot::Fbar0,
+        Slot::Fbar1,
+        Slot::Fbar2,
+        Slot::Fbar3,
+        Slot::FOdd1,
+        Slot::FOdd3,
+        Slot::Coulomb,
+        Slot::Viscous,
+        Slot::Mass,
+    ];
+    /// The four Fbar slots.
+    pub const FBAR: [Slot; 4] = [Slot::Fbar0, Slot::Fbar1, Slot::Fbar2, Slot::Fbar3];
+
+    /// The slot's name (the key of its column in results).
+    pub fn name(self) -> &'static str {
+        match self {
+            Slot::Fbar0 => "fbar_0",
+            Slot::Fbar1 => "fbar_1",
+            Slot::Fbar2 => "fbar_2",
+            Slot::Fbar3 => "fbar_3",
+            Slot::FOdd1 => "f_odd_1",
+            Slot::FOdd3 => "f_odd_3",
+            Slot::Coulomb => "coulomb",
+            Slot::Viscous => "viscous",
+            Slot::Mass => "mass",
+        }
+    }
+
+    /// The unit of its value.
+    pub fn unit(self) -> &'static str {
+        match self {
+            Slot::Fbar0 | Slot::Fbar1 | Slot::Fbar2 | Slot::Fbar3 => "m^2",
+            Slot::FOdd1 | Slot::FOdd3 | Slot::Coulomb => "N",
+            Slot::Viscous => "N s/m",
+            Slot::Mass => "kg",
+        }
+    }
+}
+
+/// The parametrisation around the controller's starting model.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Basis {
+    base: AxisModel,
+    excess: f64,
+    stribeck_velocity: f64,
+    has_friction: bool,
+    /// Coefficients of the Lagrange polynomials of the Fbar nodes: `L_j(dl) = sum_k lag[j][k] dl^k`.
+    lag: [[f64; 4]; 4],
+}
+
+impl Basis {
+    /// Around `model` with friction `friction` (None: none).
+    pub fn new(model: &AxisModel, friction: Option<&FrictionParams>) -> Self {
+        let d = model.dl_max;
+        let nodes = [0.0, d / 3.0, 2.0 * d / 3.0, d];
+        let mut lag = [[0.0; 4]; 4];
+        for (j, row) in lag.iter_mut().enumerate() {
+            // prod_{m != j} (dl - n_m) / (n_j - n_m), expanded.
+            let mut c = [1.0, 0.0, 0.0, 0.0];
+            let mut den = 1.0;
+            for (m, &n) in nodes.iter().enumerate() {
+                if m == j {
+                    continue;
+                }
+                let mut next = [0.0; 4];
+                for k in 0..4 {
+                    next[k] -= n * c[k];
+                    if k + 1 < 4 {
+                        next[k + 1] += c[k];
+                    }
+                }
+                c = next;
+                den *= nodes[j] - n;
+            }
+            *row = c.map(|v| v / den);
+        }
+        Basis {
+            base: *model,
+            excess: friction.map_or(0.0, |f| f.static_force - f.coulomb),
+            stribeck_velocity: friction.map_or(FrictionParams::RIG.stribeck_velocity, |f| {
+                f.stribeck_velocity
+            }),
+            has_friction: friction.is_some(),
+            lag,
+        }
+    }
+
+    /// The values of the starting model.
+    pub fn start_values(&self, friction: Option<&FrictionParams>) -> [f64; N_SLOTS] {
+        let d = self.base.dl_max;
+        let fb = &self.base.force_map.fbar;
+        let (c, dv) = friction.map_or((0.0, 0.0), |f| (f.coulomb, f.viscous));
+        [
+            fb.eval(0.0),
+            fb.eval(d / 3.0),
+            fb.eval(2.0 * d / 3.0),
+            fb.eval(d),
+            0.0,
+            0.0,
+            c,
+            dv,
+            self.base.mass,
+        ]
+    }
+
+    /// The normalising scale of each slot (the RLS learns `value / scale`, prior standard deviation 1):
+    /// the starting Fbar and mass, 500 N for f's odd part, 10 N and 50 N s/m for the friction. A weak
+    /// prior: on `rig` a fifth of these for Fbar and f left the learned F_l - F_r 3.5 % off after a run of
+    /// the paper's trajectory (the prior pulled the directions the run excites little), these 1.5 %.
+    pub fn scales(&self, start: &[f64; N_SLOTS]) -> [f64; N_SLOTS] {
+        let mut s = [0.0; N_SLOTS];
+        for slot in Slot::ALL {
+            let i = slot as usize;
+            s[i] = match slot {
+                Slot::Fbar0 | Slot::Fbar1 | Slot::Fbar2 | Slot::Fbar3 | Slot::Mass => start[i],
+                Slot::FOdd1 | Slot::FOdd3 => 500.0,
+                Slot::Coulomb => 10.0,
+                Slot::Viscous => 50.0,
+            };
+        }
+        s
+    }
+
+    /// The model of `values` (the learned friction only if `friction_learned`, else the model's).
+    pub fn model_of(
+        &self,
+        values: &[f64; N_SLOTS],
+        friction_learned: bool,
+        start_friction: Option<&FrictionParams>,
+    ) -> (AxisModel, Option<FrictionParams>) {
+        let mut m = self.base;
+        let mut fbar = [0.0; 4];
+        for (j, row) in self.lag.iter().enumerate() {
+            for k in 0..4 {
+                fbar[k] += values[j] * row[k];
+            }
+        }
+        m.force_map.fbar = Cubic(fbar);
+        // delta_f = c1 s + c3 s^3 with s = a + b dl.
+        let (c1, c3) = (values[Slot::FOdd1 as usize], values[Slot::FOdd3 as usize]);
+        let (a, b) = (-1.0, 2.0 / m.dl_max);
+        let df = [
+            c1 * a + c3 * a * a * a,
+            c1 * b + 3.0 * c3 * a * a * b,
+            3.0 * c3 * a * b * b,
+            c3 * b * b * b,
+        ];
+        let f = self.base.force_map.f.0;
+        m.force_map.f = Cubic([f[0] + df[0], f[1] + df[1], f[2] + df[2], f[3] + df[3]]);
+        m.mass = values[Slot::Mass as usize];
+        let friction = if friction_learned {
+            let c = values[Slot::Coulomb as usize];
+            Some(FrictionParams {
+                coulomb: c,
+                static_force: c + self.excess,
+                stribeck_velocity: self.stribeck_velocity,
+                viscous: values[Slot::Viscous as usize],
+            })
+        } else {
+            start_friction.copied()
+        };
+        (m, friction)
+    }
+
+    /// Whether the starting model has friction.
+    pub fn has_friction(&self) -> bool {
+        self.has_friction
+    }
+
+    /// The regressors (partials of `F_l - F_r - F_R(v) - m a` by each value) at position `x`, velocity `v`
+    /// and pressures `p_l`, `p_r`, but the mass's (`-a`, which the estimator forms from its filter), left 0.
+    #[inline]
+    pub fn regressors(&self, x: f64, v: f64, p_l: f64, p_r: f64, out: &mut [f64; N_SLOTS]) {
+        let d = self.base.dl_max;
+        let xr = d - x;
+        for (j, row) in self.lag.iter().enumerate() {
+            let c = Cubic(*row);
+            out[j] = c.eval(x) * p_l - c.eval(xr) * p_r;
+        }
+        let s = (2.0 * x - d) / d;
+        out[Slot::FOdd1 as usize] = -2.0 * s;
+        out[Slot::FOdd3 as usize] = -2.0 * s * s * s;
+        let z = v / OBSERVER_FRICTION_SMOOTHING;
+        out[Slot::Coulomb as usize] = -z.tanh();
+        out[Slot::Viscous as usize] = -v;
+        out[Slot::Mass as usize] = 0.0;
+    }
+}

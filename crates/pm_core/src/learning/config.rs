@@ -1,0 +1,255 @@
+//! The settings of online learning (`[controller.learning]`) and the bounds of the learned parameters,
+//! resolved against the controller's model.
+
+use super::basis::{Slot, N_SLOTS};
+use crate::error::{Error, Result};
+use crate::limits::check;
+use crate::model::CONTROLLER_FRICTION_SMOOTHING;
+use crate::params::{AxisModel, FrictionParams};
+
+/// What the estimator learns and how (`[controller.learning]`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LearningConfig {
+    /// Learning on (`enabled`; off by default: the paper's controller).
+    pub enabled: bool,
+    /// Learn the force map (4): Fbar at four contractions and the odd part of f about mid-stroke.
+    pub force_map: bool,
+    /// Learn the guideway friction's Coulomb force and viscous coefficient.
+    pub friction: bool,
+    /// Learn the mass (only with `force_map` off: (5) determines only the ratio of forces to mass).
+    pub mass: bool,
+    /// RLS forgetting factor per update, in (0, 1].
+    pub forgetting_factor: f64,
+    /// The least filtered speed |v| (m/s) at which a sample updates the estimate.
+    pub excitation: f64,
+    /// Interval of the updates, s (a whole multiple of the inner sample time).
+    pub update_interval: f64,
+    /// Time constant of the regressors' low-pass filter (and the acceleration's), s.
+    pub filter_time_constant: f64,
+    /// The bounds given (None: the defaults of [`LearningConfig::bounds_for`]).
+    pub bounds: BoundsGiven,
+}
+
+/// Bounds of the learned parameters as given in `[controller.learning.bounds]`.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct BoundsGiven {
+    /// Factors on the model's Fbar at each of the four contractions.
+    pub fbar: Option<[f64; 2]>,
+    /// The odd part of f about mid-stroke that is learned, N (both of its coefficients).
+    pub f_odd: Option<[f64; 2]>,
+    /// Coulomb force, N.
+    pub coulomb: Option<[f64; 2]>,
+    /// Viscous coefficient, N s/m.
+    pub viscous: Option<[f64; 2]>,
+    /// Mass, kg.
+    pub mass: Option<[f64; 2]>,
+}
+
+impl LearningConfig {
+    /// Off: the paper's controller.
+    pub const OFF: LearningConfig = LearningConfig {
+        enabled: false,
+        force_map: true,
+        friction: true,
+        mass: false,
+        forgetting_factor: 0.9999,
+        excitation: 0.02,
+        update_interval: 5e-3,
+        filter_time_constant: 0.02,
+        bounds: BoundsGiven {
+            fbar: None,
+            f_odd: None,
+            coulomb: None,
+            viscous: None,
+            mass: None,
+        },
+    };
+
+    /// The default factor range of Fbar.
+    pub const FBAR_FACTORS: [f64; 2] = [0.5, 2.0];
+    /// The default upper bound of the viscous coefficient, N s/m (or the model's, if larger).
+    pub const VISCOUS_MAX: f64 = 200.0;
+
+    /// Which slots learn.
+    pub fn active(&self) -> [bool; N_SLOTS] {
+        let mut a = [false; N_SLOTS];
+        for s in Slot::ALL {
+            a[s as usize] = match s {
+                Slot::Fbar0
+                | Slot::Fbar1
+                | Slot::Fbar2
+                | Slot::Fbar3
+                | Slot::FOdd1
+                | Slot::FOdd3 => self.force_map,
+                Slot::Coulomb | Slot::Viscous => self.friction,
+                Slot::Mass => self.mass,
+            };
+        }
+        a
+    }
+
+    /// Checks the settings that need no model: ranges, the forgetting factor, the pair that cannot both
+    /// learn, something to learn, the update interval on the grid of `dt`.
+    pub fn validate(&self, dt: f64) -> Result<()> {
+        check("controller.learning.excitation", self.excitation)?;
+        check("controller.learning.update_interval", self.update_interval)?;
+        check(
+            "controller.learning.filter_time_constant",
+            self.filter_time_constant,
+        )?;
+        let lam = self.forgetting_factor;
+        if !(lam > 0.0 && lam <= 1.0) {
+            return Err(Error::invalid(
+                "controller.learning.forgetting_factor",
+                "must be within (0, 1]",
+                lam,
+            ));
+        }
+        if self.force_map && self.mass {
+            return Err(Error::invalid(
+                "controller.learning.mass",
+                "cannot learn together with controller.learning.force_map: the carriage equation (5) determines only the ratio of the forces to the mass, so one of them stays fixed (set force_map = false to learn the mass)",
+                f64::NAN,
+            ));
+        }
+        if self.enabled && !(self.force_map || self.friction || self.mass) {
+            return Err(Error::invalid(
+                "controller.learning.enabled",
+                "learning is on but force_map, friction and mass are all false: nothing to learn",
+                f64::NAN,
+            ));
+        }
+        let r = self.update_interval / dt;
+        if r < 1.0 - 1e-9 || (r - r.round()).abs() > 1e-6 {
+            return Err(Error::invalid(
+                "controller.learning.update_interval",
+                "must be a whole multiple of controller.inner_sample_time",
+                self.update_interval,
+            ));
+        }
+        Ok(())
+    }
+
+    /// Inner samples per update.
+    pub fn update_every(&self, dt: f64) -> u64 {
+        (self.update_interval / dt).round().max(1.0) as u64
+    }
+
+    /// The bounds `[lo, hi]` of each slot's physical value (see [`super::basis`]) for the controller's
+    /// model `model` with friction `friction` and NMPC sample time `ts`: the given bounds, or by default
+    /// Fbar within a factor 0.5..2 of the model's at each contraction, the odd part of f within +-
+    /// the largest |f| of the model on the stroke, the mass within a factor 0.5..2, the viscous coefficient
+    /// in [0, 200 N s/m] and the Coulomb force in [0, the largest the NMPC's sample time admits with the
+    /// other friction members at their upper bounds] (`nmpc::check_friction`). A given bound must contain
+    /// the model's value (InvalidInput naming the key).
+    pub fn bounds_for(
+        &self,
+        model: &AxisModel,
+        friction: Option<&FrictionParams>,
+        ts: f64,
+        start: &[f64; N_SLOTS],
+    ) -> Result<[[f64; 2]; N_SLOTS]> {
+        let mut out = [[0.0; 2]; N_SLOTS];
+        let fbar = given(
+            "controller.learning.bounds.fbar",
+            self.bounds.fbar,
+            Self::FBAR_FACTORS,
+            1.0,
+        )?;
+        for s in Slot::FBAR {
+            let v = start[s as usize];
+            out[s as usize] = [fbar[0] * v, fbar[1] * v];
+        }
+        let f_max = f_largest(model);
+        let f_odd = given(
+            "controller.learning.bounds.f_odd",
+            self.bounds.f_odd,
+            [-f_max, f_max],
+            0.0,
+        )?;
+        out[Slot::FOdd1 as usize] = f_odd;
+        out[Slot::FOdd3 as usize] = f_odd;
+        let m0 = model.mass;
+        out[Slot::Mass as usize] = given(
+            "controller.learning.bounds.mass",
+            self.bounds.mass,
+            [0.5 * m0, 2.0 * m0],
+            m0,
+        )?;
+        let (c0, d0) = friction.map_or((0.0, 0.0), |f| (f.coulomb, f.viscous));
+        let viscous = given(
+            "controller.learning.bounds.viscous",
+            self.bounds.viscous,
+            [0.0, Self::VISCOUS_MAX.max(d0)],
+            d0,
+        )?;
+        out[Slot::Viscous as usize] = viscous;
+        let excess = friction.map_or(0.0, |f| f.static_force - f.coulomb);
+        let vs = friction.map_or(FrictionParams::RIG.stribeck_velocity, |f| {
+            f.stribeck_velocity
+        });
+        // The largest Coulomb force with damping 0.9 (< 1) at the viscous upper bound and the lowest mass.
+        let m_lo = if self.mass {
+            out[Slot::Mass as usize][0]
+        } else {
+            m0
+        };
+        let room =
+            0.9 * m_lo / ts - viscous[1] - excess.abs() * (2.0 / std::f64::consts::E).sqrt() / vs;
+        let c_hi = (room * CONTROLLER_FRICTION_SMOOTHING - excess.max(0.0)).max(c0);
+        out[Slot::Coulomb as usize] = given(
+            "controller.learning.bounds.coulomb",
+            self.bounds.coulomb,
+            [0.0, c_hi],
+            c0,
+        )?;
+        Ok(out)
+    }
+}
+
+impl Default for LearningConfig {
+    fn default() -> Self {
+        Self::OFF
+    }
+}
+
+/// The bound `b` if given (finite, lo <= hi, containing `value`), else `default`.
+fn given(
+    key: &'static str,
+    b: Option<[f64; 2]>,
+    default: [f64; 2],
+    value: f64,
+) -> Result<[f64; 2]> {
+    let Some([lo, hi]) = b else {
+        return Ok(default);
+    };
+    if !(lo.is_finite() && hi.is_finite()) || lo > hi {
+        return Err(Error::invalid(
+            key,
+            "must be [lo, hi] with finite lo <= hi",
+            if lo.is_finite() { hi } else { lo },
+        ));
+    }
+    if !(lo <= value && value <= hi) {
+        return Err(Error::invalid(
+            key,
+            "must contain the model's value (given as the last number; for fbar a factor, 1)",
+            value,
+        ));
+    }
+    Ok([lo, hi])
+}
+
+/// The largest |f(dl)| of the model on the stroke (sampled finely), N.
+fn f_largest(model: &AxisModel) -> f64 {
+    let n = 64;
+    (0..=n)
+        .map(|i| {
+            model
+                .force_map
+                .f
+                .eval(model.dl_max * f64::from(i) / f64::from(n))
+                .abs()
+        })
+        .fold(0.0, f64::max)
+}

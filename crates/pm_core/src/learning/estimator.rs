@@ -1,0 +1,287 @@
+//! The online estimator: the regressors of [`super::basis`] low-pass filtered every inner sample, an RLS
+//! update every `update_interval` while the motion excites the parameters.
+
+use super::basis::{Basis, Slot, N_SLOTS};
+use super::config::LearningConfig;
+use super::rls::{Rls, Update, N_MAX};
+use crate::error::Result;
+use crate::limits::Section;
+use crate::nmpc::check_friction;
+use crate::params::{AxisModel, FrictionParams};
+
+/// The residual's noise scale, N: the RLS works on forces divided by it.
+const FORCE_SCALE: f64 = 10.0;
+/// Filter time constants after a start, a hold or a rejected sample before samples count again.
+const SETTLE: f64 = 5.0;
+
+/// Counts of what the estimator did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct LearningCounts {
+    /// Updates taken.
+    pub updates: u64,
+    /// Updates refused: a non-finite result, or a model the controller cannot use.
+    pub rejected: u64,
+    /// Update instants skipped because the motion was too slow (no excitation).
+    pub unexcited: u64,
+    /// Update instants skipped on hold (supervisor level 2 and above, a faulty sample, filters settling).
+    pub held: u64,
+}
+
+/// The online estimator of the carriage equation (5).
+#[derive(Debug, Clone)]
+pub struct OnlineEstimator {
+    cfg: LearningConfig,
+    basis: Basis,
+    start_friction: Option<FrictionParams>,
+    /// Compact index -> slot.
+    slots: [usize; N_MAX],
+    n: usize,
+    scale: [f64; N_SLOTS],
+    lo: [f64; N_SLOTS],
+    hi: [f64; N_SLOTS],
+    start: [f64; N_SLOTS],
+    values: [f64; N_SLOTS],
+    rls: Rls,
+    alpha: f64,
+    tau: f64,
+    g_f: [f64; N_SLOTS],
+    r_f: f64,
+    v_f: f64,
+    started: bool,
+    k: u64,
+    every: u64,
+    settle: u64,
+    hold_until: u64,
+    sample_time: f64,
+    counts: LearningCounts,
+}
+
+impl OnlineEstimator {
+    /// An estimator for the controller's model `model` with friction `friction`, inner sample time `dt`
+    /// and NMPC sample time `ts`; validates `cfg` (the bounds against the model).
+    pub fn new(
+        cfg: LearningConfig,
+        model: &AxisModel,
+        friction: Option<&FrictionParams>,
+        dt: f64,
+        ts: f64,
+    ) -> Result<Self> {
+        cfg.validate(dt)?;
+        let basis = Basis::new(model, friction);
+        let start = basis.start_values(friction);
+        let scale = basis.scales(&start);
+        let bounds = cfg.bounds_for(model, friction, ts, &start)?;
+        let active = cfg.active();
+        let mut slots = [0; N_MAX];
+        let mut n = 0;
+        for (i, &a) in active.iter().enumerate() {
+            if a && n < N_MAX {
+                slots[n] = i;
+                n += 1;
+            }
+        }
+        let theta0 = prior(&slots, n, &start, &scale);
+        let tau = cfg.filter_time_constant;
+        Ok(OnlineEstimator {
+            rls: Rls::new(n, &theta0),
+            cfg,
+            basis,
+            start_friction: friction.copied(),
+            slots,
+            n,
+            scale,
+            lo: bounds.map(|b| b[0]),
+            hi: bounds.map(|b| b[1]),
+            start,
+            values: start,
+            alpha: dt / (tau + dt),
+            tau,
+            g_f: [0.0; N_SLOTS],
+            r_f: 0.0,
+            v_f: 0.0,
+            started: false,
+            k: 0,
+            every: cfg.update_every(dt),
+            settle: (SETTLE * tau / dt).ceil() as u64,
+            hold_until: 0,
+            sample_time: ts,
+            counts: LearningCounts::default(),
+        })
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &LearningConfig {
+        &self.cfg
+    }
+
+    /// The current values of every slot (learned or held at the model's), in [`Slot::ALL`] order.
+    pub fn values(&self) -> &[f64; N_SLOTS] {
+        &self.values
+    }
+
+    /// The bounds `[lo, hi]` of slot `s`.
+    pub fn bounds(&self, s: Slot) -> [f64; 2] {
+        [self.lo[s as usize], self.hi[s as usize]]
+    }
+
+    /// Whether slot `s` learns.
+    pub fn learns(&self, s: Slot) -> bool {
+        self.slots[..self.n].contains(&(s as usize))
+    }
+
+    /// What the estimator did so far.
+    pub fn counts(&self) -> LearningCounts {
+        self.counts
+    }
+
+    /// The model of the current values (and its friction).
+    pub fn model(&self) -> (AxisModel, Option<FrictionParams>) {
+        self.basis.model_of(
+            &self.values,
+            self.cfg.friction,
+            self.start_friction.as_ref(),
+        )
+    }
+
+    /// Back to the starting model and the prior.
+    pub fn restart(&mut self) {
+        let theta0 = prior(&self.slots, self.n, &self.start, &self.scale);
+        self.rls = Rls::new(self.n, &theta0);
+        self.values = self.start;
+        self.counts = LearningCounts::default();
+        self.restart_filters();
+    }
+
+    /// A new run: the filters start again (what was learned is kept).
+    pub fn restart_filters(&mut self) {
+        self.started = false;
+        self.k = 0;
+        self.hold_until = 0;
+    }
+
+    /// One inner sample with the measurement `(x_S, v_S, p_l, p_r)` of the current model's `model` and
+    /// `friction` (those of [`OnlineEstimator::model`]); `hold` marks a sample that must not count (a
+    /// supervisor level of 2 or above). True if the values changed: the caller then takes
+    /// [`OnlineEstimator::model`]. A non-finite measurement is ignored (and holds the updates for the
+    /// filters' settling time); a non-finite or unusable update is rejected and the estimate kept.
+    pub fn observe(
+        &mut self,
+        meas: [f64; 4],
+        model: &AxisModel,
+        friction: Option<&FrictionParams>,
+        hold: bool,
+    ) -> bool {
+        let [x, v, p_l, p_r] = meas;
+        let mut g = [0.0; N_SLOTS];
+        self.basis.regressors(x, v, p_l, p_r, &mut g);
+        // The residual's part that the learned values do not carry (see the module doc of `basis`).
+        let mut r = model.net_force(x, p_l, p_r)
+            - friction.map_or(0.0, |f| {
+                f.smoothed(v, crate::model::OBSERVER_FRICTION_SMOOTHING)
+            });
+        for &i in &self.slots[..self.n] {
+            r -= self.values[i] * g[i];
+        }
+        let finite =
+            meas.iter().all(|e| e.is_finite()) && r.is_finite() && g.iter().all(|e| e.is_finite());
+        self.k += 1;
+        if !finite {
+            self.hold_until = self.k + self.settle;
+            return false;
+        }
+        if self.started {
+            let a = self.alpha;
+            for (f, raw) in self.g_f.iter_mut().zip(&g) {
+                *f += a * (raw - *f);
+            }
+            self.r_f += a * (r - self.r_f);
+            self.v_f += a * (v - self.v_f);
+        } else {
+            self.g_f = g;
+            self.r_f = r;
+            self.v_f = v;
+            self.started = true;
+            self.hold_until = self.k + self.settle;
+        }
+        if hold {
+            self.hold_until = self.k + self.settle;
+        }
+        if self.n == 0 || self.k % self.every != 0 {
+            return false;
+        }
+        if self.k < self.hold_until {
+            self.counts.held += 1;
+            return false;
+        }
+        if self.v_f.abs() < self.cfg.excitation {
+            self.counts.unexcited += 1;
+            return false;
+        }
+        // The filtered acceleration: d/dt of the filtered velocity, (v - v_f) / tau.
+        let acc = (v - self.v_f) / self.tau;
+        self.update(model.mass, acc)
+    }
+
+    /// The RLS update on the filtered sample with the filtered acceleration `acc`; true if taken and
+    /// usable.
+    fn update(&mut self, mass: f64, acc: f64) -> bool {
+        let mut phi = [0.0; N_MAX];
+        let (mut lo, mut hi) = ([0.0; N_MAX], [0.0; N_MAX]);
+        let mut y = -self.r_f;
+        for c in 0..self.n {
+            let i = self.slots[c];
+            let g = if i == Slot::Mass as usize {
+                -acc
+            } else {
+                self.g_f[i]
+            };
+            phi[c] = g * self.scale[i] / FORCE_SCALE;
+            lo[c] = self.lo[i] / self.scale[i];
+            hi[c] = self.hi[i] / self.scale[i];
+        }
+        if !self.cfg.mass {
+            y += mass * acc;
+        }
+        let before = self.rls;
+        if self
+            .rls
+            .update(&phi, y / FORCE_SCALE, self.cfg.forgetting_factor, &lo, &hi)
+            == Update::Rejected
+        {
+            self.counts.rejected += 1;
+            return false;
+        }
+        let mut values = self.values;
+        for (c, th) in self.rls.theta().iter().enumerate() {
+            let i = self.slots[c];
+            values[i] = th * self.scale[i];
+        }
+        let (m, f) = self
+            .basis
+            .model_of(&values, self.cfg.friction, self.start_friction.as_ref());
+        let usable = m.validate(Section::ControllerModel).is_ok()
+            && f.is_none_or(|f| check_friction(&f, self.sample_time, m.mass).is_ok());
+        if !usable {
+            self.rls = before;
+            self.counts.rejected += 1;
+            return false;
+        }
+        self.values = values;
+        self.counts.updates += 1;
+        true
+    }
+}
+
+/// The scaled starting values of the learned slots (compact order).
+fn prior(
+    slots: &[usize; N_MAX],
+    n: usize,
+    start: &[f64; N_SLOTS],
+    scale: &[f64; N_SLOTS],
+) -> [f64; N_MAX] {
+    let mut theta0 = [0.0; N_MAX];
+    for (t, &i) in theta0.iter_mut().zip(&slots[..n]) {
+        *t = start[i] / scale[i];
+    }
+    theta0
+}
