@@ -31,6 +31,7 @@ __all__ = [
     "force_map_eval",
     "volume_eval",
     "friction_eval",
+    "hysteresis_eval",
     "held_pressure_response",
     "lukes_solve",
     "PolynomialLaw",
@@ -250,6 +251,14 @@ def volume_eval(
 ) -> NDArray[np.float64]: ...
 def friction_eval(
     coulomb: float, static_force: float, stribeck_velocity: float, viscous: float, v: NDArray[np.float64]
+) -> NDArray[np.float64]: ...
+def hysteresis_eval(
+    force: float,
+    deflection: float,
+    elements: int,
+    reference_pressure: float,
+    dl: NDArray[np.float64],
+    p_gauge: NDArray[np.float64],
 ) -> NDArray[np.float64]: ...
 def held_pressure_response(
     a: Sequence[float],

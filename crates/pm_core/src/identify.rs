@@ -1,11 +1,14 @@
 //! Model evaluations for system identification, vectorised over samples: the force map (4), the volume
-//! map (2), the guideway friction and the pressure response (3) of held muscles to valve commands
+//! map (2), the guideway friction, the muscles' force hysteresis and the pressure response (3) of held muscles to valve commands
 //! (ISO 6358 valve with spool lag). Each evaluates the one implementation the plant and the controller
 //! use; nothing here re-states a formula.
 
+use crate::effects::MaxwellSlip;
 use crate::error::{finite, Error, Result};
 use crate::model::Side;
-use crate::params::{AxisModel, ForceMap, FrictionParams, PlantParams, VolumeMap};
+use crate::params::{
+    AxisModel, ForceMap, FrictionParams, HysteresisParams, PlantParams, VolumeMap,
+};
 use crate::plant::{Motion, Plant, NX};
 
 fn same_length(field: &'static str, n: usize, m: usize) -> Result<()> {
@@ -70,6 +73,47 @@ pub fn friction_eval(friction: &FrictionParams, v: &[f64], out: &mut [f64]) -> R
     }
     for (o, &vi) in out.iter_mut().zip(v) {
         *o = friction.force(vi);
+    }
+    Ok(())
+}
+
+/// The hysteresis force `F_H` (N) of one muscle along the contraction path `dl` (m) at the gauge pressures
+/// `p_gauge` (Pa), into `out`: the Maxwell-slip model of the plant ([`MaxwellSlip`]), relaxed at `dl[0]`,
+/// the sliders moved to each sample in turn (`out[i]` after `dl[i]`). The parameters are checked as
+/// `plant.hysteresis`'s.
+pub fn hysteresis_eval(
+    params: HysteresisParams,
+    dl: &[f64],
+    p_gauge: &[f64],
+    out: &mut [f64],
+) -> Result<()> {
+    let params = params.validated()?;
+    if p_gauge.len() != dl.len() {
+        return Err(Error::invalid(
+            "p_gauge",
+            "must have the length of dl",
+            p_gauge.len() as f64,
+        ));
+    }
+    if out.len() != dl.len() {
+        return Err(Error::invalid(
+            "out",
+            "must have the length of dl",
+            out.len() as f64,
+        ));
+    }
+    for (name, s) in [("dl", dl), ("p_gauge", p_gauge)] {
+        if let Some(v) = s.iter().find(|v| !v.is_finite()) {
+            return Err(Error::invalid(name, "must be finite", *v));
+        }
+    }
+    let Some(&first) = dl.first() else {
+        return Ok(());
+    };
+    let mut m = MaxwellSlip::new(params, first);
+    for ((o, &d), &p) in out.iter_mut().zip(dl).zip(p_gauge) {
+        m.update(d);
+        *o = m.force(d, p);
     }
     Ok(())
 }

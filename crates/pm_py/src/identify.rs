@@ -7,7 +7,9 @@ use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArra
 use pm_core::consts::{DL_MAX, GAS_CONSTANT, P_ATM, RHO0, T0};
 use pm_core::identify;
 use pm_core::model::Side;
-use pm_core::params::{AxisModel, ForceMap, FrictionParams, PlantParams, ValveParams, VolumeMap};
+use pm_core::params::{
+    AxisModel, ForceMap, FrictionParams, HysteresisParams, PlantParams, ValveParams, VolumeMap,
+};
 use pm_core::poly::Cubic;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -119,6 +121,35 @@ pub fn friction_eval<'py>(
     let v = v.as_slice()?;
     let mut out = vec![0.0; v.len()];
     identify::friction_eval(&fr, v, &mut out).py_err()?;
+    Ok(PyArray1::from_vec(py, out))
+}
+
+/// The hysteresis force F_H (N) of one muscle along the contraction path `dl` (m) at gauge pressures
+/// `p_gauge` (Pa): the plant's Maxwell-slip model, relaxed at `dl[0]`.
+#[pyfunction]
+pub fn hysteresis_eval<'py>(
+    py: Python<'py>,
+    force: f64,
+    deflection: f64,
+    elements: usize,
+    reference_pressure: f64,
+    dl: PyReadonlyArray1<'py, f64>,
+    p_gauge: PyReadonlyArray1<'py, f64>,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let params = HysteresisParams {
+        force,
+        deflection,
+        elements,
+        reference_pressure,
+    };
+    let (dl, p) = (dl.as_slice()?.to_vec(), p_gauge.as_slice()?.to_vec());
+    let out = py
+        .detach(move || -> pm_core::Result<Vec<f64>> {
+            let mut out = vec![0.0; dl.len()];
+            identify::hysteresis_eval(params, &dl, &p, &mut out)?;
+            Ok(out)
+        })
+        .py_err()?;
     Ok(PyArray1::from_vec(py, out))
 }
 

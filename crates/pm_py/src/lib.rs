@@ -49,6 +49,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(identify::force_map_eval, m)?)?;
     m.add_function(wrap_pyfunction!(identify::volume_eval, m)?)?;
     m.add_function(wrap_pyfunction!(identify::friction_eval, m)?)?;
+    m.add_function(wrap_pyfunction!(identify::hysteresis_eval, m)?)?;
     m.add_function(wrap_pyfunction!(identify::held_pressure_response, m)?)?;
     m.add_function(wrap_pyfunction!(lukes::lukes_solve, m)?)?;
     m.add_class::<lukes::PyPolynomialLaw>()?;
