@@ -110,22 +110,24 @@ impl DisturbanceObserver {
 
     /// Replaces the observer's model (force map, mass) and friction, e.g. by a learned one; no allocation.
     /// With the measurement `meas` at which the change happens, the estimate moves by the change of the
-    /// model's force there, `F_U_hat' = F_U_hat + (F' - F_R'(v)) - (F - F_R(v))`: the remainder the new
-    /// model leaves, at once instead of at the observer's bandwidth, so that the force the controller asks
-    /// for stays continuous (bumpless). Without a measurement the estimate stays.
+    /// model's force there, `F_U_hat' = F_U_hat + (F' - F_R'(v)) - (F - F_R(v)) + known`, `known` the
+    /// change of the force the caller adds to the model's ([`DisturbanceObserver::peek`]): the remainder
+    /// the new model leaves, at once instead of at the observer's bandwidth, so that the force the
+    /// controller asks for stays continuous (bumpless). Without a measurement the estimate stays.
     pub fn set_model(
         &mut self,
         model: AxisModel,
         friction: Option<FrictionParams>,
-        meas: Option<[f64; 4]>,
+        meas: Option<([f64; 4], f64)>,
     ) {
-        if let Some(m) = meas {
+        if let Some((m, known)) = meas {
             let before = self.model_force(m);
             let mv = self.lambda * self.model.mass * m[1];
             let (old_model, old_friction) = (self.model, self.friction);
             self.model = model;
             self.friction = friction;
-            let shift = self.model_force(m) - before + self.lambda * self.model.mass * m[1] - mv;
+            let shift =
+                self.model_force(m) - before + known + self.lambda * self.model.mass * m[1] - mv;
             if shift.is_finite() {
                 self.z += shift;
             } else {
@@ -140,7 +142,7 @@ impl DisturbanceObserver {
 
     /// The model's force `F - F_R(v)` at the measurement `(x_S, v_S, p_l, p_r)`.
     #[inline]
-    fn model_force(&self, meas: [f64; 4]) -> f64 {
+    pub fn model_force(&self, meas: [f64; 4]) -> f64 {
         let [x, v, p_l, p_r] = meas;
         let force = self.model.net_force(x, p_l, p_r);
         match &self.friction {
@@ -176,14 +178,17 @@ impl DisturbanceObserver {
     /// One inner sample with the measured `(x_S, v_S, p_l, p_r)`; returns the estimate for this sample.
     /// Non-finite input is rejected and leaves the observer unchanged.
     pub fn update(&mut self, meas: [f64; 4]) -> Result<f64> {
-        let next = self.peek(meas)?;
+        let next = self.peek(meas, 0.0)?;
         self.commit(next);
         Ok(next.f_hat)
     }
 
     /// The update of [`DisturbanceObserver::update`] computed without storing it (for callers that must
     /// leave everything unchanged when a later part of their step fails); store it with `commit`.
-    pub fn peek(&self, meas: [f64; 4]) -> Result<ObserverUpdate> {
+    ///
+    /// `known` is a force the caller knows beside the model's (the controller's hysteresis,
+    /// `-(F_H,l - F_H,r)`), added to `F - F_R(v)`: the estimate is what remains beside it too.
+    pub fn peek(&self, meas: [f64; 4], known: f64) -> Result<ObserverUpdate> {
         let [x, v, p_l, p_r] = meas;
         finite("x_S", x)?;
         finite("v_S", v)?;
@@ -192,7 +197,7 @@ impl DisturbanceObserver {
         let mv = self.lambda * self.model.mass * v;
         // F_U_hat = 0 at the start.
         let z = if self.started { self.z } else { mv };
-        let force = self.model_force(meas);
+        let force = self.model_force(meas) + known;
         let z_next = z + self.dt * self.lambda * (force - (z - mv));
         let f_hat = match self.estimate {
             ObserverEstimate::AfterUpdate => z_next - mv,

@@ -261,7 +261,7 @@ const CONTROLLER_KEYS: [Key; 28] = [
 
 const LEARN: LearningConfig = LearningConfig::OFF;
 
-const CONTROLLER_EXTRA: [Key; 20] = [
+const CONTROLLER_EXTRA: [Key; 23] = [
     Key { path: "controller.model.hysteresis", kind: Kind::BoolOrTable, unit: "", default: Default::Bool(false), doc: "hysteresis feedforward: the Maxwell-slip model of plant.hysteresis run on each muscle's measured contraction every inner sample, its force F_H part of the force characteristic of the flat inputs (47), the NMPC (F_H held over the horizon) and the observer (docs/learning.md); true: the members' defaults" },
     Key { path: "controller.model.hysteresis.force", kind: Kind::Float, unit: "N", default: Default::Float(HYST.force), doc: "slip force F_s of all elements together at reference_pressure" },
     Key { path: "controller.model.hysteresis.deflection", kind: Kind::Float, unit: "m", default: Default::Float(HYST.deflection), doc: "contraction delta over which the loop saturates" },
@@ -270,7 +270,8 @@ const CONTROLLER_EXTRA: [Key; 20] = [
     Key { path: "controller.learning", kind: Kind::Table, unit: "", default: Default::Table, doc: "online identification of the carriage equation (5) while the controller runs: recursive least squares on filtered regressors; the flat inputs (47), the NMPC, the observer and the supervisor's prediction use the learned model (docs/learning.md)" },
     Key { path: "controller.learning.enabled", kind: Kind::Bool, unit: "", default: Default::Bool(LEARN.enabled), doc: "learn while running (off: the paper's controller)" },
     Key { path: "controller.learning.force_map", kind: Kind::Bool, unit: "", default: Default::Bool(LEARN.force_map), doc: "learn the force map (4): Fbar at four contractions and the odd part of f about mid-stroke (f's even part cancels in F_l - F_r and stays the model's)" },
-    Key { path: "controller.learning.friction", kind: Kind::Bool, unit: "", default: Default::Bool(LEARN.friction), doc: "learn the friction's Coulomb force and viscous coefficient (F_S - F_C and v_s stay the model's; without friction in the model F_S = F_C, v_s = 0.02 m/s); the learned friction is the controller's friction feedforward" },
+    Key { path: "controller.learning.friction", kind: Kind::Bool, unit: "", default: Default::Bool(LEARN.friction), doc: "learn the friction's Coulomb force, static excess F_S - F_C and viscous coefficient (v_s stays the model's, without friction in the model 0.02 m/s); the learned friction is the controller's friction feedforward" },
+        Key { path: "controller.learning.hysteresis", kind: Kind::Bool, unit: "", default: Default::Bool(LEARN.hysteresis), doc: "learn the slip force of the muscles' hysteresis (the Maxwell-slip model of controller.model.hysteresis, or without it the plant's default deflection and elements, starting at 0 N); the learned hysteresis is the controller's hysteresis feedforward" },
     Key { path: "controller.learning.mass", kind: Kind::Bool, unit: "", default: Default::Bool(LEARN.mass), doc: "learn the mass; only with force_map = false, since (5) determines only the ratio of the forces to the mass" },
     Key { path: "controller.learning.forgetting_factor", kind: Kind::Float, unit: "1", default: Default::Float(LEARN.forgetting_factor), doc: "RLS forgetting factor per update: the memory is update_interval / (1 - forgetting_factor) of excited motion (50 s at the defaults); 1: none" },
     Key { path: "controller.learning.excitation", kind: Kind::Float, unit: "m/s", default: Default::Float(LEARN.excitation), doc: "least filtered speed |v| at which a sample updates the estimate (no learning, no drift, while the axis holds still)" },
@@ -280,7 +281,9 @@ const CONTROLLER_EXTRA: [Key; 20] = [
     Key { path: "controller.learning.bounds.fbar", kind: Kind::Floats(2), unit: "1", default: Default::Floats(&LearningConfig::FBAR_FACTORS), doc: "factors on the model's Fbar at the contractions 0, d/3, 2d/3, d" },
     Key { path: "controller.learning.bounds.f_odd", kind: Kind::Floats(2), unit: "N", default: Default::None, doc: "both coefficients c1, c3 of the learned odd part of f, c1 s + c3 s^3 with s = (2 dl - dl_max)/dl_max; default: +- the largest |f| of the model on the stroke" },
     Key { path: "controller.learning.bounds.coulomb", kind: Kind::Floats(2), unit: "N", default: Default::None, doc: "Coulomb force; default: from 0 to the largest the NMPC's sample time admits (controller.model.friction's rule) with the viscous coefficient at its upper bound" },
+        Key { path: "controller.learning.bounds.static_excess", kind: Kind::Floats(2), unit: "N", default: Default::None, doc: "static excess F_S - F_C; default: [0, 10] (or up to twice the model's, if larger)" },
     Key { path: "controller.learning.bounds.viscous", kind: Kind::Floats(2), unit: "N s/m", default: Default::None, doc: "viscous coefficient; default: [0, 200] (or up to the model's, if larger)" },
+        Key { path: "controller.learning.bounds.hysteresis", kind: Kind::Floats(2), unit: "N", default: Default::None, doc: "slip force of the hysteresis; default: [0, 200] (or up to twice the model's, if larger)" },
     Key { path: "controller.learning.bounds.mass", kind: Kind::Floats(2), unit: "kg", default: Default::None, doc: "mass; default: a factor 0.5..2 around the model's" },
 ];
 

@@ -28,7 +28,7 @@ use crate::faults::FaultInjector;
 use crate::histogram::Histogram;
 use crate::learning::{LearningCounts, N_SLOTS};
 use crate::metrics::{errors, Metrics, MetricsAccumulator};
-use crate::params::{AxisModel, FrictionParams};
+use crate::params::{AxisModel, FrictionParams, HysteresisParams};
 use crate::scenario::SimConfig;
 use crate::sim_rig::SimRig;
 use crate::supervisor::{Status, Supervisor};
@@ -112,6 +112,8 @@ pub struct Learned {
     pub model: AxisModel,
     /// Its friction.
     pub friction: Option<FrictionParams>,
+    /// Its hysteresis (with the learned slip force, if learned).
+    pub hysteresis: Option<HysteresisParams>,
     /// The estimator's counts.
     pub counts: LearningCounts,
     /// The learned values, in [`crate::learning::Slot::ALL`] order.
@@ -124,6 +126,7 @@ impl Learned {
         ctrl.learning().map(|est| Learned {
             model: *ctrl.model(),
             friction: ctrl.model_friction().copied(),
+            hysteresis: ctrl.model_hysteresis().copied(),
             counts: est.counts(),
             values: *est.values(),
         })

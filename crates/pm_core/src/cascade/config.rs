@@ -2,7 +2,7 @@
 //! sample time and the controller's model, and how the desired pressures are formed between NMPC samples.
 
 use crate::error::{positive, Error, Result};
-use crate::learning::{LearningConfig, OnlineEstimator};
+use crate::learning::{LearningConfig, Model, OnlineEstimator};
 use crate::limits::{check_horizon, Section};
 use crate::nmpc::{check_friction, NmpcConfig};
 use crate::observer::{DisturbanceObserver, ObserverEstimate};
@@ -132,10 +132,14 @@ impl CascadeConfig {
             h.validated_at(&CONTROLLER_HYSTERESIS)?;
         }
         if self.learning.enabled {
+            let start = Model {
+                axis: self.model.axis,
+                friction: self.model.friction,
+                hysteresis: self.hysteresis,
+            };
             OnlineEstimator::new(
                 self.learning,
-                &self.model.axis,
-                self.model.friction.as_ref(),
+                &start,
                 self.inner_sample_time,
                 self.nmpc.sample_time,
             )?;

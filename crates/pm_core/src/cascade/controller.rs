@@ -2,15 +2,16 @@
 //! t_s (see the module doc of `crate::cascade` for the timing of the reference and the inputs).
 
 use super::config::{CascadeConfig, PressureReference};
+use super::hysteresis::HysteresisModel;
 use super::measurement::{check_measurement, MAX_PRESSURE, MAX_SPEED, X_MARGIN};
 use super::step::{Diagnostics, Inner, Outer, Stage, StepFailure};
 use crate::error::{finite, Error, Result};
 use crate::flat::desired_pressures;
-use crate::learning::OnlineEstimator;
+use crate::learning::{Model, OnlineEstimator};
 use crate::model::{Side, FEEDFORWARD_FRICTION_SMOOTHING, OBSERVER_FRICTION_SMOOTHING};
 use crate::nmpc::{check_friction, Initialisation, Nmpc};
 use crate::observer::DisturbanceObserver;
-use crate::params::{AxisModel, FrictionParams};
+use crate::params::{AxisModel, FrictionParams, HysteresisParams};
 use crate::pressure::PressureLoops;
 use crate::trajectory::{Brake, RefSample, Reference};
 
@@ -44,6 +45,10 @@ pub struct AxisController {
     learning: Option<OnlineEstimator>,
     /// The supervisor holds learning for this step (its level 2 and above).
     learning_hold: bool,
+    /// The hysteresis model (`[controller.model] hysteresis`, or learned).
+    hysteresis: Option<HysteresisModel>,
+    /// `F_H,l - F_H,r` of the last step, N.
+    f_h: f64,
 }
 
 impl AxisController {
@@ -69,16 +74,30 @@ impl AxisController {
             }
         }
         let learning = if cfg.learning.enabled {
+            let start = Model {
+                axis: model,
+                friction: cfg.model.friction,
+                hysteresis: cfg.hysteresis,
+            };
             Some(OnlineEstimator::new(
                 cfg.learning,
-                &model,
-                cfg.model.friction.as_ref(),
+                &start,
                 cfg.inner_sample_time,
                 cfg.nmpc.sample_time,
             )?)
         } else {
             None
         };
+        // Learning the slip force without a hysteresis model starts from the plant's defaults at 0 N.
+        let hysteresis = cfg
+            .hysteresis
+            .or_else(|| {
+                (cfg.learning.enabled && cfg.learning.hysteresis).then_some(HysteresisParams {
+                    force: 0.0,
+                    ..HysteresisParams::DEFAULT
+                })
+            })
+            .map(|h| HysteresisModel::new(h, model.dl_max));
         let m = cfg.nmpc.horizon;
         let mut points = cfg.nmpc.intermediate_points.clone();
         points.push(m);
@@ -105,6 +124,8 @@ impl AxisController {
             friction: cfg.model.friction,
             learning,
             learning_hold: false,
+            hysteresis,
+            f_h: 0.0,
             cfg,
         })
     }
@@ -138,30 +159,81 @@ impl AxisController {
         self.learning_hold = hold;
     }
 
+    /// The hysteresis model in use (`[controller.model] hysteresis`, or the learned slip force), if any.
+    pub fn model_hysteresis(&self) -> Option<&HysteresisParams> {
+        self.hysteresis.as_ref().map(HysteresisModel::params)
+    }
+
     /// Back to the configured model: the estimator restarts from it and its prior.
     pub fn reset_learning(&mut self) {
         if let Some(est) = &mut self.learning {
             est.restart();
-            let (model, friction) = (self.cfg.model.axis, self.cfg.model.friction);
-            if self.nmpc.set_model(model, friction).is_ok() {
-                self.observer.set_model(model, friction, None);
-                self.model = model;
-                self.friction = friction;
+            let start = est.model();
+            if self.nmpc.set_model(start.axis, start.friction).is_ok() {
+                self.observer.set_model(start.axis, start.friction, None);
+                self.model = start.axis;
+                self.friction = start.friction;
+                if let (Some(h), Some(p)) = (&mut self.hysteresis, start.hysteresis) {
+                    h.set_force(p.force);
+                }
             }
         }
     }
 
-    /// Puts the learned `model` and `friction` in use: the NMPC's prediction model, the observer (its
-    /// estimate moved by the change of the model's force at the measurement `meas`, so that the force the
-    /// controller asks for stays continuous), the flat inputs (47) and the supervisor's prediction. The
-    /// estimator checked the model; one the NMPC refuses changes nothing.
-    fn use_model(&mut self, model: AxisModel, friction: Option<FrictionParams>, meas: [f64; 4]) {
-        if self.nmpc.set_model(model, friction).is_err() {
+    /// Puts the learned model `m` in use: the NMPC's prediction model, the observer (its estimate moved by
+    /// the change of the model's force at the measurement `meas`, so that the force the controller asks
+    /// for stays continuous), the flat inputs (47), the hysteresis' slip force and the supervisor's
+    /// prediction. The estimator checked the model; one the NMPC refuses changes nothing.
+    fn use_model(&mut self, m: Model, meas: [f64; 4]) {
+        if self.nmpc.set_model(m.axis, m.friction).is_err() {
             return;
         }
-        self.observer.set_model(model, friction, Some(meas));
-        self.model = model;
-        self.friction = friction;
+        let [x, _, p_l, p_r] = meas;
+        let d = m.axis.dl_max;
+        let f_h = match (&mut self.hysteresis, m.hysteresis) {
+            (Some(h), Some(p)) => {
+                h.set_force(p.force);
+                h.net(x, p_l, p_r, d)
+            }
+            _ => self.f_h,
+        };
+        self.observer
+            .set_model(m.axis, m.friction, Some((meas, self.f_h - f_h)));
+        self.model = m.axis;
+        self.friction = m.friction;
+        self.f_h = f_h;
+    }
+
+    /// `F_H,l - F_H,r` that the flat inputs (47) and the NMPC hold over the horizon of the sample at inner
+    /// index `k`: at the reference position one NMPC sample ahead (the end of the first input's
+    /// interval), the sliders moved there from their measured state, at the measured pressures (0
+    /// without hysteresis). Held at the measured contraction instead, the pressure loops lag the force's
+    /// flip at each reversal by the sample: on `rig_hard` with a slip force of 75 N the paper's settings
+    /// reached 2.56 mm max |e_x|, one sample ahead 1.43 mm (two: 1.42 mm, four: 1.40 mm, but `tuned`
+    /// 0.40, 0.42 and 0.65 mm for one, two and four).
+    #[inline]
+    fn hysteresis_ahead(&self, k: usize, meas: [f64; 4]) -> f64 {
+        match &self.hysteresis {
+            Some(h) => {
+                let x = self.reference_at(k + self.ratio).x;
+                h.net(x, meas[2], meas[3], self.model.dl_max)
+            }
+            None => 0.0,
+        }
+    }
+
+    /// `(F_H,l - F_H,r) / F_s` and `F_H,l - F_H,r` of the hysteresis model at the measurement (0
+    /// without).
+    #[inline]
+    fn hysteresis_at(&self, meas: [f64; 4]) -> (f64, f64) {
+        let [x, _, p_l, p_r] = meas;
+        match &self.hysteresis {
+            Some(h) => {
+                let u = h.unit_net(x, p_l, p_r, self.model.dl_max);
+                (u, h.params().force * u)
+            }
+            None => (0.0, 0.0),
+        }
     }
 
     /// Replaces the friction of the controller's model at run time (an online estimator's update; None:
@@ -244,8 +316,8 @@ impl AxisController {
 
     /// The rates `d/dt (x_S, v_S, p_l, p_r)` of the controller's model in use at `y` with the spools at
     /// `spool` and the disturbance estimate `f_hat` (the observer's `F_U_hat`): (5) as the observer and
-    /// the NMPC take it, `m dv/dt = F - F_R(v) - F_U` (the model's friction, if any, smoothed; no end
-    /// stops); (3) with the valve model.
+    /// the NMPC take it, `m dv/dt = F - F_R(v) - (F_H,l - F_H,r) - F_U` (the model's friction, if any,
+    /// smoothed; its hysteresis held at the last step's; no end stops); (3) with the valve model.
     pub fn rates(&self, y: [f64; 4], spool: [f64; 2], f_hat: f64) -> [f64; 4] {
         let m = &self.model;
         let [x, v, p_l, p_r] = y;
@@ -256,6 +328,7 @@ impl AxisController {
                 - self
                     .friction
                     .map_or(0.0, |f| f.smoothed(v, OBSERVER_FRICTION_SMOOTHING))
+                - self.f_h
                 - f_hat)
                 / m.mass,
             m.pressure_rate(Side::Left, x, v, p_l, valve.mass_flow(spool[0], p_l)),
@@ -332,6 +405,10 @@ impl AxisController {
         if let Some(est) = &mut self.learning {
             est.restart_filters();
         }
+        if let Some(h) = &mut self.hysteresis {
+            h.relax(meas[0], self.model.dl_max);
+        }
+        self.f_h = 0.0;
         Ok(())
     }
 
@@ -362,17 +439,20 @@ impl AxisController {
         // The one fallible part that depends on the measurement beyond its range check: the scheduled
         // pressure laws. Done before anything changes, so that an error leaves the controller as it was.
         let loops = self.prepare_loops(inner, meas)?;
-        let obs = self.observer.peek(meas).map_err(StepFailure::from)?;
+        let (h_unit, f_h) = self.hysteresis_at(meas);
+        let obs = self.observer.peek(meas, -f_h).map_err(StepFailure::from)?;
         let f_obs = obs.f_hat;
         let f_hat = if self.cfg.observer { f_obs } else { 0.0 };
+        // What the model adds to the estimate: the hysteresis force, held over the NMPC's horizon.
+        let f_dist = f_hat + self.hysteresis_ahead(k, meas);
 
         // Not again if it already ran at this index (a retry after a pressure-loop failure).
         let fresh = self.nmpc_fresh;
         let due = !fresh && (k % self.ratio == 0 || self.nmpc_due);
         let nmpc_ran = due && outer == Outer::Nmpc;
         if nmpc_ran {
-            if let Err(e) = self.run_nmpc(k, x, v, f_hat) {
-                self.fill_inverse_model(k, f_hat);
+            if let Err(e) = self.run_nmpc(k, x, v, f_dist) {
+                self.fill_inverse_model(k, f_dist);
                 let _ = self.nmpc.reset(&self.u_init);
                 self.nmpc_due = true;
                 return Err(StepFailure::new(Stage::Outer, e));
@@ -382,7 +462,7 @@ impl AxisController {
         } else if due {
             self.nmpc_due = true;
         }
-        let (p_d, dp_d) = self.pressure_targets(outer, k, f_hat);
+        let (p_d, dp_d) = self.pressure_targets(outer, k, f_dist);
         let (spool, capped) = if loops {
             match self.loops.step_prepared(meas, p_d, dp_d) {
                 Ok(out) => ([out[0].spool, out[1].spool], [out[0].capped, out[1].capped]),
@@ -401,17 +481,18 @@ impl AxisController {
         }
         self.observer.commit(obs);
         self.nmpc_fresh = false;
-        let learned = self.learning.as_mut().and_then(|est| {
-            est.observe(
-                meas,
-                &self.model,
-                self.friction.as_ref(),
-                self.learning_hold,
-            )
-            .then(|| est.model())
-        });
-        if let Some((model, friction)) = learned {
-            self.use_model(model, friction, meas);
+        if let Some(h) = &mut self.hysteresis {
+            h.update(x, self.model.dl_max);
+        }
+        self.f_h = f_h;
+        let force = self.observer.model_force(meas) - f_h;
+        let hold = self.learning_hold;
+        let learned = self
+            .learning
+            .as_mut()
+            .and_then(|est| est.observe(meas, force, h_unit, hold).then(|| est.model()));
+        if let Some(m) = learned {
+            self.use_model(m, meas);
         }
         self.diag = Diagnostics {
             index: self.next,
@@ -521,23 +602,24 @@ impl AxisController {
         (p_d, dp_d)
     }
 
-    /// One NMPC sample at inner index `k`; an error or a non-finite result is an error and changes
-    /// neither the applied inputs nor the diagnostics.
-    fn run_nmpc(&mut self, k: usize, x: f64, v: f64, f_hat: f64) -> Result<()> {
+    /// One NMPC sample at inner index `k` with the disturbance `f_dist` held over its horizon (the
+    /// observer's estimate and the model's hysteresis force at the measurement); an error or a non-finite
+    /// result is an error and changes neither the applied inputs nor the diagnostics.
+    fn run_nmpc(&mut self, k: usize, x: f64, v: f64, f_dist: f64) -> Result<()> {
         let m = self.cfg.nmpc.horizon;
         for (j, &i) in self.points.iter().enumerate() {
             let r = self.reference_at(k + i * self.ratio);
             self.targets[j] = [r.x, r.v];
         }
-        let u_append = self.flat(k + m * self.ratio, f_hat);
-        let f_hat = if self.nmpc_fault { f64::NAN } else { f_hat };
+        let u_append = self.flat(k + m * self.ratio, f_dist);
+        let f_dist = if self.nmpc_fault { f64::NAN } else { f_dist };
         let info = if self.cfg.nmpc.initialisation == Initialisation::InverseModel {
-            self.fill_inverse_model(k, f_hat);
+            self.fill_inverse_model(k, f_dist);
             self.nmpc
-                .step([x, v], &self.targets, u_append, f_hat, Some(&self.u_init))?
+                .step([x, v], &self.targets, u_append, f_dist, Some(&self.u_init))?
         } else {
             self.nmpc
-                .step([x, v], &self.targets, u_append, f_hat, None)?
+                .step([x, v], &self.targets, u_append, f_dist, None)?
         };
         if !info
             .u_apply

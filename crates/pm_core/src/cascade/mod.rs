@@ -28,10 +28,12 @@
 
 mod config;
 mod controller;
+mod hysteresis;
 mod measurement;
 mod step;
 
 pub use config::{CascadeConfig, PressureReference};
 pub use controller::{start_state, start_state_of, AxisController};
+pub use hysteresis::HysteresisModel;
 pub use measurement::{check_measurement, MAX_PRESSURE, MAX_SPEED};
 pub use step::{Diagnostics, Inner, Outer, Stage, StepFailure};

@@ -6,9 +6,12 @@
 //! - the odd part of f about mid-stroke, `delta_f(dl) = c_1 s + c_3 s^3` with `s = (2 dl - d)/d` (N), added
 //!   to the model's f. `F_l - F_r` holds f only as `f(x) - f(d - x)`, f's odd part: its even part (f0
 //!   exactly, and of f1, f2 only `f1 + d f2`) cancels and stays the model's;
-//! - the friction's Coulomb force `F_C` and viscous coefficient `d_v` (the model's `F_S - F_C` and `v_s`
-//!   kept; without friction in the model, `F_S = F_C` and the rig's `v_s`), smoothed at zero velocity as
-//!   the controller's friction is;
+//! - the friction's Coulomb force `F_C`, its static excess `F_S - F_C` and viscous coefficient `d_v` (the
+//!   model's `v_s` kept, without friction in the model the rig's 0.02 m/s), smoothed at zero velocity as
+//!   the observer's friction is;
+//! - the slip force `F_s` of the muscles' hysteresis (N): the controller's Maxwell-slip model
+//!   (`cascade::HysteresisModel`, the plant's, with the model's deflection and element count, or the
+//!   plant's defaults without hysteresis in the model) is linear in it;
 //! - the mass `m` (kg). With the whole force map learned it must stay fixed: (5) determines only forces
 //!   over mass.
 //!
@@ -16,11 +19,11 @@
 //! value.
 
 use crate::model::OBSERVER_FRICTION_SMOOTHING;
-use crate::params::{AxisModel, FrictionParams};
+use crate::params::{AxisModel, FrictionParams, HysteresisParams};
 use crate::poly::Cubic;
 
 /// Number of slots.
-pub const N_SLOTS: usize = 9;
+pub const N_SLOTS: usize = 11;
 
 /// One learned value.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -39,8 +42,12 @@ pub enum Slot {
     FOdd3,
     /// Coulomb force F_C, N.
     Coulomb,
+    /// Static excess F_S - F_C, N.
+    Static,
     /// Viscous coefficient d_v, N s/m.
     Viscous,
+    /// Slip force F_s of the hysteresis, N.
+    Hysteresis,
     /// Mass, kg.
     Mass,
 }
@@ -55,7 +62,9 @@ impl Slot {
         Slot::FOdd1,
         Slot::FOdd3,
         Slot::Coulomb,
+        Slot::Static,
         Slot::Viscous,
+        Slot::Hysteresis,
         Slot::Mass,
     ];
     /// The four Fbar slots.
@@ -71,7 +80,9 @@ impl Slot {
             Slot::FOdd1 => "f_odd_1",
             Slot::FOdd3 => "f_odd_3",
             Slot::Coulomb => "coulomb",
+            Slot::Static => "static_excess",
             Slot::Viscous => "viscous",
+            Slot::Hysteresis => "hysteresis",
             Slot::Mass => "mass",
         }
     }
@@ -80,27 +91,42 @@ impl Slot {
     pub fn unit(self) -> &'static str {
         match self {
             Slot::Fbar0 | Slot::Fbar1 | Slot::Fbar2 | Slot::Fbar3 => "m^2",
-            Slot::FOdd1 | Slot::FOdd3 | Slot::Coulomb => "N",
+            Slot::FOdd1 | Slot::FOdd3 | Slot::Coulomb | Slot::Static | Slot::Hysteresis => "N",
             Slot::Viscous => "N s/m",
             Slot::Mass => "kg",
         }
     }
 }
 
+/// A model of the controller: axis (force map, mass), friction and hysteresis.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Model {
+    /// Force map, mass and the rest of the axis.
+    pub axis: AxisModel,
+    /// Guideway friction (None: none).
+    pub friction: Option<FrictionParams>,
+    /// Hysteresis of the force characteristic (None: none).
+    pub hysteresis: Option<HysteresisParams>,
+}
+
 /// The parametrisation around the controller's starting model.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Basis {
     base: AxisModel,
-    excess: f64,
+    base_friction: Option<FrictionParams>,
+    /// The hysteresis whose slip force is learned (the model's, or the plant's defaults).
+    hysteresis: HysteresisParams,
+    base_hysteresis: Option<HysteresisParams>,
+
     stribeck_velocity: f64,
-    has_friction: bool,
     /// Coefficients of the Lagrange polynomials of the Fbar nodes: `L_j(dl) = sum_k lag[j][k] dl^k`.
     lag: [[f64; 4]; 4],
 }
 
 impl Basis {
-    /// Around `model` with friction `friction` (None: none).
-    pub fn new(model: &AxisModel, friction: Option<&FrictionParams>) -> Self {
+    /// Around the starting model `start`.
+    pub fn new(start: &Model) -> Self {
+        let (model, friction) = (&start.axis, start.friction.as_ref());
         let d = model.dl_max;
         let nodes = [0.0, d / 3.0, 2.0 * d / 3.0, d];
         let mut lag = [[0.0; 4]; 4];
@@ -126,20 +152,27 @@ impl Basis {
         }
         Basis {
             base: *model,
-            excess: friction.map_or(0.0, |f| f.static_force - f.coulomb),
+            base_friction: start.friction,
+            hysteresis: start.hysteresis.unwrap_or(HysteresisParams {
+                force: 0.0,
+                ..HysteresisParams::DEFAULT
+            }),
+            base_hysteresis: start.hysteresis,
+
             stribeck_velocity: friction.map_or(FrictionParams::RIG.stribeck_velocity, |f| {
                 f.stribeck_velocity
             }),
-            has_friction: friction.is_some(),
             lag,
         }
     }
 
     /// The values of the starting model.
-    pub fn start_values(&self, friction: Option<&FrictionParams>) -> [f64; N_SLOTS] {
+    pub fn start_values(&self) -> [f64; N_SLOTS] {
         let d = self.base.dl_max;
         let fb = &self.base.force_map.fbar;
-        let (c, dv) = friction.map_or((0.0, 0.0), |f| (f.coulomb, f.viscous));
+        let (c, e, dv) = self.base_friction.map_or((0.0, 0.0, 0.0), |f| {
+            (f.coulomb, f.static_force - f.coulomb, f.viscous)
+        });
         [
             fb.eval(0.0),
             fb.eval(d / 3.0),
@@ -148,13 +181,16 @@ impl Basis {
             0.0,
             0.0,
             c,
+            e,
             dv,
+            self.hysteresis.force,
             self.base.mass,
         ]
     }
 
     /// The normalising scale of each slot (the RLS learns `value / scale`, prior standard deviation 1):
-    /// the starting Fbar and mass, 500 N for f's odd part, 10 N and 50 N s/m for the friction. A weak
+    /// the starting Fbar and mass, 500 N for f's odd part, 10 N, 10 N and 50 N s/m for the friction, 25 N for
+    /// the hysteresis. A weak
     /// prior: on `rig` a fifth of these for Fbar and f left the learned F_l - F_r 3.5 % off after a run of
     /// the paper's trajectory (the prior pulled the directions the run excites little), these 1.5 %.
     pub fn scales(&self, start: &[f64; N_SLOTS]) -> [f64; N_SLOTS] {
@@ -164,20 +200,22 @@ impl Basis {
             s[i] = match slot {
                 Slot::Fbar0 | Slot::Fbar1 | Slot::Fbar2 | Slot::Fbar3 | Slot::Mass => start[i],
                 Slot::FOdd1 | Slot::FOdd3 => 500.0,
-                Slot::Coulomb => 10.0,
+                Slot::Coulomb | Slot::Static => 10.0,
                 Slot::Viscous => 50.0,
+                Slot::Hysteresis => 25.0,
             };
         }
         s
     }
 
-    /// The model of `values` (the learned friction only if `friction_learned`, else the model's).
+    /// The model of `values`: the learned friction only if `friction_learned` (else the starting one),
+    /// the learned hysteresis only if `hysteresis_learned`.
     pub fn model_of(
         &self,
         values: &[f64; N_SLOTS],
         friction_learned: bool,
-        start_friction: Option<&FrictionParams>,
-    ) -> (AxisModel, Option<FrictionParams>) {
+        hysteresis_learned: bool,
+    ) -> Model {
         let mut m = self.base;
         let mut fbar = [0.0; 4];
         for (j, row) in self.lag.iter().enumerate() {
@@ -202,25 +240,39 @@ impl Basis {
             let c = values[Slot::Coulomb as usize];
             Some(FrictionParams {
                 coulomb: c,
-                static_force: c + self.excess,
+                static_force: c + values[Slot::Static as usize],
                 stribeck_velocity: self.stribeck_velocity,
                 viscous: values[Slot::Viscous as usize],
             })
         } else {
-            start_friction.copied()
+            self.base_friction
         };
-        (m, friction)
+        let hysteresis = if hysteresis_learned {
+            Some(HysteresisParams {
+                force: values[Slot::Hysteresis as usize],
+                ..self.hysteresis
+            })
+        } else {
+            self.base_hysteresis
+        };
+        Model {
+            axis: m,
+            friction,
+            hysteresis,
+        }
     }
 
-    /// Whether the starting model has friction.
-    pub fn has_friction(&self) -> bool {
-        self.has_friction
+    /// The hysteresis whose slip force is learned (the model's, or the plant's defaults at force 0).
+    pub fn hysteresis(&self) -> &HysteresisParams {
+        &self.hysteresis
     }
 
-    /// The regressors (partials of `F_l - F_r - F_R(v) - m a` by each value) at position `x`, velocity `v`
-    /// and pressures `p_l`, `p_r`, but the mass's (`-a`, which the estimator forms from its filter), left 0.
+    /// The regressors (partials of `F_l - F_r - F_H,l + F_H,r - F_R(v) - m a` by each value) at position
+    /// `x`, velocity `v` and pressures `p_l`, `p_r`, with `h_unit = (F_H,l - F_H,r)/F_s` of the
+    /// controller's hysteresis model (0 without); the mass's (`-a`, which the estimator forms from its
+    /// filter) is left 0.
     #[inline]
-    pub fn regressors(&self, x: f64, v: f64, p_l: f64, p_r: f64, out: &mut [f64; N_SLOTS]) {
+    pub fn regressors(&self, [x, v, p_l, p_r]: [f64; 4], h_unit: f64, out: &mut [f64; N_SLOTS]) {
         let d = self.base.dl_max;
         let xr = d - x;
         for (j, row) in self.lag.iter().enumerate() {
@@ -230,9 +282,12 @@ impl Basis {
         let s = (2.0 * x - d) / d;
         out[Slot::FOdd1 as usize] = -2.0 * s;
         out[Slot::FOdd3 as usize] = -2.0 * s * s * s;
-        let z = v / OBSERVER_FRICTION_SMOOTHING;
-        out[Slot::Coulomb as usize] = -z.tanh();
+        let z = (v / OBSERVER_FRICTION_SMOOTHING).tanh();
+        let r = v / self.stribeck_velocity;
+        out[Slot::Coulomb as usize] = -z;
+        out[Slot::Static as usize] = -(-r * r).exp() * z;
         out[Slot::Viscous as usize] = -v;
+        out[Slot::Hysteresis as usize] = -h_unit;
         out[Slot::Mass as usize] = 0.0;
     }
 }

@@ -16,6 +16,8 @@ pub struct LearningConfig {
     pub force_map: bool,
     /// Learn the guideway friction's Coulomb force and viscous coefficient.
     pub friction: bool,
+    /// Learn the slip force of the muscles' hysteresis.
+    pub hysteresis: bool,
     /// Learn the mass (only with `force_map` off: (5) determines only the ratio of forces to mass).
     pub mass: bool,
     /// RLS forgetting factor per update, in (0, 1].
@@ -39,8 +41,12 @@ pub struct BoundsGiven {
     pub f_odd: Option<[f64; 2]>,
     /// Coulomb force, N.
     pub coulomb: Option<[f64; 2]>,
+    /// Static excess F_S - F_C, N.
+    pub static_excess: Option<[f64; 2]>,
     /// Viscous coefficient, N s/m.
     pub viscous: Option<[f64; 2]>,
+    /// Slip force of the hysteresis, N.
+    pub hysteresis: Option<[f64; 2]>,
     /// Mass, kg.
     pub mass: Option<[f64; 2]>,
 }
@@ -51,16 +57,19 @@ impl LearningConfig {
         enabled: false,
         force_map: true,
         friction: true,
+        hysteresis: true,
         mass: false,
         forgetting_factor: 0.9999,
         excitation: 0.02,
         update_interval: 5e-3,
-        filter_time_constant: 0.02,
+        filter_time_constant: 0.04,
         bounds: BoundsGiven {
             fbar: None,
             f_odd: None,
             coulomb: None,
+            static_excess: None,
             viscous: None,
+            hysteresis: None,
             mass: None,
         },
     };
@@ -69,6 +78,10 @@ impl LearningConfig {
     pub const FBAR_FACTORS: [f64; 2] = [0.5, 2.0];
     /// The default upper bound of the viscous coefficient, N s/m (or the model's, if larger).
     pub const VISCOUS_MAX: f64 = 200.0;
+    /// The default upper bound of the static excess F_S - F_C, N (or twice the model's, if larger).
+    pub const STATIC_EXCESS_MAX: f64 = 10.0;
+    /// The default upper bound of the hysteresis' slip force, N (or twice the model's, if larger).
+    pub const HYSTERESIS_MAX: f64 = 200.0;
 
     /// Which slots learn.
     pub fn active(&self) -> [bool; N_SLOTS] {
@@ -81,7 +94,8 @@ impl LearningConfig {
                 | Slot::Fbar3
                 | Slot::FOdd1
                 | Slot::FOdd3 => self.force_map,
-                Slot::Coulomb | Slot::Viscous => self.friction,
+                Slot::Coulomb | Slot::Static | Slot::Viscous => self.friction,
+                Slot::Hysteresis => self.hysteresis,
                 Slot::Mass => self.mass,
             };
         }
@@ -112,10 +126,10 @@ impl LearningConfig {
                 f64::NAN,
             ));
         }
-        if self.enabled && !(self.force_map || self.friction || self.mass) {
+        if self.enabled && !(self.force_map || self.friction || self.hysteresis || self.mass) {
             return Err(Error::invalid(
                 "controller.learning.enabled",
-                "learning is on but force_map, friction and mass are all false: nothing to learn",
+                "learning is on but force_map, friction, hysteresis and mass are all false: nothing to learn",
                 f64::NAN,
             ));
         }
@@ -136,16 +150,21 @@ impl LearningConfig {
     }
 
     /// The bounds `[lo, hi]` of each slot's physical value (see [`super::basis`]) for the controller's
-    /// model `model` with friction `friction` and NMPC sample time `ts`: the given bounds, or by default
+    /// model `model` with friction `friction`, hysteresis slip force `hysteresis` (0: none) and NMPC
+    /// sample time `ts`: the given bounds, or by default
     /// Fbar within a factor 0.5..2 of the model's at each contraction, the odd part of f within +-
     /// the largest |f| of the model on the stroke, the mass within a factor 0.5..2, the viscous coefficient
-    /// in [0, 200 N s/m] and the Coulomb force in [0, the largest the NMPC's sample time admits with the
-    /// other friction members at their upper bounds] (`nmpc::check_friction`). A given bound must contain
-    /// the model's value (InvalidInput naming the key).
+    /// in [0, 200 N s/m], the Coulomb force in [0, the largest the NMPC's sample time admits with the
+    /// other friction members at their upper bounds] (`nmpc::check_friction`) and the slip force in
+    /// [0, 200 N] (or up to twice the model's), the static excess in [0, 10 N] (or up to twice the
+    /// model's), the Coulomb force's upper bound taken with the excess at its upper bound. A given bound
+    /// must contain the model's value
+    /// (InvalidInput naming the key).
     pub fn bounds_for(
         &self,
         model: &AxisModel,
         friction: Option<&FrictionParams>,
+        hysteresis: f64,
         ts: f64,
         start: &[f64; N_SLOTS],
     ) -> Result<[[f64; 2]; N_SLOTS]> {
@@ -184,7 +203,21 @@ impl LearningConfig {
             d0,
         )?;
         out[Slot::Viscous as usize] = viscous;
-        let excess = friction.map_or(0.0, |f| f.static_force - f.coulomb);
+        out[Slot::Hysteresis as usize] = given(
+            "controller.learning.bounds.hysteresis",
+            self.bounds.hysteresis,
+            [0.0, Self::HYSTERESIS_MAX.max(2.0 * hysteresis)],
+            hysteresis,
+        )?;
+        let e0 = friction.map_or(0.0, |f| f.static_force - f.coulomb);
+        let static_excess = given(
+            "controller.learning.bounds.static_excess",
+            self.bounds.static_excess,
+            [e0.min(0.0), Self::STATIC_EXCESS_MAX.max(2.0 * e0)],
+            e0,
+        )?;
+        out[Slot::Static as usize] = static_excess;
+        let excess = static_excess[1];
         let vs = friction.map_or(FrictionParams::RIG.stribeck_velocity, |f| {
             f.stribeck_velocity
         });

@@ -1,13 +1,12 @@
 //! The online estimator: the regressors of [`super::basis`] low-pass filtered every inner sample, an RLS
 //! update every `update_interval` while the motion excites the parameters.
 
-use super::basis::{Basis, Slot, N_SLOTS};
+use super::basis::{Basis, Model, Slot, N_SLOTS};
 use super::config::LearningConfig;
 use super::rls::{Rls, Update, N_MAX};
 use crate::error::Result;
 use crate::limits::Section;
 use crate::nmpc::check_friction;
-use crate::params::{AxisModel, FrictionParams};
 
 /// The residual's noise scale, N: the RLS works on forces divided by it.
 const FORCE_SCALE: f64 = 10.0;
@@ -32,7 +31,6 @@ pub struct LearningCounts {
 pub struct OnlineEstimator {
     cfg: LearningConfig,
     basis: Basis,
-    start_friction: Option<FrictionParams>,
     /// Compact index -> slot.
     slots: [usize; N_MAX],
     n: usize,
@@ -57,20 +55,20 @@ pub struct OnlineEstimator {
 }
 
 impl OnlineEstimator {
-    /// An estimator for the controller's model `model` with friction `friction`, inner sample time `dt`
-    /// and NMPC sample time `ts`; validates `cfg` (the bounds against the model).
-    pub fn new(
-        cfg: LearningConfig,
-        model: &AxisModel,
-        friction: Option<&FrictionParams>,
-        dt: f64,
-        ts: f64,
-    ) -> Result<Self> {
+    /// An estimator starting at the controller's model `model`, inner sample time `dt` and NMPC sample
+    /// time `ts`; validates `cfg` (the bounds against the model).
+    pub fn new(cfg: LearningConfig, model: &Model, dt: f64, ts: f64) -> Result<Self> {
         cfg.validate(dt)?;
-        let basis = Basis::new(model, friction);
-        let start = basis.start_values(friction);
+        let basis = Basis::new(model);
+        let start = basis.start_values();
         let scale = basis.scales(&start);
-        let bounds = cfg.bounds_for(model, friction, ts, &start)?;
+        let bounds = cfg.bounds_for(
+            &model.axis,
+            model.friction.as_ref(),
+            basis.hysteresis().force,
+            ts,
+            &start,
+        )?;
         let active = cfg.active();
         let mut slots = [0; N_MAX];
         let mut n = 0;
@@ -86,7 +84,6 @@ impl OnlineEstimator {
             rls: Rls::new(n, &theta0),
             cfg,
             basis,
-            start_friction: friction.copied(),
             slots,
             n,
             scale,
@@ -134,13 +131,10 @@ impl OnlineEstimator {
         self.counts
     }
 
-    /// The model of the current values (and its friction).
-    pub fn model(&self) -> (AxisModel, Option<FrictionParams>) {
-        self.basis.model_of(
-            &self.values,
-            self.cfg.friction,
-            self.start_friction.as_ref(),
-        )
+    /// The model of the current values.
+    pub fn model(&self) -> Model {
+        self.basis
+            .model_of(&self.values, self.cfg.friction, self.cfg.hysteresis)
     }
 
     /// Back to the starting model and the prior.
@@ -159,26 +153,19 @@ impl OnlineEstimator {
         self.hold_until = 0;
     }
 
-    /// One inner sample with the measurement `(x_S, v_S, p_l, p_r)` of the current model's `model` and
-    /// `friction` (those of [`OnlineEstimator::model`]); `hold` marks a sample that must not count (a
-    /// supervisor level of 2 or above). True if the values changed: the caller then takes
-    /// [`OnlineEstimator::model`]. A non-finite measurement is ignored (and holds the updates for the
-    /// filters' settling time); a non-finite or unusable update is rejected and the estimate kept.
-    pub fn observe(
-        &mut self,
-        meas: [f64; 4],
-        model: &AxisModel,
-        friction: Option<&FrictionParams>,
-        hold: bool,
-    ) -> bool {
-        let [x, v, p_l, p_r] = meas;
+    /// One inner sample with the measurement `(x_S, v_S, p_l, p_r)`, the force of the model in use at it
+    /// `force = F_l - F_r - (F_H,l - F_H,r) - F_R(v)` (the model of [`OnlineEstimator::model`], as the
+    /// observer takes it) and `h_unit = (F_H,l - F_H,r)/F_s` of the controller's hysteresis model (0
+    /// without); `hold` marks a sample that must not count (a supervisor level of 2 or above). True if the
+    /// values changed: the caller then takes [`OnlineEstimator::model`]. A non-finite input is ignored
+    /// (and holds the updates for the filters' settling time); a non-finite or unusable update is
+    /// rejected and the estimate kept.
+    pub fn observe(&mut self, meas: [f64; 4], force: f64, h_unit: f64, hold: bool) -> bool {
+        let v = meas[1];
         let mut g = [0.0; N_SLOTS];
-        self.basis.regressors(x, v, p_l, p_r, &mut g);
+        self.basis.regressors(meas, h_unit, &mut g);
         // The residual's part that the learned values do not carry (see the module doc of `basis`).
-        let mut r = model.net_force(x, p_l, p_r)
-            - friction.map_or(0.0, |f| {
-                f.smoothed(v, crate::model::OBSERVER_FRICTION_SMOOTHING)
-            });
+        let mut r = force;
         for &i in &self.slots[..self.n] {
             r -= self.values[i] * g[i];
         }
@@ -219,7 +206,7 @@ impl OnlineEstimator {
         }
         // The filtered acceleration: d/dt of the filtered velocity, (v - v_f) / tau.
         let acc = (v - self.v_f) / self.tau;
-        self.update(model.mass, acc)
+        self.update(self.values[Slot::Mass as usize], acc)
     }
 
     /// The RLS update on the filtered sample with the filtered acceleration `acc`; true if taken and
@@ -256,11 +243,12 @@ impl OnlineEstimator {
             let i = self.slots[c];
             values[i] = th * self.scale[i];
         }
-        let (m, f) = self
+        let m = self
             .basis
-            .model_of(&values, self.cfg.friction, self.start_friction.as_ref());
-        let usable = m.validate(Section::ControllerModel).is_ok()
-            && f.is_none_or(|f| check_friction(&f, self.sample_time, m.mass).is_ok());
+            .model_of(&values, self.cfg.friction, self.cfg.hysteresis);
+        let usable = m.axis.validate(Section::ControllerModel).is_ok()
+            && m.friction
+                .is_none_or(|f| check_friction(&f, self.sample_time, m.axis.mass).is_ok());
         if !usable {
             self.rls = before;
             self.counts.rejected += 1;

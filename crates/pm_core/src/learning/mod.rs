@@ -1,6 +1,6 @@
 //! Online identification of the carriage equation (5) while the controller runs (`[controller.learning]`):
-//! a recursive least-squares estimator ([`rls`]) of the force map (4), the guideway friction of (5) and
-//! optionally the mass, on regressors from the measured position, velocity and pressures ([`basis`]).
+//! a recursive least-squares estimator ([`rls`]) of the force map (4), the guideway friction of (5), the
+//! slip force of the muscles' hysteresis and optionally the mass, on regressors from the measured position, velocity and pressures ([`basis`]).
 //!
 //! Every inner sample the regressors and the residual are low-pass filtered (first order, time constant
 //! `filter_time_constant`, backward Euler), and so is the velocity; the filtered acceleration is the
@@ -17,7 +17,7 @@ mod config;
 mod estimator;
 mod rls;
 
-pub use basis::{Basis, Slot, N_SLOTS};
+pub use basis::{Basis, Model, Slot, N_SLOTS};
 pub use config::{BoundsGiven, LearningConfig};
 pub use estimator::{LearningCounts, OnlineEstimator};
 pub use rls::{Rls, Update, N_MAX};

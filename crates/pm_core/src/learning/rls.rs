@@ -7,7 +7,7 @@
 //! the prior's, which bounds P.
 
 /// Most parameters learned at once.
-pub const N_MAX: usize = 8;
+pub const N_MAX: usize = 10;
 
 /// The estimator's state.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -144,6 +144,7 @@ fn learning_config(d: &Value) -> Result<LearningConfig, ConfigError> {
         enabled: bool_of(l, "enabled", &path("enabled"))?,
         force_map: bool_of(l, "force_map", &path("force_map"))?,
         friction: bool_of(l, "friction", &path("friction"))?,
+        hysteresis: bool_of(l, "hysteresis", &path("hysteresis"))?,
         mass: bool_of(l, "mass", &path("mass"))?,
         forgetting_factor: f64_of(l, "forgetting_factor", &path("forgetting_factor"))?,
         excitation: f64_of(l, "excitation", &path("excitation"))?,
@@ -153,7 +154,9 @@ fn learning_config(d: &Value) -> Result<LearningConfig, ConfigError> {
             fbar: pair("fbar")?,
             f_odd: pair("f_odd")?,
             coulomb: pair("coulomb")?,
+            static_excess: pair("static_excess")?,
             viscous: pair("viscous")?,
+            hysteresis: pair("hysteresis")?,
             mass: pair("mass")?,
         },
     })

@@ -11,12 +11,14 @@ use crate::value::Value;
 pub const RENAMED: [(&str, &str); 1] = [("controller.model_mass", "controller.model.mass")];
 
 /// Keys without a default that may be left out (derived, alternatives, or one of a pair).
-const OPTIONAL: [&str; 10] = [
+const OPTIONAL: [&str; 12] = [
     "base",
     "controller.learning.bounds.f_odd",
     "controller.learning.bounds.coulomb",
+    "controller.learning.bounds.static_excess",
     "controller.learning.bounds.viscous",
     "controller.learning.bounds.mass",
+    "controller.learning.bounds.hysteresis",
     "duration",
     "faults[].channel",
     "controller.pressure_weights",
