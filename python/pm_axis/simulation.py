@@ -21,6 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import _core
+from .errors import InvalidInput
 from .scenario import Scenario, as_scenario
 
 __all__ = [
@@ -168,6 +169,28 @@ class SimResult:
     metrics: dict[str, float | bool]
     timing: dict[str, float]
     extra: dict[str, NDArray[np.float64]] = field(default_factory=dict)
+    #: With ``[controller.learning]`` on: ``{model, values, counts}`` at the end of the run (the model in
+    #: use as ``[controller.model]`` members, every learned value by name, what the estimator did); None
+    #: without learning.
+    learned: dict[str, Any] | None = None
+
+    @property
+    def learning(self) -> dict[str, NDArray[np.float64]]:
+        """With learning on, the learned values at each recorded sample by name (``fbar_0`` .. ``mass``,
+        docs/learning.md); empty without."""
+        n = len("learning_")
+        return {k[n:]: v for k, v in self.extra.items() if k.startswith("learning_")}
+
+    def learned_model(self) -> dict[str, Any]:
+        """The ``[controller.model]`` table the next run starts from: this run's controller model with the
+        learned force map, mass, friction and hysteresis (`InvalidInput` without learning). Use it as
+        ``scenario.replace(controller={"model": r.learned_model()})``, or write it with
+        ``pm-axis simulate ... --save-model``."""
+        if self.learned is None:
+            raise InvalidInput("learned_model: the run did not learn (set [controller.learning] enabled = true)")
+        model = dict(self.scenario.resolved()["controller"]["model"])
+        model.update(self.learned["model"])
+        return model
 
     @property
     def ex_mm(self) -> NDArray[np.float64]:
@@ -210,8 +233,8 @@ def simulate(
         info = (_core.scenario_toml(resolved), _core.__version__)
         out = _core.simulate(resolved, cancel, str(record), force, info, arrays)
     recorded = {k: out.pop(k) for k in ARRAYS}
-    metrics, timing = out.pop("metrics"), out.pop("timing")
-    return SimResult(scenario=sc, metrics=metrics, timing=timing, extra=out, **recorded)
+    metrics, timing, learned = out.pop("metrics"), out.pop("timing"), out.pop("learned")
+    return SimResult(scenario=sc, metrics=metrics, timing=timing, extra=out, learned=learned, **recorded)
 
 
 class AxisController(_core.AxisController):

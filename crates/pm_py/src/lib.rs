@@ -6,6 +6,7 @@ mod config;
 mod errors;
 mod identify;
 mod io;
+mod learning;
 mod lukes;
 mod nmpc;
 mod plant;

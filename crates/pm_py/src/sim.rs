@@ -133,6 +133,11 @@ fn output_dict<'py>(py: Python<'py>, out: SimOutput) -> PyResult<Bound<'py, PyDi
     for (k, v) in arrays {
         d.set_item(k, PyArray1::from_vec(py, v))?;
     }
+    crate::learning::set_learning_arrays(py, &d, &out.learning)?;
+    match &out.learned {
+        Some(l) => d.set_item("learned", crate::learning::learned_dict(py, l)?)?,
+        None => d.set_item("learned", py.None())?,
+    }
     // The supervisor's end status as arrays (empty without it): the count of each reason by code, and
     // the code of the safe state's reason.
     let (counts, safe_reason) = match out.supervisor {
@@ -339,6 +344,13 @@ impl PyAxisController {
     #[getter]
     fn next_time(&self) -> f64 {
         self.inner.next_index() as f64 * self.inner.config().inner_sample_time
+    }
+
+    /// With `[controller.learning]` on: `{values, learns, bounds, counts, model}`, the estimator's values
+    /// of every slot, the slots that learn, their bounds, what it did, and the model in use as
+    /// `[controller.model]` members; None with learning off.
+    fn learning<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        crate::learning::controller_learning(py, &self.inner)
     }
 
     /// What the last step did; `nmpc` holds the last NMPC sample's diagnostics (as `Nmpc.step`'s info).

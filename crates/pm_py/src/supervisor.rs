@@ -127,6 +127,10 @@ impl PySupervisor {
         d.set_item("overruns", s.overruns)?;
         d.set_item("overruns_in_a_row", s.overruns_in_a_row)?;
         d.set_item("skipped_samples", s.skipped_samples)?;
+        d.set_item(
+            "learning",
+            crate::learning::controller_learning(py, self.inner.controller())?,
+        )?;
         Ok(d)
     }
 

@@ -4,16 +4,20 @@ diverged) and ``pm-axis demo`` (the scenario's plant driven open loop, no contro
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import threading
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..scenario import Scenario
+from .. import __version__
+from ..scenario import BUILTIN_NAMES, Scenario
 from ..simulation import DIVERGED_MM, METRICS, divergence
 from .common import (
     SCENARIO_HELP,
+    CliError,
     add_command,
     bounded_float,
     dump,
@@ -25,6 +29,7 @@ from .common import (
     save,
     text_table,
     timing_line,
+    writable_file,
 )
 
 __all__ = ["DEMO_DT", "DEMO_DURATION", "add_parser", "cmd_demo", "cmd_simulate"]
@@ -57,6 +62,12 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
         help="write every sample of record_interval to an MCAP recording as the run goes (docs/recording.md)",
     )
     s.add_argument("--force", action="store_true", help="with --record: replace an existing file")
+    s.add_argument(
+        "--save-model",
+        metavar="FILE",
+        help="with [controller.learning] on: write the learned [controller.model] as a scenario file that "
+        "runs the same scenario from it (pm-axis simulate FILE; docs/learning.md)",
+    )
     s.set_defaults(func=cmd_simulate)
 
     lo, hi = DEMO_DURATION
@@ -96,6 +107,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
     sc = load_scenario(args.scenario)
     plot = plot_file(args.plot) if args.plot else None
+    model_file = writable_file(args.save_model, "--save-model") if args.save_model else None
+    if model_file is not None and not sc.resolved()["controller"]["learning"]["enabled"]:
+        raise CliError(f"--save-model: {sc.name} does not learn: set [controller.learning] enabled = true")
     if not args.quiet:
         progress(f"simulating {sc.name} ({sc.duration:g} s, T_P = {_t_p_ms(sc):g} ms) ...")
     live = sys.stderr.isatty() and not args.quiet and not args.json  # the rule of `run`'s live status
@@ -104,11 +118,19 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     r = _simulate_live(sc, rec) if live else simulate(sc, **rec)
     d = divergence(r.metrics)
     if args.json:
-        dump({"scenario": sc.name, "metrics": r.metrics, "diverged": d is not None, "timing": r.timing})
+        out = {"scenario": sc.name, "metrics": r.metrics, "diverged": d is not None, "timing": r.timing}
+        if r.learned is not None:
+            out["learned"] = r.learned
+        dump(out)
     else:
         rows = [(metric_label(m), metric_value(r.metrics, m.name, m.fmt)) for m in METRICS]
         print(text_table(rows, (sc.name, "value")))
         print(timing_line(sc.name, r))
+        if r.learned is not None:
+            print(learned_table(r.learned))
+    if model_file is not None:
+        written = save("--save-model", model_file, lambda: save_model(r, args.scenario, model_file))
+        progress(f"learned model: {written}")
     if args.record:
         progress(f"recording: {args.record}")
     if plot is not None:
@@ -124,6 +146,49 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         progress(f"pm-axis: warning: {sc.name}: the run diverged: {why} (exit code 3)")
         return 3
     return 0
+
+
+def learned_table(learned: dict[str, Any]) -> str:
+    """The learned values (those that learn) and what the estimator did, as a table."""
+    v, c = learned["values"], learned["counts"]
+    rows = [(name, f"{v[name]:.6g}") for name in LEARNED_SHOWN if name in v]
+    counts = f"{c['updates']} / {c['unexcited']} / {c['held']} / {c['rejected']}"
+    rows.append(("updates / unexcited / held / rejected", counts))
+    return text_table(rows, ("learned", "value"))
+
+
+#: The learned values `simulate` shows (docs/learning.md names them all).
+LEARNED_SHOWN = (
+    "fbar_0",
+    "fbar_1",
+    "fbar_2",
+    "fbar_3",
+    "f_odd_1",
+    "f_odd_3",
+    "coulomb",
+    "static_excess",
+    "viscous",
+    "hysteresis",
+    "mass",
+)
+
+
+def save_model(r: Any, scenario_arg: str, path: Path) -> Path:
+    """Writes the learned ``[controller.model]`` as a scenario file on the run's scenario (``base``: the
+    built-in name, or the scenario file relative to ``path``'s folder); returns ``path``."""
+    from .. import _core
+
+    if scenario_arg in BUILTIN_NAMES:
+        base = scenario_arg
+    else:
+        base = os.path.relpath(Path(scenario_arg).resolve(), path.resolve().parent)
+    tree = {"base": base, "controller": {"model": r.learned_model()}}
+    head = (
+        f"# The model pm-axis {__version__} learned in a run of {scenario_arg!r} (max |e_x| "
+        f"{r.metrics['max_abs_ex_mm']:.4g} mm): `pm-axis simulate {path.name}` runs it again from here.\n"
+    )
+    path.write_text(head + _core.scenario_toml(tree), encoding="utf-8")
+    return path
 
 
 def _simulate_live(sc: Scenario, rec: dict[str, Any]) -> Any:
