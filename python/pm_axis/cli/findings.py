@@ -61,9 +61,11 @@ def findings_markdown(fs: Sequence[Any]) -> str:
 def cmd_findings(args: argparse.Namespace) -> int:
     """The paper's findings measured on the rig scenario; diverged runs are reported, not an error."""
     from ..analysis import findings
+    from ..learning_study import learning_finding
 
     out = out_dir(args.out) if args.out else None
-    fs = findings(progress=None if args.quiet else progress)
+    say = None if args.quiet else progress
+    fs = [*findings(progress=say), learning_finding(progress=say)]
     if args.json:
         dump(
             {"findings": [{"title": f.title, "paper": f.paper, "verdict": f.verdict, "runs": f.rows()} for f in fs]},
