@@ -12,7 +12,8 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use pm_core::cascade::{start_state, AxisController, CascadeConfig};
 use pm_core::nmpc::{Discretisation, Initialisation, NmpcConfig};
-use pm_core::params::PlantParams;
+use pm_core::learning::LearningConfig;
+use pm_core::params::{HysteresisParams, PlantParams};
 use pm_core::plant::Plant;
 use pm_core::pressure::{PressureOptions, PressureTuning};
 use pm_core::trajectory::Reference;
@@ -116,6 +117,25 @@ fn every_option() -> CascadeConfig {
     }
 }
 
+/// The default cascade with online learning on (force map, friction, hysteresis' slip force).
+fn learning() -> CascadeConfig {
+    CascadeConfig {
+        learning: LearningConfig {
+            enabled: true,
+            ..LearningConfig::OFF
+        },
+        ..CascadeConfig::default()
+    }
+}
+
+/// The default cascade with the hysteresis feedforward (the plant's default Maxwell-slip model).
+fn hysteresis() -> CascadeConfig {
+    CascadeConfig {
+        hysteresis: Some(HysteresisParams::DEFAULT),
+        ..CascadeConfig::default()
+    }
+}
+
 fn cascade_step(c: &mut Criterion) {
     let r = workout();
     let mut g = c.benchmark_group("cascade_step");
@@ -129,9 +149,17 @@ fn cascade_step(c: &mut Criterion) {
     g.bench_function("nmpc_period_5_steps", |b| {
         b.iter_custom(|iters| rp.time_periods(iters))
     });
-    let mut all = Replay::new(every_option(), r);
+    let mut all = Replay::new(every_option(), r.clone());
     g.bench_function("nmpc_sample_every_option", |b| {
         b.iter_custom(|iters| all.time_steps(iters, true))
+    });
+    let mut learn = Replay::new(learning(), r.clone());
+    g.bench_function("learning_period_5_steps", |b| {
+        b.iter_custom(|iters| learn.time_periods(iters))
+    });
+    let mut hyst = Replay::new(hysteresis(), r);
+    g.bench_function("hysteresis_period_5_steps", |b| {
+        b.iter_custom(|iters| hyst.time_periods(iters))
     });
     g.finish();
 }
