@@ -213,18 +213,14 @@ impl OnlineEstimator {
     /// usable.
     fn update(&mut self, mass: f64, acc: f64) -> bool {
         let mut phi = [0.0; N_MAX];
-        let (mut lo, mut hi) = ([0.0; N_MAX], [0.0; N_MAX]);
         let mut y = -self.r_f;
-        for c in 0..self.n {
-            let i = self.slots[c];
+        for (p, &i) in phi.iter_mut().zip(&self.slots[..self.n]) {
             let g = if i == Slot::Mass as usize {
                 -acc
             } else {
                 self.g_f[i]
             };
-            phi[c] = g * self.scale[i] / FORCE_SCALE;
-            lo[c] = self.lo[i] / self.scale[i];
-            hi[c] = self.hi[i] / self.scale[i];
+            *p = g * self.scale[i] / FORCE_SCALE;
         }
         if !self.cfg.mass {
             y += mass * acc;
@@ -232,7 +228,7 @@ impl OnlineEstimator {
         let before = self.rls;
         if self
             .rls
-            .update(&phi, y / FORCE_SCALE, self.cfg.forgetting_factor, &lo, &hi)
+            .update(&phi, y / FORCE_SCALE, self.cfg.forgetting_factor)
             == Update::Rejected
         {
             self.counts.rejected += 1;
@@ -241,7 +237,7 @@ impl OnlineEstimator {
         let mut values = self.values;
         for (c, th) in self.rls.theta().iter().enumerate() {
             let i = self.slots[c];
-            values[i] = th * self.scale[i];
+            values[i] = (th * self.scale[i]).clamp(self.lo[i], self.hi[i]);
         }
         let m = self
             .basis

@@ -1,5 +1,4 @@
-//! Recursive least squares of fixed size with exponential forgetting, a bounded covariance and
-//! projection into bounds: `theta` minimises `sum_k lambda^(n-k) (y_k - phi_k^T theta)^2` plus the prior
+//! Recursive least squares of fixed size with exponential forgetting and a bounded covariance: `theta` minimises `sum_k lambda^(n-k) (y_k - phi_k^T theta)^2` plus the prior
 //! `(theta - theta_0)^T P_0^-1 (theta - theta_0)`, one sample at a time, without allocation.
 //!
 //! Forgetting divides the covariance by `lambda` at each update; in directions the samples do not excite
@@ -55,16 +54,13 @@ impl Rls {
         self.p[i][i]
     }
 
-    /// One sample `y = phi^T theta + e` with forgetting factor `lambda` in (0, 1], the result clamped into
-    /// `[lo, hi]`. A non-finite sample or result is rejected and changes nothing.
-    pub fn update(
-        &mut self,
-        phi: &[f64; N_MAX],
-        y: f64,
-        lambda: f64,
-        lo: &[f64; N_MAX],
-        hi: &[f64; N_MAX],
-    ) -> Update {
+    /// One sample `y = phi^T theta + e` with forgetting factor `lambda` in (0, 1]. A non-finite sample or
+    /// result is rejected and changes nothing. The estimate is the unconstrained least-squares one: bounds
+    /// belong to its use (`OnlineEstimator` projects it into them), since clamping inside the recursion
+    /// leaves the covariance describing an estimate that is not the one kept, and the next samples then
+    /// overshoot (on the fault matrix's +10 kg payload the estimate bounced between its bounds: 8.1 mm max
+    /// |e_x| and the safe state; 0.32 mm with the projection outside).
+    pub fn update(&mut self, phi: &[f64; N_MAX], y: f64, lambda: f64) -> Update {
         let n = self.n;
         if !y.is_finite() || phi[..n].iter().any(|v| !v.is_finite()) {
             return Update::Rejected;
@@ -95,7 +91,7 @@ impl Rls {
         let den_f = if forget { lambda + quad } else { den };
         let mut theta = self.theta;
         for i in 0..n {
-            theta[i] = (self.theta[i] + pphi[i] * err / den_f).clamp(lo[i], hi[i]);
+            theta[i] = self.theta[i] + pphi[i] * err / den_f;
         }
         if forget {
             for i in 0..n {
