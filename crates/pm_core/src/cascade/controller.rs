@@ -443,13 +443,17 @@ impl AxisController {
         let obs = self.observer.peek(meas, -f_h).map_err(StepFailure::from)?;
         let f_obs = obs.f_hat;
         let f_hat = if self.cfg.observer { f_obs } else { 0.0 };
-        // What the model adds to the estimate: the hysteresis force, held over the NMPC's horizon.
-        let f_dist = f_hat + self.hysteresis_ahead(k, meas);
-
         // Not again if it already ran at this index (a retry after a pressure-loop failure).
         let fresh = self.nmpc_fresh;
         let due = !fresh && (k % self.ratio == 0 || self.nmpc_due);
         let nmpc_ran = due && outer == Outer::Nmpc;
+        // What the model adds to the estimate: the hysteresis force, held over the NMPC's horizon (only
+        // where the NMPC or the flat inputs (47) use it).
+        let f_dist = if nmpc_ran || outer == Outer::Flat {
+            f_hat + self.hysteresis_ahead(k, meas)
+        } else {
+            f_hat
+        };
         if nmpc_ran {
             if let Err(e) = self.run_nmpc(k, x, v, f_dist) {
                 self.fill_inverse_model(k, f_dist);
