@@ -4,8 +4,9 @@ A `Program` is one of three kinds:
 
 - ``valve``: valve commands over time with the carriage held (``x_held`` constant): fill and vent steps;
 - ``bench``: a drive bench prescribes the carriage position ``x_held(t)`` while valve commands run; a load
-  cell in series with the muscle under test reads its tension (force tests), or nothing is measured but
-  the pressures (closed-valve motions for the volume map);
+  cell in series with the muscle under test reads its tension (force tests at a held contraction, hysteresis
+  tests moving the contraction back and forth), or nothing is measured but the pressures (closed-valve
+  motions for the volume map);
 - ``closed_loop``: a reference run ``(x_ref, v_ref, a_ref, p_mean_ref)`` for the existing cascade controller.
 
 Valve and bench programs start with both muscles vented (atmospheric pressure), spools closed, the
@@ -28,7 +29,7 @@ from ..trajectory import X_RANGE
 from ._model import DL_MAX
 from .rigdata import PURPOSES, read_table, write_table
 
-__all__ = ["Program", "experiments", "KINDS"]
+__all__ = ["Program", "experiments", "KINDS", "HYSTERESIS_AMPLITUDES"]
 
 KINDS = ("valve", "bench", "closed_loop")
 _COLUMNS = {"valve": ("s_l", "s_r", "x_held"), "bench": ("s_l", "s_r", "x_held"),
@@ -135,6 +136,50 @@ def _force_test(muscle: str, contraction: float, fill: float, fill_time: float, 
     cols = {"s_l": s if muscle == "l" else zero, "s_r": s if muscle == "r" else zero}
     cols["x_held"] = np.full_like(s, _position(muscle, contraction))
     return Program(f"force_{muscle}_{contraction * 1e3:03.0f}mm", "force_map", "bench", t, cols, muscle=muscle)
+
+
+#: Half-amplitudes (m) of the contraction cycles of a hysteresis test, in their order: growing from 0.5 mm
+#: (within the break-away deflection of a rig like `rig_hard`'s, 5 mm: partial loops) to 30 mm (saturated loops),
+#: then smaller cycles inside the large loop.
+HYSTERESIS_AMPLITUDES = (0.5e-3, 1e-3, 2e-3, 3e-3, 5e-3, 8e-3, 12e-3, 20e-3, 30e-3, 10e-3, 4e-3, 1.5e-3)
+
+
+def _hysteresis_test(
+    muscle: str,
+    contraction: float,
+    fill_time: float,
+    fill: float,
+    amplitudes: Sequence[float],
+    speed: float,
+    dt: float,
+    rest: float = 0.2,
+) -> Program:
+    """The muscle filled at ``contraction`` (opening ``fill`` for ``fill_time`` s from vented, then the valve
+    closed), then cycles ``contraction + a -> contraction - a`` for each half-amplitude ``a`` and back, rest to
+    rest at a mean speed ``speed`` (m/s, each move at least 0.25 s), ``rest`` s at each reversal."""
+    t_fill = 0.05 + fill_time
+    start = t_fill + 0.3
+    moves: list[tuple[float, float, float]] = []
+    at = contraction
+    for a in amplitudes:
+        for target in (contraction + a, contraction - a):
+            d = max(0.25, abs(target - at) / speed)
+            moves.append((start, d, target))
+            start += d + rest
+            at = target
+    d = max(0.25, abs(contraction - at) / speed)
+    moves.append((start, d, contraction))
+    t = _grid(start + d + rest, dt)
+    dl = _moves(contraction, moves, t)[:, 0]
+    s = np.where((t >= 0.05 - 1e-9) & (t < t_fill - 1e-9), fill, 0.0)
+    zero = np.zeros_like(s)
+    cols = {
+        "s_l": s if muscle == "l" else zero,
+        "s_r": s if muscle == "r" else zero,
+        "x_held": dl if muscle == "l" else DL_MAX - dl,
+    }
+    name = f"hysteresis_{muscle}_{contraction * 1e3:03.0f}mm"
+    return Program(name, "hysteresis", "bench", t, cols, muscle=muscle)
 
 
 def _valve_test(
@@ -255,6 +300,10 @@ def experiments(
         ((0.08, 0.23), (3.5e5, 5.5e5)),
     ),
     sweep_durations: Sequence[float] = (1.2, 1.0, 0.8, 1.5, 0.7, 1.0),
+    hysteresis_tests: Sequence[tuple[float, float]] = ((0.06, 0.55), (0.12, 1.1), (0.18, 1.9)),
+    hysteresis_fill: float = 0.12,
+    hysteresis_amplitudes: Sequence[float] = HYSTERESIS_AMPLITUDES,
+    hysteresis_speed: float = 0.04,
 ) -> list[Program]:
     """The identification programs for a rig like the paper's (stroke 0.31 m, 7 bar supply, ~30 kg).
 
@@ -274,7 +323,14 @@ def experiments(
       ``sweep_durations`` (s) while the mean-pressure reference moves between the two levels (Pa), half a move
       behind. The default levels keep both muscles pulling (neither force near the plant's clip at 0) and
       both pressures within the controller's limits on a rig like the paper's: 3.75..4.5 bar over nearly the
-      whole stroke, 3.5..5.5 bar around mid-stroke.
+      whole stroke, 3.5..5.5 bar around mid-stroke;
+    - hysteresis tests of each muscle (purpose ``hysteresis``, for `fit_hysteresis`), one per
+      ``(contraction, fill_time)`` of ``hysteresis_tests``: on the force bench, the muscle filled at that
+      contraction (m) from vented with opening ``hysteresis_fill`` for ``fill_time`` s (about 3.2, 4.6 and 6 bar
+      with the defaults on a rig like the paper's), its valve then closed, and the carriage driven through
+      contraction cycles of the half-amplitudes ``hysteresis_amplitudes`` (m) about it, rest to rest at a mean
+      speed ``hysteresis_speed`` (m/s), the load cell reading the muscle's tension. Small amplitudes give
+      partial loops, large ones saturated loops.
     """
     progs: list[Program] = []
     for m in ("l", "r"):
@@ -292,4 +348,9 @@ def experiments(
     if sweep_durations:
         for xs, ps in sweeps:
             progs.append(_sweep_test(xs, ps, sweep_durations, dt))
+    for m in ("l", "r"):
+        for c, fill_time in hysteresis_tests:
+            progs.append(
+                _hysteresis_test(m, c, fill_time, hysteresis_fill, hysteresis_amplitudes, hysteresis_speed, dt)
+            )
     return progs

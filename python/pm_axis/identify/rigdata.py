@@ -11,14 +11,15 @@ x        m      measured carriage position x_S (0 where the right muscle is full
 v        m/s    measured carriage velocity (optional: derived from x when absent)
 p_l, p_r Pa     measured absolute muscle pressures
 s_l, s_r 1      valve commands in [-1, 1], each applied from its sample to the next
-force    N      load-cell reading: the tension of the muscle under test (force tests only)
+force    N      load-cell reading: the tension of the muscle under test (force and hysteresis tests)
 x_held   m      position the bench holds or moves the carriage to (bench and held tests only)
 ======== ====== ============================================================================
 
-``purpose`` names the fit the experiment serves: ``force_map``, ``volume_map``, ``valve``, ``friction``
-or ``mass``, or ``closed_loop`` for any other run of the closed loop on a free carriage (what the fit from
-motion alone, `fit_force_difference`, reads besides the friction and mass runs; a recording of a run
-without a program's purpose is one); ``muscle`` (``l`` or ``r``) the muscle a force test loads.
+``purpose`` names the fit the experiment serves: ``force_map``, ``volume_map``, ``valve``, ``friction``,
+``mass`` or ``hysteresis`` (contraction reversals of a filled muscle on the force bench, `fit_hysteresis`),
+or ``closed_loop`` for any other run of the closed loop on a free carriage (what the fit from motion alone,
+`fit_force_difference`, reads besides the friction and mass runs; a recording of a run without a program's
+purpose is one); ``muscle`` (``l`` or ``r``) the muscle a force or hysteresis test loads.
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..errors import InvalidInput
 
-__all__ = ["RigData", "COLUMNS", "REQUIRED", "OPTIONAL", "PURPOSES", "write_table", "read_table"]
+__all__ = ["RigData", "COLUMNS", "REQUIRED", "OPTIONAL", "PURPOSES", "LOAD_CELL_PURPOSES", "write_table", "read_table"]
 
 COLUMNS: dict[str, str] = {
     "t": "s",
@@ -47,7 +48,9 @@ COLUMNS: dict[str, str] = {
 }
 REQUIRED = ("t", "x", "p_l", "p_r", "s_l", "s_r")
 OPTIONAL = ("v", "force", "x_held")
-PURPOSES = ("force_map", "volume_map", "valve", "friction", "mass", "closed_loop")
+PURPOSES = ("force_map", "volume_map", "valve", "friction", "mass", "closed_loop", "hysteresis")
+#: The purposes whose experiments read a load cell (column ``force``) on the muscle ``muscle``.
+LOAD_CELL_PURPOSES = ("force_map", "hysteresis")
 
 # Plausible ranges of each channel in SI units; a value outside says "wrong unit" (bar, mm, kN, ms).
 _RANGES: dict[str, tuple[float, float, str]] = {
@@ -121,11 +124,12 @@ class RigData:
                 raise InvalidInput(
                     f"{where}: column {col}: value {a[k]:g} at row {k} is outside {lo:g}..{hi:g}; units must be {unit}"
                 )
-        if self.purpose == "force_map":
+        if self.purpose in LOAD_CELL_PURPOSES:
+            test = "force test" if self.purpose == "force_map" else "hysteresis test"
             if self.force is None:
-                raise InvalidInput(f"{where}: column force: missing (a force test needs the load-cell reading)")
+                raise InvalidInput(f"{where}: column force: missing (a {test} needs the load-cell reading)")
             if self.muscle is None:
-                raise InvalidInput(f"{where}: muscle: missing (a force test names the muscle it loads, l or r)")
+                raise InvalidInput(f"{where}: muscle: missing (a {test} names the muscle it loads, l or r)")
 
     # -- conversions -----------------------------------------------------------------------------------
 

@@ -4,7 +4,7 @@ Every sample (the program's grid, which must be the controller's inner sample ti
 the scenario's measurement chain, the one `simulate` uses (`pm_axis._core.SimRig`): the sensors' noise
 (seeded per program), sensor delays, quantised readings, the velocity measured or derived from the encoder,
 and the computation delay between a command and its effect. It also records the valve commands and, for
-force tests, a load cell reading the tension of the muscle under test with its own noise. Closed-loop
+force and hysteresis tests, a load cell reading the tension of the muscle under test with its own noise. Closed-loop
 programs run the scenario's cascade controller on the program's reference. The plant is the scenario's
 `[plant]`; nothing a fit reads comes from elsewhere.
 """
@@ -21,7 +21,7 @@ from ..errors import InvalidInput
 from ..scenario import Scenario, as_scenario
 from ._model import P_ATM
 from .programs import Program
-from .rigdata import RigData
+from .rigdata import LOAD_CELL_PURPOSES, RigData
 
 __all__ = ["virtual_rig", "closed_loop_setup"]
 
@@ -82,7 +82,7 @@ def _open_loop(cfg: dict[str, Any], prog: Program, rng: np.random.Generator, for
     cmds = np.column_stack([prog.columns["s_l"], prog.columns["s_r"]])
     y, forces = rig.run(cmds)
     extra = {"x_held": xh}
-    if prog.purpose == "force_map":
+    if prog.purpose in LOAD_CELL_PURPOSES:
         f = forces[:, 0 if prog.muscle == "l" else 1]
         extra["force"] = f + rng.standard_normal(len(f)) * force_noise
     return _record(prog, y, cmds, **extra)
