@@ -1,5 +1,6 @@
 """Identification of a test rig: the muscles' force (4) and volume (2) maps, the valves of the pressure
-dynamics (3), and the carriage's friction and mass (5), from recorded experiments.
+dynamics (3), and the carriage's friction and mass (5), from recorded experiments; the muscles' force
+hysteresis from contraction reversals on the force bench.
 
 Workflow: `experiments` gives the test programs as data; run them on the rig (or on `virtual_rig`, a
 scenario's simulated plant) and record one `RigData` each; `identify_rig` fits everything and returns a
@@ -24,11 +25,18 @@ motion determines, jointly: the force map's part that the force difference F_l -
 part of f odd about mid-stroke; f's even part cancels and stays the datasheet's) and the friction, with the
 mass fixed (motion sees force / mass only), and leaves the volume map and valve out of the model unless their
 experiments are there too (`fit_force_difference`, docs/identify.md "From recordings").
+
+The hysteresis tests (purpose ``hysteresis``: a filled muscle on the force bench, its valve closed, the
+carriage driven through contraction reversals of several amplitudes) give the slip force and deflection of the
+plant's Maxwell-slip model at a fixed element count and reference pressure (`fit_hysteresis`, on the force
+tests' map); `fit_hysteresis_of` runs them on a scenario's virtual rig and returns the table of
+``[controller.model] hysteresis`` (docs/identify.md "Force hysteresis").
 """
 
 from .compare import comparison, force_difference_error, force_map_error, format_table, truth_of, volume_error
 from .fit_force import fit_force_map
 from .fit_force_motion import fit_force_difference
+from .fit_hysteresis import fit_hysteresis, fit_hysteresis_of, hysteresis_of
 from .fit_motion import fit_friction, fit_mass
 from .fit_result import FitResult, Trace
 from .fit_valve import fit_valve
@@ -54,12 +62,15 @@ __all__ = [
     "fit_force_difference",
     "fit_force_map",
     "fit_friction",
+    "fit_hysteresis",
+    "fit_hysteresis_of",
     "fit_mass",
     "fit_valve",
     "fit_volume_map",
     "force_difference_error",
     "force_map_error",
     "format_table",
+    "hysteresis_of",
     "identify_rig",
     "truth_of",
     "virtual_rig",

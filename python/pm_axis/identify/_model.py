@@ -1,5 +1,6 @@
 """The model evaluations the fits use: thin, typed wrappers of the Rust kernels (force map (4), volume map (2),
-friction, held-muscle pressure response (3) with the ISO 6358 valve). No formula is written here."""
+friction, the muscles' Maxwell-slip force hysteresis, held-muscle pressure response (3) with the ISO 6358 valve).
+No formula is written here."""
 
 from __future__ import annotations
 
@@ -10,7 +11,16 @@ from numpy.typing import ArrayLike, NDArray
 
 from .. import _core
 
-__all__ = ["PRESETS", "force", "volume", "friction", "held_pressures", "plant_force_map", "plant_volume_map"]
+__all__ = [
+    "PRESETS",
+    "force",
+    "volume",
+    "friction",
+    "hysteresis",
+    "held_pressures",
+    "plant_force_map",
+    "plant_volume_map",
+]
 
 PRESETS: dict[str, Any] = _core.model_presets()
 DL_MAX: float = PRESETS["dl_max"]
@@ -42,6 +52,18 @@ def friction(
 ) -> NDArray[np.float64]:
     """Guideway friction force at velocities ``v``, N."""
     return _core.friction_eval(float(coulomb), float(static), float(stribeck_velocity), float(viscous), _f(v))
+
+
+def hysteresis(
+    force: float, deflection: float, elements: int, reference_pressure: float, dl: ArrayLike, p_gauge: ArrayLike
+) -> NDArray[np.float64]:
+    """The hysteresis force F_H (N) of a muscle along the contraction path ``dl`` (m) at the gauge pressures
+    ``p_gauge`` (Pa): the plant's Maxwell-slip model, relaxed at ``dl[0]``, the sliders moved to each sample in
+    turn."""
+    d_, p_ = np.broadcast_arrays(_f(dl), _f(p_gauge))
+    return _core.hysteresis_eval(
+        float(force), float(deflection), int(elements), float(reference_pressure), _f(d_), _f(p_)
+    )
 
 
 def held_pressures(
