@@ -26,6 +26,7 @@ def short_programs() -> list[identify.Program]:
         volume_move_time=2.0,
         friction_speeds=(0.01, 0.02, 0.05, 0.1, 0.3),
         mass_durations=(0.6, 0.45),
+        hysteresis_tests=(),  # tests/test_identify_hysteresis.py has its own
     )
 
 

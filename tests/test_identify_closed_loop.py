@@ -13,6 +13,9 @@ from pm_axis.identify.compare import closed_loop  # noqa: E402
 def test_identified_controller_model_beats_the_datasheet_model_on_rig():
     data = identify.virtual_rig("rig", identify.experiments(), seed=0)
     model = identify.identify_rig(data)
+    # rig's muscles have no hysteresis: its tests (among the default programs) see none
+    assert model.hysteresis is None and "hysteresis" not in model.to_dict()
+    assert any(n.startswith("hysteresis: not seen by the hysteresis tests") for n in model.notes), model.notes
     rows = {name: (before, after) for name, before, after in closed_loop(model)}
     before, after = rows["rig"]
     assert after <= 0.65, f"rig with the identified model: {after:.3f} mm"

@@ -32,17 +32,19 @@ _DESCRIPTIONS = {
     "the model keys of a scenario's [plant] (fit), or rehearse both on a scenario's virtual rig (demo). The fits "
     "need scipy: pip install 'pm-axis[identify]'.",
     "experiments": "Writes one CSV file per test program (the column format `fit` reads) into DIR, created if "
-    "missing: force tests, valve fill and vent steps, closed-valve motions, constant-velocity and acceleration runs.",
+    "missing: force tests, valve fill and vent steps, closed-valve motions, constant-velocity and acceleration runs, "
+    "closed-loop sweeps, and hysteresis tests (contraction reversals of a filled muscle on the force bench).",
     "fit": "Fits recorded experiments and writes the model keys as TOML; prints every value with its standard "
     "error, each fit's residual checks and what the data did not determine. Each PATH is a folder (its *.csv "
     "experiments, each with its '# purpose:' line, and its *.mcap recordings of runs) or one such file. With "
-    "force tests every fit is made; from closed-loop runs alone (recordings) the force map's part that F_l - F_r "
-    "holds and the friction, the mass fixed, and no volume map or valve unless their experiments are given too "
-    "(docs/identify.md, From recordings).",
+    "force tests every fit is made, with hysteresis tests the muscles' force hysteresis too (the element count "
+    "and reference pressure fixed, the plant's defaults); from closed-loop runs alone (recordings) the force map's "
+    "part that F_l - F_r holds and the friction, the mass fixed, and no volume map or valve unless their experiments "
+    "are given too (docs/identify.md, From recordings).",
     "demo": "Identifies a scenario's plant from its virtual rig (the scenario's plant and measuring chain), "
     "prints true against fitted values, and runs the scenario's closed loop with the datasheet and with the "
-    "identified controller model. With --closed-loop-only from the closed-loop programs alone, as from "
-    "recordings of the runner.",
+    "identified controller model (without the hysteresis tests). With --closed-loop-only from the closed-loop "
+    "programs alone, as from recordings of the runner.",
 }
 
 
@@ -228,9 +230,12 @@ def _demo(args: argparse.Namespace) -> int:
 
     if not args.quiet:
         progress(f"identifying {sc.name} on its virtual rig ...")
-    # the force tests' route does not use the sweeps (purpose closed_loop); closed-loop only: no force test
+    # the force tests' route does not use the sweeps (purpose closed_loop); closed-loop only: no force test; the
+    # demo leaves the hysteresis tests out (`fit_hysteresis_of` runs them)
     progs = [
-        p for p in experiments() if (p.kind == "closed_loop" if args.closed_loop_only else p.purpose != "closed_loop")
+        p
+        for p in experiments(hysteresis_tests=())
+        if (p.kind == "closed_loop" if args.closed_loop_only else p.purpose != "closed_loop")
     ]
     data = virtual_rig(sc, progs, seed=args.seed)
     model = identify_rig(data)

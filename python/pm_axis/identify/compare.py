@@ -29,7 +29,8 @@ WORKING_RANGE = (X_RANGE, PRESSURE_LIMITS)
 
 
 def truth_of(scenario: Scenario | str | dict[str, Any]) -> dict[str, Any]:
-    """The model keys of a scenario's plant, presets resolved to coefficients."""
+    """The model keys of a scenario's plant, presets resolved to coefficients (``hysteresis`` its table, or None
+    for a plant without)."""
     p = as_scenario(scenario)["plant"]
     pre = _model.PRESETS
     fr = p.get("friction") or {"coulomb": 0.0, "static": 0.0, "stribeck_velocity": 0.02, "viscous": 0.0}
@@ -42,6 +43,7 @@ def truth_of(scenario: Scenario | str | dict[str, Any]) -> dict[str, Any]:
         "friction": dict(fr),
         "polytropic_exponent": p.get("polytropic_exponent", pre["polytropic_exponent"]),
         "temperature": p.get("temperature", pre["temperature"]),
+        "hysteresis": dict(p["hysteresis"]) if isinstance(p.get("hysteresis"), dict) else None,
     }
 
 
@@ -82,7 +84,8 @@ def volume_error(fitted: dict[str, Any], true: dict[str, Any]) -> float:
 def comparison(model: RigModel, truth: dict[str, Any]) -> list[tuple[str, float, float, float, str]]:
     """Rows (quantity, true, fitted, standard error, unit); the maps as their largest relative error. A model from
     motion alone has the force difference's error for the force map's, its fixed mass (no standard error) and
-    no rows for the fits it lacks."""
+    no rows for the fits it lacks; a model with a hysteresis fit has its slip force and deflection (true 0 and
+    nan for a plant without hysteresis)."""
     d = model.to_dict()
     se = model.std_errors()
     rows: list[tuple[str, float, float, float, str]] = []
@@ -113,6 +116,10 @@ def comparison(model: RigModel, truth: dict[str, Any]) -> list[tuple[str, float,
         )
     for k, u in (("coulomb", "N"), ("static", "N"), ("stribeck_velocity", "m/s"), ("viscous", "N s/m")):
         rows.append((f"friction {k}", truth["friction"][k], d["friction"][k], se["friction"][k], u))
+    if "hysteresis" in d:
+        th = truth.get("hysteresis") or {"force": 0.0, "deflection": float("nan")}
+        for k, u in (("force", "N"), ("deflection", "m")):
+            rows.append((f"hysteresis {k}", th[k], d["hysteresis"][k], se["hysteresis"][k], u))
     return rows
 
 

@@ -1,6 +1,7 @@
 """`identify_rig`: every fit in the order they depend on each other, giving a `RigModel`: the model keys of a
 scenario's ``[plant]`` (and of the controller's model): force map (4), volume map (2), mass (5), valve,
-supply pressure, friction, polytropic exponent and temperature of (3).
+supply pressure, friction, polytropic exponent and temperature of (3), and the muscles' force hysteresis when
+the data hold hysteresis tests.
 
 Two routes, by the data: with force tests (a load cell), every fit from its own experiments; without, from
 closed-loop runs of a free carriage alone (what recordings of the runner give): the force map's part that
@@ -11,6 +12,7 @@ if their experiments are there too (the model then leaves them out, and `RigMode
 from __future__ import annotations
 
 import copy
+import numbers
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -21,13 +23,14 @@ from ..scenario import Scenario
 from . import _model
 from .fit_force import fit_force_map, force_map_of
 from .fit_force_motion import MOTION_PURPOSES, fit_force_difference, split_motion_fit
+from .fit_hysteresis import DEFLECTION_RANGE, ELEMENTS, REFERENCE_PRESSURE, fit_hysteresis, hysteresis_of
 from .fit_motion import FRICTION_BOUNDS, fit_friction, fit_mass, friction_of, motion_covariance
 from .fit_result import FitResult
 from .fit_valve import fit_valve, valve_of
 from .fit_volume import DATASHEET_VOLUME, fit_volume_map, volume_map_of
 from .rigdata import RigData
 
-__all__ = ["RigModel", "identify_rig", "as_plant", "MODEL_KEYS"]
+__all__ = ["RigModel", "identify_rig", "as_plant", "MODEL_KEYS", "HYSTERESIS_SIGNIFICANCE"]
 
 #: The purposes the route with force tests needs, every one.
 _CSV_PURPOSES = ("force_map", "volume_map", "valve", "friction", "mass")
@@ -42,6 +45,8 @@ MODEL_KEYS = (
     "polytropic_exponent",
     "temperature",
 )
+#: A hysteresis fit whose slip force is below this many standard errors shows none: left out of the model.
+HYSTERESIS_SIGNIFICANCE = 3.0
 
 
 @dataclass
@@ -50,7 +55,8 @@ class RigModel:
 
     From closed-loop motion alone (no force test) the volume map and valve are None unless their experiments
     were there, ``mass`` is the fixed mass (kg) the force map and friction are relative to, and `notes` says
-    what was not fitted and why; `to_dict` then holds only what was identified."""
+    what was not fitted and why; `to_dict` then holds only what was identified. ``hysteresis`` is the muscles'
+    force hysteresis (`fit_hysteresis`) when the data held hysteresis tests that show one, else None."""
 
     force_map: FitResult
     volume_map: FitResult | None
@@ -61,6 +67,7 @@ class RigModel:
     temperature: float
     #: What the data did not determine, one line each (`summary` ends with them).
     notes: list[str] = field(default_factory=list)
+    hysteresis: FitResult | None = None
 
     @property
     def fits(self) -> dict[str, FitResult]:
@@ -71,6 +78,7 @@ class RigModel:
             "valve": self.valve,
             "friction": self.friction,
             "mass": self.mass,
+            "hysteresis": self.hysteresis,
         }
         return {k: f for k, f in out.items() if isinstance(f, FitResult)}
 
@@ -87,7 +95,8 @@ class RigModel:
     def to_dict(self) -> dict[str, Any]:
         """The model keys, usable as a scenario's ``plant`` or as the controller's model: every key the data
         determined (without a volume map and valve fit, neither they, the supply pressure nor the gas
-        constants of (3) they use)."""
+        constants of (3) they use; ``hysteresis = {force, deflection, elements, reference_pressure}`` when
+        fitted)."""
         out: dict[str, Any] = {"force_map": force_map_of(self.force_map)}
         if self.volume_map is not None:
             out["volume_map"] = volume_map_of(self.volume_map)
@@ -98,6 +107,8 @@ class RigModel:
         if self.volume_map is not None or self.valve is not None:
             out["polytropic_exponent"] = float(self.polytropic_exponent)
             out["temperature"] = float(self.temperature)
+        if self.hysteresis is not None:
+            out["hysteresis"] = hysteresis_of(self.hysteresis)
         return out
 
     def std_errors(self) -> dict[str, dict[str, float]]:
@@ -106,7 +117,8 @@ class RigModel:
 
     def warnings(self) -> list[str]:
         """What makes a fit doubtful: residuals that are not white (`FitResult.checks`) and values outside the
-        model's assumptions (static friction below Coulomb's, a value at a nonzero bound of its fit)."""
+        model's assumptions (static friction below Coulomb's, a value at a nonzero bound of its fit, a
+        hysteresis deflection at an end of its search)."""
         out = [w for k, f in self.fits.items() for w in f.checks(k)]
         fr = self.friction.as_dict()
         if fr["static"] < fr["coulomb"] - 3 * self.friction.std_error("static"):
@@ -118,6 +130,13 @@ class RigModel:
             v = fr[name]
             if (lo > 0 and v <= lo * (1 + 1e-6)) or v >= hi * (1 - 1e-6):  # 0 is a physical value
                 out.append(f"friction: {name} {v:.3g} at a bound of its fit ({lo:g}..{hi:g})")
+        if self.hysteresis is not None:
+            d, (lo, hi) = self.hysteresis.value("deflection"), DEFLECTION_RANGE
+            if d <= lo * (1 + 1e-6) or d >= hi * (1 - 1e-6):
+                out.append(
+                    f"hysteresis: deflection {d:.3g} m at an end of its search ({lo:g}..{hi:g} m): the reversals do "
+                    "not determine it (amplitudes below and above it are needed)"
+                )
         return out
 
     def to_toml(self, path: str | Path | None = None, section: str | None = None) -> str:
@@ -128,8 +147,17 @@ class RigModel:
         return text
 
     def summary(self) -> str:
-        """Every fit's values, standard errors and residual RMS, then the `notes`."""
-        return "\n".join([f"{k}:\n{f.summary()}" for k, f in self.fits.items()] + [f"note: {n}" for n in self.notes])
+        """Every fit's values, standard errors and residual RMS (and the hysteresis' fixed element count and
+        reference pressure), then the `notes`."""
+        rows = []
+        for k, f in self.fits.items():
+            rows.append(f"{k}:\n{f.summary()}")
+            if k == "hysteresis":
+                rows.append(
+                    f"  elements {int(f.fixed['elements'])}, reference_pressure {f.fixed['reference_pressure']:g} Pa "
+                    "(fixed)"
+                )
+        return "\n".join(rows + [f"note: {n}" for n in self.notes])
 
     def report(self, path: str | Path) -> None:
         """A figure: data against fitted model for each experiment, with residuals (needs matplotlib)."""
@@ -145,6 +173,8 @@ def identify_rig(
     temperature: float = _model.PRESETS["temperature"],
     prior_mass: float = 30.0,
     base_force_map: str | Mapping[str, Sequence[float]] = "datasheet",
+    hysteresis_elements: int = ELEMENTS,
+    hysteresis_reference_pressure: float = REFERENCE_PRESSURE,
 ) -> RigModel:
     """Identify the rig from its recorded experiments (one `RigData` each).
 
@@ -153,13 +183,18 @@ def identify_rig(
     datasheet muscle's), valve (with that volume), force map (force tests), friction (with the force map and
     ``prior_mass``), mass (with force map and friction), then friction and mass once more with the fitted
     mass; the covariance of friction and mass is their joint one (`motion_covariance`). Runs of purpose
-    ``closed_loop`` are not used on this route.
+    ``closed_loop`` are not used on this route. With hysteresis tests (purpose ``hysteresis``) the muscles'
+    force hysteresis too, after the force map (`fit_hysteresis`, on the force map fitted, with
+    ``hysteresis_elements`` elements and its slip force at ``hysteresis_reference_pressure``): in the model if
+    its slip force is at least `HYSTERESIS_SIGNIFICANCE` standard errors, else left out with a note (the tests
+    show no hysteresis); friction and mass then take the muscle forces less the hysteresis along the runs.
 
     Without force tests, from closed-loop runs (purposes ``friction``, ``mass``, ``closed_loop``; recordings):
     the force map's part the force difference F_l - F_r determines and the friction, jointly
     (`fit_force_difference`), with the mass fixed at ``prior_mass`` and the rest of the force map
     ``base_force_map``'s; the volume map and valve as above if their experiments are among the data, else left
-    out of the model (`RigModel.notes` says what was not fitted).
+    out of the model (`RigModel.notes` says what was not fitted). Hysteresis tests need the force tests' map:
+    on this route they are refused.
     """
     if not datasets:
         raise InvalidInput("datasets: no experiments given")
@@ -176,13 +211,29 @@ def identify_rig(
         vol = fit_volume_map(datasets, reference_volume, polytropic_exponent)
         valve = fit_valve(datasets, vol, polytropic_exponent, temperature)
         fmap = fit_force_map(datasets)
-        fric = fit_friction(datasets, fmap, prior_mass)
-        mass = fit_mass(datasets, fmap, fric)
-        fric = fit_friction(datasets, fmap, mass)
-        mass = fit_mass(datasets, fmap, fric)
-        cov = motion_covariance(datasets, fmap, fric, mass)
+        notes: list[str] = []
+        hyst = None
+        if "hysteresis" in have:
+            hyst = fit_hysteresis(datasets, hysteresis_elements, hysteresis_reference_pressure, force_map=fmap)
+            fs, se = hyst.value("force"), hyst.std_error("force")
+            if not fs >= HYSTERESIS_SIGNIFICANCE * se:
+                notes.append(
+                    f"hysteresis: not seen by the hysteresis tests (slip force {fs:.3g} +- {se:.2g} N, below "
+                    f"{HYSTERESIS_SIGNIFICANCE:g} standard errors): left out of the model"
+                )
+                hyst = None
+        fric = fit_friction(datasets, fmap, prior_mass, hysteresis=hyst)
+        mass = fit_mass(datasets, fmap, fric, hysteresis=hyst)
+        fric = fit_friction(datasets, fmap, mass, hysteresis=hyst)
+        mass = fit_mass(datasets, fmap, fric, hysteresis=hyst)
+        cov = motion_covariance(datasets, fmap, fric, mass, hysteresis=hyst)
         fric.covariance, mass.covariance = cov[:4, :4], cov[4:, 4:]
-        return RigModel(fmap, vol, valve, fric, mass, n, temp)
+        return RigModel(fmap, vol, valve, fric, mass, n, temp, notes, hyst)
+    if "hysteresis" in have:
+        raise InvalidInput(
+            "datasets: hysteresis tests need the force map of force tests (purpose force_map) beside them; from "
+            "closed-loop runs alone the map's part even about mid-stroke is not identified"
+        )
     return _from_motion(datasets, reference_volume, n, temp, float(prior_mass), base_force_map)
 
 
@@ -227,7 +278,9 @@ def as_plant(model: Mapping[str, Any], base: Mapping[str, Any] | None = None) ->
 def _value(v: Any) -> str:
     if isinstance(v, bool):
         return "true" if v else "false"
-    if isinstance(v, int | float):
+    if isinstance(v, numbers.Integral):  # an element count: TOML's integer
+        return str(int(v))
+    if isinstance(v, numbers.Real):
         return repr(float(v))
     if isinstance(v, str):
         return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
