@@ -210,6 +210,8 @@ def test_bad_input_is_named() -> None:
         identify.fit_hysteresis(good, reference_pressure=-1.0)
     with pytest.raises(pm_axis.InvalidInput, match="force_map: no force test among the experiments"):
         identify.fit_hysteresis(good[-2:])
+    with pytest.raises(pm_axis.InvalidInput, match="force_map: fbar and f must be 4 finite coefficients each"):
+        identify.fit_hysteresis(good, force_map={"fbar": [1e-3, 0.0, 0.0], "f": [0.0] * 4})
     # hysteresis tests with closed-loop runs alone (no force test): refused by identify_rig
     motion = [p for p in short_programs() if p.purpose in ("friction", "mass")]
     with pytest.raises(pm_axis.InvalidInput, match="hysteresis tests need the force map of force tests"):

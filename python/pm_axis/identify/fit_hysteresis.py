@@ -141,11 +141,12 @@ def _force_map(
     if force_map is None:
         force_map = fit_force_map(datasets)
     if isinstance(force_map, FitResult):
-        return np.asarray(force_map.values, dtype=np.float64), force_map.covariance
-    coef = np.array([*force_map["fbar"], *force_map["f"]], dtype=np.float64)
+        coef, cov = np.asarray(force_map.values, dtype=np.float64), force_map.covariance
+    else:
+        coef, cov = np.array([*force_map["fbar"], *force_map["f"]], dtype=np.float64), None
     if coef.shape != (8,) or not np.all(np.isfinite(coef)):
-        raise InvalidInput("force_map: fbar and f must be 4 finite coefficients each")
-    return coef, None
+        raise InvalidInput("force_map: fbar and f must be 4 finite coefficients each (a force-map fit or {fbar, f})")
+    return coef, cov
 
 
 def _search(cost: Callable[[float], float], lo: float, hi: float, n: int = 0) -> float:
@@ -279,7 +280,9 @@ def fit_hysteresis_of(
     """The hysteresis of ``scenario``'s plant identified on its virtual rig: the force tests and hysteresis
     tests of `experiments` recorded through its measurement chain (noise seeded by ``seed``), the force map
     and then the hysteresis fitted (`fit_hysteresis`); returns ``{force, deflection, elements,
-    reference_pressure}``, the table of ``[controller.model] hysteresis``."""
+    reference_pressure}``, the table of ``[controller.model] hysteresis`` (for a plant without hysteresis a force
+    near 0, negative ones as 0, and a deflection the tests do not determine). The standard errors:
+    `fit_hysteresis` on ``virtual_rig(scenario, programs, seed)`` with the same programs."""
     progs = [p for p in experiments() if p.purpose in ("force_map", "hysteresis")]
     data = virtual_rig(scenario, progs, seed=seed)
     return hysteresis_of(fit_hysteresis(data, elements, reference_pressure))
