@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 import pm_axis
+import pm_axis.faults
 from pm_axis import InvalidInput, Scenario
 from pm_axis.learning_study import HELD_OUT, force_difference_error
 
@@ -73,10 +74,12 @@ def test_the_estimates_over_time_and_within_their_bounds() -> None:
         assert series[-1] == pytest.approx(r.learned["values"][name])
     counts = r.learned["counts"]
     assert counts["updates"] > 1000 and counts["rejected"] == 0 and counts["unexcited"] > 0
-    # Nothing is learned while the carriage holds still: the Coulomb force does not move at rest.
-    still = np.abs(r.v) < 1e-3
-    held = still[1:] & still[:-1]
-    assert np.abs(np.diff(r.learning["coulomb"]))[held].max() < 0.05
+    # Nothing is learned while the carriage holds still: once it has rested for 0.2 s (the filters' five
+    # time constants), no value moves.
+    rest = np.convolve((np.abs(r.v) < 1e-3).astype(float), np.ones(40), mode="full")[: r.v.size] == 40
+    assert rest.sum() > 1000
+    for name, series in r.learning.items():
+        assert np.all(np.diff(series)[rest[1:]] == 0.0), name
     ctrl = pm_axis.AxisController(sc)
     ctrl.reset(ctrl.start_state()[:4])
     status = ctrl.learning()
@@ -152,3 +155,9 @@ def test_bad_learning_and_hysteresis_keys_name_the_key(controller: dict[str, obj
     with pytest.raises(InvalidInput) as e:
         pm_axis.simulate(Scenario.builtin("rig").replace(controller=controller))
     assert key in str(e.value)
+
+
+@pytest.mark.parametrize("case", pm_axis.faults.CASES, ids=lambda c: c.name)
+def test_the_fault_matrix_holds_every_rule_with_learning_on(case: pm_axis.faults.Case) -> None:
+    row = pm_axis.faults.run_case(case, controller=LEARN)
+    assert row.violations() == [], row

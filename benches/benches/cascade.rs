@@ -11,8 +11,8 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use pm_core::cascade::{start_state, AxisController, CascadeConfig};
-use pm_core::nmpc::{Discretisation, Initialisation, NmpcConfig};
 use pm_core::learning::LearningConfig;
+use pm_core::nmpc::{Discretisation, Initialisation, NmpcConfig};
 use pm_core::params::{HysteresisParams, PlantParams};
 use pm_core::plant::Plant;
 use pm_core::pressure::{PressureOptions, PressureTuning};

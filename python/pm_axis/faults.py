@@ -119,9 +119,11 @@ CASES: tuple[Case, ...] = (
 )
 
 
-def matrix_scenario(case: Case, supervisor: bool) -> Scenario:
-    """The ``rig`` scenario on the matrix's trajectory with the case's fault, recorded every 1 ms."""
+def matrix_scenario(case: Case, supervisor: bool, controller: dict[str, Any] | None = None) -> Scenario:
+    """The ``rig`` scenario on the matrix's trajectory with the case's fault, recorded every 1 ms (and the
+    ``[controller]`` keys ``controller``, e.g. learning on)."""
     return Scenario.builtin("rig").replace(
+        controller=controller or {},
         name=f"rig, {case.name}",
         trajectory=TRAJECTORY,
         duration=DURATION,
@@ -276,9 +278,10 @@ def _row(case: Case, on: SimResult, off: SimResult) -> Row:
     )
 
 
-def run_case(case: Case) -> Row:
-    """One case, with the supervisor on and off."""
-    return _row(case, simulate(matrix_scenario(case, True)), simulate(matrix_scenario(case, False)))
+def run_case(case: Case, controller: dict[str, Any] | None = None) -> Row:
+    """One case, with the supervisor on and off (and the ``[controller]`` keys ``controller``)."""
+    on, off = (simulate(matrix_scenario(case, s, controller)) for s in (True, False))
+    return _row(case, on, off)
 
 
 def run_matrix(progress: Callable[[str], None] | None = None) -> list[Row]:

@@ -9,7 +9,8 @@
 //! filtered sample, if the filtered speed is at least `excitation` (no drift while the axis holds still),
 //! no hold is on (supervisor level 2 and above, a non-finite measurement, the filters settling after a
 //! start or a hold) and the result is finite and a model the controller can use (Fbar > 0 on the stroke,
-//! a friction the NMPC's sample time admits); it is clamped into the parameters' bounds. Nothing grows:
+//! a friction the NMPC's sample time admits); the model in use is the estimate projected into the
+//! parameters' bounds. Nothing grows:
 //! the RLS has fixed size ([`rls::N_MAX`]).
 
 mod basis;
