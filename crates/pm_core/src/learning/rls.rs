@@ -5,6 +5,10 @@
 //! Forgetting divides the covariance by `lambda` at each update; in directions the samples do not excite
 //! it would grow without end (wind-up). It is skipped whenever it would take the covariance's trace above
 //! the prior's, which bounds P.
+//!
+//! The projection clamps each member into its bounds; an update whose clamped estimate fits its own
+//! sample worse than the estimate before it is refused (clamped one by one, correlated members can leave
+//! a model far from every sample).
 
 /// Most parameters learned at once.
 pub const N_MAX: usize = 10;
@@ -23,7 +27,8 @@ pub struct Rls {
 pub enum Update {
     /// Taken.
     Taken,
-    /// Refused: a non-finite or degenerate result; nothing changed.
+    /// Refused: a non-finite or degenerate result, or a projection into the bounds that fits the sample
+    /// worse than no update; nothing changed.
     Rejected,
 }
 
@@ -94,8 +99,18 @@ impl Rls {
         // scaled: with forgetting the old information weighs lambda, so the sample counts 1/lambda more.
         let den_f = if forget { lambda + quad } else { den };
         let mut theta = self.theta;
+        let mut clamped = false;
         for i in 0..n {
-            theta[i] = (self.theta[i] + pphi[i] * err / den_f).clamp(lo[i], hi[i]);
+            let free = self.theta[i] + pphi[i] * err / den_f;
+            theta[i] = free.clamp(lo[i], hi[i]);
+            clamped |= theta[i] != free;
+        }
+        // The unclamped update always fits the sample better than the estimate before it. Clamping the
+        // members of correlated parameters one by one can leave a model far from the data (on `rig`, a
+        // payload of +10 kg during a move drove the force map to its bounds and the observer's estimate
+        // to 1000 N): such a projection is refused.
+        if clamped && (y - (0..n).map(|i| phi[i] * theta[i]).sum::<f64>()).abs() > err.abs() {
+            return Update::Rejected;
         }
         if forget {
             for i in 0..n {
