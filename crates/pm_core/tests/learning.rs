@@ -1,0 +1,976 @@
+//! Online learning of the carriage equation (5) (`[controller.learning]`, `pm_core::learning`): the RLS
+//! (exact on noiseless data, bounds, non-finite input, a bounded covariance without excitation), the
+//! basis (the starting model reproduced, the model force affine in the learned values), the estimator on
+//! a synthetic carriage that obeys (5) exactly (it learns the true F_l - F_r, no drift at rest, holds,
+//! non-finite samples), the scenario keys' errors, learning off as the paper's controller bit for bit,
+//! and the fault matrix with learning on (the supervisor's rules, the learned values in their bounds,
+//! no update while the supervisor holds).
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
+
+mod fault_common;
+use pm_core::cascade::{CascadeConfig, HysteresisModel};
+use pm_core::consts::DL_MAX;
+use pm_core::faults::Fault;
+use pm_core::learning::{
+    Basis, LearningConfig, Model, OnlineEstimator, Rls, Slot, Update, N_MAX, N_SLOTS,
+};
+use pm_core::limits::Section;
+use pm_core::metrics::Metrics;
+use pm_core::model::OBSERVER_FRICTION_SMOOTHING;
+use pm_core::params::{AxisModel, ForceMap, FrictionParams, HysteresisParams};
+use pm_core::scenario::SimConfig;
+use pm_core::scenario_file::{ConfigError, ScenarioFile};
+use pm_core::simulation::{simulate, simulate_with, Sample, SampleSink, SimOutput};
+use pm_core::trajectory::Reference;
+use pm_core::Error;
+
+/// Inner sample time, s.
+const DT: f64 = 1e-3;
+/// NMPC sample time of the default controller, s.
+const TS: f64 = 5e-3;
+
+/// SplitMix64: a deterministic source of uniform numbers.
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^= z >> 31;
+        (z >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.next()
+    }
+}
+
+// ---------------------------------------------------------------------------------------------------
+// RLS
+// ---------------------------------------------------------------------------------------------------
+
+fn padded(v: &[f64]) -> [f64; N_MAX] {
+    let mut out = [0.0; N_MAX];
+    out[..v.len()].copy_from_slice(v);
+    out
+}
+
+fn trace(rls: &Rls, n: usize) -> f64 {
+    (0..n).map(|i| rls.variance(i)).sum()
+}
+
+const WIDE_LO: [f64; N_MAX] = [-1e3; N_MAX];
+const WIDE_HI: [f64; N_MAX] = [1e3; N_MAX];
+
+/// `updates` noiseless samples `y = phi^T theta_true` with pseudo-random regressors of amplitude
+/// `amplitude` at forgetting factor `lambda`, starting at 0.
+fn learn(theta_true: &[f64], amplitude: f64, lambda: f64, updates: usize) -> Rls {
+    let n = theta_true.len();
+    let mut rls = Rls::new(n, &[0.0; N_MAX]);
+    let mut rng = Rng(7);
+    for _ in 0..updates {
+        let phi = padded(
+            &(0..n)
+                .map(|_| rng.uniform(-amplitude, amplitude))
+                .collect::<Vec<_>>(),
+        );
+        let y: f64 = (0..n).map(|i| phi[i] * theta_true[i]).sum();
+        assert_eq!(
+            rls.update(&phi, y, lambda, &WIDE_LO, &WIDE_HI),
+            Update::Taken
+        );
+    }
+    rls
+}
+
+/// From noiseless samples the RLS recovers the parameters: with forgetting the prior fades away and the
+/// estimate is exact to rounding; without, what remains is the prior's pull, `~ 1 / (samples x
+/// excitation)`.
+#[test]
+fn rls_recovers_known_parameters_from_noiseless_data() {
+    let truth = [1.5, -0.7, 0.3, 2.0, -4.0];
+    let forgetting = learn(&truth, 1.0, 0.98, 2000);
+    for (got, want) in forgetting.theta().iter().zip(&truth) {
+        assert!((got - want).abs() < 1e-9, "{:?}", forgetting.theta());
+    }
+    let plain = learn(&truth, 10.0, 1.0, 2000);
+    for (got, want) in plain.theta().iter().zip(&truth) {
+        assert!((got - want).abs() < 1e-4, "{:?}", plain.theta());
+    }
+    // The prior: after one sample the estimate is still near it.
+    let one = learn(&truth, 1.0, 1.0, 1);
+    assert!(one
+        .theta()
+        .iter()
+        .zip(&truth)
+        .any(|(g, w)| (g - w).abs() > 0.1));
+}
+
+/// Every estimate stays within `[lo, hi]`: a parameter whose true value is outside ends at the bound it
+/// crossed, the others inside theirs.
+#[test]
+fn rls_stays_within_its_bounds() {
+    let truth = [5.0, -3.0, 0.5];
+    let lo = padded(&[-1.0, -2.0, -1.0]);
+    let hi = padded(&[2.0, 1.0, 1.0]);
+    let mut rls = Rls::new(3, &[0.0; N_MAX]);
+    let mut rng = Rng(11);
+    for _ in 0..3000 {
+        let phi = padded(&[
+            rng.uniform(-1.0, 1.0),
+            rng.uniform(-1.0, 1.0),
+            rng.uniform(-1.0, 1.0),
+        ]);
+        let y: f64 = (0..3).map(|i| phi[i] * truth[i]).sum();
+        rls.update(&phi, y, 0.99, &lo, &hi);
+        for (i, th) in rls.theta().iter().enumerate() {
+            assert!(lo[i] <= *th && *th <= hi[i], "theta[{i}] = {th}");
+        }
+    }
+    // The two whose true values are outside end at (or next to) the bound they crossed.
+    assert!(rls.theta()[0] > 1.9, "{:?}", rls.theta());
+    assert!(rls.theta()[1] < -1.9, "{:?}", rls.theta());
+}
+
+/// The projection does not leave a model that fits the sample worse than no update: with two correlated
+/// parameters (learned along `phi = (1, 1)`), a sample that moves the first up and the second down, the
+/// first clamped at its bound, would leave only the second's move, away from the sample: refused, the
+/// state unchanged. A clamped update that still fits better is taken, at the bound.
+#[test]
+fn rls_refuses_a_projection_that_fits_the_sample_worse() {
+    let lo = padded(&[-1.0, -10.0]);
+    let hi = padded(&[0.0, 10.0]);
+    let mut rls = Rls::new(2, &[0.0; N_MAX]);
+    for _ in 0..200 {
+        assert_eq!(
+            rls.update(&padded(&[1.0, 1.0]), 0.0, 1.0, &lo, &hi),
+            Update::Taken
+        );
+    }
+    let before = rls;
+    let phi = padded(&[1.0, 0.1]);
+    assert_eq!(rls.update(&phi, 10.0, 1.0, &lo, &hi), Update::Rejected);
+    assert_eq!(rls, before);
+    // Unclamped (a wider bound) the same sample is taken and fitted better.
+    let mut free = before;
+    assert_eq!(
+        free.update(&phi, 10.0, 1.0, &WIDE_LO, &WIDE_HI),
+        Update::Taken
+    );
+    let fit = |r: &Rls| r.theta()[0] + 0.1 * r.theta()[1];
+    assert!((10.0 - fit(&free)).abs() < 10.0);
+    // Clamped, but still closer to the sample: taken, at the bound.
+    let mut down = before;
+    assert_eq!(down.update(&phi, -10.0, 1.0, &lo, &hi), Update::Taken);
+    assert_eq!(down.theta()[0], -1.0);
+    assert!((-10.0 - fit(&down)).abs() < 10.0, "{:?}", down.theta());
+}
+
+/// A non-finite sample (y or a regressor NaN or infinite) or one whose update overflows is rejected and
+/// leaves the state exactly as it was; regressors beyond the estimator's size are not read.
+#[test]
+fn rls_rejects_non_finite_input_and_keeps_its_state() {
+    let mut rls = learn(&[1.0, 2.0, 3.0], 1.0, 0.99, 50);
+    let before = rls;
+    let ok = padded(&[0.3, -0.2, 0.9]);
+    let mut bad = Vec::new();
+    for v in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+        bad.push((ok, v));
+        for i in 0..3 {
+            let mut phi = ok;
+            phi[i] = v;
+            bad.push((phi, 1.0));
+        }
+    }
+    // Finite, but phi^T P phi overflows.
+    bad.push((padded(&[1e200, 1e200, 1e200]), 1.0));
+    for (phi, y) in bad {
+        assert_eq!(
+            rls.update(&phi, y, 0.99, &WIDE_LO, &WIDE_HI),
+            Update::Rejected,
+            "{phi:?}, {y}"
+        );
+        assert_eq!(rls, before, "{phi:?}, {y}");
+    }
+    // A huge but finite sample: taken or refused, the estimate stays finite and within its bounds.
+    let mut huge = rls;
+    huge.update(&ok, f64::MAX, 0.99, &WIDE_LO, &WIDE_HI);
+    assert!(huge.theta().iter().all(|t| t.is_finite() && t.abs() <= 1e3));
+    // Entries past n are not part of the sample.
+    let mut tail = ok;
+    tail[3] = f64::NAN;
+    tail[N_MAX - 1] = f64::INFINITY;
+    assert_eq!(
+        rls.update(&tail, 1.0, 0.99, &WIDE_LO, &WIDE_HI),
+        Update::Taken
+    );
+    assert!(rls.theta().iter().all(|t| t.is_finite()));
+}
+
+/// Long unexcited input with strong forgetting: without the trace bound the covariance of the directions
+/// no sample excites would grow as `lambda^-k` (here `0.9^-100000`); it never exceeds the prior's trace,
+/// and with zero regressors the estimate does not move. A constant regressor excites one direction: that
+/// one is learned, the rest stays bounded.
+#[test]
+fn rls_covariance_stays_bounded_without_excitation() {
+    let n = 4;
+    let theta0 = padded(&[0.5, -0.5, 1.0, 2.0]);
+    let lambda = 0.9;
+    let prior = trace(&Rls::new(n, &theta0), n);
+    assert_eq!(prior, n as f64);
+
+    let mut zero = Rls::new(n, &theta0);
+    for k in 0..100_000 {
+        zero.update(&[0.0; N_MAX], 0.0, lambda, &WIDE_LO, &WIDE_HI);
+        let t = trace(&zero, n);
+        assert!(t <= prior && t.is_finite(), "step {k}: trace {t}");
+    }
+    assert_eq!(zero.theta(), &theta0[..n]);
+
+    let c = padded(&[1.0, 0.5, -0.25, 2.0]);
+    let target = 3.0;
+    let mut constant = Rls::new(n, &theta0);
+    for k in 0..100_000 {
+        constant.update(&c, target, lambda, &WIDE_LO, &WIDE_HI);
+        let t = trace(&constant, n);
+        assert!(
+            t <= prior * (1.0 + 1e-12) && t.is_finite(),
+            "step {k}: trace {t}"
+        );
+        assert!((0..n).all(|i| constant.variance(i) >= 0.0), "step {k}");
+    }
+    // The excited direction is learned (slowly: the unexcited directions hold the trace, so forgetting
+    // seldom applies).
+    let fit: f64 = (0..n).map(|i| c[i] * constant.theta()[i]).sum();
+    assert!((fit - target).abs() < 1e-4, "c^T theta = {fit}");
+}
+
+// ---------------------------------------------------------------------------------------------------
+// Basis
+// ---------------------------------------------------------------------------------------------------
+
+/// The model force that the estimator's residual holds, `F_l - F_r - F_R(v) - (F_H,l - F_H,r)`, with
+/// `h_unit = (F_H,l - F_H,r) / F_s` (the observer's friction smoothing, as the controller forms it).
+fn model_force(m: &Model, [x, v, p_l, p_r]: [f64; 4], h_unit: f64) -> f64 {
+    m.axis.net_force(x, p_l, p_r)
+        - m.friction
+            .map_or(0.0, |f| f.smoothed(v, OBSERVER_FRICTION_SMOOTHING))
+        - m.hysteresis.map_or(0.0, |h| h.force * h_unit)
+}
+
+/// The starting models of the basis tests: the datasheet model bare, with the rig's friction, and the
+/// martens map with friction and a hysteresis.
+fn start_models() -> Vec<(&'static str, Model)> {
+    let martens = AxisModel {
+        force_map: ForceMap::MARTENS,
+        mass: 42.0,
+        ..AxisModel::NOMINAL
+    };
+    vec![
+        (
+            "nominal",
+            Model {
+                axis: AxisModel::NOMINAL,
+                friction: None,
+                hysteresis: None,
+            },
+        ),
+        (
+            "nominal, friction",
+            Model {
+                axis: AxisModel::NOMINAL,
+                friction: Some(FrictionParams::RIG),
+                hysteresis: None,
+            },
+        ),
+        (
+            "martens, friction, hysteresis",
+            Model {
+                axis: martens,
+                friction: Some(FrictionParams {
+                    coulomb: 9.0,
+                    static_force: 16.0,
+                    stribeck_velocity: 0.03,
+                    viscous: 80.0,
+                }),
+                hysteresis: Some(HysteresisParams {
+                    force: 40.0,
+                    ..HysteresisParams::DEFAULT
+                }),
+            },
+        ),
+    ]
+}
+
+/// A random point `(x, v, p_l, p_r)` of the stroke and `h_unit`.
+fn random_point(rng: &mut Rng) -> ([f64; 4], f64) {
+    (
+        [
+            rng.uniform(0.0, DL_MAX),
+            rng.uniform(-1.0, 1.0),
+            rng.uniform(1e5, 8e5),
+            rng.uniform(1e5, 8e5),
+        ],
+        rng.uniform(-2.0, 2.0),
+    )
+}
+
+/// `model_of(start_values)` is the starting model: its force F_l - F_r, friction (a friction of zero force
+/// where the model has none) and hysteresis reproduce the starting model's to rounding, whether the
+/// friction and hysteresis are learned or not, and its mass is the model's.
+#[test]
+fn the_start_values_give_the_starting_model() {
+    let mut rng = Rng(3);
+    for (name, start) in start_models() {
+        let basis = Basis::new(&start);
+        let values = basis.start_values();
+        for (fl, hl) in [(true, true), (false, false), (true, false), (false, true)] {
+            let m = basis.model_of(&values, fl, hl);
+            assert_eq!(m.axis.mass, start.axis.mass, "{name}");
+            assert_eq!(m.axis.volume, start.axis.volume, "{name}");
+            for _ in 0..500 {
+                let ([x, v, p_l, p_r], h) = random_point(&mut rng);
+                let want = start.axis.net_force(x, p_l, p_r);
+                let got = m.axis.net_force(x, p_l, p_r);
+                let scale = start.axis.force_map.force(x, p_l).abs()
+                    + start.axis.force_map.force(DL_MAX - x, p_r).abs();
+                assert!(
+                    (got - want).abs() <= 1e-12 * scale,
+                    "{name}: F_l - F_r {got} vs {want} at {x}, {p_l}, {p_r}"
+                );
+                let fr = |f: Option<FrictionParams>| {
+                    f.map_or(0.0, |f| f.smoothed(v, OBSERVER_FRICTION_SMOOTHING))
+                };
+                let (want, got) = (fr(start.friction), fr(m.friction));
+                assert!(
+                    (got - want).abs() <= 1e-12 * (1.0 + want.abs()),
+                    "{name}: friction {got} vs {want} at v = {v}"
+                );
+                let fh = |hy: Option<HysteresisParams>| hy.map_or(0.0, |p| p.force * h);
+                assert_eq!(fh(m.hysteresis), fh(start.hysteresis), "{name}");
+            }
+        }
+    }
+}
+
+/// What the estimator relies on: for any values, the model force of `model_of(values)` is its fixed
+/// part plus `sum(value_i regressor_i)` (the fixed part that of the starting values, the mass's
+/// regressor left 0 for the estimator's filtered acceleration), at random points of the stroke.
+#[test]
+fn the_model_force_is_affine_in_the_learned_values() {
+    let mut rng = Rng(5);
+    for (name, start) in start_models() {
+        let basis = Basis::new(&start);
+        let s = basis.start_values();
+        let m0 = basis.model_of(&s, true, true);
+        for _ in 0..200 {
+            let mut values = s;
+            for slot in Slot::ALL {
+                let i = slot as usize;
+                values[i] = match slot {
+                    Slot::Fbar0 | Slot::Fbar1 | Slot::Fbar2 | Slot::Fbar3 => {
+                        s[i] * rng.uniform(0.6, 1.6)
+                    }
+                    Slot::FOdd1 | Slot::FOdd3 => rng.uniform(-300.0, 300.0),
+                    Slot::Coulomb => rng.uniform(0.0, 30.0),
+                    Slot::Static => rng.uniform(-5.0, 10.0),
+                    Slot::Viscous => rng.uniform(0.0, 150.0),
+                    Slot::Hysteresis => rng.uniform(0.0, 100.0),
+                    Slot::Mass => rng.uniform(15.0, 60.0),
+                };
+            }
+            let m = basis.model_of(&values, true, true);
+            assert_eq!(m.axis.mass, values[Slot::Mass as usize]);
+            for _ in 0..20 {
+                let (meas, h) = random_point(&mut rng);
+                let mut g = [f64::NAN; N_SLOTS];
+                basis.regressors(meas, h, &mut g);
+                assert_eq!(g[Slot::Mass as usize], 0.0);
+                let fixed =
+                    model_force(&m0, meas, h) - (0..N_SLOTS).map(|i| s[i] * g[i]).sum::<f64>();
+                let sum: f64 = (0..N_SLOTS).map(|i| values[i] * g[i]).sum();
+                let scale: f64 = (0..N_SLOTS)
+                    .map(|i| (values[i] * g[i]).abs() + (s[i] * g[i]).abs())
+                    .sum::<f64>()
+                    + model_force(&m0, meas, h).abs();
+                let got = model_force(&m, meas, h);
+                assert!(
+                    (got - (fixed + sum)).abs() <= 1e-11 * scale,
+                    "{name}: {got} vs {} at {meas:?}, h {h}, values {values:?}",
+                    fixed + sum
+                );
+            }
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------------
+// The estimator on a synthetic carriage
+// ---------------------------------------------------------------------------------------------------
+
+/// The true axis of the synthetic carriage: the martens map, the nominal mass.
+const TRUTH: AxisModel = AxisModel {
+    force_map: ForceMap::MARTENS,
+    ..AxisModel::NOMINAL
+};
+
+/// A carriage that obeys (5) exactly, `m a = F_l - F_r - F_R(v)` with the martens force map (4) and the
+/// rig's friction (the plant's), measured without noise. The motion is persistently exciting: the
+/// position `0.155 + 0.1 sin(w1 t) + 0.012 sin(w2 t)` m (over [0.043, 0.267] m, up to 0.38 m/s), the mean
+/// pressure `3.7 + 1.4 sin(w3 t + 0.3)` bar, incommensurate frequencies; the pressure difference is what
+/// (5) needs. `hold_at` holds it still instead: at rest at that position, `F_l - F_r = 0`, the mean
+/// pressure still moving.
+fn carriage(t: f64, hold_at: Option<f64>) -> [f64; 4] {
+    let (w1, w2, w3) = (
+        2.0 * std::f64::consts::PI * 0.4,
+        2.0 * std::f64::consts::PI * 1.7,
+        2.0 * std::f64::consts::PI * 0.23,
+    );
+    let (x, v, a) = match hold_at {
+        Some(x) => (x, 0.0, 0.0),
+        None => (
+            0.155 + 0.1 * (w1 * t).sin() + 0.012 * (w2 * t).sin(),
+            0.1 * w1 * (w1 * t).cos() + 0.012 * w2 * (w2 * t).cos(),
+            -0.1 * w1 * w1 * (w1 * t).sin() - 0.012 * w2 * w2 * (w2 * t).sin(),
+        ),
+    };
+    let p_mean = 3.7e5 + 1.4e5 * (w3 * t + 0.3).sin();
+    let need = TRUTH.mass * a + FrictionParams::RIG.force(v);
+    // Fbar(x) p_l - f(x) - (Fbar(d - x) p_r - f(d - x)) = need, p_l + p_r = 2 p_mean.
+    let fm = &TRUTH.force_map;
+    let (bl, br) = (fm.fbar.eval(x), fm.fbar.eval(DL_MAX - x));
+    let p_l = (need + fm.f.eval(x) - fm.f.eval(DL_MAX - x) + br * 2.0 * p_mean) / (bl + br);
+    [x, v, p_l, 2.0 * p_mean - p_l]
+}
+
+/// The estimator fed as the controller feeds it: the controller's hysteresis model (the plant's
+/// defaults, its slip force learned from 0) on the measured contraction, the force of the model in use.
+struct Feeder {
+    est: OnlineEstimator,
+    hyst: HysteresisModel,
+}
+
+impl Feeder {
+    fn new(cfg: LearningConfig, start: &Model) -> Self {
+        let h = start.hysteresis.unwrap_or(HysteresisParams {
+            force: 0.0,
+            ..HysteresisParams::DEFAULT
+        });
+        Feeder {
+            est: OnlineEstimator::new(cfg, start, DT, TS).unwrap(),
+            hyst: HysteresisModel::new(h, DL_MAX),
+        }
+    }
+
+    fn observe(&mut self, meas: [f64; 4], hold: bool) -> bool {
+        let h = self.hyst.unit_net(meas[0], meas[2], meas[3], DL_MAX);
+        self.hyst.update(meas[0], DL_MAX);
+        let force = model_force(&self.est.model(), meas, h);
+        self.est.observe(meas, force, h, hold)
+    }
+
+    /// `seconds` of the carriage from `t0` (held at `hold_at`, if given), every sample with `hold`.
+    fn run(&mut self, t0: f64, seconds: f64, hold_at: Option<f64>, hold: bool) {
+        let n = (seconds / DT).round() as usize;
+        for k in 0..n {
+            self.observe(carriage(t0 + k as f64 * DT, hold_at), hold);
+        }
+    }
+}
+
+/// The controller's starting model of the synthetic tests: the datasheet model, no friction.
+fn datasheet() -> Model {
+    Model {
+        axis: AxisModel::NOMINAL,
+        friction: None,
+        hysteresis: None,
+    }
+}
+
+fn learning_on() -> LearningConfig {
+    LearningConfig {
+        enabled: true,
+        ..LearningConfig::OFF
+    }
+}
+
+/// The largest |F_l - F_r - (F_l - F_r)_true| of `model` over x in [0.02, 0.29] m and both pressures in
+/// [1.5, 6.5] bar, as a fraction of the largest |(F_l - F_r)_true| there.
+fn force_error(model: &AxisModel) -> f64 {
+    let (mut worst, mut span) = (0.0f64, 0.0f64);
+    for i in 0..=27 {
+        let x = 0.02 + 0.01 * f64::from(i);
+        for j in 0..=10 {
+            for k in 0..=10 {
+                let (p_l, p_r) = (1.5e5 + 0.5e5 * f64::from(j), 1.5e5 + 0.5e5 * f64::from(k));
+                let truth = TRUTH.net_force(x, p_l, p_r);
+                worst = worst.max((model.net_force(x, p_l, p_r) - truth).abs());
+                span = span.max(truth.abs());
+            }
+        }
+    }
+    worst / span
+}
+
+fn assert_within_bounds(est: &OnlineEstimator, what: &str) {
+    for s in Slot::ALL {
+        let v = est.values()[s as usize];
+        let [lo, hi] = est.bounds(s);
+        assert!(
+            v.is_finite() && lo <= v && v <= hi,
+            "{what}: {} = {v} outside [{lo}, {hi}]",
+            s.name()
+        );
+    }
+}
+
+/// On the synthetic carriage the estimator, starting from the datasheet model without friction, learns
+/// the true force F_l - F_r within 1 % over the working range (the datasheet model is 10 % off), the
+/// friction close to the rig's, no hysteresis.
+#[test]
+fn the_estimator_learns_the_true_force_of_a_synthetic_carriage() {
+    let mut f = Feeder::new(learning_on(), &datasheet());
+    let before = force_error(&f.est.model().axis);
+    let mut max_p: f64 = 0.0;
+    let mut min_p = f64::INFINITY;
+    for k in 0..120_000 {
+        let m = carriage(k as f64 * DT, None);
+        max_p = max_p.max(m[2]).max(m[3]);
+        min_p = min_p.min(m[2]).min(m[3]);
+        f.observe(m, false);
+        if k % 1000 == 0 {
+            assert_within_bounds(&f.est, "learning");
+        }
+    }
+    let m = f.est.model();
+    let after = force_error(&m.axis);
+    let c = f.est.counts();
+    let v = f.est.values();
+    println!(
+        "F_l - F_r error: start {:.2} %, learned {:.3} %; pressures [{:.2}, {:.2}] bar; counts {c:?}; friction {:?}, hysteresis {:?}",
+        before * 100.0,
+        after * 100.0,
+        min_p * 1e-5,
+        max_p * 1e-5,
+        m.friction,
+        m.hysteresis.map(|h| h.force)
+    );
+    assert!(
+        min_p > 1.2e5 && max_p < 7e5,
+        "the synthetic pressures [{min_p}, {max_p}] Pa are not physical"
+    );
+    assert!(before > 0.05, "the start is too close to learn anything");
+    assert!(after < 0.01, "learned F_l - F_r {:.3} % off", after * 100.0);
+    assert!(c.updates > 10_000, "{c:?}");
+    let fr = m.friction.unwrap();
+    assert!((fr.coulomb - 15.0).abs() < 1.5, "{fr:?}");
+    assert!((fr.viscous - 50.0).abs() < 5.0, "{fr:?}");
+    assert!(v[Slot::Hysteresis as usize] < 2.0, "{v:?}");
+    assert!(m.axis.validate(Section::ControllerModel).is_ok());
+}
+
+/// Learn for a while, then the same estimator in a second phase; returns it with its values after the
+/// first.
+fn learned_for(seconds: f64) -> (Feeder, [f64; N_SLOTS]) {
+    let mut f = Feeder::new(learning_on(), &datasheet());
+    f.run(0.0, seconds, None, false);
+    let v = *f.est.values();
+    assert!(f.est.counts().updates > 0);
+    (f, v)
+}
+
+/// While the axis holds still (v = 0, the pressures still moving) no sample excites the estimate: no
+/// update, every value unchanged bit for bit, the update instants counted as unexcited.
+#[test]
+fn the_estimator_does_not_drift_while_the_axis_holds_still() {
+    let (mut f, _) = learned_for(10.0);
+    // The carriage stops where it is (the filtered speed falls below the excitation within 0.15 s).
+    let x = carriage(10.0, None)[0];
+    f.run(10.0, 0.5, Some(x), false);
+    let (c0, v) = (f.est.counts(), *f.est.values());
+    f.run(10.5, 20.0, Some(x), false);
+    let c = f.est.counts();
+    assert_eq!(c.updates, c0.updates, "{c:?}");
+    assert_eq!(c.unexcited, c0.unexcited + 4000, "{c:?}");
+    assert_eq!(f.est.values(), &v);
+    // Moving again, it learns again.
+    f.run(30.5, 2.0, None, false);
+    assert!(f.est.counts().updates > c.updates);
+}
+
+/// `hold = true` stops the updates while the carriage moves (the update instants counted as held), the
+/// values unchanged; released, the estimator learns again once its filters settled.
+#[test]
+fn a_hold_stops_the_updates() {
+    let (mut f, v) = learned_for(10.0);
+    let c0 = f.est.counts();
+    for k in 0..5000 {
+        assert!(!f.observe(carriage(10.0 + k as f64 * DT, None), true));
+    }
+    let c = f.est.counts();
+    assert_eq!(c.updates, c0.updates, "{c:?}");
+    assert_eq!(c.held, c0.held + 1000, "{c:?}");
+    assert_eq!(f.est.values(), &v);
+    f.run(15.0, 2.0, None, false);
+    assert!(f.est.counts().updates > c.updates);
+}
+
+/// A non-finite measurement, force or hysteresis regressor is ignored (no change, false) and does not
+/// reach the filters: the values stay finite and within their bounds, and learning goes on after it.
+#[test]
+fn a_non_finite_sample_is_ignored() {
+    let (mut f, v) = learned_for(10.0);
+    let meas = carriage(10.0, None);
+    let h = f.hyst.unit_net(meas[0], meas[2], meas[3], DL_MAX);
+    let force = model_force(&f.est.model(), meas, h);
+    let c0 = f.est.counts();
+    for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+        for i in 0..4 {
+            let mut m = meas;
+            m[i] = bad;
+            assert!(!f.est.observe(m, force, h, false));
+            assert_eq!(f.est.values(), &v);
+        }
+        assert!(!f.est.observe(meas, bad, h, false));
+        assert!(!f.est.observe(meas, force, bad, false));
+        assert_eq!(f.est.values(), &v);
+    }
+    assert_eq!(f.est.counts().updates, c0.updates);
+    let c1 = f.est.counts();
+    f.run(10.0, 5.0, None, false);
+    assert!(f.est.counts().updates > c1.updates);
+    assert_within_bounds(&f.est, "after non-finite samples");
+    assert!(force_error(&f.est.model().axis) < force_error(&datasheet().axis));
+}
+
+// ---------------------------------------------------------------------------------------------------
+// Scenario keys
+// ---------------------------------------------------------------------------------------------------
+
+/// The key a refused scenario names.
+fn refused_key(toml: &str) -> String {
+    match ScenarioFile::from_toml(toml) {
+        Ok(_) => panic!("accepted:\n{toml}"),
+        Err(ConfigError::Core(Error::InvalidInput { field, .. })) => field.to_string(),
+        Err(ConfigError::Invalid(m)) => m.split(':').next().unwrap_or("").to_string(),
+        Err(e) => panic!("{e:?} for\n{toml}"),
+    }
+}
+
+#[test]
+fn bad_learning_and_hysteresis_keys_are_refused_naming_the_key() {
+    let on = "base = \"rig\"\n[controller.learning]\nenabled = true\n";
+    let cases: Vec<(String, &str)> = vec![
+        // Bounds that exclude the model's value (the datasheet model, no friction, no hysteresis).
+        (
+            format!("{on}[controller.learning.bounds]\nfbar = [1.1, 2.0]\n"),
+            "controller.learning.bounds.fbar",
+        ),
+        (
+            format!("{on}[controller.learning.bounds]\nfbar = [2.0, 0.5]\n"),
+            "controller.learning.bounds.fbar",
+        ),
+        (
+            format!("{on}[controller.learning.bounds]\nf_odd = [1.0, 50.0]\n"),
+            "controller.learning.bounds.f_odd",
+        ),
+        (
+            format!("{on}[controller.learning.bounds]\ncoulomb = [1.0, 5.0]\n"),
+            "controller.learning.bounds.coulomb",
+        ),
+        (
+            format!("{on}[controller.learning.bounds]\nstatic_excess = [1.0, 5.0]\n"),
+            "controller.learning.bounds.static_excess",
+        ),
+        (
+            format!("{on}[controller.learning.bounds]\nviscous = [10.0, 20.0]\n"),
+            "controller.learning.bounds.viscous",
+        ),
+        (
+            format!("{on}[controller.learning.bounds]\nhysteresis = [10.0, 20.0]\n"),
+            "controller.learning.bounds.hysteresis",
+        ),
+        (
+            format!("{on}force_map = false\nmass = true\n[controller.learning.bounds]\nmass = [40.0, 50.0]\n"),
+            "controller.learning.bounds.mass",
+        ),
+        // The model's friction is outside a bound given.
+        (
+            format!("{on}[controller.learning.bounds]\ncoulomb = [0.0, 10.0]\n[controller.model]\nfriction = true\n"),
+            "controller.learning.bounds.coulomb",
+        ),
+        (format!("{on}forgetting_factor = 0.0\n"), "controller.learning.forgetting_factor"),
+        (format!("{on}forgetting_factor = 1.5\n"), "controller.learning.forgetting_factor"),
+        (
+            "base = \"rig\"\n[controller.learning]\nforgetting_factor = 1.5\n".into(),
+            "controller.learning.forgetting_factor",
+        ),
+        (format!("{on}mass = true\n"), "controller.learning.mass"),
+        (format!("{on}update_interval = 2.5e-3\n"), "controller.learning.update_interval"),
+        (format!("{on}update_interval = 5e-4\n"), "controller.learning.update_interval"),
+        (
+            format!("{on}force_map = false\nfriction = false\nhysteresis = false\nmass = false\n"),
+            "controller.learning.enabled",
+        ),
+        (
+            "base = \"rig\"\n[controller.model.hysteresis]\nforce = -1.0\n".into(),
+            "controller.model.hysteresis.force",
+        ),
+        (
+            "base = \"rig\"\n[controller.model.hysteresis]\nelements = 0\n".into(),
+            "controller.model.hysteresis.elements",
+        ),
+        (
+            "base = \"rig\"\n[controller.model.hysteresis]\nelements = 65\n".into(),
+            "controller.model.hysteresis.elements",
+        ),
+        (
+            "base = \"rig\"\n[controller.model.hysteresis]\ndeflection = 0.0\n".into(),
+            "controller.model.hysteresis.deflection",
+        ),
+    ];
+    let mut wrong = Vec::new();
+    for (toml, key) in &cases {
+        let got = refused_key(toml);
+        if got != *key {
+            wrong.push(format!("{key}: named {got:?} for\n{toml}"));
+        }
+    }
+    assert!(wrong.is_empty(), "{}", wrong.join("\n"));
+    // The same settings within their ranges are accepted.
+    for ok in [
+        format!("{on}[controller.learning.bounds]\nfbar = [0.9, 1.1]\ncoulomb = [0.0, 5.0]\n"),
+        format!("{on}forgetting_factor = 1.0\nupdate_interval = 2e-3\n"),
+        format!("{on}force_map = false\nmass = true\n"),
+        format!("{on}force_map = false\nfriction = false\nhysteresis = true\n"),
+        "base = \"rig\"\n[controller.model.hysteresis]\nforce = 0.0\nelements = 64\n".into(),
+    ] {
+        if let Err(e) = ScenarioFile::from_toml(&ok) {
+            panic!("{e} for\n{ok}");
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------------
+// Learning off is the paper's controller; on, it changes the run
+// ---------------------------------------------------------------------------------------------------
+
+/// A short trajectory over most of the stroke with a mean-pressure move, 6 s.
+const SHORT: &str = "duration = 6.0
+[trajectory]
+x0 = 0.155
+p_mean0 = 4e5
+[[trajectory.moves]]
+start = 0.5
+duration = 1.0
+x = 0.05
+[[trajectory.moves]]
+start = 2.0
+duration = 1.2
+x = 0.26
+[[trajectory.moves]]
+start = 2.5
+duration = 1.0
+p_mean = 4.6e5
+[[trajectory.moves]]
+start = 4.0
+duration = 1.0
+x = 0.155
+";
+
+fn run_toml(toml: &str) -> SimOutput {
+    let s = ScenarioFile::from_toml(toml).unwrap_or_else(|e| panic!("{e}\n{toml}"));
+    let r = Reference::from_moves(s.moves, s.sim.controller.inner_sample_time).unwrap();
+    simulate(&s.sim, r).unwrap()
+}
+
+fn metric_bits(m: &Metrics) -> [u64; 5] {
+    [
+        m.max_abs_ex_mm,
+        m.rms_ex_mm,
+        m.max_abs_ep_bar,
+        m.ss_abs_ex_mm,
+        m.ss_abs_ep_bar,
+    ]
+    .map(f64::to_bits)
+}
+
+/// `[controller.learning] enabled = false` and the table absent run the same controller, bit for bit
+/// (every metric and every recorded array), without learned values; with learning on the run differs and
+/// `SimOutput.learned` holds what was learned.
+#[test]
+fn learning_off_is_the_paper_controller_and_on_changes_the_run() {
+    let base = format!("base = \"rig\"\n{SHORT}");
+    let absent = run_toml(&base);
+    let off = run_toml(&format!("{base}[controller.learning]\nenabled = false\n"));
+    let on = run_toml(&format!("{base}[controller.learning]\nenabled = true\n"));
+    assert_eq!(metric_bits(&off.metrics), metric_bits(&absent.metrics));
+    assert_eq!(off.metrics, absent.metrics);
+    for (a, b) in [
+        (&off.x, &absent.x),
+        (&off.valve_l, &absent.valve_l),
+        (&off.valve_r, &absent.valve_r),
+        (&off.f_hat, &absent.f_hat),
+        (&off.p_l_des, &absent.p_l_des),
+    ] {
+        assert_eq!(
+            a.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+            b.iter().map(|x| x.to_bits()).collect::<Vec<_>>()
+        );
+    }
+    assert!(off.learned.is_none() && absent.learned.is_none());
+    assert!(off.learning.is_empty());
+    println!(
+        "max |e_x|: off {:.3} mm, on {:.3} mm",
+        off.metrics.max_abs_ex_mm, on.metrics.max_abs_ex_mm
+    );
+    assert_ne!(metric_bits(&on.metrics), metric_bits(&off.metrics));
+    let learned = on.learned.expect("learned values with learning on");
+    assert!(learned.counts.updates > 0, "{:?}", learned.counts);
+    assert_eq!(on.learning.len(), on.t.len());
+    assert_eq!(on.learning.last(), Some(&learned.values));
+}
+
+// ---------------------------------------------------------------------------------------------------
+// Safe: the fault matrix with learning on
+// ---------------------------------------------------------------------------------------------------
+
+/// The default controller with learning on (its defaults).
+fn learning_controller() -> CascadeConfig {
+    CascadeConfig {
+        learning: learning_on(),
+        ..CascadeConfig::default()
+    }
+}
+
+/// The estimator `cfg` starts (for its bounds).
+fn estimator_of(cfg: &CascadeConfig) -> OnlineEstimator {
+    let start = Model {
+        axis: cfg.model.axis,
+        friction: cfg.model.friction,
+        hysteresis: cfg.hysteresis,
+    };
+    OnlineEstimator::new(
+        cfg.learning,
+        &start,
+        cfg.inner_sample_time,
+        cfg.nmpc.sample_time,
+    )
+    .unwrap()
+}
+
+/// Every case of the fault matrix with learning on and the supervisor on: the same rules hold (commands,
+/// pressures, end stops, the outcome of each fault kind, recovery), the estimator learned in every case,
+/// and every learned value at every sample is finite and within its bounds.
+#[test]
+fn the_fault_matrix_holds_with_learning_on() {
+    let controller = learning_controller();
+    let bounds = estimator_of(&controller);
+    let mut failures = Vec::new();
+    for c in fault_common::cases() {
+        let cfg = fault_common::sim_config(vec![c.fault], true, controller.clone());
+        let on = simulate(&cfg, fault_common::reference()).unwrap();
+        let learned = on.learned.expect("learned values");
+        println!(
+            "{:20} level {} | max ex {:.2} mm, 1 s after the end {:.3} mm | {:?}",
+            c.name,
+            on.metrics.supervisor_level_max,
+            on.metrics.max_abs_ex_mm,
+            fault_common::error_after(&c, &on),
+            learned.counts
+        );
+        failures.extend(fault_common::rule_failures(&c, &on));
+        if learned.counts.updates == 0 {
+            failures.push(format!("{}: nothing learned", c.name));
+        }
+        for (row, t) in on.learning.iter().zip(&on.t) {
+            for s in Slot::ALL {
+                let v = row[s as usize];
+                let [lo, hi] = bounds.bounds(s);
+                if !(v.is_finite() && lo <= v && v <= hi) {
+                    failures.push(format!(
+                        "{}: {} = {v} at {t} s outside [{lo}, {hi}]",
+                        c.name,
+                        s.name()
+                    ));
+                }
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{failures:#?}");
+}
+
+/// Records, every inner sample, the supervisor's level and the estimator's update count.
+#[derive(Default)]
+struct Updates(Vec<(f64, u8, u64)>);
+
+impl SampleSink for Updates {
+    fn sample(&mut self, s: &Sample<'_>) -> pm_core::Result<()> {
+        let sup = s.supervisor.expect("the supervisor runs");
+        let est = sup.controller().learning().expect("learning is on");
+        self.0.push((s.t, sup.level(), est.counts().updates));
+        Ok(())
+    }
+}
+
+/// The supervisor's hold: while it replaces a faulty sensor (level 2) the estimator takes no update,
+/// though the carriage moves at speed (faults whose readings stay finite, so that only the supervisor's
+/// hold keeps the replaced measurement out); it learns before and after.
+#[test]
+fn the_supervisor_holds_learning_during_a_sensor_fault() {
+    let controller = learning_controller();
+    for c in fault_common::cases()
+        .into_iter()
+        .filter(|c| ["stuck x short", "dropout x short", "dropout p_l short"].contains(&c.name))
+    {
+        let cfg: SimConfig = fault_common::sim_config(vec![c.fault], true, controller.clone());
+        let mut rec = Updates::default();
+        simulate_with(
+            &cfg,
+            fault_common::reference(),
+            &pm_core::cancel::Cancel::new(),
+            &mut rec,
+            false,
+        )
+        .unwrap();
+        let rows = &rec.0;
+        let mut at_level_2 = 0;
+        for w in rows.windows(2) {
+            let ((_, _, before), (t, level, now)) = (w[0], w[1]);
+            if level >= 2 {
+                at_level_2 += 1;
+                assert_eq!(
+                    now, before,
+                    "{}: an update at {t} s at level {level}",
+                    c.name
+                );
+            }
+        }
+        assert!(
+            at_level_2 >= 10,
+            "{}: {at_level_2} samples at level 2",
+            c.name
+        );
+        let first = rows.iter().position(|r| r.1 >= 2).unwrap();
+        let last = rows.iter().rposition(|r| r.1 >= 2).unwrap();
+        assert!(rows[first].2 > 0, "{}: nothing learned before", c.name);
+        assert!(
+            rows.last().unwrap().2 > rows[last].2,
+            "{}: nothing learned after",
+            c.name
+        );
+        let fault: Fault = c.fault;
+        println!(
+            "{}: level 2 over {} samples from {:.3} s (fault {:.3}..{:.3} s), updates {} -> {}",
+            c.name,
+            at_level_2,
+            rows[first].0,
+            fault.start,
+            fault.end,
+            rows[first].2,
+            rows.last().unwrap().2
+        );
+    }
+}
