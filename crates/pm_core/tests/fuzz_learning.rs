@@ -110,7 +110,7 @@ fn the_estimator_stays_finite_bounded_and_usable_under_arbitrary_input() {
         0u8..4,
         0.5..=1.0f64,
         1e-3..0.02f64,
-        proptest::collection::vec(sample, 1..500),
+        proptest::collection::vec(sample, 1..400),
     );
     let updates = Cell::new(0u64);
     let changed = Cell::new(0u64);

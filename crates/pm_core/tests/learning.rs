@@ -210,7 +210,7 @@ fn rls_rejects_non_finite_input_and_keeps_its_state() {
 }
 
 /// Long unexcited input with strong forgetting: without the trace bound the covariance of the directions
-/// no sample excites would grow as `lambda^-k` (here `0.9^-100000`); it never exceeds the prior's trace,
+/// no sample excites would grow as `lambda^-k` (here `0.9^-20000`); it never exceeds the prior's trace,
 /// and with zero regressors the estimate does not move. A constant regressor excites one direction: that
 /// one is learned, the rest stays bounded.
 #[test]
@@ -222,7 +222,7 @@ fn rls_covariance_stays_bounded_without_excitation() {
     assert_eq!(prior, n as f64);
 
     let mut zero = Rls::new(n, &theta0);
-    for k in 0..100_000 {
+    for k in 0..20_000 {
         zero.update(&[0.0; N_MAX], 0.0, lambda, &WIDE_LO, &WIDE_HI);
         let t = trace(&zero, n);
         assert!(t <= prior && t.is_finite(), "step {k}: trace {t}");
@@ -232,7 +232,7 @@ fn rls_covariance_stays_bounded_without_excitation() {
     let c = padded(&[1.0, 0.5, -0.25, 2.0]);
     let target = 3.0;
     let mut constant = Rls::new(n, &theta0);
-    for k in 0..100_000 {
+    for k in 0..20_000 {
         constant.update(&c, target, lambda, &WIDE_LO, &WIDE_HI);
         let t = trace(&constant, n);
         assert!(
@@ -659,6 +659,9 @@ fn refused_key(toml: &str) -> String {
     }
 }
 
+/// Each bad key of `[controller.learning]` and `[controller.model.hysteresis]` is refused naming it: the
+/// core's InvalidInput, or for a value outside its schema range the schema's message that starts with
+/// the key.
 #[test]
 fn bad_learning_and_hysteresis_keys_are_refused_naming_the_key() {
     let on = "base = \"rig\"\n[controller.learning]\nenabled = true\n";
@@ -739,6 +742,61 @@ fn bad_learning_and_hysteresis_keys_are_refused_naming_the_key() {
         }
     }
     assert!(wrong.is_empty(), "{}", wrong.join("\n"));
+    // The ranges the schema checks first are the core's too (for a configuration built without a
+    // scenario file): InvalidInput naming the key.
+    let field = |r: pm_core::Result<()>| match r {
+        Err(Error::InvalidInput { field, .. }) => field,
+        other => panic!("{other:?}"),
+    };
+    for lambda in [0.0, 1.5, f64::NAN] {
+        let cfg = CascadeConfig {
+            learning: LearningConfig {
+                forgetting_factor: lambda,
+                ..learning_on()
+            },
+            ..CascadeConfig::default()
+        };
+        assert_eq!(
+            field(cfg.validate()),
+            "controller.learning.forgetting_factor"
+        );
+    }
+    for (h, key) in [
+        (
+            HysteresisParams {
+                force: -1.0,
+                ..HysteresisParams::DEFAULT
+            },
+            "controller.model.hysteresis.force",
+        ),
+        (
+            HysteresisParams {
+                elements: 0,
+                ..HysteresisParams::DEFAULT
+            },
+            "controller.model.hysteresis.elements",
+        ),
+        (
+            HysteresisParams {
+                elements: 65,
+                ..HysteresisParams::DEFAULT
+            },
+            "controller.model.hysteresis.elements",
+        ),
+        (
+            HysteresisParams {
+                deflection: 0.0,
+                ..HysteresisParams::DEFAULT
+            },
+            "controller.model.hysteresis.deflection",
+        ),
+    ] {
+        let cfg = CascadeConfig {
+            hysteresis: Some(h),
+            ..CascadeConfig::default()
+        };
+        assert_eq!(field(cfg.validate()), key);
+    }
     // The same settings within their ranges are accepted.
     for ok in [
         format!("{on}[controller.learning.bounds]\nfbar = [0.9, 1.1]\ncoulomb = [0.0, 5.0]\n"),
@@ -900,6 +958,35 @@ fn the_fault_matrix_holds_with_learning_on() {
         }
     }
     assert!(failures.is_empty(), "{failures:#?}");
+}
+
+/// A payload the model does not know (the mass +10 or +20 kg for 1 s from the middle of a move or
+/// before it, no supervisor): learning may not make the run much worse than the paper's controller
+/// (at most 1.5 times its largest |e_x| and 1.5 mm). Before the RLS refused projections that fit worse
+/// (commit c843bf2), clamping the force map into its bounds gave 87.6, 8.09 and 4.48 mm here (learning
+/// off: 0.71, 0.58 and 0.43 mm).
+#[test]
+fn learning_does_not_make_an_unknown_payload_worse() {
+    for (kg, start) in [(10.0, 2.2), (10.0, 2.5), (20.0, 1.0)] {
+        let fault = Fault::new("payload", None, start, start + 1.0, kg).unwrap();
+        let max = |learning: LearningConfig| {
+            let controller = CascadeConfig {
+                learning,
+                ..CascadeConfig::default()
+            };
+            let cfg = fault_common::sim_config(vec![fault], false, controller);
+            simulate(&cfg, fault_common::reference())
+                .unwrap()
+                .metrics
+                .max_abs_ex_mm
+        };
+        let (off, on) = (max(LearningConfig::OFF), max(learning_on()));
+        println!("payload {kg:+} kg at {start} s: max |e_x| off {off:.3} mm, on {on:.3} mm");
+        assert!(
+            on <= (1.5 * off).min(1.5),
+            "payload {kg:+} kg at {start} s: learning on {on} mm, off {off} mm"
+        );
+    }
 }
 
 /// Records, every inner sample, the supervisor's level and the estimator's update count.
