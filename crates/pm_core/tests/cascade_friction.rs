@@ -7,9 +7,8 @@ mod cascade_common;
 use cascade_common::{five_seconds, measure, start_plant, DT};
 use pm_core::cascade::{AxisController, CascadeConfig, Inner, Outer};
 use pm_core::model::FEEDFORWARD_FRICTION_SMOOTHING;
-use pm_core::nmpc::{Discretisation, Initialisation, NmpcConfig};
+use pm_core::nmpc::{Discretisation, NmpcConfig};
 use pm_core::params::{FrictionParams, ModelParams, PlantParams};
-use pm_core::pressure::{PressureOptions, PressureTuning};
 use pm_core::Error;
 
 /// FNV-1a over the bits of every spool command, desired pressure, disturbance estimate and applied NMPC
@@ -91,22 +90,7 @@ fn path_configs() -> Vec<(&'static str, CascadeConfig)> {
         ),
         (
             "general euler",
-            CascadeConfig {
-                nmpc: NmpcConfig {
-                    intermediate_points: vec![5, 10],
-                    constraint_penalty: Some(1e-6),
-                    mean_pressure_weight: 1e-7,
-                    initialisation: Initialisation::InverseModel,
-                    iterations: 2,
-                    ..NmpcConfig::default()
-                },
-                // With intermediate points the default 80 1/s loops do not track (cascade_alloc.rs).
-                pressure: PressureOptions {
-                    tuning: PressureTuning::Bandwidth(400.0),
-                    ..PressureOptions::default()
-                },
-                ..CascadeConfig::default()
-            },
+            cascade_common::every_option(Discretisation::Euler),
         ),
     ]
 }

@@ -10,7 +10,7 @@ mod cascade_common;
 use cascade_common::{five_seconds, measure, start_plant, DT};
 use pm_core::cascade::{AxisController, CascadeConfig, HysteresisModel};
 use pm_core::consts::DL_MAX;
-use pm_core::nmpc::{Discretisation, Initialisation, NmpcConfig};
+use pm_core::nmpc::{Discretisation, NmpcConfig};
 use pm_core::params::{FrictionParams, HysteresisParams, ModelParams, PlantEffects, PlantParams};
 use pm_core::pressure::{PressureOptions, PressureTuning};
 use pm_core::scenario_file::ScenarioFile;
@@ -211,21 +211,7 @@ fn configs() -> Vec<(&'static str, CascadeConfig)> {
         observer_bandwidth: 120.0,
         ..CascadeConfig::default()
     };
-    let general = CascadeConfig {
-        nmpc: NmpcConfig {
-            intermediate_points: vec![5, 10],
-            constraint_penalty: Some(1e-6),
-            mean_pressure_weight: 1e-7,
-            initialisation: Initialisation::InverseModel,
-            iterations: 2,
-            ..NmpcConfig::default()
-        },
-        pressure: PressureOptions {
-            tuning: PressureTuning::Bandwidth(400.0),
-            ..PressureOptions::default()
-        },
-        ..CascadeConfig::default()
-    };
+    let general = cascade_common::every_option(Discretisation::Euler);
     vec![
         ("default", CascadeConfig::default()),
         ("default, friction", friction(CascadeConfig::default())),

@@ -10,10 +10,9 @@ mod cascade_common;
 use cascade_common::{five_seconds, measure, start_plant, DT};
 use pm_core::cascade::{AxisController, CascadeConfig};
 use pm_core::learning::LearningConfig;
-use pm_core::nmpc::{Discretisation, Initialisation, NmpcConfig};
+use pm_core::nmpc::Discretisation;
 use pm_core::params::{HysteresisParams, PlantEffects, PlantParams};
 use pm_core::plant::Plant;
-use pm_core::pressure::{PressureOptions, PressureTuning};
 use pm_core::supervisor::{Supervisor, SupervisorConfig};
 
 const SAMPLES: usize = 5000;
@@ -72,22 +71,7 @@ fn learning_and_hysteresis_steps_allocate_nothing() {
         "the counting allocator does not count"
     );
     let hysteresis = Some(HysteresisParams::DEFAULT);
-    let general = CascadeConfig {
-        nmpc: NmpcConfig {
-            intermediate_points: vec![5, 10],
-            constraint_penalty: Some(1e-6),
-            mean_pressure_weight: 1e-7,
-            initialisation: Initialisation::InverseModel,
-            discretisation: Discretisation::Heun,
-            iterations: 2,
-            ..NmpcConfig::default()
-        },
-        pressure: PressureOptions {
-            tuning: PressureTuning::Bandwidth(400.0),
-            ..PressureOptions::default()
-        },
-        ..CascadeConfig::default()
-    };
+    let general = cascade_common::every_option(Discretisation::Heun);
     let configs = [
         (
             "learning",

@@ -2,9 +2,11 @@
 //! moves on the inner grid, and a plant started the way `simulate` starts it.
 #![allow(dead_code, clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
-use pm_core::cascade::start_state;
+use pm_core::cascade::{start_state, CascadeConfig};
+use pm_core::nmpc::{Discretisation, Initialisation, NmpcConfig};
 use pm_core::params::PlantParams;
 use pm_core::plant::Plant;
+use pm_core::pressure::{PressureOptions, PressureTuning};
 pub use pm_core::trajectory::Move;
 use pm_core::trajectory::Moves;
 use pm_core::trajectory::Reference;
@@ -64,4 +66,26 @@ pub fn start_plant(params: PlantParams, r: &Reference) -> Plant {
 pub fn measure(plant: &Plant) -> [f64; 4] {
     let s = plant.state();
     [s[0], s[1], s[2], s[3]]
+}
+
+/// The cascade with every NMPC option on (intermediate points [5, 10], the input penalty, the mean-pressure
+/// row, inverse-model initialisation, two iterations) and discretisation `disc`; with intermediate points
+/// the default 80 1/s pressure loops do not track (cascade_alloc.rs), so 400 1/s.
+pub fn every_option(disc: Discretisation) -> CascadeConfig {
+    CascadeConfig {
+        nmpc: NmpcConfig {
+            intermediate_points: vec![5, 10],
+            constraint_penalty: Some(1e-6),
+            mean_pressure_weight: 1e-7,
+            initialisation: Initialisation::InverseModel,
+            discretisation: disc,
+            iterations: 2,
+            ..NmpcConfig::default()
+        },
+        pressure: PressureOptions {
+            tuning: PressureTuning::Bandwidth(400.0),
+            ..PressureOptions::default()
+        },
+        ..CascadeConfig::default()
+    }
 }
