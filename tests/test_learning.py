@@ -138,8 +138,10 @@ def test_save_model_without_learning_is_one_error_line(tmp_path: Path) -> None:
     ("controller", "key"),
     [
         ({"learning": {"enabled": True, "bounds": {"fbar": [1.5, 2.0]}}}, "controller.learning.bounds.fbar"),
-        ({"learning": {"enabled": True, "bounds": {"mass": [35.0, 40.0]}, "force_map": False, "mass": True}},
-         "controller.learning.bounds.mass"),
+        (
+            {"learning": {"enabled": True, "bounds": {"mass": [35.0, 40.0]}, "force_map": False, "mass": True}},
+            "controller.learning.bounds.mass",
+        ),
         ({"learning": {"enabled": True, "bounds": {"coulomb": [20.0, 30.0]}}}, "controller.learning.bounds.coulomb"),
         ({"learning": {"enabled": True, "forgetting_factor": 0.0}}, "controller.learning.forgetting_factor"),
         ({"learning": {"enabled": True, "forgetting_factor": 1.5}}, "controller.learning.forgetting_factor"),

@@ -26,7 +26,7 @@ def test_empty_scenario_is_nominal_with_every_default():
         "supply_reservoir": False,
     }
     model = dict(d["plant"])
-    for plant_only in ("integration_step", "hysteresis", "supply_reservoir"):
+    for plant_only in ("integration_step", "supply_reservoir"):
         model.pop(plant_only)
     assert d["controller"]["model"] == model, "the controller's model defaults to the datasheet model"
     assert d["record_interval"] == 5e-3

@@ -408,6 +408,8 @@ PAGES: dict[str, str] = {
     "lukes.md": "Lukes' H2-optimal law: the scalar law and the multivariable solver",
     "recording.md": "recordings of runs (MCAP): topics, fields, units, Foxglove, PlotJuggler, pandas",
     "identify.md": "rig identification: the standard errors, flagged fits, what closed-loop recordings determine",
+    "learning.md": "the controller that learns its rig: what is learned and what a closed loop cannot determine, "
+    "the friction and hysteresis feedforward, when it does not help",
     "c_api.md": "the C and C++ interface: every function, status codes, real-time rules, a periodic task "
     "(its status and function tables are generated from include/pm_axis.h by `cargo test -p pm_capi`)",
 }
