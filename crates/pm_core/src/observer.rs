@@ -105,7 +105,7 @@ impl DisturbanceObserver {
     /// no allocation. The estimate is not reset: it moves to the new remainder at the observer's
     /// bandwidth.
     pub fn set_friction(&mut self, friction: Option<FrictionParams>) {
-        self.friction = friction;
+        self.set_model(self.model, friction, None);
     }
 
     /// Replaces the observer's model (force map, mass) and friction, e.g. by a learned one; no allocation.

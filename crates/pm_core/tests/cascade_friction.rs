@@ -4,64 +4,16 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
 
 mod cascade_common;
-use cascade_common::{five_seconds, measure, start_plant, DT};
+use cascade_common::{closed_loop_fingerprint, five_seconds, measure, start_plant, DT};
 use pm_core::cascade::{AxisController, CascadeConfig, Inner, Outer};
 use pm_core::model::FEEDFORWARD_FRICTION_SMOOTHING;
 use pm_core::nmpc::{Discretisation, NmpcConfig};
 use pm_core::params::{FrictionParams, ModelParams, PlantParams};
 use pm_core::Error;
 
-/// FNV-1a over the bits of every spool command, desired pressure, disturbance estimate and applied NMPC
-/// input of 5 s of closed loop on the rig plant (noise-free measurements).
+/// [`closed_loop_fingerprint`] of 5 s of moves with the settings `cfg`.
 fn fingerprint(cfg: CascadeConfig) -> u64 {
-    let ctrl = AxisController::new(cfg, five_seconds()).unwrap();
-    fingerprint_of(ctrl)
-}
-
-/// [`fingerprint`] of a controller built already.
-fn fingerprint_of(mut ctrl: AxisController) -> u64 {
-    let r = ctrl.reference().clone();
-    let mut plant = start_plant(PlantParams::RIG, &r);
-    ctrl.reset(measure(&plant)).unwrap();
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    let mut eat = |x: f64| {
-        for b in x.to_bits().to_le_bytes() {
-            h ^= u64::from(b);
-            h = h.wrapping_mul(0x0000_0100_0000_01b3);
-        }
-    };
-    for k in 0..5000 {
-        let s = ctrl.step(k as f64 * DT, measure(&plant)).unwrap();
-        let d = ctrl.diagnostics();
-        for x in [
-            s[0],
-            s[1],
-            d.p_desired[0],
-            d.p_desired[1],
-            d.dp_desired[0],
-            d.dp_desired[1],
-            d.f_hat,
-        ] {
-            eat(x);
-        }
-        if let Some(i) = d.nmpc {
-            for x in [
-                i.u_apply[0],
-                i.u_apply[1],
-                i.u_next[0],
-                i.u_next[1],
-                i.mu,
-                i.step_norm,
-            ] {
-                eat(x);
-            }
-        }
-        plant.step(s[0], s[1], DT).unwrap();
-    }
-    for x in plant.state() {
-        eat(x);
-    }
-    h
+    closed_loop_fingerprint(AxisController::new(cfg, five_seconds()).unwrap())
 }
 
 /// The NMPC paths the default model must leave unchanged: the terminal rows with and without Armijo
@@ -148,11 +100,15 @@ fn friction_enters_only_through_its_force() {
         let mut set = AxisController::new(cfg.clone(), five_seconds()).unwrap();
         set.set_model_friction(Some(FrictionParams::RIG)).unwrap();
         assert_eq!(set.model_friction(), Some(&FrictionParams::RIG));
-        assert_eq!(fingerprint_of(set), built, "{name}: set at run time");
+        assert_eq!(
+            closed_loop_fingerprint(set),
+            built,
+            "{name}: set at run time"
+        );
         let mut unset =
             AxisController::new(with_friction(cfg, FrictionParams::RIG), five_seconds()).unwrap();
         unset.set_model_friction(None).unwrap();
-        assert_eq!(fingerprint_of(unset), plain, "{name}: set to None");
+        assert_eq!(closed_loop_fingerprint(unset), plain, "{name}: set to None");
     }
 }
 

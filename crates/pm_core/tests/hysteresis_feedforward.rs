@@ -7,7 +7,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
 
 mod cascade_common;
-use cascade_common::{five_seconds, measure, start_plant, DT};
+use cascade_common::{closed_loop_fingerprint, five_seconds, measure, start_plant, Fnv, DT};
 use pm_core::cascade::{AxisController, CascadeConfig, HysteresisModel};
 use pm_core::consts::DL_MAX;
 use pm_core::nmpc::{Discretisation, NmpcConfig};
@@ -99,57 +99,9 @@ fn the_controllers_hysteresis_model_is_the_plants() {
     assert!(largest > 0.5 * h.force, "{largest}");
 }
 
-struct Fnv(u64);
-
-impl Fnv {
-    fn eat(&mut self, x: f64) {
-        for b in x.to_bits().to_le_bytes() {
-            self.0 ^= u64::from(b);
-            self.0 = self.0.wrapping_mul(0x0000_0100_0000_01b3);
-        }
-    }
-}
-
-/// FNV-1a over the bits of every spool command, desired pressure (and rate), disturbance estimate and
-/// NMPC input of 5 s of closed loop on the rig plant (noise-free measurements), and the final state.
+/// [`closed_loop_fingerprint`] of 5 s of moves with the settings `cfg`.
 fn fingerprint(cfg: CascadeConfig) -> u64 {
-    let mut ctrl = AxisController::new(cfg, five_seconds()).unwrap();
-    let r = ctrl.reference().clone();
-    let mut plant = start_plant(PlantParams::RIG, &r);
-    ctrl.reset(measure(&plant)).unwrap();
-    let mut h = Fnv(0xcbf2_9ce4_8422_2325);
-    for k in 0..5000 {
-        let s = ctrl.step(k as f64 * DT, measure(&plant)).unwrap();
-        let d = ctrl.diagnostics();
-        for x in [
-            s[0],
-            s[1],
-            d.p_desired[0],
-            d.p_desired[1],
-            d.dp_desired[0],
-            d.dp_desired[1],
-            d.f_hat,
-        ] {
-            h.eat(x);
-        }
-        if let Some(i) = d.nmpc {
-            for x in [
-                i.u_apply[0],
-                i.u_apply[1],
-                i.u_next[0],
-                i.u_next[1],
-                i.mu,
-                i.step_norm,
-            ] {
-                h.eat(x);
-            }
-        }
-        plant.step(s[0], s[1], DT).unwrap();
-    }
-    for x in plant.state() {
-        h.eat(x);
-    }
-    h.0
+    closed_loop_fingerprint(AxisController::new(cfg, five_seconds()).unwrap())
 }
 
 /// FNV-1a over the recorded arrays and the metrics of 6 s of built-in scenario `toml`.
@@ -158,7 +110,7 @@ fn sim_fingerprint(toml: &str) -> u64 {
     s.sim.duration = 6.0;
     let r = Reference::from_moves(s.moves, s.sim.controller.inner_sample_time).unwrap();
     let out = simulate(&s.sim, r).unwrap();
-    let mut h = Fnv(0xcbf2_9ce4_8422_2325);
+    let mut h = Fnv::new();
     for a in [
         &out.x,
         &out.v,

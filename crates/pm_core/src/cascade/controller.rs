@@ -8,8 +8,8 @@ use super::step::{Diagnostics, Inner, Outer, Stage, StepFailure};
 use crate::error::{finite, Error, Result};
 use crate::flat::desired_pressures;
 use crate::learning::{Model, OnlineEstimator};
-use crate::model::{Side, FEEDFORWARD_FRICTION_SMOOTHING, OBSERVER_FRICTION_SMOOTHING};
-use crate::nmpc::{check_friction, Initialisation, Nmpc};
+use crate::model::{Side, FEEDFORWARD_FRICTION_SMOOTHING};
+use crate::nmpc::{Initialisation, Nmpc};
 use crate::observer::DisturbanceObserver;
 use crate::params::{AxisModel, FrictionParams, HysteresisParams};
 use crate::pressure::PressureLoops;
@@ -164,44 +164,26 @@ impl AxisController {
         self.hysteresis.as_ref().map(HysteresisModel::params)
     }
 
-    /// Back to the configured model: the estimator restarts from it and its prior.
-    pub fn reset_learning(&mut self) {
-        if let Some(est) = &mut self.learning {
-            est.restart();
-            let start = est.model();
-            if self.nmpc.set_model(start.axis, start.friction).is_ok() {
-                self.observer.set_model(start.axis, start.friction, None);
-                self.model = start.axis;
-                self.friction = start.friction;
-                if let (Some(h), Some(p)) = (&mut self.hysteresis, start.hysteresis) {
-                    h.set_force(p.force);
-                }
-            }
+    /// Puts the model `m` in use: the NMPC's prediction model, the observer, the flat inputs (47), the
+    /// hysteresis' slip force and the supervisor's prediction. With the measurement `meas` at which it
+    /// happens (a learned model) the observer's estimate moves by the change of the model's force there,
+    /// so that the force the controller asks for stays continuous. No allocation; a model the NMPC refuses
+    /// (`Nmpc::set_model`) is `InvalidInput` naming the key, and nothing changes.
+    fn put_model(&mut self, m: Model, meas: Option<[f64; 4]>) -> Result<()> {
+        self.nmpc.set_model(m.axis, m.friction)?;
+        if let (Some(h), Some(p)) = (&mut self.hysteresis, m.hysteresis) {
+            h.set_force(p.force);
         }
-    }
-
-    /// Puts the learned model `m` in use: the NMPC's prediction model, the observer (its estimate moved by
-    /// the change of the model's force at the measurement `meas`, so that the force the controller asks
-    /// for stays continuous), the flat inputs (47), the hysteresis' slip force and the supervisor's
-    /// prediction. The estimator checked the model; one the NMPC refuses changes nothing.
-    fn use_model(&mut self, m: Model, meas: [f64; 4]) {
-        if self.nmpc.set_model(m.axis, m.friction).is_err() {
-            return;
-        }
-        let [x, _, p_l, p_r] = meas;
-        let d = m.axis.dl_max;
-        let f_h = match (&mut self.hysteresis, m.hysteresis) {
-            (Some(h), Some(p)) => {
-                h.set_force(p.force);
-                h.net(x, p_l, p_r, d)
-            }
-            _ => self.f_h,
-        };
-        self.observer
-            .set_model(m.axis, m.friction, Some((meas, self.f_h - f_h)));
+        let shift = meas.map(|meas| {
+            let f_h = self.hysteresis_at(meas).1;
+            let known = self.f_h - f_h;
+            self.f_h = f_h;
+            (meas, known)
+        });
+        self.observer.set_model(m.axis, m.friction, shift);
         self.model = m.axis;
         self.friction = m.friction;
-        self.f_h = f_h;
+        Ok(())
     }
 
     /// `F_H,l - F_H,r` that the flat inputs (47) and the NMPC hold over the horizon of the sample at inner
@@ -236,18 +218,18 @@ impl AxisController {
         }
     }
 
-    /// Replaces the friction of the controller's model at run time (an online estimator's update; None:
-    /// none): the next step's flat inputs (47), NMPC prediction and observer use it. No allocation, bounded
-    /// work. An invalid friction (a member outside its range, or too steep for the NMPC's sample time, see
-    /// [`check_friction`]) is `InvalidInput` naming the key, and nothing changes.
+    /// Replaces the friction of the controller's model at run time (None: none), the way learning
+    /// replaces the model: the next step's flat inputs (47), NMPC prediction and observer use it. No
+    /// allocation, bounded work. An invalid friction (a member outside its range, or too steep for the
+    /// NMPC's sample time, see [`crate::nmpc::check_friction`]) is `InvalidInput` naming the key, and
+    /// nothing changes.
     pub fn set_model_friction(&mut self, friction: Option<FrictionParams>) -> Result<()> {
-        if let Some(f) = &friction {
-            check_friction(f, self.cfg.nmpc.sample_time, self.model.mass)?;
-        }
-        self.nmpc.set_friction(friction)?;
-        self.observer.set_friction(friction);
-        self.friction = friction;
-        Ok(())
+        let m = Model {
+            axis: self.model,
+            friction,
+            hysteresis: self.model_hysteresis().copied(),
+        };
+        self.put_model(m, None)
     }
 
     /// The reference arrays.
@@ -324,13 +306,7 @@ impl AxisController {
         let valve = self.loops.get(Side::Left).valve();
         [
             v,
-            (m.net_force(x, p_l, p_r)
-                - self
-                    .friction
-                    .map_or(0.0, |f| f.smoothed(v, OBSERVER_FRICTION_SMOOTHING))
-                - self.f_h
-                - f_hat)
-                / m.mass,
+            (self.observer.model_force(y) - self.f_h - f_hat) / m.mass,
             m.pressure_rate(Side::Left, x, v, p_l, valve.mass_flow(spool[0], p_l)),
             m.pressure_rate(Side::Right, x, v, p_r, valve.mass_flow(spool[1], p_r)),
         ]
@@ -496,7 +472,8 @@ impl AxisController {
             .as_mut()
             .and_then(|est| est.observe(meas, force, h_unit, hold).then(|| est.model()));
         if let Some(m) = learned {
-            self.use_model(m, meas);
+            // The estimator checked the model with the NMPC's rules: it is not refused.
+            let _ = self.put_model(m, Some(meas));
         }
         self.diag = Diagnostics {
             index: self.next,

@@ -37,7 +37,6 @@ pub struct OnlineEstimator {
     scale: [f64; N_SLOTS],
     lo: [f64; N_SLOTS],
     hi: [f64; N_SLOTS],
-    start: [f64; N_SLOTS],
     values: [f64; N_SLOTS],
     rls: Rls,
     alpha: f64,
@@ -78,7 +77,10 @@ impl OnlineEstimator {
                 n += 1;
             }
         }
-        let theta0 = prior(&slots, n, &start, &scale);
+        let mut theta0 = [0.0; N_MAX];
+        for (t, &i) in theta0.iter_mut().zip(&slots[..n]) {
+            *t = start[i] / scale[i];
+        }
         let tau = cfg.filter_time_constant;
         Ok(OnlineEstimator {
             rls: Rls::new(n, &theta0),
@@ -89,7 +91,6 @@ impl OnlineEstimator {
             scale,
             lo: bounds.map(|b| b[0]),
             hi: bounds.map(|b| b[1]),
-            start,
             values: start,
             alpha: dt / (tau + dt),
             tau,
@@ -104,11 +105,6 @@ impl OnlineEstimator {
             sample_time: ts,
             counts: LearningCounts::default(),
         })
-    }
-
-    /// The settings.
-    pub fn config(&self) -> &LearningConfig {
-        &self.cfg
     }
 
     /// The current values of every slot (learned or held at the model's), in [`Slot::ALL`] order.
@@ -135,15 +131,6 @@ impl OnlineEstimator {
     pub fn model(&self) -> Model {
         self.basis
             .model_of(&self.values, self.cfg.friction, self.cfg.hysteresis)
-    }
-
-    /// Back to the starting model and the prior.
-    pub fn restart(&mut self) {
-        let theta0 = prior(&self.slots, self.n, &self.start, &self.scale);
-        self.rls = Rls::new(self.n, &theta0);
-        self.values = self.start;
-        self.counts = LearningCounts::default();
-        self.restart_filters();
     }
 
     /// A new run: the filters start again (what was learned is kept).
@@ -206,12 +193,12 @@ impl OnlineEstimator {
         }
         // The filtered acceleration: d/dt of the filtered velocity, (v - v_f) / tau.
         let acc = (v - self.v_f) / self.tau;
-        self.update(self.values[Slot::Mass as usize], acc)
+        self.update(acc)
     }
 
     /// The RLS update on the filtered sample with the filtered acceleration `acc`; true if taken and
     /// usable.
-    fn update(&mut self, mass: f64, acc: f64) -> bool {
+    fn update(&mut self, acc: f64) -> bool {
         let mut phi = [0.0; N_MAX];
         let mut y = -self.r_f;
         for (p, &i) in phi.iter_mut().zip(&self.slots[..self.n]) {
@@ -223,7 +210,7 @@ impl OnlineEstimator {
             *p = g * self.scale[i] / FORCE_SCALE;
         }
         if !self.cfg.mass {
-            y += mass * acc;
+            y += self.values[Slot::Mass as usize] * acc;
         }
         let before = self.rls;
         if self
@@ -254,18 +241,4 @@ impl OnlineEstimator {
         self.counts.updates += 1;
         true
     }
-}
-
-/// The scaled starting values of the learned slots (compact order).
-fn prior(
-    slots: &[usize; N_MAX],
-    n: usize,
-    start: &[f64; N_SLOTS],
-    scale: &[f64; N_SLOTS],
-) -> [f64; N_MAX] {
-    let mut theta0 = [0.0; N_MAX];
-    for (t, &i) in theta0.iter_mut().zip(&slots[..n]) {
-        *t = start[i] / scale[i];
-    }
-    theta0
 }

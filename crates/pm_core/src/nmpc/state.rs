@@ -99,13 +99,7 @@ impl Nmpc {
     /// an online estimator may call it between samples; an invalid friction (see [`check_friction`]) is
     /// `InvalidInput` naming the `controller.model.friction` key and changes nothing.
     pub fn set_friction(&mut self, friction: Option<FrictionParams>) -> Result<()> {
-        if let Some(f) = &friction {
-            check_friction(f, self.cfg.sample_time, self.model.mass)?;
-        }
-        self.friction = friction;
-        self.dynamics.set_friction(friction.as_ref());
-        self.scaled.set_friction(&self.dynamics);
-        Ok(())
+        self.set_model(self.model, friction)
     }
 
     /// Replaces the prediction model (44) (force map, mass) and its friction, e.g. by a learned one: the

@@ -2,7 +2,7 @@
 //! moves on the inner grid, and a plant started the way `simulate` starts it.
 #![allow(dead_code, clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
-use pm_core::cascade::{start_state, CascadeConfig};
+use pm_core::cascade::{start_state, AxisController, CascadeConfig};
 use pm_core::nmpc::{Discretisation, Initialisation, NmpcConfig};
 use pm_core::params::PlantParams;
 use pm_core::plant::Plant;
@@ -88,4 +88,64 @@ pub fn every_option(disc: Discretisation) -> CascadeConfig {
         },
         ..CascadeConfig::default()
     }
+}
+
+/// FNV-1a over the bits of a sequence of numbers.
+pub struct Fnv(pub u64);
+
+impl Fnv {
+    /// Starts at FNV-1a's offset basis.
+    pub fn new() -> Self {
+        Fnv(0xcbf2_9ce4_8422_2325)
+    }
+
+    /// Takes the eight bytes of `x`.
+    pub fn eat(&mut self, x: f64) {
+        for b in x.to_bits().to_le_bytes() {
+            self.0 ^= u64::from(b);
+            self.0 = self.0.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+}
+
+/// [`Fnv`] over the bits of every spool command, desired pressure (and rate), disturbance estimate and
+/// NMPC input of 5000 inner samples of `ctrl`'s closed loop on the rig plant (noise-free measurements), and
+/// the final state: a fingerprint that changes with any bit of the controller's behaviour.
+pub fn closed_loop_fingerprint(mut ctrl: AxisController) -> u64 {
+    let r = ctrl.reference().clone();
+    let mut plant = start_plant(PlantParams::RIG, &r);
+    ctrl.reset(measure(&plant)).unwrap();
+    let mut h = Fnv::new();
+    for k in 0..5000 {
+        let s = ctrl.step(k as f64 * DT, measure(&plant)).unwrap();
+        let d = ctrl.diagnostics();
+        for x in [
+            s[0],
+            s[1],
+            d.p_desired[0],
+            d.p_desired[1],
+            d.dp_desired[0],
+            d.dp_desired[1],
+            d.f_hat,
+        ] {
+            h.eat(x);
+        }
+        if let Some(i) = d.nmpc {
+            for x in [
+                i.u_apply[0],
+                i.u_apply[1],
+                i.u_next[0],
+                i.u_next[1],
+                i.mu,
+                i.step_norm,
+            ] {
+                h.eat(x);
+            }
+        }
+        plant.step(s[0], s[1], DT).unwrap();
+    }
+    for x in plant.state() {
+        h.eat(x);
+    }
+    h.0
 }
