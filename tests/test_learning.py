@@ -14,22 +14,16 @@ import pytest
 import pm_axis
 import pm_axis.faults
 from pm_axis import InvalidInput, Scenario
-from pm_axis.learning_study import HELD_OUT, force_difference_error
+from pm_axis.learning_study import HELD_OUT, force_difference_error, two_runs
 
 LEARN = {"learning": {"enabled": True}}
-
-
-def _two_runs(sc: Scenario) -> tuple[pm_axis.SimResult, pm_axis.SimResult]:
-    learn = sc.replace(controller=LEARN)
-    first = pm_axis.simulate(learn)
-    return first, pm_axis.simulate(learn.replace(controller={"model": first.learned_model()}))
 
 
 @pytest.mark.parametrize(("preset", "limit"), [("paper", 0.55), ("tuned", 0.22)])
 def test_a_second_run_on_rig_tracks_like_the_plants_force_map(preset: str, limit: float) -> None:
     rig = Scenario.builtin("rig").replace(controller={"preset": preset})
     datasheet = pm_axis.simulate(rig).metrics["max_abs_ex_mm"]
-    first, second = _two_runs(rig)
+    first, second = two_runs(rig)
     assert second.metrics["max_abs_ex_mm"] <= limit < datasheet
     assert first.metrics["max_abs_ex_mm"] < datasheet
     # F_l - F_r, the part of (4) that the carriage equation determines, within 3 % over the working range.
@@ -61,7 +55,7 @@ def test_on_rig_hard_the_first_run_is_not_worse_by_more_than_five_percent() -> N
 def test_a_held_out_plant_after_two_runs(name: str) -> None:
     sc = Scenario.builtin("rig").replace(plant=HELD_OUT[name])
     datasheet = pm_axis.simulate(sc).metrics["max_abs_ex_mm"]
-    _, second = _two_runs(sc)
+    _, second = two_runs(sc)
     assert second.metrics["max_abs_ex_mm"] <= 0.55 * datasheet
 
 
@@ -91,7 +85,7 @@ def test_the_estimates_over_time_and_within_their_bounds() -> None:
     assert pm_axis.AxisController(Scenario.builtin("rig")).learning() is None
 
 
-def test_the_learned_model_is_a_controller_model_table_the_next_run_starts_from(tmp_path: Path) -> None:
+def test_the_learned_model_is_a_controller_model_table_the_next_run_starts_from() -> None:
     sc = Scenario.builtin("rig").replace(controller=LEARN)
     r = pm_axis.simulate(sc)
     model = r.learned_model()

@@ -21,6 +21,7 @@ __all__ = [
     "force_difference_error",
     "learning_finding",
     "learning_runs",
+    "two_runs",
 ]
 
 TITLE = "Learning the rig and compensating hysteresis (beyond the paper)"
@@ -71,7 +72,8 @@ def force_difference_error(model: Mapping[str, Any], plant: Mapping[str, Any]) -
     return float(np.max(np.abs(net(model) - truth)) / np.max(np.abs(truth)))
 
 
-def _two_runs(sc: Scenario) -> tuple[SimResult, SimResult]:
+def two_runs(sc: Scenario) -> tuple[SimResult, SimResult]:
+    """``sc`` with learning on, then again from the model the first run learned."""
     learn = sc.replace(controller={"learning": {"enabled": True}})
     first = simulate(learn)
     return first, simulate(learn.replace(controller={"model": first.learned_model()}))
@@ -98,7 +100,7 @@ def learning_runs(
         sc = rig.replace(controller={"preset": preset})
         runs[f"rig, {preset}: datasheet model"] = simulate(sc)
         runs[f"rig, {preset}: {TRUE_MAP}"] = simulate(sc.replace(controller={"model": {"force_map": "martens"}}))
-        first, second = _two_runs(sc)
+        first, second = two_runs(sc)
         runs[f"rig, {preset}: learning, first run"] = first
         runs[f"rig, {preset}: learning, second run"] = second
         errors[f"rig, {preset}"] = force_difference_error(second.learned_model(), truth)
@@ -114,7 +116,7 @@ def learning_runs(
         say(f"learning: {name} ...")
         sc = rig.replace(plant=plant)
         runs[f"{name}: datasheet model"] = simulate(sc)
-        _, second = _two_runs(sc)
+        _, second = two_runs(sc)
         runs[f"{name}: learning, second run"] = second
         errors[name] = force_difference_error(second.learned_model(), sc.resolved()["plant"])
     hard = Scenario.builtin("rig_hard").replace(plant=HYSTERESIS_PLANT)

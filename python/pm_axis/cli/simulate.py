@@ -149,28 +149,12 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def learned_table(learned: dict[str, Any]) -> str:
-    """The learned values (those that learn) and what the estimator did, as a table."""
-    v, c = learned["values"], learned["counts"]
-    rows = [(name, f"{v[name]:.6g}") for name in LEARNED_SHOWN if name in v]
+    """Every learned value (in the core's order, docs/learning.md) and what the estimator did, as a table."""
+    c = learned["counts"]
+    rows = [(name, f"{v:.6g}") for name, v in learned["values"].items()]
     counts = f"{c['updates']} / {c['unexcited']} / {c['held']} / {c['rejected']}"
     rows.append(("updates / unexcited / held / rejected", counts))
     return text_table(rows, ("learned", "value"))
-
-
-#: The learned values `simulate` shows (docs/learning.md names them all).
-LEARNED_SHOWN = (
-    "fbar_0",
-    "fbar_1",
-    "fbar_2",
-    "fbar_3",
-    "f_odd_1",
-    "f_odd_3",
-    "coulomb",
-    "static_excess",
-    "viscous",
-    "hysteresis",
-    "mass",
-)
 
 
 def save_model(r: Any, scenario_arg: str, path: Path) -> Path:
