@@ -94,16 +94,19 @@ pub const CONTROLLER_FRICTION_SMOOTHING: f64 = 0.01;
 /// The observer's and the online estimator's `v_eps`: they evaluate the model's friction at the measured
 /// velocity, and the plant's friction rises to the breakaway force within a few mm/s. With the NMPC's
 /// 0.01 m/s the observer took the difference at every start, below about 0.02 m/s, and gave it back as an
-/// over-compensation once the carriage moved: on `rig` with the true friction the paper's settings reached
-/// 0.572 mm and `tuned` 0.254 mm max |e_x|, with 2 mm/s 0.506 and 0.216 mm (3 mm/s: 0.506, 0.220; 1 mm/s:
-/// 0.506, 0.242, where the velocity noise of 1 mm/s starts to show). No sample time limits it: the
-/// observer's Euler step does not integrate the friction.
+/// over-compensation once the carriage moved: on `rig` with the plant's force map and friction in the
+/// model and (47) at 3 mm/s, the paper's settings reached 0.585 mm and `tuned` 0.255 mm max |e_x|, with
+/// 3 mm/s 0.506 and 0.221 mm, with 2 mm/s 0.506 and 0.216 mm, with 1 mm/s 0.506 and 0.214 mm. 2 mm/s
+/// rather than 1: at rest the rig's 1 mm/s of velocity noise moves `F_S tanh(v / v_eps)` by 9 N with
+/// 2 mm/s, by 15 N with 1 mm/s. No sample time limits it: the observer's Euler step does not integrate the
+/// friction.
 pub const OBSERVER_FRICTION_SMOOTHING: f64 = 0.002;
 
 /// The `v_eps` of the friction feedforward in the flat inputs (47), `F_R(v_d)` of the reference
 /// velocity, which has no noise: close to the plant's, within the velocity the reference passes in one
-/// inner sample at the start of a move (`rig_hard`'s `tuned` max |e_x| 0.453 mm with 0.01 m/s, 0.387 mm
-/// with 3 mm/s, 0.396 mm with 1 mm/s).
+/// inner sample at the start of a move. On `rig_hard` with the plant's friction in the model (observer at
+/// 2 mm/s) `tuned` reached 0.414 mm max |e_x| with 10 mm/s, 0.387 mm with 3 mm/s, 0.374 mm with 1 mm/s, and
+/// the paper's settings 1.436, 1.435 and 1.459 mm: 3 mm/s serves both.
 pub const FEEDFORWARD_FRICTION_SMOOTHING: f64 = 0.003;
 
 impl FrictionParams {

@@ -191,8 +191,8 @@ impl Basis {
     /// The normalising scale of each slot (the RLS learns `value / scale`, prior standard deviation 1):
     /// the starting Fbar and mass, 500 N for f's odd part, 10 N, 10 N and 50 N s/m for the friction, 25 N for
     /// the hysteresis. A weak
-    /// prior: on `rig` a fifth of these for Fbar and f left the learned F_l - F_r 3.5 % off after a run of
-    /// the paper's trajectory (the prior pulled the directions the run excites little), these 1.5 %.
+    /// prior: on `rig` a fifth of these for Fbar and f left the learned F_l - F_r 3.3 % off after a run of
+    /// the paper's trajectory (the prior pulled the directions the run excites little), these 0.34 %.
     pub fn scales(&self, start: &[f64; N_SLOTS]) -> [f64; N_SLOTS] {
         let mut s = [0.0; N_SLOTS];
         for slot in Slot::ALL {
