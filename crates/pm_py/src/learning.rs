@@ -1,51 +1,25 @@
 //! Python views of online learning (`[controller.learning]`): the learned model as a `[controller.model]`
 //! table's members, the estimator's values, bounds and counts.
 
+use crate::value::to_py;
 use numpy::PyArray1;
 use pm_core::cascade::AxisController;
 use pm_core::learning::{LearningCounts, OnlineEstimator, Slot, N_SLOTS};
 use pm_core::params::{AxisModel, FrictionParams, HysteresisParams};
+use pm_core::scenario_file::learned_members;
 use pm_core::simulation::Learned;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-/// `{force_map: {fbar, f}, mass, friction, hysteresis}` of a model (friction and hysteresis `False`
-/// without): the members of a `[controller.model]` table the estimator learns.
-pub fn model_dict<'py>(
+/// `{force_map: {fbar, f}, mass, friction, hysteresis}` of a model as `[controller.model]` members
+/// (`pm_core::scenario_file::learned_members`).
+fn model_dict<'py>(
     py: Python<'py>,
     axis: &AxisModel,
     friction: Option<&FrictionParams>,
     hysteresis: Option<&HysteresisParams>,
-) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
-    let fm = PyDict::new(py);
-    fm.set_item("fbar", axis.force_map.fbar.0.to_vec())?;
-    fm.set_item("f", axis.force_map.f.0.to_vec())?;
-    d.set_item("force_map", fm)?;
-    d.set_item("mass", axis.mass)?;
-    match friction {
-        Some(f) => {
-            let t = PyDict::new(py);
-            t.set_item("coulomb", f.coulomb)?;
-            t.set_item("static", f.static_force)?;
-            t.set_item("stribeck_velocity", f.stribeck_velocity)?;
-            t.set_item("viscous", f.viscous)?;
-            d.set_item("friction", t)?;
-        }
-        None => d.set_item("friction", false)?,
-    }
-    match hysteresis {
-        Some(h) => {
-            let t = PyDict::new(py);
-            t.set_item("force", h.force)?;
-            t.set_item("deflection", h.deflection)?;
-            t.set_item("elements", h.elements)?;
-            t.set_item("reference_pressure", h.reference_pressure)?;
-            d.set_item("hysteresis", t)?;
-        }
-        None => d.set_item("hysteresis", false)?,
-    }
-    Ok(d)
+) -> PyResult<Bound<'py, PyAny>> {
+    to_py(py, &learned_members(axis, friction, hysteresis))
 }
 
 fn counts_dict<'py>(py: Python<'py>, c: &LearningCounts) -> PyResult<Bound<'py, PyDict>> {

@@ -11,6 +11,7 @@ mod config_error;
 mod convert_controller;
 mod convert_model;
 mod merge;
+mod model_out;
 mod normalise;
 mod resolve;
 mod toml_in;
@@ -26,6 +27,7 @@ pub use convert_controller::{
 };
 pub use convert_model::{controller_model, plant_params, sensor_params};
 pub use merge::merge;
+pub use model_out::learned_members;
 pub use normalise::{check_value, defaults, normalise_table, RENAMED};
 pub use resolve::{normalise_trajectory, resolve_trajectory, trajectory_end, with_base};
 pub use toml_in::{parse_toml, parse_toml_bytes, read_toml};

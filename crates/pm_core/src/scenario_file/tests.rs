@@ -106,3 +106,38 @@ fn every_builtin_written_as_toml_reads_back_as_the_same_tree() {
         assert_eq!(sorted(&back), sorted(&tree), "{name}:\n{text}");
     }
 }
+
+/// A learned model written as `[controller.model]` members reads back as the same model: force map, mass,
+/// friction and hysteresis, into a scenario over `rig`.
+#[test]
+fn learned_members_read_back_as_the_same_model() {
+    use crate::params::{AxisModel, ForceMap, FrictionParams, HysteresisParams};
+    let mut axis = AxisModel::NOMINAL;
+    axis.force_map = ForceMap::MARTENS;
+    axis.mass = 31.5;
+    let friction = FrictionParams {
+        coulomb: 14.0,
+        static_force: 19.5,
+        stribeck_velocity: 0.02,
+        viscous: 47.25,
+    };
+    let hysteresis = HysteresisParams {
+        force: 24.5,
+        ..HysteresisParams::DEFAULT
+    };
+    for (f, h) in [(Some(friction), Some(hysteresis)), (None, None)] {
+        let mut data = Value::table();
+        data.set("base", Value::Str("rig".into()));
+        let mut controller = Value::table();
+        controller.set("model", learned_members(&axis, f.as_ref(), h.as_ref()));
+        data.set("controller", controller);
+        let c = ScenarioFile::from_value(&data, None)
+            .unwrap()
+            .sim
+            .controller;
+        assert_eq!(c.model.axis.force_map, axis.force_map);
+        assert_eq!(c.model.axis.mass, axis.mass);
+        assert_eq!(c.model.friction, f);
+        assert_eq!(c.hysteresis, h);
+    }
+}
