@@ -159,14 +159,25 @@ def _start_recording_run(path: Path) -> subprocess.Popen[str]:
 def test_a_killed_run_leaves_every_second_but_the_last(tmp_path: Path) -> None:
     path = tmp_path / "killed.mcap"
     p = _start_recording_run(path)
-    time.sleep(5.0)
+    # Wait until 4 s of the run are on disk, read by the run's own clock (a loaded machine starts and runs
+    # the loop late; its log time, not the test's sleep, says how far it got), then kill it mid-chunk.
+    deadline = time.monotonic() + 120.0
+    seen = 0.0
+    while seen < 4.0 - 1e-9:
+        assert time.monotonic() < deadline, f"the run recorded only {seen} s"
+        time.sleep(0.2)
+        try:
+            seen = float(recording.read(path).frame("measurement").index[-1])
+        except InvalidInput:  # no chunk closed yet
+            pass
+    time.sleep(0.5)
     p.kill()
     p.communicate(timeout=60)
     rec = recording.read(path)
     assert rec.truncated
     meas = rec.frame("measurement")
-    # Chunks close every second of the run: at least the first 4 of the 5 seconds are on disk, in order.
-    assert meas.index[-1] >= 4.0 - 1e-9
+    # Chunks close every second of the run: what was on disk before the kill still is, in order.
+    assert meas.index[-1] >= max(seen, 4.0 - 1e-9)
     np.testing.assert_array_equal(meas["k"].to_numpy(), np.arange(len(meas)))
 
 
