@@ -17,6 +17,8 @@ from .simulation import SimResult, simulate
 
 __all__ = [
     "HELD_OUT",
+    "OFFSET_CASES",
+    "offset_runs",
     "TITLE",
     "force_difference_error",
     "learning_finding",
@@ -49,6 +51,26 @@ HELD_OUT: dict[str, dict[str, Any]] = {
         "hysteresis": {"force": 40.0},
     },
 }
+
+#: One-sided pressure-sensor offsets (a ``sensor_bias`` fault to the end of the run), with the supervisor
+#: on: (label, scenario, channel, offset in Pa, start in s). A 10-bar transducer of 1 % reads up to 0.1 bar
+#: off; 0.5 bar is 5 % of its span.
+OFFSET_CASES: tuple[tuple[str, str, str, float, float], ...] = (
+    ("rig, p_l reads +0.5 bar", "rig", "p_l", 0.5e5, 0.0),
+    ("rig, p_r reads -0.2 bar", "rig", "p_r", -0.2e5, 0.0),
+    ("rig, p_l reads +0.2 bar from 10 s", "rig", "p_l", 0.2e5, 10.0),
+    ("rig_hard, p_r reads -0.2 bar", "rig_hard", "p_r", -0.2e5, 0.0),
+    ("rig_hard, p_l reads -0.5 bar from 10 s", "rig_hard", "p_l", -0.5e5, 10.0),
+)
+
+
+def offset_runs(name: str, channel: str, value: float, start: float) -> tuple[SimResult, SimResult]:
+    """The datasheet controller and the learning one on ``name`` with the supervisor on and the pressure
+    sensor ``channel`` reading ``value`` Pa off from ``start`` s to the end."""
+    fault = {"kind": "sensor_bias", "channel": channel, "start": start, "end": 1e6, "value": value}
+    sc = Scenario.builtin(name).replace(supervisor={"enabled": True}, faults=[fault])
+    return simulate(sc), simulate(sc.replace(controller={"learning": {"enabled": True}}))
+
 
 #: The hysteresis case: `rig_hard` with a slip force of 75 N.
 HYSTERESIS_PLANT = {"hysteresis": {"force": 75.0}}
@@ -119,6 +141,11 @@ def learning_runs(
         _, second = two_runs(sc)
         runs[f"{name}: learning, second run"] = second
         errors[name] = force_difference_error(second.learned_model(), sc.resolved()["plant"])
+    for label, name, channel, value, start in OFFSET_CASES:
+        say(f"learning: {label} ...")
+        ds, learn = offset_runs(name, channel, value, start)
+        runs[f"{label}: datasheet model"] = ds
+        runs[f"{label}: learning"] = learn
     hard = Scenario.builtin("rig_hard").replace(plant=HYSTERESIS_PLANT)
     if hysteresis_model is None:
         from .identify import fit_hysteresis_of
@@ -170,6 +197,12 @@ def learning_finding(
             )
     for name in HELD_OUT:
         parts.append(f"{name}: {ratio(f'{name}: learning, second run', f'{name}: datasheet model')}")
+    for label, *_ in OFFSET_CASES:
+        safe = runs[f"{label}: learning"].metrics["safe_state_entered"]
+        parts.append(
+            f"{label} (supervisor on): {ratio(f'{label}: learning', f'{label}: datasheet model')} learning"
+            + (", safe state" if safe else "")
+        )
     for preset in ("paper", "tuned"):
         parts.append(
             f"rig_hard 75 N hysteresis, {preset}: "

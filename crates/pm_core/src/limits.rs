@@ -72,7 +72,7 @@ const CONTROLLER_LISTS: [&str; 3] = model_lists!("controller.model.");
 const CONTROLLER_MODEL: [Bound; 13] = model_bounds!("controller.model.");
 
 #[rustfmt::skip]
-const OTHER: [Bound; 58] = [
+const OTHER: [Bound; 64] = [
     // 1e8 inner samples (MAX_SAMPLES) at the default inner_sample_time of 1 ms: the one rule of `duration`
     Bound { path: "duration", range: open_closed(0.0, 1e5) },
     Bound { path: "record_interval", range: closed(0.0, 3600.0) },
@@ -118,6 +118,12 @@ const OTHER: [Bound; 58] = [
     Bound { path: "controller.learning.excitation", range: closed(0.0, 10.0) },
     Bound { path: "controller.learning.update_interval", range: open_closed(0.0, 10.0) },
     Bound { path: "controller.learning.filter_time_constant", range: open_closed(0.0, 1.0) },
+    Bound { path: "controller.learning.min_information", range: closed(0.0, 1.0) },
+    Bound { path: "controller.learning.residual_gate", range: open_closed(0.0, 1e6) },
+    Bound { path: "controller.learning.model_rate", range: open_closed(0.0, 100.0) },
+    Bound { path: "controller.learning.offset_memory", range: open_closed(0.0, 1e6) },
+    Bound { path: "controller.learning.max_tracking_error", range: open_closed(0.0, 0.31) },
+    Bound { path: "controller.learning.residual_margin", range: closed(0.0, 100.0) },
     Bound { path: "trajectory.x0", range: closed(0.02, 0.29) },
     Bound { path: "trajectory.p_mean0", range: open(P_ATM, P_SUP) },
     Bound { path: "trajectory.moves[].start", range: closed(0.0, 1e6) },

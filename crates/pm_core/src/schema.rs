@@ -261,7 +261,7 @@ const CONTROLLER_KEYS: [Key; 28] = [
 
 const LEARN: LearningConfig = LearningConfig::OFF;
 
-const CONTROLLER_EXTRA: [Key; 23] = [
+const CONTROLLER_EXTRA: [Key; 31] = [
     Key { path: "controller.model.hysteresis", kind: Kind::BoolOrTable, unit: "", default: Default::Bool(false), doc: "hysteresis feedforward: the Maxwell-slip model of plant.hysteresis run on each muscle's measured contraction every inner sample, its force F_H part of the force characteristic of the flat inputs (47), the NMPC (F_H held over the horizon) and the observer (docs/learning.md); true: the members' defaults" },
     Key { path: "controller.model.hysteresis.force", kind: Kind::Float, unit: "N", default: Default::Float(HYST.force), doc: "slip force F_s of all elements together at reference_pressure" },
     Key { path: "controller.model.hysteresis.deflection", kind: Kind::Float, unit: "m", default: Default::Float(HYST.deflection), doc: "contraction delta over which the loop saturates" },
@@ -272,11 +272,18 @@ const CONTROLLER_EXTRA: [Key; 23] = [
     Key { path: "controller.learning.force_map", kind: Kind::Bool, unit: "", default: Default::Bool(LEARN.force_map), doc: "learn the force map (4): Fbar at four contractions and the odd part of f about mid-stroke (f's even part cancels in F_l - F_r and stays the model's)" },
     Key { path: "controller.learning.friction", kind: Kind::Bool, unit: "", default: Default::Bool(LEARN.friction), doc: "learn the friction's Coulomb force, static excess F_S - F_C and viscous coefficient (v_s stays the model's, without friction in the model 0.02 m/s); the learned friction is the controller's friction feedforward" },
         Key { path: "controller.learning.hysteresis", kind: Kind::Bool, unit: "", default: Default::Bool(LEARN.hysteresis), doc: "learn the slip force of the muscles' hysteresis (the Maxwell-slip model of controller.model.hysteresis, or without it the plant's default deflection and elements, starting at 0 N); the learned hysteresis is the controller's hysteresis feedforward" },
+    Key { path: "controller.learning.offsets", kind: Kind::Bool, unit: "", default: Default::Bool(LEARN.offsets), doc: "learn the difference of the pressure sensors' offsets (a sensor reads p + b); the controller uses the corrected pressures, and an offset is never absorbed into Fbar (a common offset, which (5) cannot tell apart, enters F_l - F_r as an odd cubic that f's odd part carries; docs/learning.md)" },
     Key { path: "controller.learning.mass", kind: Kind::Bool, unit: "", default: Default::Bool(LEARN.mass), doc: "learn the mass; only with force_map = false, since (5) determines only the ratio of the forces to the mass" },
     Key { path: "controller.learning.forgetting_factor", kind: Kind::Float, unit: "1", default: Default::Float(LEARN.forgetting_factor), doc: "RLS forgetting factor per update: the memory is update_interval / (1 - forgetting_factor) of excited motion (50 s at the defaults); 1: none" },
     Key { path: "controller.learning.excitation", kind: Kind::Float, unit: "m/s", default: Default::Float(LEARN.excitation), doc: "least filtered speed |v| at which a sample updates the estimate (no learning, no drift, while the axis holds still)" },
     Key { path: "controller.learning.update_interval", kind: Kind::Float, unit: "s", default: Default::Float(LEARN.update_interval), doc: "interval of the RLS updates and of the learned model's use, a whole multiple of inner_sample_time" },
     Key { path: "controller.learning.filter_time_constant", kind: Kind::Float, unit: "s", default: Default::Float(LEARN.filter_time_constant), doc: "time constant of the first-order filter of the regressors and the velocity (the acceleration is the filtered velocity's derivative)" },
+    Key { path: "controller.learning.min_information", kind: Kind::Float, unit: "1", default: Default::Float(LEARN.min_information), doc: "least information phi' P phi of a sample (normalised: the prior's variance is 1 in every direction) that updates the estimate; a sample along directions already known is skipped" },
+    Key { path: "controller.learning.residual_gate", kind: Kind::Float, unit: "1", default: Default::Float(LEARN.residual_gate), doc: "a sample whose prediction error exceeds this many of the running standard deviations is refused as an outlier (a lasting change raises the deviation and is learned)" },
+    Key { path: "controller.learning.offset_memory", kind: Kind::Float, unit: "s", default: Default::Float(LEARN.offset_memory), doc: "memory of the pressure offset's estimate, s of excited motion (at most the forgetting factor's): an offset that appears or drifts is learned by the offset, not by the force map" },
+    Key { path: "controller.learning.model_rate", kind: Kind::Float, unit: "s", default: Default::Float(LEARN.model_rate), doc: "the model in use moves toward the estimate by at most one prior standard deviation of each value in this time (a revert ten times as fast)" },
+    Key { path: "controller.learning.max_tracking_error", kind: Kind::Float, unit: "m", default: Default::Float(LEARN.max_tracking_error), doc: "a learned model in use is reverted when the filtered |e_x| (time constant 0.5 s) exceeds this" },
+    Key { path: "controller.learning.residual_margin", kind: Kind::Float, unit: "1", default: Default::Float(LEARN.residual_margin), doc: "a learned model in use is reverted when its prediction residual of (5) (high-passed, mean square over 2 s) exceeds the prior model's by more than this fraction" },
     Key { path: "controller.learning.bounds", kind: Kind::Table, unit: "", default: Default::Table, doc: "bounds [lo, hi] of the learned values; each must contain the model's value" },
     Key { path: "controller.learning.bounds.fbar", kind: Kind::Floats(2), unit: "1", default: Default::Floats(&LearningConfig::FBAR_FACTORS), doc: "factors on the model's Fbar at the contractions 0, d/3, 2d/3, d" },
     Key { path: "controller.learning.bounds.f_odd", kind: Kind::Floats(2), unit: "N", default: Default::None, doc: "both coefficients c1, c3 of the learned odd part of f, c1 s + c3 s^3 with s = (2 dl - dl_max)/dl_max; default: +- the largest |f| of the model on the stroke" },
@@ -285,6 +292,7 @@ const CONTROLLER_EXTRA: [Key; 23] = [
     Key { path: "controller.learning.bounds.viscous", kind: Kind::Floats(2), unit: "N s/m", default: Default::None, doc: "viscous coefficient; default: [0, 200] (or up to the model's, if larger)" },
         Key { path: "controller.learning.bounds.hysteresis", kind: Kind::Floats(2), unit: "N", default: Default::None, doc: "slip force of the hysteresis; default: [0, 200] (or up to twice the model's, if larger)" },
     Key { path: "controller.learning.bounds.mass", kind: Kind::Floats(2), unit: "kg", default: Default::None, doc: "mass; default: a factor 0.5..2 around the model's" },
+    Key { path: "controller.learning.bounds.offset", kind: Kind::Floats(2), unit: "Pa", default: Default::Floats(&[-LearningConfig::OFFSET_MAX, LearningConfig::OFFSET_MAX]), doc: "difference b_l - b_r of the pressure sensors' offsets" },
 ];
 
 const TRAJECTORY_KEYS: [Key; 9] = [

@@ -26,7 +26,7 @@ use crate::cascade::{AxisController, Diagnostics};
 use crate::error::{Error, Result};
 use crate::faults::FaultInjector;
 use crate::histogram::Histogram;
-use crate::learning::{LearningCounts, N_SLOTS};
+use crate::learning::{GuardStatus, LearningCounts, N_SLOTS};
 use crate::metrics::{errors, Metrics, MetricsAccumulator};
 use crate::params::{AxisModel, FrictionParams, HysteresisParams};
 use crate::scenario::SimConfig;
@@ -96,6 +96,9 @@ pub struct SimOutput {
     /// With learning on: the learned values at each recorded sample, in [`crate::learning::Slot::ALL`] order (empty
     /// without learning).
     pub learning: Vec<[f64; N_SLOTS]>,
+    /// With learning on: at each recorded sample the model in use, what learning does and why it was
+    /// last reverted, as codes (`InUse::code`, `State::code`, `Reason::code`, 0 for none).
+    pub learning_status: Vec<[u8; 3]>,
     /// With learning on: the model in use at the end of the run, its friction, and what the estimator
     /// did.
     pub learned: Option<Learned>,
@@ -116,8 +119,10 @@ pub struct Learned {
     pub hysteresis: Option<HysteresisParams>,
     /// The estimator's counts.
     pub counts: LearningCounts,
-    /// The learned values, in [`crate::learning::Slot::ALL`] order.
+    /// The learned values in use at the end, in [`crate::learning::Slot::ALL`] order.
     pub values: [f64; N_SLOTS],
+    /// Which model was in use at the end, and why.
+    pub status: GuardStatus,
 }
 
 impl Learned {
@@ -129,6 +134,7 @@ impl Learned {
             hysteresis: ctrl.model_hysteresis().copied(),
             counts: est.counts(),
             values: *est.values(),
+            status: est.status(),
         })
     }
 }
@@ -228,6 +234,12 @@ pub fn simulate_with(
                     out.record(&row, ctrl.diagnostics());
                     if let Some(est) = ctrl.learning() {
                         out.learning.push(*est.values());
+                        let st = est.status();
+                        out.learning_status.push([
+                            st.in_use.code(),
+                            st.state.code(),
+                            st.reason.map_or(0, |r| r.code()),
+                        ]);
                     }
                 }
                 sink.sample(&Sample {
@@ -430,6 +442,7 @@ impl SimOutput {
         }
         if learning {
             out.learning.reserve_exact(n);
+            out.learning_status.reserve_exact(n);
         }
         out
     }

@@ -75,10 +75,14 @@ fn estimator(which: u8, lambda: f64, tau: f64) -> OnlineEstimator {
 /// The rules that hold after every call, as an error message.
 fn check(est: &OnlineEstimator) -> Result<(), String> {
     for s in Slot::ALL {
-        let v = est.values()[s as usize];
         let [lo, hi] = est.bounds(s);
-        if !(v.is_finite() && lo <= v && v <= hi) {
-            return Err(format!("{} = {v} outside [{lo}, {hi}]", s.name()));
+        for (what, v) in [
+            ("in use", est.values()[s as usize]),
+            ("estimate", est.estimate()[s as usize]),
+        ] {
+            if !(v.is_finite() && lo <= v && v <= hi) {
+                return Err(format!("{} ({what}) = {v} outside [{lo}, {hi}]", s.name()));
+            }
         }
     }
     let m = est.model();
@@ -120,16 +124,17 @@ fn the_estimator_stays_finite_bounded_and_usable_under_arbitrary_input() {
             prop_assert!(check(&est).is_ok());
             for (i, (meas, force, h, hold)) in steps.into_iter().enumerate() {
                 let (before, taken) = (*est.values(), est.counts().updates);
-                let moved = est.observe(meas, force, h, hold);
+                let moved = est.observe(meas, force, h, 0.0, hold);
                 if let Err(e) = check(&est) {
                     prop_assert!(false, "step {i} ({meas:?}, {force}, {h}, {hold}): {e}");
                 }
-                // Values change only with an update taken, which is reported.
+                // The model in use changes only when reported; at most one update a sample.
                 prop_assert!(moved || &before == est.values(), "step {}", i);
-                prop_assert_eq!(est.counts().updates, taken + u64::from(moved), "step {}", i);
+                prop_assert!(est.counts().updates <= taken + 1, "step {}", i);
                 if hold || !meas.iter().chain([&force, &h]).all(|v| v.is_finite()) {
-                    prop_assert!(
-                        !moved,
+                    prop_assert_eq!(
+                        est.counts().updates,
+                        taken,
                         "an update on hold or a non-finite sample at step {}",
                         i
                     );

@@ -1,5 +1,5 @@
-//! Online learning of the carriage equation (5) (`[controller.learning]`, `pm_core::learning`): the RLS
-//! (exact on noiseless data, bounds, non-finite input, a bounded covariance without excitation), the
+//! Online learning of the carriage equation (5) (`[controller.learning]`, `pm_core::learning`; the RLS
+//! is tests/learning_rls.rs): the
 //! basis (the starting model reproduced, the model force affine in the learned values), the estimator on
 //! a synthetic carriage that obeys (5) exactly (it learns the true F_l - F_r, no drift at rest, holds,
 //! non-finite samples), the scenario keys' errors, learning off as the paper's controller bit for bit,
@@ -12,7 +12,7 @@ use pm_core::cascade::{CascadeConfig, HysteresisModel};
 use pm_core::consts::DL_MAX;
 use pm_core::faults::Fault;
 use pm_core::learning::{
-    Basis, LearningConfig, Model, OnlineEstimator, Rls, Slot, Update, N_MAX, N_SLOTS,
+    Basis, InUse, LearningConfig, Model, OnlineEstimator, Reason, Signals, Slot, State, N_SLOTS,
 };
 use pm_core::limits::Section;
 use pm_core::metrics::Metrics;
@@ -45,152 +45,6 @@ impl Rng {
     fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
         lo + (hi - lo) * self.next()
     }
-}
-
-// ---------------------------------------------------------------------------------------------------
-// RLS
-// ---------------------------------------------------------------------------------------------------
-
-fn padded(v: &[f64]) -> [f64; N_MAX] {
-    let mut out = [0.0; N_MAX];
-    out[..v.len()].copy_from_slice(v);
-    out
-}
-
-fn trace(rls: &Rls, n: usize) -> f64 {
-    (0..n).map(|i| rls.variance(i)).sum()
-}
-
-/// `updates` noiseless samples `y = phi^T theta_true` with pseudo-random regressors of amplitude
-/// `amplitude` at forgetting factor `lambda`, starting at 0.
-fn learn(theta_true: &[f64], amplitude: f64, lambda: f64, updates: usize) -> Rls {
-    let n = theta_true.len();
-    let mut rls = Rls::new(n, &[0.0; N_MAX]);
-    let mut rng = Rng(7);
-    for _ in 0..updates {
-        let phi = padded(
-            &(0..n)
-                .map(|_| rng.uniform(-amplitude, amplitude))
-                .collect::<Vec<_>>(),
-        );
-        let y: f64 = (0..n).map(|i| phi[i] * theta_true[i]).sum();
-        assert_eq!(rls.update(&phi, y, lambda), Update::Taken);
-    }
-    rls
-}
-
-/// From noiseless samples the RLS recovers the parameters: with forgetting the prior fades away and the
-/// estimate is exact to rounding; without, what remains is the prior's pull, `~ 1 / (samples x
-/// excitation)`.
-#[test]
-fn rls_recovers_known_parameters_from_noiseless_data() {
-    let truth = [1.5, -0.7, 0.3, 2.0, -4.0];
-    let forgetting = learn(&truth, 1.0, 0.98, 2000);
-    for (got, want) in forgetting.theta().iter().zip(&truth) {
-        assert!((got - want).abs() < 1e-9, "{:?}", forgetting.theta());
-    }
-    let plain = learn(&truth, 10.0, 1.0, 2000);
-    for (got, want) in plain.theta().iter().zip(&truth) {
-        assert!((got - want).abs() < 1e-4, "{:?}", plain.theta());
-    }
-    // The prior: after one sample the estimate is still near it.
-    let one = learn(&truth, 1.0, 1.0, 1);
-    assert!(one
-        .theta()
-        .iter()
-        .zip(&truth)
-        .any(|(g, w)| (g - w).abs() > 0.1));
-}
-
-/// The RLS keeps the unconstrained least-squares estimate (bounds belong to its use, where
-/// `OnlineEstimator` projects it): parameters far from the start and of any sign are recovered, and a
-/// sample that pulls two correlated parameters apart moves both, as least squares does.
-#[test]
-fn rls_keeps_the_unconstrained_estimate() {
-    let truth = [50.0, -30.0, 0.5];
-    let got = learn(&truth, 1.0, 0.99, 3000);
-    for (g, w) in got.theta().iter().zip(&truth) {
-        assert!((g - w).abs() < 1e-6, "{:?}", got.theta());
-    }
-    let mut rls = Rls::new(2, &[0.0; N_MAX]);
-    for _ in 0..200 {
-        assert_eq!(rls.update(&padded(&[1.0, 1.0]), 0.0, 1.0), Update::Taken);
-    }
-    let before = rls;
-    assert_eq!(rls.update(&padded(&[1.0, 0.1]), 10.0, 1.0), Update::Taken);
-    assert!(rls.theta()[0] > before.theta()[0] && rls.theta()[1] < before.theta()[1]);
-}
-
-/// A non-finite sample (y or a regressor NaN or infinite) or one whose update overflows is rejected and
-/// leaves the state exactly as it was; regressors beyond the estimator's size are not read.
-#[test]
-fn rls_rejects_non_finite_input_and_keeps_its_state() {
-    let mut rls = learn(&[1.0, 2.0, 3.0], 1.0, 0.99, 50);
-    let before = rls;
-    let ok = padded(&[0.3, -0.2, 0.9]);
-    let mut bad = Vec::new();
-    for v in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
-        bad.push((ok, v));
-        for i in 0..3 {
-            let mut phi = ok;
-            phi[i] = v;
-            bad.push((phi, 1.0));
-        }
-    }
-    // Finite, but phi^T P phi overflows.
-    bad.push((padded(&[1e200, 1e200, 1e200]), 1.0));
-    for (phi, y) in bad {
-        assert_eq!(rls.update(&phi, y, 0.99), Update::Rejected, "{phi:?}, {y}");
-        assert_eq!(rls, before, "{phi:?}, {y}");
-    }
-    // A huge but finite sample: taken or refused, the estimate stays finite.
-    let mut huge = rls;
-    huge.update(&ok, f64::MAX, 0.99);
-    assert!(huge.theta().iter().all(|t| t.is_finite()));
-    // Entries past n are not part of the sample.
-    let mut tail = ok;
-    tail[3] = f64::NAN;
-    tail[N_MAX - 1] = f64::INFINITY;
-    assert_eq!(rls.update(&tail, 1.0, 0.99), Update::Taken);
-    assert!(rls.theta().iter().all(|t| t.is_finite()));
-}
-
-/// Long unexcited input with strong forgetting: without the trace bound the covariance of the directions
-/// no sample excites would grow as `lambda^-k` (here `0.9^-20000`); it never exceeds the prior's trace,
-/// and with zero regressors the estimate does not move. A constant regressor excites one direction: that
-/// one is learned, the rest stays bounded.
-#[test]
-fn rls_covariance_stays_bounded_without_excitation() {
-    let n = 4;
-    let theta0 = padded(&[0.5, -0.5, 1.0, 2.0]);
-    let lambda = 0.9;
-    let prior = trace(&Rls::new(n, &theta0), n);
-    assert_eq!(prior, n as f64);
-
-    let mut zero = Rls::new(n, &theta0);
-    for k in 0..20_000 {
-        zero.update(&[0.0; N_MAX], 0.0, lambda);
-        let t = trace(&zero, n);
-        assert!(t <= prior && t.is_finite(), "step {k}: trace {t}");
-    }
-    assert_eq!(zero.theta(), &theta0[..n]);
-
-    let c = padded(&[1.0, 0.5, -0.25, 2.0]);
-    let target = 3.0;
-    let mut constant = Rls::new(n, &theta0);
-    for k in 0..20_000 {
-        constant.update(&c, target, lambda);
-        let t = trace(&constant, n);
-        assert!(
-            t <= prior * (1.0 + 1e-12) && t.is_finite(),
-            "step {k}: trace {t}"
-        );
-        assert!((0..n).all(|i| constant.variance(i) >= 0.0), "step {k}");
-    }
-    // The excited direction is learned (slowly: the unexcited directions hold the trace, so forgetting
-    // seldom applies).
-    let fit: f64 = (0..n).map(|i| c[i] * constant.theta()[i]).sum();
-    assert!((fit - target).abs() < 1e-4, "c^T theta = {fit}");
 }
 
 // ---------------------------------------------------------------------------------------------------
@@ -301,11 +155,12 @@ fn the_start_values_give_the_starting_model() {
     }
 }
 
-/// What the estimator relies on: for any values, the model force of `model_of(values)` is its fixed
-/// part plus `sum(value_i regressor_i)` (the fixed part that of the starting values, the mass's
-/// regressor left 0 for the estimator's filtered acceleration), at random points of the stroke.
+/// What the estimator relies on: for any values, the model force of `model_of(values)` at the pressures
+/// corrected by the values' offset difference (`p_l - b/2`, `p_r + b/2`) is the starting model's part
+/// that no slot carries plus [`Signals::force`] of the values (exact, also in the bilinear offset), at
+/// random points of the stroke; and [`Signals::jacobian`] is its derivative.
 #[test]
-fn the_model_force_is_affine_in_the_learned_values() {
+fn the_model_force_is_exact_in_the_signals() {
     let mut rng = Rng(5);
     for (name, start) in start_models() {
         let basis = Basis::new(&start);
@@ -325,28 +180,45 @@ fn the_model_force_is_affine_in_the_learned_values() {
                     Slot::Viscous => rng.uniform(0.0, 150.0),
                     Slot::Hysteresis => rng.uniform(0.0, 100.0),
                     Slot::Mass => rng.uniform(15.0, 60.0),
+                    Slot::Offset => rng.uniform(-1e5, 1e5),
                 };
             }
             let m = basis.model_of(&values, true, true);
             assert_eq!(m.axis.mass, values[Slot::Mass as usize]);
+            let half = 0.5 * values[Slot::Offset as usize];
             for _ in 0..20 {
                 let (meas, h) = random_point(&mut rng);
-                let mut g = [f64::NAN; N_SLOTS];
-                basis.regressors(meas, h, &mut g);
-                assert_eq!(g[Slot::Mass as usize], 0.0);
-                let fixed =
-                    model_force(&m0, meas, h) - (0..N_SLOTS).map(|i| s[i] * g[i]).sum::<f64>();
-                let sum: f64 = (0..N_SLOTS).map(|i| values[i] * g[i]).sum();
-                let scale: f64 = (0..N_SLOTS)
-                    .map(|i| (values[i] * g[i]).abs() + (s[i] * g[i]).abs())
-                    .sum::<f64>()
-                    + model_force(&m0, meas, h).abs();
-                let got = model_force(&m, meas, h);
+                let mut sig = Signals::default();
+                basis.signals(meas, h, &mut sig);
+                sig.rest = model_force(&m0, meas, h) - sig.force(&s, false);
+                let [x, v, p_l, p_r] = meas;
+                let got = model_force(&m, [x, v, p_l - half, p_r + half], h);
+                let want = sig.force(&values, true);
+                let scale = model_force(&m0, meas, h).abs() + got.abs() + 1.0;
                 assert!(
-                    (got - (fixed + sum)).abs() <= 1e-11 * scale,
-                    "{name}: {got} vs {} at {meas:?}, h {h}, values {values:?}",
-                    fixed + sum
+                    (got - want).abs() <= 1e-10 * scale,
+                    "{name}: {got} vs {want} at {meas:?}, h {h}, values {values:?}"
                 );
+                // The Jacobian: central differences of the exact force.
+                let jac = sig.jacobian(&values);
+                assert_eq!(jac[Slot::Mass as usize], 0.0);
+                for slot in Slot::ALL {
+                    let i = slot as usize;
+                    if slot == Slot::Mass {
+                        continue;
+                    }
+                    let step = 1e-6 * (values[i].abs() + 1.0);
+                    let (mut up, mut down) = (values, values);
+                    up[i] += step;
+                    down[i] -= step;
+                    let fd = (sig.force(&up, true) - sig.force(&down, true)) / (2.0 * step);
+                    assert!(
+                        (fd - jac[i]).abs() <= 1e-5 * (fd.abs() + 1.0),
+                        "{name}: d/d{} {fd} vs {}",
+                        slot.name(),
+                        jac[i]
+                    );
+                }
             }
         }
     }
@@ -410,11 +282,16 @@ impl Feeder {
         }
     }
 
+    /// One sample as the sensors read it: the controller corrects the pressures by the offsets in use
+    /// and forms the force of the model in use there.
     fn observe(&mut self, meas: [f64; 4], hold: bool) -> bool {
-        let h = self.hyst.unit_net(meas[0], meas[2], meas[3], DL_MAX);
-        self.hyst.update(meas[0], DL_MAX);
-        let force = model_force(&self.est.model(), meas, h);
-        self.est.observe(meas, force, h, hold)
+        let [b_l, b_r] = self.est.offsets();
+        let [x, v, p_l, p_r] = meas;
+        let used = [x, v, p_l - b_l, p_r - b_r];
+        let h = self.hyst.unit_net(x, used[2], used[3], DL_MAX);
+        self.hyst.update(x, DL_MAX);
+        let force = model_force(&self.est.model(), used, h);
+        self.est.observe(meas, force, h, 0.0, hold)
     }
 
     /// `seconds` of the carriage from `t0` (held at `hold_at`, if given), every sample with `hold`.
@@ -546,21 +423,27 @@ fn the_estimator_does_not_drift_while_the_axis_holds_still() {
     assert!(f.est.counts().updates > c.updates);
 }
 
-/// `hold = true` stops the updates while the carriage moves (the update instants counted as held), the
-/// values unchanged; released, the estimator learns again once its filters settled.
+/// `hold = true` (the supervisor's level 2 and above) stops the updates while the carriage moves and puts
+/// the last good model in use (the state `held`, the reason `supervisor`); released, the estimator
+/// learns again once its filters settled.
 #[test]
 fn a_hold_stops_the_updates() {
-    let (mut f, v) = learned_for(10.0);
+    let (mut f, _) = learned_for(10.0);
     let c0 = f.est.counts();
     for k in 0..5000 {
-        assert!(!f.observe(carriage(10.0 + k as f64 * DT, None), true));
+        f.observe(carriage(10.0 + k as f64 * DT, None), true);
     }
     let c = f.est.counts();
     assert_eq!(c.updates, c0.updates, "{c:?}");
-    assert_eq!(c.held, c0.held + 1000, "{c:?}");
-    assert_eq!(f.est.values(), &v);
+    let st = f.est.status();
+    assert_eq!(st.state, State::Held);
+    assert_eq!(st.in_use, InUse::LastGood);
+    assert_eq!(st.reason, Some(Reason::Supervisor));
+    let (_, good) = f.est.prior_and_last_good();
+    assert_eq!(f.est.values(), good);
     f.run(15.0, 2.0, None, false);
     assert!(f.est.counts().updates > c.updates);
+    assert_eq!(f.est.status().state, State::Learning);
 }
 
 /// A non-finite measurement, force or hysteresis regressor is ignored (no change, false) and does not
@@ -576,11 +459,11 @@ fn a_non_finite_sample_is_ignored() {
         for i in 0..4 {
             let mut m = meas;
             m[i] = bad;
-            assert!(!f.est.observe(m, force, h, false));
+            assert!(!f.est.observe(m, force, h, 0.0, false));
             assert_eq!(f.est.values(), &v);
         }
-        assert!(!f.est.observe(meas, bad, h, false));
-        assert!(!f.est.observe(meas, force, bad, false));
+        assert!(!f.est.observe(meas, bad, h, 0.0, false));
+        assert!(!f.est.observe(meas, force, bad, 0.0, false));
         assert_eq!(f.est.values(), &v);
     }
     assert_eq!(f.est.counts().updates, c0.updates);
@@ -660,7 +543,7 @@ fn bad_learning_and_hysteresis_keys_are_refused_naming_the_key() {
         (format!("{on}update_interval = 2.5e-3\n"), "controller.learning.update_interval"),
         (format!("{on}update_interval = 5e-4\n"), "controller.learning.update_interval"),
         (
-            format!("{on}force_map = false\nfriction = false\nhysteresis = false\nmass = false\n"),
+            format!("{on}force_map = false\nfriction = false\nhysteresis = false\nmass = false\noffsets = false\n"),
             "controller.learning.enabled",
         ),
         (

@@ -28,6 +28,8 @@ fn counts_dict<'py>(py: Python<'py>, c: &LearningCounts) -> PyResult<Bound<'py, 
     d.set_item("rejected", c.rejected)?;
     d.set_item("unexcited", c.unexcited)?;
     d.set_item("held", c.held)?;
+    d.set_item("outliers", c.outliers)?;
+    d.set_item("uninformative", c.uninformative)?;
     Ok(d)
 }
 
@@ -48,6 +50,10 @@ pub fn learned_dict<'py>(py: Python<'py>, l: &Learned) -> PyResult<Bound<'py, Py
     )?;
     d.set_item("values", values_dict(py, &l.values)?)?;
     d.set_item("counts", counts_dict(py, &l.counts)?)?;
+    d.set_item("in_use", l.status.in_use.name())?;
+    d.set_item("state", l.status.state.name())?;
+    d.set_item("reason", l.status.reason.map(|r| r.name()))?;
+    d.set_item("reverts", l.status.reverts)?;
     Ok(d)
 }
 
@@ -68,17 +74,38 @@ pub fn estimator_dict<'py>(py: Python<'py>, est: &OnlineEstimator) -> PyResult<B
     }
     d.set_item("bounds", b)?;
     d.set_item("counts", counts_dict(py, &est.counts())?)?;
+    d.set_item("estimate", values_dict(py, est.estimate())?)?;
+    let (prior, good) = est.prior_and_last_good();
+    d.set_item("prior", values_dict(py, prior)?)?;
+    d.set_item("last_good", values_dict(py, good)?)?;
+    let st = est.status();
+    d.set_item("in_use", st.in_use.name())?;
+    d.set_item("state", st.state.name())?;
+    d.set_item("reason", st.reason.map(|r| r.name()))?;
+    d.set_item("reverts", st.reverts)?;
+    d.set_item("residual", st.residual.to_vec())?;
+    d.set_item("tracking_error", st.tracking_error)?;
+    d.set_item("offsets", est.offsets().to_vec())?;
     Ok(d)
 }
 
-/// The learned values over a run as `learning_<slot>` arrays into `d` (nothing without learning).
+/// The learned values over a run as `learning_<slot>` arrays into `d`, and the guard's codes as
+/// `learning_in_use`, `learning_state`, `learning_reason` (nothing without learning).
 pub fn set_learning_arrays(
     py: Python<'_>,
     d: &Bound<'_, PyDict>,
     rows: &[[f64; N_SLOTS]],
+    status: &[[u8; 3]],
 ) -> PyResult<()> {
     if rows.is_empty() {
         return Ok(());
+    }
+    for (c, name) in ["learning_in_use", "learning_state", "learning_reason"]
+        .into_iter()
+        .enumerate()
+    {
+        let col: Vec<u8> = status.iter().map(|r| r[c]).collect();
+        d.set_item(name, PyArray1::from_vec(py, col))?;
     }
     for s in Slot::ALL {
         let col: Vec<f64> = rows.iter().map(|r| r[s as usize]).collect();

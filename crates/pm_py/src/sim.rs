@@ -133,7 +133,7 @@ fn output_dict<'py>(py: Python<'py>, out: SimOutput) -> PyResult<Bound<'py, PyDi
     for (k, v) in arrays {
         d.set_item(k, PyArray1::from_vec(py, v))?;
     }
-    crate::learning::set_learning_arrays(py, &d, &out.learning)?;
+    crate::learning::set_learning_arrays(py, &d, &out.learning, &out.learning_status)?;
     match &out.learned {
         Some(l) => d.set_item("learned", crate::learning::learned_dict(py, l)?)?,
         None => d.set_item("learned", py.None())?,

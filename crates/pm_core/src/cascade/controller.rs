@@ -49,6 +49,8 @@ pub struct AxisController {
     hysteresis: Option<HysteresisModel>,
     /// `F_H,l - F_H,r` of the last step, N.
     f_h: f64,
+    /// The pressure sensors' offsets in use (learned; 0 without learning), Pa.
+    offsets: [f64; 2],
 }
 
 impl AxisController {
@@ -126,6 +128,7 @@ impl AxisController {
             learning_hold: false,
             hysteresis,
             f_h: 0.0,
+            offsets: [0.0; 2],
             cfg,
         })
     }
@@ -151,6 +154,20 @@ impl AxisController {
     /// The online estimator, with learning on.
     pub fn learning(&self) -> Option<&OnlineEstimator> {
         self.learning.as_ref()
+    }
+
+    /// The pressure sensors' offsets in use `[b_l, b_r]` (Pa; 0 without learning): the controller uses
+    /// the measured pressures less these.
+    pub fn pressure_offsets(&self) -> [f64; 2] {
+        self.offsets
+    }
+
+    /// `reset_fault` of learning: the prior model goes in use again (at the revert's rate) and the
+    /// estimate restarts from it. Nothing without learning.
+    pub fn revert_learning(&mut self) {
+        if let Some(est) = &mut self.learning {
+            est.revert_to_prior();
+        }
     }
 
     /// Holds learning for the next steps while `hold` (the supervisor's levels 2 and 3: a faulty or
@@ -410,6 +427,8 @@ impl AxisController {
         inner: Inner,
     ) -> std::result::Result<[f64; 2], StepFailure> {
         self.check_step(t, meas)?;
+        let raw = meas;
+        let meas = self.corrected(raw);
         let [x, v, _, _] = meas;
         let k = self.next as usize;
         // The one fallible part that depends on the measurement beyond its range check: the scheduled
@@ -459,21 +478,31 @@ impl AxisController {
                 },
             ));
         }
+        // Learning on a copy, before anything is committed: a model the NMPC would refuse is an error of
+        // this step and changes nothing of the controller but the NMPC sample already run.
+        let force = self.observer.model_force(meas) - f_h;
+        let e_x = self.reference_at(k).x - x;
+        let mut learning = self.learning;
+        let learned = learning.as_mut().and_then(|est| {
+            est.observe(raw, force, h_unit, e_x, self.learning_hold)
+                .then(|| (est.model(), est.offsets()))
+        });
+        if let Some((m, _)) = &learned {
+            self.nmpc
+                .check_model(&m.axis, m.friction.as_ref())
+                .map_err(|e| StepFailure::new(Stage::Outer, e))?;
+        }
         self.observer.commit(obs);
         self.nmpc_fresh = false;
         if let Some(h) = &mut self.hysteresis {
             h.update(x, self.model.dl_max);
         }
         self.f_h = f_h;
-        let force = self.observer.model_force(meas) - f_h;
-        let hold = self.learning_hold;
-        let learned = self
-            .learning
-            .as_mut()
-            .and_then(|est| est.observe(meas, force, h_unit, hold).then(|| est.model()));
-        if let Some(m) = learned {
-            // The estimator checked the model with the NMPC's rules: it is not refused.
-            let _ = self.put_model(m, Some(meas));
+        self.learning = learning;
+        if let Some((m, offsets)) = learned {
+            self.put_model(m, Some(meas))
+                .map_err(|e| StepFailure::new(Stage::Outer, e))?;
+            self.offsets = offsets;
         }
         self.diag = Diagnostics {
             index: self.next,
@@ -488,6 +517,13 @@ impl AxisController {
         };
         self.next += 1;
         Ok(spool)
+    }
+
+    /// The measurement with the pressure sensors' learned offsets taken off (unchanged without learning).
+    #[inline]
+    fn corrected(&self, [x, v, p_l, p_r]: [f64; 4]) -> [f64; 4] {
+        let [b_l, b_r] = self.offsets;
+        [x, v, p_l - b_l, p_r - b_r]
     }
 
     /// The checks of a step that come before anything runs: `reset` called, `t` the next inner sample,

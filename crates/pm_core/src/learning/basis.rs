@@ -13,7 +13,17 @@
 //!   (`cascade::HysteresisModel`, the plant's, with the model's deflection and element count, or the
 //!   plant's defaults without hysteresis in the model) is linear in it;
 //! - the mass `m` (kg). With the whole force map learned it must stay fixed: (5) determines only forces
-//!   over mass.
+//!   over mass;
+//! - the difference `b = b_l - b_r` of the pressure sensors' offsets (Pa): a sensor reads `p + b_i`, and
+//!   the controller uses `p_l,S - b/2` and `p_r,S + b/2`. Only the difference is determined by (5): a
+//!   common offset `b_c` changes `F_l - F_r = Fbar(x) p_l - Fbar(d - x) p_r - ...` by `-b_c (Fbar(x) -
+//!   Fbar(d - x)) = -2 b_c O(x)`, with `O` Fbar's odd part about mid-stroke, whatever the pressures: an
+//!   odd cubic in `s`, which f's learned odd part carries exactly (and without learning the observer
+//!   takes up). The difference changes it by `-b (Fbar(x) + Fbar(d - x))/2`, even about mid-stroke and
+//!   beside pressure-proportional terms, which neither f's odd part nor Fbar can take: a one-sided
+//!   offset is learned as an offset, not into the force map. The force (4) at the corrected pressures is
+//!   bilinear in Fbar and the offset: [`Signals`] keeps the raw products apart so that the force of any
+//!   values is exact, and the regression is linearised at the estimate.
 //!
 //! The regressor of a slot is the partial derivative of the residual `F_l - F_r - F_R(v) - m a` by its
 //! value.
@@ -23,7 +33,7 @@ use crate::params::{AxisModel, FrictionParams, HysteresisParams};
 use crate::poly::Cubic;
 
 /// Number of slots.
-pub const N_SLOTS: usize = 11;
+pub const N_SLOTS: usize = 12;
 
 /// One learned value.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -50,6 +60,8 @@ pub enum Slot {
     Hysteresis,
     /// Mass, kg.
     Mass,
+    /// Difference of the pressure sensors' offsets b_l - b_r, Pa (a sensor reads p + b_i).
+    Offset,
 }
 
 impl Slot {
@@ -66,6 +78,7 @@ impl Slot {
         Slot::Viscous,
         Slot::Hysteresis,
         Slot::Mass,
+        Slot::Offset,
     ];
     /// The four Fbar slots.
     pub const FBAR: [Slot; 4] = [Slot::Fbar0, Slot::Fbar1, Slot::Fbar2, Slot::Fbar3];
@@ -84,6 +97,7 @@ impl Slot {
             Slot::Viscous => "viscous",
             Slot::Hysteresis => "hysteresis",
             Slot::Mass => "mass",
+            Slot::Offset => "pressure_offset",
         }
     }
 
@@ -94,6 +108,7 @@ impl Slot {
             Slot::FOdd1 | Slot::FOdd3 | Slot::Coulomb | Slot::Static | Slot::Hysteresis => "N",
             Slot::Viscous => "N s/m",
             Slot::Mass => "kg",
+            Slot::Offset => "Pa",
         }
     }
 }
@@ -185,12 +200,13 @@ impl Basis {
             dv,
             self.hysteresis.force,
             self.base.mass,
+            0.0,
         ]
     }
 
     /// The normalising scale of each slot (the RLS learns `value / scale`, prior standard deviation 1):
     /// the starting Fbar and mass, 500 N for f's odd part, 10 N, 10 N and 50 N s/m for the friction, 25 N for
-    /// the hysteresis. A weak
+    /// the hysteresis, 0.5 bar for the sensors' offsets (5 % of a 10-bar span). A weak
     /// prior: on `rig` a fifth of these for Fbar and f left the learned F_l - F_r 3.3 % off after a run of
     /// the paper's trajectory (the prior pulled the directions the run excites little), these 0.34 %.
     pub fn scales(&self, start: &[f64; N_SLOTS]) -> [f64; N_SLOTS] {
@@ -203,6 +219,7 @@ impl Basis {
                 Slot::Coulomb | Slot::Static => 10.0,
                 Slot::Viscous => 50.0,
                 Slot::Hysteresis => 25.0,
+                Slot::Offset => 0.5e5,
             };
         }
         s
@@ -267,27 +284,100 @@ impl Basis {
         &self.hysteresis
     }
 
-    /// The regressors (partials of `F_l - F_r - F_H,l + F_H,r - F_R(v) - m a` by each value) at position
-    /// `x`, velocity `v` and pressures `p_l`, `p_r`, with `h_unit = (F_H,l - F_H,r)/F_s` of the
-    /// controller's hysteresis model (0 without); the mass's (`-a`, which the estimator forms from its
-    /// filter) is left 0.
+    /// The raw signals of the measurement `(x, v, p_l, p_r)` (pressures as the sensors read them) with
+    /// `h_unit = (F_H,l - F_H,r)/F_s` of the controller's hysteresis model (0 without) into `out`
+    /// (see [`Signals`]; `rest` is left to the caller).
     #[inline]
-    pub fn regressors(&self, [x, v, p_l, p_r]: [f64; 4], h_unit: f64, out: &mut [f64; N_SLOTS]) {
+    pub fn signals(&self, [x, v, p_l, p_r]: [f64; 4], h_unit: f64, out: &mut Signals) {
         let d = self.base.dl_max;
         let xr = d - x;
         for (j, row) in self.lag.iter().enumerate() {
             let c = Cubic(*row);
-            out[j] = c.eval(x) * p_l - c.eval(xr) * p_r;
+            let (l, r) = (c.eval(x), c.eval(xr));
+            out.hl[j] = l;
+            out.hr[j] = r;
+            out.g[j] = l * p_l - r * p_r;
         }
         let s = (2.0 * x - d) / d;
-        out[Slot::FOdd1 as usize] = -2.0 * s;
-        out[Slot::FOdd3 as usize] = -2.0 * s * s * s;
+        out.g[Slot::FOdd1 as usize] = -2.0 * s;
+        out.g[Slot::FOdd3 as usize] = -2.0 * s * s * s;
         let z = (v / OBSERVER_FRICTION_SMOOTHING).tanh();
         let r = v / self.stribeck_velocity;
-        out[Slot::Coulomb as usize] = -z;
-        out[Slot::Static as usize] = -(-r * r).exp() * z;
-        out[Slot::Viscous as usize] = -v;
-        out[Slot::Hysteresis as usize] = -h_unit;
+        out.g[Slot::Coulomb as usize] = -z;
+        out.g[Slot::Static as usize] = -(-r * r).exp() * z;
+        out.g[Slot::Viscous as usize] = -v;
+        out.g[Slot::Hysteresis as usize] = -h_unit;
+        out.g[Slot::Mass as usize] = 0.0;
+        out.g[Slot::Offset as usize] = 0.0;
+    }
+}
+
+/// The signals in which the force of (5) is exact for any values `w` (raw pressures, as the sensors read
+/// them): `F(w) = rest + sum_j w_j (g_j - (w_b/2) (hl_j + hr_j)) + sum_k w_k g_k`, `w_b` the offsets'
+/// difference, `j` over the four Fbar
+/// slots (`g_j = L_j(x) p_l - L_j(d - x) p_r`, `hl_j = L_j(x)`, `hr_j = L_j(d - x)` with `L_j` the
+/// Lagrange polynomials of the Fbar nodes), `k` over f's odd part, the friction and the hysteresis, and
+/// `rest` the model's force that no slot carries. Linear in the raw signals, so it holds between
+/// filtered signals too.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Signals {
+    /// Regressors of the linear slots (the Fbar slots' at the raw pressures; mass and offsets 0).
+    pub g: [f64; N_SLOTS],
+    /// `L_j(x)`.
+    pub hl: [f64; 4],
+    /// `L_j(d - x)`.
+    pub hr: [f64; 4],
+    /// The model's force that no slot carries, N.
+    pub rest: f64,
+}
+
+impl Signals {
+    /// The force `F_l - F_r - F_H,l + F_H,r - F_R(v)` of the values `w` (without `rest` if `with_rest`
+    /// is false).
+    #[inline]
+    pub fn force(&self, w: &[f64; N_SLOTS], with_rest: bool) -> f64 {
+        let half = 0.5 * w[Slot::Offset as usize];
+        let mut f = if with_rest { self.rest } else { 0.0 };
+        for (j, wj) in w.iter().enumerate().take(4) {
+            f += wj * (self.g[j] - half * (self.hl[j] + self.hr[j]));
+        }
+        let linear = Slot::FOdd1 as usize..=Slot::Hysteresis as usize;
+        f += w[linear.clone()]
+            .iter()
+            .zip(&self.g[linear])
+            .map(|(a, b)| a * b)
+            .sum::<f64>();
+        f
+    }
+
+    /// The partial derivatives of [`Signals::force`] by each value at `w` (the mass's 0).
+    #[inline]
+    pub fn jacobian(&self, w: &[f64; N_SLOTS]) -> [f64; N_SLOTS] {
+        let half = 0.5 * w[Slot::Offset as usize];
+        let mut out = self.g;
+        let mut db = 0.0;
+        for j in 0..4 {
+            let h = self.hl[j] + self.hr[j];
+            out[j] = self.g[j] - half * h;
+            db -= 0.5 * w[j] * h;
+        }
+        out[Slot::Offset as usize] = db;
         out[Slot::Mass as usize] = 0.0;
+        out
+    }
+
+    /// `self += a (raw - self)`, the first-order filter's step.
+    #[inline]
+    pub fn filter(&mut self, raw: &Signals, a: f64) {
+        for (f, r) in self.g.iter_mut().zip(&raw.g) {
+            *f += a * (r - *f);
+        }
+        for (f, r) in self.hl.iter_mut().zip(&raw.hl) {
+            *f += a * (r - *f);
+        }
+        for (f, r) in self.hr.iter_mut().zip(&raw.hr) {
+            *f += a * (r - *f);
+        }
+        self.rest += a * (raw.rest - self.rest);
     }
 }

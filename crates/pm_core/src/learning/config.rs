@@ -20,6 +20,9 @@ pub struct LearningConfig {
     pub hysteresis: bool,
     /// Learn the mass (only with `force_map` off: (5) determines only the ratio of forces to mass).
     pub mass: bool,
+    /// Learn the difference of the pressure sensors' offsets (the controller then uses the corrected
+    /// pressures).
+    pub offsets: bool,
     /// RLS forgetting factor per update, in (0, 1].
     pub forgetting_factor: f64,
     /// The least filtered speed |v| (m/s) at which a sample updates the estimate.
@@ -28,6 +31,21 @@ pub struct LearningConfig {
     pub update_interval: f64,
     /// Time constant of the regressors' low-pass filter (and the acceleration's), s.
     pub filter_time_constant: f64,
+    /// Least information `phi^T P phi` (normalised) of a sample that updates the estimate.
+    pub min_information: f64,
+    /// The residual gate: a sample whose prediction error exceeds this many standard deviations is
+    /// refused as an outlier.
+    pub residual_gate: f64,
+    /// Memory of the pressure offset's estimate, s of excited motion (offsets drift or appear: a change
+    /// must be learned by the offset, not by the force map).
+    pub offset_memory: f64,
+    /// Time in which the model in use may move by one prior standard deviation of each value, s.
+    pub model_rate: f64,
+    /// The filtered |e_x| (m) above which a learned model in use is reverted.
+    pub max_tracking_error: f64,
+    /// How much larger (relative) the learned model's prediction residual may be than the prior's before
+    /// it is reverted.
+    pub residual_margin: f64,
     /// The bounds given (None: the defaults of [`LearningConfig::bounds_for`]).
     pub bounds: BoundsGiven,
 }
@@ -49,6 +67,8 @@ pub struct BoundsGiven {
     pub hysteresis: Option<[f64; 2]>,
     /// Mass, kg.
     pub mass: Option<[f64; 2]>,
+    /// Difference of the pressure sensors' offsets b_l - b_r, Pa.
+    pub offset: Option<[f64; 2]>,
 }
 
 impl LearningConfig {
@@ -59,10 +79,17 @@ impl LearningConfig {
         friction: true,
         hysteresis: true,
         mass: false,
+        offsets: true,
         forgetting_factor: 0.9999,
         excitation: 0.02,
         update_interval: 5e-3,
         filter_time_constant: 0.04,
+        min_information: 1e-6,
+        residual_gate: 5.0,
+        offset_memory: 0.5,
+        model_rate: 0.1,
+        max_tracking_error: 1e-3,
+        residual_margin: 1.0,
         bounds: BoundsGiven {
             fbar: None,
             f_odd: None,
@@ -71,6 +98,7 @@ impl LearningConfig {
             viscous: None,
             hysteresis: None,
             mass: None,
+            offset: None,
         },
     };
 
@@ -82,6 +110,8 @@ impl LearningConfig {
     pub const STATIC_EXCESS_MAX: f64 = 10.0;
     /// The default upper bound of the hysteresis' slip force, N (or twice the model's, if larger).
     pub const HYSTERESIS_MAX: f64 = 200.0;
+    /// The default bound of the pressure sensors' offsets, Pa (10 % of a 10-bar span).
+    pub const OFFSET_MAX: f64 = 1e5;
 
     /// Which slots learn.
     pub fn active(&self) -> [bool; N_SLOTS] {
@@ -97,6 +127,7 @@ impl LearningConfig {
                 Slot::Coulomb | Slot::Static | Slot::Viscous => self.friction,
                 Slot::Hysteresis => self.hysteresis,
                 Slot::Mass => self.mass,
+                Slot::Offset => self.offsets,
             };
         }
         a
@@ -111,6 +142,15 @@ impl LearningConfig {
             "controller.learning.filter_time_constant",
             self.filter_time_constant,
         )?;
+        check("controller.learning.min_information", self.min_information)?;
+        check("controller.learning.residual_gate", self.residual_gate)?;
+        check("controller.learning.model_rate", self.model_rate)?;
+        check("controller.learning.offset_memory", self.offset_memory)?;
+        check(
+            "controller.learning.max_tracking_error",
+            self.max_tracking_error,
+        )?;
+        check("controller.learning.residual_margin", self.residual_margin)?;
         let lam = self.forgetting_factor;
         if !(lam > 0.0 && lam <= 1.0) {
             return Err(Error::invalid(
@@ -126,10 +166,12 @@ impl LearningConfig {
                 f64::NAN,
             ));
         }
-        if self.enabled && !(self.force_map || self.friction || self.hysteresis || self.mass) {
+        if self.enabled
+            && !(self.force_map || self.friction || self.hysteresis || self.mass || self.offsets)
+        {
             return Err(Error::invalid(
                 "controller.learning.enabled",
-                "learning is on but force_map, friction, hysteresis and mass are all false: nothing to learn",
+                "learning is on but force_map, friction, hysteresis, mass and offsets are all false: nothing to learn",
                 f64::NAN,
             ));
         }
@@ -203,6 +245,13 @@ impl LearningConfig {
             d0,
         )?;
         out[Slot::Viscous as usize] = viscous;
+        let offset = given(
+            "controller.learning.bounds.offset",
+            self.bounds.offset,
+            [-Self::OFFSET_MAX, Self::OFFSET_MAX],
+            0.0,
+        )?;
+        out[Slot::Offset as usize] = offset;
         out[Slot::Hysteresis as usize] = given(
             "controller.learning.bounds.hysteresis",
             self.bounds.hysteresis,

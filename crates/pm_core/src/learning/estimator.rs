@@ -1,9 +1,11 @@
-//! The online estimator: the regressors of [`super::basis`] low-pass filtered every inner sample, an RLS
-//! update every `update_interval` while the motion excites the parameters.
+//! The online estimator: the signals of [`super::basis`] low-pass filtered every inner sample, an RLS
+//! update every `update_interval` while the motion excites the parameters, and the [`super::guard`]
+//! deciding which model is in use.
 
-use super::basis::{Basis, Model, Slot, N_SLOTS};
+use super::basis::{Basis, Model, Signals, Slot, N_SLOTS};
 use super::config::LearningConfig;
-use super::rls::{Rls, Update, N_MAX};
+use super::guard::{Guard, GuardStatus};
+use super::rls::{Gates, Rls, Update, N_MAX};
 use crate::error::Result;
 use crate::limits::Section;
 use crate::nmpc::check_friction;
@@ -24,10 +26,14 @@ pub struct LearningCounts {
     pub unexcited: u64,
     /// Update instants skipped on hold (supervisor level 2 and above, a faulty sample, filters settling).
     pub held: u64,
+    /// Samples refused by the residual gate.
+    pub outliers: u64,
+    /// Samples skipped because they carried too little information.
+    pub uninformative: u64,
 }
 
-/// The online estimator of the carriage equation (5).
-#[derive(Debug, Clone)]
+/// The online estimator of the carriage equation (5), with the guard of the model in use.
+#[derive(Debug, Clone, Copy)]
 pub struct OnlineEstimator {
     cfg: LearningConfig,
     basis: Basis,
@@ -37,12 +43,13 @@ pub struct OnlineEstimator {
     scale: [f64; N_SLOTS],
     lo: [f64; N_SLOTS],
     hi: [f64; N_SLOTS],
+    /// The estimate.
     values: [f64; N_SLOTS],
     rls: Rls,
+    guard: Guard,
     alpha: f64,
     tau: f64,
-    g_f: [f64; N_SLOTS],
-    r_f: f64,
+    sig_f: Signals,
     v_f: f64,
     started: bool,
     k: u64,
@@ -77,13 +84,33 @@ impl OnlineEstimator {
                 n += 1;
             }
         }
-        let mut theta0 = [0.0; N_MAX];
-        for (t, &i) in theta0.iter_mut().zip(&slots[..n]) {
-            *t = start[i] / scale[i];
+        let (mut theta0, mut lo, mut hi) = ([0.0; N_MAX], [0.0; N_MAX], [0.0; N_MAX]);
+        for (c, &i) in slots[..n].iter().enumerate() {
+            theta0[c] = start[i] / scale[i];
+            lo[c] = bounds[i][0] / scale[i];
+            hi[c] = bounds[i][1] / scale[i];
         }
         let tau = cfg.filter_time_constant;
+        let interval = cfg.update_every(dt) as f64 * dt;
+        let mut lambda = [cfg.forgetting_factor; N_MAX];
+        for (l, &i) in lambda.iter_mut().zip(&slots[..n]) {
+            if i == Slot::Offset as usize {
+                // A drifting offset: a memory of offset_memory s of excited motion (or the common one
+                // if shorter).
+                *l = l.min((1.0 - interval / cfg.offset_memory).max(0.5));
+            }
+        }
         Ok(OnlineEstimator {
-            rls: Rls::new(n, &theta0),
+            rls: Rls::new(n, &theta0, &lo, &hi, &lambda),
+            guard: Guard::new(
+                start,
+                &scale,
+                cfg.model_rate,
+                cfg.residual_margin,
+                cfg.max_tracking_error,
+                cfg.update_every(dt) as f64 * dt,
+                dt,
+            ),
             cfg,
             basis,
             slots,
@@ -94,8 +121,7 @@ impl OnlineEstimator {
             values: start,
             alpha: dt / (tau + dt),
             tau,
-            g_f: [0.0; N_SLOTS],
-            r_f: 0.0,
+            sig_f: Signals::default(),
             v_f: 0.0,
             started: false,
             k: 0,
@@ -107,9 +133,31 @@ impl OnlineEstimator {
         })
     }
 
-    /// The current values of every slot (learned or held at the model's), in [`Slot::ALL`] order.
+    /// The values of every slot in use (learned or held at the model's), in [`Slot::ALL`] order.
     pub fn values(&self) -> &[f64; N_SLOTS] {
+        self.guard.in_use()
+    }
+
+    /// The current estimate of every slot, in [`Slot::ALL`] order.
+    pub fn estimate(&self) -> &[f64; N_SLOTS] {
         &self.values
+    }
+
+    /// The values of the prior (the configured model) and of the last good learned model.
+    pub fn prior_and_last_good(&self) -> (&[f64; N_SLOTS], &[f64; N_SLOTS]) {
+        (self.guard.prior(), self.guard.last_good())
+    }
+
+    /// Which model is in use and why.
+    pub fn status(&self) -> GuardStatus {
+        self.guard.status()
+    }
+
+    /// The pressure sensors' offsets in use `[b/2, -b/2]` (`b` the learned difference), Pa: the
+    /// controller uses `p_S - b_i`.
+    pub fn offsets(&self) -> [f64; 2] {
+        let b = self.guard.in_use()[Slot::Offset as usize];
+        [0.5 * b, -0.5 * b]
     }
 
     /// The bounds `[lo, hi]` of slot `s`.
@@ -127,10 +175,19 @@ impl OnlineEstimator {
         self.counts
     }
 
-    /// The model of the current values.
+    /// The RLS (its covariance and noise level, for reports and checks).
+    pub fn rls(&self) -> &Rls {
+        &self.rls
+    }
+
+    /// The model in use.
     pub fn model(&self) -> Model {
+        self.model_of(self.guard.in_use())
+    }
+
+    fn model_of(&self, v: &[f64; N_SLOTS]) -> Model {
         self.basis
-            .model_of(&self.values, self.cfg.friction, self.cfg.hysteresis)
+            .model_of(v, self.cfg.friction, self.cfg.hysteresis)
     }
 
     /// A new run: the filters start again (what was learned is kept).
@@ -138,41 +195,60 @@ impl OnlineEstimator {
         self.started = false;
         self.k = 0;
         self.hold_until = 0;
+        self.guard.restart();
     }
 
-    /// One inner sample with the measurement `(x_S, v_S, p_l, p_r)`, the force of the model in use at it
-    /// `force = F_l - F_r - (F_H,l - F_H,r) - F_R(v)` (the model of [`OnlineEstimator::model`], as the
-    /// observer takes it) and `h_unit = (F_H,l - F_H,r)/F_s` of the controller's hysteresis model (0
-    /// without); `hold` marks a sample that must not count (a supervisor level of 2 or above). True if the
-    /// values changed: the caller then takes [`OnlineEstimator::model`]. A non-finite input is ignored
-    /// (and holds the updates for the filters' settling time); a non-finite or unusable update is
-    /// rejected and the estimate kept.
-    pub fn observe(&mut self, meas: [f64; 4], force: f64, h_unit: f64, hold: bool) -> bool {
-        let v = meas[1];
-        let mut g = [0.0; N_SLOTS];
-        self.basis.regressors(meas, h_unit, &mut g);
-        // The residual's part that the learned values do not carry (see the module doc of `basis`).
-        let mut r = force;
-        for &i in &self.slots[..self.n] {
-            r -= self.values[i] * g[i];
+    /// `reset_fault`: the prior in use (reached at the revert's rate), the estimate restarted from it.
+    pub fn revert_to_prior(&mut self) {
+        let v = self.guard.reset_to_prior();
+        self.restart_at(&v);
+    }
+
+    fn restart_at(&mut self, v: &[f64; N_SLOTS]) {
+        let mut theta = [0.0; N_MAX];
+        for (t, &i) in theta.iter_mut().zip(&self.slots[..self.n]) {
+            *t = v[i] / self.scale[i];
         }
-        let finite =
-            meas.iter().all(|e| e.is_finite()) && r.is_finite() && g.iter().all(|e| e.is_finite());
+        self.rls.restart(&theta);
+        self.values = *v;
+        self.hold_until = self.k + self.settle;
+    }
+
+    /// One inner sample with the measurement `(x_S, v_S, p_l, p_r)` as the sensors read it, the force of
+    /// the model in use at the corrected measurement `force = F_l - F_r - (F_H,l - F_H,r) - F_R(v)` (the
+    /// model of [`OnlineEstimator::model`] with the pressures less [`OnlineEstimator::offsets`], as the
+    /// observer takes it), `h_unit = (F_H,l - F_H,r)/F_s` of the controller's hysteresis model (0
+    /// without), the tracking error `e_x` (m) and `hold` (the supervisor's level 2 or above). True if the
+    /// model in use changed: the caller then takes [`OnlineEstimator::model`] and the offsets. A
+    /// non-finite input is ignored (and holds the updates for the filters' settling time); a non-finite
+    /// or unusable update is rejected and the estimate kept.
+    pub fn observe(
+        &mut self,
+        meas: [f64; 4],
+        force: f64,
+        h_unit: f64,
+        e_x: f64,
+        hold: bool,
+    ) -> bool {
+        let v = meas[1];
+        let mut sig = Signals::default();
+        self.basis.signals(meas, h_unit, &mut sig);
+        // The model's force that no slot carries (see `Signals`).
+        sig.rest = force - sig.force(self.guard.in_use(), false);
+        let finite = meas.iter().all(|e| e.is_finite())
+            && sig.rest.is_finite()
+            && sig.g.iter().all(|e| e.is_finite());
         self.k += 1;
+        self.guard.track(e_x);
         if !finite {
             self.hold_until = self.k + self.settle;
             return false;
         }
         if self.started {
-            let a = self.alpha;
-            for (f, raw) in self.g_f.iter_mut().zip(&g) {
-                *f += a * (raw - *f);
-            }
-            self.r_f += a * (r - self.r_f);
-            self.v_f += a * (v - self.v_f);
+            self.sig_f.filter(&sig, self.alpha);
+            self.v_f += self.alpha * (v - self.v_f);
         } else {
-            self.g_f = g;
-            self.r_f = r;
+            self.sig_f = sig;
             self.v_f = v;
             self.started = true;
             self.hold_until = self.k + self.settle;
@@ -183,52 +259,77 @@ impl OnlineEstimator {
         if self.n == 0 || self.k % self.every != 0 {
             return false;
         }
-        if self.k < self.hold_until {
-            self.counts.held += 1;
-            return false;
-        }
-        if self.v_f.abs() < self.cfg.excitation {
-            self.counts.unexcited += 1;
-            return false;
-        }
         // The filtered acceleration: d/dt of the filtered velocity, (v - v_f) / tau.
         let acc = (v - self.v_f) / self.tau;
-        self.update(acc)
+        let settling = self.k < self.hold_until;
+        let res = self.guard.models().map(|w| self.residual(w, acc));
+        if let Some(v) = self
+            .guard
+            .judge(if settling { [f64::NAN; 3] } else { res }, hold)
+        {
+            self.restart_at(&v);
+        }
+        if self.guard.learning() {
+            if settling {
+                self.counts.held += 1;
+            } else if self.v_f.abs() < self.cfg.excitation {
+                self.counts.unexcited += 1;
+            } else {
+                self.update(acc);
+            }
+        }
+        self.guard.advance(&self.values)
     }
 
-    /// The RLS update on the filtered sample with the filtered acceleration `acc`; true if taken and
-    /// usable.
+    /// The residual `m a - F(w)` of (5) between the filtered signals, N.
+    fn residual(&self, w: &[f64; N_SLOTS], acc: f64) -> f64 {
+        w[Slot::Mass as usize] * acc - self.sig_f.force(w, true)
+    }
+
+    /// The RLS update on the filtered sample with the filtered acceleration `acc`, linearised at the
+    /// estimate; true if taken and usable.
     fn update(&mut self, acc: f64) -> bool {
+        let w = self.values;
+        let jac = self.sig_f.jacobian(&w);
+        let mass = Slot::Mass as usize;
         let mut phi = [0.0; N_MAX];
-        let mut y = -self.r_f;
+        // res(v) = m_v a - F(v) ~ m_v a - F(w) - J (v - w) = 0, for the learned members of v.
+        let mut y = -self.sig_f.force(&w, true);
+        if !self.learns(Slot::Mass) {
+            y += w[mass] * acc;
+        }
         for (p, &i) in phi.iter_mut().zip(&self.slots[..self.n]) {
-            let g = if i == Slot::Mass as usize {
-                -acc
-            } else {
-                self.g_f[i]
-            };
+            let g = if i == mass { -acc } else { jac[i] };
+            if i != mass {
+                y += jac[i] * w[i];
+            }
             *p = g * self.scale[i] / FORCE_SCALE;
         }
-        if !self.cfg.mass {
-            y += self.values[Slot::Mass as usize] * acc;
-        }
+        let gates = Gates {
+            min_information: self.cfg.min_information,
+            residual_gate: self.cfg.residual_gate,
+        };
         let before = self.rls;
-        if self
-            .rls
-            .update(&phi, y / FORCE_SCALE, self.cfg.forgetting_factor)
-            == Update::Rejected
-        {
-            self.counts.rejected += 1;
-            return false;
+        match self.rls.update(&phi, y / FORCE_SCALE, gates) {
+            Update::Taken => {}
+            Update::Rejected => {
+                self.counts.rejected += 1;
+                return false;
+            }
+            Update::Outlier => {
+                self.counts.outliers += 1;
+                return false;
+            }
+            Update::Uninformative => {
+                self.counts.uninformative += 1;
+                return false;
+            }
         }
         let mut values = self.values;
-        for (c, th) in self.rls.theta().iter().enumerate() {
-            let i = self.slots[c];
+        for (th, &i) in self.rls.theta().iter().zip(&self.slots[..self.n]) {
             values[i] = (th * self.scale[i]).clamp(self.lo[i], self.hi[i]);
         }
-        let m = self
-            .basis
-            .model_of(&values, self.cfg.friction, self.cfg.hysteresis);
+        let m = self.model_of(&values);
         let usable = m.axis.validate(Section::ControllerModel).is_ok()
             && m.friction
                 .is_none_or(|f| check_friction(&f, self.sample_time, m.axis.mass).is_ok());

@@ -16,9 +16,11 @@
 mod basis;
 mod config;
 mod estimator;
+pub mod guard;
 mod rls;
 
-pub use basis::{Basis, Model, Slot, N_SLOTS};
+pub use basis::{Basis, Model, Signals, Slot, N_SLOTS};
 pub use config::{BoundsGiven, LearningConfig};
 pub use estimator::{LearningCounts, OnlineEstimator};
-pub use rls::{Rls, Update, N_MAX};
+pub use guard::{GuardStatus, InUse, Reason, State};
+pub use rls::{Gates, Rls, Update, N_MAX};

@@ -107,16 +107,23 @@ impl Nmpc {
     /// stroke, a friction the sample time admits, see [`check_friction`]) is `InvalidInput` and changes
     /// nothing.
     pub fn set_model(&mut self, model: AxisModel, friction: Option<FrictionParams>) -> Result<()> {
-        model.validate(Section::ControllerModel)?;
-        if let Some(f) = &friction {
-            check_friction(f, self.cfg.sample_time, model.mass)?;
-        }
+        self.check_model(&model, friction.as_ref())?;
         let mut dynamics = Dynamics::new(&model, self.cfg.sample_time, self.cfg.discretisation);
         dynamics.set_friction(friction.as_ref());
         self.model = model;
         self.friction = friction;
         self.dynamics = dynamics;
         self.scaled = terminal::Scaled::new(&self.dynamics);
+        Ok(())
+    }
+
+    /// The checks of [`Nmpc::set_model`] alone: `InvalidInput` naming the key if it would refuse the
+    /// model.
+    pub fn check_model(&self, model: &AxisModel, friction: Option<&FrictionParams>) -> Result<()> {
+        model.validate(Section::ControllerModel)?;
+        if let Some(f) = friction {
+            check_friction(f, self.cfg.sample_time, model.mass)?;
+        }
         Ok(())
     }
 

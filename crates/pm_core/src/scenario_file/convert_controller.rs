@@ -146,10 +146,17 @@ fn learning_config(d: &Value) -> Result<LearningConfig, ConfigError> {
         friction: bool_of(l, "friction", &path("friction"))?,
         hysteresis: bool_of(l, "hysteresis", &path("hysteresis"))?,
         mass: bool_of(l, "mass", &path("mass"))?,
+        offsets: bool_of(l, "offsets", &path("offsets"))?,
         forgetting_factor: f64_of(l, "forgetting_factor", &path("forgetting_factor"))?,
         excitation: f64_of(l, "excitation", &path("excitation"))?,
         update_interval: f64_of(l, "update_interval", &path("update_interval"))?,
         filter_time_constant: f64_of(l, "filter_time_constant", &path("filter_time_constant"))?,
+        min_information: f64_of(l, "min_information", &path("min_information"))?,
+        residual_gate: f64_of(l, "residual_gate", &path("residual_gate"))?,
+        offset_memory: f64_of(l, "offset_memory", &path("offset_memory"))?,
+        model_rate: f64_of(l, "model_rate", &path("model_rate"))?,
+        max_tracking_error: f64_of(l, "max_tracking_error", &path("max_tracking_error"))?,
+        residual_margin: f64_of(l, "residual_margin", &path("residual_margin"))?,
         bounds: BoundsGiven {
             fbar: pair("fbar")?,
             f_odd: pair("f_odd")?,
@@ -158,6 +165,7 @@ fn learning_config(d: &Value) -> Result<LearningConfig, ConfigError> {
             viscous: pair("viscous")?,
             hysteresis: pair("hysteresis")?,
             mass: pair("mass")?,
+            offset: pair("offset")?,
         },
     })
 }

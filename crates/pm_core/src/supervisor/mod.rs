@@ -180,6 +180,8 @@ impl Supervisor {
     /// trajectory's again from the current time. Call it with the carriage at rest near the reference,
     /// or call `reset` to restart from t = 0.
     pub fn reset_fault(&mut self) {
+        // A learned model that may have led to the fault is not kept: the prior goes in use again.
+        self.ctrl.revert_learning();
         if self.safe.take().is_some() {
             self.ctrl.set_brake(None);
             self.mon = [Monitor::default(); 4];
