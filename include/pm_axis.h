@@ -100,6 +100,57 @@ typedef struct pmx_rig pmx_rig;
 typedef struct pmx_supervisor pmx_supervisor;
 
 /**
+ * What learning does (docs/learning.md). Versioned: set `size = sizeof(pmx_learning_report)` before the
+ * call; fields past the size the caller knows are not written.
+ */
+typedef struct {
+  /**
+   * Set by the caller to `sizeof(pmx_learning_report)`; on return the bytes filled.
+   */
+  size_t size;
+  /**
+   * True with `[controller.learning] enabled = true` (else every other field is -1 or 0).
+   */
+  bool enabled;
+  /**
+   * The model in use: 0 the prior (the configured model), 1 the last good learned model, 2 the
+   * current estimate; -1 without learning.
+   */
+  int32_t in_use;
+  /**
+   * What learning does: 0 learning, 1 held (the supervisor's level 2 or above), 2 reverted; -1
+   * without learning.
+   */
+  int32_t state;
+  /**
+   * Why the model was last reverted: 0 its prediction residual, 1 the tracking error, 2 the
+   * supervisor, 3 reset_fault; -1 never.
+   */
+  int32_t reason;
+  /**
+   * Reverts so far.
+   */
+  uint32_t reverts;
+  /**
+   * The pressure sensors' offset difference in use, b_l - b_r, Pa (the controller uses p_l - b/2
+   * and p_r + b/2).
+   */
+  double pressure_offset;
+  /**
+   * Updates taken, refused (unusable or non-finite), refused as outliers.
+   */
+  uint64_t updates;
+  /**
+   * See `updates`.
+   */
+  uint64_t rejected;
+  /**
+   * See `updates`.
+   */
+  uint64_t outliers;
+} pmx_learning_report;
+
+/**
  * The metrics of a run so far (docs/metrics.md), from the true plant state at the NMPC samples.
  * Versioned as `pmx_supervisor_report`: set `size` first.
  */
@@ -376,6 +427,26 @@ size_t pmx_controller_last_error(const pmx_controller *h, char *buf, size_t len)
  * `h` is NULL or a handle not freed before and not in use.
  */
 void pmx_controller_free(pmx_controller *h);
+
+/**
+ * Fills `*out` with what learning does in the controller (see `pmx_learning_report`: set `out->size`
+ * first). Read-only; allocates nothing.
+ *
+ * Returns `PMX_OK`; `PMX_NULL_ARGUMENT`; `PMX_INVALID_INPUT` (`out->size` smaller than the `size`
+ * field itself); `PMX_INTERNAL`.
+ *
+ * # Safety
+ * `h` is NULL or a live handle; `out` is NULL or `out->size` writable bytes.
+ */
+pmx_status pmx_controller_learning(const pmx_controller *h, pmx_learning_report *out);
+
+/**
+ * [`pmx_controller_learning`] of the supervisor's cascade.
+ *
+ * # Safety
+ * `h` is NULL or a live handle; `out` is NULL or `out->size` writable bytes.
+ */
+pmx_status pmx_supervisor_learning(const pmx_supervisor *h, pmx_learning_report *out);
 
 /**
  * Makes the plant of the scenario `c` (its `[plant]` table), at rest at mid-stroke with both muscles

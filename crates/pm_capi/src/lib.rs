@@ -15,6 +15,7 @@
 mod config;
 mod controller;
 mod ffi;
+mod learning;
 mod plant;
 mod rig;
 mod supervisor;
@@ -22,6 +23,7 @@ mod supervisor;
 pub use config::*;
 pub use controller::*;
 pub use ffi::pmx_status;
+pub use learning::*;
 pub use plant::*;
 pub use rig::*;
 pub use supervisor::*;

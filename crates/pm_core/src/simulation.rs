@@ -26,7 +26,7 @@ use crate::cascade::{AxisController, Diagnostics};
 use crate::error::{Error, Result};
 use crate::faults::FaultInjector;
 use crate::histogram::Histogram;
-use crate::learning::{GuardStatus, LearningCounts, N_SLOTS};
+use crate::learning::{GuardStatus, LearningCounts, OnlineEstimator, N_SLOTS};
 use crate::metrics::{errors, Metrics, MetricsAccumulator};
 use crate::params::{AxisModel, FrictionParams, HysteresisParams};
 use crate::scenario::SimConfig;
@@ -250,6 +250,7 @@ pub fn simulate_with(
                     reference: r,
                     diagnostics: ctrl.diagnostics(),
                     supervisor: driver.supervisor(),
+                    learning: ctrl.learning().map(OnlineEstimator::sample),
                     truth: s,
                     end_stop_hit: rig.plant().end_stop_hit(),
                 })?;

@@ -445,8 +445,9 @@ fn a_consumer_thread_gets_every_sample_a_producer_pushes_in_order() {
 }
 
 #[test]
-fn a_sample_crosses_the_ring_whole_with_its_nmpc_and_supervisor_parts() {
-    use pm_core::runner::{NmpcSample, SupervisorSample};
+fn a_sample_crosses_the_ring_whole_with_its_nmpc_supervisor_and_learning_parts() {
+    use pm_core::learning::{InUse, Reason as LearningReason, State};
+    use pm_core::runner::{LearningSample, NmpcSample, SupervisorSample};
     use pm_core::supervisor::{Reason, SafeAction};
     let ring = SampleRing::new(2);
     let full = LoopSample {
@@ -471,6 +472,13 @@ fn a_sample_crosses_the_ring_whole_with_its_nmpc_and_supervisor_parts() {
             reason: Some(Reason::Stopped),
             action: Some(SafeAction::CloseValves),
         }),
+        learning: Some(LearningSample {
+            in_use: Some(InUse::LastGood),
+            state: Some(State::Reverted),
+            reason: Some(LearningReason::TrackingError),
+            reverts: 2,
+            pressure_offset: -1.25e4,
+        }),
         times_ns: [1000, 2500, 300],
         lateness: 2.5e-6,
     };
@@ -478,6 +486,7 @@ fn a_sample_crosses_the_ring_whole_with_its_nmpc_and_supervisor_parts() {
         k: 18,
         nmpc: None,
         supervisor: Some(SupervisorSample::default()),
+        learning: None,
         ..full
     };
     assert!(ring.push(&full) && ring.push(&plain));

@@ -5,8 +5,8 @@ use crate::file::RecordError;
 use crate::json::{object, Value};
 use crate::mcap::McapWriter;
 use crate::topics::{
-    json_schema, COMMAND, CONTROLLER, MEASUREMENT, NMPC, REFERENCE, SUPERVISOR, TIMING, TOPICS,
-    TRUTH,
+    json_schema, COMMAND, CONTROLLER, LEARNING, MEASUREMENT, NMPC, REFERENCE, SUPERVISOR, TIMING,
+    TOPICS, TRUTH,
 };
 use pm_core::runner::{LoopSample, NmpcSample, SupervisorSample};
 use pm_core::simulation::{Sample, SampleSink};
@@ -172,6 +172,7 @@ impl Recorder {
             f_hat: [d.f_hat, d.f_hat_observer],
             nmpc: NmpcSample::of_step(d),
             supervisor: s.supervisor.map(|sv| SupervisorSample::of(&sv.status())),
+            learning: s.learning,
             ..LoopSample::default()
         };
         let extra = if truth {
@@ -235,6 +236,20 @@ impl Recorder {
                     Bool(sv.safe),
                     Text(sv.reason.map(|r| r.name())),
                     Text(sv.action.map(|a| a.name())),
+                ],
+            )?;
+        }
+        if let Some(l) = s.learning {
+            self.put(
+                LEARNING,
+                log,
+                &[
+                    t,
+                    Text(l.in_use.map(|u| u.name())),
+                    Text(l.state.map(|u| u.name())),
+                    Text(l.reason.map(|r| r.name())),
+                    Int(u64::from(l.reverts)),
+                    Num(l.pressure_offset),
                 ],
             )?;
         }

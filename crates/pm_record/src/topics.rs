@@ -92,6 +92,8 @@ pub const SUPERVISOR: usize = 5;
 pub const TRUTH: usize = 6;
 /// See [`MEASUREMENT`].
 pub const TIMING: usize = 7;
+/// See [`MEASUREMENT`].
+pub const LEARNING: usize = 8;
 
 /// Every topic, in channel order.
 pub const TOPICS: &[Topic] = &[
@@ -194,6 +196,19 @@ pub const TOPICS: &[Topic] = &[
             f("compute_us", Number, "us", "time of the controller's step"),
             f("write_us", Number, "us", "time to write the commands"),
             f("lateness_us", Number, "us", "wake-up minus deadline (null when the loop is not paced)"),
+        ],
+    },
+    Topic {
+        name: "/pm_axis/learning",
+        schema: "pm_axis.Learning",
+        doc: "every recorded sample with [controller.learning] on: which model is in use and why",
+        fields: &[
+            T,
+            f("in_use", Text, "", "the model in use: prior, last_good or estimate"),
+            f("state", Text, "", "learning, held (the supervisor's level 2 or above) or reverted"),
+            f("reason", Text, "", "why it was last reverted: residual, tracking_error, supervisor, reset_fault (null: never)"),
+            f("reverts", Integer, "", "reverts so far"),
+            f("pressure_offset", Number, "Pa", "the pressure sensors' offset difference b_l - b_r in use"),
         ],
     },
 ];

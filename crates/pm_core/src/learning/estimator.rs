@@ -4,7 +4,7 @@
 
 use super::basis::{Basis, Model, Signals, Slot, N_SLOTS};
 use super::config::LearningConfig;
-use super::guard::{Guard, GuardStatus};
+use super::guard::{Guard, GuardStatus, LearningSample};
 use super::rls::{Gates, Rls, Update, N_MAX};
 use crate::error::Result;
 use crate::limits::Section;
@@ -151,6 +151,18 @@ impl OnlineEstimator {
     /// Which model is in use and why.
     pub fn status(&self) -> GuardStatus {
         self.guard.status()
+    }
+
+    /// What the recording keeps of the status.
+    pub fn sample(&self) -> LearningSample {
+        let st = self.guard.status();
+        LearningSample {
+            in_use: Some(st.in_use),
+            state: Some(st.state),
+            reason: st.reason,
+            reverts: st.reverts,
+            pressure_offset: self.guard.in_use()[Slot::Offset as usize],
+        }
     }
 
     /// The pressure sensors' offsets in use `[b/2, -b/2]` (`b` the learned difference), Pa: the

@@ -126,6 +126,21 @@ pub struct GuardStatus {
     pub tracking_error: f64,
 }
 
+/// Which learned model was in use at a sample, and why, as recorded (`[controller.learning]` on).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct LearningSample {
+    /// The model in use (or being moved to).
+    pub in_use: Option<InUse>,
+    /// What learning does.
+    pub state: Option<State>,
+    /// Why it was last reverted.
+    pub reason: Option<Reason>,
+    /// Reverts so far (at most 255 recorded).
+    pub reverts: u32,
+    /// The pressure sensors' offset difference in use, b_l - b_r, Pa.
+    pub pressure_offset: f64,
+}
+
 /// Reverts after which the prior stays in use.
 const MAX_REVERTS: u32 = 3;
 /// Residual floor, N^2.

@@ -22,5 +22,5 @@ mod rls;
 pub use basis::{Basis, Model, Signals, Slot, N_SLOTS};
 pub use config::{BoundsGiven, LearningConfig};
 pub use estimator::{LearningCounts, OnlineEstimator};
-pub use guard::{GuardStatus, InUse, Reason, State};
+pub use guard::{GuardStatus, InUse, LearningSample, Reason, State};
 pub use rls::{Gates, Rls, Update, N_MAX};

@@ -4,6 +4,7 @@
 use super::ring::{LoopSample, NmpcSample, SupervisorSample};
 use crate::cascade::AxisController;
 use crate::error::Result;
+use crate::learning::OnlineEstimator;
 
 /// A controller the runner can drive: stepped once per period, and able to say what is safe.
 pub trait Controller: Send {
@@ -67,6 +68,7 @@ impl Controller for AxisController {
         s.p_desired = d.p_desired;
         s.f_hat = [d.f_hat, d.f_hat_observer];
         s.nmpc = NmpcSample::of_step(d);
+        s.learning = self.learning().map(OnlineEstimator::sample);
     }
 }
 

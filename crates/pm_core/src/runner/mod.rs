@@ -27,6 +27,7 @@ pub mod rt;
 mod shared;
 mod sim_io;
 
+pub use crate::learning::LearningSample;
 pub use controller::Controller;
 pub use io::Io;
 pub use ring::{LoopSample, NmpcSample, SampleRing, SupervisorSample};

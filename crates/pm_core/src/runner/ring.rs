@@ -11,6 +11,7 @@
 //! the slot.
 
 use crate::cascade::Diagnostics;
+use crate::learning::{InUse, LearningSample, Reason as LearningReason, State};
 use crate::nmpc::StepInfo;
 use crate::supervisor::{Reason, SafeAction, Status};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -97,16 +98,27 @@ pub struct LoopSample {
     pub nmpc: Option<NmpcSample>,
     /// The supervisor's safe state, when it runs.
     pub supervisor: Option<SupervisorSample>,
+    /// What learning does, with learning on.
+    pub learning: Option<LearningSample>,
     /// Read, compute and write times, ns.
     pub times_ns: [u64; 3],
     /// Wake-up minus deadline, s (NaN when not paced).
     pub lateness: f64,
 }
 
-const FIELDS: usize = 28;
+const FIELDS: usize = 29;
 const NMPC_BIT: u64 = 1 << 8;
 const SUPERVISOR_BIT: u64 = 1 << 9;
 const SAFE_BIT: u64 = 1 << 10;
+const LEARNING_BIT: u64 = 1 << 11;
+const IN_USE: [InUse; 3] = [InUse::Prior, InUse::LastGood, InUse::Estimate];
+const STATES: [State; 3] = [State::Learning, State::Held, State::Reverted];
+const REASONS: [LearningReason; 4] = [
+    LearningReason::Residual,
+    LearningReason::TrackingError,
+    LearningReason::Supervisor,
+    LearningReason::ResetFault,
+];
 
 /// `code + 1` of an optional code (0: none), and back.
 fn code_of(c: Option<u8>) -> u64 {
@@ -134,6 +146,14 @@ impl LoopSample {
             }
             flags |= code_of(s.reason.map(Reason::code)) << 16;
             flags |= code_of(s.action.map(|a| a as u8)) << 24;
+        }
+        let l = self.learning.unwrap_or_default();
+        if self.learning.is_some() {
+            flags |= LEARNING_BIT;
+            flags |= code_of(l.in_use.map(InUse::code)) << 32;
+            flags |= code_of(l.state.map(State::code)) << 40;
+            flags |= code_of(l.reason.map(|r| r.code() - 1)) << 48;
+            flags |= u64::from(l.reverts.min(255)) << 56;
         }
         let b = f64::to_bits;
         [
@@ -165,6 +185,7 @@ impl LoopSample {
             self.times_ns[1],
             self.times_ns[2],
             b(self.lateness),
+            b(l.pressure_offset),
         ]
     }
 
@@ -192,6 +213,13 @@ impl LoopSample {
                 safe: flags & SAFE_BIT != 0,
                 reason: of_code((flags >> 16) & 0xff, &Reason::ALL),
                 action: of_code((flags >> 24) & 0xff, &SafeAction::ALL),
+            }),
+            learning: (flags & LEARNING_BIT != 0).then(|| LearningSample {
+                in_use: of_code((flags >> 32) & 0xff, &IN_USE),
+                state: of_code((flags >> 40) & 0xff, &STATES),
+                reason: of_code((flags >> 48) & 0xff, &REASONS),
+                reverts: ((flags >> 56) & 0xff) as u32,
+                pressure_offset: f(28),
             }),
             times_ns: [w[24], w[25], w[26]],
             lateness: f(27),

@@ -4,6 +4,7 @@
 
 use crate::cascade::Diagnostics;
 use crate::error::Result;
+use crate::learning::LearningSample;
 use crate::supervisor::Supervisor;
 use crate::trajectory::RefSample;
 
@@ -24,6 +25,8 @@ pub struct Sample<'a> {
     pub diagnostics: &'a Diagnostics,
     /// The supervisor, when it runs.
     pub supervisor: Option<&'a Supervisor>,
+    /// What learning does, with learning on.
+    pub learning: Option<LearningSample>,
     /// The truth plant state `(x, v, p_l, p_r, s_l, s_r)` at this sample, SI.
     pub truth: [f64; 6],
     /// True once the carriage touched an end stop.
