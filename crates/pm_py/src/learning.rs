@@ -90,7 +90,7 @@ pub fn estimator_dict<'py>(py: Python<'py>, est: &OnlineEstimator) -> PyResult<B
 }
 
 /// The learned values over a run as `learning_<slot>` arrays into `d`, and the guard's codes as
-/// `learning_in_use`, `learning_state`, `learning_reason` (nothing without learning).
+/// `model_in_use`, `model_state`, `model_reason` (nothing without learning).
 pub fn set_learning_arrays(
     py: Python<'_>,
     d: &Bound<'_, PyDict>,
@@ -100,7 +100,7 @@ pub fn set_learning_arrays(
     if rows.is_empty() {
         return Ok(());
     }
-    for (c, name) in ["learning_in_use", "learning_state", "learning_reason"]
+    for (c, name) in ["model_in_use", "model_state", "model_reason"]
         .into_iter()
         .enumerate()
     {

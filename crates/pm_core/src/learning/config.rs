@@ -87,7 +87,7 @@ impl LearningConfig {
         min_information: 1e-6,
         residual_gate: 5.0,
         offset_memory: 0.5,
-        model_rate: 0.1,
+        model_rate: 0.03,
         max_tracking_error: 1e-3,
         residual_margin: 1.0,
         bounds: BoundsGiven {

@@ -160,6 +160,26 @@ pub fn cases() -> Vec<Case> {
             outcome: Outcome::Safe(BIAS_DEADLINE, Reason::TrackingError),
         },
         Case {
+            name: "bias v 0.02 m/s",
+            fault: f("sensor_bias", Some("v"), T0, window, 0.02),
+            outcome: Outcome::Tolerated,
+        },
+        Case {
+            name: "bias p_l +0.2 bar",
+            fault: f("sensor_bias", Some("p_l"), T0, window, 0.2e5),
+            outcome: Outcome::Tolerated,
+        },
+        Case {
+            name: "bias p_l +0.5 bar",
+            fault: f("sensor_bias", Some("p_l"), T0, window, 0.5e5),
+            outcome: Outcome::Recovers,
+        },
+        Case {
+            name: "bias p_r -0.5 bar",
+            fault: f("sensor_bias", Some("p_r"), T0, window, -0.5e5),
+            outcome: Outcome::Recovers,
+        },
+        Case {
             name: "delay x 2 ms",
             fault: f("sensor_delay", Some("x"), T0, window, 2e-3),
             outcome: Outcome::Tolerated,
