@@ -13,7 +13,7 @@ import pytest
 import pm_axis
 from pm_axis import Scenario, recording
 from pm_axis.identify._model import force, plant_force_map
-from pm_axis.learning_study import WORKING_P, WORKING_X, OFFSET_CASES, force_difference_error, offset_runs
+from pm_axis.learning_study import OFFSET_CASES, WORKING_P, WORKING_X, force_difference_error, offset_runs
 
 #: (scenario, channel, offset Pa, start s): one-sided offsets up to 0.5 bar on either sensor, from the
 #: start and appearing mid-run, on both rigs (the study's cases and more of our own).
