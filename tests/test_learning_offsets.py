@@ -5,15 +5,12 @@ enters no safe state that it does not; which model is in use, and why, is report
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 import pytest
 
 import pm_axis
 from pm_axis import Scenario, recording
-from pm_axis.identify._model import force, plant_force_map
-from pm_axis.learning_study import OFFSET_CASES, WORKING_P, WORKING_X, force_difference_error, offset_runs
+from pm_axis.learning_study import OFFSET_CASES, force_difference_error, offset_runs
 
 #: (scenario, channel, offset Pa, start s): one-sided offsets up to 0.5 bar on either sensor, from the
 #: start and appearing mid-run, on both rigs (the study's cases and more of our own).
@@ -26,11 +23,10 @@ CASES = [(name, ch, v, t0) for _, name, ch, v, t0 in OFFSET_CASES] + [
     ("rig_hard", "p_l", 0.5e5, 0.0),
     ("rig_hard", "p_r", -0.5e5, 0.0),
     ("rig_hard", "p_l", 0.1e5, 10.0),
+    ("rig_hard", "p_l", -0.5e5, 0.0),
+    ("rig_hard", "p_r", 0.5e5, 0.0),
+    ("rig", "p_l", -0.5e5, 10.0),
 ]
-#: Cases where learning is still more than 10 % worse than the datasheet controller (no safe state):
-#: a 0.5 bar offset present from the very start on `rig_hard`, where the first move's data are too few
-#: to tell the offset from Fbar (docs/learning.md, "Sensor offsets").
-KNOWN_WORSE = [("rig_hard", "p_l", -0.5e5, 0.0), ("rig_hard", "p_r", 0.5e5, 0.0)]
 
 
 def _id(c: tuple[str, str, float, float]) -> str:
@@ -38,43 +34,50 @@ def _id(c: tuple[str, str, float, float]) -> str:
     return f"{name}-{ch}{v / 1e5:+.1f}bar-from{t0:g}s"
 
 
-@pytest.mark.parametrize("case", CASES + KNOWN_WORSE, ids=_id)
+@pytest.mark.parametrize("case", CASES, ids=_id)
 def test_learning_is_not_worse_than_the_datasheet_controller_on_an_offset(
     case: tuple[str, str, float, float],
 ) -> None:
-    if case in KNOWN_WORSE:
-        pytest.xfail("a 0.5 bar offset from the start on rig_hard: see docs/learning.md")
     datasheet, learning = offset_runs(*case)
     ds, ln = (r.metrics["max_abs_ex_mm"] for r in (datasheet, learning))
     assert ln <= max(1.1 * ds, ds + 0.1), (ds, ln, learning.learned)
     assert not learning.metrics["safe_state_entered"] or datasheet.metrics["safe_state_entered"]
 
 
-def test_a_one_sided_offset_is_learned_as_an_offset_not_into_the_force_map() -> None:
-    datasheet, learning = offset_runs("rig", "p_l", 0.3e5, 0.0)
-    values = learning.learned["values"]
-    assert values["pressure_offset"] == pytest.approx(0.3e5, rel=0.2)
-    plant = Scenario.builtin("rig").resolved()["plant"]
-    # What the controller predicts, the learned map at the pressures it uses (each sensor less half the
-    # learned difference), is the plant's F_l - F_r at the true pressures within 5 % over the working
-    # range (measured 4.1 %; 2.4 % on clean sensors): the common part of the offset (here 0.15 bar),
-    # which (5) cannot tell from f, is carried by f's odd part. The tracking is that of clean sensors.
-    half = 0.5 * values["pressure_offset"]
-    x, pl, pr = (a.ravel() for a in np.meshgrid(WORKING_X, WORKING_P, WORKING_P, indexing="ij"))
-
-    def net(m: dict[str, Any], shift_l: float, shift_r: float) -> Any:
-        fm = plant_force_map(m["force_map"])
-        return force(fm["fbar"], fm["f"], "l", x, pl + shift_l) - force(fm["fbar"], fm["f"], "r", x, pr + shift_r)
-
-    truth = net(plant, 0.0, 0.0)
-    used = net(learning.learned_model(), 0.3e5 - half, half)
-    assert np.max(np.abs(used - truth)) <= 0.05 * np.max(np.abs(truth))
-    # The map alone, taken at the true pressures, is off only by that common part's odd cubic.
-    assert force_difference_error(learning.learned_model(), plant) <= 0.08
-    assert learning.metrics["max_abs_ex_mm"] < 0.6 * datasheet.metrics["max_abs_ex_mm"]
+def test_a_one_sided_offset_appearing_mid_run_is_learned_as_an_offset() -> None:
+    # From 5 s on: the start-up calibration does not see it, learning must.
+    datasheet, learning = offset_runs("rig", "p_l", 0.3e5, 5.0)
+    assert learning.learned["values"]["pressure_offset"] == pytest.approx(0.3e5, rel=0.1)
+    series = learning.learning["pressure_offset"][learning.t >= 8.0]
+    # From 3 s after the first move after it (5.5 s): the offset the controller takes off is the
+    # sensor's on the median (its memory is 0.5 s of motion: it follows a drift, and it varies).
+    assert float(np.median(series)) == pytest.approx(0.3e5, rel=0.1)
+    assert float(np.mean(np.abs(series - 0.3e5) < 0.12e5)) > 0.8
+    assert learning.metrics["max_abs_ex_mm"] < datasheet.metrics["max_abs_ex_mm"]
     # Clean sensors: nothing of the kind is learned.
     clean = pm_axis.simulate(Scenario.builtin("rig").replace(controller={"learning": {"enabled": True}}))
     assert abs(clean.learned["values"]["pressure_offset"]) < 0.05e5
+
+
+def test_the_start_up_calibration_takes_an_offset_present_from_the_start_off_both_sensors() -> None:
+    _, learning = offset_runs("rig", "p_r", -0.4e5, 0.0)
+    clean = pm_axis.simulate(
+        Scenario.builtin("rig").replace(supervisor={"enabled": True}, controller={"learning": {"enabled": True}})
+    )
+    # Both offsets are calibrated (not only their difference): the run is the clean one but for the
+    # calibration's noise, nothing is left for learning to take, and the force map is the clean one's.
+    assert learning.metrics["max_abs_ex_mm"] == pytest.approx(clean.metrics["max_abs_ex_mm"], rel=0.05)
+    assert abs(learning.learned["values"]["pressure_offset"]) < 0.05e5
+    plant = Scenario.builtin("rig").resolved()["plant"]
+    assert force_difference_error(learning.learned_model(), plant) <= 0.03
+    uncalibrated = pm_axis.simulate(
+        Scenario.builtin("rig").replace(
+            supervisor={"enabled": True},
+            faults=[{"kind": "sensor_bias", "channel": "p_r", "start": 0.0, "end": 1e6, "value": -0.4e5}],
+            controller={"learning": {"enabled": True, "calibrate": False}},
+        )
+    )
+    assert uncalibrated.learned["values"]["pressure_offset"] == pytest.approx(0.4e5, rel=0.2)
 
 
 def test_the_model_in_use_and_why_is_reported_while_running_and_recorded(tmp_path) -> None:

@@ -277,6 +277,20 @@ impl FaultInjector {
         self.faults.is_empty()
     }
 
+    /// What the sensor faults in force at `t` do to a reading `y` that is not part of the run (a
+    /// calibration before it): biases added, a dropped-out channel NaN; nothing else (no history).
+    pub fn static_effects(&self, t: f64, y: [f64; 4]) -> [f64; 4] {
+        let mut out = y;
+        for f in self.faults.iter().filter(|f| f.active(t)) {
+            match f.kind {
+                FaultKind::SensorBias => out[f.channel] += f.value,
+                FaultKind::SensorDropout => out[f.channel] = f64::NAN,
+                _ => {}
+            }
+        }
+        out
+    }
+
     /// The faults.
     pub fn faults(&self) -> &[Fault] {
         &self.faults

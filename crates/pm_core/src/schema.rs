@@ -261,7 +261,7 @@ const CONTROLLER_KEYS: [Key; 28] = [
 
 const LEARN: LearningConfig = LearningConfig::OFF;
 
-const CONTROLLER_EXTRA: [Key; 31] = [
+const CONTROLLER_EXTRA: [Key; 32] = [
     Key { path: "controller.model.hysteresis", kind: Kind::BoolOrTable, unit: "", default: Default::Bool(false), doc: "hysteresis feedforward: the Maxwell-slip model of plant.hysteresis run on each muscle's measured contraction every inner sample, its force F_H part of the force characteristic of the flat inputs (47), the NMPC (F_H held over the horizon) and the observer (docs/learning.md); true: the members' defaults" },
     Key { path: "controller.model.hysteresis.force", kind: Kind::Float, unit: "N", default: Default::Float(HYST.force), doc: "slip force F_s of all elements together at reference_pressure" },
     Key { path: "controller.model.hysteresis.deflection", kind: Kind::Float, unit: "m", default: Default::Float(HYST.deflection), doc: "contraction delta over which the loop saturates" },
@@ -273,6 +273,7 @@ const CONTROLLER_EXTRA: [Key; 31] = [
     Key { path: "controller.learning.friction", kind: Kind::Bool, unit: "", default: Default::Bool(LEARN.friction), doc: "learn the friction's Coulomb force, static excess F_S - F_C and viscous coefficient (v_s stays the model's, without friction in the model 0.02 m/s); the learned friction is the controller's friction feedforward" },
         Key { path: "controller.learning.hysteresis", kind: Kind::Bool, unit: "", default: Default::Bool(LEARN.hysteresis), doc: "learn the slip force of the muscles' hysteresis (the Maxwell-slip model of controller.model.hysteresis, or without it the plant's default deflection and elements, starting at 0 N); the learned hysteresis is the controller's hysteresis feedforward" },
     Key { path: "controller.learning.offsets", kind: Kind::Bool, unit: "", default: Default::Bool(LEARN.offsets), doc: "learn the difference of the pressure sensors' offsets (a sensor reads p + b); the controller uses the corrected pressures, and an offset is never absorbed into Fbar (a common offset, which (5) cannot tell apart, enters F_l - F_r as an odd cubic that f's odd part carries; docs/learning.md)" },
+    Key { path: "controller.learning.calibrate", kind: Kind::Bool, unit: "", default: Default::Bool(LEARN.calibrate), doc: "before the run, with both muscles vented, the pressure sensors' readings less the atmospheric pressure are their offsets, which the controller takes off (simulate averages 0.1 s of readings; on a rig: AxisController.calibrate_pressure_offsets); an offset that appears later is learned (offsets)" },
     Key { path: "controller.learning.mass", kind: Kind::Bool, unit: "", default: Default::Bool(LEARN.mass), doc: "learn the mass; only with force_map = false, since (5) determines only the ratio of the forces to the mass" },
     Key { path: "controller.learning.forgetting_factor", kind: Kind::Float, unit: "1", default: Default::Float(LEARN.forgetting_factor), doc: "RLS forgetting factor per update: the memory is update_interval / (1 - forgetting_factor) of excited motion (50 s at the defaults); 1: none" },
     Key { path: "controller.learning.excitation", kind: Kind::Float, unit: "m/s", default: Default::Float(LEARN.excitation), doc: "least filtered speed |v| at which a sample updates the estimate (no learning, no drift, while the axis holds still)" },

@@ -76,6 +76,15 @@ impl Sensors {
         })
     }
 
+    /// The same sensors with a noise stream of their own (seeded from theirs), for readings outside the
+    /// run such as a calibration.
+    pub fn calibration_stream(&self) -> Self {
+        Sensors {
+            params: self.params,
+            rng: Rng::new(self.params.seed ^ 0xCA11_B4A7_E000_0001),
+        }
+    }
+
     /// A noisy measurement of the plant state `[x, v, p_l, p_r, ..]`.
     pub fn measure(&mut self, state: &[f64; 6]) -> [f64; 4] {
         let sd = [

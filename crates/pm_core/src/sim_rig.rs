@@ -72,6 +72,23 @@ impl SimRig {
         self.dt
     }
 
+    /// What the pressure sensors read, averaged over `n` readings, with both muscles vented (the
+    /// plant's atmospheric pressure): the start-up calibration's reading. Its noise comes from a stream
+    /// of its own (the run's noise is the same with and without it).
+    pub fn vented_reading(&self, n: usize, p_atm: f64) -> [f64; 2] {
+        let s = self.plant.state();
+        let vented = [s[0], s[1], p_atm, p_atm, 0.0, 0.0];
+        let mut sensors = self.sensors.calibration_stream();
+        let mut sum = [0.0; 2];
+        let n = n.max(1);
+        for _ in 0..n {
+            let y = sensors.measure(&vented);
+            sum[0] += y[2];
+            sum[1] += y[3];
+        }
+        sum.map(|v| v / n as f64)
+    }
+
     /// The measurement `(x_S, v_S, p_l, p_r)` of the current sample.
     pub fn measure(&mut self) -> Result<[f64; 4]> {
         let s = self.plant.state();

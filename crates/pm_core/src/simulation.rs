@@ -169,8 +169,9 @@ pub fn simulate_with(
     let dt = cfg.controller.inner_sample_time;
     let ratio = cfg.controller.ratio()?;
     let mut rig = SimRig::new(cfg, &reference)?;
-    let ctrl = AxisController::new(cfg.controller.clone(), reference)?;
+    let mut ctrl = AxisController::new(cfg.controller.clone(), reference)?;
     let mut faults = FaultInjector::new(&cfg.faults, dt, cfg.plant)?;
+    calibrate(cfg, &rig, &faults, &mut ctrl)?;
     let mut driver = Driver::new(cfg, ctrl, !faults.is_empty())?;
     let kept = if every == 0 || !keep_arrays {
         0
@@ -277,6 +278,32 @@ pub fn simulate_with(
         &nmpc_steps,
     );
     Ok(out)
+}
+
+/// Readings averaged by the start-up calibration (0.1 s at 1 kHz).
+const CALIBRATION_READINGS: usize = 100;
+
+/// The start-up calibration of the pressure sensors (`[controller.learning] calibrate`): before the
+/// run the muscles are vented and the sensors read, with the faults in force at t = 0. A reading that
+/// is not finite (a sensor out at the start) calibrates nothing; one more than 1 bar off is the
+/// controller's `InvalidInput`.
+fn calibrate(
+    cfg: &SimConfig,
+    rig: &SimRig,
+    faults: &FaultInjector,
+    ctrl: &mut AxisController,
+) -> Result<()> {
+    let l = &cfg.controller.learning;
+    if !(l.enabled && l.calibrate) {
+        return Ok(());
+    }
+    let p_atm = cfg.plant.atmospheric_pressure;
+    let [p_l, p_r] = rig.vented_reading(CALIBRATION_READINGS, p_atm);
+    let y = faults.static_effects(0.0, [0.0, 0.0, p_l, p_r]);
+    if !(y[2].is_finite() && y[3].is_finite()) {
+        return Ok(());
+    }
+    ctrl.calibrate_pressure_offsets([y[2], y[3]], p_atm)
 }
 
 /// The command in effect and the overrun fault's timing: a late step's command reaches the valves late,

@@ -890,3 +890,72 @@ fn the_supervisor_holds_learning_during_a_sensor_fault() {
         );
     }
 }
+
+// ---------------------------------------------------------------------------------------------------
+// The model in use: reverts, reset_fault, the rate limit
+// ---------------------------------------------------------------------------------------------------
+
+/// A filtered |e_x| above `max_tracking_error` while the estimate is in use reverts it (reason
+/// `tracking_error`): the last good model or the prior goes in use within the revert's rate, and
+/// learning resumes 2 s later.
+#[test]
+fn a_large_tracking_error_reverts_the_learned_model() {
+    let (mut f, _) = learned_for(8.0);
+    assert_eq!(f.est.status().in_use, InUse::Estimate);
+    let t0 = 8.0;
+    for k in 0..1000 {
+        let m = carriage(t0 + k as f64 * DT, None);
+        let [b_l, b_r] = f.est.offsets();
+        let used = [m[0], m[1], m[2] - b_l, m[3] - b_r];
+        let h = f.hyst.unit_net(m[0], used[2], used[3], DL_MAX);
+        f.hyst.update(m[0], DL_MAX);
+        let force = model_force(&f.est.model(), used, h);
+        // 5 mm of tracking error: the loop got worse.
+        f.est.observe(m, force, h, 5e-3, false);
+    }
+    let st = f.est.status();
+    assert_eq!(st.reason, Some(Reason::TrackingError), "{st:?}");
+    assert_eq!(st.state, State::Reverted);
+    assert!(st.reverts >= 1);
+    let (prior, good) = f.est.prior_and_last_good();
+    let target = if st.in_use == InUse::Prior {
+        prior
+    } else {
+        good
+    };
+    assert_eq!(f.est.values(), target, "{st:?}");
+    assert_within_bounds(&f.est, "reverted");
+}
+
+/// `revert_to_prior` (the supervisor's `reset_fault`) puts the prior in use, moving no value faster than
+/// ten prior standard deviations per `model_rate`; the estimate restarts from the prior.
+#[test]
+fn reset_fault_puts_the_prior_in_use_at_the_revert_rate() {
+    let (mut f, _) = learned_for(8.0);
+    let cfg = learning_on();
+    let basis = Basis::new(&datasheet());
+    let scale = basis.scales(&basis.start_values());
+    let step_max = scale.map(|s| 10.0 * s * cfg.update_interval / cfg.model_rate);
+    f.est.revert_to_prior();
+    assert_eq!(f.est.status().reason, Some(Reason::ResetFault));
+    let (prior, _) = f.est.prior_and_last_good();
+    let prior = *prior;
+    assert_eq!(f.est.estimate(), &prior);
+    let mut before = *f.est.values();
+    for k in 0..1000 {
+        f.observe(carriage(8.0 + k as f64 * DT, None), false);
+        let now = *f.est.values();
+        for i in 0..N_SLOTS {
+            assert!(
+                (now[i] - before[i]).abs() <= step_max[i] * (1.0 + 1e-9),
+                "{}: {} -> {}",
+                Slot::ALL[i].name(),
+                before[i],
+                now[i]
+            );
+        }
+        before = now;
+    }
+    assert_eq!(f.est.values(), &prior);
+    assert_eq!(f.est.status().in_use, InUse::Prior);
+}

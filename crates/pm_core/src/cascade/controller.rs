@@ -51,6 +51,8 @@ pub struct AxisController {
     f_h: f64,
     /// The pressure sensors' offsets in use (learned; 0 without learning), Pa.
     offsets: [f64; 2],
+    /// The pressure sensors' offsets of the start-up calibration, Pa.
+    calibration: [f64; 2],
 }
 
 impl AxisController {
@@ -129,6 +131,7 @@ impl AxisController {
             hysteresis,
             f_h: 0.0,
             offsets: [0.0; 2],
+            calibration: [0.0; 2],
             cfg,
         })
     }
@@ -156,10 +159,38 @@ impl AxisController {
         self.learning.as_ref()
     }
 
-    /// The pressure sensors' offsets in use `[b_l, b_r]` (Pa; 0 without learning): the controller uses
-    /// the measured pressures less these.
+    /// The pressure sensors' learned offsets in use `[b_l, b_r]` (Pa; 0 without learning): the controller
+    /// uses the measured pressures less these and the calibration's.
     pub fn pressure_offsets(&self) -> [f64; 2] {
         self.offsets
+    }
+
+    /// The start-up calibration of the pressure sensors: with both muscles vented (at the ambient
+    /// pressure `ambient`, Pa) they read `vented = (p_l,S, p_r,S)`; their offsets `vented - ambient` are
+    /// taken off every later reading (beside the learned difference, with learning on). A reading that
+    /// is not finite, or an offset above 1 bar, is `InvalidInput` naming it, and nothing changes. Call it
+    /// before `reset`; no allocation.
+    pub fn calibrate_pressure_offsets(&mut self, vented: [f64; 2], ambient: f64) -> Result<()> {
+        let ambient = finite("calibration.ambient", ambient)?;
+        let names = ["calibration.p_l", "calibration.p_r"];
+        let mut b = [0.0; 2];
+        for i in 0..2 {
+            b[i] = finite(names[i], vented[i])? - ambient;
+            if b[i].abs() > crate::learning::LearningConfig::OFFSET_MAX {
+                return Err(Error::invalid(
+                    names[i],
+                    "reads more than 1 bar off the ambient pressure with the muscle vented: not an offset to calibrate",
+                    vented[i],
+                ));
+            }
+        }
+        self.calibration = b;
+        Ok(())
+    }
+
+    /// The offsets of the start-up calibration `[b_l, b_r]`, Pa (0 without one).
+    pub fn pressure_calibration(&self) -> [f64; 2] {
+        self.calibration
     }
 
     /// `reset_fault` of learning: the prior model goes in use again (at the revert's rate) and the
@@ -427,8 +458,10 @@ impl AxisController {
         inner: Inner,
     ) -> std::result::Result<[f64; 2], StepFailure> {
         self.check_step(t, meas)?;
-        let raw = meas;
-        let meas = self.corrected(raw);
+        // What the estimator takes: the reading less the start-up calibration (it learns what is left).
+        let [c_l, c_r] = self.calibration;
+        let calibrated = [meas[0], meas[1], meas[2] - c_l, meas[3] - c_r];
+        let meas = self.corrected(meas);
         let [x, v, _, _] = meas;
         let k = self.next as usize;
         // The one fallible part that depends on the measurement beyond its range check: the scheduled
@@ -484,7 +517,7 @@ impl AxisController {
         let e_x = self.reference_at(k).x - x;
         let mut learning = self.learning;
         let learned = learning.as_mut().and_then(|est| {
-            est.observe(raw, force, h_unit, e_x, self.learning_hold)
+            est.observe(calibrated, force, h_unit, e_x, self.learning_hold)
                 .then(|| (est.model(), est.offsets()))
         });
         if let Some((m, _)) = &learned {
@@ -523,7 +556,8 @@ impl AxisController {
     #[inline]
     fn corrected(&self, [x, v, p_l, p_r]: [f64; 4]) -> [f64; 4] {
         let [b_l, b_r] = self.offsets;
-        [x, v, p_l - b_l, p_r - b_r]
+        let [c_l, c_r] = self.calibration;
+        [x, v, p_l - c_l - b_l, p_r - c_r - b_r]
     }
 
     /// The checks of a step that come before anything runs: `reset` called, `t` the next inner sample,

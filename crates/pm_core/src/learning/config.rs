@@ -20,6 +20,9 @@ pub struct LearningConfig {
     pub hysteresis: bool,
     /// Learn the mass (only with `force_map` off: (5) determines only the ratio of forces to mass).
     pub mass: bool,
+    /// Calibrate both pressure sensors' offsets before the run from a reading with the muscles vented
+    /// (`simulate` does it; `AxisController::calibrate_pressure_offsets` on a rig).
+    pub calibrate: bool,
     /// Learn the difference of the pressure sensors' offsets (the controller then uses the corrected
     /// pressures).
     pub offsets: bool,
@@ -80,6 +83,7 @@ impl LearningConfig {
         hysteresis: true,
         mass: false,
         offsets: true,
+        calibrate: true,
         forgetting_factor: 0.9999,
         excitation: 0.02,
         update_interval: 5e-3,
@@ -87,7 +91,7 @@ impl LearningConfig {
         min_information: 1e-6,
         residual_gate: 5.0,
         offset_memory: 0.5,
-        model_rate: 0.03,
+        model_rate: 0.02,
         max_tracking_error: 1e-3,
         residual_margin: 1.0,
         bounds: BoundsGiven {

@@ -12,6 +12,12 @@ use crate::nmpc::check_friction;
 
 /// The residual's noise scale, N: the RLS works on forces divided by it.
 const FORCE_SCALE: f64 = 10.0;
+/// Outliers within [`BURST_WINDOW`] inner samples that make a burst (a change, not noise).
+const BURST: u32 = 3;
+/// See [`BURST`]: 0.5 s at 1 kHz.
+const BURST_WINDOW: u64 = 500;
+/// How long only the offset learns after a burst, s.
+const OFFSET_FOCUS: f64 = 3.0;
 /// Filter time constants after a start, a hold or a rejected sample before samples count again.
 const SETTLE: f64 = 5.0;
 
@@ -58,6 +64,10 @@ pub struct OnlineEstimator {
     hold_until: u64,
     sample_time: f64,
     counts: LearningCounts,
+    last_outlier: u64,
+    burst: u32,
+    focus_until: u64,
+    focus: u64,
 }
 
 impl OnlineEstimator {
@@ -130,6 +140,10 @@ impl OnlineEstimator {
             hold_until: 0,
             sample_time: ts,
             counts: LearningCounts::default(),
+            last_outlier: 0,
+            burst: 0,
+            focus_until: 0,
+            focus: (OFFSET_FOCUS / dt).ceil() as u64,
         })
     }
 
@@ -321,8 +335,20 @@ impl OnlineEstimator {
             min_information: self.cfg.min_information,
             residual_gate: self.cfg.residual_gate,
         };
+        let mut y = y / FORCE_SCALE;
+        if self.k < self.focus_until {
+            // A change of the residual that only the offset may take: the other members are held at
+            // their estimates (their part of the sample moved to its left side).
+            let theta = self.rls.theta();
+            for (c, &i) in self.slots[..self.n].iter().enumerate() {
+                if i != Slot::Offset as usize {
+                    y -= phi[c] * theta[c];
+                    phi[c] = 0.0;
+                }
+            }
+        }
         let before = self.rls;
-        match self.rls.update(&phi, y / FORCE_SCALE, gates) {
+        match self.rls.update(&phi, y, gates) {
             Update::Taken => {}
             Update::Rejected => {
                 self.counts.rejected += 1;
@@ -330,6 +356,19 @@ impl OnlineEstimator {
             }
             Update::Outlier => {
                 self.counts.outliers += 1;
+                // A burst of outliers is a change, not noise: with the offset learned, a sensor that
+                // starts to read off. For a while only the offset learns, so that the slow members
+                // (the force map, 50 s of memory) do not take a sudden change.
+                if self.k < self.last_outlier + BURST_WINDOW {
+                    self.burst += 1;
+                } else {
+                    self.burst = 1;
+                }
+                self.last_outlier = self.k;
+                if self.burst >= BURST && self.learns(Slot::Offset) {
+                    self.focus_until = self.k + self.focus;
+                    self.burst = 0;
+                }
                 return false;
             }
             Update::Uninformative => {

@@ -147,6 +147,7 @@ fn learning_config(d: &Value) -> Result<LearningConfig, ConfigError> {
         hysteresis: bool_of(l, "hysteresis", &path("hysteresis"))?,
         mass: bool_of(l, "mass", &path("mass"))?,
         offsets: bool_of(l, "offsets", &path("offsets"))?,
+        calibrate: bool_of(l, "calibrate", &path("calibrate"))?,
         forgetting_factor: f64_of(l, "forgetting_factor", &path("forgetting_factor"))?,
         excitation: f64_of(l, "excitation", &path("excitation"))?,
         update_interval: f64_of(l, "update_interval", &path("update_interval"))?,
