@@ -449,6 +449,19 @@ pmx_status pmx_controller_learning(const pmx_controller *h, pmx_learning_report 
 pmx_status pmx_supervisor_learning(const pmx_supervisor *h, pmx_learning_report *out);
 
 /**
+ * The start-up calibration of the pressure sensors: with both muscles vented at the ambient pressure
+ * `ambient` (Pa) they read `vented[0..2]` = `(p_l, p_r)` (Pa); their offsets are taken off every later
+ * reading (docs/learning.md). Call it before `pmx_controller_reset`. Allocates nothing.
+ *
+ * Returns `PMX_OK`; `PMX_NULL_ARGUMENT`; `PMX_INVALID_INPUT` (a reading not finite, or more than 1
+ * bar off the ambient pressure; nothing changes); `PMX_INTERNAL`.
+ *
+ * # Safety
+ * `h` is NULL or a live handle; `vented` is NULL or 2 readable doubles.
+ */
+pmx_status pmx_controller_calibrate_pressures(pmx_controller *h, const double *vented, double ambient);
+
+/**
  * Makes the plant of the scenario `c` (its `[plant]` table), at rest at mid-stroke with both muscles
  * at 4 bar and closed spools (`pmx_plant_set_state` with `pmx_controller_start_state` starts it as
  * `pm-axis simulate` does). `*out`, `err` and the statuses as `pmx_controller_new`.

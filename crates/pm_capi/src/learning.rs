@@ -3,7 +3,7 @@
 //! a versioned out-struct.
 
 use crate::controller::pmx_controller;
-use crate::ffi::{call_ref, write_versioned};
+use crate::ffi::{call_mut, call_ref, read_array, write_versioned};
 use crate::pmx_status;
 use crate::supervisor::pmx_supervisor;
 use pm_core::cascade::AxisController;
@@ -104,5 +104,29 @@ pub unsafe extern "C" fn pmx_supervisor_learning(
     call_ref(h, |s| {
         // SAFETY: `out` is NULL or `out->size` writable bytes (caller).
         unsafe { write_versioned(&report_of(s.controller()), out) }
+    })
+}
+
+/// The start-up calibration of the pressure sensors: with both muscles vented at the ambient pressure
+/// `ambient` (Pa) they read `vented[0..2]` = `(p_l, p_r)` (Pa); their offsets are taken off every later
+/// reading (docs/learning.md). Call it before `pmx_controller_reset`. Allocates nothing.
+///
+/// Returns `PMX_OK`; `PMX_NULL_ARGUMENT`; `PMX_INVALID_INPUT` (a reading not finite, or more than 1
+/// bar off the ambient pressure; nothing changes); `PMX_INTERNAL`.
+///
+/// # Safety
+/// `h` is NULL or a live handle; `vented` is NULL or 2 readable doubles.
+#[no_mangle]
+pub unsafe extern "C" fn pmx_controller_calibrate_pressures(
+    h: *mut pmx_controller,
+    vented: *const f64,
+    ambient: f64,
+) -> pmx_status {
+    // SAFETY: `h` is NULL or a live handle used by this thread only (caller).
+    let h = unsafe { h.as_mut() }.map(|h| &mut h.0);
+    call_mut(h, |c| {
+        // SAFETY: `vented` is NULL or 2 readable doubles (caller).
+        let v: [f64; 2] = unsafe { read_array(vented, "vented: must not be NULL") }?;
+        Ok(c.calibrate_pressure_offsets(v, ambient)?)
     })
 }

@@ -93,6 +93,35 @@ fn the_controller_learns_a_pressure_offset_and_reports_it() {
     }
 }
 
+/// The calibration through the ABI: the offsets taken off; a reading more than 1 bar off refused.
+#[test]
+fn the_pressure_calibration_through_the_abi() {
+    let (s, c, err) = common::from_toml(LEARNING);
+    assert_eq!(s, pmx_status::PMX_OK, "{err}");
+    let h = common::controller(c);
+    // SAFETY: live handle, 2-double readings.
+    unsafe {
+        let ok = [1.3e5, 0.9e5];
+        assert_eq!(
+            pmx_controller_calibrate_pressures(h, ok.as_ptr(), 1e5),
+            pmx_status::PMX_OK
+        );
+        let bad = [2.5e5, 1e5];
+        assert_eq!(
+            pmx_controller_calibrate_pressures(h, bad.as_ptr(), 1e5),
+            pmx_status::PMX_INVALID_INPUT
+        );
+        let msg = common::last(|b, n| pmx_controller_last_error(h, b, n));
+        assert!(msg.contains("calibration.p_l"), "{msg}");
+        assert_eq!(
+            pmx_controller_calibrate_pressures(h, std::ptr::null(), 1e5),
+            pmx_status::PMX_NULL_ARGUMENT
+        );
+        pmx_controller_free(h);
+        pmx_config_free(c);
+    }
+}
+
 /// Without learning the report says so; the supervisor reports its cascade's learning; NULL is refused.
 #[test]
 fn the_report_without_learning_and_of_the_supervisor() {

@@ -316,6 +316,22 @@ impl PyAxisController {
         self.inner.reset(measurement_of(measurement)?).py_err()
     }
 
+    /// The start-up calibration of the pressure sensors: with both muscles vented they read `p_l`,
+    /// `p_r` (Pa); `ambient` is the ambient pressure (Pa; default 1 bar, the plant's). Their offsets are taken off every later
+    /// reading. `InvalidInput` for a non-finite reading or an offset above 1 bar.
+    #[pyo3(signature = (p_l, p_r, ambient = 100000.0))]
+    fn calibrate_pressure_offsets(&mut self, p_l: f64, p_r: f64, ambient: f64) -> PyResult<()> {
+        self.inner
+            .calibrate_pressure_offsets([p_l, p_r], ambient)
+            .py_err()
+    }
+
+    /// The offsets of the start-up calibration `(b_l, b_r)`, Pa (0 without one).
+    fn pressure_calibration(&self) -> (f64, f64) {
+        let [a, b] = self.inner.pressure_calibration();
+        (a, b)
+    }
+
     /// One inner sample at time `t`: returns the spool commands `(s_l, s_r)`.
     fn step(&mut self, t: f64, measurement: &Bound<'_, PyAny>) -> PyResult<(f64, f64)> {
         let s = self.inner.step(t, measurement_of(measurement)?).py_err()?;

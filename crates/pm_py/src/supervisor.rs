@@ -81,7 +81,17 @@ impl PySupervisor {
         Ok((s[0], s[1]))
     }
 
-    /// Leaves the safe state (faults cleared and detected afresh, the trajectory's reference again).
+    /// The cascade's start-up calibration of the pressure sensors (as
+    /// `AxisController.calibrate_pressure_offsets`).
+    #[pyo3(signature = (p_l, p_r, ambient = 100000.0))]
+    fn calibrate_pressure_offsets(&mut self, p_l: f64, p_r: f64, ambient: f64) -> PyResult<()> {
+        self.inner
+            .calibrate_pressure_offsets([p_l, p_r], ambient)
+            .py_err()
+    }
+
+    /// Leaves the safe state (faults cleared and detected afresh, the trajectory's reference again;
+    /// with learning on, the prior model goes in use again).
     fn reset_fault(&mut self) {
         self.inner.reset_fault();
     }

@@ -125,6 +125,12 @@ impl Supervisor {
         &self.cfg
     }
 
+    /// The cascade's start-up calibration of the pressure sensors
+    /// ([`AxisController::calibrate_pressure_offsets`]).
+    pub fn calibrate_pressure_offsets(&mut self, vented: [f64; 2], ambient: f64) -> Result<()> {
+        self.ctrl.calibrate_pressure_offsets(vented, ambient)
+    }
+
     /// The supervised cascade.
     pub fn controller(&self) -> &AxisController {
         &self.ctrl
