@@ -10,31 +10,14 @@ import pytest
 
 import pm_axis
 from pm_axis import Scenario, recording
-from pm_axis.learning_study import OFFSET_CASES, force_difference_error, offset_runs
-
-#: (scenario, channel, offset Pa, start s): one-sided offsets up to 0.5 bar on either sensor, from the
-#: start and appearing mid-run, on both rigs (the study's cases and more of our own).
-CASES = [(name, ch, v, t0) for _, name, ch, v, t0 in OFFSET_CASES] + [
-    ("rig", "p_r", 0.5e5, 10.0),
-    ("rig", "p_l", -0.3e5, 0.0),
-    ("rig", "p_r", 0.1e5, 0.0),
-    ("rig_hard", "p_l", 0.2e5, 10.0),
-    ("rig_hard", "p_r", -0.3e5, 10.0),
-    ("rig_hard", "p_l", 0.5e5, 0.0),
-    ("rig_hard", "p_r", -0.5e5, 0.0),
-    ("rig_hard", "p_l", 0.1e5, 10.0),
-    ("rig_hard", "p_l", -0.5e5, 0.0),
-    ("rig_hard", "p_r", 0.5e5, 0.0),
-    ("rig", "p_l", -0.5e5, 10.0),
-]
-
+from pm_axis.learning_study import OFFSET_SWEEP, force_difference_error, offset_runs
 
 def _id(c: tuple[str, str, float, float]) -> str:
     name, ch, v, t0 = c
     return f"{name}-{ch}{v / 1e5:+.1f}bar-from{t0:g}s"
 
 
-@pytest.mark.parametrize("case", CASES, ids=_id)
+@pytest.mark.parametrize("case", OFFSET_SWEEP, ids=_id)
 def test_learning_is_not_worse_than_the_datasheet_controller_on_an_offset(
     case: tuple[str, str, float, float],
 ) -> None:

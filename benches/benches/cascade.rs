@@ -82,6 +82,21 @@ impl Replay {
         total
     }
 
+    /// Total time of `iters` steps in order (NMPC samples and inner samples alike), each step's time
+    /// appended to `each` (ns).
+    fn time_each(&mut self, iters: u64, each: &mut Vec<u64>) -> Duration {
+        let mut total = Duration::ZERO;
+        for _ in 0..iters {
+            self.restart_if_done();
+            let t0 = Instant::now();
+            black_box(self.step());
+            let e = t0.elapsed();
+            total += e;
+            each.push(e.as_nanos() as u64);
+        }
+        total
+    }
+
     /// Total time of `iters` NMPC periods (5 consecutive steps from an NMPC sample).
     fn time_periods(&mut self, iters: u64) -> Duration {
         let mut total = Duration::ZERO;
@@ -164,6 +179,37 @@ fn cascade_step(c: &mut Criterion) {
     g.finish();
 }
 
+/// The tail of the step time: every step of the replay in order (the NMPC's samples and the others),
+/// each timed; criterion reports the mean, and the median, p99, p99.9 and max of the steps it timed are
+/// printed beside it (`step tail` lines), for the paper's controller and the learning one.
+fn step_tail(c: &mut Criterion) {
+    let r = workout();
+    let mut g = c.benchmark_group("cascade_step_tail");
+    for (name, cfg) in [
+        ("default", CascadeConfig::default()),
+        ("learning", learning()),
+    ] {
+        let mut rp = Replay::new(cfg, r.clone());
+        let mut each = Vec::with_capacity(1 << 22);
+        g.bench_function(format!("any_step_{name}"), |b| {
+            b.iter_custom(|iters| rp.time_each(iters, &mut each))
+        });
+        each.sort_unstable();
+        let q = |p: f64| each[((each.len() - 1) as f64 * p).round() as usize];
+        if !each.is_empty() {
+            println!(
+                "step tail {name}: {} steps, median {} ns, p99 {} ns, p99.9 {} ns, max {} ns",
+                each.len(),
+                q(0.5),
+                q(0.99),
+                q(0.999),
+                each[each.len() - 1]
+            );
+        }
+    }
+    g.finish();
+}
+
 fn closed_loop(c: &mut Criterion) {
     let r = workout();
     let s0 = start_state(&r);
@@ -187,5 +233,5 @@ fn closed_loop(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, cascade_step, closed_loop);
+criterion_group!(benches, cascade_step, step_tail, closed_loop);
 criterion_main!(benches);

@@ -539,6 +539,10 @@ def _measured(which: str) -> str:
     from .scenario import Scenario
     from .simulation import simulate
 
+    if which == "learning_offsets":
+        from .learning_study import offsets_markdown
+
+        return offsets_markdown()
     if which != "friction_feedforward":
         raise ValueError(f"unknown measured section {which!r}")
     cases: list[tuple[str, str, dict[str, Any]]] = [(n, p, {}) for n in ("rig", "rig_hard") for p in ("paper", "tuned")]

@@ -18,7 +18,9 @@ from .simulation import SimResult, simulate
 __all__ = [
     "HELD_OUT",
     "OFFSET_CASES",
+    "OFFSET_SWEEP",
     "offset_runs",
+    "offsets_markdown",
     "TITLE",
     "force_difference_error",
     "learning_finding",
@@ -62,6 +64,43 @@ OFFSET_CASES: tuple[tuple[str, str, str, float, float], ...] = (
     ("rig_hard, p_r reads -0.2 bar", "rig_hard", "p_r", -0.2e5, 0.0),
     ("rig_hard, p_l reads -0.5 bar from 10 s", "rig_hard", "p_l", -0.5e5, 10.0),
 )
+
+
+#: The offset cases of docs/learning.md and tests/test_learning_offsets.py: (scenario, channel, offset Pa,
+#: start s), one-sided offsets up to 0.5 bar on either sensor, from the start and appearing mid-run, on
+#: both rigs (the study's and more).
+OFFSET_SWEEP: tuple[tuple[str, str, float, float], ...] = tuple((n, c, v, t0) for _, n, c, v, t0 in OFFSET_CASES) + (
+    ("rig", "p_r", 0.5e5, 10.0),
+    ("rig", "p_l", -0.5e5, 10.0),
+    ("rig", "p_l", -0.3e5, 0.0),
+    ("rig", "p_r", 0.1e5, 0.0),
+    ("rig_hard", "p_l", 0.5e5, 0.0),
+    ("rig_hard", "p_l", -0.5e5, 0.0),
+    ("rig_hard", "p_r", 0.5e5, 0.0),
+    ("rig_hard", "p_r", -0.5e5, 10.0),
+    ("rig_hard", "p_l", 0.2e5, 10.0),
+    ("rig_hard", "p_r", -0.3e5, 10.0),
+    ("rig_hard", "p_l", 0.1e5, 10.0),
+)
+
+
+def offsets_markdown() -> str:
+    """The table of `OFFSET_SWEEP` (docs/learning.md): max |e_x| of the datasheet and the learning controller
+    (supervisor on), their ratio, whether either reached the safe state, and the learned offset difference."""
+    lines = [
+        "| scenario | sensor reads | from | datasheet: max \\|e_x\\| (mm) | learning: max \\|e_x\\| (mm) | ratio | "
+        "safe state (datasheet, learning) | learned b_l - b_r at the end (bar) |",
+        "| --- | --- | ---: | ---: | ---: | ---: | --- | ---: |",
+    ]
+    for name, channel, value, start in OFFSET_SWEEP:
+        ds, ln = offset_runs(name, channel, value, start)
+        a, b = _ex(ds), _ex(ln)
+        safe = ", ".join("yes" if r.metrics["safe_state_entered"] else "no" for r in (ds, ln))
+        lines.append(
+            f"| `{name}` | {channel} {value / 1e5:+.1f} bar | {start:g} s | {a:.3f} | {b:.3f} | {b / a:.2f} | {safe} | "
+            f"{ln.learned['values']['pressure_offset'] / 1e5:+.3f} |"
+        )
+    return "\n".join(lines) + "\n"
 
 
 def offset_runs(name: str, channel: str, value: float, start: float) -> tuple[SimResult, SimResult]:

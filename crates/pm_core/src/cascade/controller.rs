@@ -511,19 +511,22 @@ impl AxisController {
                 },
             ));
         }
-        // Learning on a copy, before anything is committed: a model the NMPC would refuse is an error of
-        // this step and changes nothing of the controller but the NMPC sample already run.
+        // Learning proposes a model before anything is committed: one the NMPC would refuse is an error
+        // of this step (the estimator has taken the sample; the model in use stays).
         let force = self.observer.model_force(meas) - f_h;
         let e_x = self.reference_at(k).x - x;
-        let mut learning = self.learning;
-        let learned = learning.as_mut().and_then(|est| {
-            est.observe(calibrated, force, h_unit, e_x, self.learning_hold)
-                .then(|| (est.model(), est.offsets()))
+        let hold = self.learning_hold;
+        let learned = self.learning.as_mut().and_then(|est| {
+            est.propose(calibrated, force, h_unit, e_x, hold)
+                .then(|| (est.proposed_model(), est.proposed_offsets()))
         });
         if let Some((m, _)) = &learned {
-            self.nmpc
-                .check_model(&m.axis, m.friction.as_ref())
-                .map_err(|e| StepFailure::new(Stage::Outer, e))?;
+            if let Err(e) = self.nmpc.check_model(&m.axis, m.friction.as_ref()) {
+                if let Some(est) = &mut self.learning {
+                    est.discard();
+                }
+                return Err(StepFailure::new(Stage::Outer, e));
+            }
         }
         self.observer.commit(obs);
         self.nmpc_fresh = false;
@@ -531,7 +534,9 @@ impl AxisController {
             h.update(x, self.model.dl_max);
         }
         self.f_h = f_h;
-        self.learning = learning;
+        if let Some(est) = &mut self.learning {
+            est.accept();
+        }
         if let Some((m, offsets)) = learned {
             self.put_model(m, Some(meas))
                 .map_err(|e| StepFailure::new(Stage::Outer, e))?;

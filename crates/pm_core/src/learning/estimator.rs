@@ -65,6 +65,7 @@ pub struct OnlineEstimator {
     sample_time: f64,
     counts: LearningCounts,
     last_outlier: u64,
+    pending: Option<[f64; N_SLOTS]>,
     burst: u32,
     focus_until: u64,
     focus: u64,
@@ -141,6 +142,7 @@ impl OnlineEstimator {
             sample_time: ts,
             counts: LearningCounts::default(),
             last_outlier: 0,
+            pending: None,
             burst: 0,
             focus_until: 0,
             focus: (OFFSET_FOCUS / dt).ceil() as u64,
@@ -240,15 +242,17 @@ impl OnlineEstimator {
         self.hold_until = self.k + self.settle;
     }
 
-    /// One inner sample with the measurement `(x_S, v_S, p_l, p_r)` as the sensors read it, the force of
+    /// One inner sample with the measurement `(x_S, v_S, p_l, p_r)` as the sensors read it (after the
+    /// start-up calibration), the force of
     /// the model in use at the corrected measurement `force = F_l - F_r - (F_H,l - F_H,r) - F_R(v)` (the
     /// model of [`OnlineEstimator::model`] with the pressures less [`OnlineEstimator::offsets`], as the
     /// observer takes it), `h_unit = (F_H,l - F_H,r)/F_s` of the controller's hysteresis model (0
     /// without), the tracking error `e_x` (m) and `hold` (the supervisor's level 2 or above). True if the
-    /// model in use changed: the caller then takes [`OnlineEstimator::model`] and the offsets. A
-    /// non-finite input is ignored (and holds the updates for the filters' settling time); a non-finite
-    /// or unusable update is rejected and the estimate kept.
-    pub fn observe(
+    /// guard proposes a new model in use: the caller checks [`OnlineEstimator::proposed_model`] and then
+    /// [`OnlineEstimator::accept`]s or [`OnlineEstimator::discard`]s it. A non-finite input is ignored (and
+    /// holds the updates for the filters' settling time); a non-finite or unusable update is rejected and
+    /// the estimate kept.
+    pub fn propose(
         &mut self,
         meas: [f64; 4],
         force: f64,
@@ -304,7 +308,46 @@ impl OnlineEstimator {
                 self.update(acc);
             }
         }
-        self.guard.advance(&self.values)
+        self.pending = self.guard.propose(&self.values);
+        self.pending.is_some()
+    }
+
+    /// [`OnlineEstimator::propose`], the model proposed put in use at once; true if the model in use
+    /// changed.
+    pub fn observe(
+        &mut self,
+        meas: [f64; 4],
+        force: f64,
+        h_unit: f64,
+        e_x: f64,
+        hold: bool,
+    ) -> bool {
+        let changed = self.propose(meas, force, h_unit, e_x, hold);
+        self.accept();
+        changed
+    }
+
+    /// The model [`OnlineEstimator::propose`] proposed (the model in use if none).
+    pub fn proposed_model(&self) -> Model {
+        self.model_of(self.pending.as_ref().unwrap_or(self.guard.in_use()))
+    }
+
+    /// The offsets of the proposed model (as [`OnlineEstimator::offsets`]).
+    pub fn proposed_offsets(&self) -> [f64; 2] {
+        let b = self.pending.as_ref().unwrap_or(self.guard.in_use())[Slot::Offset as usize];
+        [0.5 * b, -0.5 * b]
+    }
+
+    /// Puts the proposed model in use (nothing if none was proposed).
+    pub fn accept(&mut self) {
+        if let Some(v) = self.pending.take() {
+            self.guard.accept(v);
+        }
+    }
+
+    /// Drops the proposed model: the model in use stays.
+    pub fn discard(&mut self) {
+        self.pending = None;
     }
 
     /// The residual `m a - F(w)` of (5) between the filtered signals, N.

@@ -375,24 +375,30 @@ impl Guard {
         }
     }
 
-    /// Moves the model in use toward its target (`estimate` if that is the target) within the rate
-    /// limit; true if it changed.
-    pub fn advance(&mut self, estimate: &[f64; N_SLOTS]) -> bool {
+    /// The model in use moved toward its target (`estimate` if that is the target) within the rate
+    /// limit, if that changes it (put it in use with [`Guard::accept`]).
+    pub fn propose(&self, estimate: &[f64; N_SLOTS]) -> Option<[f64; N_SLOTS]> {
         let target = self.target_values(estimate);
         let speed = if self.state == State::Learning {
             1.0
         } else {
             REVERT_SPEED
         };
+        let mut next = self.in_use;
         let mut changed = false;
-        for ((u, t), s) in self.in_use.iter_mut().zip(target).zip(self.step) {
+        for ((u, t), s) in next.iter_mut().zip(target).zip(self.step) {
             let d = (t - *u).clamp(-s * speed, s * speed);
             if d != 0.0 && d.is_finite() {
                 *u += d;
                 changed = true;
             }
         }
-        changed
+        changed.then_some(next)
+    }
+
+    /// Puts `values` (a [`Guard::propose`]d model) in use.
+    pub fn accept(&mut self, values: [f64; N_SLOTS]) {
+        self.in_use = values;
     }
 
     /// A new run: the filters of the judgement start again (the models are kept).
