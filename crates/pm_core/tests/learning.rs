@@ -7,6 +7,8 @@
 //! no update while the supervisor holds).
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
 
+mod rng_common;
+
 mod fault_common;
 use pm_core::cascade::{CascadeConfig, HysteresisModel};
 use pm_core::consts::DL_MAX;
@@ -29,23 +31,7 @@ const DT: f64 = 1e-3;
 /// NMPC sample time of the default controller, s.
 const TS: f64 = 5e-3;
 
-/// SplitMix64: a deterministic source of uniform numbers.
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^= z >> 31;
-        (z >> 11) as f64 / (1u64 << 53) as f64
-    }
-
-    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.next()
-    }
-}
+use rng_common::Rng;
 
 // ---------------------------------------------------------------------------------------------------
 // Basis
