@@ -232,3 +232,18 @@ def test_simulate_reads_a_scenario_file_with_a_base(tmp_path):
     assert r.returncode == 0, r.stderr
     want = pm_axis.simulate(pm_axis.Scenario.builtin("rig").replace(name="rig_m20", controller={"horizon": 20}))
     assert json.loads(r.stdout)["metrics"]["max_abs_ex_mm"] == want.metrics["max_abs_ex_mm"]
+
+
+@pytest.mark.parametrize(
+    ("args", "what"),
+    [(["findings", "--quiet"], "findings"), (["identify", "demo", "--quiet"], "identification")],
+)
+def test_a_command_that_needs_scipy_says_which_extra_without_it(args: list[str], what: str) -> None:
+    # scipy hidden from the import system, as on an install without the identify extra.
+    code = f"import sys; sys.modules['scipy'] = None; from pm_axis.cli import main; sys.exit(main({args!r}))"
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
+    assert p.returncode == 2, p.stderr
+    assert p.stderr.strip().splitlines() == [
+        f"pm-axis: error: {what}{' (its learning study fits a hysteresis)' if what == 'findings' else ''} needs "
+        "scipy: pip install 'pm-axis[identify]'"
+    ]

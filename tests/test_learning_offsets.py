@@ -12,6 +12,7 @@ import pm_axis
 from pm_axis import Scenario, recording
 from pm_axis.learning_study import OFFSET_SWEEP, force_difference_error, offset_runs
 
+
 def _id(c: tuple[str, str, float, float]) -> str:
     name, ch, v, t0 = c
     return f"{name}-{ch}{v / 1e5:+.1f}bar-from{t0:g}s"

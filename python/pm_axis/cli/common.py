@@ -59,6 +59,14 @@ class CliError(PmAxisError):
     """Bad command-line input (exit code 2); the message names the argument or file."""
 
 
+def need_scipy(what: str) -> None:
+    """Raises `CliError` (exit 2, one line) unless scipy is installed: ``what`` needs it."""
+    try:
+        import scipy  # noqa: F401
+    except ImportError:
+        raise CliError(f"{what} needs scipy: pip install 'pm-axis[identify]'") from None
+
+
 class Formatter(argparse.HelpFormatter):
     """Wraps descriptions as usual; keeps the exit-code table of the epilog as written."""
 

@@ -8,7 +8,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from ..simulation import divergence
-from .common import add_command, bounds_text, dump, markdown_table, out_dir, progress, save, text_table
+from .common import add_command, bounds_text, dump, markdown_table, need_scipy, out_dir, progress, save, text_table
 
 __all__ = ["add_parser", "cmd_findings", "findings_markdown"]
 
@@ -63,6 +63,8 @@ def cmd_findings(args: argparse.Namespace) -> int:
     from ..analysis import findings
     from ..learning_study import learning_finding
 
+    # The learning study fits a hysteresis on virtual-rig data (pm_axis.identify): say so before any run.
+    need_scipy("findings (its learning study fits a hysteresis)")
     out = out_dir(args.out) if args.out else None
     say = None if args.quiet else progress
     fs = [*findings(progress=say), learning_finding(progress=say)]

@@ -14,6 +14,7 @@ from .common import (
     add_command,
     bounded_int,
     load_scenario,
+    need_scipy,
     plot_file,
     progress,
     save,
@@ -109,13 +110,6 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> argparse.Argument
     return p
 
 
-def _need_scipy() -> None:
-    try:
-        import scipy  # noqa: F401
-    except ImportError:
-        raise CliError("identification needs scipy: pip install 'pm-axis[identify]'") from None
-
-
 def _probe(arg: str, option: str) -> Path:
     """`writable_file`, and a file really opened for writing there (removed again if it did not exist)."""
     p = writable_file(arg, option)
@@ -199,7 +193,7 @@ def _fit(args: argparse.Namespace) -> int:
     files = _inputs(args.paths)
     out = _probe(args.out, "--out")
     report = plot_file(args.report, "--report") if args.report else None
-    _need_scipy()
+    need_scipy("identification")
     from ..identify import DATASHEET_VOLUME, identify_rig
 
     data = [_read_experiment(f) for f in files]
@@ -224,7 +218,7 @@ def _fit(args: argparse.Namespace) -> int:
 def _demo(args: argparse.Namespace) -> int:
     sc = load_scenario(args.scenario)
     out = _probe(args.out, "--out") if args.out else None
-    _need_scipy()
+    need_scipy("identification")
     from ..identify import comparison, experiments, format_table, identify_rig, truth_of, virtual_rig
     from ..identify.compare import closed_loop, format_markdown
 
