@@ -96,9 +96,10 @@ def offsets_markdown() -> str:
         ds, ln = offset_runs(name, channel, value, start)
         a, b = _ex(ds), _ex(ln)
         safe = ", ".join("yes" if r.metrics["safe_state_entered"] else "no" for r in (ds, ln))
+        offset = ln.learning["pressure_offset"][-1]
         lines.append(
             f"| `{name}` | {channel} {value / 1e5:+.1f} bar | {start:g} s | {a:.3f} | {b:.3f} | {b / a:.2f} | {safe} | "
-            f"{ln.learned['values']['pressure_offset'] / 1e5:+.3f} |"
+            f"{offset / 1e5:+.3f} |"
         )
     return "\n".join(lines) + "\n"
 
