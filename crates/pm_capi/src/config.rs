@@ -59,7 +59,7 @@ pub unsafe extern "C" fn pmx_config_from_toml(
 }
 
 /// A built-in scenario by name (NUL-terminated): `nominal`, `rig`, `rig_no_observer`, `rig_hard`,
-/// `rig_hard_no_observer` (as `pm-axis scenarios` lists them).
+/// `rig_hard_no_observer` (as `pm-axis simulate --help` lists them).
 ///
 /// `*out`, `err` and the statuses as `pmx_config_from_toml`; an unknown name is `PMX_INVALID_INPUT`.
 ///
