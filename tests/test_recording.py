@@ -190,3 +190,13 @@ def test_with_arrays_off_the_samples_are_only_written(tmp_path: Path) -> None:
     rec = recording.read(tmp_path / "only.mcap")
     assert len(rec.frame("measurement")) == 3000
     assert rec.stored_metrics == res.metrics
+
+
+def test_a_directory_is_named_as_one_not_as_missing(run, tmp_path: Path) -> None:
+    _, path = run
+    with pytest.raises(InvalidInput, match=r"is a directory, not an MCAP file \(it holds run\.mcap\)"):
+        recording.read(path.parent)
+    with pytest.raises(InvalidInput, match="is a directory, not an MCAP file$"):
+        recording.read(tmp_path)
+    with pytest.raises(InvalidInput, match="does not exist"):
+        recording.read(tmp_path / "missing.mcap")

@@ -171,6 +171,10 @@ def read(path: str | Path) -> Recording:
     """Read the recording at ``path``. `pm_axis.InvalidInput` for a missing file, a file that is not MCAP, an
     MCAP file without pm-axis topics, or one that holds no sample."""
     p = Path(path)
+    if p.is_dir():
+        mcaps = sorted(q.name for q in p.glob("*.mcap"))
+        hint = f" (it holds {', '.join(mcaps[:3])}{', ...' if len(mcaps) > 3 else ''})" if mcaps else ""
+        raise InvalidInput(f"recording: {p} is a directory, not an MCAP file{hint}")
     if not p.is_file():
         raise InvalidInput(f"recording: {p} does not exist")
     raw = _core.read_recording(str(p))
