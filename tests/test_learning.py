@@ -109,13 +109,18 @@ def test_simulate_save_model_writes_a_scenario_that_runs_from_the_learned_model(
     out = json.loads(p.stdout)
     assert out["learned"]["counts"]["updates"] > 0
     text = (tmp_path / "learned.toml").read_text()
-    assert 'base = "learn.toml"' in text and "[controller.model.force_map]" in text
-    second = _cli("simulate", "learned.toml", "--quiet", "--json", cwd=tmp_path)
+    assert "base =" not in text and "[controller.model.force_map]" in text
+    # Self-contained: it runs from anywhere, without the scenario file it was learned on.
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    (elsewhere / "learned.toml").write_text(text)
+    (tmp_path / "learn.toml").rename(tmp_path / "moved.toml")
+    second = _cli("simulate", "learned.toml", "--quiet", "--json", cwd=elsewhere)
     assert second.returncode == 0, second.stderr
     again = json.loads(second.stdout)
     # The second run starts where the first ended: it learns on from the saved model.
     assert again["learned"]["values"]["coulomb"] == pytest.approx(out["learned"]["values"]["coulomb"], rel=0.05)
-    table = _cli("simulate", "learn.toml", "--quiet", cwd=tmp_path)
+    table = _cli("simulate", "moved.toml", "--quiet", cwd=tmp_path)
     assert "learned" in table.stdout and "coulomb" in table.stdout
 
 

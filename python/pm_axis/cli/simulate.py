@@ -4,7 +4,6 @@ diverged) and ``pm-axis demo`` (the scenario's plant driven open loop, no contro
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 import threading
 from pathlib import Path
@@ -13,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from .. import __version__
-from ..scenario import BUILTIN_NAMES, Scenario
+from ..scenario import Scenario
 from ..simulation import DIVERGED_MM, METRICS, divergence
 from .common import (
     SCENARIO_HELP,
@@ -158,18 +157,17 @@ def learned_table(learned: dict[str, Any]) -> str:
 
 
 def save_model(r: Any, scenario_arg: str, path: Path) -> Path:
-    """Writes the learned ``[controller.model]`` as a scenario file on the run's scenario (``base``: the
-    built-in name, or the scenario file relative to ``path``'s folder); returns ``path``."""
+    """Writes the learned ``[controller.model]`` into the run's whole scenario (every key, no ``base``): one
+    self-contained file that runs the next run wherever it is copied; returns ``path``."""
     from .. import _core
 
-    if scenario_arg in BUILTIN_NAMES:
-        base = scenario_arg
-    else:
-        base = os.path.relpath(Path(scenario_arg).resolve(), path.resolve().parent)
-    tree = {"base": base, "controller": {"model": r.learned_model()}}
+    tree = r.scenario.to_dict()
+    tree.pop("base", None)
+    tree["controller"]["model"] = r.learned_model()
     head = (
         f"# The model pm-axis {__version__} learned in a run of {scenario_arg!r} (max |e_x| "
         f"{r.metrics['max_abs_ex_mm']:.4g} mm): `pm-axis simulate {path.name}` runs it again from here.\n"
+        "# The whole scenario, self-contained (no base file).\n"
     )
     path.write_text(head + _core.scenario_toml(tree), encoding="utf-8")
     return path
