@@ -83,7 +83,8 @@ def test_an_unpaced_simio_run_records_what_simulate_records(runner_run) -> None:
     assert run.metrics()["max_abs_ex_mm"] == pytest.approx(1.06, abs=0.05)
     timing = run.frame("timing")
     assert len(timing) == 3000 and timing["lateness_us"].isna().all()  # not paced
-    assert (timing[["read_us", "compute_us", "write_us"]] >= 0).all().all()
+    # Every cycle's step was timed (none left at a default 0) and every time is a number.
+    assert (timing["compute_us"] > 0).all() and np.isfinite(timing[["read_us", "write_us"]]).all().all()
 
 
 def test_the_loops_counters_are_stored_at_the_end(runner_run) -> None:

@@ -672,7 +672,7 @@ fn metric_bits(m: &Metrics) -> [u64; 5] {
 
 /// `[controller.learning] enabled = false` and the table absent run the same controller, bit for bit
 /// (every metric and every recorded array), without learned values; with learning on the run differs and
-/// `SimOutput.learned` holds what was learned.
+/// `SimOutput.learned` holds what was learned and the run tracks better.
 #[test]
 fn learning_off_is_the_paper_controller_and_on_changes_the_run() {
     let base = format!("base = \"rig\"\n{SHORT}");
@@ -699,7 +699,14 @@ fn learning_off_is_the_paper_controller_and_on_changes_the_run() {
         "max |e_x|: off {:.3} mm, on {:.3} mm",
         off.metrics.max_abs_ex_mm, on.metrics.max_abs_ex_mm
     );
-    assert_ne!(metric_bits(&on.metrics), metric_bits(&off.metrics));
+    // What a user turns it on for: on `rig` (whose force map is not the datasheet's) the run tracks better
+    // already in its first seconds (measured 0.431 against 0.523 mm).
+    assert!(
+        on.metrics.max_abs_ex_mm < 0.9 * off.metrics.max_abs_ex_mm,
+        "learning on {} mm, off {} mm",
+        on.metrics.max_abs_ex_mm,
+        off.metrics.max_abs_ex_mm
+    );
     let learned = on.learned.expect("learned values with learning on");
     assert!(learned.counts.updates > 0, "{:?}", learned.counts);
     assert_eq!(on.learning.len(), on.t.len());
@@ -776,8 +783,8 @@ fn the_fault_matrix_holds_with_learning_on() {
 }
 
 /// A payload the model does not know (the mass +10 or +20 kg for 1 s from the middle of a move or
-/// before it, no supervisor): learning may not make the run much worse than the paper's controller
-/// (at most 1.5 times its largest |e_x| and 1.5 mm). With the RLS clamping its estimate into the bounds
+/// before it, no supervisor): learning may not make the run worse than the paper's controller by more
+/// than 10 % of its largest |e_x| or 0.1 mm. With the first RLS clamping its estimate into the bounds
 /// inside the recursion, the force map bounced between its bounds: 87.6, 8.09 and 4.48 mm here (learning
 /// off: 0.71, 0.58 and 0.43 mm).
 #[test]
@@ -797,8 +804,10 @@ fn learning_does_not_make_an_unknown_payload_worse() {
         };
         let (off, on) = (max(LearningConfig::OFF), max(learning_on()));
         println!("payload {kg:+} kg at {start} s: max |e_x| off {off:.3} mm, on {on:.3} mm");
+        // No worse than the datasheet controller by more than 10 % or 0.1 mm (the offset cases' rule;
+        // measured: 0.52 against 0.71 and 0.58 mm, 0.48 against 0.43 mm).
         assert!(
-            on <= (1.5 * off).min(1.5),
+            on <= (1.1 * off).max(off + 0.1),
             "payload {kg:+} kg at {start} s: learning on {on} mm, off {off} mm"
         );
     }
