@@ -200,3 +200,13 @@ def test_a_directory_is_named_as_one_not_as_missing(run, tmp_path: Path) -> None
         recording.read(tmp_path)
     with pytest.raises(InvalidInput, match="does not exist"):
         recording.read(tmp_path / "missing.mcap")
+
+
+def test_a_file_missing_only_its_last_byte_reads_as_cut_short(run, tmp_path: Path) -> None:
+    res, path = run
+    cut = tmp_path / "last.mcap"
+    cut.write_bytes(path.read_bytes()[:-1])
+    rec = recording.read(cut)
+    # Every sample is there, but the file did not end as a closed recording does: it says so.
+    assert rec.truncated and len(rec.frame("measurement")) == len(res.t)
+    assert not recording.read(path).truncated

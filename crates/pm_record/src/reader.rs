@@ -271,6 +271,9 @@ pub fn read(bytes: &[u8]) -> Result<Contents, RecordError> {
             break;
         }
         if op == OP_FOOTER {
+            // Complete only with the closing magic after the footer, whole: a file missing even its
+            // last byte was cut short.
+            st.out.complete = &c.b[c.at..] == crate::mcap::MAGIC;
             break;
         }
     }
@@ -310,6 +313,18 @@ mod tests {
         assert_eq!(cols[2], Column::Boolean(vec![true, false]));
         assert_eq!(cols[3], Column::Text(vec![Some("stopped".into()), None]));
         assert_eq!(cols[4], Column::Text(vec![None, None]));
+    }
+
+    #[test]
+    fn a_file_missing_its_last_byte_is_not_complete() {
+        let mut w = crate::mcap::McapWriter::new(Vec::new(), "test").unwrap();
+        w.metadata("pm_axis.run", &[("version", "0")]).unwrap();
+        let whole = w.finish().unwrap();
+        assert!(read(&whole).unwrap().complete);
+        assert!(!read(&whole[..whole.len() - 1]).unwrap().complete);
+        let mut longer = whole.clone();
+        longer.push(0);
+        assert!(!read(&longer).unwrap().complete);
     }
 
     #[test]
