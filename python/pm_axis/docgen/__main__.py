@@ -1,0 +1,5 @@
+"""``python -m pm_axis.docgen``."""
+
+from . import main
+
+raise SystemExit(main())
