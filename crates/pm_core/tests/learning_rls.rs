@@ -4,11 +4,11 @@
 //! update, an outlier refused (and a lasting change learned), non-finite input refused.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
 
-mod rng_common;
+mod learning_common;
 
 use pm_core::learning::{Gates, Rls, Update, N_MAX};
 
-use rng_common::Rng;
+use learning_common::Rng;
 
 const OPEN: Gates = Gates {
     min_information: 0.0,

@@ -1,4 +1,5 @@
-//! A deterministic source of uniform numbers for the learning tests (included with `mod`).
+//! What the learning tests share (included with `mod`): a deterministic source of uniform numbers, the
+//! learning settings.
 #![allow(dead_code)]
 
 /// SplitMix64.
@@ -18,5 +19,13 @@ impl Rng {
     /// Uniform in [lo, hi).
     pub fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
         lo + (hi - lo) * self.next()
+    }
+}
+
+/// Learning on, every other setting its default.
+pub fn learning_on() -> pm_core::learning::LearningConfig {
+    pm_core::learning::LearningConfig {
+        enabled: true,
+        ..pm_core::learning::LearningConfig::OFF
     }
 }
