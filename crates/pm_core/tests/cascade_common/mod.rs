@@ -3,13 +3,18 @@
 #![allow(dead_code, clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use pm_core::cascade::{start_state, AxisController, CascadeConfig};
+use pm_core::metrics::Metrics;
 use pm_core::nmpc::{Discretisation, Initialisation, NmpcConfig};
 use pm_core::params::PlantParams;
+use pm_core::params::SensorParams;
 use pm_core::plant::Plant;
 use pm_core::pressure::{PressureOptions, PressureTuning};
+use pm_core::scenario::SimConfig;
+use pm_core::simulation::{simulate, SimOutput};
 pub use pm_core::trajectory::Move;
 use pm_core::trajectory::Moves;
 use pm_core::trajectory::Reference;
+use pm_core::Error;
 
 /// Inner sample time of the default controller, s.
 pub const DT: f64 = 1e-3;
@@ -148,4 +153,51 @@ pub fn closed_loop_fingerprint(mut ctrl: AxisController) -> u64 {
         h.eat(x);
     }
     h.0
+}
+
+/// The sensors of the `rig` scenario.
+pub fn rig_sensors(seed: u64) -> SensorParams {
+    SensorParams {
+        position_noise: 2e-6,
+        velocity_noise: 1e-3,
+        pressure_noise: 500.0,
+        seed,
+    }
+}
+
+/// `simulate` of `controller` on `plant` with `sensors` over `r`, recorded every NMPC sample.
+pub fn sim(
+    plant: PlantParams,
+    sensors: SensorParams,
+    controller: CascadeConfig,
+    r: Reference,
+) -> SimOutput {
+    let duration = (r.samples().expect("sampled reference") - 1) as f64 * DT;
+    let cfg = SimConfig {
+        plant,
+        sensors,
+        record_interval: controller.nmpc.sample_time,
+        effects: pm_core::params::LoopEffects::NONE,
+        supervisor: Default::default(),
+        faults: Vec::new(),
+        controller,
+        duration,
+    };
+    simulate(&cfg, r).unwrap()
+}
+
+/// Prints a run's metrics.
+pub fn print_metrics(name: &str, m: &Metrics) {
+    println!(
+        "{name}: max|ex| {:.4} mm, rms {:.4} mm, max|ep| {:.5} bar, ss|ex| {:.5} mm, ss|ep| {:.6} bar, end stop {}",
+        m.max_abs_ex_mm, m.rms_ex_mm, m.max_abs_ep_bar, m.ss_abs_ex_mm, m.ss_abs_ep_bar, m.end_stop_hit
+    );
+}
+
+/// The field of an `InvalidInput`, or a panic naming what came instead.
+pub fn invalid_field<T: std::fmt::Debug>(r: Result<T, Error>) -> &'static str {
+    match r {
+        Err(Error::InvalidInput { field, .. }) => field,
+        other => panic!("expected InvalidInput, got {other:?}"),
+    }
 }
