@@ -1,11 +1,16 @@
 // pm_axis.hpp: header-only C++17 wrapper of the pm-axis C ABI (pm_axis.h). Move-only RAII classes over
-// the C handles; constructors throw pmx::Error (status and message); step() returns a pmx_status and
-// never throws, for a real-time loop. Threading and real-time rules: those of pm_axis.h.
+// the C handles; constructors throw pmx::Error (status and message), also when the library's ABI is not
+// this header's; step() returns a pmx_status and never throws, for a real-time loop.
+// Threading: those of pm_axis.h. The const methods only read the handle (any number of threads may call
+// them at once); a non-const method (reset, step, set_state, ...) must not run beside any other call on
+// the same object: a monitoring thread that polls status() of an object that a real-time thread steps
+// takes the caller's lock (or reads a copy the stepping thread publishes).
 #ifndef PM_AXIS_HPP
 #define PM_AXIS_HPP
 
 #include <array>
 #include <cstddef>
+#include <cstdint>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -63,9 +68,29 @@ struct FreeSupervisor { void operator()(pmx_supervisor* h) const noexcept { pmx_
 struct FreePlant { void operator()(pmx_plant* h) const noexcept { pmx_plant_free(h); } };
 struct FreeRig { void operator()(pmx_rig* h) const noexcept { pmx_rig_free(h); } };
 
-/// Calls a C constructor `make(out, err, err_len)`; throws Error on failure.
+/// Throws Error unless the library's ABI (`pmx_abi_version()`) is this header's `PMX_ABI_VERSION`.
+inline void check_abi() {
+    const std::uint32_t lib = pmx_abi_version();
+    if (lib != PMX_ABI_VERSION) {
+        throw Error(PMX_INVALID_INPUT, "libpm_axis has ABI version " + std::to_string(lib) +
+                                           ", this pm_axis.hpp needs " + std::to_string(PMX_ABI_VERSION) +
+                                           ": build against the headers of the library you link");
+    }
+}
+
+/// The text of a failed read-only call (which stores no message, see pm_axis.h): what failed and why.
+inline std::string query_failed(const char* what, pmx_status s) {
+    const char* why = s == PMX_NULL_ARGUMENT      ? "a NULL handle or argument"
+                      : s == PMX_BUFFER_TOO_SMALL ? "a buffer too small"
+                      : s == PMX_INVALID_INPUT    ? "an invalid argument"
+                                                  : "an internal error";
+    return std::string(what) + " failed: " + why;
+}
+
+/// Calls a C constructor `make(out, err, err_len)` after the ABI check; throws Error on failure.
 template <class H, class Make>
 H* construct(Make make) {
+    check_abi();
     H* out = nullptr;
     char err[kErrLen] = {0};
     pmx_status s = make(&out, err, sizeof err);
@@ -120,10 +145,11 @@ public:
         : h_(detail::construct<pmx_controller>([&](pmx_controller** o, char* e, std::size_t n) {
               return pmx_controller_new(c.get(), o, e, n);
           })) {}
-    /// The plant's start state (rest at the reference's start, pressures at (47)).
+    /// The plant's start state (rest at the reference's start, pressures at (47)); throws Error on failure.
     State start_state() const {
         State s{};
-        check(pmx_controller_start_state(h_.get(), s.data(), s.size()));
+        const pmx_status st = pmx_controller_start_state(h_.get(), s.data(), s.size());
+        if (st != PMX_OK) throw Error(st, detail::query_failed("pmx_controller_start_state", st));
         return s;
     }
     /// Restarts at t = 0; never throws.
@@ -137,9 +163,6 @@ public:
     pmx_controller* get() const noexcept { return h_.get(); }
 
 private:
-    void check(pmx_status s) const {
-        if (s != PMX_OK) throw Error(s, last_error());
-    }
     detail::Handle<pmx_controller, detail::FreeController> h_;
 };
 
@@ -176,9 +199,13 @@ public:
               return pmx_plant_new(c.get(), o, e, n);
           })) {}
     pmx_status set_state(const State& s) noexcept { return pmx_plant_set_state(h_.get(), s.data(), s.size()); }
-    State state() const noexcept {
+    /// The state into `out` (written only on PMX_OK). Never throws, allocates nothing.
+    pmx_status state(State& out) const noexcept { return pmx_plant_state(h_.get(), out.data(), out.size()); }
+    /// The state; throws Error on failure (never a state of zeros in its place).
+    State state() const {
         State s{};
-        pmx_plant_state(h_.get(), s.data(), s.size());
+        const pmx_status st = state(s);
+        if (st != PMX_OK) throw Error(st, detail::query_failed("pmx_plant_state", st));
         return s;
     }
     pmx_status step(double s_l, double s_r, double dt) noexcept { return pmx_plant_step(h_.get(), s_l, s_r, dt); }

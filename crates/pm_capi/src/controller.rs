@@ -64,8 +64,8 @@ pub unsafe extern "C" fn pmx_controller_new(
 /// least `PMX_STATE_LEN` = 6): at rest at the reference's start, the pressures at the flat equilibrium
 /// (47) of the controller's model, spools closed (what `pm-axis simulate` starts the plant at).
 ///
-/// Returns `PMX_OK`, `PMX_NULL_ARGUMENT`, `PMX_BUFFER_TOO_SMALL` (`len` < 6; nothing written; the
-/// message names the length needed), `PMX_INTERNAL`.
+/// Returns `PMX_OK`, `PMX_NULL_ARGUMENT`, `PMX_BUFFER_TOO_SMALL` (`len` < `PMX_STATE_LEN`; nothing
+/// written), `PMX_INTERNAL`. Read-only: it writes nothing into the handle, not even its last error.
 ///
 /// # Safety
 /// `h` is NULL or a live handle; `state` is NULL or `len` writable doubles.

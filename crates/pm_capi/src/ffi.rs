@@ -2,7 +2,6 @@
 //! texts written into C buffers (NUL-terminated, truncated at a character boundary), reads and writes of
 //! C arrays after their NULL and length checks.
 
-use std::cell::Cell;
 use std::ffi::c_char;
 use std::fmt::{self, Display, Write};
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -19,7 +18,7 @@ pub enum pmx_status {
     PMX_NULL_ARGUMENT = 2,
     /// A numerical failure that valid input should not produce.
     PMX_SOLVER_FAILED = 3,
-    /// An output array shorter than the result; the message says the length needed.
+    /// An output array shorter than the result (the length needed is the documented one).
     PMX_BUFFER_TOO_SMALL = 4,
     /// A bug in the library (a caught panic); the message says where. Free the handle.
     PMX_INTERNAL = 99,
@@ -241,13 +240,15 @@ pub unsafe fn write_versioned<T: Copy>(v: &T, out: *mut T) -> Result<(), Failure
     Ok(())
 }
 
-/// What every handle holds besides its core object: the last call's error (a `Cell`, so that the calls
-/// on a `const` handle can report too) and whether a panic left the object in doubt.
+/// What every handle holds besides its core object: the error of the last call that changes it and
+/// whether a panic left the object in doubt. Only the calls that change the handle (`call_mut`, through a
+/// `&mut`) write either: a read-only call (`call_ref`, `read`, `last_error_of`) writes nothing, so that
+/// read-only calls may run in several threads at once (never beside a call that changes the handle).
 pub struct Handle<T> {
     /// The core object.
     pub inner: T,
-    last: Cell<LastError>,
-    poisoned: Cell<bool>,
+    last: LastError,
+    poisoned: bool,
 }
 
 impl<T> Handle<T> {
@@ -255,40 +256,37 @@ impl<T> Handle<T> {
     pub fn new(inner: T) -> Self {
         Handle {
             inner,
-            last: Cell::new(LastError::None),
-            poisoned: Cell::new(false),
+            last: LastError::None,
+            poisoned: false,
         }
     }
 
-    /// Stores the result of a call: `PMX_OK` clears the last error, a failure stores it (allocation
-    /// free unless it carries a panic's text); a panic poisons the handle.
-    fn settle(&self, res: Result<(), Failure>) -> pmx_status {
+    /// Stores the result of a call that changes the handle: `PMX_OK` clears the last error, a failure
+    /// stores it (allocation free unless it carries a panic's text); a panic poisons the handle.
+    fn settle(&mut self, res: Result<(), Failure>) -> pmx_status {
         match res {
             Ok(()) => {
-                // `replace` drops the old error; `None` and the `Copy` variants own nothing.
-                self.last.replace(LastError::None);
+                // The old error dropped; `None` and the `Copy` variants own nothing.
+                self.last = LastError::None;
                 PMX_OK
             }
             Err(Failure(status, e)) => {
                 if status == PMX_INTERNAL {
-                    self.poisoned.set(true);
+                    self.poisoned = true;
                 }
-                self.last.replace(e);
+                self.last = e;
                 status
             }
         }
     }
 
-    /// Writes the last error into `buf` (see `write_text`).
+    /// Writes the last error into `buf` (see `write_text`). Reads only.
     ///
     /// # Safety
     /// `buf` is NULL or `len` writable bytes.
     pub unsafe fn last_error(&self, buf: *mut c_char, len: usize) -> usize {
-        let e = self.last.take();
         // SAFETY: forwarded from the caller's guarantee.
-        let n = unsafe { write_text(&e, buf, len) };
-        self.last.set(e);
-        n
+        unsafe { write_text(&self.last, buf, len) }
     }
 }
 
@@ -303,29 +301,33 @@ pub fn call_mut<T>(
     let Some(h) = h else {
         return PMX_NULL_ARGUMENT;
     };
-    if h.poisoned.get() {
+    if h.poisoned {
         return PMX_INTERNAL;
     }
     let res = catch(|| f(&mut h.inner));
     h.settle(res)
 }
 
-/// `call_mut` for the calls that only read the object.
+/// `call_mut` for the calls that only read the object: they write nothing, not even the last error (a
+/// failed read reports by its status alone; `*_last_error` keeps the error of the last call that
+/// changed the handle).
 pub fn call_ref<T>(h: Option<&Handle<T>>, f: impl FnOnce(&T) -> Result<(), Failure>) -> pmx_status {
     let Some(h) = h else {
         return PMX_NULL_ARGUMENT;
     };
-    if h.poisoned.get() {
+    if h.poisoned {
         return PMX_INTERNAL;
     }
-    let res = catch(|| f(&h.inner));
-    h.settle(res)
+    match catch(|| f(&h.inner)) {
+        Ok(()) => PMX_OK,
+        Err(Failure(status, _)) => status,
+    }
 }
 
 /// A value read from the object of the handle `h`, or `fallback` for NULL, a poisoned handle or a panic.
 pub fn read<T, R>(h: Option<&Handle<T>>, fallback: R, f: impl FnOnce(&T) -> R) -> R {
     match h {
-        Some(h) if !h.poisoned.get() => catch_or(fallback, || f(&h.inner)),
+        Some(h) if !h.poisoned => catch_or(fallback, || f(&h.inner)),
         _ => fallback,
     }
 }

@@ -383,11 +383,16 @@ fn short_state_buffers_give_buffer_too_small_and_the_length_needed() {
                 PMX_BUFFER_TOO_SMALL
             );
             assert_eq!(s, [-1.0; 6], "nothing written");
+            assert_eq!(pmx_plant_set_state(p, s.as_ptr(), len), PMX_INVALID_INPUT);
             assert_eq!(
                 last(|b, n| pmx_plant_last_error(p, b, n)),
-                format!("state: buffer too small: needs 6 doubles, got {len}")
+                format!("state: must have 6 elements, got {len}")
             );
-            assert_eq!(pmx_plant_set_state(p, s.as_ptr(), len), PMX_INVALID_INPUT);
+            // A failed read-only call writes nothing: the last error stays the failed set_state's.
+            assert_eq!(
+                pmx_plant_state(p, s.as_mut_ptr(), len),
+                PMX_BUFFER_TOO_SMALL
+            );
             assert_eq!(
                 last(|b, n| pmx_plant_last_error(p, b, n)),
                 format!("state: must have 6 elements, got {len}")
@@ -458,5 +463,34 @@ fn every_builtin_loads() {
             pmx_config_free(c);
         }
         assert_eq!(text(&buf), name);
+    }
+}
+
+/// Read-only calls are read-only: a successful query does not erase the error of the step that failed
+/// before it, and a failed query does not replace it.
+#[test]
+fn queries_keep_the_error_of_the_call_that_failed() {
+    let c = builtin("rig");
+    let h = supervisor(c);
+    let m = [0.155, 0.0, 3e5, 3e5];
+    // SAFETY: live handle, buffers of the sizes passed.
+    unsafe {
+        assert_eq!(pmx_supervisor_reset(h, m.as_ptr()), PMX_OK);
+        let mut cmd = [0.0; 2];
+        assert_eq!(
+            pmx_supervisor_step(h, f64::NAN, m.as_ptr(), cmd.as_mut_ptr()),
+            PMX_INVALID_INPUT
+        );
+        let failed = last(|b, n| pmx_supervisor_last_error(h, b, n));
+        assert!(failed.starts_with("t:"), "{failed}");
+        let mut rep: pmx_supervisor_report = std::mem::zeroed();
+        rep.size = std::mem::size_of::<pmx_supervisor_report>();
+        assert_eq!(pmx_supervisor_status(h, &mut rep), PMX_OK);
+        assert_eq!(last(|b, n| pmx_supervisor_last_error(h, b, n)), failed);
+        rep.size = 1;
+        assert_eq!(pmx_supervisor_status(h, &mut rep), PMX_INVALID_INPUT);
+        assert_eq!(last(|b, n| pmx_supervisor_last_error(h, b, n)), failed);
+        pmx_supervisor_free(h);
+        pmx_config_free(c);
     }
 }

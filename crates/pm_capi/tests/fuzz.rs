@@ -85,6 +85,12 @@ fn check(s: pmx_status, last: impl Fn() -> String) {
     }
 }
 
+/// A read-only call: a defined status, and the last error exactly as before it (it writes nothing).
+fn check_query(s: pmx_status, before: &str, last: impl Fn() -> String) {
+    assert!(DEFINED.contains(&s), "status {s:?}");
+    assert_eq!(last(), before, "a read-only call changed the last error");
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: cases(), failure_persistence: None, ..ProptestConfig::default() })]
 
@@ -139,20 +145,23 @@ proptest! {
                     }
                     Call::StartState(n) => {
                         let mut b = [0.0; 8];
-                        check(pmx_controller_start_state(h, b.as_mut_ptr(), usize::from(n % 9)), lc);
+                        let before = lc();
+                        check_query(pmx_controller_start_state(h, b.as_mut_ptr(), usize::from(n % 9)), &before, lc);
                     }
                     Call::Status(n) => {
                         let mut r: pmx_supervisor_report = std::mem::zeroed();
                         r.size = usize::from(n);
+                        let before = ls();
                         let s = pmx_supervisor_status(sv, &mut r);
-                        check(s, ls);
+                        check_query(s, &before, ls);
                         prop_assert_eq!(s == PMX_OK, n >= 8);
                     }
                     Call::PlantStep(a, b) => check(pmx_plant_step(p, command(a), command(b), 1e-3), lp),
                     Call::PlantState(n) => {
                         let mut b = [0.0; 8];
                         check(pmx_plant_set_state(p, b.as_ptr(), usize::from(n % 9)), lp);
-                        check(pmx_plant_state(p, b.as_mut_ptr(), usize::from(n % 9)), lp);
+                        let before = lp();
+                        check_query(pmx_plant_state(p, b.as_mut_ptr(), usize::from(n % 9)), &before, lp);
                     }
                     Call::RigMeasure => {
                         let mut y = [0.0; 4];
