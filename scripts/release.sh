@@ -27,6 +27,19 @@ case "$target" in
     *) echo "release.sh: target $target is not supported (x86_64- or aarch64-unknown-linux-gnu)" >&2; exit 2 ;;
 esac
 
+# The output directory is replaced: only a previous output of this script (its SHA256SUMS), an empty
+# directory or a new one inside this tree, never an arbitrary path.
+repo="$PWD"
+out_abs="$(realpath -m -- "$out")"
+case "$out_abs" in
+    "$repo"/?*) ;;
+    *) echo "release.sh: --out $out is outside this tree ($repo): refused" >&2; exit 2 ;;
+esac
+if [ -e "$out_abs" ] && { [ ! -d "$out_abs" ] || { [ -n "$(ls -A "$out_abs")" ] && [ ! -f "$out_abs/SHA256SUMS" ]; }; }; then
+    echo "release.sh: --out $out exists and is not an output of this script (no SHA256SUMS): remove it yourself" >&2
+    exit 2
+fi
+
 version="$(sed -n 's/^version = "\(.*\)"/\1/p' Cargo.toml | head -1)"
 start=$(date +%s)
 echo "== pm-axis $version release build for $target into $out/"
@@ -42,12 +55,18 @@ if command -v rustup >/dev/null && ! rustup target list --installed | grep -qx "
     rustup target add "$target"
 fi
 
-rm -rf "$out"
+rm -rf -- "$out_abs"
 mkdir -p "$out"
 "$maturin" build --release --locked --zig --compatibility "$plat" --target "$target" --out "$out"
 "$maturin" sdist --out "$out"
 wheel="$(ls "$out"/*.whl)"
 .venv-release/bin/auditwheel show "$wheel" | tee "$out/auditwheel.txt"
+# The wheel must be what its name promises: glibc 2.17 at the most.
+grep -q "consistent with the following platform tag" "$out/auditwheel.txt" &&
+    grep -q '"manylinux_2_17_' "$out/auditwheel.txt" || {
+    echo "release.sh: auditwheel does not find $wheel manylinux_2_17 (see $out/auditwheel.txt)" >&2
+    exit 1
+}
 
 host="$(rustc -vV | sed -n 's/^host: //p')"
 if [ "$target" != "$host" ]; then

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import os
 import re
+import shutil
 import subprocess
 import sys
 import tarfile
@@ -118,3 +119,29 @@ def test_the_c_package_has_headers_libraries_package_files_examples_and_licence(
         "LICENSE",
     }
     assert names == want, (sorted(names - want), sorted(want - names))
+
+
+@pytest.mark.parametrize("where", ["outside", "foreign"])
+def test_release_sh_replaces_only_its_own_output_directory(tmp_path: Path, where: str) -> None:
+    root = Path(__file__).resolve().parent.parent
+    if where == "outside":
+        out, why = tmp_path / "dist", "is outside this tree"
+    else:
+        foreign = root / "build" / f"not-a-release-{tmp_path.name}"
+        foreign.mkdir(parents=True)
+        (foreign / "keep.txt").write_text("a user's file")
+        out, why = foreign, "is not an output of this script"
+    try:
+        p = subprocess.run(
+            ["bash", str(root / "scripts" / "release.sh"), "--out", str(out)],
+            capture_output=True,
+            text=True,
+            check=False,
+            timeout=60,
+        )
+        assert p.returncode == 2 and why in p.stderr, p.stderr
+        if where == "foreign":
+            assert (out / "keep.txt").read_text() == "a user's file"
+    finally:
+        if where == "foreign":
+            shutil.rmtree(out)
