@@ -11,6 +11,8 @@
  * error of the last failed call that changed the handle. Real time: the *_step functions (and *_reset, *_last_error, *_status,
  * pmx_plant_state, pmx_rig_measure/advance) allocate nothing, take no lock, make no system call and do
  * bounded work; the *_new functions allocate and belong to start-up.
+ * Arrays: every `double *` is an array of C doubles aligned as the C compiler aligns `double` (8 bytes
+ * on x86_64 and aarch64), as a `double[]` or `malloc` gives; the library reads and writes them as such.
  * Errors: every function that can fail returns a pmx_status; no call crashes or unwinds into C. */
 
 #ifndef PM_AXIS_H
@@ -285,7 +287,9 @@ uint32_t pmx_abi_version(void);
 
 /**
  * Reads a scenario from its TOML text (`toml`, `len` bytes, UTF-8, need not be NUL-terminated; the
- * same keys, `base`, built-ins and checks as `pm-axis simulate FILE`).
+ * same keys, `base`, built-ins and checks as `pm-axis simulate FILE`). Text has no folder of its own: a
+ * `base` that names a file (not a built-in) is read relative to the process's working directory; give
+ * it as an absolute path, or use a self-contained file (`pm-axis simulate --save-model` writes one).
  *
  * On success `*out` is a new handle (free it with `pmx_config_free`) and `err` holds "". On failure
  * `*out` is NULL and `err` holds Python's message, e.g. `plant.valve.time_constant: must be within

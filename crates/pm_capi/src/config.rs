@@ -18,7 +18,9 @@ fn config_error(e: scenario_file::ConfigError) -> Failure {
 }
 
 /// Reads a scenario from its TOML text (`toml`, `len` bytes, UTF-8, need not be NUL-terminated; the
-/// same keys, `base`, built-ins and checks as `pm-axis simulate FILE`).
+/// same keys, `base`, built-ins and checks as `pm-axis simulate FILE`). Text has no folder of its own: a
+/// `base` that names a file (not a built-in) is read relative to the process's working directory; give
+/// it as an absolute path, or use a self-contained file (`pm-axis simulate --save-model` writes one).
 ///
 /// On success `*out` is a new handle (free it with `pmx_config_free`) and `err` holds "". On failure
 /// `*out` is NULL and `err` holds Python's message, e.g. `plant.valve.time_constant: must be within
