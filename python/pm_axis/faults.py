@@ -308,7 +308,7 @@ def rest_cells(r: Row) -> tuple[str, str, str]:
 
 
 def matrix_markdown(rows: list[Row]) -> str:
-    """The README's table (deterministic)."""
+    """The fault matrix's table of docs/faults.md (deterministic)."""
     lines = [
         "| fault (from 2.5 s, at 0.42 m/s) | level reached | max \\|e_x\\| (mm), up to the safe state | outcome | "
         "fault to rest (ms) | peak speed after the fault (m/s) | nearer end stop at rest (mm) | "

@@ -126,7 +126,7 @@ def _key_index(t: Any, keys: list[str]) -> dict[tuple[Any, ...], Any]:
 
 
 def markdown(results: dict[str, CampaignResult]) -> str:
-    """The README's robustness tables: the scenario's own point and the worst over the grid, for each
+    """The robustness tables of docs/robustness.md: the scenario's own point and the worst over the grid, for each
     preset with and without the observer, beside the paper's figures; then where ``tuned`` is worse."""
     header = "| scenario | controller | observer | max \\|e_x\\| at the scenario [mm] | worst over the grid [mm] | "
     header += "worst off the grid's corners [mm] | median over the grid [mm] | paper's rig [mm] |"

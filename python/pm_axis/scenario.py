@@ -53,8 +53,7 @@ BUILTIN_DOCS: dict[str, str] = {
 
 #: The controller presets (``controller.preset``), as the core defines them: ``paper`` is the paper's
 #: settings (the schema's defaults); ``tuned`` was found by ``pm-axis tune`` (the worst max |e_x| over its
-#: training set of robustness cases), and its held-out and rig figures are in the README's Robustness
-#: section.
+#: training set of robustness cases), and its held-out and rig figures are in docs/robustness.md.
 CONTROLLER_PRESETS: dict[str, dict[str, Any]] = _core.controller_presets()
 
 #: The keys a controller preset sets (``controller.preset``): the settings `pm-axis tune` searches.

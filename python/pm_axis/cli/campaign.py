@@ -230,7 +230,7 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
         metavar="A,B",
         help=f"scenarios (default: {','.join(SCENARIOS)})",
     )
-    r.add_argument("--markdown", action="store_true", help="only the README's tables (markdown)")
+    r.add_argument("--markdown", action="store_true", help="only the tables of docs/robustness.md (markdown)")
     r.add_argument("--out", metavar="DIR", help="write the tables (CSV) and the figure robustness.png to DIR")
     _execution_options(r)
     r.set_defaults(func=cmd_robustness)

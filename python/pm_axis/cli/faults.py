@@ -23,7 +23,7 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
     )
     g = fm.add_mutually_exclusive_group()
     g.add_argument("--json", action="store_true", help="machine-readable output")
-    g.add_argument("--markdown", action="store_true", help="the README's table (markdown)")
+    g.add_argument("--markdown", action="store_true", help="the table of docs/faults.md (markdown)")
     fm.add_argument("--quiet", action="store_true", help="no progress messages")
     fm.set_defaults(func=cmd_faults)
 

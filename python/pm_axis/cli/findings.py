@@ -26,7 +26,7 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
     )
     g = f.add_mutually_exclusive_group()
     g.add_argument("--json", action="store_true", help="machine-readable output")
-    g.add_argument("--markdown", action="store_true", help="the README's findings tables (markdown)")
+    g.add_argument("--markdown", action="store_true", help="the findings tables of docs/findings.md (markdown)")
     f.add_argument("--out", metavar="DIR", help="write one figure per finding (PNG) to DIR (created)")
     f.add_argument("--quiet", action="store_true", help="no progress messages")
     f.set_defaults(func=cmd_findings)

@@ -23,6 +23,14 @@ SECTION = re.compile(
 
 #: docs/ pages written by hand -> title; their marked sections are generated (`sections`).
 PAGES: dict[str, str] = {
+    "findings.md": "the paper's findings measured on `rig`, and learning (`pm-axis findings`)",
+    "own_rig.md": "your own rig: identification, recordings, learning",
+    "faults.md": "the fault matrix with and without the supervisor (`pm-axis faults`)",
+    "robustness.md": "robustness over mass, valve and friction, and the tuned settings (`pm-axis robustness`, `tune`)",
+    "speed.md": "how fast: the timing figures, their machine and method",
+    "python.md": "using pm-axis from Python: the closed loop, the cascade, the NMPC, scenarios, errors",
+    "install.md": "installing from a wheel, and the C package",
+    "layout.md": "what is where: the paper's equations in the code",
     "architecture.md": "how the code is layered, one inner sample through it, where to add things",
     "effects.md": "the plant and sensor effects: equations, and the values of `rig_hard`",
     "supervisor.md": "the supervisor: contract, ladder, thresholds, safe actions, faults",
