@@ -20,6 +20,10 @@ import pm_axis
 
 ROOT = Path(__file__).resolve().parents[1]
 VERSION = tomllib.loads((ROOT / "Cargo.toml").read_text())["workspace"]["package"]["version"]
+#: The C ABI's version (`PMX_ABI_VERSION`, one place: crates/pm_capi/src/lib.rs): the shared library's
+#: SONAME is libpm_axis.so.ABI.
+_ABI = re.search(r"pub const PMX_ABI_VERSION: u32 = (\d+);", (ROOT / "crates/pm_capi/src/lib.rs").read_text())
+ABI = int(_ABI.group(1)) if _ABI else 0
 WHEEL_TAG = "cp311-abi3-manylinux2014_x86_64.manylinux_2_17_x86_64"
 #: The system libraries the wheel's extension links (auditwheel show): all in the manylinux2014 set.
 WHEEL_LIBRARIES = {"libc.so.6", "libm.so.6", "libpthread.so.0", "libdl.so.2"}
@@ -108,7 +112,7 @@ def test_the_c_package_has_headers_libraries_package_files_examples_and_licence(
         "include/pm_axis.h",
         "include/pm_axis.hpp",
         "lib/libpm_axis.a",
-        "lib/libpm_axis.so",
+        f"lib/libpm_axis.so.{ABI}",
         "lib/pkgconfig/pm_axis.pc",
         "lib/cmake/pm_axis/pm_axisConfig.cmake",
         "lib/cmake/pm_axis/pm_axisConfigVersion.cmake",
@@ -119,6 +123,47 @@ def test_the_c_package_has_headers_libraries_package_files_examples_and_licence(
         "LICENSE",
     }
     assert names == want, (sorted(names - want), sorted(want - names))
+    with tarfile.open(pkg) as t:
+        link = next(m for m in t.getmembers() if m.name.endswith("/lib/libpm_axis.so"))
+    assert link.issym() and link.linkname == f"libpm_axis.so.{ABI}"
+
+
+def _unpacked(tmp_path: Path) -> Path:
+    pkg = _one(_dist(), f"pm_axis-capi-{VERSION}-x86_64-linux-gnu.tar.gz")
+    with tarfile.open(pkg) as t:
+        t.extractall(tmp_path, filter="tar")
+    return _one(tmp_path, "pm_axis-capi-*")
+
+
+def test_the_shared_library_has_the_abi_version_in_its_soname(tmp_path: Path) -> None:
+    lib = _unpacked(tmp_path) / "lib" / f"libpm_axis.so.{ABI}"
+    out = subprocess.run(["readelf", "-d", str(lib)], capture_output=True, text=True, check=True).stdout
+    assert re.search(rf"\(SONAME\)\s+Library soname: \[libpm_axis\.so\.{ABI}\]", out), out
+
+
+@pytest.mark.parametrize(
+    ("request_", "found"), [("0.1", True), (VERSION, True), ("0.0.9", False), ("0.2", False), ("1.0", False)]
+)
+def test_cmake_finds_the_package_only_for_a_compatible_version(tmp_path: Path, request_: str, found: bool) -> None:
+    cmake = os.environ.get("PMX_CMAKE") or shutil.which("cmake")
+    if cmake is None:
+        if os.environ.get("CI") == "true":
+            pytest.fail("PMX_CMAKE must name cmake (.ci/run sets it)")
+        pytest.skip("no cmake")
+    prefix = _unpacked(tmp_path / "pkg")
+    proj = tmp_path / "proj"
+    proj.mkdir()
+    (proj / "CMakeLists.txt").write_text(
+        "cmake_minimum_required(VERSION 3.16)\nproject(t NONE)\n"
+        f'find_package(pm_axis {request_} QUIET)\nmessage(STATUS "found=${{pm_axis_FOUND}}")\n'
+    )
+    r = subprocess.run(
+        [cmake, "-S", str(proj), "-B", str(tmp_path / "b"), f"-DCMAKE_PREFIX_PATH={prefix}"],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    assert ("found=1" in r.stdout) == found, r.stdout
 
 
 @pytest.mark.parametrize("where", ["outside", "foreign"])
