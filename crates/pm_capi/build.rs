@@ -15,7 +15,6 @@ fn main() {
         println!("cargo:warning=PMX_ABI_VERSION not found in src/lib.rs: no SONAME");
         return;
     };
-    println!("cargo:rustc-env=PMX_SONAME=libpm_axis.so.{abi}");
     if std::env::var("CARGO_CFG_TARGET_OS").as_deref() == Ok("linux") {
         println!("cargo:rustc-cdylib-link-arg=-Wl,-soname,libpm_axis.so.{abi}");
     }
