@@ -190,3 +190,14 @@ def test_release_sh_replaces_only_its_own_output_directory(tmp_path: Path, where
     finally:
         if where == "foreign":
             shutil.rmtree(out)
+
+
+def test_pkg_config_and_cmake_name_the_same_static_libraries(tmp_path: Path) -> None:
+    prefix = _unpacked(tmp_path)
+    pc = (prefix / "lib" / "pkgconfig" / "pm_axis.pc").read_text()
+    private = next(line for line in pc.splitlines() if line.startswith("Libs.private:")).split(":", 1)[1].split()
+    cmake = (prefix / "lib" / "cmake" / "pm_axis" / "pm_axisConfig.cmake").read_text()
+    listed = re.search(r'INTERFACE_LINK_LIBRARIES "([^"]*)"', cmake)
+    assert listed, cmake
+    assert [f"-l{lib}" for lib in listed.group(1).split(";")] == private
+    assert "-lpthread" in private and "-lm" in private  # what the Rust standard library needs

@@ -17,10 +17,21 @@ mkdir -p "$prefix"
 prefix="$(cd "$prefix" && pwd)"
 version="$(sed -n 's/^version = "\(.*\)"/\1/p' "$root/Cargo.toml" | head -1)"
 
-(cd "$root" && cargo build --release --locked --quiet -p pm_capi)
-# The system libraries a static libpm_axis needs (the Rust standard library's on Linux/glibc, as
-# `cargo rustc --crate-type staticlib -- --print native-static-libs` lists them).
-static_libs="-lgcc_s -lutil -lrt -lpthread -lm -ldl -lc"
+# The build, and the system libraries a static libpm_axis needs as rustc lists them
+# (`--print native-static-libs`, printed when it builds; kept beside the library for a build that was
+# already up to date): pkg-config's Libs.private and CMake's pm_axis::static both take this one list.
+libs_file="$target/release/pm_axis.native-static-libs"
+printed="$(cd "$root" && cargo rustc --release --locked --quiet -p pm_capi --lib -- --print native-static-libs 2>&1 |
+    sed -n 's/.*native-static-libs: //p' | tail -1)"
+if [ -n "$printed" ]; then
+    printf '%s\n' "$printed" > "$libs_file"
+fi
+static_libs="$(cat "$libs_file" 2>/dev/null || true)"
+if [ -z "$static_libs" ]; then
+    echo "install.sh: rustc did not list the native static libraries (remove $target/release/libpm_axis.a and rerun)" >&2
+    exit 1
+fi
+cmake_libs="$(printf '%s' "$static_libs" | sed 's/-l//g; s/ \+/;/g')"
 
 install -d "$prefix/include" "$prefix/lib/pkgconfig" "$prefix/lib/cmake/pm_axis"
 install -m 644 "$root/include/pm_axis.h" "$root/include/pm_axis.hpp" "$prefix/include/"
@@ -58,7 +69,7 @@ if(NOT TARGET pm_axis::static)
   set_target_properties(pm_axis::static PROPERTIES
     IMPORTED_LOCATION "\${_pmx_prefix}/lib/libpm_axis.a"
     INTERFACE_INCLUDE_DIRECTORIES "\${_pmx_prefix}/include"
-    INTERFACE_LINK_LIBRARIES "pthread;dl;m")
+    INTERFACE_LINK_LIBRARIES "$cmake_libs")
 endif()
 unset(_pmx_prefix)
 set(pm_axis_ABI_VERSION $abi)
