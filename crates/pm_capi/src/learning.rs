@@ -7,7 +7,6 @@ use crate::ffi::{call_mut, call_ref, read_array, write_versioned};
 use crate::pmx_status;
 use crate::supervisor::pmx_supervisor;
 use pm_core::cascade::AxisController;
-use pm_core::learning::Slot;
 
 /// What learning does (docs/learning.md). Versioned: set `size = sizeof(pmx_learning_report)` before the
 /// call; fields past the size the caller knows are not written.
@@ -54,14 +53,15 @@ fn report_of(c: &AxisController) -> pmx_learning_report {
         outliers: 0,
     };
     if let Some(est) = c.learning() {
-        let st = est.status();
+        // What the recording keeps (`OnlineEstimator::sample`), and the counts.
+        let st = est.sample();
         let counts = est.counts();
         r.enabled = true;
-        r.in_use = i32::from(st.in_use.code());
-        r.state = i32::from(st.state.code());
+        r.in_use = st.in_use.map_or(-1, |u| i32::from(u.code()));
+        r.state = st.state.map_or(-1, |u| i32::from(u.code()));
         r.reason = st.reason.map_or(-1, |x| i32::from(x.code()) - 1);
         r.reverts = st.reverts;
-        r.pressure_offset = est.values()[Slot::Offset as usize];
+        r.pressure_offset = st.pressure_offset;
         r.updates = counts.updates;
         r.rejected = counts.rejected;
         r.outliers = counts.outliers;

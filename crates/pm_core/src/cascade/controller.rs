@@ -51,8 +51,6 @@ pub struct AxisController {
     hysteresis: Option<HysteresisModel>,
     /// `F_H,l - F_H,r` of the last step, N.
     f_h: f64,
-    /// The pressure sensors' offsets in use (learned; 0 without learning), Pa.
-    offsets: [f64; 2],
     /// The pressure sensors' offsets of the start-up calibration, Pa.
     calibration: [f64; 2],
 }
@@ -132,7 +130,6 @@ impl AxisController {
             learning_hold: false,
             hysteresis,
             f_h: 0.0,
-            offsets: [0.0; 2],
             calibration: [0.0; 2],
             cfg,
         })

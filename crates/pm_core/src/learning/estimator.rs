@@ -184,8 +184,7 @@ impl OnlineEstimator {
     /// The pressure sensors' offsets in use `[b/2, -b/2]` (`b` the learned difference), Pa: the
     /// controller uses `p_S - b_i`.
     pub fn offsets(&self) -> [f64; 2] {
-        let b = self.guard.in_use()[Slot::Offset as usize];
-        [0.5 * b, -0.5 * b]
+        offsets_of(self.guard.in_use())
     }
 
     /// The bounds `[lo, hi]` of slot `s`.
@@ -201,11 +200,6 @@ impl OnlineEstimator {
     /// What the estimator did so far.
     pub fn counts(&self) -> LearningCounts {
         self.counts
-    }
-
-    /// The RLS (its covariance and noise level, for reports and checks).
-    pub fn rls(&self) -> &Rls {
-        &self.rls
     }
 
     /// The model in use.
@@ -332,12 +326,6 @@ impl OnlineEstimator {
         self.model_of(self.pending.as_ref().unwrap_or(self.guard.in_use()))
     }
 
-    /// The offsets of the proposed model (as [`OnlineEstimator::offsets`]).
-    pub fn proposed_offsets(&self) -> [f64; 2] {
-        let b = self.pending.as_ref().unwrap_or(self.guard.in_use())[Slot::Offset as usize];
-        [0.5 * b, -0.5 * b]
-    }
-
     /// Puts the proposed model in use (nothing if none was proposed).
     pub fn accept(&mut self) {
         if let Some(v) = self.pending.take() {
@@ -436,4 +424,10 @@ impl OnlineEstimator {
         self.counts.updates += 1;
         true
     }
+}
+
+/// The pressure sensors' offsets `[b/2, -b/2]` of the values `v` (`b` their learned difference), Pa.
+fn offsets_of(v: &[f64; N_SLOTS]) -> [f64; 2] {
+    let b = v[Slot::Offset as usize];
+    [0.5 * b, -0.5 * b]
 }

@@ -36,6 +36,9 @@ pub enum InUse {
 }
 
 impl InUse {
+    /// Every value, in code order.
+    pub const ALL: [InUse; 3] = [InUse::Prior, InUse::LastGood, InUse::Estimate];
+
     /// Its name in results.
     pub fn name(self) -> &'static str {
         match self {
@@ -63,6 +66,9 @@ pub enum State {
 }
 
 impl State {
+    /// Every value, in code order.
+    pub const ALL: [State; 3] = [State::Learning, State::Held, State::Reverted];
+
     /// Its name in results.
     pub fn name(self) -> &'static str {
         match self {
@@ -92,6 +98,14 @@ pub enum Reason {
 }
 
 impl Reason {
+    /// Every value, in the order of their codes.
+    pub const ALL: [Reason; 4] = [
+        Reason::Residual,
+        Reason::TrackingError,
+        Reason::Supervisor,
+        Reason::ResetFault,
+    ];
+
     /// Its name in results.
     pub fn name(self) -> &'static str {
         match self {

@@ -111,14 +111,6 @@ const NMPC_BIT: u64 = 1 << 8;
 const SUPERVISOR_BIT: u64 = 1 << 9;
 const SAFE_BIT: u64 = 1 << 10;
 const LEARNING_BIT: u64 = 1 << 11;
-const IN_USE: [InUse; 3] = [InUse::Prior, InUse::LastGood, InUse::Estimate];
-const STATES: [State; 3] = [State::Learning, State::Held, State::Reverted];
-const REASONS: [LearningReason; 4] = [
-    LearningReason::Residual,
-    LearningReason::TrackingError,
-    LearningReason::Supervisor,
-    LearningReason::ResetFault,
-];
 
 /// `code + 1` of an optional code (0: none), and back.
 fn code_of(c: Option<u8>) -> u64 {
@@ -215,9 +207,9 @@ impl LoopSample {
                 action: of_code((flags >> 24) & 0xff, &SafeAction::ALL),
             }),
             learning: (flags & LEARNING_BIT != 0).then(|| LearningSample {
-                in_use: of_code((flags >> 32) & 0xff, &IN_USE),
-                state: of_code((flags >> 40) & 0xff, &STATES),
-                reason: of_code((flags >> 48) & 0xff, &REASONS),
+                in_use: of_code((flags >> 32) & 0xff, &InUse::ALL),
+                state: of_code((flags >> 40) & 0xff, &State::ALL),
+                reason: of_code((flags >> 48) & 0xff, &LearningReason::ALL),
                 reverts: ((flags >> 56) & 0xff) as u32,
                 pressure_offset: f(28),
             }),

@@ -32,7 +32,9 @@ impl AxisController {
     /// The pressure sensors' learned offsets in use `[b_l, b_r]` (Pa; 0 without learning): the controller
     /// uses the measured pressures less these and the calibration's.
     pub fn pressure_offsets(&self) -> [f64; 2] {
-        self.offsets
+        self.learning
+            .as_ref()
+            .map_or([0.0; 2], OnlineEstimator::offsets)
     }
 
     /// The start-up calibration of the pressure sensors: with both muscles vented (at the ambient
@@ -151,8 +153,8 @@ impl AxisController {
     }
 
     /// Learning's proposal for this step (the measurement `calibrated` after the start-up calibration,
-    /// `meas` corrected, `F_H,l - F_H,r = f_h`, `h_unit`, the tracking error `e_x`): the model and offsets
-    /// to put in use, checked with the NMPC's rules before the step commits anything. A model the NMPC
+    /// `meas` corrected, `F_H,l - F_H,r = f_h`, `h_unit`, the tracking error `e_x`): the model to put in
+    /// use (its offsets with it), checked with the NMPC's rules before the step commits anything. A model the NMPC
     /// would refuse is an error of this step (the estimator has taken the sample; the model in use stays).
     pub(super) fn propose_model(
         &mut self,
@@ -161,14 +163,14 @@ impl AxisController {
         f_h: f64,
         h_unit: f64,
         e_x: f64,
-    ) -> std::result::Result<Option<(Model, [f64; 2])>, StepFailure> {
+    ) -> std::result::Result<Option<Model>, StepFailure> {
         let force = self.observer.model_force(meas) - f_h;
         let hold = self.learning_hold;
         let learned = self.learning.as_mut().and_then(|est| {
             est.propose(calibrated, force, h_unit, e_x, hold)
-                .then(|| (est.proposed_model(), est.proposed_offsets()))
+                .then(|| est.proposed_model())
         });
-        if let Some((m, _)) = &learned {
+        if let Some(m) = &learned {
             if let Err(e) = self.nmpc.check_model(&m.axis, m.friction.as_ref()) {
                 if let Some(est) = &mut self.learning {
                     est.discard();
@@ -184,16 +186,16 @@ impl AxisController {
     /// the step's error, never dropped.
     pub(super) fn accept_model(
         &mut self,
-        learned: Option<(Model, [f64; 2])>,
+        learned: Option<Model>,
         meas: [f64; 4],
     ) -> std::result::Result<(), StepFailure> {
+        // The offsets go in use with the model (the estimator's, read by `pressure_offsets`).
         if let Some(est) = &mut self.learning {
             est.accept();
         }
-        if let Some((m, offsets)) = learned {
+        if let Some(m) = learned {
             self.put_model(m, Some(meas))
                 .map_err(|e| StepFailure::new(Stage::Outer, e))?;
-            self.offsets = offsets;
         }
         Ok(())
     }
@@ -201,7 +203,7 @@ impl AxisController {
     /// The measurement with the pressure sensors' learned offsets taken off (unchanged without learning).
     #[inline]
     pub(super) fn corrected(&self, [x, v, p_l, p_r]: [f64; 4]) -> [f64; 4] {
-        let [b_l, b_r] = self.offsets;
+        let [b_l, b_r] = self.pressure_offsets();
         let [c_l, c_r] = self.calibration;
         [x, v, p_l - c_l - b_l, p_r - c_r - b_r]
     }
