@@ -579,10 +579,12 @@ pmx_status pmx_rig_measure(pmx_rig *h, double *measurement);
 /**
  * Applies the spool commands `command = (s_l, s_r)` (through the active command and plant faults) for
  * one inner sample and moves to the next sample; at NMPC samples the metrics take the true state
- * before the move. Reads the sample's measurement first if the caller did not.
+ * before the move. Reads the sample's measurement first if the caller did not. All or nothing: on an
+ * error the rig is as it was (the plant, the measuring chain, the command queue, the metrics and the
+ * sample index; only the sample's measurement, if the call read it, stays read).
  *
- * Returns `PMX_OK`; `PMX_INVALID_INPUT` (a command outside [-1, 1] or not finite; nothing changed);
- * `PMX_NULL_ARGUMENT`; `PMX_SOLVER_FAILED`; `PMX_INTERNAL`.
+ * Returns `PMX_OK`; `PMX_INVALID_INPUT` (a command outside [-1, 1] or not finite); `PMX_NULL_ARGUMENT`;
+ * `PMX_SOLVER_FAILED` (the plant's integration failed); `PMX_INTERNAL`.
  *
  * # Safety
  * `h` is NULL or a live handle; `command` is NULL or 2 readable doubles.

@@ -1,5 +1,5 @@
-//! `pmx_rig`: the simulated rig of a scenario as `pm-axis simulate` runs it (`pm_core::sim_rig::SimRig`:
-//! the truth plant started at the controller's start state, the measuring chain with sensor noise,
+//! `pmx_rig`: the simulated rig of a scenario as `pm-axis simulate` runs it (`pm_core::simulation::ScenarioRig`,
+//! the step sequence `simulate` runs too: the truth plant started at the controller's start state, the measuring chain with sensor noise,
 //! delays and quantisation, the computation delay; and the `[[faults]]` on the measurement, the plant
 //! and the command), with the run's metrics accumulated from the true state. A C loop of
 //! `pmx_rig_measure`, `pmx_supervisor_step` (or `pmx_controller_step`) and `pmx_rig_advance` is the loop
@@ -12,26 +12,12 @@ use crate::ffi::{
     call_mut, call_ref, construct, free, last_error_of, read, read_array, write_array, Handle,
 };
 use crate::pmx_status;
-use pm_core::faults::FaultInjector;
-use pm_core::metrics::{errors, MetricsAccumulator};
-use pm_core::sim_rig::SimRig;
+use pm_core::simulation::ScenarioRig;
 use pm_core::trajectory::Reference;
 use std::ffi::c_char;
 
 /// The simulated rig of a scenario. Opaque; one thread at a time.
-pub struct pmx_rig(pub(crate) Handle<Rig>);
-
-/// The rig's parts.
-pub struct Rig {
-    rig: SimRig,
-    faults: FaultInjector,
-    reference: Reference,
-    acc: MetricsAccumulator,
-    ratio: usize,
-    k: usize,
-    /// The measurement of sample `k` once read (a sample has one measurement).
-    measured: Option<[f64; 4]>,
-}
+pub struct pmx_rig(pub(crate) Handle<ScenarioRig>);
 
 /// The metrics of a run so far (docs/metrics.md), from the true plant state at the NMPC samples.
 /// Versioned as `pmx_supervisor_report`: set `size` first.
@@ -73,18 +59,12 @@ pub unsafe extern "C" fn pmx_rig_new(
     unsafe {
         construct(out, err, err_len, || {
             let c = config_ref(c)?;
-            let cfg = &c.file.sim;
-            let dt = cfg.controller.inner_sample_time;
+            let dt = c.file.sim.controller.inner_sample_time;
             let reference = Reference::from_moves(c.file.moves.clone(), dt)?;
-            Ok(pmx_rig(Handle::new(Rig {
-                rig: SimRig::new(cfg, &reference)?,
-                faults: FaultInjector::new(&cfg.faults, dt, cfg.plant)?,
-                reference,
-                acc: MetricsAccumulator::new(cfg.duration),
-                ratio: cfg.controller.ratio()?,
-                k: 0,
-                measured: None,
-            })))
+            Ok(pmx_rig(Handle::new(ScenarioRig::new(
+                &c.file.sim,
+                &reference,
+            )?)))
         })
     }
 }
@@ -105,20 +85,7 @@ pub unsafe extern "C" fn pmx_rig_measure(h: *mut pmx_rig, measurement: *mut f64)
         if measurement.is_null() {
             return Err(crate::ffi::null("measurement: must not be NULL"));
         }
-        let m = match r.measured {
-            Some(m) => m,
-            None => {
-                let clean = r.rig.measure()?;
-                let t = r.k as f64 * r.rig.sample_time();
-                let m = if r.faults.is_empty() {
-                    clean
-                } else {
-                    r.faults.measure(t, clean)
-                };
-                r.measured = Some(m);
-                m
-            }
-        };
+        let m = r.measure()?;
         // SAFETY: `measurement` is not NULL and has 4 writable doubles (caller).
         unsafe {
             write_array(
@@ -134,10 +101,12 @@ pub unsafe extern "C" fn pmx_rig_measure(h: *mut pmx_rig, measurement: *mut f64)
 
 /// Applies the spool commands `command = (s_l, s_r)` (through the active command and plant faults) for
 /// one inner sample and moves to the next sample; at NMPC samples the metrics take the true state
-/// before the move. Reads the sample's measurement first if the caller did not.
+/// before the move. Reads the sample's measurement first if the caller did not. All or nothing: on an
+/// error the rig is as it was (the plant, the measuring chain, the command queue, the metrics and the
+/// sample index; only the sample's measurement, if the call read it, stays read).
 ///
-/// Returns `PMX_OK`; `PMX_INVALID_INPUT` (a command outside [-1, 1] or not finite; nothing changed);
-/// `PMX_NULL_ARGUMENT`; `PMX_SOLVER_FAILED`; `PMX_INTERNAL`.
+/// Returns `PMX_OK`; `PMX_INVALID_INPUT` (a command outside [-1, 1] or not finite); `PMX_NULL_ARGUMENT`;
+/// `PMX_SOLVER_FAILED` (the plant's integration failed); `PMX_INTERNAL`.
 ///
 /// # Safety
 /// `h` is NULL or a live handle; `command` is NULL or 2 readable doubles.
@@ -148,37 +117,7 @@ pub unsafe extern "C" fn pmx_rig_advance(h: *mut pmx_rig, command: *const f64) -
     call_mut(h, |r| {
         // SAFETY: `command` is NULL or 2 readable doubles (caller).
         let cmd = unsafe { read_array::<2>(command, "command: must not be NULL") }?;
-        for (name, s) in [("command[0]", cmd[0]), ("command[1]", cmd[1])] {
-            pm_core::plant::check_command(name, s)?;
-        }
-        if r.measured.is_none() {
-            // The chain and the noise advance once per sample, as in `simulate`.
-            let clean = r.rig.measure()?;
-            let t = r.k as f64 * r.rig.sample_time();
-            r.measured = Some(if r.faults.is_empty() {
-                clean
-            } else {
-                r.faults.measure(t, clean)
-            });
-        }
-        let t = r.k as f64 * r.rig.sample_time();
-        let s = r.rig.plant().state();
-        let applied = if r.faults.is_empty() {
-            cmd
-        } else {
-            r.rig
-                .plant_mut()
-                .set_fault_effects(r.faults.plant_effects(t));
-            r.faults.command(t, cmd)
-        };
-        r.rig.advance(applied)?;
-        if r.k % r.ratio == 0 {
-            let x = r.reference.at(r.k);
-            r.acc.add(t, errors(&s, x.x, x.p_mean));
-        }
-        r.k += 1;
-        r.measured = None;
-        Ok(())
+        Ok(r.advance(cmd)?)
     })
 }
 
@@ -189,9 +128,11 @@ pub unsafe extern "C" fn pmx_rig_advance(h: *mut pmx_rig, command: *const f64) -
 #[no_mangle]
 pub unsafe extern "C" fn pmx_rig_time(h: *const pmx_rig) -> f64 {
     // SAFETY: `h` is NULL or a live handle used by this thread only (caller).
-    read(unsafe { h.as_ref() }.map(|h| &h.0), f64::NAN, |r| {
-        r.k as f64 * r.rig.sample_time()
-    })
+    read(
+        unsafe { h.as_ref() }.map(|h| &h.0),
+        f64::NAN,
+        ScenarioRig::time,
+    )
 }
 
 /// Writes the true plant state `(x_S, v_S, p_l, p_r, s_l, s_r)` into `state` (`len` >= 6); the
@@ -211,7 +152,7 @@ pub unsafe extern "C" fn pmx_rig_state(
         // SAFETY: `state` is NULL or `len` writable doubles (caller).
         unsafe {
             write_array(
-                &r.rig.plant().state(),
+                &r.plant().state(),
                 state,
                 len,
                 "state",
@@ -231,7 +172,7 @@ pub unsafe extern "C" fn pmx_rig_metrics(h: *const pmx_rig, out: *mut pmx_metric
     // SAFETY: `h` is NULL or a live handle used by this thread only (caller).
     let h = unsafe { h.as_ref() }.map(|h| &h.0);
     call_ref(h, |r| {
-        let m = r.acc.finish(r.rig.plant().end_stop_hit());
+        let m = r.metrics();
         let v = pmx_metrics {
             size: std::mem::size_of::<pmx_metrics>(),
             max_abs_ex_mm: m.max_abs_ex_mm,
@@ -240,7 +181,7 @@ pub unsafe extern "C" fn pmx_rig_metrics(h: *const pmx_rig, out: *mut pmx_metric
             ss_abs_ex_mm: m.ss_abs_ex_mm,
             ss_abs_ep_bar: m.ss_abs_ep_bar,
             end_stop_hit: m.end_stop_hit,
-            samples: r.k as u64,
+            samples: r.sample() as u64,
         };
         // SAFETY: `out` is NULL or `out->size` writable bytes (caller).
         unsafe { crate::ffi::write_versioned(&v, out) }

@@ -3,12 +3,15 @@
 //! reference's start with the pressures at the flat equilibrium (47) of the controller's model and the
 //! spools closed. One sample is one measurement, then one command held for the inner sample time.
 //! `simulate` and the runner's `SimIo` both run it, so an unpaced runner loop reproduces `simulate`
-//! sample for sample.
+//! sample for sample. A sample is all or nothing: [`SimRig::advance`] either moves the rig to the next
+//! sample or, on an error, leaves it as it was. `simulation::ScenarioRig` adds the scenario's `[[faults]]` and
+//! metrics: the one step sequence of `simulate` and of the C ABI's `pmx_rig`.
 
 use crate::cascade::start_state_of;
 use crate::effects::{CommandQueue, MeasurementChain};
 use crate::error::Result;
-use crate::plant::{Motion, Plant};
+use crate::faults::FaultEffects;
+use crate::plant::{check_command, Motion, Plant};
 use crate::scenario::SimConfig;
 use crate::sensors::Sensors;
 use crate::trajectory::Reference;
@@ -98,8 +101,37 @@ impl SimRig {
 
     /// Applies the spool commands `cmd` and advances the plant to the next sample. With a computation
     /// delay the command takes effect that long after its measurement: the plant is integrated up to
-    /// each switching instant inside the sample with the command in effect before it.
+    /// each switching instant inside the sample with the command in effect before it. On an error (a
+    /// command outside [-1, 1] or not finite, the plant's integration failing) nothing has changed.
     pub fn advance(&mut self, cmd: [f64; 2]) -> Result<()> {
+        self.advance_with(cmd, None)
+    }
+
+    /// [`SimRig::advance`] with the plant's fault effects set to `effects` for the sample (`None`:
+    /// as they are), also taken back on an error.
+    pub fn advance_with(&mut self, cmd: [f64; 2], effects: Option<FaultEffects>) -> Result<()> {
+        check_command("command[0]", cmd[0])?;
+        check_command("command[1]", cmd[1])?;
+        let marks = (self.plant.mark(), self.chain.mark(), self.queue.mark());
+        if let Some(e) = effects {
+            self.plant.set_fault_effects(e);
+        }
+        match self.integrate(cmd) {
+            Ok(()) => {
+                self.k += 1;
+                Ok(())
+            }
+            Err(e) => {
+                self.plant.rollback(&marks.0);
+                self.chain.rollback(&marks.1);
+                self.queue.rollback(&marks.2);
+                Err(e)
+            }
+        }
+    }
+
+    /// The plant integrated over the sample under `cmd` and the command queue, the chain recording.
+    fn integrate(&mut self, cmd: [f64; 2]) -> Result<()> {
         let (k, dt) = (self.k, self.dt);
         let (plant, chain, queue) = (&mut self.plant, &mut self.chain, &mut self.queue);
         let t = k as f64 * dt;
@@ -122,7 +154,6 @@ impl SimRig {
         } else {
             plant.step_with(cmd[0], cmd[1], dt, |ti, y| chain.record(ti, y))?;
         }
-        self.k += 1;
         Ok(())
     }
 }

@@ -24,18 +24,18 @@
 use crate::cancel::{Cancel, PROGRESS_EVERY};
 use crate::cascade::{AxisController, Diagnostics};
 use crate::error::{Error, Result};
-use crate::faults::FaultInjector;
 use crate::histogram::Histogram;
 use crate::learning::{GuardStatus, LearningCounts, OnlineEstimator, N_SLOTS};
-use crate::metrics::{errors, Metrics, MetricsAccumulator};
+use crate::metrics::{errors, Metrics};
 use crate::params::{AxisModel, FrictionParams, HysteresisParams};
 use crate::scenario::SimConfig;
-use crate::sim_rig::SimRig;
 use crate::supervisor::{Status, Supervisor};
 use crate::trajectory::{RefSample, Reference};
+pub use rig::ScenarioRig;
 pub use sink::{NoSink, Sample, SampleSink};
 use std::time::Instant;
 
+mod rig;
 mod sink;
 
 /// Wall-clock figures (never part of the metrics).
@@ -168,23 +168,21 @@ pub fn simulate_with(
     let (n, every) = cfg.samples()?;
     let dt = cfg.controller.inner_sample_time;
     let ratio = cfg.controller.ratio()?;
-    let mut rig = SimRig::new(cfg, &reference)?;
+    let mut rig = ScenarioRig::new(cfg, &reference)?;
     let mut ctrl = AxisController::new(cfg.controller.clone(), reference)?;
-    let mut faults = FaultInjector::new(&cfg.faults, dt, cfg.plant)?;
-    calibrate(cfg, &rig, &faults, &mut ctrl)?;
-    let mut driver = Driver::new(cfg, ctrl, !faults.is_empty())?;
+    calibrate(cfg, &rig, &mut ctrl)?;
+    let faulty = !rig.faults().is_empty();
+    let mut driver = Driver::new(cfg, ctrl, faulty)?;
     let kept = if every == 0 || !keep_arrays {
         0
     } else {
         n.div_ceil(every)
     };
     let mut out = SimOutput::with_capacity(kept, cfg.controller.learning.enabled);
-    let mut acc = MetricsAccumulator::new(cfg.duration);
     let (mut steps, mut nmpc_steps) = (Histogram::new(), Histogram::new());
     let mut level_max = 0u8;
 
-    let meas0 = rig.measure()?;
-    driver.reset(meas0)?;
+    driver.reset(rig.measure()?)?;
     let mut timing = StepTiming::default();
     for k in 0..n {
         cancel.check()?;
@@ -193,15 +191,10 @@ pub fn simulate_with(
         }
         let t = k as f64 * dt;
         let s = rig.plant().state();
-        let clean = if k == 0 { meas0 } else { rig.measure()? };
-        let meas = if faults.is_empty() {
-            clean
-        } else {
-            faults.measure(t, clean)
-        };
+        let meas = rig.measure()?;
         timing.deliver(k);
-        if !faults.is_empty() {
-            driver.set_nmpc_fault(faults.nmpc_failure(t));
+        if faulty {
+            driver.set_nmpc_fault(rig.faults().nmpc_failure(t));
         }
         if timing.free(k) {
             let (c, el) = driver.step(k, t, meas, timing.cmd)?;
@@ -209,64 +202,50 @@ pub fn simulate_with(
             if k % ratio == 0 {
                 nmpc_steps.add(el);
             }
-            timing.issue(k, c, faults.overrun(t), dt);
+            timing.issue(k, c, rig.faults().overrun(t), dt);
         }
         let level = driver.level();
         level_max = level_max.max(level);
-        let (nmpc_sample, recorded) = (k % ratio == 0, every != 0 && k % every == 0);
-        if nmpc_sample || recorded {
-            // The reference and the errors only at the samples that use them.
+        if every != 0 && k % every == 0 {
             let ctrl = driver.controller();
             let r = ctrl.reference().at(k);
-            let e = errors(&s, r.x, r.p_mean);
-            if nmpc_sample {
-                acc.add(t, e);
-            }
-            if recorded {
-                let row = Row {
-                    t,
-                    s,
-                    r,
-                    cmd: timing.cmd,
-                    e,
-                    level,
-                };
-                if keep_arrays {
-                    out.record(&row, ctrl.diagnostics());
-                    if let Some(est) = ctrl.learning() {
-                        out.learning.push(*est.values());
-                        let st = est.status();
-                        out.learning_status.push([
-                            st.in_use.code(),
-                            st.state.code(),
-                            st.reason.map_or(0, |r| r.code()),
-                        ]);
-                    }
+            let row = Row {
+                t,
+                s,
+                r,
+                cmd: timing.cmd,
+                e: errors(&s, r.x, r.p_mean),
+                level,
+            };
+            if keep_arrays {
+                out.record(&row, ctrl.diagnostics());
+                if let Some(est) = ctrl.learning() {
+                    out.learning.push(*est.values());
+                    let st = est.status();
+                    out.learning_status.push([
+                        st.in_use.code(),
+                        st.state.code(),
+                        st.reason.map_or(0, |r| r.code()),
+                    ]);
                 }
-                sink.sample(&Sample {
-                    k: k as u64,
-                    t,
-                    measurement: meas,
-                    command: timing.cmd,
-                    reference: r,
-                    diagnostics: ctrl.diagnostics(),
-                    supervisor: driver.supervisor(),
-                    learning: ctrl.learning().map(OnlineEstimator::sample),
-                    truth: s,
-                    end_stop_hit: rig.plant().end_stop_hit(),
-                })?;
             }
+            sink.sample(&Sample {
+                k: k as u64,
+                t,
+                measurement: meas,
+                command: timing.cmd,
+                reference: r,
+                diagnostics: ctrl.diagnostics(),
+                supervisor: driver.supervisor(),
+                learning: ctrl.learning().map(OnlineEstimator::sample),
+                truth: s,
+                end_stop_hit: rig.plant().end_stop_hit(),
+            })?;
         }
-        let applied = if faults.is_empty() {
-            timing.cmd
-        } else {
-            rig.plant_mut().set_fault_effects(faults.plant_effects(t));
-            faults.command(t, timing.cmd)
-        };
-        rig.advance(applied)?;
+        rig.advance(timing.cmd)?;
     }
     cancel.report(n, n);
-    out.metrics = acc.finish(rig.plant().end_stop_hit());
+    out.metrics = rig.metrics();
     out.metrics.supervisor_level_max = level_max;
     out.metrics.safe_state_entered = level_max == 3;
     out.supervisor = driver.status();
@@ -287,23 +266,16 @@ const CALIBRATION_READINGS: usize = 100;
 /// run the muscles are vented and the sensors read, with the faults in force at t = 0. A reading that
 /// is not finite (a sensor out at the start) calibrates nothing; one more than 1 bar off is the
 /// controller's `InvalidInput`.
-fn calibrate(
-    cfg: &SimConfig,
-    rig: &SimRig,
-    faults: &FaultInjector,
-    ctrl: &mut AxisController,
-) -> Result<()> {
+fn calibrate(cfg: &SimConfig, rig: &ScenarioRig, ctrl: &mut AxisController) -> Result<()> {
     let l = &cfg.controller.learning;
     if !(l.enabled && l.calibrate) {
         return Ok(());
     }
     let p_atm = cfg.plant.atmospheric_pressure;
-    let [p_l, p_r] = rig.vented_reading(CALIBRATION_READINGS, p_atm);
-    let y = faults.static_effects(0.0, [0.0, 0.0, p_l, p_r]);
-    if !(y[2].is_finite() && y[3].is_finite()) {
-        return Ok(());
+    match rig.vented_reading(CALIBRATION_READINGS, p_atm) {
+        Some(p) => ctrl.calibrate_pressure_offsets(p, p_atm),
+        None => Ok(()),
     }
-    ctrl.calibrate_pressure_offsets([y[2], y[3]], p_atm)
 }
 
 /// The command in effect and the overrun fault's timing: a late step's command reaches the valves late,

@@ -2,6 +2,8 @@
 //! read `d` seconds in the past by linear interpolation between the two grid points around `t - d`
 //! (before the first point it is held at its first value: the rig rests before the run starts). The
 //! ring buffer is allocated once, when the delay line is made; recording and reading allocate nothing.
+//! Both the line and the command queue can take back what was recorded since a mark ([`DelayLine::mark`],
+//! [`CommandQueue::mark`]): the simulated rig's sample is all or nothing.
 
 use crate::error::{Error, Result};
 
@@ -12,20 +14,67 @@ pub struct DelayLine<const W: usize> {
     y: Box<[[f64; W]]>,
     head: usize,
     len: usize,
+    /// The points kept at a mark; the ring has room for `t.len() - keep` more.
+    keep: usize,
+    /// True once a point was dropped (reads before the oldest point held are then an error).
+    dropped: bool,
+}
+
+/// What [`DelayLine::rollback`] restores: the ring's place and its last point (which a push at the same
+/// time replaces).
+#[derive(Debug, Clone, Copy)]
+pub struct LineMark<const W: usize> {
+    head: usize,
+    len: usize,
+    dropped: bool,
+    last: (f64, [f64; W]),
 }
 
 impl<const W: usize> DelayLine<W> {
     /// A line holding `capacity` points (at least 2), starting with `y0` at `t0`.
     pub fn new(capacity: usize, t0: f64, y0: [f64; W]) -> Self {
-        let capacity = capacity.max(2);
+        Self::with_room(capacity, 0, t0, y0)
+    }
+
+    /// A line holding `capacity` points (at least 2) at each [`mark`](Self::mark), with room for `room`
+    /// more pushes after it that drop nothing (so that [`rollback`](Self::rollback) is exact).
+    pub fn with_room(capacity: usize, room: usize, t0: f64, y0: [f64; W]) -> Self {
+        let keep = capacity.max(2);
         let mut line = DelayLine {
-            t: vec![0.0; capacity].into_boxed_slice(),
-            y: vec![[0.0; W]; capacity].into_boxed_slice(),
+            t: vec![0.0; keep + room].into_boxed_slice(),
+            y: vec![[0.0; W]; keep + room].into_boxed_slice(),
             head: 0,
             len: 0,
+            keep,
+            dropped: false,
         };
         line.push(t0, y0);
         line
+    }
+
+    /// Drops the points beyond the line's capacity (the oldest) and returns the mark to roll back to:
+    /// the pushes after it drop nothing while they fit the room the line was made with.
+    pub fn mark(&mut self) -> LineMark<W> {
+        if self.len > self.keep {
+            self.len = self.keep;
+            self.dropped = true;
+        }
+        let last = self.at(self.len - 1);
+        LineMark {
+            head: self.head,
+            len: self.len,
+            dropped: self.dropped,
+            last: (self.t[last], self.y[last]),
+        }
+    }
+
+    /// Takes back every push since `m` (exact while they fit the line's room).
+    pub fn rollback(&mut self, m: &LineMark<W>) {
+        self.head = m.head;
+        self.len = m.len;
+        self.dropped = m.dropped;
+        let last = self.at(self.len - 1);
+        (self.t[last], self.y[last]) = m.last;
     }
 
     /// Number of points the line holds.
@@ -49,6 +98,7 @@ impl<const W: usize> DelayLine<W> {
         self.t[self.head] = t;
         self.y[self.head] = y;
         self.head = (self.head + 1) % cap;
+        self.dropped |= self.len == cap;
         self.len = (self.len + 1).min(cap);
     }
 
@@ -65,7 +115,7 @@ impl<const W: usize> DelayLine<W> {
     pub fn read(&self, t: f64) -> Result<[f64; W]> {
         let first = self.at(0);
         if t <= self.t[first] {
-            if self.len == self.t.len() && t < self.t[first] {
+            if self.dropped && t < self.t[first] {
                 return Err(Error::Solver {
                     reason: "delay line too short for the delay (internal sizing error)",
                 });
@@ -94,6 +144,14 @@ impl<const W: usize> DelayLine<W> {
         }
         Ok(out)
     }
+}
+
+/// What [`CommandQueue::rollback`] restores.
+#[derive(Debug, Clone, Copy)]
+pub struct QueueMark {
+    head: usize,
+    len: usize,
+    applied: [f64; 2],
 }
 
 /// A queue of spool commands that take effect `delay` s after they were computed (the rig's computation
@@ -146,6 +204,23 @@ impl CommandQueue {
     /// The command in effect now.
     pub fn applied(&self) -> [f64; 2] {
         self.applied
+    }
+
+    /// The queue's place and its command in effect, for [`rollback`](Self::rollback): a push after the mark
+    /// writes a free slot and a switch only moves the head, so rolling back is exact.
+    pub fn mark(&self) -> QueueMark {
+        QueueMark {
+            head: self.head,
+            len: self.len,
+            applied: self.applied,
+        }
+    }
+
+    /// Takes back every push, switch and apply since `m`.
+    pub fn rollback(&mut self, m: &QueueMark) {
+        self.head = m.head;
+        self.len = m.len;
+        self.applied = m.applied;
     }
 
     /// The next switching time before `t_end` (within `tol`), making its command the applied one

@@ -10,7 +10,7 @@ pub mod hysteresis;
 pub mod quantise;
 pub mod reservoir;
 
-pub use delay::{CommandQueue, DelayLine};
+pub use delay::{CommandQueue, DelayLine, LineMark, QueueMark};
 pub use hysteresis::MaxwellSlip;
 
 use crate::error::Result;
@@ -41,8 +41,9 @@ impl MeasurementChain {
             // two) commands of the sample.
             let per_sample = (dt / h).ceil() as usize + 6;
             let cap = ((d / dt).ceil() as usize + 2) * per_sample + 4;
-            Some(DelayLine::new(
+            Some(DelayLine::with_room(
                 cap,
+                per_sample,
                 0.0,
                 [state[0], state[1], state[2], state[3]],
             ))
@@ -65,6 +66,19 @@ impl MeasurementChain {
     pub fn record(&mut self, t: f64, s: &[f64; 6]) {
         if let Some(h) = &mut self.history {
             h.push(t, [s[0], s[1], s[2], s[3]]);
+        }
+    }
+
+    /// The mark to take back the points recorded after it ([`MeasurementChain::rollback`]); `None`
+    /// without delays.
+    pub fn mark(&mut self) -> Option<LineMark<4>> {
+        self.history.as_mut().map(DelayLine::mark)
+    }
+
+    /// Takes back every point recorded since `m` (from [`MeasurementChain::mark`]).
+    pub fn rollback(&mut self, m: &Option<LineMark<4>>) {
+        if let (Some(h), Some(m)) = (&mut self.history, m) {
+            h.rollback(m);
         }
     }
 

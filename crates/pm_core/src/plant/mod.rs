@@ -24,6 +24,16 @@ pub const NX: usize = 6;
 /// Largest number of RK4 steps one call may take (bounded work).
 pub const MAX_SUBSTEPS: usize = 10_000_000;
 
+/// A plant's state at a [`Plant::mark`].
+#[derive(Debug, Clone, Copy)]
+pub struct PlantMark {
+    state: [f64; NX],
+    time: f64,
+    end_stop_hit: bool,
+    extra: ExtraState,
+    faults: FaultEffects,
+}
+
 /// The simulated test rig.
 #[derive(Debug, Clone)]
 pub struct Plant {
@@ -168,6 +178,27 @@ impl Plant {
     /// [`crate::faults`]).
     pub fn set_fault_effects(&mut self, faults: FaultEffects) {
         self.faults = faults;
+    }
+
+    /// What a step changes (state, clock, end-stop flag, effect states, fault effects), for
+    /// [`Plant::rollback`].
+    pub fn mark(&self) -> PlantMark {
+        PlantMark {
+            state: self.state,
+            time: self.time,
+            end_stop_hit: self.end_stop_hit,
+            extra: self.extra,
+            faults: self.faults,
+        }
+    }
+
+    /// Takes back every step and fault effect since `m` (the motion mode is left as it is).
+    pub fn rollback(&mut self, m: &PlantMark) {
+        self.state = m.state;
+        self.time = m.time;
+        self.end_stop_hit = m.end_stop_hit;
+        self.extra = m.extra;
+        self.faults = m.faults;
     }
 
     /// The current motion mode.
