@@ -15,7 +15,7 @@ import pytest
 import pm_axis
 from pm_axis import InvalidInput, Scenario, Supervisor, simulate
 from pm_axis.analysis import RIG_BOUNDS
-from pm_axis.faults import CASES, DL_MAX, Case, _pressure_violation, matrix_scenario, rest_cells, run_case
+from pm_axis.faults import CASES, DL_MAX, Case, matrix_scenario, pressure_violation, rest_cells, run_case
 from pm_axis.plant import Plant
 from pm_axis.supervisor import REASONS
 
@@ -125,8 +125,8 @@ def test_the_matrix_checks_the_reason_and_the_supply_in_force() -> None:
     # The same run held to a supply of 1.2 bar from t = 0: the muscles hold more than 1.1 x 1.2 bar, which the
     # rule of 1.1 x the nominal supply would not see.
     on = simulate(matrix_scenario(case, True))
-    assert _pressure_violation({**case.fault, "start": 0.0, "value": 1.2e5}, on) is not None
-    assert _pressure_violation(case.fault, on) is None
+    assert pressure_violation(case, {**case.fault, "start": 0.0, "value": 1.2e5}, on) is not None
+    assert pressure_violation(case, case.fault, on) is None
 
 
 def test_a_safe_state_case_reports_how_the_carriage_came_to_rest() -> None:

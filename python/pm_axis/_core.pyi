@@ -27,6 +27,9 @@ __all__ = [
     "range_text",
     "sample_moves",
     "CancelToken",
+    "fault_matrix",
+    "fault_matrix_summary",
+    "fault_matrix_violations",
     "model_presets",
     "force_map_eval",
     "volume_eval",
@@ -328,6 +331,40 @@ class Supervisor:
 
 def supervisor_reasons() -> list[str]: ...
 def supervisor_thresholds() -> dict[str, Any]: ...
+def fault_matrix() -> dict[str, Any]: ...
+def fault_matrix_summary(
+    case: int,
+    t: NDArray[np.float64],
+    x: NDArray[np.float64],
+    v: NDArray[np.float64],
+    p_l: NDArray[np.float64],
+    p_r: NDArray[np.float64],
+    ex_mm: NDArray[np.float64],
+    valve_l: NDArray[np.float64],
+    valve_r: NDArray[np.float64],
+    level: NDArray[np.float64],
+    end_stop_hit: bool,
+    safe_reason: int | None,
+    nmpc_failures: int,
+    p_atm: float,
+    supply: float,
+    nmpc_sample_time: float,
+    fault: tuple[str, str | None, float, float, float] | None = None,
+) -> dict[str, Any]: ...
+def fault_matrix_violations(
+    case: int,
+    level_max: int,
+    back_to_zero: bool,
+    error_after_mm: float,
+    safe_after_s: float | None,
+    safe_reason: str | None,
+    nmpc_failures: int,
+    pressure_violation: str | None,
+    commands_ok: bool,
+    end_stop_hit: bool,
+    resting: bool | None,
+    nmpc_sample_time: float,
+) -> list[str]: ...
 
 @final
 class SimRig:

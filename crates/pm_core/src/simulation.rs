@@ -35,6 +35,7 @@ pub use rig::ScenarioRig;
 pub use sink::{NoSink, Sample, SampleSink};
 use std::time::Instant;
 
+pub mod fault_matrix;
 mod rig;
 mod sink;
 

@@ -9,41 +9,31 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
 
 mod fault_common;
-use fault_common::{cases, error_after, first_safe, reference, rule_failures, sim_config};
+use fault_common::{check, run};
 use pm_core::cascade::CascadeConfig;
-use pm_core::faults::Fault;
-use pm_core::simulation::{simulate, SimOutput};
-use pm_core::supervisor::Reason;
-
-fn run(faults: Vec<Fault>, enabled: bool) -> SimOutput {
-    simulate(
-        &sim_config(faults, enabled, CascadeConfig::default()),
-        reference(),
-    )
-    .unwrap()
-}
+use pm_core::simulation::fault_matrix::CASES;
 
 #[test]
 fn fault_matrix_with_and_without_the_supervisor() {
     let mut off_end_stops = Vec::new();
     let mut failures = Vec::new();
-    for c in cases() {
-        let on = run(vec![c.fault], true);
-        let off = run(vec![c.fault], false);
-        let status = on.supervisor.expect("the supervisor's status");
+    for c in &CASES {
+        let (cfg, on) = run(c, true, CascadeConfig::default());
+        let (_, off) = run(c, false, CascadeConfig::default());
+        let (s, broken) = check(c, &cfg, &on);
         println!(
-            "{:20} level {} safe after {:?} s for {:?} | nmpc failures {} | max ex {:.2} mm, 1 s after the end {:.3} mm | without: max ex {:.2} mm, end stop {}",
+            "{:28} level {} safe after {:?} s for {:?} | nmpc failures {} | max ex {:.2} mm, 1 s after the end {:.3} mm | without: max ex {:.2} mm, end stop {}",
             c.name,
-            on.metrics.supervisor_level_max,
-            first_safe(&on).map(|t| t - c.fault.start),
-            status.safe_reason.map(Reason::name),
-            status.counts[Reason::NmpcFailure as usize],
+            s.level_max,
+            s.safe_after_s,
+            s.safe_reason.map(|r| r.name()),
+            s.nmpc_failures,
             on.metrics.max_abs_ex_mm,
-            error_after(&c, &on),
+            s.error_after_mm,
             off.ex_mm.iter().fold(0.0f64, |a, e| a.max(e.abs())),
             off.metrics.end_stop_hit
         );
-        failures.extend(rule_failures(&c, &on));
+        failures.extend(broken);
         if off.metrics.end_stop_hit {
             off_end_stops.push(c.name);
         }
@@ -51,5 +41,8 @@ fn fault_matrix_with_and_without_the_supervisor() {
     assert!(failures.is_empty(), "{failures:#?}");
     // What the supervisor prevents: without it, a position sensor stuck at peak speed drives the
     // carriage into an end stop.
-    assert!(off_end_stops.contains(&"stuck x long"), "{off_end_stops:?}");
+    assert!(
+        off_end_stops.contains(&"sensor_stuck x, 0.5 s"),
+        "{off_end_stops:?}"
+    );
 }

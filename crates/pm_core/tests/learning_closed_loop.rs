@@ -13,6 +13,7 @@ use pm_core::metrics::Metrics;
 use pm_core::params::HysteresisParams;
 use pm_core::scenario::SimConfig;
 use pm_core::scenario_file::{ConfigError, ScenarioFile};
+use pm_core::simulation::fault_matrix::{self, CASES};
 use pm_core::simulation::{simulate, simulate_with, Sample, SampleSink, SimOutput};
 use pm_core::trajectory::Reference;
 use pm_core::Error;
@@ -305,19 +306,19 @@ fn the_fault_matrix_holds_with_learning_on() {
     let controller = learning_controller();
     let bounds = estimator_of(&controller);
     let mut failures = Vec::new();
-    for c in fault_common::cases() {
-        let cfg = fault_common::sim_config(vec![c.fault], true, controller.clone());
-        let on = simulate(&cfg, fault_common::reference()).unwrap();
-        let learned = on.learned.expect("learned values");
+    for c in &CASES {
+        let (cfg, on) = fault_common::run(c, true, controller.clone());
+        let (summary, broken) = fault_common::check(c, &cfg, &on);
+        let learned = on.learned.as_ref().expect("learned values");
         println!(
             "{:20} level {} | max ex {:.2} mm, 1 s after the end {:.3} mm | {:?}",
             c.name,
             on.metrics.supervisor_level_max,
             on.metrics.max_abs_ex_mm,
-            fault_common::error_after(&c, &on),
+            summary.error_after_mm,
             learned.counts
         );
-        failures.extend(fault_common::rule_failures(&c, &on));
+        failures.extend(broken);
         if learned.counts.updates == 0 {
             failures.push(format!("{}: nothing learned", c.name));
         }
@@ -388,11 +389,16 @@ impl SampleSink for Updates {
 #[test]
 fn the_supervisor_holds_learning_during_a_sensor_fault() {
     let controller = learning_controller();
-    for c in fault_common::cases()
-        .into_iter()
-        .filter(|c| ["stuck x short", "dropout x short", "dropout p_l short"].contains(&c.name))
-    {
-        let cfg: SimConfig = fault_common::sim_config(vec![c.fault], true, controller.clone());
+    for c in CASES.iter().filter(|c| {
+        [
+            "sensor_stuck x, 50 ms",
+            "sensor_dropout x, 50 ms",
+            "sensor_dropout p_l, 50 ms",
+        ]
+        .contains(&c.name)
+    }) {
+        let cfg: SimConfig =
+            fault_matrix::scenario(&fault_common::base(controller.clone()), c, true).unwrap();
         let mut rec = Updates::default();
         simulate_with(
             &cfg,
@@ -428,7 +434,7 @@ fn the_supervisor_holds_learning_during_a_sensor_fault() {
             "{}: nothing learned after",
             c.name
         );
-        let fault: Fault = c.fault;
+        let fault: Fault = c.fault().unwrap();
         println!(
             "{}: level 2 over {} samples from {:.3} s (fault {:.3}..{:.3} s), updates {} -> {}",
             c.name,

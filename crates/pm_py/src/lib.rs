@@ -4,6 +4,7 @@
 mod args;
 mod config;
 mod errors;
+mod fault_matrix;
 mod identify;
 mod io;
 mod learning;
@@ -56,6 +57,9 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<lukes::PyPolynomialLaw>()?;
     m.add_class::<supervisor::PySupervisor>()?;
     m.add_function(wrap_pyfunction!(supervisor::supervisor_reasons, m)?)?;
+    m.add_function(wrap_pyfunction!(fault_matrix::fault_matrix, m)?)?;
+    m.add_function(wrap_pyfunction!(fault_matrix::fault_matrix_summary, m)?)?;
+    m.add_function(wrap_pyfunction!(fault_matrix::fault_matrix_violations, m)?)?;
     m.add_function(wrap_pyfunction!(supervisor::supervisor_thresholds, m)?)?;
     m.add_class::<runner::PyRunner>()?;
     m.add_class::<io::PySimIo>()?;

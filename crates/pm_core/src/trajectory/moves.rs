@@ -107,6 +107,16 @@ impl Moves {
             .fold(0.0, f64::max)
     }
 
+    /// The position at the start, m.
+    pub fn x0(&self) -> f64 {
+        self.x0
+    }
+
+    /// The mean pressure at the start, Pa.
+    pub fn p_mean0(&self) -> f64 {
+        self.p_mean0
+    }
+
     /// The moves, sorted by start.
     pub fn moves(&self) -> &[Move] {
         &self.moves
