@@ -4,7 +4,7 @@
 #     zig through maturin, checked by maturin's policy check and by `auditwheel show`;
 #   - the source distribution (the fallback for other platforms; needs Rust to install);
 #   - the C package of the C interface (header(s), static and shared library, pkg-config and CMake files,
-#     examples, licence), when crates/pm_capi is in the tree.
+#     examples, licence), when crates/pm_capi is in the tree, linked with zig for glibc 2.17 as the wheel.
 # Usage: scripts/release.sh [--target x86_64-unknown-linux-gnu] [--out dist]
 # It installs its own build tools (maturin[zig], ziglang, auditwheel) into .venv-release. The GitHub
 # workflow .github/workflows/release.yml calls this script once per target.
@@ -72,7 +72,7 @@ host="$(rustc -vV | sed -n 's/^host: //p')"
 if [ "$target" != "$host" ]; then
     echo "(no C package: it is built natively; run this script on a $target machine)"
 elif [ -d crates/pm_capi ] && [ -x scripts/capi_package.sh ]; then
-    scripts/capi_package.sh --target "$target" --out "$out" --name "pm_axis-capi-$version-$arch"
+    scripts/capi_package.sh --target "$target" --out "$out" --name "pm_axis-capi-$version-$arch" --glibc "$arch.2.17"
 else
     echo "(no C package: crates/pm_capi or scripts/capi_package.sh is not in this tree)"
 fi

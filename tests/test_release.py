@@ -135,6 +135,27 @@ def _unpacked(tmp_path: Path) -> Path:
     return _one(tmp_path, "pm_axis-capi-*")
 
 
+#: The oldest glibc the wheel and the C package run on (manylinux2014).
+GLIBC = (2, 17)
+
+
+def _glibc_needed(elf: Path) -> tuple[int, ...]:
+    """The highest GLIBC_ symbol version `elf` imports."""
+    out = subprocess.run(["readelf", "--dyn-syms", "-W", str(elf)], capture_output=True, text=True, check=True)
+    versions = {tuple(int(p) for p in v.split(".")) for v in re.findall(r"@GLIBC_([\d.]+)", out.stdout)}
+    assert versions, f"{elf.name} imports no versioned glibc symbol: {out.stdout[:500]}"
+    return max(versions)
+
+
+def test_every_shipped_binary_runs_on_glibc_2_17(tmp_path: Path) -> None:
+    wheel = _one(_dist(), "pm_axis-*.whl")
+    with zipfile.ZipFile(wheel) as z:
+        z.extract("pm_axis/_core.abi3.so", tmp_path / "wheel")
+    binaries = [tmp_path / "wheel/pm_axis/_core.abi3.so", _unpacked(tmp_path) / "lib" / f"libpm_axis.so.{ABI}"]
+    needed = {b.name: _glibc_needed(b) for b in binaries}
+    assert all(v <= GLIBC for v in needed.values()), needed
+
+
 def test_the_shared_library_has_the_abi_version_in_its_soname(tmp_path: Path) -> None:
     lib = _unpacked(tmp_path) / "lib" / f"libpm_axis.so.{ABI}"
     out = subprocess.run(["readelf", "-d", str(lib)], capture_output=True, text=True, check=True).stdout
