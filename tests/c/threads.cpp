@@ -10,6 +10,7 @@
 #include <pm_axis.hpp>
 
 #include <atomic>
+#include <chrono>
 #include <cstdio>
 #include <cstring>
 #include <mutex>
@@ -56,6 +57,9 @@ int main(int argc, char** argv) {
                     rig.advance(u) != PMX_OK) {
                     failures.fetch_add(1);
                 }
+                if (g.owns_lock()) g.unlock();
+                // A periodic task: the monitor gets the lock between the samples.
+                std::this_thread::sleep_for(std::chrono::microseconds(50));
             }
             done.store(true);
         });
@@ -87,8 +91,9 @@ int main(int argc, char** argv) {
         monitor.join();
         q1.join();
         q2.join();
-        if (failures.load() != 0 || seen == 0) {
-            std::fprintf(stderr, "threads: %d failed calls, the monitor saw t = %g s\n", failures.load(), seen);
+        if (failures.load() != 0 || seen == 0.0 || polls < 10) {
+            std::fprintf(stderr, "threads: %d failed calls, %ld polls, the monitor saw t = %g s\n", failures.load(),
+                         polls, seen);
             return 1;
         }
         std::printf("threads: ok, %ld polls\n", polls);
