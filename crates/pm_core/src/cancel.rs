@@ -32,6 +32,11 @@ impl Cancel {
         self.0.cancelled.store(true, Ordering::Relaxed);
     }
 
+    /// Clears the flag (a session's token, before its next run).
+    pub fn reset(&self) {
+        self.0.cancelled.store(false, Ordering::Relaxed);
+    }
+
     /// True once [`Cancel::cancel`] was called.
     #[inline]
     pub fn is_cancelled(&self) -> bool {

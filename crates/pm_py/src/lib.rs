@@ -13,7 +13,6 @@ mod nmpc;
 mod plant;
 mod record;
 mod runner;
-mod runner_record;
 mod scenario_file;
 mod schema;
 mod sim;

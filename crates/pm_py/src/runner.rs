@@ -3,88 +3,31 @@
 //! thread without the GIL (with `CallbackIO` it takes the GIL twice per cycle, for the two calls);
 //! `status()` and `stats()` read the lock-free snapshot and histograms.
 
-use crate::errors::{invalid, IntoPy, SolverError};
+use crate::errors::{invalid, SolverError};
 use crate::io::{io_of, ErrorSlot};
-use crate::runner_record::{Counters, RunnerRecording};
 use crate::sim::PyAxisController;
-use pm_core::cancel::Cancel;
-use pm_core::histogram::Histogram;
-use pm_core::runner::{
-    check_period, cycles_of, rt, run_loop, Controller, End, Io, LoopConfig, Sched, Shared, Wait,
-};
+use pm_core::runner::{Controller, End, Sched, Wait};
+use pm_record::session::{quantiles_us, Options, Record, Session};
 use pyo3::exceptions::PyRuntimeWarning;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::collections::BTreeMap;
 use std::ffi::CString;
 use std::path::PathBuf;
-use std::sync::{Arc, Condvar, Mutex};
-use std::thread::JoinHandle;
 use std::time::Duration;
 
 /// How often a waiting caller looks for a pending Ctrl-C.
 const SIGNAL_POLL: Duration = Duration::from_millis(20);
 
-/// Set by the loop thread as it ends, however it ends (a drop guard): a waiting caller sleeps on it
-/// instead of polling the thread, so `run()` and `wait()` return when the loop does, not up to a poll
-/// interval later. Taken only at the start and the end of a run, never in the loop.
-#[derive(Default)]
-struct Finished {
-    flag: Mutex<bool>,
-    cv: Condvar,
-}
-
-impl Finished {
-    fn set(&self, value: bool) {
-        if let Ok(mut f) = self.flag.lock() {
-            *f = value;
-        }
-        self.cv.notify_all();
-    }
-
-    /// Waits up to `d` for the flag; true if it is set (or its lock is poisoned: do not wait on it).
-    fn wait(&self, d: Duration) -> bool {
-        let Ok(g) = self.flag.lock() else {
-            return true;
-        };
-        self.cv
-            .wait_timeout_while(g, d, |f| !*f)
-            .map_or(true, |(f, _)| *f)
-    }
-}
-
-/// Sets [`Finished`] when dropped.
-struct SetOnDrop(Arc<Finished>);
-
-impl Drop for SetOnDrop {
-    fn drop(&mut self) {
-        self.0.set(true);
-    }
-}
-
-type Parts = (Box<dyn Controller>, Box<dyn Io>);
-type Outcome = (Parts, pm_core::Result<End>);
-
 /// The real-time loop: reads `io`, steps `controller` and writes the spool commands every `period` s
 /// on absolute deadlines, in its own thread without the GIL (see docs/runner.md). `period` must equal
 /// the controller's inner sample time; `stop()`, Ctrl-C, an IO exception and a controller error all
-/// end with the valves closed.
+/// end with the valves closed. The loop, its thread and its recording are `pm_record::session::Session`
+/// (the same as the C `pmx_runner`).
 #[pyclass(name = "Runner", module = "pm_axis._core", frozen, subclass)]
 pub struct PyRunner {
-    /// The controller and the IO while no loop runs (the loop thread owns them while it runs; the
-    /// mutex is only taken here, by the owner, never in the loop).
-    parts: Mutex<Option<Parts>>,
-    thread: Mutex<Option<JoinHandle<Outcome>>>,
-    finished: Arc<Finished>,
-    shared: Arc<Shared>,
-    cancel: Mutex<Cancel>,
-    cfg: LoopConfig,
-    priority: i32,
-    wait_name: &'static str,
+    session: Session,
     error: ErrorSlot,
-    paced: bool,
-    /// The recording, when asked for (taken at the start and the end of a run, never in the loop).
-    recording: Option<Mutex<RunnerRecording>>,
 }
 
 fn controller_of(c: &Bound<'_, PyAny>) -> PyResult<Box<dyn Controller>> {
@@ -99,100 +42,44 @@ fn controller_of(c: &Bound<'_, PyAny>) -> PyResult<Box<dyn Controller>> {
     ))
 }
 
-fn quantiles<'py>(py: Python<'py>, h: &Histogram) -> PyResult<Bound<'py, PyDict>> {
+fn quantiles<'py>(py: Python<'py>, q: [f64; 3]) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
-    d.set_item("p50", h.quantile(0.5) * 1e-3)?;
-    d.set_item("p99", h.quantile(0.99) * 1e-3)?;
-    d.set_item(
-        "max",
-        if h.quantile(0.5).is_nan() {
-            f64::NAN
-        } else {
-            h.max() * 1e-3
-        },
-    )?;
+    d.set_item("p50", q[0])?;
+    d.set_item("p99", q[1])?;
+    d.set_item("max", q[2])?;
     Ok(d)
 }
 
 impl PyRunner {
-    fn sched_text(&self) -> String {
-        match self.shared.sched() {
-            Sched::Pending => "pending".into(),
-            Sched::Fifo => format!("SCHED_FIFO {}", self.priority),
-            Sched::Normal => "SCHED_OTHER".into(),
-            Sched::Refused(e) => format!("SCHED_OTHER (SCHED_FIFO refused: {})", rt::errno_text(e)),
-        }
-    }
-
-    fn cancel_run(&self) {
-        if let Ok(c) = self.cancel.lock() {
-            c.cancel();
-        }
-    }
-
-    fn running(&self) -> bool {
-        self.thread
-            .lock()
-            .ok()
-            .is_some_and(|t| t.as_ref().is_some_and(|t| !t.is_finished()))
-    }
-
-    /// Waits for the loop thread (GIL released) and takes the parts back; raises the run's error.
+    /// Waits for the loop thread (GIL released) and takes the parts back; warns of the recording's
+    /// troubles; raises the run's error.
     fn join(&self, py: Python<'_>) -> PyResult<()> {
-        let Some(t) = self.thread.lock().ok().and_then(|mut t| t.take()) else {
-            return Ok(());
-        };
-        let (parts, r) = match py.detach(|| t.join()) {
-            Ok(x) => x,
-            Err(_) => return Err(SolverError::new_err("internal error in the runner's loop")),
-        };
-        if let Ok(mut p) = self.parts.lock() {
-            *p = Some(parts);
+        let joined = py.detach(|| self.session.join());
+        for w in joined.warnings {
+            let msg = CString::new(w).unwrap_or_default();
+            PyErr::warn(py, &py.get_type::<PyRuntimeWarning>(), &msg, 1)?;
         }
-        self.finish_recording(py)?;
-        match r {
-            Ok(End::SettleTimeout) => PyErr::warn(
+        match joined.end {
+            None | Some(Ok(End::Completed | End::Stopped)) => Ok(()),
+            Some(Ok(End::SettleTimeout)) => PyErr::warn(
                 py,
                 &py.get_type::<PyRuntimeWarning>(),
                 c"Runner: the controller did not reach its safe state within settle_limit; the valves were closed",
                 1,
             ),
-            Ok(_) => Ok(()),
-            Err(e) => {
+            Some(Err(e)) => {
                 let own = self.error.lock().ok().and_then(|mut s| s.take());
                 Err(own.unwrap_or_else(|| crate::errors::to_py(e)))
             }
         }
     }
 
-    /// The end of a recorded run: the writer drains the ring and writes the summary; its troubles are
-    /// warnings.
-    fn finish_recording(&self, py: Python<'_>) -> PyResult<()> {
-        let Some(rec) = &self.recording else {
-            return Ok(());
-        };
-        let s = self.shared.status();
-        let counters = Counters {
-            cycles: s.cycles,
-            overruns: s.overruns,
-            missed: s.missed,
-            period_us: self.cfg.period * 1e6,
-            paced: self.paced,
-        };
-        let warnings = py.detach(|| rec.lock().ok().map(|mut r| r.finish(&counters)));
-        for w in warnings.unwrap_or_default() {
-            let msg = CString::new(w).unwrap_or_default();
-            PyErr::warn(py, &py.get_type::<PyRuntimeWarning>(), &msg, 1)?;
-        }
-        Ok(())
-    }
-
     /// Waits until the run ends, watching for Ctrl-C every poll interval (which stops the loop safely,
     /// then is raised).
     fn wait_watched(&self, py: Python<'_>) -> PyResult<()> {
-        while self.running() && !py.detach(|| self.finished.wait(SIGNAL_POLL)) {
+        while !py.detach(|| self.session.wait_for(SIGNAL_POLL)) {
             if let Err(e) = py.check_signals() {
-                self.cancel_run();
+                self.session.stop();
                 let _ = self.join(py);
                 return Err(e);
             }
@@ -230,162 +117,50 @@ impl PyRunner {
         let error = ErrorSlot::default();
         let ctrl = controller_of(controller)?;
         let io = io_of(io, &error)?;
-        check_period(period, ctrl.as_ref(), io.as_ref()).py_err()?;
-        let (wait, wait_name) = match wait {
-            "sleep" => (Wait::Sleep, "sleep"),
-            "spin" => {
-                if !(spin.is_finite() && (0.0..=period).contains(&spin)) {
-                    return Err(invalid(format!(
-                        "spin: must be within [0, period] s (got {spin})"
-                    )));
-                }
-                (
-                    Wait::Spin {
-                        margin_ns: (spin * 1e9).round() as u64,
-                    },
-                    "spin",
-                )
+        let record = record.map(|path| {
+            let (scenario, version) = run_info.unwrap_or_default();
+            Record {
+                path,
+                force,
+                scenario,
+                version,
+                user: record_meta.unwrap_or_default().into_iter().collect(),
             }
-            _ => {
-                return Err(invalid(format!(
-                    "wait: must be \"sleep\" or \"spin\" (got {wait:?})"
-                )))
-            }
-        };
-        if !(0..=99).contains(&priority) {
-            return Err(invalid(format!(
-                "priority: must be within 0..99 (got {priority})"
-            )));
-        }
-        if !(settle_limit.is_finite() && settle_limit >= 0.0) {
-            return Err(invalid(format!(
-                "settle_limit: must be >= 0 s (got {settle_limit})"
-            )));
-        }
-        let paced = io.paced();
-        let recording = match record {
-            Some(path) => {
-                let (scenario, version) = run_info.unwrap_or_default();
-                let dt = ctrl.inner_sample_time();
-                let info = pm_record::RunInfo {
-                    scenario,
-                    version,
-                    start_ns: 0,
-                    inner_sample_time: dt,
-                    nmpc_ratio: ctrl.nmpc_ratio(),
-                    source: "runner".into(),
-                    user: record_meta.unwrap_or_default().into_iter().collect(),
-                };
-                Some(RunnerRecording::new(&path, force, info)?)
-            }
-            None => None,
-        };
-        let shared = match &recording {
-            Some(r) => Shared::with_recording(r.ring.clone()),
-            None => Shared::new(),
-        };
-        Ok(PyRunner {
-            parts: Mutex::new(Some((ctrl, io))),
-            thread: Mutex::new(None),
-            finished: Arc::default(),
-            shared: Arc::new(shared),
-            cancel: Mutex::new(Cancel::new()),
-            cfg: LoopConfig {
-                period,
-                cycles: None,
-                wait,
-                settle_limit,
-            },
+        });
+        let opts = Options {
+            period,
+            wait: wait.to_string(),
+            spin,
             priority,
-            wait_name,
-            error,
-            paced,
-            recording: recording.map(Mutex::new),
-        })
+            settle_limit,
+            record,
+        };
+        let session = Session::new(ctrl, io, &opts).map_err(invalid)?;
+        Ok(PyRunner { session, error })
     }
 
     /// Starts the loop in its own thread, for `seconds` (None: until `stop()`); returns at once.
     /// Warns (RuntimeWarning) when SCHED_FIFO was asked for and refused.
     #[pyo3(signature = (seconds = None))]
     fn start(&self, py: Python<'_>, seconds: Option<f64>) -> PyResult<()> {
-        if self.running() {
+        if self.session.running() {
             return Err(invalid("Runner: already running (stop() it first)"));
         }
         self.join(py)?;
-        let cycles = match seconds {
-            Some(s) => Some(cycles_of(s, self.cfg.period).py_err()?),
-            None => None,
-        };
-        let Some((mut ctrl, mut io)) = self.parts.lock().ok().and_then(|mut p| p.take()) else {
-            return Err(SolverError::new_err(
-                "Runner: its controller was lost by a failed run",
-            ));
-        };
-        if let Some(rec) = &self.recording {
-            let started = rec
-                .lock()
-                .map_err(|_| invalid("Runner: its recording was lost"))
-                .and_then(|mut r| r.start());
-            if let Err(e) = started {
-                if let Ok(mut p) = self.parts.lock() {
-                    *p = Some((ctrl, io));
-                }
-                return Err(e);
-            }
-        }
-        self.shared.clear();
-        let cancel = Cancel::new();
-        if let Ok(mut c) = self.cancel.lock() {
-            *c = cancel.clone();
-        }
         if let Ok(mut s) = self.error.lock() {
             *s = None;
         }
-        let cfg = LoopConfig { cycles, ..self.cfg };
-        let shared = self.shared.clone();
-        let priority = if self.paced { self.priority } else { 0 };
-        self.finished.set(false);
-        let finished = SetOnDrop(self.finished.clone());
-        let spawned = std::thread::Builder::new()
-            .name("pm-axis-runner".into())
-            .spawn(move || {
-                let _finished = finished;
-                shared.set_sched(if priority == 0 {
-                    Sched::Normal
-                } else {
-                    match rt::set_fifo(priority) {
-                        Ok(()) => Sched::Fifo,
-                        Err(e) => Sched::Refused(e),
-                    }
-                });
-                let r = run_loop(ctrl.as_mut(), io.as_mut(), &cfg, &shared, &cancel);
-                ((ctrl, io), r)
-            });
-        match spawned {
-            Ok(t) => {
-                if let Ok(mut slot) = self.thread.lock() {
-                    *slot = Some(t);
-                }
+        py.detach(|| self.session.start(seconds)).map_err(|e| {
+            if e.contains("could not start") || e.contains("was lost") {
+                SolverError::new_err(e.replace("runner:", "Runner:"))
+            } else {
+                invalid(e.replace("runner:", "Runner:"))
             }
-            Err(_) => {
-                return Err(SolverError::new_err(
-                    "Runner: could not start the loop thread",
-                ))
-            }
-        }
-        let shared = self.shared.clone();
-        py.detach(|| {
-            for _ in 0..10_000 {
-                if shared.sched() != Sched::Pending {
-                    break;
-                }
-                std::thread::sleep(Duration::from_micros(100));
-            }
-        });
-        if let Sched::Refused(e) = self.shared.sched() {
+        })?;
+        if let Sched::Refused(e) = self.session.shared().sched() {
             let msg = CString::new(format!(
                 "Runner: SCHED_FIFO refused ({}); the loop runs under the default policy",
-                rt::errno_text(e)
+                pm_core::runner::rt::errno_text(e)
             ))
             .unwrap_or_default();
             PyErr::warn(py, &py.get_type::<PyRuntimeWarning>(), &msg, 1)?;
@@ -409,7 +184,7 @@ impl PyRunner {
     /// Stops the loop: the controller's safe state, then the valves closed; returns `stats()`.
     /// Raises the run's error if it failed.
     fn stop<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        self.cancel_run();
+        self.session.stop();
         self.join(py)?;
         self.stats(py)
     }
@@ -418,19 +193,19 @@ impl PyRunner {
     #[getter]
     #[pyo3(name = "running")]
     fn is_running(&self) -> bool {
-        self.running()
+        self.session.running()
     }
 
     /// The period, s.
     #[getter]
     fn period(&self) -> f64 {
-        self.cfg.period
+        self.session.config().period
     }
 
     /// The latest snapshot of the loop (lock-free): phase, cycles, t, measurement, command, level,
     /// overruns, missed, lateness_us, sched.
     fn status<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let s = self.shared.status();
+        let s = self.session.shared().status();
         let d = PyDict::new(py);
         d.set_item("phase", s.phase.name())?;
         d.set_item("cycles", s.cycles)?;
@@ -441,7 +216,7 @@ impl PyRunner {
         d.set_item("overruns", s.overruns)?;
         d.set_item("missed", s.missed)?;
         d.set_item("lateness_us", s.lateness * 1e6)?;
-        d.set_item("sched", self.sched_text())?;
+        d.set_item("sched", self.session.sched_text())?;
         Ok(d)
     }
 
@@ -449,7 +224,8 @@ impl PyRunner {
     /// lateness (wake-up minus deadline) and jitter (|wake-up interval - period|); cycles, overruns,
     /// missed deadlines, the scheduling policy and the wait. Lateness and jitter are NaN unpaced.
     fn stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let s = self.shared.status();
+        let shared = self.session.shared();
+        let s = shared.status();
         let d = PyDict::new(py);
         for (name, h) in [
             "read_us",
@@ -459,28 +235,25 @@ impl PyRunner {
             "jitter_us",
         ]
         .into_iter()
-        .zip(self.shared.histograms())
+        .zip(shared.histograms())
         {
-            d.set_item(name, quantiles(py, &h.histogram())?)?;
+            d.set_item(name, quantiles(py, quantiles_us(&h.histogram()))?)?;
         }
         d.set_item("cycles", s.cycles)?;
         d.set_item("overruns", s.overruns)?;
         d.set_item("missed_deadlines", s.missed)?;
-        d.set_item("period_us", self.cfg.period * 1e6)?;
-        d.set_item("paced", self.paced)?;
-        d.set_item("wait", self.wait_name)?;
+        d.set_item("period_us", self.session.config().period * 1e6)?;
+        d.set_item("paced", self.session.paced())?;
+        d.set_item("wait", self.session.wait_name())?;
         d.set_item(
             "spin_us",
-            match self.cfg.wait {
+            match self.session.config().wait {
                 Wait::Spin { margin_ns } => margin_ns as f64 * 1e-3,
                 Wait::Sleep => 0.0,
             },
         )?;
-        d.set_item("sched", self.sched_text())?;
-        d.set_item(
-            "recording_dropped",
-            self.shared.recording().map_or(0, |r| r.dropped()),
-        )?;
+        d.set_item("sched", self.session.sched_text())?;
+        d.set_item("recording_dropped", self.session.recording_dropped())?;
         Ok(d)
     }
 
@@ -497,7 +270,7 @@ impl PyRunner {
         _exc: Option<&Bound<'_, PyAny>>,
         _tb: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<bool> {
-        self.cancel_run();
+        self.session.stop();
         let r = self.join(py);
         if exc_type.is_none() {
             r?;
@@ -508,10 +281,8 @@ impl PyRunner {
 
 impl Drop for PyRunner {
     fn drop(&mut self) {
-        self.cancel_run();
-        if let Some(t) = self.thread.lock().ok().and_then(|mut t| t.take()) {
-            // The loop may need the GIL (CallbackIO): wait for it without holding the GIL.
-            let _ = Python::try_attach(|py| py.detach(|| t.join()));
-        }
+        self.session.stop();
+        // The loop may need the GIL (CallbackIO): join it without holding the GIL.
+        let _ = Python::try_attach(|py| py.detach(|| self.session.join()));
     }
 }

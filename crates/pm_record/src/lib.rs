@@ -13,8 +13,11 @@ pub mod mcap;
 pub mod reader;
 mod recorder;
 mod ring_writer;
+mod runner_recording;
+pub mod session;
 pub mod topics;
 
 pub use file::{check, create, RecordError};
 pub use recorder::{metrics_json, Recorder, RunInfo, CHUNK_SAMPLES, CHUNK_SPAN_NS};
 pub use ring_writer::RingWriter;
+pub use runner_recording::{Counters, RunnerRecording, RING_CAPACITY};
