@@ -44,6 +44,21 @@
 #define PMX_COMMAND_LEN 2
 
 /**
+ * The version of `pmx_io` this header describes (`pmx_io.version`).
+ */
+#define PMX_IO_VERSION 1
+
+/**
+ * `pmx_runner_options.wait`: sleep to each deadline.
+ */
+#define PMX_WAIT_SLEEP 0
+
+/**
+ * `pmx_runner_options.wait`: sleep to `spin` s before each deadline, then spin.
+ */
+#define PMX_WAIT_SPIN 1
+
+/**
  * The number of the supervisor's reason codes (`counts` of `pmx_supervisor_report`).
  */
 #define PMX_REASON_COUNT 18
@@ -102,10 +117,52 @@ typedef struct pmx_plant pmx_plant;
 typedef struct pmx_rig pmx_rig;
 
 /**
+ * A runner: its session and the last error of its owner's calls.
+ */
+typedef struct pmx_runner pmx_runner;
+
+/**
  * The supervised cascade of a scenario: fallback ladder, fault detection, watchdog, safe state.
  * Opaque; one thread at a time (the caller's lock if shared).
  */
 typedef struct pmx_supervisor pmx_supervisor;
+
+/**
+ * An IO driver: the plant side of the runner's loop (see the module rules). Fill every field; the
+ * runner copies the struct and owns the driver from `pmx_runner_new` on (it calls `close` when it is
+ * freed; if `pmx_runner_new` fails, the driver stays the caller's).
+ */
+typedef struct {
+  /**
+   * `PMX_IO_VERSION`.
+   */
+  uint32_t version;
+  /**
+   * True if the loop must keep to the wall clock (hardware; a simulation in real time).
+   */
+  bool paced;
+  /**
+   * The period the driver requires, s (0: none; else the runner's period must equal it).
+   */
+  double period;
+  /**
+   * Passed to every callback.
+   */
+  void *user;
+  /**
+   * Reads the measurement `(x_S, v_S, p_l, p_r)` into `measurement` (4 doubles). Required.
+   */
+  pmx_status (*read)(void *user, double *measurement);
+  /**
+   * Applies the spool commands `(s_l, s_r)` (2 doubles, each in [-1, 1]) until the next write.
+   * Required.
+   */
+  pmx_status (*write)(void *user, const double *command);
+  /**
+   * Releases the driver (called once, by `pmx_runner_free`). Optional (NULL: nothing to release).
+   */
+  void (*close)(void *user);
+} pmx_io;
 
 /**
  * What learning does (docs/learning.md). Versioned: set `size = sizeof(pmx_learning_report)` before the
@@ -196,6 +253,154 @@ typedef struct {
    */
   uint64_t samples;
 } pmx_metrics;
+
+/**
+ * The options of a runner (`pm_axis.Runner`'s keywords). Fill it with `pmx_runner_options_init`, then
+ * change what you need. Versioned: `size` is set by the init function (fields are only ever appended).
+ */
+typedef struct {
+  /**
+   * `sizeof(pmx_runner_options)`, as the init function sets it.
+   */
+  size_t size;
+  /**
+   * The period, s: the controller's inner sample time (and the driver's, if it has one).
+   */
+  double period;
+  /**
+   * `PMX_WAIT_SPIN` (default) or `PMX_WAIT_SLEEP`.
+   */
+  int32_t wait;
+  /**
+   * The spun part of the wait, s, within [0, period] (default 2e-4).
+   */
+  double spin;
+  /**
+   * 1..99 asks for SCHED_FIFO at that priority (default 80; refused without the right, then the
+   * default policy); 0 keeps the default policy.
+   */
+  int32_t priority;
+  /**
+   * Longest safe stop, s (default 5).
+   */
+  double settle_limit;
+  /**
+   * The MCAP file that records the (one) run, NUL-terminated; NULL: no recording.
+   */
+  const char *record_path;
+  /**
+   * Replace an existing recording file.
+   */
+  bool record_force;
+  /**
+   * The scenario's TOML text for the recording's metadata (NULL: none).
+   */
+  const char *record_scenario;
+  /**
+   * `key=value` lines for the recording's `pm_axis.user` metadata (NULL: none).
+   */
+  const char *record_meta;
+} pmx_runner_options;
+
+/**
+ * The loop's latest snapshot (`Runner.status()`). Versioned: set `size` first.
+ */
+typedef struct {
+  /**
+   * Set by the caller to `sizeof(pmx_runner_report)`; on return the bytes filled.
+   */
+  size_t size;
+  /**
+   * 0 idle, 1 running, 2 stopping, 3 stopped, 4 failed.
+   */
+  int32_t phase;
+  /**
+   * Cycles served.
+   */
+  uint64_t cycles;
+  /**
+   * The controller time of the last cycle, s.
+   */
+  double t;
+  /**
+   * Its measurement (x_S, v_S, p_l, p_r).
+   */
+  double measurement[4];
+  /**
+   * Its command (s_l, s_r).
+   */
+  double command[2];
+  /**
+   * The supervisor's level (0 for a plain cascade).
+   */
+  uint8_t level;
+  /**
+   * Overruns so far.
+   */
+  uint64_t overruns;
+  /**
+   * Missed deadlines so far.
+   */
+  uint64_t missed;
+  /**
+   * Lateness of the last wake-up, s.
+   */
+  double lateness;
+} pmx_runner_report;
+
+/**
+ * Timing of the current or last run (`Runner.stats()`), microseconds: p50, p99 and max of each. Versioned.
+ */
+typedef struct {
+  /**
+   * Set by the caller to `sizeof(pmx_runner_stats)`; on return the bytes filled.
+   */
+  size_t size;
+  /**
+   * Read time (p50, p99, max), us.
+   */
+  double read_us[3];
+  /**
+   * Compute time, us.
+   */
+  double compute_us[3];
+  /**
+   * Write time, us.
+   */
+  double write_us[3];
+  /**
+   * Lateness (wake-up minus deadline), us; NaN unpaced.
+   */
+  double lateness_us[3];
+  /**
+   * Jitter (|wake-up interval - period|), us; NaN unpaced.
+   */
+  double jitter_us[3];
+  /**
+   * Cycles served.
+   */
+  uint64_t cycles;
+  /**
+   * Overruns.
+   */
+  uint64_t overruns;
+  /**
+   * Missed deadlines.
+   */
+  uint64_t missed_deadlines;
+  /**
+   * True if the loop kept to the wall clock.
+   */
+  bool paced;
+  /**
+   * True if the loop ran under SCHED_FIFO.
+   */
+  bool fifo;
+  /**
+   * Samples the recording dropped.
+   */
+  uint64_t recording_dropped;
+} pmx_runner_stats;
 
 /**
  * The supervisor's status (`pm_axis.Supervisor.status()`). Versioned: set `size = sizeof(pmx_supervisor_report)`
@@ -439,6 +644,34 @@ size_t pmx_controller_last_error(const pmx_controller *h, char *buf, size_t len)
 void pmx_controller_free(pmx_controller *h);
 
 /**
+ * Writes the reference the controller follows at time `t` (s, on the inner grid: the nearest inner
+ * sample) into `out`: `(x_d, v_d, a_d, p_Md)` in m, m/s, m/s^2 and Pa (the trajectory's, or the braking
+ * profile's once the supervisor brakes). With `t` the time of a step (or of `pmx_runner_status`), a
+ * program logs its own tracking error x_S - x_d.
+ *
+ * Returns `PMX_OK`, `PMX_INVALID_INPUT` (`t` negative or not finite), `PMX_NULL_ARGUMENT`. Read-only.
+ *
+ * # Safety
+ * `h` is NULL or a live handle; `out` is NULL or 4 writable doubles.
+ */
+pmx_status pmx_controller_reference(const pmx_controller *h, double t, double *out);
+
+/**
+ * Fills `*out` with the built-in driver of the simulated rig of the scenario `c` (truth plant, measuring
+ * chain and sensors, started as `pm-axis simulate` starts them; the runner's `SimIO`), `realtime`
+ * pacing the loop to the wall clock. Unpaced, a run reproduces `simulate` sample for sample. Give it to
+ * `pmx_runner_new` (which then closes it), or call `out->close(out->user)` yourself. Allocates.
+ *
+ * Returns `PMX_OK`, `PMX_INVALID_INPUT`, `PMX_NULL_ARGUMENT`, `PMX_INTERNAL`; on failure `*out` is
+ * untouched and `err` holds the message.
+ *
+ * # Safety
+ * `c` is NULL or a live `pmx_config`; `out` is NULL or writable; `err` is NULL or `err_len` writable
+ * bytes.
+ */
+pmx_status pmx_io_sim_rig(const pmx_config *c, bool realtime, pmx_io *out, char *err, size_t err_len);
+
+/**
  * Fills `*out` with what learning does in the controller (see `pmx_learning_report`: set `out->size`
  * first). Read-only; allocates nothing.
  *
@@ -634,6 +867,129 @@ size_t pmx_rig_last_error(const pmx_rig *h, char *buf, size_t len);
 void pmx_rig_free(pmx_rig *h);
 
 /**
+ * Fills `*out` with the defaults for a period of `period` s (`pm_axis.Runner`'s): spin 2e-4 s,
+ * priority 80, settle limit 5 s, no recording. Returns `PMX_OK` or `PMX_NULL_ARGUMENT`.
+ *
+ * # Safety
+ * `out` is NULL or writable.
+ */
+pmx_status pmx_runner_options_init(pmx_runner_options *out, double period);
+
+/**
+ * Makes a runner of a copy of `controller` or of `supervisor` (exactly one of them; the runner takes a
+ * copy of its state, as `pm_axis.Runner`), the driver `io` and the options `options` (see
+ * `pmx_runner_options_init`). The runner owns the driver from here on and closes it in
+ * `pmx_runner_free`; on failure the driver stays the caller's. A recording's path is checked here and
+ * the file created when the run starts. Allocates.
+ *
+ * Returns `PMX_OK`; `PMX_INVALID_INPUT` (an option, the period against the controller and the driver,
+ * the driver's version, the recording's path: the message names it); `PMX_NULL_ARGUMENT`;
+ * `PMX_INTERNAL`. `*out` and `err` as `pmx_controller_new`.
+ *
+ * # Safety
+ * `controller` and `supervisor` are NULL or live; `io` and `options` are NULL or readable (the
+ * options' strings NULL or NUL-terminated); `out` is NULL or writable; `err` is NULL or `err_len`
+ * writable bytes.
+ */
+pmx_status pmx_runner_new(const pmx_controller *controller, const pmx_supervisor *supervisor, const pmx_io *io, const pmx_runner_options *options, pmx_runner **out, char *err, size_t err_len);
+
+/**
+ * Runs the loop for `seconds` (blocking) and returns how it ended: `PMX_OK` when every cycle was served
+ * or it was stopped safely; the driver's or the controller's error (`PMX_SOLVER_FAILED`,
+ * `PMX_INVALID_INPUT`: the valves were closed; the message in `pmx_runner_last_error`);
+ * `PMX_SOLVER_FAILED` also when a stop did not reach the safe state within the settle limit.
+ *
+ * # Safety
+ * `h` is NULL or a live runner, used by its owner.
+ */
+pmx_status pmx_runner_run(pmx_runner *h, double seconds);
+
+/**
+ * Starts the loop in its own thread for `seconds` (INFINITY: until `pmx_runner_stop`) and returns at
+ * once; `pmx_runner_wait` then joins it. Returns `PMX_OK`, `PMX_INVALID_INPUT` (running already, a bad
+ * duration, the recording's file), `PMX_NULL_ARGUMENT`.
+ *
+ * # Safety
+ * `h` is NULL or a live runner, used by its owner.
+ */
+pmx_status pmx_runner_start(pmx_runner *h, double seconds);
+
+/**
+ * Asks the loop to stop: the controller's safe state, then both valves closed. One atomic store: safe
+ * from any thread and from a signal handler, beside any other call; does nothing when no loop runs.
+ *
+ * # Safety
+ * `h` is NULL or a live runner.
+ */
+void pmx_runner_stop(const pmx_runner *h);
+
+/**
+ * Waits for a run started with `pmx_runner_start` to end and returns how it ended (as
+ * `pmx_runner_run`); `PMX_OK` at once when none was started.
+ *
+ * # Safety
+ * `h` is NULL or a live runner, used by its owner.
+ */
+pmx_status pmx_runner_wait(pmx_runner *h);
+
+/**
+ * True while the loop runs (false for NULL). Any thread.
+ *
+ * # Safety
+ * `h` is NULL or a live runner.
+ */
+bool pmx_runner_running(const pmx_runner *h);
+
+/**
+ * Fills `*out` with the loop's latest snapshot (lock-free; any thread; set `out->size` first).
+ * Returns `PMX_OK`, `PMX_NULL_ARGUMENT`, `PMX_INVALID_INPUT` (a size too small).
+ *
+ * # Safety
+ * `h` is NULL or a live runner; `out` is NULL or `out->size` writable bytes.
+ */
+pmx_status pmx_runner_status(const pmx_runner *h, pmx_runner_report *out);
+
+/**
+ * Fills `*out` with the timing of the current or last run (`Runner.stats()`; any thread; set
+ * `out->size` first). Returns as `pmx_runner_status`.
+ *
+ * # Safety
+ * `h` is NULL or a live runner; `out` is NULL or `out->size` writable bytes.
+ */
+pmx_status pmx_runner_stats(const pmx_runner *h, pmx_runner_stats *out);
+
+/**
+ * Writes into `buf` the learned model of the runner's controller as one self-contained scenario TOML:
+ * the scenario `c` (the one the controller was made from) with `[controller.model]` the learned one,
+ * no `base` (the text `pm-axis simulate --save-model` writes). `*needed` gets the text's length in
+ * bytes without the NUL. Only between runs.
+ *
+ * Returns `PMX_OK`; `PMX_BUFFER_TOO_SMALL` (`len` <= `*needed`; nothing written but `*needed`);
+ * `PMX_INVALID_INPUT` (no learning, or a run in progress); `PMX_NULL_ARGUMENT`.
+ *
+ * # Safety
+ * `h` and `c` are NULL or live; `buf` is NULL or `len` writable bytes; `needed` is NULL or writable.
+ */
+pmx_status pmx_runner_learned_toml(const pmx_runner *h, const pmx_config *c, char *buf, size_t len, size_t *needed);
+
+/**
+ * The message of the runner's last failed call (as `pmx_controller_last_error`).
+ *
+ * # Safety
+ * `h` is NULL or a live runner; `buf` is NULL or `len` writable bytes.
+ */
+size_t pmx_runner_last_error(const pmx_runner *h, char *buf, size_t len);
+
+/**
+ * Stops the loop if it runs (the safe stop), waits for it, closes the driver and frees the runner
+ * (the recording finished); NULL does nothing.
+ *
+ * # Safety
+ * `h` is NULL or a runner not freed before, and no other call on it runs.
+ */
+void pmx_runner_free(pmx_runner *h);
+
+/**
  * Makes the supervisor of the scenario `c`: its `[controller]`, trajectory and `[supervisor]`
  * settings (`enabled` is not needed). `*out`, `err`, the statuses and the rules as
  * `pmx_controller_new`.
@@ -717,6 +1073,15 @@ size_t pmx_supervisor_last_error(const pmx_supervisor *h, char *buf, size_t len)
  * `h` is NULL or a handle not freed before and not in use.
  */
 void pmx_supervisor_free(pmx_supervisor *h);
+
+/**
+ * The reference the supervised cascade follows at time `t` (as `pmx_controller_reference`: the
+ * braking profile once the supervisor brakes).
+ *
+ * # Safety
+ * `h` is NULL or a live handle; `out` is NULL or 4 writable doubles.
+ */
+pmx_status pmx_supervisor_reference(const pmx_supervisor *h, double t, double *out);
 
 #ifdef __cplusplus
 }  // extern "C"

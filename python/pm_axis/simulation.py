@@ -188,9 +188,8 @@ class SimResult:
         ``pm-axis simulate ... --save-model``."""
         if self.learned is None:
             raise InvalidInput("learned_model: the run did not learn (set [controller.learning] enabled = true)")
-        model = dict(self.scenario.resolved()["controller"]["model"])
-        model.update(self.learned["model"])
-        return model
+        tree = _core.with_learned_model(self.scenario.resolved(), self.learned["model"])
+        return dict(tree["controller"]["model"])
 
     @property
     def ex_mm(self) -> NDArray[np.float64]:

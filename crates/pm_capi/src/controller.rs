@@ -180,3 +180,51 @@ pub unsafe extern "C" fn pmx_controller_free(h: *mut pmx_controller) {
 pub fn axis_controller(c: &pmx_config) -> Result<AxisController, String> {
     controller_of(c).map_err(|Failure(_, e)| e.to_string())
 }
+
+/// Writes the reference the controller follows at time `t` (s, on the inner grid: the nearest inner
+/// sample) into `out`: `(x_d, v_d, a_d, p_Md)` in m, m/s, m/s^2 and Pa (the trajectory's, or the braking
+/// profile's once the supervisor brakes). With `t` the time of a step (or of `pmx_runner_status`), a
+/// program logs its own tracking error x_S - x_d.
+///
+/// Returns `PMX_OK`, `PMX_INVALID_INPUT` (`t` negative or not finite), `PMX_NULL_ARGUMENT`. Read-only.
+///
+/// # Safety
+/// `h` is NULL or a live handle; `out` is NULL or 4 writable doubles.
+#[no_mangle]
+pub unsafe extern "C" fn pmx_controller_reference(
+    h: *const pmx_controller,
+    t: f64,
+    out: *mut f64,
+) -> pmx_status {
+    // SAFETY: `h` is NULL or a live handle (caller).
+    let h = unsafe { h.as_ref() }.map(|h| &h.0);
+    // SAFETY: `out` is NULL or 4 writable doubles (caller).
+    call_ref(h, |c| unsafe { write_reference(c, t, out) })
+}
+
+/// The reference of `c` at `t` into `out`.
+///
+/// # Safety
+/// `out` is NULL or 4 writable doubles.
+pub(crate) unsafe fn write_reference(
+    c: &AxisController,
+    t: f64,
+    out: *mut f64,
+) -> Result<(), Failure> {
+    let t = pm_core::error::finite("t", t)?;
+    if t < 0.0 {
+        return Err(pm_core::Error::invalid("t", "must be >= 0 s", t).into());
+    }
+    let k = (t / c.config().inner_sample_time).round() as usize;
+    let r = c.reference_at(k);
+    // SAFETY: `out` is NULL or 4 writable doubles (caller).
+    unsafe {
+        write_array(
+            &[r.x, r.v, r.a, r.p_mean],
+            out,
+            4,
+            "out",
+            "out: must not be NULL",
+        )
+    }
+}

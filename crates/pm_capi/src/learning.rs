@@ -7,6 +7,8 @@ use crate::ffi::{call_mut, call_ref, read_array, write_versioned};
 use crate::pmx_status;
 use crate::supervisor::pmx_supervisor;
 use pm_core::cascade::AxisController;
+use pm_core::scenario_file::{learned_members, toml_text, with_learned_model, ScenarioFile};
+use pm_core::simulation::Learned;
 
 /// What learning does (docs/learning.md). Versioned: set `size = sizeof(pmx_learning_report)` before the
 /// call; fields past the size the caller knows are not written.
@@ -129,4 +131,23 @@ pub unsafe extern "C" fn pmx_controller_calibrate_pressures(
         let v: [f64; 2] = unsafe { read_array(vented, "vented: must not be NULL") }?;
         Ok(c.calibrate_pressure_offsets(v, ambient)?)
     })
+}
+
+/// The learned model of `ctrl` as the self-contained scenario TOML of `file` (the text
+/// `pm-axis simulate --save-model` writes, without its comment header), or `PMX_INVALID_INPUT` without
+/// learning.
+pub(crate) fn learned_toml(
+    file: &ScenarioFile,
+    ctrl: &AxisController,
+) -> Result<String, crate::ffi::Failure> {
+    let Some(l) = Learned::of(ctrl) else {
+        return Err(crate::ffi::Failure(
+            crate::ffi::PMX_INVALID_INPUT,
+            crate::ffi::LastError::Static(
+                "learned model: the controller does not learn (set [controller.learning] enabled = true)",
+            ),
+        ));
+    };
+    let members = learned_members(&l.model, l.friction.as_ref(), l.hysteresis.as_ref());
+    Ok(toml_text(&with_learned_model(&file.tree, &members)))
 }

@@ -15,17 +15,21 @@
 mod config;
 mod controller;
 mod ffi;
+mod io;
 mod learning;
 mod plant;
 mod rig;
+mod runner;
 mod supervisor;
 
 pub use config::*;
 pub use controller::*;
 pub use ffi::pmx_status;
+pub use io::*;
 pub use learning::*;
 pub use plant::*;
 pub use rig::*;
+pub use runner::*;
 pub use supervisor::*;
 
 /// The version of the C ABI, as `pmx_abi_version()` returns it: bumped on any incompatible change of a

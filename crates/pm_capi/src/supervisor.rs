@@ -273,6 +273,25 @@ pub unsafe extern "C" fn pmx_supervisor_free(h: *mut pmx_supervisor) {
     unsafe { free(h) }
 }
 
+/// The reference the supervised cascade follows at time `t` (as `pmx_controller_reference`: the
+/// braking profile once the supervisor brakes).
+///
+/// # Safety
+/// `h` is NULL or a live handle; `out` is NULL or 4 writable doubles.
+#[no_mangle]
+pub unsafe extern "C" fn pmx_supervisor_reference(
+    h: *const pmx_supervisor,
+    t: f64,
+    out: *mut f64,
+) -> pmx_status {
+    // SAFETY: `h` is NULL or a live handle (caller).
+    let h = unsafe { h.as_ref() }.map(|h| &h.0);
+    // SAFETY: `out` is NULL or 4 writable doubles (caller).
+    call_ref(h, |s| unsafe {
+        crate::controller::write_reference(s.controller(), t, out)
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -53,6 +53,8 @@ fn every_exported_name_has_the_prefix() {
         } else if let Some(r) = l.strip_prefix("typedef enum ") {
             r.split_whitespace().next()
         } else if l.contains('(')
+            // A function pointer member of a struct (indented) is not an exported name.
+            && !line.starts_with(' ')
             && !l.starts_with('*')
             && !l.starts_with("/*")
             && !l.starts_with("//")

@@ -65,6 +65,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<io::PyCallbackIo>()?;
     m.add_function(wrap_pyfunction!(scenario_file::normalise_scenario, m)?)?;
     m.add_function(wrap_pyfunction!(scenario_file::scenario_toml, m)?)?;
+    m.add_function(wrap_pyfunction!(scenario_file::with_learned_model, m)?)?;
     m.add_function(wrap_pyfunction!(scenario_file::scenario_file, m)?)?;
     m.add_function(wrap_pyfunction!(scenario_file::normalise_table, m)?)?;
     m.add_function(wrap_pyfunction!(scenario_file::check_value, m)?)?;

@@ -123,6 +123,20 @@ pub fn scenario_toml(tree: &Bound<'_, PyAny>) -> PyResult<String> {
     Ok(sf::toml_text(&to_value(tree)?))
 }
 
+/// The scenario `tree` with `[controller.model]` updated by the learned `members` and no `base`: one
+/// self-contained scenario (`pm_core::scenario_file::with_learned_model`, also the C ABI's).
+#[pyfunction]
+pub fn with_learned_model<'py>(
+    py: Python<'py>,
+    tree: &Bound<'py, PyAny>,
+    members: &Bound<'py, PyAny>,
+) -> PyResult<Bound<'py, PyAny>> {
+    to_py(
+        py,
+        &sf::with_learned_model(&to_value(tree)?, &to_value(members)?),
+    )
+}
+
 fn named<'py>(
     py: Python<'py>,
     names: &[&str],

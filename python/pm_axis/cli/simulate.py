@@ -161,9 +161,8 @@ def save_model(r: Any, scenario_arg: str, path: Path) -> Path:
     self-contained file that runs the next run wherever it is copied; returns ``path``."""
     from .. import _core
 
-    tree = r.scenario.to_dict()
-    tree.pop("base", None)
-    tree["controller"]["model"] = r.learned_model()
+    r.learned_model()  # InvalidInput when the run did not learn
+    tree = _core.with_learned_model(r.scenario.to_dict(), r.learned["model"])
     head = (
         f"# The model pm-axis {__version__} learned in a run of {scenario_arg!r} (max |e_x| "
         f"{r.metrics['max_abs_ex_mm']:.4g} mm): `pm-axis simulate {path.name}` runs it again from here.\n"

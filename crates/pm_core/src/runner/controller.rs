@@ -29,11 +29,17 @@ pub trait Controller: Send {
     /// the desired pressures, the observer, the NMPC's diagnostics and the supervisor's safe state
     /// (copies only: no allocation).
     fn record(&self, s: &mut LoopSample);
+    /// The cascade (the supervisor's own), for what a run learned.
+    fn cascade(&self) -> &AxisController;
 }
 
 /// The plain cascade: its safe state is both valves closed, reached at once. It expects every inner
 /// sample in order, so it takes its own next sample time rather than the deadline's (`t` is ignored).
 impl Controller for AxisController {
+    fn cascade(&self) -> &AxisController {
+        self
+    }
+
     fn reset(&mut self, measurement: [f64; 4]) -> Result<()> {
         AxisController::reset(self, measurement)
     }
@@ -75,6 +81,10 @@ impl Controller for AxisController {
 /// The supervisor: it takes the deadline's time (its watchdog sees overruns and catches up by its
 /// rule), and its safe state is the ladder's level 3 with the action that what still works allows.
 impl Controller for crate::supervisor::Supervisor {
+    fn cascade(&self) -> &AxisController {
+        self.controller()
+    }
+
     fn reset(&mut self, measurement: [f64; 4]) -> Result<()> {
         crate::supervisor::Supervisor::reset(self, measurement)
     }

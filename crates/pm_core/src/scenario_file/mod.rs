@@ -27,7 +27,7 @@ pub use convert_controller::{
 };
 pub use convert_model::{controller_model, plant_params, sensor_params};
 pub use merge::merge;
-pub use model_out::learned_members;
+pub use model_out::{learned_members, with_learned_model};
 pub use normalise::{check_value, defaults, normalise_table, RENAMED};
 pub use resolve::{normalise_trajectory, resolve_trajectory, trajectory_end, with_base};
 pub use toml_in::{parse_toml, parse_toml_bytes, read_toml};

@@ -45,3 +45,26 @@ pub fn learned_members(
     );
     d
 }
+
+/// The scenario `tree` (every key, as `ScenarioFile::tree`) with `[controller.model]` updated by the
+/// learned `members` (from [`learned_members`]) and no `base`: one self-contained scenario that runs the
+/// next run from the learned model wherever it is copied (`pm-axis simulate --save-model`,
+/// `pmx_runner_learned_toml`).
+pub fn with_learned_model(tree: &Value, members: &Value) -> Value {
+    let mut out = tree.clone();
+    out.remove("base");
+    let mut model = tree
+        .get("controller")
+        .and_then(|c| c.get("model"))
+        .cloned()
+        .unwrap_or_else(Value::table);
+    if let Value::Table(m) = members {
+        for (k, v) in m {
+            model.set(k, v.clone());
+        }
+    }
+    let mut controller = tree.get("controller").cloned().unwrap_or_else(Value::table);
+    controller.set("model", model);
+    out.set("controller", controller);
+    out
+}
