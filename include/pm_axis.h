@@ -353,7 +353,7 @@ typedef struct {
  */
 typedef struct {
   /**
-   * Set by the caller to `sizeof(pmx_runner_stats)`; on return the bytes filled.
+   * Set by the caller to `sizeof(pmx_runner_timing)`; on return the bytes filled.
    */
   size_t size;
   /**
@@ -400,7 +400,7 @@ typedef struct {
    * Samples the recording dropped.
    */
   uint64_t recording_dropped;
-} pmx_runner_stats;
+} pmx_runner_timing;
 
 /**
  * The supervisor's status (`pm_axis.Supervisor.status()`). Versioned: set `size = sizeof(pmx_supervisor_report)`
@@ -956,7 +956,7 @@ pmx_status pmx_runner_status(const pmx_runner *h, pmx_runner_report *out);
  * # Safety
  * `h` is NULL or a live runner; `out` is NULL or `out->size` writable bytes.
  */
-pmx_status pmx_runner_stats(const pmx_runner *h, pmx_runner_stats *out);
+pmx_status pmx_runner_stats(const pmx_runner *h, pmx_runner_timing *out);
 
 /**
  * Writes into `buf` the learned model of the runner's controller as one self-contained scenario TOML:

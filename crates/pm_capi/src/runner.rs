@@ -84,8 +84,8 @@ pub struct pmx_runner_report {
 /// Timing of the current or last run (`Runner.stats()`), microseconds: p50, p99 and max of each. Versioned.
 #[repr(C)]
 #[derive(Debug, Clone, Copy)]
-pub struct pmx_runner_stats {
-    /// Set by the caller to `sizeof(pmx_runner_stats)`; on return the bytes filled.
+pub struct pmx_runner_timing {
+    /// Set by the caller to `sizeof(pmx_runner_timing)`; on return the bytes filled.
     pub size: usize,
     /// Read time (p50, p99, max), us.
     pub read_us: [f64; 3],
@@ -442,7 +442,7 @@ pub unsafe extern "C" fn pmx_runner_status(
 #[no_mangle]
 pub unsafe extern "C" fn pmx_runner_stats(
     h: *const pmx_runner,
-    out: *mut pmx_runner_stats,
+    out: *mut pmx_runner_timing,
 ) -> pmx_status {
     // SAFETY: `h` is NULL or live (caller).
     let Some(r) = (unsafe { h.as_ref() }) else {
@@ -453,8 +453,8 @@ pub unsafe extern "C" fn pmx_runner_stats(
         let s = shared.status();
         let [read, compute, write, lateness, jitter] =
             shared.histograms().map(|h| quantiles_us(&h.histogram()));
-        let v = pmx_runner_stats {
-            size: std::mem::size_of::<pmx_runner_stats>(),
+        let v = pmx_runner_timing {
+            size: std::mem::size_of::<pmx_runner_timing>(),
             read_us: read,
             compute_us: compute,
             write_us: write,

@@ -98,9 +98,9 @@ fn the_supervisor_on_the_simulated_rig_records_the_commands_of_simulate() {
     assert_eq!(s, pmx_status::PMX_OK, "{e}");
     // SAFETY: live runner.
     assert_eq!(unsafe { pmx_runner_run(r, 2.0) }, pmx_status::PMX_OK);
-    let mut st = std::mem::MaybeUninit::<pmx_runner_stats>::zeroed();
+    let mut st = std::mem::MaybeUninit::<pmx_runner_timing>::zeroed();
     // SAFETY: `size` set below before the call; zeroed struct is valid.
-    unsafe { (*st.as_mut_ptr()).size = std::mem::size_of::<pmx_runner_stats>() };
+    unsafe { (*st.as_mut_ptr()).size = std::mem::size_of::<pmx_runner_timing>() };
     // SAFETY: live runner, writable struct of `size` bytes.
     assert_eq!(
         unsafe { pmx_runner_stats(r, st.as_mut_ptr()) },
