@@ -4,11 +4,14 @@
 // Threading: those of pm_axis.h. The const methods only read the handle (any number of threads may call
 // them at once); a non-const method (reset, step, set_state, ...) must not run beside any other call on
 // the same object: a monitoring thread that polls status() of an object that a real-time thread steps
-// takes the caller's lock (or reads a copy the stepping thread publishes).
+// takes the caller's lock (or reads a copy the stepping thread publishes). pmx::Runner publishes that
+// copy itself: its status() and timing() may be called from any thread while it runs, stop() also from a
+// signal handler.
 #ifndef PM_AXIS_HPP
 #define PM_AXIS_HPP
 
 #include <array>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <stdexcept>
@@ -67,6 +70,7 @@ struct FreeController { void operator()(pmx_controller* h) const noexcept { pmx_
 struct FreeSupervisor { void operator()(pmx_supervisor* h) const noexcept { pmx_supervisor_free(h); } };
 struct FreePlant { void operator()(pmx_plant* h) const noexcept { pmx_plant_free(h); } };
 struct FreeRig { void operator()(pmx_rig* h) const noexcept { pmx_rig_free(h); } };
+struct FreeRunner { void operator()(pmx_runner* h) const noexcept { pmx_runner_free(h); } };
 
 /// Throws Error unless the library's ABI (`pmx_abi_version()`) is this header's `PMX_ABI_VERSION`.
 inline void check_abi() {
@@ -238,6 +242,129 @@ public:
 private:
     detail::Handle<pmx_rig, detail::FreeRig> h_;
 };
+
+/// A driver in C++ (the plant side of the runner): derive and implement read() and write(), which the
+/// runner calls from its loop thread once per cycle each (the real-time rules of pmx_io in pm_axis.h).
+/// The object must outlive the Runner that uses it; the runner never deletes it.
+class Io {
+public:
+    virtual ~Io() = default;
+    /// The measurement now (NaN for a reading that did not come); a status other than PMX_OK ends the run
+    /// in the safe stop.
+    virtual pmx_status read(Measurement& m) noexcept = 0;
+    /// Applies the commands until the next write.
+    virtual pmx_status write(const Command& c) noexcept = 0;
+    /// True if the loop keeps to the wall clock (hardware).
+    virtual bool paced() const noexcept { return true; }
+    /// The period the driver requires, s (0: none).
+    virtual double period() const noexcept { return 0.0; }
+    /// The C view of this driver, for pmx_runner_new.
+    pmx_io c_io() noexcept {
+        pmx_io io{};
+        io.version = PMX_IO_VERSION;
+        io.paced = paced();
+        io.period = period();
+        io.user = this;
+        io.read = [](void* u, double* m) noexcept {
+            Measurement y{};
+            const pmx_status s = static_cast<Io*>(u)->read(y);
+            for (std::size_t i = 0; i < y.size(); ++i) m[i] = y[i];
+            return s;
+        };
+        io.write = [](void* u, const double* c) noexcept {
+            return static_cast<Io*>(u)->write(Command{c[0], c[1]});
+        };
+        io.close = nullptr;
+        return io;
+    }
+};
+
+/// The built-in driver of the simulated rig of `c` (pmx_io_sim_rig); give it to one Runner, which closes
+/// it. Throws Error on failure.
+inline pmx_io sim_rig_io(const Config& c, bool realtime) {
+    detail::check_abi();
+    pmx_io io{};
+    char err[detail::kErrLen] = {0};
+    const pmx_status s = pmx_io_sim_rig(c.get(), realtime, &io, err, sizeof err);
+    if (s != PMX_OK) throw Error(s, err);
+    return io;
+}
+
+/// The real-time runner (pmx_runner): a copy of a controller or a supervisor, a driver, a fixed period,
+/// the safe stop, the recording. Constructors throw Error; the rest returns a pmx_status.
+class Runner {
+public:
+    /// pmx_runner_options_init's defaults for `period` s.
+    static pmx_runner_options options(double period) noexcept {
+        pmx_runner_options o{};
+        pmx_runner_options_init(&o, period);
+        return o;
+    }
+    Runner(const Supervisor& s, const pmx_io& io, const pmx_runner_options& o)
+        : h_(make(nullptr, s.get(), io, o)) {}
+    Runner(const Controller& c, const pmx_io& io, const pmx_runner_options& o)
+        : h_(make(c.get(), nullptr, io, o)) {}
+    Runner(const Supervisor& s, Io& io, const pmx_runner_options& o) : Runner(s, io.c_io(), o) {}
+    Runner(const Controller& c, Io& io, const pmx_runner_options& o) : Runner(c, io.c_io(), o) {}
+    /// Runs for `seconds` (blocking); how it ended (pmx_runner_run).
+    pmx_status run(double seconds) noexcept { return pmx_runner_run(h_.get(), seconds); }
+    /// Starts in the background for `seconds` (INFINITY: until stop()).
+    pmx_status start(double seconds = INFINITY) noexcept { return pmx_runner_start(h_.get(), seconds); }
+    /// Asks for the safe stop: any thread, also a signal handler.
+    void stop() const noexcept { pmx_runner_stop(h_.get()); }
+    /// Waits for a started run; how it ended.
+    pmx_status wait() noexcept { return pmx_runner_wait(h_.get()); }
+    bool running() const noexcept { return pmx_runner_running(h_.get()); }
+    /// The loop's latest snapshot (any thread).
+    pmx_status status(pmx_runner_report& out) const noexcept {
+        out.size = sizeof out;
+        return pmx_runner_status(h_.get(), &out);
+    }
+    /// The timing of the current or last run (any thread).
+    pmx_status timing(pmx_runner_timing& out) const noexcept {
+        out.size = sizeof out;
+        return pmx_runner_stats(h_.get(), &out);
+    }
+    /// The learned model as a self-contained scenario TOML of `c` (between runs); throws Error.
+    std::string learned_toml(const Config& c) const {
+        std::size_t need = 0;
+        char probe[1] = {0};
+        pmx_status s = pmx_runner_learned_toml(h_.get(), c.get(), probe, sizeof probe, &need);
+        if (s == PMX_BUFFER_TOO_SMALL) {
+            std::string out(need, '\0');
+            s = pmx_runner_learned_toml(h_.get(), c.get(), out.data(), need + 1, &need);
+            if (s == PMX_OK) return out;
+        }
+        throw Error(s, detail::query_failed("pmx_runner_learned_toml", s));
+    }
+    std::string last_error() const { return detail::last_error(h_.get(), pmx_runner_last_error); }
+    pmx_runner* get() const noexcept { return h_.get(); }
+
+private:
+    static pmx_runner* make(const pmx_controller* c, const pmx_supervisor* s, const pmx_io& io,
+                            const pmx_runner_options& o) {
+        return detail::construct<pmx_runner>([&](pmx_runner** out, char* e, std::size_t n) {
+            return pmx_runner_new(c, s, &io, &o, out, e, n);
+        });
+    }
+    detail::Handle<pmx_runner, detail::FreeRunner> h_;
+};
+
+/// The reference (x_d, v_d, a_d, p_Md) a controller follows at `t` s; throws Error on a bad `t`.
+inline std::array<double, 4> reference(const Controller& c, double t) {
+    std::array<double, 4> r{};
+    const pmx_status s = pmx_controller_reference(c.get(), t, r.data());
+    if (s != PMX_OK) throw Error(s, detail::query_failed("pmx_controller_reference", s));
+    return r;
+}
+
+/// The reference the supervised cascade follows at `t` s; throws Error on a bad `t`.
+inline std::array<double, 4> reference(const Supervisor& sv, double t) {
+    std::array<double, 4> r{};
+    const pmx_status s = pmx_supervisor_reference(sv.get(), t, r.data());
+    if (s != PMX_OK) throw Error(s, detail::query_failed("pmx_supervisor_reference", s));
+    return r;
+}
 
 }  // namespace pmx
 
