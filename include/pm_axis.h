@@ -672,6 +672,22 @@ pmx_status pmx_controller_reference(const pmx_controller *h, double t, double *o
 pmx_status pmx_io_sim_rig(const pmx_config *c, bool realtime, pmx_io *out, char *err, size_t err_len);
 
 /**
+ * Fills `*out` with the built-in driver of a rig server (`pm-axis rig-server`, docs/udp.md) at
+ * `host:port`, connecting at once: hellos until a welcome comes, up to `timeout` s. In lockstep the
+ * loop is not paced; in real time a reading that does not come within the sample is NaN (the
+ * supervisor's sensor dropout) and 0.5 s without one ends the run. Give it to `pmx_runner_new` (which
+ * then closes it), or call `out->close(out->user)` yourself. Allocates.
+ *
+ * Returns `PMX_OK`, `PMX_INVALID_INPUT` (no server answered, a bad address or timeout: the message
+ * says which), `PMX_NULL_ARGUMENT`, `PMX_INTERNAL`.
+ *
+ * # Safety
+ * `host` is NULL or a NUL-terminated string; `out` is NULL or writable; `err` is NULL or `err_len`
+ * writable bytes.
+ */
+pmx_status pmx_io_udp(const char *host, uint16_t port, double timeout, pmx_io *out, char *err, size_t err_len);
+
+/**
  * Fills `*out` with what learning does in the controller (see `pmx_learning_report`: set `out->size`
  * first). Read-only; allocates nothing.
  *

@@ -9,7 +9,7 @@ from . import _core, campaign, lukes
 from ._core import Nmpc, desired_pressures
 from .errors import InvalidInput, PmAxisError, SolverError
 from .plant import Plant
-from .runner import CallbackIO, Runner, SimIO
+from .runner import CallbackIO, RigServer, Runner, SimIO, UdpIO
 from .scenario import BUILTIN_NAMES, Scenario
 from .simulation import AxisController, SimResult, simulate
 from .supervisor import Supervisor
@@ -25,6 +25,7 @@ __all__ = [
     "Nmpc",
     "Plant",
     "PmAxisError",
+    "RigServer",
     "Runner",
     "Scenario",
     "SimIO",
@@ -32,6 +33,7 @@ __all__ = [
     "SolverError",
     "Supervisor",
     "Trajectory",
+    "UdpIO",
     "campaign",
     "lukes",
     "simulate",

@@ -44,6 +44,8 @@ __all__ = [
     "Runner",
     "SimIO",
     "CallbackIO",
+    "UdpIO",
+    "RigServer",
     "normalise_scenario",
     "scenario_file",
     "normalise_table",
@@ -398,11 +400,28 @@ class CallbackIO:
     def __new__(cls, read: Any, write: Any) -> CallbackIO: ...
 
 @disjoint_base
+class UdpIO:
+    def __new__(cls, host: str, port: int, timeout: float = 2.0) -> UdpIO: ...
+    @property
+    def lockstep(self) -> bool: ...
+    @property
+    def period(self) -> float: ...
+
+@disjoint_base
+class RigServer:
+    def __new__(
+        cls, scenario: dict[str, Any], host: str = "127.0.0.1", port: int = 0, lockstep: bool = False
+    ) -> RigServer: ...
+    @property
+    def port(self) -> int: ...
+    def serve(self, token: CancelToken) -> dict[str, int]: ...
+
+@disjoint_base
 class Runner:
     def __new__(
         cls,
         controller: AxisController | Supervisor,
-        io: SimIO | CallbackIO,
+        io: SimIO | CallbackIO | UdpIO,
         period: float,
         *,
         wait: str = "spin",

@@ -4,8 +4,9 @@ absolute deadlines, in a Rust thread without the GIL, with timing statistics lik
 IO: `SimIO(scenario, realtime=False)` puts the scenario's simulated plant and sensors in the loop (paced to
 the wall clock with ``realtime=True``; unpaced it reproduces `simulate` sample for sample);
 `CallbackIO(read, write)` wraps a Python driver of real hardware (the loop then takes the GIL twice per
-cycle, for the two calls, so other Python threads add to its latency). ``stop()``, an exception in the IO,
-a controller error and Ctrl-C all end with both valves closed. See docs/runner.md.
+cycle, for the two calls, so other Python threads add to its latency); `UdpIO(host, port)` drives a rig
+server in another process (`RigServer`, `pm-axis rig-server`; docs/udp.md) without the GIL. ``stop()``, an
+exception in the IO, a controller error and Ctrl-C all end with both valves closed. See docs/runner.md.
 
 ``Runner(..., record="run.mcap")`` records every cycle of the run into an MCAP file (docs/recording.md): the
 loop pushes each cycle into a preallocated lock-free ring, a writer thread outside the loop writes the file.
@@ -22,7 +23,7 @@ from . import _core
 from .errors import InvalidInput
 from .scenario import Scenario, as_scenario
 
-__all__ = ["CallbackIO", "Runner", "SimIO", "stats_table"]
+__all__ = ["CallbackIO", "RigServer", "Runner", "SimIO", "UdpIO", "stats_table"]
 
 
 def _scenario_of(controller: object, io: object) -> Scenario:
@@ -53,7 +54,7 @@ class Runner(_core.Runner):
     def __new__(
         cls,
         controller: _core.AxisController | _core.Supervisor,
-        io: _core.SimIO | _core.CallbackIO,
+        io: _core.SimIO | _core.CallbackIO | _core.UdpIO,
         period: float,
         *,
         wait: str = "spin",
@@ -106,6 +107,44 @@ class CallbackIO(_core.CallbackIO):
         return cast("CallbackIO", super().__new__(cls, read, write))
 
     def __init__(self, read: Callable[[], Sequence[float]], write: Callable[[float, float], object]) -> None:
+        pass
+
+
+class UdpIO(_core.UdpIO):
+    """The runner's driver of a rig server at ``host:port`` (docs/udp.md): connects at once (a hello answered
+    within ``timeout`` s, else `InvalidInput`). In lockstep the loop is unpaced and reproduces `SimIO`; in
+    real time a reading that does not come within the sample is NaN (the supervisor's sensor dropout), and
+    0.5 s without one ends the run in the safe stop. One Runner takes it."""
+
+    def __new__(cls, host: str, port: int, timeout: float = 2.0) -> UdpIO:
+        return cast("UdpIO", super().__new__(cls, str(host), int(port), float(timeout)))
+
+    def __init__(self, host: str, port: int, timeout: float = 2.0) -> None:
+        pass
+
+
+class RigServer(_core.RigServer):
+    """A scenario's simulated rig (truth plant, sensors, faults) served over UDP on ``host:port`` (port 0: a
+    free one, see ``port``): in real time on its own clock, or in ``lockstep``, one sample per command.
+    ``serve(token)`` blocks until the `CancelToken` is cancelled and returns what the server saw."""
+
+    def __new__(
+        cls,
+        scenario: Scenario | str | dict[str, Any] | None = None,
+        host: str = "127.0.0.1",
+        port: int = 0,
+        lockstep: bool = False,
+    ) -> RigServer:
+        sc = as_scenario(scenario)
+        return cast("RigServer", super().__new__(cls, sc.resolved(), str(host), int(port), bool(lockstep)))
+
+    def __init__(
+        self,
+        scenario: Scenario | str | dict[str, Any] | None = None,
+        host: str = "127.0.0.1",
+        port: int = 0,
+        lockstep: bool = False,
+    ) -> None:
         pass
 
 

@@ -11,7 +11,7 @@
 use crate::config::pmx_config;
 use crate::controller::config_ref;
 use crate::ffi::{catch, null, write_text, Failure, LastError};
-use crate::ffi::{PMX_INVALID_INPUT, PMX_NULL_ARGUMENT, PMX_OK};
+use crate::ffi::{PMX_INVALID_INPUT, PMX_OK};
 use crate::pmx_status;
 use pm_core::runner::{Io, SimIo};
 use pm_core::trajectory::Reference;
@@ -198,9 +198,107 @@ pub unsafe extern "C" fn pmx_io_sim_rig(
             close: Some(sim_close),
         })
     });
+    // SAFETY: forwarded from the caller's guarantees.
+    unsafe { fill(made, out, err, err_len) }
+}
+
+unsafe extern "C" fn udp_read(user: *mut c_void, m: *mut f64) -> pmx_status {
+    let r = catch(|| {
+        // SAFETY: `user` is the Box<UdpIo> of `pmx_io_udp`, used by the loop thread only.
+        let io = unsafe { &mut *user.cast::<pm_net::UdpIo>() };
+        let y = io.read()?;
+        // SAFETY: `m` has 4 writable doubles (the runner's).
+        unsafe { std::ptr::copy_nonoverlapping(y.as_ptr(), m, 4) };
+        Ok(())
+    });
+    r.map_or_else(|Failure(s, _)| s, |()| PMX_OK)
+}
+
+unsafe extern "C" fn udp_write(user: *mut c_void, c: *const f64) -> pmx_status {
+    let r = catch(|| {
+        // SAFETY: as in `udp_read`; `c` has 2 readable doubles (the runner's).
+        let (io, cmd) = unsafe { (&mut *user.cast::<pm_net::UdpIo>(), [*c, *c.add(1)]) };
+        Ok(io.write(cmd)?)
+    });
+    r.map_or_else(|Failure(s, _)| s, |()| PMX_OK)
+}
+
+unsafe extern "C" fn udp_close(user: *mut c_void) {
+    // SAFETY: `user` is the Box<UdpIo> of `pmx_io_udp`, closed once.
+    drop(unsafe { Box::from_raw(user.cast::<pm_net::UdpIo>()) });
+}
+
+/// Fills `*out` with the built-in driver of a rig server (`pm-axis rig-server`, docs/udp.md) at
+/// `host:port`, connecting at once: hellos until a welcome comes, up to `timeout` s. In lockstep the
+/// loop is not paced; in real time a reading that does not come within the sample is NaN (the
+/// supervisor's sensor dropout) and 0.5 s without one ends the run. Give it to `pmx_runner_new` (which
+/// then closes it), or call `out->close(out->user)` yourself. Allocates.
+///
+/// Returns `PMX_OK`, `PMX_INVALID_INPUT` (no server answered, a bad address or timeout: the message
+/// says which), `PMX_NULL_ARGUMENT`, `PMX_INTERNAL`.
+///
+/// # Safety
+/// `host` is NULL or a NUL-terminated string; `out` is NULL or writable; `err` is NULL or `err_len`
+/// writable bytes.
+#[no_mangle]
+pub unsafe extern "C" fn pmx_io_udp(
+    host: *const c_char,
+    port: u16,
+    timeout: f64,
+    out: *mut pmx_io,
+    err: *mut c_char,
+    err_len: usize,
+) -> pmx_status {
+    let made = catch(|| {
+        if host.is_null() || out.is_null() {
+            return Err(null("host, out: must not be NULL"));
+        }
+        if !(timeout.is_finite() && timeout > 0.0) {
+            return Err(Failure(
+                PMX_INVALID_INPUT,
+                LastError::Static("timeout: must be > 0 s"),
+            ));
+        }
+        // SAFETY: `host` is a NUL-terminated string (caller).
+        let host = unsafe { std::ffi::CStr::from_ptr(host) }
+            .to_str()
+            .map_err(|_| Failure(PMX_INVALID_INPUT, LastError::Static("host: must be UTF-8")))?;
+        let addr = format!("{host}:{port}");
+        let udp = pm_net::UdpIo::connect(&addr, std::time::Duration::from_secs_f64(timeout))
+            .map_err(|e| {
+                Failure(
+                    PMX_INVALID_INPUT,
+                    LastError::Text(format!("udp://{addr}: {e}")),
+                )
+            })?;
+        Ok(pmx_io {
+            version: PMX_IO_VERSION,
+            paced: udp.paced(),
+            period: udp.period().unwrap_or(0.0),
+            user: Box::into_raw(Box::new(udp)).cast(),
+            read: Some(udp_read),
+            write: Some(udp_write),
+            close: Some(udp_close),
+        })
+    });
+    // SAFETY: forwarded from the caller's guarantees.
+    unsafe { fill(made, out, err, err_len) }
+}
+
+/// Writes a made driver into `*out` and the message into `err`.
+///
+/// # Safety
+/// `out` is NULL or writable (it is not NULL when `made` is Ok); `err` is NULL or `err_len` writable
+/// bytes.
+unsafe fn fill(
+    made: Result<pmx_io, Failure>,
+    out: *mut pmx_io,
+    err: *mut c_char,
+    err_len: usize,
+) -> pmx_status {
     match made {
         Ok(io) => {
-            // SAFETY: `out` is not NULL and writable (checked; caller); `err` as the caller guarantees.
+            // SAFETY: `out` is not NULL and writable (checked by the maker; caller).
             unsafe {
                 *out = io;
                 write_text(&"", err, err_len);
@@ -210,11 +308,7 @@ pub unsafe extern "C" fn pmx_io_sim_rig(
         Err(Failure(s, e)) => {
             // SAFETY: `err` is NULL or `err_len` writable bytes (caller).
             unsafe { write_text(&e, err, err_len) };
-            if s == PMX_OK {
-                PMX_NULL_ARGUMENT
-            } else {
-                s
-            }
+            s
         }
     }
 }

@@ -130,5 +130,13 @@ pub fn io_of(io: &Bound<'_, PyAny>, error: &ErrorSlot) -> PyResult<Box<dyn Io>> 
             error: error.clone(),
         }));
     }
-    Err(invalid("Runner: io must be a SimIO or a CallbackIO"))
+    if let Ok(u) = io.cast::<crate::udp::PyUdpIo>() {
+        let taken = u.get().inner.lock().ok().and_then(|mut g| g.take());
+        return taken
+            .map(|u| Box::new(u) as Box<dyn Io>)
+            .ok_or_else(|| invalid("Runner: this UdpIO is another Runner's (make a new UdpIO)"));
+    }
+    Err(invalid(
+        "Runner: io must be a SimIO, a CallbackIO or a UdpIO",
+    ))
 }

@@ -20,6 +20,7 @@ mod sim_rig;
 mod step_info;
 mod supervisor;
 mod trajectory;
+mod udp;
 mod value;
 
 use pyo3::prelude::*;
@@ -63,6 +64,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<runner::PyRunner>()?;
     m.add_class::<io::PySimIo>()?;
     m.add_class::<io::PyCallbackIo>()?;
+    m.add_class::<udp::PyUdpIo>()?;
+    m.add_class::<udp::PyRigServer>()?;
     m.add_function(wrap_pyfunction!(scenario_file::normalise_scenario, m)?)?;
     m.add_function(wrap_pyfunction!(scenario_file::scenario_toml, m)?)?;
     m.add_function(wrap_pyfunction!(scenario_file::with_learned_model, m)?)?;

@@ -9,7 +9,7 @@ import sys
 from collections.abc import Callable
 from typing import Any, TypeVar
 
-from .common import SCENARIO_HELP, add_command, bounded_float, bounded_int, dump, load_scenario, progress
+from .common import SCENARIO_HELP, CliError, add_command, bounded_float, bounded_int, dump, load_scenario, progress
 
 __all__ = ["RUN_SECONDS", "add_parser", "cmd_run"]
 
@@ -37,6 +37,13 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
     )
     rn.add_argument("scenario", help=SCENARIO_HELP)
     rn.add_argument("--realtime", action="store_true", help="keep to the wall clock (default: as fast as possible)")
+    rn.add_argument(
+        "--io",
+        default="sim",
+        metavar="IO",
+        help="the plant side: sim (the scenario's simulated rig, default) or udp://HOST:PORT (a pm-axis rig-server; "
+        "docs/udp.md)",
+    )
     rn.add_argument(
         "--seconds",
         type=bounded_float(lo, hi, "s"),
@@ -95,12 +102,27 @@ def _warning_lines(call: Callable[[], T]) -> T:
     return out
 
 
+def _io(spec: str, sc: Any, realtime: bool) -> Any:
+    """The IO of ``--io``: the scenario's simulated rig, or the driver of a rig server at udp://HOST:PORT."""
+    from ..runner import SimIO, UdpIO
+
+    if spec == "sim":
+        return SimIO(sc, realtime=realtime)
+    if spec.startswith("udp://"):
+        host, sep, port = spec.removeprefix("udp://").rpartition(":")
+        if sep and host and port.isdigit() and 0 < int(port) < 65536:
+            if realtime:
+                raise CliError("--realtime: a rig server keeps its own time (start it without --lockstep)")
+            return UdpIO(host.strip("[]"), int(port))
+    raise CliError(f"--io: must be sim or udp://HOST:PORT, got {spec!r}")
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     """The scenario's controller against its simulated plant in the real-time runner: live status on a
     terminal, then the timing table. Ctrl-C stops the loop with the valves closed (exit code 130)."""
     import time
 
-    from ..runner import Runner, SimIO, stats_table
+    from ..runner import Runner, stats_table
     from ..simulation import AxisController
     from ..supervisor import Supervisor
 
@@ -108,7 +130,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     ctrl: AxisController | Supervisor = Supervisor(sc) if sc["supervisor"]["enabled"] else AxisController(sc)
     runner = Runner(
         ctrl,
-        SimIO(sc, realtime=args.realtime),
+        _io(args.io, sc, args.realtime),
         ctrl.inner_sample_time,
         wait=args.wait,
         spin=args.spin * 1e-6,
@@ -121,6 +143,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     try:
         if not args.quiet:
             pace = "real time" if args.realtime else "as fast as possible"
+            if args.io != "sim":
+                pace = f"the rig at {args.io}"
             progress(
                 f"running {sc.name} for {args.seconds:g} s ({pace}, period {ctrl.inner_sample_time * 1e3:g} ms) ..."
             )
