@@ -1,7 +1,8 @@
 """The runner from C and C++ (``examples/c/runner.c``, ``examples/cpp/runner.cpp``, built against the C package
 and run by `.ci/run`, which points ``PMX_C_RUNS`` at their output): the C runner's recording holds, sample for
 sample, every topic the Python `Runner` records on the same scenario (unpaced on the simulated rig), with the
-scenario text, the program's metadata and the runner's counters; the learned models both programs saved are
+scenario text, the program's metadata and the runner's counters, and the same run against `pm-axis rig-server
+--lockstep` in another process over UDP records the same; the learned models both programs saved are
 scenarios of their own that run. Without ``PMX_C_RUNS`` these tests are skipped, except under ``CI=true``."""
 
 from __future__ import annotations
@@ -44,6 +45,19 @@ def test_the_c_runner_records_what_the_python_runner_records(tmp_path: Path) -> 
     for topic in TOPICS:
         for name, col in py.columns[f"/pm_axis/{topic}"].items():
             got = c.column(topic, name)
+            if isinstance(col, np.ndarray) and col.dtype.kind == "f":
+                np.testing.assert_array_equal(got, col, err_msg=f"{topic}.{name}")
+            else:
+                assert list(got) == list(col), f"{topic}.{name}"
+
+
+def test_the_c_runner_over_udp_records_what_it_records_in_process() -> None:
+    local = recording.read(_runs() / "runner-plain.mcap")
+    udp = recording.read(_runs() / "runner-udp.mcap")
+    assert udp.runner is not None and udp.runner["cycles"] == 3000 and not udp.runner["paced"]
+    for topic in ("measurement", "command", "reference", "supervisor", "learning"):
+        for name, col in local.columns[f"/pm_axis/{topic}"].items():
+            got = udp.column(topic, name)
             if isinstance(col, np.ndarray) and col.dtype.kind == "f":
                 np.testing.assert_array_equal(got, col, err_msg=f"{topic}.{name}")
             else:

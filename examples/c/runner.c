@@ -2,8 +2,9 @@
  * when allowed, the safe stop on Ctrl-C) against a pmx_io driver, here the built-in simulated rig; the
  * run recorded to MCAP (the same topics as `pm-axis run --record`), the program's own tracking error
  * logged from the runner's status and the controller's reference, the learned model saved as a scenario.
+ * With --udp HOST:PORT the driver is the rig of a `pm-axis rig-server` in another process (docs/udp.md).
  *
- * Usage: runner [--realtime] [--seconds S] [--record FILE.mcap] [--save-model FILE.toml]
+ * Usage: runner [--realtime | --udp HOST:PORT] [--seconds S] [--record FILE.mcap] [--save-model FILE.toml]
  * Unpaced (the default) the loop runs as fast as the rig allows and reproduces `pm-axis simulate`;
  * with --realtime it keeps to the wall clock and the program polls the status every 50 ms. */
 #define _POSIX_C_SOURCE 199309L /* nanosleep, sigaction */
@@ -39,7 +40,7 @@ static int fail(const char *what, const char *msg) {
 int main(int argc, char **argv) {
     int realtime = 0;
     double seconds = 3.0;
-    const char *record = NULL, *save_model = NULL;
+    const char *record = NULL, *save_model = NULL, *udp = NULL;
     for (int i = 1; i < argc; i++) {
         if (strcmp(argv[i], "--realtime") == 0) {
             realtime = 1;
@@ -47,10 +48,13 @@ int main(int argc, char **argv) {
             seconds = atof(argv[++i]);
         } else if (strcmp(argv[i], "--record") == 0 && i + 1 < argc) {
             record = argv[++i];
+        } else if (strcmp(argv[i], "--udp") == 0 && i + 1 < argc) {
+            udp = argv[++i];
         } else if (strcmp(argv[i], "--save-model") == 0 && i + 1 < argc) {
             save_model = argv[++i];
         } else {
-            fprintf(stderr, "usage: runner [--realtime] [--seconds S] [--record FILE.mcap] [--save-model FILE.toml]\n");
+            fprintf(stderr, "usage: runner [--realtime | --udp HOST:PORT] [--seconds S] [--record FILE.mcap] "
+                            "[--save-model FILE.toml]\n");
             return 2;
         }
     }
@@ -62,7 +66,17 @@ int main(int argc, char **argv) {
     if (pmx_supervisor_new(cfg, &sup, err, sizeof err) != PMX_OK) return fail("supervisor", err);
 
     pmx_io io;
-    if (pmx_io_sim_rig(cfg, realtime != 0, &io, err, sizeof err) != PMX_OK) return fail("driver", err);
+    if (udp) {
+        char host[256];
+        const char *colon = strrchr(udp, ':');
+        const size_t n = colon ? (size_t)(colon - udp) : 0;
+        if (!colon || n == 0 || n >= sizeof host) return fail("--udp", "must be HOST:PORT");
+        memcpy(host, udp, n);
+        host[n] = '\0';
+        if (pmx_io_udp(host, (uint16_t)atoi(colon + 1), 2.0, &io, err, sizeof err) != PMX_OK) return fail("driver", err);
+    } else if (pmx_io_sim_rig(cfg, realtime != 0, &io, err, sizeof err) != PMX_OK) {
+        return fail("driver", err);
+    }
     pmx_runner_options opt;
     pmx_runner_options_init(&opt, pmx_config_inner_sample_time(cfg));
     opt.record_path = record;
@@ -96,6 +110,8 @@ int main(int argc, char **argv) {
     const struct timespec poll = {0, 50 * 1000 * 1000};
     while (pmx_runner_running(run)) {
         pmx_runner_report st;
+        memset(&st, 0, sizeof st);
+        st.size = sizeof st; /* versioned: the library fills what this header knows */
         double ref[4];
         if (pmx_runner_status(run, &st) == PMX_OK && st.cycles > 0 &&
             pmx_supervisor_reference(sup, st.t, ref) == PMX_OK) {
@@ -114,6 +130,8 @@ int main(int argc, char **argv) {
         fprintf(stderr, "runner: the run ended with status %d: %s\n", (int)end, err);
     }
     pmx_runner_timing tm;
+    memset(&tm, 0, sizeof tm);
+    tm.size = sizeof tm;
     pmx_runner_stats(run, &tm);
     printf("cycles %llu, overruns %llu, compute p99 %.1f us, %s\n", (unsigned long long)tm.cycles,
            (unsigned long long)tm.overruns, tm.compute_us[1], tm.fifo ? "SCHED_FIFO" : "default policy");

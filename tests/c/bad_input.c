@@ -316,6 +316,12 @@ int main(void) {
         EXPECT(pmx_io_sim_rig(c, false, NULL, err, sizeof err) == PMX_NULL_ARGUMENT);
         EXPECT(pmx_io_sim_rig(c, false, &sim, err, sizeof err) == PMX_OK && sim.version == PMX_IO_VERSION);
         sim.close(sim.user);
+        pmx_io udp;
+        EXPECT(pmx_io_udp(NULL, 5005, 1.0, &udp, err, sizeof err) == PMX_NULL_ARGUMENT);
+        EXPECT(pmx_io_udp("127.0.0.1", 5005, 1.0, NULL, err, sizeof err) == PMX_NULL_ARGUMENT);
+        EXPECT(pmx_io_udp("127.0.0.1", 5005, NAN, &udp, err, sizeof err) == PMX_INVALID_INPUT && contains(err, "timeout"));
+        EXPECT(pmx_io_udp("no such host", 5005, 0.1, &udp, err, sizeof err) == PMX_INVALID_INPUT);
+        EXPECT(pmx_io_udp("127.0.0.1", 9, 0.2, &udp, err, sizeof err) == PMX_INVALID_INPUT && contains(err, "no rig server"));
         double ref[4];
         EXPECT(pmx_controller_reference(NULL, 0.0, ref) == PMX_NULL_ARGUMENT);
         EXPECT(pmx_controller_reference(ct, NAN, ref) == PMX_INVALID_INPUT);

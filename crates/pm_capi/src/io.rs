@@ -134,10 +134,10 @@ impl Drop for CIo {
     }
 }
 
-unsafe extern "C" fn sim_read(user: *mut c_void, m: *mut f64) -> pmx_status {
+unsafe extern "C" fn boxed_read<T: Io>(user: *mut c_void, m: *mut f64) -> pmx_status {
     let r = catch(|| {
-        // SAFETY: `user` is the Box<SimIo> of `pmx_io_sim_rig`, used by the loop thread only.
-        let io = unsafe { &mut *user.cast::<SimIo>() };
+        // SAFETY: `user` is the Box<T> of `boxed`, used by the loop thread only.
+        let io = unsafe { &mut *user.cast::<T>() };
         let y = io.read()?;
         // SAFETY: `m` has 4 writable doubles (the runner's).
         unsafe { std::ptr::copy_nonoverlapping(y.as_ptr(), m, 4) };
@@ -146,18 +146,31 @@ unsafe extern "C" fn sim_read(user: *mut c_void, m: *mut f64) -> pmx_status {
     r.map_or_else(|Failure(s, _)| s, |()| PMX_OK)
 }
 
-unsafe extern "C" fn sim_write(user: *mut c_void, c: *const f64) -> pmx_status {
+unsafe extern "C" fn boxed_write<T: Io>(user: *mut c_void, c: *const f64) -> pmx_status {
     let r = catch(|| {
-        // SAFETY: as in `sim_read`; `c` has 2 readable doubles (the runner's).
-        let (io, cmd) = unsafe { (&mut *user.cast::<SimIo>(), [*c, *c.add(1)]) };
+        // SAFETY: as in `boxed_read`; `c` has 2 readable doubles (the runner's).
+        let (io, cmd) = unsafe { (&mut *user.cast::<T>(), [*c, *c.add(1)]) };
         Ok(io.write(cmd)?)
     });
     r.map_or_else(|Failure(s, _)| s, |()| PMX_OK)
 }
 
-unsafe extern "C" fn sim_close(user: *mut c_void) {
-    // SAFETY: `user` is the Box<SimIo> of `pmx_io_sim_rig`, closed once.
-    drop(unsafe { Box::from_raw(user.cast::<SimIo>()) });
+unsafe extern "C" fn boxed_close<T>(user: *mut c_void) {
+    // SAFETY: `user` is the Box<T> of `boxed`, closed once.
+    drop(unsafe { Box::from_raw(user.cast::<T>()) });
+}
+
+/// A built-in driver as a `pmx_io`: the core IO boxed behind the user pointer.
+fn boxed<T: Io + 'static>(io: T) -> pmx_io {
+    pmx_io {
+        version: PMX_IO_VERSION,
+        paced: io.paced(),
+        period: io.period().unwrap_or(0.0),
+        user: Box::into_raw(Box::new(io)).cast(),
+        read: Some(boxed_read::<T>),
+        write: Some(boxed_write::<T>),
+        close: Some(boxed_close::<T>),
+    }
 }
 
 /// Fills `*out` with the built-in driver of the simulated rig of the scenario `c` (truth plant, measuring
@@ -187,45 +200,10 @@ pub unsafe extern "C" fn pmx_io_sim_rig(
         }
         let cfg = &c.file.sim;
         let r = Reference::from_moves(c.file.moves.clone(), cfg.controller.inner_sample_time)?;
-        let sim = SimIo::new(cfg, &r, realtime)?;
-        Ok(pmx_io {
-            version: PMX_IO_VERSION,
-            paced: realtime,
-            period: sim.period().unwrap_or(0.0),
-            user: Box::into_raw(Box::new(sim)).cast(),
-            read: Some(sim_read),
-            write: Some(sim_write),
-            close: Some(sim_close),
-        })
+        Ok(boxed(SimIo::new(cfg, &r, realtime)?))
     });
     // SAFETY: forwarded from the caller's guarantees.
     unsafe { fill(made, out, err, err_len) }
-}
-
-unsafe extern "C" fn udp_read(user: *mut c_void, m: *mut f64) -> pmx_status {
-    let r = catch(|| {
-        // SAFETY: `user` is the Box<UdpIo> of `pmx_io_udp`, used by the loop thread only.
-        let io = unsafe { &mut *user.cast::<pm_net::UdpIo>() };
-        let y = io.read()?;
-        // SAFETY: `m` has 4 writable doubles (the runner's).
-        unsafe { std::ptr::copy_nonoverlapping(y.as_ptr(), m, 4) };
-        Ok(())
-    });
-    r.map_or_else(|Failure(s, _)| s, |()| PMX_OK)
-}
-
-unsafe extern "C" fn udp_write(user: *mut c_void, c: *const f64) -> pmx_status {
-    let r = catch(|| {
-        // SAFETY: as in `udp_read`; `c` has 2 readable doubles (the runner's).
-        let (io, cmd) = unsafe { (&mut *user.cast::<pm_net::UdpIo>(), [*c, *c.add(1)]) };
-        Ok(io.write(cmd)?)
-    });
-    r.map_or_else(|Failure(s, _)| s, |()| PMX_OK)
-}
-
-unsafe extern "C" fn udp_close(user: *mut c_void) {
-    // SAFETY: `user` is the Box<UdpIo> of `pmx_io_udp`, closed once.
-    drop(unsafe { Box::from_raw(user.cast::<pm_net::UdpIo>()) });
 }
 
 /// Fills `*out` with the built-in driver of a rig server (`pm-axis rig-server`, docs/udp.md) at
@@ -271,15 +249,7 @@ pub unsafe extern "C" fn pmx_io_udp(
                     LastError::Text(format!("udp://{addr}: {e}")),
                 )
             })?;
-        Ok(pmx_io {
-            version: PMX_IO_VERSION,
-            paced: udp.paced(),
-            period: udp.period().unwrap_or(0.0),
-            user: Box::into_raw(Box::new(udp)).cast(),
-            read: Some(udp_read),
-            write: Some(udp_write),
-            close: Some(udp_close),
-        })
+        Ok(boxed(udp))
     });
     // SAFETY: forwarded from the caller's guarantees.
     unsafe { fill(made, out, err, err_len) }
