@@ -23,3 +23,6 @@ add_executable(runner c/runner.c)
 target_link_libraries(runner PRIVATE pm_axis::pm_axis m)
 add_executable(runner_cpp cpp/runner.cpp)
 target_link_libraries(runner_cpp PRIVATE pm_axis::pm_axis)
+# A runner driver as a shared library for pm_axis.NativeIO (examples/driver/sim_driver.c).
+add_library(pmx_driver_sim SHARED driver/sim_driver.c)
+target_link_libraries(pmx_driver_sim PRIVATE pm_axis::pm_axis)

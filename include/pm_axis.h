@@ -44,11 +44,6 @@
 #define PMX_COMMAND_LEN 2
 
 /**
- * The version of `pmx_io` this header describes (`pmx_io.version`).
- */
-#define PMX_IO_VERSION 1
-
-/**
  * `pmx_runner_options.wait`: sleep to each deadline.
  */
 #define PMX_WAIT_SLEEP 0
@@ -62,6 +57,11 @@
  * The number of the supervisor's reason codes (`counts` of `pmx_supervisor_report`).
  */
 #define PMX_REASON_COUNT 18
+
+/**
+ * The version of `pmx_io` this header describes (`pmx_io.version`).
+ */
+#define PMX_IO_VERSION 1
 
 /**
  * The result of a call.
@@ -128,9 +128,10 @@ typedef struct pmx_runner pmx_runner;
 typedef struct pmx_supervisor pmx_supervisor;
 
 /**
- * An IO driver: the plant side of the runner's loop (see the module rules). Fill every field; the
- * runner copies the struct and owns the driver from `pmx_runner_new` on (it calls `close` when it is
- * freed; if `pmx_runner_new` fails, the driver stays the caller's).
+ * An IO driver: the plant side of the runner's loop (see the rules in docs/c_api.md). Fill every
+ * field; the runner copies the struct and owns the driver from `pmx_runner_new` on (it calls `close`
+ * when it is freed; if `pmx_runner_new` fails, the driver stays the caller's). The callbacks return
+ * `PMX_OK` (0) or another `pmx_status`.
  */
 typedef struct {
   /**
@@ -152,12 +153,12 @@ typedef struct {
   /**
    * Reads the measurement `(x_S, v_S, p_l, p_r)` into `measurement` (4 doubles). Required.
    */
-  pmx_status (*read)(void *user, double *measurement);
+  int32_t (*read)(void *user, double *measurement);
   /**
    * Applies the spool commands `(s_l, s_r)` (2 doubles, each in [-1, 1]) until the next write.
    * Required.
    */
-  pmx_status (*write)(void *user, const double *command);
+  int32_t (*write)(void *user, const double *command);
   /**
    * Releases the driver (called once, by `pmx_runner_free`). Optional (NULL: nothing to release).
    */

@@ -265,14 +265,14 @@ public:
         io.paced = paced();
         io.period = period();
         io.user = this;
-        io.read = [](void* u, double* m) noexcept {
+        io.read = [](void* u, double* m) noexcept -> std::int32_t {
             Measurement y{};
             const pmx_status s = static_cast<Io*>(u)->read(y);
             for (std::size_t i = 0; i < y.size(); ++i) m[i] = y[i];
-            return s;
+            return static_cast<std::int32_t>(s);
         };
-        io.write = [](void* u, const double* c) noexcept {
-            return static_cast<Io*>(u)->write(Command{c[0], c[1]});
+        io.write = [](void* u, const double* c) noexcept -> std::int32_t {
+            return static_cast<std::int32_t>(static_cast<Io*>(u)->write(Command{c[0], c[1]}));
         };
         io.close = nullptr;
         return io;
@@ -286,6 +286,17 @@ inline pmx_io sim_rig_io(const Config& c, bool realtime) {
     pmx_io io{};
     char err[detail::kErrLen] = {0};
     const pmx_status s = pmx_io_sim_rig(c.get(), realtime, &io, err, sizeof err);
+    if (s != PMX_OK) throw Error(s, err);
+    return io;
+}
+
+/// The built-in driver of a rig server at `host:port` (pmx_io_udp, docs/udp.md), connected within
+/// `timeout` s; give it to one Runner, which closes it. Throws Error when no server answers.
+inline pmx_io udp_io(const std::string& host, std::uint16_t port, double timeout = 2.0) {
+    detail::check_abi();
+    pmx_io io{};
+    char err[detail::kErrLen] = {0};
+    const pmx_status s = pmx_io_udp(host.c_str(), port, timeout, &io, err, sizeof err);
     if (s != PMX_OK) throw Error(s, err);
     return io;
 }

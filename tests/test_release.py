@@ -122,6 +122,7 @@ def test_the_c_package_has_headers_libraries_package_files_examples_and_licence(
         "share/pm_axis/examples/cpp/closed_loop.cpp",
         "share/pm_axis/examples/c/runner.c",
         "share/pm_axis/examples/cpp/runner.cpp",
+        "share/pm_axis/examples/driver/sim_driver.c",
         "LICENSE",
     }
     assert names == want, (sorted(names - want), sorted(want - names))

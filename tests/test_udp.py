@@ -37,7 +37,9 @@ def _server(scenario: str, *args: str) -> tuple[subprocess.Popen[str], int]:
     p = subprocess.Popen([_exe(), "rig-server", scenario, "--port", "0", *args], stdout=subprocess.PIPE, text=True)
     assert p.stdout is not None
     line = p.stdout.readline()
-    assert line.startswith("serving ") and " on udp://127.0.0.1:" in line, line
+    if not (line.startswith("serving ") and " on udp://127.0.0.1:" in line):
+        p.kill()
+        pytest.fail(f"the rig server did not start: {line!r}")
     return p, int(line.split(":")[2].split()[0])
 
 

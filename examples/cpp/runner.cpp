@@ -1,7 +1,8 @@
 // The whole loop from C++: pmx::Runner with the supervisor and a driver of your own, a pmx::Io subclass
 // (here one that drives the simulated rig through pmx::Rig: put your DAQ's read and write in its place).
 // Records the run, logs the tracking error from the runner's status and the reference, saves the learned
-// model. Usage: runner_cpp [--realtime] [--seconds S] [--record FILE.mcap] [--save-model FILE.toml]
+// model; with --udp HOST:PORT the driver is the rig of a `pm-axis rig-server` in another process instead.
+// Usage: runner_cpp [--realtime | --udp HOST:PORT] [--seconds S] [--record FILE.mcap] [--save-model FILE.toml]
 #include <pm_axis.hpp>
 
 #include <chrono>
@@ -43,13 +44,15 @@ extern "C" void on_signal(int) {
 int main(int argc, char** argv) {
     bool realtime = false;
     double seconds = 3.0;
-    std::string record, save_model;
+    std::string record, save_model, udp;
     const std::vector<std::string> args(argv + 1, argv + argc);
     for (std::size_t i = 0; i < args.size(); ++i) {
         if (args[i] == "--realtime") {
             realtime = true;
         } else if (args[i] == "--seconds" && i + 1 < args.size()) {
             seconds = std::stod(args[++i]);
+        } else if (args[i] == "--udp" && i + 1 < args.size()) {
+            udp = args[++i];
         } else if (args[i] == "--record" && i + 1 < args.size()) {
             record = args[++i];
         } else if (args[i] == "--save-model" && i + 1 < args.size()) {
@@ -67,7 +70,19 @@ int main(int argc, char** argv) {
         opt.record_path = record.empty() ? nullptr : record.c_str();
         opt.record_force = true;
         opt.record_scenario = kLearnToml;
-        pmx::Runner runner(sup, driver, opt);
+        auto make = [&]() {
+            if (udp.empty()) return pmx::Runner(sup, driver, opt);
+            const auto colon = udp.rfind(':');
+            if (colon == std::string::npos) throw pmx::Error(PMX_INVALID_INPUT, "--udp: must be HOST:PORT");
+            const pmx_io io = pmx::udp_io(udp.substr(0, colon), static_cast<std::uint16_t>(std::stoi(udp.substr(colon + 1))));
+            try {
+                return pmx::Runner(sup, io, opt);
+            } catch (...) {
+                io.close(io.user);  // refused: the driver is still ours
+                throw;
+            }
+        };
+        pmx::Runner runner = make();
         g_runner = &runner;
         std::signal(SIGINT, on_signal);
         if (runner.start(seconds) != PMX_OK) throw pmx::Error(PMX_INVALID_INPUT, runner.last_error());

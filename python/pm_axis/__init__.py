@@ -9,7 +9,7 @@ from . import _core, campaign, lukes
 from ._core import Nmpc, desired_pressures
 from .errors import InvalidInput, PmAxisError, SolverError
 from .plant import Plant
-from .runner import CallbackIO, RigServer, Runner, SimIO, UdpIO
+from .runner import CallbackIO, NativeIO, RigServer, Runner, SimIO, UdpIO
 from .scenario import BUILTIN_NAMES, Scenario
 from .simulation import AxisController, SimResult, simulate
 from .supervisor import Supervisor
@@ -22,6 +22,7 @@ __all__ = [
     "BUILTIN_NAMES",
     "CallbackIO",
     "InvalidInput",
+    "NativeIO",
     "Nmpc",
     "Plant",
     "PmAxisError",

@@ -46,6 +46,7 @@ __all__ = [
     "CallbackIO",
     "UdpIO",
     "RigServer",
+    "NativeIO",
     "normalise_scenario",
     "scenario_file",
     "normalise_table",
@@ -408,6 +409,14 @@ class UdpIO:
     def period(self) -> float: ...
 
 @disjoint_base
+class NativeIO:
+    def __new__(cls, library: str, config: str) -> NativeIO: ...
+    @property
+    def paced(self) -> bool: ...
+    @property
+    def period(self) -> float: ...
+
+@disjoint_base
 class RigServer:
     def __new__(
         cls, scenario: dict[str, Any], host: str = "127.0.0.1", port: int = 0, lockstep: bool = False
@@ -421,7 +430,7 @@ class Runner:
     def __new__(
         cls,
         controller: AxisController | Supervisor,
-        io: SimIO | CallbackIO | UdpIO,
+        io: SimIO | CallbackIO | UdpIO | NativeIO,
         period: float,
         *,
         wait: str = "spin",

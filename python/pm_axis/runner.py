@@ -5,7 +5,8 @@ IO: `SimIO(scenario, realtime=False)` puts the scenario's simulated plant and se
 the wall clock with ``realtime=True``; unpaced it reproduces `simulate` sample for sample);
 `CallbackIO(read, write)` wraps a Python driver of real hardware (the loop then takes the GIL twice per
 cycle, for the two calls, so other Python threads add to its latency); `UdpIO(host, port)` drives a rig
-server in another process (`RigServer`, `pm-axis rig-server`; docs/udp.md) without the GIL. ``stop()``, an
+server in another process (`RigServer`, `pm-axis rig-server`; docs/udp.md) and `NativeIO(library, config)`
+a driver in C from a shared library, both without the GIL. ``stop()``, an
 exception in the IO, a controller error and Ctrl-C all end with both valves closed. See docs/runner.md.
 
 ``Runner(..., record="run.mcap")`` records every cycle of the run into an MCAP file (docs/recording.md): the
@@ -23,7 +24,7 @@ from . import _core
 from .errors import InvalidInput
 from .scenario import Scenario, as_scenario
 
-__all__ = ["CallbackIO", "RigServer", "Runner", "SimIO", "UdpIO", "stats_table"]
+__all__ = ["CallbackIO", "NativeIO", "RigServer", "Runner", "SimIO", "UdpIO", "stats_table"]
 
 
 def _scenario_of(controller: object, io: object) -> Scenario:
@@ -54,7 +55,7 @@ class Runner(_core.Runner):
     def __new__(
         cls,
         controller: _core.AxisController | _core.Supervisor,
-        io: _core.SimIO | _core.CallbackIO | _core.UdpIO,
+        io: _core.SimIO | _core.CallbackIO | _core.UdpIO | _core.NativeIO,
         period: float,
         *,
         wait: str = "spin",
@@ -120,6 +121,18 @@ class UdpIO(_core.UdpIO):
         return cast("UdpIO", super().__new__(cls, str(host), int(port), float(timeout)))
 
     def __init__(self, host: str, port: int, timeout: float = 2.0) -> None:
+        pass
+
+
+class NativeIO(_core.NativeIO):
+    """A driver in C from the shared library ``library`` (it exports ``pmx_driver_open``; examples/driver/ is one
+    to copy), opened with the driver's own ``config`` text. The runner calls its read and write from the loop
+    thread without the GIL, so other Python threads do not add to the loop's latency. One Runner takes it."""
+
+    def __new__(cls, library: str | Path, config: str = "") -> NativeIO:
+        return cast("NativeIO", super().__new__(cls, str(library), str(config)))
+
+    def __init__(self, library: str | Path, config: str = "") -> None:
         pass
 
 

@@ -32,7 +32,7 @@ typedef struct {
     double last[2];
 } driver;
 
-static pmx_status drv_read(void *user, double *m) {
+static int32_t drv_read(void *user, double *m) {
     driver *d = (driver *)user;
     d->reads++;
     if (d->fail_at && d->reads >= d->fail_at) return PMX_SOLVER_FAILED;
@@ -41,7 +41,7 @@ static pmx_status drv_read(void *user, double *m) {
     return PMX_OK;
 }
 
-static pmx_status drv_write(void *user, const double *c) {
+static int32_t drv_write(void *user, const double *c) {
     driver *d = (driver *)user;
     d->writes++;
     d->last[0] = c[0];

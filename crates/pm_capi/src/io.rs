@@ -1,140 +1,30 @@
-//! `pmx_io`: the IO driver interface of the runner, a versioned struct of C callbacks (the plant side of
-//! `pm_core::runner::Io`), and the built-in driver of the simulated rig (`pmx_io_sim_rig`, the runner's
-//! `SimIo`: each read is the rig's measurement, each write advances it by one sample).
-//!
-//! Real-time rules for a driver: `read` and `write` are called from the runner's loop thread, once per
-//! cycle each, in that order; they must not block longer than the period allows, allocate or take locks
-//! shared with a thread of lower priority. `read` writes the four doubles of the measurement (a NaN for
-//! a reading that did not come: the supervisor treats it as a sensor dropout) and returns `PMX_OK`; any
-//! other status ends the run in the safe stop. `close` is called once, by `pmx_runner_free`.
+//! The runner's IO drivers in the C ABI: `pmx_io` (defined in `pm_net::c_driver`, with its real-time
+//! rules, and shared with the Python `NativeIO`) and the built-in drivers: the simulated rig
+//! (`pmx_io_sim_rig`, the runner's `SimIo`: each read is the rig's measurement, each write advances it by
+//! one sample) and a rig server over UDP (`pmx_io_udp`).
 
 use crate::config::pmx_config;
 use crate::controller::config_ref;
 use crate::ffi::{catch, null, write_text, Failure, LastError};
-use crate::ffi::{PMX_INVALID_INPUT, PMX_OK};
+use crate::ffi::{PMX_INVALID_INPUT, PMX_NULL_ARGUMENT, PMX_OK};
 use crate::pmx_status;
 use pm_core::runner::{Io, SimIo};
 use pm_core::trajectory::Reference;
+pub use pm_net::c_driver::{pmx_io, PMX_IO_VERSION};
+use pm_net::c_driver::{CIo, Refusal};
 use std::ffi::{c_char, c_void};
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 
-/// The version of `pmx_io` this header describes (`pmx_io.version`).
-pub const PMX_IO_VERSION: u32 = 1;
-
-type ReadFn = unsafe extern "C" fn(user: *mut c_void, measurement: *mut f64) -> pmx_status;
-type WriteFn = unsafe extern "C" fn(user: *mut c_void, command: *const f64) -> pmx_status;
-
-/// An IO driver: the plant side of the runner's loop (see the module rules). Fill every field; the
-/// runner copies the struct and owns the driver from `pmx_runner_new` on (it calls `close` when it is
-/// freed; if `pmx_runner_new` fails, the driver stays the caller's).
-#[repr(C)]
-#[derive(Debug, Clone, Copy)]
-pub struct pmx_io {
-    /// `PMX_IO_VERSION`.
-    pub version: u32,
-    /// True if the loop must keep to the wall clock (hardware; a simulation in real time).
-    pub paced: bool,
-    /// The period the driver requires, s (0: none; else the runner's period must equal it).
-    pub period: f64,
-    /// Passed to every callback.
-    pub user: *mut c_void,
-    /// Reads the measurement `(x_S, v_S, p_l, p_r)` into `measurement` (4 doubles). Required.
-    pub read: Option<unsafe extern "C" fn(user: *mut c_void, measurement: *mut f64) -> pmx_status>,
-    /// Applies the spool commands `(s_l, s_r)` (2 doubles, each in [-1, 1]) until the next write.
-    /// Required.
-    pub write: Option<unsafe extern "C" fn(user: *mut c_void, command: *const f64) -> pmx_status>,
-    /// Releases the driver (called once, by `pmx_runner_free`). Optional (NULL: nothing to release).
-    pub close: Option<unsafe extern "C" fn(user: *mut c_void)>,
+/// A checked driver for the runner (it closes the driver once `owned` is set).
+pub(crate) fn c_io(io: &pmx_io, owned: Arc<AtomicBool>) -> Result<CIo, Failure> {
+    CIo::new(io, owned).map_err(|r| match r {
+        Refusal::Null(m) => Failure(PMX_NULL_ARGUMENT, LastError::Static(m)),
+        Refusal::Invalid(m) => Failure(PMX_INVALID_INPUT, LastError::Static(m)),
+    })
 }
 
-/// A checked `pmx_io` as the runner's `Io`.
-pub(crate) struct CIo {
-    io: pmx_io,
-    read: ReadFn,
-    write: WriteFn,
-    /// Set once the runner owns the driver: only then does dropping this close it.
-    owned: Arc<AtomicBool>,
-}
-
-// SAFETY: the driver's contract (docs/c_api.md): its callbacks are called from the runner's loop thread,
-// one call at a time, and `user` belongs to the runner from `pmx_runner_new` on.
-unsafe impl Send for CIo {}
-
-impl CIo {
-    /// The driver `io`, checked: its version, its callbacks, its period. It closes the driver when
-    /// dropped only after `owned` is set (a runner that is refused leaves the driver to the caller).
-    pub(crate) fn new(io: &pmx_io, owned: Arc<AtomicBool>) -> Result<Self, Failure> {
-        if io.version != PMX_IO_VERSION {
-            return Err(Failure(
-                PMX_INVALID_INPUT,
-                LastError::Static(
-                    "io.version: must be PMX_IO_VERSION (a driver of another header)",
-                ),
-            ));
-        }
-        let read = io.read.ok_or_else(|| null("io.read: must not be NULL"))?;
-        let write = io.write.ok_or_else(|| null("io.write: must not be NULL"))?;
-        if !(io.period.is_finite() && io.period >= 0.0) {
-            return Err(Failure(
-                PMX_INVALID_INPUT,
-                LastError::Static("io.period: must be finite and >= 0 s"),
-            ));
-        }
-        Ok(CIo {
-            io: *io,
-            read,
-            write,
-            owned,
-        })
-    }
-}
-
-impl Io for CIo {
-    fn read(&mut self) -> pm_core::Result<[f64; 4]> {
-        let mut m = [f64::NAN; 4];
-        // SAFETY: the driver's contract: `read` writes 4 doubles into `m`.
-        let s = unsafe { (self.read)(self.io.user, m.as_mut_ptr()) };
-        if s == PMX_OK {
-            Ok(m)
-        } else {
-            Err(pm_core::Error::Solver {
-                reason: "pmx_io: the driver's read failed",
-            })
-        }
-    }
-
-    fn write(&mut self, command: [f64; 2]) -> pm_core::Result<()> {
-        // SAFETY: the driver's contract: `write` reads 2 doubles.
-        let s = unsafe { (self.write)(self.io.user, command.as_ptr()) };
-        if s == PMX_OK {
-            Ok(())
-        } else {
-            Err(pm_core::Error::Solver {
-                reason: "pmx_io: the driver's write failed",
-            })
-        }
-    }
-
-    fn paced(&self) -> bool {
-        self.io.paced
-    }
-
-    fn period(&self) -> Option<f64> {
-        (self.io.period > 0.0).then_some(self.io.period)
-    }
-}
-
-impl Drop for CIo {
-    fn drop(&mut self) {
-        if let (Some(close), true) = (self.io.close, self.owned.load(Ordering::Acquire)) {
-            // SAFETY: the driver's contract: `close` is called once, here.
-            unsafe { close(self.io.user) };
-        }
-    }
-}
-
-unsafe extern "C" fn boxed_read<T: Io>(user: *mut c_void, m: *mut f64) -> pmx_status {
+unsafe extern "C" fn boxed_read<T: Io>(user: *mut c_void, m: *mut f64) -> i32 {
     let r = catch(|| {
         // SAFETY: `user` is the Box<T> of `boxed`, used by the loop thread only.
         let io = unsafe { &mut *user.cast::<T>() };
@@ -143,16 +33,16 @@ unsafe extern "C" fn boxed_read<T: Io>(user: *mut c_void, m: *mut f64) -> pmx_st
         unsafe { std::ptr::copy_nonoverlapping(y.as_ptr(), m, 4) };
         Ok(())
     });
-    r.map_or_else(|Failure(s, _)| s, |()| PMX_OK)
+    r.map_or_else(|Failure(s, _)| s as i32, |()| PMX_OK as i32)
 }
 
-unsafe extern "C" fn boxed_write<T: Io>(user: *mut c_void, c: *const f64) -> pmx_status {
+unsafe extern "C" fn boxed_write<T: Io>(user: *mut c_void, c: *const f64) -> i32 {
     let r = catch(|| {
         // SAFETY: as in `boxed_read`; `c` has 2 readable doubles (the runner's).
         let (io, cmd) = unsafe { (&mut *user.cast::<T>(), [*c, *c.add(1)]) };
         Ok(io.write(cmd)?)
     });
-    r.map_or_else(|Failure(s, _)| s, |()| PMX_OK)
+    r.map_or_else(|Failure(s, _)| s as i32, |()| PMX_OK as i32)
 }
 
 unsafe extern "C" fn boxed_close<T>(user: *mut c_void) {

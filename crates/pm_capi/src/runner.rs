@@ -13,7 +13,7 @@ use crate::ffi::{catch, null, write_text, write_versioned, Failure, LastError};
 use crate::ffi::{
     PMX_BUFFER_TOO_SMALL, PMX_INVALID_INPUT, PMX_NULL_ARGUMENT, PMX_OK, PMX_SOLVER_FAILED,
 };
-use crate::io::{pmx_io, CIo};
+use crate::io::{c_io, pmx_io};
 use crate::pmx_status;
 use crate::supervisor::pmx_supervisor;
 use pm_core::runner::{Controller, End, Phase};
@@ -272,7 +272,7 @@ pub unsafe extern "C" fn pmx_runner_new(
                 .ok_or_else(|| null("options: must not be NULL"))?;
             let opts = options_of(o)?;
             let owned = Arc::new(AtomicBool::new(false));
-            let cio = CIo::new(io, owned.clone())?;
+            let cio = c_io(io, owned.clone())?;
             // Refused: the driver stays the caller's (the CIo is dropped without closing it).
             let session = Session::new(ctrl, Box::new(cio), &opts).map_err(invalid)?;
             owned.store(true, Ordering::Release);

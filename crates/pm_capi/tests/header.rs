@@ -11,6 +11,8 @@ fn generate() -> String {
     let mut b = cbindgen::Builder::new().with_config(cfg);
     // lib.rs and the modules it declares.
     b = b.with_src(dir.join("src/lib.rs"));
+    // The driver interface (`pmx_io`) is pm_net's, shared with the Python `NativeIO`.
+    b = b.with_src(dir.join("../pm_net/src/c_driver.rs"));
     let mut out = Vec::new();
     b.generate().unwrap().write(&mut out);
     String::from_utf8(out).unwrap()

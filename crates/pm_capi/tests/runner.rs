@@ -159,25 +159,25 @@ struct Flaky {
     closed: usize,
 }
 
-unsafe extern "C" fn flaky_read(user: *mut c_void, m: *mut f64) -> pmx_status {
+unsafe extern "C" fn flaky_read(user: *mut c_void, m: *mut f64) -> i32 {
     // SAFETY: `user` is the test's Flaky, used by the loop thread only; `m` has 4 doubles.
     let f = unsafe { &mut *user.cast::<Flaky>() };
     f.reads += 1;
     if f.reads >= f.fail_at {
-        return pmx_status::PMX_SOLVER_FAILED;
+        return pmx_status::PMX_SOLVER_FAILED as i32;
     }
     let y = [0.155, 0.0, 4e5, 4e5];
     // SAFETY: as above.
     unsafe { std::ptr::copy_nonoverlapping(y.as_ptr(), m, 4) };
-    pmx_status::PMX_OK
+    pmx_status::PMX_OK as i32
 }
 
-unsafe extern "C" fn flaky_write(user: *mut c_void, c: *const f64) -> pmx_status {
+unsafe extern "C" fn flaky_write(user: *mut c_void, c: *const f64) -> i32 {
     // SAFETY: as in `flaky_read`; `c` has 2 doubles.
     let f = unsafe { &mut *user.cast::<Flaky>() };
     // SAFETY: as above.
     f.writes.push(unsafe { [*c, *c.add(1)] });
-    pmx_status::PMX_OK
+    pmx_status::PMX_OK as i32
 }
 
 unsafe extern "C" fn flaky_close(user: *mut c_void) {

@@ -4,8 +4,11 @@
 //! Real-Time UDP block can speak it; [`RigServer`] serves a scenario's rig (truth plant, sensors, faults)
 //! in real time on its own clock or in lockstep, one sample per command; [`UdpIo`] is the runner's driver
 //! of such a server (`pm-axis run --io udp://H:P`, `pm_axis.UdpIO`, `pmx_io_udp`). Datagrams that fail
-//! the checks, come from another peer or arrive out of order are counted and ignored.
+//! the checks, come from another peer or arrive out of order are counted and ignored. [`c_driver`] is
+//! the driver interface of the C ABI (`pmx_io`) and the loader of a driver from a shared library
+//! (`pm_axis.NativeIO`).
 
+pub mod c_driver;
 mod client;
 mod server;
 pub mod wire;

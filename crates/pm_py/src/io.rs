@@ -136,7 +136,13 @@ pub fn io_of(io: &Bound<'_, PyAny>, error: &ErrorSlot) -> PyResult<Box<dyn Io>> 
             .map(|u| Box::new(u) as Box<dyn Io>)
             .ok_or_else(|| invalid("Runner: this UdpIO is another Runner's (make a new UdpIO)"));
     }
+    if let Ok(n) = io.cast::<crate::udp::PyNativeIo>() {
+        let taken = n.get().inner.lock().ok().and_then(|mut g| g.take());
+        return taken.map(|n| Box::new(n) as Box<dyn Io>).ok_or_else(|| {
+            invalid("Runner: this NativeIO is another Runner's (make a new NativeIO)")
+        });
+    }
     Err(invalid(
-        "Runner: io must be a SimIO, a CallbackIO or a UdpIO",
+        "Runner: io must be a SimIO, a CallbackIO, a UdpIO or a NativeIO",
     ))
 }

@@ -66,6 +66,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<io::PyCallbackIo>()?;
     m.add_class::<udp::PyUdpIo>()?;
     m.add_class::<udp::PyRigServer>()?;
+    m.add_class::<udp::PyNativeIo>()?;
     m.add_function(wrap_pyfunction!(scenario_file::normalise_scenario, m)?)?;
     m.add_function(wrap_pyfunction!(scenario_file::scenario_toml, m)?)?;
     m.add_function(wrap_pyfunction!(scenario_file::with_learned_model, m)?)?;

@@ -1,6 +1,6 @@
-//! Python access to the rig over UDP (`pm_net`, docs/udp.md): `UdpIO(host, port)`, the runner's driver
-//! of a rig server, and `RigServer(scenario, host, port, lockstep)`, which `pm-axis rig-server` runs.
-//! Conversions only.
+//! Python access to the runner's native drivers (`pm_net`): `UdpIO(host, port)`, the driver of a rig
+//! server over UDP (docs/udp.md), `RigServer(scenario, host, port, lockstep)`, which `pm-axis rig-server`
+//! runs, and `NativeIO(library, config)`, a driver in C from a shared library. Conversions only.
 
 use crate::config::sim_config;
 use crate::errors::{invalid, IntoPy};
@@ -111,5 +111,45 @@ impl PyRigServer {
                 .and_then(|mut s| s.serve(&cancel))
         });
         counts_dict(py, counts.py_err()?)
+    }
+}
+
+/// A driver in C loaded from the shared library at `library` (it exports `pmx_driver_open`; see
+/// examples/driver/), opened with `config`. The runner calls it from its loop thread without the GIL.
+/// One Runner takes it.
+#[pyclass(name = "NativeIO", module = "pm_axis._core", frozen, subclass)]
+pub struct PyNativeIo {
+    pub(crate) inner: Mutex<Option<pm_net::c_driver::NativeIo>>,
+    paced: bool,
+    period: f64,
+}
+
+#[pymethods]
+impl PyNativeIo {
+    #[new]
+    fn new(library: &str, config: &str) -> PyResult<Self> {
+        let io = pm_net::c_driver::NativeIo::open(library, config)
+            .map_err(|e| invalid(format!("NativeIO: {e}")))?;
+        let (paced, period) = (
+            pm_core::runner::Io::paced(&io),
+            pm_core::runner::Io::period(&io).unwrap_or(0.0),
+        );
+        Ok(PyNativeIo {
+            inner: Mutex::new(Some(io)),
+            paced,
+            period,
+        })
+    }
+
+    /// True if the driver keeps the loop to the wall clock.
+    #[getter]
+    fn paced(&self) -> bool {
+        self.paced
+    }
+
+    /// The period the driver requires, s (0: none).
+    #[getter]
+    fn period(&self) -> f64 {
+        self.period
     }
 }
