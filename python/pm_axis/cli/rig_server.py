@@ -5,6 +5,7 @@ and `pm_axis.UdpIO` are its clients."""
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 import threading
 from typing import Any
@@ -40,7 +41,7 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
 
 
 def cmd_rig_server(args: argparse.Namespace) -> int:
-    """Serves until Ctrl-C (exit code 0), then prints the server's counts."""
+    """Serves until Ctrl-C or SIGTERM (exit code 0), then prints the server's counts."""
     from ..runner import RigServer
     from ..simulation import CancelToken
 
@@ -51,6 +52,10 @@ def cmd_rig_server(args: argparse.Namespace) -> int:
     print(f"serving {sc.name} on udp://{args.host}:{server.port} ({mode})", flush=True)
     token = CancelToken()
     box: dict[str, Any] = {}
+    # Ctrl-C and SIGTERM stop the server cleanly (also where a shell started it in the background with
+    # SIGINT ignored).
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: token.cancel())
 
     def job() -> None:
         try:
@@ -60,12 +65,8 @@ def cmd_rig_server(args: argparse.Namespace) -> int:
 
     worker = threading.Thread(target=job, name="pm-axis rig-server", daemon=True)
     worker.start()
-    try:
-        while worker.is_alive():
-            worker.join(0.2)
-    except KeyboardInterrupt:
-        token.cancel()
-        worker.join()
+    while worker.is_alive():
+        worker.join(0.2)
     if "error" in box:
         raise box["error"]
     counts = box.get("counts", {})
