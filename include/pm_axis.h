@@ -163,6 +163,12 @@ typedef struct {
    * Releases the driver (called once, by `pmx_runner_free`). Optional (NULL: nothing to release).
    */
   void (*close)(void *user);
+  /**
+   * The driver's own clock, s (monotonic), for a driver that owns the clock: its `read` returns with
+   * each sample of its hardware, and the runner times the loop by this clock instead of sleeping.
+   * Optional (NULL: the runner's clock).
+   */
+  double (*now)(void *user);
 } pmx_io;
 
 /**

@@ -258,6 +258,11 @@ public:
     virtual bool paced() const noexcept { return true; }
     /// The period the driver requires, s (0: none).
     virtual double period() const noexcept { return 0.0; }
+    /// True for a driver that owns the clock: its read() returns with each sample of its hardware and
+    /// the runner times the loop by now() instead of sleeping.
+    virtual bool owns_clock() const noexcept { return false; }
+    /// The driver's clock, s (monotonic), when it owns the clock.
+    virtual double now() noexcept { return 0.0; }
     /// The C view of this driver, for pmx_runner_new.
     pmx_io c_io() noexcept {
         pmx_io io{};
@@ -275,6 +280,8 @@ public:
             return static_cast<std::int32_t>(static_cast<Io*>(u)->write(Command{c[0], c[1]}));
         };
         io.close = nullptr;
+        io.now = nullptr;
+        if (owns_clock()) io.now = [](void* u) noexcept { return static_cast<Io*>(u)->now(); };
         return io;
     }
 };

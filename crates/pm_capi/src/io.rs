@@ -60,6 +60,7 @@ fn boxed<T: Io + 'static>(io: T) -> pmx_io {
         read: Some(boxed_read::<T>),
         write: Some(boxed_write::<T>),
         close: Some(boxed_close::<T>),
+        now: None,
     }
 }
 

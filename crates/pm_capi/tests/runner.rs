@@ -194,6 +194,7 @@ fn flaky_io(f: &mut Flaky) -> pmx_io {
         read: Some(flaky_read),
         write: Some(flaky_write),
         close: Some(flaky_close),
+        now: None,
     }
 }
 
@@ -378,6 +379,75 @@ fn the_reference_is_the_trajectorys() {
     // SAFETY: live handles.
     unsafe {
         pmx_controller_free(h);
+        pmx_config_free(c);
+    }
+}
+
+/// A driver that owns the clock: a virtual clock one period on per write.
+struct Virtual {
+    now: f64,
+}
+
+unsafe extern "C" fn virtual_read(_user: *mut c_void, m: *mut f64) -> i32 {
+    let y = [0.155, 0.0, 4e5, 4e5];
+    // SAFETY: `m` has 4 doubles (the runner's).
+    unsafe { std::ptr::copy_nonoverlapping(y.as_ptr(), m, 4) };
+    0
+}
+
+unsafe extern "C" fn virtual_write(user: *mut c_void, _c: *const f64) -> i32 {
+    // SAFETY: `user` is the test's Virtual, used by the loop thread only.
+    unsafe { (*user.cast::<Virtual>()).now += 1e-3 };
+    0
+}
+
+unsafe extern "C" fn virtual_now(user: *mut c_void) -> f64 {
+    // SAFETY: as in `virtual_write`.
+    unsafe { (*user.cast::<Virtual>()).now }
+}
+
+#[test]
+fn a_driver_that_owns_the_clock_paces_the_loop() {
+    let (_, c, _) = from_toml(TOML);
+    let sup = supervisor(c);
+    let mut v = Virtual { now: 0.0 };
+    let io = pmx_io {
+        version: PMX_IO_VERSION,
+        paced: true,
+        period: 1e-3,
+        user: (&mut v as *mut Virtual).cast(),
+        read: Some(virtual_read),
+        write: Some(virtual_write),
+        close: None,
+        now: Some(virtual_now),
+    };
+    let (s, r, e) = runner(sup, &io, &options(1e-3));
+    assert_eq!(s, pmx_status::PMX_OK, "{e}");
+    // SAFETY: live runner. 60 s of the virtual clock: no sleeping on the wall clock.
+    assert_eq!(unsafe { pmx_runner_run(r, 60.0) }, pmx_status::PMX_OK);
+    let mut st = std::mem::MaybeUninit::<pmx_runner_timing>::zeroed();
+    // SAFETY: the zeroed struct is valid; `size` set before the call.
+    unsafe { (*st.as_mut_ptr()).size = std::mem::size_of::<pmx_runner_timing>() };
+    // SAFETY: live runner, writable struct of `size` bytes.
+    assert_eq!(
+        unsafe { pmx_runner_stats(r, st.as_mut_ptr()) },
+        pmx_status::PMX_OK
+    );
+    // SAFETY: filled.
+    let st = unsafe { st.assume_init() };
+    assert!(st.paced);
+    assert_eq!(
+        (st.cycles, st.missed_deadlines, st.overruns),
+        (60_000, 0, 0)
+    );
+    assert_eq!(
+        st.lateness_us[2], 0.0,
+        "every sample on time on the driver's clock"
+    );
+    // SAFETY: live handles.
+    unsafe {
+        pmx_runner_free(r);
+        pmx_supervisor_free(sup);
         pmx_config_free(c);
     }
 }

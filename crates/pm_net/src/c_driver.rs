@@ -51,6 +51,10 @@ pub struct pmx_io {
     pub write: Option<unsafe extern "C" fn(user: *mut c_void, command: *const f64) -> i32>,
     /// Releases the driver (called once, by `pmx_runner_free`). Optional (NULL: nothing to release).
     pub close: Option<unsafe extern "C" fn(user: *mut c_void)>,
+    /// The driver's own clock, s (monotonic), for a driver that owns the clock: its `read` returns with
+    /// each sample of its hardware, and the runner times the loop by this clock instead of sleeping.
+    /// Optional (NULL: the runner's clock).
+    pub now: Option<unsafe extern "C" fn(user: *mut c_void) -> f64>,
 }
 
 /// Why a `pmx_io` is refused: a NULL callback, or another field's value (the message names the field).
@@ -69,6 +73,8 @@ pub struct CIo {
     write: WriteFn,
     /// Set once the runner owns the driver: only then does dropping this close it.
     owned: Arc<AtomicBool>,
+    /// The last time of the driver's clock, ns (a non-finite or earlier reading keeps it).
+    last_now: u64,
 }
 
 // SAFETY: the driver's contract (docs/c_api.md): its callbacks are called from the runner's loop thread,
@@ -96,6 +102,7 @@ impl CIo {
             read,
             write,
             owned,
+            last_now: 0,
         })
     }
 }
@@ -132,6 +139,16 @@ impl Io for CIo {
 
     fn period(&self) -> Option<f64> {
         (self.io.period > 0.0).then_some(self.io.period)
+    }
+
+    fn now_ns(&mut self) -> Option<u64> {
+        let now = self.io.now?;
+        // SAFETY: the driver's contract: `now` reads its clock.
+        let t = unsafe { now(self.io.user) };
+        if t.is_finite() && t >= 0.0 {
+            self.last_now = self.last_now.max((t * 1e9) as u64);
+        }
+        Some(self.last_now)
     }
 }
 
@@ -253,6 +270,10 @@ impl Io for NativeIo {
 
     fn period(&self) -> Option<f64> {
         self.io.as_ref().and_then(Io::period)
+    }
+
+    fn now_ns(&mut self) -> Option<u64> {
+        self.io.as_mut().and_then(Io::now_ns)
     }
 }
 

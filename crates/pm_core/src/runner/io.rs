@@ -15,4 +15,10 @@ pub trait Io: Send {
     fn period(&self) -> Option<f64> {
         None
     }
+    /// The driver's own clock, ns (None: the runner's monotonic clock). A driver that owns the clock
+    /// paces the loop itself: its read returns with the sample of each period, and the runner times
+    /// the loop by this clock (deadlines, lateness, overruns, missed deadlines) instead of sleeping.
+    fn now_ns(&mut self) -> Option<u64> {
+        None
+    }
 }

@@ -17,6 +17,10 @@
 //! springs (little damping; a compressed muscle's pressure rises), which is safe at rest and the only
 //! action that needs neither a sensor nor the controller.
 //!
+//! Clock. The loop keeps to the monotonic clock, unless the IO owns the clock ([`Io::now_ns`]): a
+//! driver whose read returns with each sample of its hardware paces the loop itself, and the loop's
+//! deadlines, lateness, overruns and missed deadlines are then counted on the driver's clock.
+//!
 //! Real-time rules: the loop allocates nothing, takes no lock (the status is a seqlock of atomics, the
 //! histograms atomic counters) and does bounded work per cycle besides the IO and the controller.
 
@@ -151,7 +155,13 @@ fn cycle_loop(
     st.phase = Phase::Running;
     shared.publish(&st);
 
-    let t0 = rt::now_ns();
+    // A driver that owns the clock paces the loop: its read waits for the sample, the loop never sleeps.
+    let own_clock = io.now_ns().is_some();
+    let clock = |io: &mut dyn Io| match own_clock {
+        true => io.now_ns().unwrap_or(0),
+        false => rt::now_ns(),
+    };
+    let t0 = clock(io);
     let mut k: u64 = 0;
     let mut prev_wake: Option<u64> = None;
     let mut stop = Stop {
@@ -163,19 +173,23 @@ fn cycle_loop(
             return Ok(end);
         }
         let deadline = t0 + k * p_ns;
-        if paced {
+        if paced && !own_clock {
             wait_until(deadline, cfg.wait);
         }
-        let wake = rt::now_ns();
+        let mut wake = clock(io);
         let meas = io.read()?;
-        let t_read = rt::now_ns();
+        let t_read = clock(io);
+        if own_clock {
+            // The read was the wait: the cycle starts when its sample came.
+            wake = t_read;
+        }
         if st.cycles == 0 {
             ctrl.reset(meas)?;
         }
         let cmd = ctrl.step(k as f64 * period, meas)?;
-        let t_comp = rt::now_ns();
+        let t_comp = clock(io);
         io.write(cmd)?;
-        let end = rt::now_ns();
+        let end = clock(io);
 
         shared.read.add(since(wake, t_read));
         shared.compute.add(since(t_read, t_comp));
