@@ -128,10 +128,14 @@ typedef struct pmx_runner pmx_runner;
 typedef struct pmx_supervisor pmx_supervisor;
 
 /**
- * An IO driver: the plant side of the runner's loop (see the rules in docs/c_api.md). Fill every
- * field; the runner copies the struct and owns the driver from `pmx_runner_new` on (it calls `close`
- * when it is freed; if `pmx_runner_new` fails, the driver stays the caller's). The callbacks return
- * `PMX_OK` (0) or another `pmx_status`.
+ * An IO driver: the plant side of the runner's loop. Fill every field (zero what you do not use); the
+ * runner copies the struct and owns the driver from `pmx_runner_new` on (it calls `close` when it is
+ * freed; if `pmx_runner_new` fails, the driver stays the caller's). The callbacks return `PMX_OK` (0)
+ * or another `pmx_status`. Real-time rules: `read` and `write` are called from the runner's loop
+ * thread, once per cycle each, in that order; they must not block longer than the period allows,
+ * allocate, or take locks shared with a thread of lower priority. A reading that did not come is NaN
+ * (the supervisor treats it as a sensor dropout); a status other than `PMX_OK` ends the run in the safe
+ * stop, with a last write of closed valves.
  */
 typedef struct {
   /**
@@ -994,6 +998,17 @@ pmx_status pmx_runner_stats(const pmx_runner *h, pmx_runner_timing *out);
  * `h` and `c` are NULL or live; `buf` is NULL or `len` writable bytes; `needed` is NULL or writable.
  */
 pmx_status pmx_runner_learned_toml(const pmx_runner *h, const pmx_config *c, char *buf, size_t len, size_t *needed);
+
+/**
+ * Fills `*out` with what learning does in the runner's controller (`pmx_learning_report`, as
+ * `pmx_controller_learning`; set `out->size` first). Only between runs.
+ *
+ * Returns `PMX_OK`; `PMX_INVALID_INPUT` (a run in progress); `PMX_NULL_ARGUMENT`.
+ *
+ * # Safety
+ * `h` is NULL or a live runner; `out` is NULL or `out->size` writable bytes.
+ */
+pmx_status pmx_runner_learning(const pmx_runner *h, pmx_learning_report *out);
 
 /**
  * The message of the runner's last failed call (as `pmx_controller_last_error`).

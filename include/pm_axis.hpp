@@ -343,6 +343,11 @@ public:
         out.size = sizeof out;
         return pmx_runner_stats(h_.get(), &out);
     }
+    /// What learning does in the runner's controller (between runs).
+    pmx_status learning(pmx_learning_report& out) const noexcept {
+        out.size = sizeof out;
+        return pmx_runner_learning(h_.get(), &out);
+    }
     /// The learned model as a self-contained scenario TOML of `c` (between runs); throws Error.
     std::string learned_toml(const Config& c) const {
         std::size_t need = 0;

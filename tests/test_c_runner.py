@@ -64,7 +64,16 @@ def test_the_c_runner_over_udp_records_what_it_records_in_process() -> None:
                 assert list(got) == list(col), f"{topic}.{name}"
 
 
-@pytest.mark.parametrize("name", ["learned-plain.toml", "learned-sanitize.toml", "learned-cpp-plain.toml"])
+@pytest.mark.parametrize(
+    "name",
+    [
+        "learned-plain.toml",
+        "learned-sanitize.toml",
+        "learned-cpp-plain.toml",
+        "learned-udp.toml",
+        "learned-cpp-udp.toml",
+    ],
+)
 def test_the_saved_model_is_a_scenario_of_its_own_that_runs(name: str) -> None:
     path = _runs() / name
     text = path.read_text()

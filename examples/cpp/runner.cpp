@@ -105,6 +105,9 @@ int main(int argc, char** argv) {
         std::printf("cycles %llu, overruns %llu, compute p99 %.1f us\n", static_cast<unsigned long long>(tm.cycles),
                     static_cast<unsigned long long>(tm.overruns), tm.compute_us[1]);
         if (polls > 0) std::printf("largest |e_x| seen by the program after 0.5 s: %.3f mm (%d polls)\n", max_ex, polls);
+        pmx_learning_report lr{};
+        if (runner.learning(lr) == PMX_OK && lr.enabled)
+            std::printf("learning: %llu updates, model in use %d\n", static_cast<unsigned long long>(lr.updates), lr.in_use);
         if (!save_model.empty() && end == PMX_OK) {
             std::ofstream(save_model, std::ios::binary) << runner.learned_toml(cfg);
             std::printf("saved the learned model to %s\n", save_model.c_str());

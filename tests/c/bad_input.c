@@ -287,6 +287,11 @@ int main(void) {
         EXPECT(pmx_runner_learned_toml(NULL, c, err, sizeof err, &need) == PMX_NULL_ARGUMENT);
         EXPECT(pmx_runner_learned_toml(rn, c, NULL, 0, &need) == PMX_NULL_ARGUMENT);
         EXPECT(!pmx_runner_running(rn) && !pmx_runner_running(NULL));
+        pmx_learning_report lr;
+        memset(&lr, 0, sizeof lr);
+        lr.size = sizeof lr;
+        EXPECT(pmx_runner_learning(rn, &lr) == PMX_OK && !lr.enabled);
+        EXPECT(pmx_runner_learning(NULL, &lr) == PMX_NULL_ARGUMENT && pmx_runner_learning(rn, NULL) == PMX_NULL_ARGUMENT);
         pmx_runner_free(rn);
         EXPECT(d.closed == 1);
 

@@ -41,7 +41,7 @@ pub struct pmx_learning_report {
     pub outliers: u64,
 }
 
-fn report_of(c: &AxisController) -> pmx_learning_report {
+pub(crate) fn report_of(c: &AxisController) -> pmx_learning_report {
     let mut r = pmx_learning_report {
         size: std::mem::size_of::<pmx_learning_report>(),
         enabled: false,

@@ -520,6 +520,33 @@ pub unsafe extern "C" fn pmx_runner_learned_toml(
     res.map_or_else(|Failure(s, _)| s, |()| PMX_OK)
 }
 
+/// Fills `*out` with what learning does in the runner's controller (`pmx_learning_report`, as
+/// `pmx_controller_learning`; set `out->size` first). Only between runs.
+///
+/// Returns `PMX_OK`; `PMX_INVALID_INPUT` (a run in progress); `PMX_NULL_ARGUMENT`.
+///
+/// # Safety
+/// `h` is NULL or a live runner; `out` is NULL or `out->size` writable bytes.
+#[no_mangle]
+pub unsafe extern "C" fn pmx_runner_learning(
+    h: *const pmx_runner,
+    out: *mut crate::learning::pmx_learning_report,
+) -> pmx_status {
+    // SAFETY: `h` is NULL or live (caller).
+    let Some(r) = (unsafe { h.as_ref() }) else {
+        return PMX_NULL_ARGUMENT;
+    };
+    let res = catch(|| {
+        let report = r
+            .session
+            .with_controller(|c| crate::learning::report_of(c.cascade()))
+            .ok_or_else(|| invalid("runner: the learning state is read between runs".into()))?;
+        // SAFETY: `out` is NULL or `out->size` writable bytes (caller).
+        unsafe { write_versioned(&report, out) }
+    });
+    res.map_or_else(|Failure(s, _)| s, |()| PMX_OK)
+}
+
 /// The message of the runner's last failed call (as `pmx_controller_last_error`).
 ///
 /// # Safety

@@ -224,6 +224,17 @@ fn the_learned_model_comes_out_as_a_scenario_of_its_own() {
     let s = unsafe { pmx_runner_learned_toml(r, c, buf.as_mut_ptr(), buf.len(), &mut needed) };
     assert_eq!(s, pmx_status::PMX_OK);
     let learned = text(&buf);
+    let mut rep = std::mem::MaybeUninit::<pmx_learning_report>::zeroed();
+    // SAFETY: the zeroed struct is valid; `size` set before the call.
+    unsafe { (*rep.as_mut_ptr()).size = std::mem::size_of::<pmx_learning_report>() };
+    // SAFETY: live runner, writable struct of `size` bytes.
+    assert_eq!(
+        unsafe { pmx_runner_learning(r, rep.as_mut_ptr()) },
+        pmx_status::PMX_OK
+    );
+    // SAFETY: filled.
+    let rep = unsafe { rep.assume_init() };
+    assert!(rep.enabled && rep.updates > 0, "{rep:?}");
     assert!(!learned.contains("base ="), "{learned}");
     let file = ScenarioFile::from_toml(&learned).unwrap_or_else(|e| panic!("{e}\n{learned}"));
     let prior = ScenarioFile::from_toml(LEARN).unwrap();

@@ -28,10 +28,14 @@ pub const PMX_IO_VERSION: u32 = 1;
 type ReadFn = unsafe extern "C" fn(user: *mut c_void, measurement: *mut f64) -> i32;
 type WriteFn = unsafe extern "C" fn(user: *mut c_void, command: *const f64) -> i32;
 
-/// An IO driver: the plant side of the runner's loop (see the rules in docs/c_api.md). Fill every
-/// field; the runner copies the struct and owns the driver from `pmx_runner_new` on (it calls `close`
-/// when it is freed; if `pmx_runner_new` fails, the driver stays the caller's). The callbacks return
-/// `PMX_OK` (0) or another `pmx_status`.
+/// An IO driver: the plant side of the runner's loop. Fill every field (zero what you do not use); the
+/// runner copies the struct and owns the driver from `pmx_runner_new` on (it calls `close` when it is
+/// freed; if `pmx_runner_new` fails, the driver stays the caller's). The callbacks return `PMX_OK` (0)
+/// or another `pmx_status`. Real-time rules: `read` and `write` are called from the runner's loop
+/// thread, once per cycle each, in that order; they must not block longer than the period allows,
+/// allocate, or take locks shared with a thread of lower priority. A reading that did not come is NaN
+/// (the supervisor treats it as a sensor dropout); a status other than `PMX_OK` ends the run in the safe
+/// stop, with a last write of closed valves.
 #[repr(C)]
 #[derive(Debug, Clone, Copy)]
 #[allow(non_camel_case_types)]
