@@ -25,7 +25,7 @@ from pm_axis import InvalidInput, recording
 
 pytest.importorskip("pandas")
 
-TOPICS = ("measurement", "command", "reference", "controller", "supervisor", "nmpc")
+TOPICS = ("measurement", "command", "reference", "controller", "supervisor", "nmpc", "truth")
 
 
 def _exe() -> str:
@@ -68,8 +68,9 @@ def _run(scenario: str, *args: str) -> subprocess.CompletedProcess[str]:
     )
 
 
-def test_a_lockstep_run_over_udp_records_the_in_process_run(tmp_path: Path) -> None:
-    sc = _supervised(tmp_path)
+@pytest.mark.parametrize("supervised", [False, True], ids=["rig", "rig with its supervisor"])
+def test_a_lockstep_run_over_udp_records_the_in_process_run(tmp_path: Path, supervised: bool) -> None:
+    sc = _supervised(tmp_path) if supervised else "rig"
     server, port = _server(sc, "--lockstep")
     stop = threading.Event()
     noise = threading.Thread(target=_noise, args=(port, stop), daemon=True)
