@@ -27,6 +27,37 @@ def run(tmp_path_factory: pytest.TempPathFactory) -> tuple[pm_axis.SimResult, Pa
     return pm_axis.simulate(_scenario(), record=path), path
 
 
+def test_the_upstream_reader_validates_every_crc_and_none_is_zero(run) -> None:
+    _, path = run
+    from mcap.records import DataEnd, Footer
+    from mcap.stream_reader import StreamReader
+
+    with path.open("rb") as fh:
+        messages = sum(1 for _ in mcap_reader.make_reader(fh, validate_crcs=True).iter_messages())
+    assert messages > 0
+    with path.open("rb") as fh:
+        records = list(StreamReader(fh, validate_crcs=True).records)
+    data_end = next(r for r in records if isinstance(r, DataEnd))
+    footer = next(r for r in records if isinstance(r, Footer))
+    assert data_end.data_section_crc != 0 and footer.summary_crc != 0
+
+
+def test_a_damaged_chunk_is_one_clear_error(run, tmp_path: Path) -> None:
+    _, path = run
+    b = bytearray(path.read_bytes())
+    # The first chunk record (opcode 0x06) after the magic; its CRC follows start, end and size.
+    at = 8
+    while b[at] != 0x06:
+        at += 9 + int.from_bytes(b[at + 1 : at + 9], "little")
+    bad, huge = bytearray(b), bytearray(b)
+    bad[at + 33] ^= 0xFF
+    huge[at + 25 : at + 33] = (64 << 30).to_bytes(8, "little")
+    for name, data, why in (("bad.mcap", bad, "CRC-32 does not match"), ("huge.mcap", huge, "declares")):
+        (tmp_path / name).write_bytes(bytes(data))
+        with pytest.raises(InvalidInput, match=why):
+            recording.read(tmp_path / name)
+
+
 def test_upstream_reader_finds_every_topic_a_schema_each_and_one_message_per_sample(run) -> None:
     res, path = run
     with path.open("rb") as fh:

@@ -2,9 +2,12 @@
 //! at the start of the data section, Metadata records, Messages in zstd-compressed Chunks each followed by
 //! its MessageIndex records, then DataEnd, the summary (Schemas, Channels, Statistics, ChunkIndexes,
 //! MetadataIndexes), the SummaryOffsets, the Footer and the magic again. Each closed chunk is flushed to
-//! the file, so a killed writer leaves a file readable up to its last chunk.
+//! the file, so a killed writer leaves a file readable up to its last chunk. Every chunk carries the
+//! CRC-32 of its records, DataEnd the CRC-32 of the data section (the file from its magic up to DataEnd)
+//! and the Footer that of the summary (from its start through the Footer's offsets), as the MCAP
+//! specification defines them.
 
-use crate::crc32::crc32;
+use crate::crc32::{crc32, Crc32};
 use std::collections::BTreeMap;
 use std::io::{self, Write};
 
@@ -80,6 +83,8 @@ pub struct McapWriter<W: Write> {
     counts: BTreeMap<u16, u64>,
     times: Option<(u64, u64)>,
     sequence: u32,
+    /// The CRC-32 of everything written so far (the data section until DataEnd).
+    data_crc: Crc32,
 }
 
 impl<W: Write> McapWriter<W> {
@@ -92,6 +97,8 @@ impl<W: Write> McapWriter<W> {
         put_str(&mut h, library);
         put_record(&mut b, OP_HEADER, &h);
         out.write_all(&b)?;
+        let mut data_crc = Crc32::new();
+        data_crc.update(&b);
         Ok(McapWriter {
             out,
             pos: b.len() as u64,
@@ -105,12 +112,14 @@ impl<W: Write> McapWriter<W> {
             counts: BTreeMap::new(),
             times: None,
             sequence: 0,
+            data_crc,
         })
     }
 
     fn emit(&mut self, bytes: &[u8]) -> io::Result<()> {
         self.out.write_all(bytes)?;
         self.pos += bytes.len() as u64;
+        self.data_crc.update(bytes);
         Ok(())
     }
 
@@ -247,7 +256,7 @@ impl<W: Write> McapWriter<W> {
     pub fn finish(mut self) -> io::Result<W> {
         self.close_chunk()?;
         let mut b = Vec::new();
-        put_record(&mut b, OP_DATA_END, &0u32.to_le_bytes());
+        put_record(&mut b, OP_DATA_END, &self.data_crc.value().to_le_bytes());
         self.emit(&b)?;
         let summary_start = self.pos;
         let mut s = Vec::new();
@@ -292,7 +301,13 @@ impl<W: Write> McapWriter<W> {
         let mut f = Vec::new();
         f.extend_from_slice(&summary_start.to_le_bytes());
         f.extend_from_slice(&offsets_start.to_le_bytes());
-        f.extend_from_slice(&0u32.to_le_bytes());
+        // The summary's CRC: from its start through the Footer's opcode, length and offsets.
+        let mut crc = Crc32::new();
+        crc.update(&s);
+        crc.update(&[OP_FOOTER]);
+        crc.update(&20u64.to_le_bytes());
+        crc.update(&f);
+        f.extend_from_slice(&crc.value().to_le_bytes());
         put_record(&mut s, OP_FOOTER, &f);
         s.extend_from_slice(MAGIC);
         self.emit(&s)?;

@@ -1,7 +1,9 @@
 //! Reading a recording back (what `pm_axis.recording.read` calls): the file's records in order, the chunks
 //! decompressed (zstd, or uncompressed), the JSON messages of the pm-axis topics parsed into one column per
 //! field, the metadata, and whether the file is complete. A file cut short (a killed run) is read up to
-//! its last whole record; a chunk that is cut short or does not decompress ends the reading there.
+//! its last whole record; a chunk that is cut short ends the reading there. A whole chunk that is
+//! damaged (its CRC-32 does not match, it does not decompress, or it declares an absurd size, which is
+//! refused before anything is allocated) is an error naming it.
 
 use crate::file::RecordError;
 use crate::topics::{Kind, TOPICS};
@@ -68,6 +70,12 @@ pub struct Contents {
     pub complete: bool,
 }
 
+/// The largest uncompressed chunk a reader accepts, bytes (pm-axis writes about a second of a run, a
+/// few MB).
+const MAX_CHUNK: u64 = 1 << 30;
+/// The largest compression ratio a zstd chunk may declare (pm-axis's JSON compresses about tenfold).
+const MAX_RATIO: u64 = 1024;
+
 struct Cursor<'a> {
     b: &'a [u8],
     at: usize,
@@ -115,6 +123,8 @@ impl<'a> Cursor<'a> {
 
 struct State {
     out: Contents,
+    /// Why reading stopped at a whole but damaged chunk (a CRC that does not match, an absurd size).
+    damaged: Option<String>,
     /// Channel id -> index of its topic in [`TOPICS`] (None: not a pm-axis topic).
     topic_of: BTreeMap<u16, Option<usize>>,
 }
@@ -160,13 +170,24 @@ impl State {
     fn chunk(&mut self, c: &mut Cursor<'_>) -> bool {
         let parsed = (|| {
             let (_start, _end, size) = (c.u64()?, c.u64()?, c.u64()?);
-            let (_crc, compression) = (c.u32()?, c.str()?);
+            let (crc, compression) = (c.u32()?, c.str()?);
             let n = usize::try_from(c.u64()?).ok()?;
-            Some((size, compression, c.take(n)?))
+            Some((size, crc, compression, c.take(n)?))
         })();
-        let Some((size, compression, data)) = parsed else {
+        let Some((size, crc, compression, data)) = parsed else {
             return false;
         };
+        // A whole chunk that declares more than it can hold is refused before anything is allocated.
+        let bound = (data.len() as u64)
+            .saturating_mul(MAX_RATIO)
+            .saturating_add(1 << 20);
+        if size > MAX_CHUNK || (compression == "zstd" && size > bound) {
+            self.damaged = Some(format!(
+                "a chunk declares {size} bytes uncompressed from {} compressed (damaged or not an MCAP file of pm-axis)",
+                data.len()
+            ));
+            return false;
+        }
         let records = match compression.as_str() {
             "" => data.to_vec(),
             "zstd" => match usize::try_from(size)
@@ -174,11 +195,21 @@ impl State {
                 .and_then(|n| zstd::bulk::decompress(data, n).ok())
             {
                 Some(r) => r,
-                None => return false,
+                None => {
+                    self.damaged = Some("a chunk does not decompress (damaged)".into());
+                    return false;
+                }
             },
             // A compression pm-axis does not write: another program's file (its channels tell).
             _ => return true,
         };
+        if crc != 0 && crate::crc32::crc32(&records) != crc {
+            self.damaged = Some(format!(
+                "a chunk's CRC-32 does not match its records (damaged): {crc:#010x} written, {:#010x} read",
+                crate::crc32::crc32(&records)
+            ));
+            return false;
+        }
         let mut inner = Cursor { b: &records, at: 0 };
         while let Some((op, content)) = inner.record() {
             if !self.record(op, content) {
@@ -264,6 +295,7 @@ pub fn read(bytes: &[u8]) -> Result<Contents, RecordError> {
             ..Contents::default()
         },
         topic_of: BTreeMap::new(),
+        damaged: None,
     };
     let mut c = Cursor { b: bytes, at: 8 };
     while let Some((op, content)) = c.record() {
@@ -276,6 +308,9 @@ pub fn read(bytes: &[u8]) -> Result<Contents, RecordError> {
             st.out.complete = &c.b[c.at..] == crate::mcap::MAGIC;
             break;
         }
+    }
+    if let Some(why) = st.damaged {
+        return Err(RecordError(why));
     }
     // A cut-short record or chunk before the footer: the file is truncated.
     Ok(st.out)
@@ -332,5 +367,46 @@ mod tests {
         assert!(read(b"hello world, not mcap").is_err());
         let c = read(crate::mcap::MAGIC).unwrap();
         assert!(!c.complete && c.channels.is_empty());
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::panic)]
+mod damage {
+    use super::read;
+    use crate::mcap::McapWriter;
+
+    /// A file of one chunk with one message, and the offset of its chunk record.
+    fn file() -> (Vec<u8>, usize) {
+        let mut w = McapWriter::new(Vec::new(), "test").unwrap();
+        let id = w
+            .add_channel("/pm_axis/command", "pm_axis.Command", "jsonschema", "{}")
+            .unwrap();
+        w.message(id, 1, br#"{"t":0.0,"s_l":0.5,"s_r":-0.5}"#)
+            .unwrap();
+        let b = w.finish().unwrap();
+        // The records from the magic on: opcode, u64 length, content; the first chunk's offset.
+        let mut at = 8;
+        while b[at] != 0x06 {
+            let n = u64::from_le_bytes(b[at + 1..at + 9].try_into().unwrap()) as usize;
+            at += 9 + n;
+        }
+        (b, at)
+    }
+
+    #[test]
+    fn a_clean_file_reads_and_a_damaged_chunk_is_an_error_not_an_allocation() {
+        let (b, at) = file();
+        assert!(read(&b).unwrap().complete);
+        // The declared uncompressed size (after opcode, length, start and end): 64 GiB.
+        let mut huge = b.clone();
+        huge[at + 25..at + 33].copy_from_slice(&(64u64 << 30).to_le_bytes());
+        let e = read(&huge).unwrap_err().0;
+        assert!(e.contains("declares 68719476736 bytes"), "{e}");
+        // The chunk's CRC.
+        let mut bad = b.clone();
+        bad[at + 33] ^= 0xFF;
+        let e = read(&bad).unwrap_err().0;
+        assert!(e.contains("CRC-32 does not match"), "{e}");
     }
 }
