@@ -183,7 +183,7 @@ impl State {
             .saturating_add(1 << 20);
         if size > MAX_CHUNK || (compression == "zstd" && size > bound) {
             self.damaged = Some(format!(
-                "a chunk declares {size} bytes uncompressed from {} compressed (damaged or not an MCAP file of pm-axis)",
+                "is damaged: a chunk declares {size} bytes uncompressed from {} compressed",
                 data.len()
             ));
             return false;
@@ -196,7 +196,7 @@ impl State {
             {
                 Some(r) => r,
                 None => {
-                    self.damaged = Some("a chunk does not decompress (damaged)".into());
+                    self.damaged = Some("is damaged: a chunk does not decompress".into());
                     return false;
                 }
             },
@@ -205,7 +205,7 @@ impl State {
         };
         if crc != 0 && crate::crc32::crc32(&records) != crc {
             self.damaged = Some(format!(
-                "a chunk's CRC-32 does not match its records (damaged): {crc:#010x} written, {:#010x} read",
+                "is damaged: a chunk's CRC-32 does not match its records ({crc:#010x} written, {:#010x} read)",
                 crate::crc32::crc32(&records)
             ));
             return false;
