@@ -360,7 +360,8 @@ typedef struct {
 } pmx_runner_report;
 
 /**
- * Timing of the current or last run (`Runner.stats()`), microseconds: p50, p99 and max of each. Versioned.
+ * Timing of the current or last run (the figures of `Runner.stats()`), microseconds: p50, p99 and max
+ * of each, the counts and the loop's settings. Versioned.
  */
 typedef struct {
   /**
@@ -411,6 +412,18 @@ typedef struct {
    * Samples the recording dropped.
    */
   uint64_t recording_dropped;
+  /**
+   * The period, us.
+   */
+  double period_us;
+  /**
+   * `PMX_WAIT_SLEEP` or `PMX_WAIT_SPIN`.
+   */
+  int32_t wait;
+  /**
+   * The spun part of each wait, us (0 for a plain sleep).
+   */
+  double spin_us;
 } pmx_runner_timing;
 
 /**

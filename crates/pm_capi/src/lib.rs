@@ -20,6 +20,7 @@ mod learning;
 mod plant;
 mod rig;
 mod runner;
+mod runner_types;
 mod supervisor;
 
 pub use config::*;

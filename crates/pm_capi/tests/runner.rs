@@ -110,6 +110,10 @@ fn the_supervisor_on_the_simulated_rig_records_the_commands_of_simulate() {
     let st = unsafe { st.assume_init() };
     assert_eq!(st.cycles, 2000);
     assert!(!st.paced && st.recording_dropped == 0);
+    assert_eq!(
+        (st.period_us, st.wait, st.spin_us),
+        (1000.0, PMX_WAIT_SLEEP, 0.0)
+    );
     // SAFETY: live runner (frees the driver), then the handles.
     unsafe {
         pmx_runner_free(r);
