@@ -534,12 +534,13 @@ fn an_unpaced_push_waits_for_room_and_a_closed_ring_drops_instead() {
     let got = consumer.join().unwrap();
     assert!(got.iter().copied().eq(0..1000));
     assert_eq!(ring.dropped(), 0);
-    // Closed by its consumer: pushes into the full ring drop (and are counted) rather than wait.
+    // Closed by its consumer: every later push drops (and is counted) rather than wait, room or not:
+    // nothing would take the sample.
     for k in 0..6u64 {
         ring.push_waiting(&LoopSample {
             k,
             ..LoopSample::default()
         });
     }
-    assert_eq!((ring.pushed(), ring.dropped()), (1004, 2));
+    assert_eq!((ring.pushed(), ring.dropped()), (1000, 6));
 }

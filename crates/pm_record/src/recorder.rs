@@ -143,6 +143,12 @@ impl Recorder {
         self.samples
     }
 
+    /// The samples in the chunks closed so far: those that are in the file (the open chunk's are not,
+    /// until it closes).
+    pub fn samples_in_file(&self) -> u64 {
+        self.samples - self.in_chunk
+    }
+
     /// The first write error (the run stopped at it), if any.
     pub fn error(&self) -> Option<&str> {
         self.error.as_deref()

@@ -80,17 +80,24 @@ impl RingWriter {
     }
 
     /// Once the loop has ended: drains the ring, writes each `(name, JSON object)` as Metadata and the
-    /// summary; returns the samples written.
+    /// summary; returns the samples written. On a write error every sample that is not in the file
+    /// counts as dropped (those still queued, and those the writer took since its last closed chunk), so
+    /// that the ring's `dropped` is the loop's cycles less the samples in the file.
     pub fn finish(self, ring: &SampleRing, metadata: &[(&str, &str)]) -> Result<u64, RecordError> {
         self.stop.store(true, Ordering::Release);
-        let (mut rec, r) = self
-            .thread
-            .join()
-            .map_err(|_| RecordError("record: the writer thread failed".into()))?;
-        r?;
-        drain(ring, &mut rec)?;
-        let n = rec.samples();
-        rec.finish_with(metadata)?;
+        let Ok((mut rec, r)) = self.thread.join() else {
+            ring.close();
+            ring.discard(0);
+            return Err(RecordError("record: the writer thread failed".into()));
+        };
+        let drained = r.and_then(|()| drain(ring, &mut rec).map(|_| ()));
+        let (n, in_file) = (rec.samples(), rec.samples_in_file());
+        let done = drained.and_then(|()| rec.finish_with(metadata));
+        if let Err(e) = done {
+            ring.close();
+            ring.discard(n - in_file);
+            return Err(e);
+        }
         Ok(n)
     }
 }

@@ -78,6 +78,7 @@ impl RunnerRecording {
         let Some(w) = self.writer.take() else {
             return Vec::new();
         };
+        // Written into the summary: the drops so far (a write error adds those it loses, see below).
         let dropped = self.ring.dropped();
         let mut json = String::new();
         object(
@@ -106,6 +107,7 @@ impl RunnerRecording {
                 "{e}; the recording ends at its last complete chunk"
             ));
         }
+        let dropped = self.ring.dropped();
         if dropped > 0 {
             warnings.push(format!(
                 "record: {dropped} samples were dropped (the recording's writer could not keep up); the recording counts them"

@@ -255,11 +255,12 @@ impl SampleRing {
         self.capacity as usize
     }
 
-    /// Producer side: queues `s`; false (and the drop counted) if the ring is full.
+    /// Producer side: queues `s`; false (and the drop counted) if the ring is full, or closed (its writer
+    /// stopped: nothing would take the sample).
     #[inline]
     pub fn push(&self, s: &LoopSample) -> bool {
         let head = self.head.load(Ordering::Relaxed);
-        if self.full(head) {
+        if self.full(head) || self.closed.load(Ordering::Acquire) {
             self.dropped.fetch_add(1, Ordering::Relaxed);
             return false;
         }
@@ -302,7 +303,19 @@ impl SampleRing {
         Some(LoopSample::of(&w))
     }
 
-    /// Samples dropped because the ring was full.
+    /// Consumer side, after a failed writer: takes every queued sample out and counts it as dropped, and
+    /// counts `lost` more (samples the writer took but could not put in the file); returns the samples
+    /// taken out.
+    pub fn discard(&self, lost: u64) -> u64 {
+        let mut n = 0;
+        while self.pop().is_some() {
+            n += 1;
+        }
+        self.dropped.fetch_add(n + lost, Ordering::Relaxed);
+        n
+    }
+
+    /// Samples dropped: the ring was full or closed, or a failed writer lost them.
     pub fn dropped(&self) -> u64 {
         self.dropped.load(Ordering::Relaxed)
     }
