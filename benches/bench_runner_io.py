@@ -15,14 +15,13 @@ deadlines, and the machine's context.
 from __future__ import annotations
 
 import argparse
-import os
-import platform
 import shutil
 import subprocess
 import sys
-import time
 from pathlib import Path
 from typing import Any
+
+from bench_runner_timing import context, print_table  # the sibling script: one machine context, one table
 
 from pm_axis import AxisController, CallbackIO, NativeIO, Runner, Scenario, SimIO, Supervisor, UdpIO, _core
 
@@ -61,14 +60,6 @@ def run(io_name: str, seconds: float, driver: str | None) -> dict[str, Any]:
             server.wait()
 
 
-def context() -> str:
-    load = os.getloadavg()
-    return (
-        f"{platform.node()}: {os.cpu_count()} cores, Linux {platform.release()}, "
-        f"load {load[0]:.2f}/{load[1]:.2f}/{load[2]:.2f}, {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}"
-    )
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seconds", type=float, default=10.0)
@@ -94,16 +85,7 @@ def main() -> None:
         )
     print(f"{args.seconds:g} s real-time runs, rig with its supervisor, period 1 ms, final spin 200 us")
     print(context())
-    if args.markdown:
-        print("| " + " | ".join(head) + " |")
-        print("|" + "---|" * len(head))
-        for r in rows:
-            print("| " + " | ".join(r) + " |")
-    else:
-        w = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(head)]
-        print("  ".join(h.ljust(w[i]) for i, h in enumerate(head)))
-        for r in rows:
-            print("  ".join(c.ljust(w[i]) for i, c in enumerate(r)))
+    print_table(head, rows, args.markdown)
 
 
 if __name__ == "__main__":

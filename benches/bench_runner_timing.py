@@ -90,7 +90,12 @@ def main() -> None:
     )
     print(f"{args.seconds:g} s real-time runs, rig scenario, SimIO, period 1 ms, spin {args.spin:g} us")
     print(context())
-    if args.markdown:
+    print_table(head, rows, args.markdown)
+
+
+def print_table(head: tuple[str, ...], rows: list[tuple[str, ...]], markdown: bool) -> None:
+    """``rows`` under ``head``: a markdown table, or aligned columns."""
+    if markdown:
         print("| " + " | ".join(head) + " |")
         print("|" + "---|" * len(head))
         for r in rows:

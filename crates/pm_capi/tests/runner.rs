@@ -70,6 +70,20 @@ fn supervisor(c: *const pmx_config) -> *mut pmx_supervisor {
     h
 }
 
+/// The runner's timing through `pmx_runner_stats` (its `size` set first).
+fn timing(r: *const pmx_runner) -> pmx_runner_timing {
+    let mut st = std::mem::MaybeUninit::<pmx_runner_timing>::zeroed();
+    // SAFETY: the zeroed struct is valid; `size` set before the call.
+    unsafe { (*st.as_mut_ptr()).size = std::mem::size_of::<pmx_runner_timing>() };
+    // SAFETY: a live runner, a writable struct of `size` bytes.
+    assert_eq!(
+        unsafe { pmx_runner_stats(r, st.as_mut_ptr()) },
+        pmx_status::PMX_OK
+    );
+    // SAFETY: filled.
+    unsafe { st.assume_init() }
+}
+
 fn column(c: &[Column], i: usize) -> Vec<f64> {
     match &c[i] {
         Column::Number(v) => v.clone(),
@@ -98,16 +112,7 @@ fn the_supervisor_on_the_simulated_rig_records_the_commands_of_simulate() {
     assert_eq!(s, pmx_status::PMX_OK, "{e}");
     // SAFETY: live runner.
     assert_eq!(unsafe { pmx_runner_run(r, 2.0) }, pmx_status::PMX_OK);
-    let mut st = std::mem::MaybeUninit::<pmx_runner_timing>::zeroed();
-    // SAFETY: `size` set below before the call; zeroed struct is valid.
-    unsafe { (*st.as_mut_ptr()).size = std::mem::size_of::<pmx_runner_timing>() };
-    // SAFETY: live runner, writable struct of `size` bytes.
-    assert_eq!(
-        unsafe { pmx_runner_stats(r, st.as_mut_ptr()) },
-        pmx_status::PMX_OK
-    );
-    // SAFETY: filled.
-    let st = unsafe { st.assume_init() };
+    let st = timing(r);
     assert_eq!(st.cycles, 2000);
     assert!(!st.paced && st.recording_dropped == 0);
     assert_eq!(
@@ -440,16 +445,7 @@ fn a_driver_that_owns_the_clock_paces_the_loop() {
     assert_eq!(s, pmx_status::PMX_OK, "{e}");
     // SAFETY: live runner. 60 s of the virtual clock: no sleeping on the wall clock.
     assert_eq!(unsafe { pmx_runner_run(r, 60.0) }, pmx_status::PMX_OK);
-    let mut st = std::mem::MaybeUninit::<pmx_runner_timing>::zeroed();
-    // SAFETY: the zeroed struct is valid; `size` set before the call.
-    unsafe { (*st.as_mut_ptr()).size = std::mem::size_of::<pmx_runner_timing>() };
-    // SAFETY: live runner, writable struct of `size` bytes.
-    assert_eq!(
-        unsafe { pmx_runner_stats(r, st.as_mut_ptr()) },
-        pmx_status::PMX_OK
-    );
-    // SAFETY: filled.
-    let st = unsafe { st.assume_init() };
+    let st = timing(r);
     assert!(st.paced);
     assert_eq!(
         (st.cycles, st.missed_deadlines, st.overruns),

@@ -46,9 +46,9 @@ pub struct RigServer {
     counts: ServerCounts,
 }
 
-fn io(e: std::io::Error, what: &'static str) -> Error {
-    let _ = e;
-    Error::Solver { reason: what }
+/// The core's error for a socket call that failed (the core's errors carry a static reason).
+fn io(what: &'static str) -> impl FnOnce(std::io::Error) -> Error {
+    move |_| Error::Solver { reason: what }
 }
 
 impl RigServer {
@@ -136,14 +136,14 @@ impl RigServer {
             }
             // A reply that could not be delivered (ICMP port unreachable) shows up here on Linux.
             Err(e) if e.kind() == std::io::ErrorKind::ConnectionRefused => Ok(None),
-            Err(e) => Err(io(e, "rig server: the socket failed")),
+            Err(e) => Err(io("rig server: the socket failed")(e)),
         }
     }
 
     fn serve_lockstep(&mut self, cancel: &Cancel) -> Result<ServerCounts> {
         self.socket
             .set_read_timeout(Some(Duration::from_millis(50)))
-            .map_err(|e| io(e, "rig server: could not set the socket's timeout"))?;
+            .map_err(io("rig server: could not set the socket's timeout"))?;
         let mut buf = [0u8; MAX_LEN];
         let mut run: Option<(ScenarioRig, SocketAddr, u64)> = None;
         let mut seq = 0u64;
@@ -195,7 +195,7 @@ impl RigServer {
     fn serve_realtime(&mut self, cancel: &Cancel) -> Result<ServerCounts> {
         self.socket
             .set_nonblocking(true)
-            .map_err(|e| io(e, "rig server: could not make the socket non-blocking"))?;
+            .map_err(io("rig server: could not make the socket non-blocking"))?;
         let period = Duration::from_secs_f64(self.cfg.controller.inner_sample_time);
         let mut buf = [0u8; MAX_LEN];
         let mut seq = 0u64;

@@ -116,7 +116,18 @@ impl Io for CallbackIo {
     }
 }
 
-/// The core IO of a Python `SimIO` or `CallbackIO` (a callback error is kept in `error`).
+/// The driver a Python object holds for one Runner (a socket, a loaded library: not copied), taken out.
+fn take_once<T: Io + 'static>(slot: &Mutex<Option<T>>, name: &str) -> PyResult<Box<dyn Io>> {
+    let taken = slot.lock().ok().and_then(|mut g| g.take());
+    taken.map(|io| Box::new(io) as Box<dyn Io>).ok_or_else(|| {
+        invalid(format!(
+            "Runner: this {name} is another Runner's (make a new {name})"
+        ))
+    })
+}
+
+/// The core IO of a Python `SimIO`, `CallbackIO`, `UdpIO` or `NativeIO` (a callback error is kept in
+/// `error`).
 pub fn io_of(io: &Bound<'_, PyAny>, error: &ErrorSlot) -> PyResult<Box<dyn Io>> {
     if let Ok(s) = io.cast::<PySimIo>() {
         return Ok(Box::new(s.borrow().inner.clone()));
@@ -131,16 +142,10 @@ pub fn io_of(io: &Bound<'_, PyAny>, error: &ErrorSlot) -> PyResult<Box<dyn Io>> 
         }));
     }
     if let Ok(u) = io.cast::<crate::udp::PyUdpIo>() {
-        let taken = u.get().inner.lock().ok().and_then(|mut g| g.take());
-        return taken
-            .map(|u| Box::new(u) as Box<dyn Io>)
-            .ok_or_else(|| invalid("Runner: this UdpIO is another Runner's (make a new UdpIO)"));
+        return take_once(&u.get().inner, "UdpIO");
     }
     if let Ok(n) = io.cast::<crate::udp::PyNativeIo>() {
-        let taken = n.get().inner.lock().ok().and_then(|mut g| g.take());
-        return taken.map(|n| Box::new(n) as Box<dyn Io>).ok_or_else(|| {
-            invalid("Runner: this NativeIO is another Runner's (make a new NativeIO)")
-        });
+        return take_once(&n.get().inner, "NativeIO");
     }
     Err(invalid(
         "Runner: io must be a SimIO, a CallbackIO, a UdpIO or a NativeIO",

@@ -21,11 +21,14 @@ pub struct SupervisorConfig {
     pub max_overruns: u32,
 }
 
+/// The default `hold_time`, s (the fault matrix's short and long sensor faults are made of it).
+pub const DEFAULT_HOLD_TIME: f64 = 0.1;
+
 impl Default for SupervisorConfig {
     fn default() -> Self {
         SupervisorConfig {
             enabled: false,
-            hold_time: 0.1,
+            hold_time: DEFAULT_HOLD_TIME,
             stop_margin: 0.01,
             max_tracking_error: 0.005,
             deadline: 1.5e-3,

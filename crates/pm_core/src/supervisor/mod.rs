@@ -42,7 +42,7 @@ pub mod detect;
 mod ladder;
 mod status;
 
-pub use config::SupervisorConfig;
+pub use config::{SupervisorConfig, DEFAULT_HOLD_TIME};
 pub use status::{Event, EventLog, Reason, SafeAction, Status, EVENT_LOG_LEN, N_REASONS};
 
 use crate::cascade::{AxisController, CascadeConfig};

@@ -19,7 +19,7 @@ pub const REST_SPEED: f64 = 5e-3;
 /// The bound on |e_x| 1 s after a recoverable fault's end, mm (the rig bound).
 pub const ERROR_BOUND_MM: f64 = 1.5;
 /// The supervisor's default hold time, s (the short and long sensor faults are 0.5 and 5 of it).
-const HOLD: f64 = 0.1;
+const HOLD: f64 = crate::supervisor::DEFAULT_HOLD_TIME;
 
 /// What a case must do.
 #[derive(Debug, Clone, Copy, PartialEq)]
