@@ -311,6 +311,11 @@ typedef struct {
    * `key=value` lines for the recording's `pm_axis.user` metadata (NULL: none).
    */
   const char *record_meta;
+  /**
+   * `HOST:PORT` of the run's live view, a Foxglove WebSocket server listening from
+   * `pmx_runner_new` on (docs/runner.md, "Watching a run live"; port 0 picks a free one); NULL: none.
+   */
+  const char *live;
 } pmx_runner_options;
 
 /**

@@ -104,3 +104,44 @@ def test_a_truncated_recording_is_read_with_a_warning(recorded, tmp_path: Path, 
     assert main(["metrics", str(cut), "--json"]) == 0
     c = capsys.readouterr()
     assert json.loads(c.out)["truncated"] is True and "truncated" in c.err
+
+
+def _damaged(data: bytes) -> dict[str, bytes]:
+    """A recording's first chunk damaged three ways: its CRC, its records cut short (the chunk's record
+    shortened by 100 bytes, its declared sizes kept, the file still tiling), a declared size of 64 GiB."""
+    b = bytearray(data)
+    at = 8
+    while b[at] != 0x06:
+        at += 9 + int.from_bytes(b[at + 1 : at + 9], "little")
+    n = int.from_bytes(b[at + 1 : at + 9], "little")
+    bad, huge, short = bytearray(b), bytearray(b), bytearray(b)
+    bad[at + 33] ^= 0xFF
+    huge[at + 25 : at + 33] = (64 << 30).to_bytes(8, "little")
+    short[at + 1 : at + 9] = (n - 100).to_bytes(8, "little")
+    del short[at + 9 + n - 100 : at + 9 + n]
+    return {"bad_crc": bytes(bad), "truncated_chunk": bytes(short), "huge_chunk": bytes(huge)}
+
+
+def test_a_damaged_recording_is_one_line_and_exit_2_also_under_1_gib_of_address_space(
+    recorded, tmp_path: Path
+) -> None:
+    import resource
+    import shutil
+    import subprocess
+
+    out, _ = recorded
+    exe = shutil.which("pm-axis")
+    assert exe is not None
+
+    def limit() -> None:
+        resource.setrlimit(resource.RLIMIT_AS, (1 << 30, 1 << 30))
+
+    whys = {"bad_crc": "CRC-32 does not match", "truncated_chunk": "chunk is truncated", "huge_chunk": "declares 68719476736 bytes"}
+    for name, data in _damaged(out.read_bytes()).items():
+        path = tmp_path / f"{name}.mcap"
+        path.write_bytes(data)
+        r = subprocess.run([exe, "metrics", str(path)], capture_output=True, text=True, preexec_fn=limit, check=False)
+        assert r.returncode == 2, (name, r.stderr)
+        lines = r.stderr.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith(f"pm-axis: error: recording: {path} is damaged: "), r.stderr
+        assert whys[name] in lines[0], lines[0]

@@ -4,7 +4,10 @@
  * logged from the runner's status and the controller's reference, the learned model saved as a scenario.
  * With --udp HOST:PORT the driver is the rig of a `pm-axis rig-server` in another process (docs/udp.md).
  *
- * Usage: runner [--realtime | --udp HOST:PORT] [--seconds S] [--record FILE.mcap] [--save-model FILE.toml]
+ * With --live HOST:PORT, Foxglove or Lichtblick can watch the run (docs/runner.md).
+ *
+ * Usage: runner [--realtime | --udp HOST:PORT] [--seconds S] [--record FILE.mcap] [--live HOST:PORT]
+ *               [--save-model FILE.toml]
  * Unpaced (the default) the loop runs as fast as the rig allows and reproduces `pm-axis simulate`;
  * with --realtime it keeps to the wall clock and the program polls the status every 50 ms. */
 #define _POSIX_C_SOURCE 199309L /* nanosleep, sigaction */
@@ -40,7 +43,7 @@ static int fail(const char *what, const char *msg) {
 int main(int argc, char **argv) {
     int realtime = 0;
     double seconds = 3.0;
-    const char *record = NULL, *save_model = NULL, *udp = NULL;
+    const char *record = NULL, *save_model = NULL, *udp = NULL, *live = NULL;
     for (int i = 1; i < argc; i++) {
         if (strcmp(argv[i], "--realtime") == 0) {
             realtime = 1;
@@ -50,11 +53,13 @@ int main(int argc, char **argv) {
             record = argv[++i];
         } else if (strcmp(argv[i], "--udp") == 0 && i + 1 < argc) {
             udp = argv[++i];
+        } else if (strcmp(argv[i], "--live") == 0 && i + 1 < argc) {
+            live = argv[++i];
         } else if (strcmp(argv[i], "--save-model") == 0 && i + 1 < argc) {
             save_model = argv[++i];
         } else {
             fprintf(stderr, "usage: runner [--realtime | --udp HOST:PORT] [--seconds S] [--record FILE.mcap] "
-                            "[--save-model FILE.toml]\n");
+                            "[--live HOST:PORT] [--save-model FILE.toml]\n");
             return 2;
         }
     }
@@ -83,6 +88,7 @@ int main(int argc, char **argv) {
     opt.record_force = true;
     opt.record_scenario = LEARN_TOML;
     opt.record_meta = "program=examples/c/runner.c\n";
+    opt.live = live; /* a Foxglove WebSocket live view of the run, NULL: none */
     pmx_runner *run = NULL;
     if (pmx_runner_new(NULL, sup, &io, &opt, &run, err, sizeof err) != PMX_OK) {
         io.close(io.user); /* refused: the driver is still ours */

@@ -180,7 +180,9 @@ def read(path: str | Path) -> Recording:
     raw = _core.read_recording(str(p))
     meta: dict[str, dict[str, str]] = raw["metadata"]
     run = meta.get("pm_axis.run")
-    if run is None or not (set(raw["channels"]) & _NAMES):
+    # pm-axis writes its run's metadata first and its channels with the first chunk: a file cut before
+    # that chunk has the metadata and no channel (one without samples, below).
+    if run is None or (raw["channels"] and not set(raw["channels"]) & _NAMES):
         raise InvalidInput(f"recording: {p} is an MCAP file without pm-axis topics")
     if not len(raw["columns"]["/pm_axis/measurement"]["t"]):
         cut = "" if raw["complete"] else " (cut short before its first complete chunk)"

@@ -50,6 +50,12 @@ class Runner(_core.Runner):
     file is replaced only with ``force``) and the file written when the run starts. One recording holds one
     run. ``record_meta``: text pairs stored with it (the ``pm_axis.user`` metadata, `Recording.meta`). The
     run's scenario (stored too) is the controller's, else the SimIO's.
+
+    ``live``: ``"HOST:PORT"`` to watch the run in Foxglove or Lichtblick (docs/runner.md, "Watching a run
+    live"): a Foxglove WebSocket server listening from here on, streaming the recording's topics (at most
+    200 messages per second per topic) while the loop runs, with or without ``record``. A slow viewer never
+    slows the loop: what it cannot take is dropped for it (``stats()["live_viewers"]``). Port 0 picks a
+    free port (`live_address`).
     """
 
     def __new__(
@@ -65,8 +71,11 @@ class Runner(_core.Runner):
         record: str | Path | None = None,
         force: bool = False,
         record_meta: Mapping[str, str] | None = None,
+        live: str | None = None,
     ) -> Runner:
         opts: dict[str, Any] = {"wait": wait, "spin": spin, "priority": priority, "settle_limit": settle_limit}
+        if live is not None:
+            opts["live"] = str(live)
         if record is not None:
             sc = _scenario_of(controller, io)
             meta = {str(k): str(v) for k, v in (record_meta or {}).items()}

@@ -56,6 +56,7 @@ pub unsafe extern "C" fn pmx_runner_options_init(
             record_force: false,
             record_scenario: std::ptr::null(),
             record_meta: std::ptr::null(),
+            live: std::ptr::null(),
         }
     };
     PMX_OK
@@ -102,11 +103,12 @@ unsafe fn options_of(o: &pmx_runner_options) -> Result<Options, Failure> {
         }
     };
     // SAFETY: the strings are NULL or NUL-terminated (caller).
-    let (path, scenario, meta) = unsafe {
+    let (path, scenario, meta, live) = unsafe {
         (
             text(o.record_path, "options.record_path")?,
             text(o.record_scenario, "options.record_scenario")?,
             text(o.record_meta, "options.record_meta")?,
+            text(o.live, "options.live")?,
         )
     };
     let mut user = Vec::new();
@@ -136,6 +138,7 @@ unsafe fn options_of(o: &pmx_runner_options) -> Result<Options, Failure> {
             version: env!("CARGO_PKG_VERSION").into(),
             user,
         }),
+        live: live.map(|l| l.to_string()),
     })
 }
 

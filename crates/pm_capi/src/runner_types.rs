@@ -34,6 +34,9 @@ pub struct pmx_runner_options {
     pub record_scenario: *const c_char,
     /// `key=value` lines for the recording's `pm_axis.user` metadata (NULL: none).
     pub record_meta: *const c_char,
+    /// `HOST:PORT` of the run's live view, a Foxglove WebSocket server listening from
+    /// `pmx_runner_new` on (docs/runner.md, "Watching a run live"; port 0 picks a free one); NULL: none.
+    pub live: *const c_char,
 }
 
 /// The loop's latest snapshot (`Runner.status()`). Versioned: set `size` first.

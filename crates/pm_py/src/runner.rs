@@ -10,7 +10,7 @@ use pm_core::runner::{Controller, End, Sched, Wait};
 use pm_record::session::{quantiles_us, Options, Record, Session};
 use pyo3::exceptions::PyRuntimeWarning;
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyDict, PyList};
 use std::collections::BTreeMap;
 use std::ffi::CString;
 use std::path::PathBuf;
@@ -96,10 +96,11 @@ impl PyRunner {
     /// asks for SCHED_FIFO (0: the default policy); `settle_limit` bounds the safe stop, s.
     /// `record`: an MCAP file that gets every cycle of the (one) run, checked here (an existing file
     /// only with `force`) and written when the run starts; `run_info = (scenario text, version)`, `record_meta` the
-    /// `pm_axis.user` metadata.
+    /// `pm_axis.user` metadata. `live`: `HOST:PORT` of the run's Foxglove WebSocket live view (port 0
+    /// picks a free one; `live_address()` tells which), listening from here on.
     #[new]
     #[pyo3(signature = (controller, io, period, *, wait = "spin", spin = 2e-4, priority = 80, settle_limit = 5.0,
-                        record = None, force = false, run_info = None, record_meta = None))]
+                        record = None, force = false, run_info = None, record_meta = None, live = None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         controller: &Bound<'_, PyAny>,
@@ -113,6 +114,7 @@ impl PyRunner {
         force: bool,
         run_info: Option<(String, String)>,
         record_meta: Option<BTreeMap<String, String>>,
+        live: Option<String>,
     ) -> PyResult<Self> {
         let error = ErrorSlot::default();
         let ctrl = controller_of(controller)?;
@@ -134,6 +136,7 @@ impl PyRunner {
             priority,
             settle_limit,
             record,
+            live,
         };
         let session = Session::new(ctrl, io, &opts).map_err(invalid)?;
         Ok(PyRunner { session, error })
@@ -254,7 +257,37 @@ impl PyRunner {
         )?;
         d.set_item("sched", self.session.sched_text())?;
         d.set_item("recording_dropped", self.session.recording_dropped())?;
+        if let Some((_, viewers)) = self.session.live() {
+            let list = PyList::empty(py);
+            for v in viewers {
+                let e = PyDict::new(py);
+                e.set_item("peer", v.peer)?;
+                e.set_item("sent", v.sent)?;
+                e.set_item("dropped", v.dropped)?;
+                list.append(e)?;
+            }
+            d.set_item("live_viewers", list)?;
+        }
         Ok(d)
+    }
+
+    /// The address a live view listens on unless told (`pm_record::live::DEFAULT_ADDR`).
+    #[classattr]
+    #[allow(non_snake_case)]
+    fn LIVE_DEFAULT_ADDR() -> &'static str {
+        pm_record::live::DEFAULT_ADDR
+    }
+
+    /// The most messages per second per topic the live view sends (`pm_record::live::LIVE_RATE_HZ`).
+    #[classattr]
+    #[allow(non_snake_case)]
+    fn LIVE_RATE_HZ() -> f64 {
+        pm_record::live::LIVE_RATE_HZ
+    }
+
+    /// The live view's `HOST:PORT` (None without one).
+    fn live_address(&self) -> Option<String> {
+        self.session.live().map(|(a, _)| a.to_string())
     }
 
     fn __enter__(slf: Py<Self>) -> Py<Self> {

@@ -9,10 +9,12 @@
 pub mod crc32;
 mod file;
 pub mod json;
+pub mod live;
 pub mod mcap;
 pub mod reader;
 mod recorder;
 mod ring_writer;
+mod rows;
 mod runner_recording;
 pub mod session;
 pub mod topics;

@@ -9,11 +9,9 @@ use crate::file::RecordError;
 use crate::topics::{Kind, TOPICS};
 use std::collections::BTreeMap;
 
-const OP_FOOTER: u8 = 0x02;
-const OP_CHANNEL: u8 = 0x04;
-const OP_MESSAGE: u8 = 0x05;
-const OP_CHUNK: u8 = 0x06;
-const OP_METADATA: u8 = 0x0C;
+use mcap::records::Record;
+use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
+use mcap::McapError;
 
 /// The most fields a topic has.
 pub const MAX_FIELDS: usize = 16;
@@ -70,154 +68,70 @@ pub struct Contents {
     pub complete: bool,
 }
 
-/// The largest uncompressed chunk a reader accepts, bytes (pm-axis writes about a second of a run, a
-/// few MB).
-const MAX_CHUNK: u64 = 1 << 30;
-/// The largest compression ratio a zstd chunk may declare (pm-axis's JSON compresses about tenfold).
-const MAX_RATIO: u64 = 1024;
-
-struct Cursor<'a> {
-    b: &'a [u8],
-    at: usize,
-}
-
-impl<'a> Cursor<'a> {
-    fn take(&mut self, n: usize) -> Option<&'a [u8]> {
-        let end = self.at.checked_add(n).filter(|&e| e <= self.b.len())?;
-        let s = &self.b[self.at..end];
-        self.at = end;
-        Some(s)
-    }
-    fn u16(&mut self) -> Option<u16> {
-        Some(u16::from_le_bytes(self.take(2)?.try_into().ok()?))
-    }
-    fn u32(&mut self) -> Option<u32> {
-        Some(u32::from_le_bytes(self.take(4)?.try_into().ok()?))
-    }
-    fn u64(&mut self) -> Option<u64> {
-        Some(u64::from_le_bytes(self.take(8)?.try_into().ok()?))
-    }
-    fn str(&mut self) -> Option<String> {
-        let n = self.u32()? as usize;
-        Some(String::from_utf8_lossy(self.take(n)?).into_owned())
-    }
-    fn map(&mut self) -> Option<Vec<(String, String)>> {
-        let n = self.u32()? as usize;
-        let mut inner = Cursor {
-            b: self.take(n)?,
-            at: 0,
-        };
-        let mut out = Vec::new();
-        while inner.at < inner.b.len() {
-            out.push((inner.str()?, inner.str()?));
-        }
-        Some(out)
-    }
-    /// The next record `(opcode, content)`, None at the end or where the file is cut short.
-    fn record(&mut self) -> Option<(u8, &'a [u8])> {
-        let op = *self.take(1)?.first()?;
-        let n = usize::try_from(self.u64()?).ok()?;
-        Some((op, self.take(n)?))
-    }
-}
+/// The largest record a reader accepts, bytes, and the most a chunk may declare compressed or
+/// uncompressed; refused before anything is allocated. pm-axis closes a chunk at 4 MiB of messages (a
+/// second of a run is a few hundred kB), so 64 MiB is far above any chunk it writes and far below what a
+/// process under a 1 GiB address-space limit can allocate.
+pub const MAX_RECORD: usize = 64 << 20;
 
 struct State {
     out: Contents,
-    /// Why reading stopped at a whole but damaged chunk (a CRC that does not match, an absurd size).
-    damaged: Option<String>,
     /// Channel id -> index of its topic in [`TOPICS`] (None: not a pm-axis topic).
     topic_of: BTreeMap<u16, Option<usize>>,
 }
 
 impl State {
-    /// Handles one record; false where reading must stop (a damaged chunk).
-    fn record(&mut self, op: u8, content: &[u8]) -> bool {
-        let mut c = Cursor { b: content, at: 0 };
-        match op {
-            OP_CHANNEL => {
-                let parsed = (|| Some((c.u16()?, c.u16()?, c.str()?)))();
-                if let Some((id, _schema, topic)) = parsed {
-                    self.topic_of
-                        .insert(id, TOPICS.iter().position(|t| t.name == topic));
-                    self.out.channels.push(topic);
+    fn record(&mut self, r: Record<'_>) {
+        match r {
+            Record::Channel(ch) => {
+                self.topic_of
+                    .insert(ch.id, TOPICS.iter().position(|t| t.name == ch.topic));
+                self.out.channels.push(ch.topic);
+            }
+            Record::Message { header, data } => {
+                if let Some(Some(t)) = self.topic_of.get(&header.channel_id) {
+                    parse_message(&data, *t, &mut self.out.columns[*t]);
                 }
-                true
             }
-            OP_MESSAGE => {
-                if let (Some(id), Some(_), Some(_), Some(_)) = (c.u16(), c.u32(), c.u64(), c.u64())
-                {
-                    if let Some(Some(t)) = self.topic_of.get(&id) {
-                        parse_message(&content[c.at..], *t, &mut self.out.columns[*t]);
-                    }
-                }
-                true
+            Record::Metadata(m) => {
+                self.out
+                    .metadata
+                    .insert(m.name, m.metadata.into_iter().collect());
             }
-            OP_CHUNK => self.chunk(&mut c),
-            OP_METADATA => {
-                if let (Some(name), Some(map)) = (c.str(), c.map()) {
-                    self.out.metadata.insert(name, map);
-                }
-                true
-            }
-            OP_FOOTER => {
-                self.out.complete = true;
-                true
-            }
-            _ => true,
+            Record::Footer(_) => self.out.complete = true,
+            _ => {}
         }
     }
+}
 
-    fn chunk(&mut self, c: &mut Cursor<'_>) -> bool {
-        let parsed = (|| {
-            let (_start, _end, size) = (c.u64()?, c.u64()?, c.u64()?);
-            let (crc, compression) = (c.u32()?, c.str()?);
-            let n = usize::try_from(c.u64()?).ok()?;
-            Some((size, crc, compression, c.take(n)?))
-        })();
-        let Some((size, crc, compression, data)) = parsed else {
-            return false;
-        };
-        // A whole chunk that declares more than it can hold is refused before anything is allocated.
-        let bound = (data.len() as u64)
-            .saturating_mul(MAX_RATIO)
-            .saturating_add(1 << 20);
-        if size > MAX_CHUNK || (compression == "zstd" && size > bound) {
-            self.damaged = Some(format!(
-                "is damaged: a chunk declares {size} bytes uncompressed from {} compressed",
-                data.len()
-            ));
-            return false;
+/// What an error of the upstream reader means for a pm-axis recording: the file ends inside a record (a
+/// killed run: read up to there), or it is damaged (one line naming why).
+fn damaged(e: &McapError) -> Option<String> {
+    let why = match e {
+        McapError::UnexpectedEof => return None,
+        McapError::BadChunkCrc { saved, calculated } => format!(
+            "a chunk's CRC-32 does not match its records ({saved:#010x} written, {calculated:#010x} read)"
+        ),
+        McapError::BadDataCrc { saved, calculated } => format!(
+            "the data section's CRC-32 does not match ({saved:#010x} written, {calculated:#010x} read)"
+        ),
+        McapError::BadSummaryCrc { saved, calculated } => format!(
+            "the summary's CRC-32 does not match ({saved:#010x} written, {calculated:#010x} read)"
+        ),
+        McapError::ChunkTooLarge(n) => {
+            format!("a chunk declares {n} bytes (more than the {MAX_RECORD} a reader accepts)")
         }
-        let records = match compression.as_str() {
-            "" => data.to_vec(),
-            "zstd" => match usize::try_from(size)
-                .ok()
-                .and_then(|n| zstd::bulk::decompress(data, n).ok())
-            {
-                Some(r) => r,
-                None => {
-                    self.damaged = Some("is damaged: a chunk does not decompress".into());
-                    return false;
-                }
-            },
-            // A compression pm-axis does not write: another program's file (its channels tell).
-            _ => return true,
-        };
-        if crc != 0 && crate::crc32::crc32(&records) != crc {
-            self.damaged = Some(format!(
-                "is damaged: a chunk's CRC-32 does not match its records ({crc:#010x} written, {:#010x} read)",
-                crate::crc32::crc32(&records)
-            ));
-            return false;
-        }
-        let mut inner = Cursor { b: &records, at: 0 };
-        while let Some((op, content)) = inner.record() {
-            if !self.record(op, content) {
-                return false;
-            }
-        }
-        true
-    }
+        McapError::RecordTooLarge { opcode, len } => format!(
+            "a record (opcode {opcode:#04x}) declares {len} bytes (more than the {MAX_RECORD} a reader accepts)"
+        ),
+        McapError::BadChunkLength { header, available } => format!(
+            "a chunk is truncated (it declares {header} bytes of records, its record holds {available})"
+        ),
+        McapError::UnexpectedEoc => "a chunk is truncated (it ends inside a record)".into(),
+        McapError::DecompressionError(e) => format!("a chunk does not decompress ({e})"),
+        other => other.to_string(),
+    };
+    Some(format!("is damaged: {why}"))
 }
 
 /// Parses a flat JSON object of pm-axis's writer into the topic's columns (a field missing from the
@@ -280,8 +194,11 @@ fn push(col: &mut Column, v: Option<&str>) {
     }
 }
 
-/// Reads the recording in `bytes` (a whole file). Errors only for a file that is not MCAP; anything else
-/// (another program's file, a truncated one) is for the caller to judge from the [`Contents`].
+/// Reads the recording in `bytes` (a whole file) with the upstream reader, which checks every chunk's
+/// CRC-32 before it yields the chunk's messages, the data section's and the summary's, and refuses a
+/// record or chunk declaring more than [`MAX_RECORD`] bytes. Errors for a file that is not MCAP or is
+/// damaged; a file that ends inside a record (a killed run) is read up to its last whole record and is
+/// not [`Contents::complete`].
 pub fn read(bytes: &[u8]) -> Result<Contents, RecordError> {
     if bytes.len() < 8 || &bytes[..8] != crate::mcap::MAGIC {
         return Err(RecordError("is not an MCAP file".into()));
@@ -295,24 +212,36 @@ pub fn read(bytes: &[u8]) -> Result<Contents, RecordError> {
             ..Contents::default()
         },
         topic_of: BTreeMap::new(),
-        damaged: None,
     };
-    let mut c = Cursor { b: bytes, at: 8 };
-    while let Some((op, content)) = c.record() {
-        if !st.record(op, content) {
-            break;
-        }
-        if op == OP_FOOTER {
-            // Complete only with the closing magic after the footer, whole: a file missing even its
-            // last byte was cut short.
-            st.out.complete = &c.b[c.at..] == crate::mcap::MAGIC;
-            break;
+    let options = LinearReaderOptions::default()
+        .with_prevalidate_chunk_crcs(true)
+        .with_validate_data_section_crc(true)
+        .with_validate_summary_section_crc(true)
+        .with_record_length_limit(MAX_RECORD);
+    let mut reader = LinearReader::new_with_options(options);
+    let mut rest = bytes;
+    while let Some(event) = reader.next_event() {
+        match event {
+            Ok(LinearReadEvent::ReadRequest(n)) => {
+                let n = n.min(rest.len());
+                reader.insert(n).copy_from_slice(&rest[..n]);
+                reader.notify_read(n);
+                rest = &rest[n..];
+            }
+            Ok(LinearReadEvent::Record { opcode, data }) => {
+                match mcap::parse_record(opcode, data) {
+                    Ok(r) => st.record(r),
+                    Err(e) => return Err(RecordError(damaged(&e).unwrap_or_default())),
+                }
+            }
+            Err(e) => match damaged(&e) {
+                Some(why) => return Err(RecordError(why)),
+                None => break,
+            },
         }
     }
-    if let Some(why) = st.damaged {
-        return Err(RecordError(why));
-    }
-    // A cut-short record or chunk before the footer: the file is truncated.
+    // Complete only with the footer and the closing magic, whole, and nothing after it.
+    st.out.complete &= bytes.ends_with(crate::mcap::MAGIC);
     Ok(st.out)
 }
 

@@ -4,15 +4,15 @@
 use crate::file::RecordError;
 use crate::json::{object, Value};
 use crate::mcap::McapWriter;
-use crate::topics::{
-    json_schema, COMMAND, CONTROLLER, LEARNING, MEASUREMENT, NMPC, REFERENCE, SUPERVISOR, TIMING,
-    TOPICS, TRUTH,
-};
+use crate::rows::{self, Extra, Tap};
+use crate::topics::{json_schema, TOPICS};
 use pm_core::runner::{LoopSample, NmpcSample, SupervisorSample};
 use pm_core::simulation::{Sample, SampleSink};
 use pm_core::Error;
 use std::fs::File;
-use std::io::{self, BufWriter};
+use std::io::{self, BufWriter, Write};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 
 /// A runner's chunk is closed once its messages span this much log time, ns (or at [`CHUNK_BYTES`]).
 pub const CHUNK_SPAN_NS: u64 = 1_000_000_000;
@@ -42,19 +42,30 @@ pub struct RunInfo {
     pub user: Vec<(String, String)>,
 }
 
-/// What a row has besides the controller's topics.
-#[derive(Clone, Copy)]
-enum Extra {
-    None,
-    /// A simulation's truth plant state and end-stop flag.
-    Truth([f64; 6], bool),
-    /// A runner cycle's timing.
-    Timing,
+/// The recording's file: buffered; a flush (the writer's, at each closed chunk) also syncs it to the
+/// disk when `sync` is set (a real-time run).
+struct Output {
+    file: BufWriter<File>,
+    sync: Arc<AtomicBool>,
+}
+
+impl Write for Output {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        self.file.write(buf)
+    }
+    fn flush(&mut self) -> io::Result<()> {
+        self.file.flush()?;
+        if self.sync.load(Ordering::Relaxed) {
+            self.file.get_ref().sync_data()?;
+        }
+        Ok(())
+    }
 }
 
 /// Writes the samples of a run into an MCAP file.
 pub struct Recorder {
-    w: McapWriter<BufWriter<File>>,
+    w: McapWriter<Output>,
+    sync: Arc<AtomicBool>,
     ids: Vec<u16>,
     buf: String,
     start_ns: u64,
@@ -73,14 +84,12 @@ impl Recorder {
     /// metadata.
     pub fn new(file: File, info: &RunInfo) -> Result<Self, RecordError> {
         let library = format!("pm-axis {}", info.version);
-        let mut w = McapWriter::new(BufWriter::new(file), &library).map_err(io_err)?;
-        let mut ids = Vec::new();
-        for t in TOPICS {
-            ids.push(
-                w.add_channel(t.name, t.schema, "jsonschema", &json_schema(t))
-                    .map_err(io_err)?,
-            );
-        }
+        let sync = Arc::new(AtomicBool::new(false));
+        let out = Output {
+            file: BufWriter::new(file),
+            sync: sync.clone(),
+        };
+        let mut w = McapWriter::new(out, &library).map_err(io_err)?;
         let (dt, ratio, start) = (
             format!("{:?}", info.inner_sample_time),
             info.nmpc_ratio.to_string(),
@@ -106,8 +115,18 @@ impl Recorder {
                 .collect();
             w.metadata("pm_axis.user", &pairs).map_err(io_err)?;
         }
+        // The channels after the metadata: the upstream writer puts them in the first chunk (a chunk
+        // that is open when a Metadata record comes is closed first).
+        let mut ids = Vec::new();
+        for t in TOPICS {
+            ids.push(
+                w.add_channel(t.name, t.schema, "jsonschema", &json_schema(t))
+                    .map_err(io_err)?,
+            );
+        }
         Ok(Recorder {
             w,
+            sync,
             ids,
             buf: String::with_capacity(512),
             start_ns: info.start_ns,
@@ -123,6 +142,7 @@ impl Recorder {
     /// only handed to the operating system: what a recording of a real rig needs to survive a power cut.
     pub fn real_time(&mut self) {
         self.real_time = true;
+        self.sync.store(true, Ordering::Relaxed);
     }
 
     /// Closes the open chunk, if it holds messages (flushed; synced in real time).
@@ -132,9 +152,6 @@ impl Recorder {
         }
         self.w.close_chunk()?;
         self.in_chunk = 0;
-        if self.real_time {
-            self.w.get_ref().get_ref().sync_data()?;
-        }
         Ok(())
     }
 
@@ -152,15 +169,6 @@ impl Recorder {
     /// The first write error (the run stopped at it), if any.
     pub fn error(&self) -> Option<&str> {
         self.error.as_deref()
-    }
-
-    fn put(&mut self, topic: usize, log: u64, values: &[Value<'_>]) -> io::Result<()> {
-        object(
-            &mut self.buf,
-            TOPICS[topic].fields.iter().map(|f| f.name),
-            values,
-        );
-        self.w.message(self.ids[topic], log, self.buf.as_bytes())
     }
 
     /// Writes the messages of one sample of a simulation (with the truth plant's state when `truth`).
@@ -186,105 +194,44 @@ impl Recorder {
         } else {
             Extra::None
         };
-        self.write_row(&row, extra)
+        self.write_row(&row, extra, None)
     }
 
     /// Writes the messages of one cycle of the runner's loop, its timing included.
     pub fn write_cycle(&mut self, s: &LoopSample) -> io::Result<()> {
-        self.write_row(s, Extra::Timing)
+        self.write_row(s, Extra::Timing, None)
     }
 
-    fn write_row(&mut self, s: &LoopSample, extra: Extra) -> io::Result<()> {
-        use Value::{Bool, Int, Num, Text};
-        let log = self.start_ns + (s.t * 1e9).round().max(0.0) as u64;
-        let (m, c, r) = (s.measurement, s.command, s.reference);
-        let t = Num(s.t);
-        self.put(
-            MEASUREMENT,
-            log,
-            &[t, Int(s.k), Num(m[0]), Num(m[1]), Num(m[2]), Num(m[3])],
+    /// [`Recorder::write_cycle`], handing each message's topic index, log time and JSON to `tap` as well
+    /// (the live view: the very bytes of the file).
+    pub fn write_cycle_tap(
+        &mut self,
+        s: &LoopSample,
+        tap: &mut Tap<'_>,
+    ) -> io::Result<()> {
+        self.write_row(s, Extra::Timing, Some(tap))
+    }
+
+    fn write_row(
+        &mut self,
+        s: &LoopSample,
+        extra: Extra,
+        mut tap: Option<&mut Tap<'_>>,
+    ) -> io::Result<()> {
+        let (w, ids) = (&mut self.w, &self.ids);
+        rows::encode(
+            s,
+            extra,
+            self.start_ns,
+            &mut self.buf,
+            &mut |topic, log, json| {
+                w.message(ids[topic], log, json.as_bytes())?;
+                if let Some(t) = tap.as_mut() {
+                    t(topic, log, json);
+                }
+                Ok(())
+            },
         )?;
-        self.put(COMMAND, log, &[t, Num(c[0]), Num(c[1])])?;
-        self.put(
-            REFERENCE,
-            log,
-            &[t, Num(r[0]), Num(r[1]), Num(r[2]), Num(r[3])],
-        )?;
-        let (p, f) = (s.p_desired, s.f_hat);
-        self.put(
-            CONTROLLER,
-            log,
-            &[t, Num(p[0]), Num(p[1]), Num(f[0]), Num(f[1])],
-        )?;
-        if let Some(i) = s.nmpc {
-            self.put(
-                NMPC,
-                log,
-                &[
-                    t,
-                    Num(i.error_norm_before),
-                    Num(i.error_norm_after),
-                    Int(i.iterations),
-                    Num(i.u_apply[0]),
-                    Num(i.u_apply[1]),
-                    Num(i.step_width),
-                    Num(i.mu),
-                ],
-            )?;
-        }
-        if let Some(sv) = s.supervisor {
-            self.put(
-                SUPERVISOR,
-                log,
-                &[
-                    t,
-                    Int(u64::from(s.level)),
-                    Bool(sv.safe),
-                    Text(sv.reason.map(|r| r.name())),
-                    Text(sv.action.map(|a| a.name())),
-                ],
-            )?;
-        }
-        if let Some(l) = s.learning {
-            self.put(
-                LEARNING,
-                log,
-                &[
-                    t,
-                    Text(l.in_use.map(|u| u.name())),
-                    Text(l.state.map(|u| u.name())),
-                    Text(l.reason.map(|r| r.name())),
-                    Int(u64::from(l.reverts)),
-                    Num(l.pressure_offset),
-                ],
-            )?;
-        }
-        match extra {
-            Extra::Truth(x, hit) => self.put(
-                TRUTH,
-                log,
-                &[
-                    t,
-                    Num(x[0]),
-                    Num(x[1]),
-                    Num(x[2]),
-                    Num(x[3]),
-                    Num(x[4]),
-                    Num(x[5]),
-                    Bool(hit),
-                ],
-            )?,
-            Extra::Timing => {
-                let us = |ns: u64| Num(ns as f64 * 1e-3);
-                let [rd, cp, wr] = s.times_ns;
-                self.put(
-                    TIMING,
-                    log,
-                    &[t, us(rd), us(cp), us(wr), Num(s.lateness * 1e6)],
-                )?;
-            }
-            Extra::None => {}
-        }
         self.samples += 1;
         self.in_chunk += 1;
         let (span, bytes) = self.w.open_chunk();

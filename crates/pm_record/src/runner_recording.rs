@@ -2,10 +2,12 @@
 //! (nothing is created or changed until its run starts); the run creates the file and starts the writer
 //! thread (`pm_record::RingWriter`) that drains the loop's ring;
 //! the run's end drains the rest and writes the loop's counters and the summary. One recording holds one
-//! run. What went wrong with the recording (a write error, dropped samples) is a warning at the end of
+//! run. The same writer thread feeds the run's live view (`live=`, [`crate::live`]), with or without a
+//! recording. What went wrong with the recording (a write error, dropped samples) is a warning at the end of
 //! the run, never a reason to stop the axis.
 
 use crate::json::{object, Value};
+use crate::live::LiveServer;
 use crate::{check, create, Recorder, RingWriter, RunInfo};
 use pm_core::runner::SampleRing;
 use std::path::{Path, PathBuf};
@@ -15,9 +17,14 @@ use std::time::{SystemTime, UNIX_EPOCH};
 /// Samples the ring holds: 8.192 s at 1 kHz, far more than the writer thread ever falls behind.
 pub const RING_CAPACITY: usize = 8192;
 
-/// A runner's recording: its checked path until its run starts, then the writer thread.
+/// A runner's recording and live view: its checked path until its run starts, then the writer thread.
 pub struct RunnerRecording {
-    pending: Option<(PathBuf, bool, RunInfo)>,
+    /// The file and whether it may be replaced (None: a live view only).
+    file: Option<(PathBuf, bool)>,
+    /// True once the file was created (it holds one run).
+    used: bool,
+    info: RunInfo,
+    live: Option<Arc<LiveServer>>,
     writer: Option<RingWriter>,
     /// The ring the loop pushes into.
     pub ring: Arc<SampleRing>,
@@ -38,37 +45,63 @@ pub struct Counters {
 }
 
 impl RunnerRecording {
-    /// Checks the path (its folder must exist; an existing file only with `force`).
-    pub fn new(path: &Path, force: bool, info: RunInfo) -> Result<Self, String> {
-        check(path, force).map_err(|e| e.to_string())?;
+    /// Checks the path (its folder must exist; an existing file only with `force`); `path` None: the
+    /// `live` view only.
+    pub fn new(
+        path: Option<&Path>,
+        force: bool,
+        info: RunInfo,
+        live: Option<Arc<LiveServer>>,
+    ) -> Result<Self, String> {
+        if let Some(p) = path {
+            check(p, force).map_err(|e| e.to_string())?;
+        }
         Ok(RunnerRecording {
-            pending: Some((path.to_path_buf(), force, info)),
+            file: path.map(|p| (p.to_path_buf(), force)),
+            used: false,
+            info,
+            live,
             writer: None,
             ring: Arc::new(SampleRing::new(RING_CAPACITY)),
         })
     }
 
-    /// Creates the file and starts the writer thread of the run about to start (its start time now).
-    pub fn start(&mut self) -> Result<(), String> {
-        let Some((path, force, mut info)) = self.pending.take() else {
+    /// The live view, if the run has one.
+    pub fn live(&self) -> Option<&LiveServer> {
+        self.live.as_deref()
+    }
+
+    /// Creates the file and starts the writer thread of the run about to start (its start time now),
+    /// for a loop of `period` s.
+    pub fn start(&mut self, period: f64) -> Result<(), String> {
+        if self.used {
             return Err(
                 "runner: its recording holds one run (make a new runner with another recording file)"
                     .into(),
             );
-        };
-        info.start_ns = SystemTime::now()
+        }
+        self.info.start_ns = SystemTime::now()
             .duration_since(UNIX_EPOCH)
             .map_or(0, |d| d.as_nanos() as u64);
-        let file = match create(&path, force) {
-            Ok(f) => f,
-            Err(e) => {
-                // Nothing was written: the run may be started again once the path is fixed.
-                self.pending = Some((path, force, info));
-                return Err(e.to_string());
+        let rec = match &self.file {
+            Some((path, force)) => {
+                // On an error nothing was written: the run may be started again once the path is fixed.
+                let file = create(path, *force).map_err(|e| e.to_string())?;
+                self.used = true;
+                Some(Recorder::new(file, &self.info).map_err(|e| e.to_string())?)
             }
+            None => None,
         };
-        let rec = Recorder::new(file, &info).map_err(|e| e.to_string())?;
-        self.writer = Some(RingWriter::spawn(self.ring.clone(), rec).map_err(|e| e.0)?);
+        if let Some(l) = &self.live {
+            l.set_period(period);
+        }
+        let w = RingWriter::spawn(
+            self.ring.clone(),
+            rec,
+            self.live.clone(),
+            self.info.start_ns,
+        );
+        self.writer = Some(w.map_err(|e| e.0)?);
         Ok(())
     }
 
@@ -106,6 +139,14 @@ impl RunnerRecording {
             warnings.push(format!(
                 "{e}; the recording ends at its last complete chunk"
             ));
+        }
+        if let Some(l) = &self.live {
+            for v in l.viewers().iter().filter(|v| v.dropped > 0) {
+                warnings.push(format!(
+                    "live: the viewer at {} read too slowly: {} of its messages were dropped ({} sent); the recording lost none",
+                    v.peer, v.dropped, v.sent
+                ));
+            }
         }
         let dropped = self.ring.dropped();
         if dropped > 0 {

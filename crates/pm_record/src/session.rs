@@ -5,6 +5,7 @@
 //! then brings the axis to the controller's safe state and closes the valves. The locks here are taken
 //! only at the start and the end of a run, never in the loop.
 
+use crate::live::{LiveServer, ViewerStats};
 use crate::runner_recording::{Counters, RunnerRecording};
 use crate::RunInfo;
 use pm_core::cancel::Cancel;
@@ -72,6 +73,8 @@ pub struct Options {
     /// The MCAP file of the (one) run, whether it may replace an existing file, the run's scenario text
     /// and version, and the `pm_axis.user` metadata.
     pub record: Option<Record>,
+    /// The live view's `HOST:PORT` (`crate::live`; port 0 picks a free one), None: no live view.
+    pub live: Option<String>,
 }
 
 /// What a recorded session writes besides the samples.
@@ -99,6 +102,7 @@ impl Options {
             priority: 80,
             settle_limit: 5.0,
             record: None,
+            live: None,
         }
     }
 }
@@ -165,20 +169,31 @@ impl Session {
             ));
         }
         let paced = io.paced();
-        let recording = match &o.record {
-            Some(r) => {
-                let info = RunInfo {
-                    scenario: r.scenario.clone(),
-                    version: r.version.clone(),
-                    start_ns: 0,
-                    inner_sample_time: ctrl.inner_sample_time(),
-                    nmpc_ratio: ctrl.nmpc_ratio(),
-                    source: "runner".into(),
-                    user: r.user.clone(),
-                };
-                Some(RunnerRecording::new(&r.path, r.force, info)?)
+        let live = match &o.live {
+            Some(addr) => {
+                let name = format!("pm-axis {}", env!("CARGO_PKG_VERSION"));
+                Some(Arc::new(LiveServer::start(addr, &name)?))
             }
             None => None,
+        };
+        let recording = if o.record.is_some() || live.is_some() {
+            let r = o.record.as_ref();
+            let info = RunInfo {
+                scenario: r.map(|r| r.scenario.clone()).unwrap_or_default(),
+                version: r.map_or_else(
+                    || env!("CARGO_PKG_VERSION").to_string(),
+                    |r| r.version.clone(),
+                ),
+                start_ns: 0,
+                inner_sample_time: ctrl.inner_sample_time(),
+                nmpc_ratio: ctrl.nmpc_ratio(),
+                source: "runner".into(),
+                user: r.map(|r| r.user.clone()).unwrap_or_default(),
+            };
+            let (path, force) = (r.map(|r| r.path.as_path()), r.is_some_and(|r| r.force));
+            Some(RunnerRecording::new(path, force, info, live)?)
+        } else {
+            None
         };
         let shared = match &recording {
             Some(r) => Shared::with_recording(r.ring.clone()),
@@ -231,7 +246,7 @@ impl Session {
             let started = rec
                 .lock()
                 .map_err(|_| "runner: its recording was lost".to_string())
-                .and_then(|mut r| r.start());
+                .and_then(|mut r| r.start(self.cfg.period));
             if let Err(e) = started {
                 if let Ok(mut p) = self.parts.lock() {
                     *p = Some((ctrl, io));
@@ -362,6 +377,13 @@ impl Session {
             Sched::Normal => "SCHED_OTHER".into(),
             Sched::Refused(e) => format!("SCHED_OTHER (SCHED_FIFO refused: {})", rt::errno_text(e)),
         }
+    }
+
+    /// The live view's address and its viewers so far (None without a live view).
+    pub fn live(&self) -> Option<(std::net::SocketAddr, Vec<ViewerStats>)> {
+        let rec = self.recording.as_ref()?.lock().ok()?;
+        let l = rec.live()?;
+        Some((l.addr(), l.viewers()))
     }
 
     /// The samples the recording dropped (0 without one).

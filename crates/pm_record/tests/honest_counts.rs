@@ -29,7 +29,7 @@ fn broken_recorder() -> Recorder {
 
 fn run(cycles: u64) -> (u64, u64) {
     let ring = Arc::new(SampleRing::new(256));
-    let w = RingWriter::spawn(ring.clone(), broken_recorder()).unwrap();
+    let w = RingWriter::spawn(ring.clone(), Some(broken_recorder()), None, 0).unwrap();
     for k in 0..cycles {
         let s = LoopSample {
             k,

@@ -36,7 +36,7 @@ fn every_cycle_of_a_run_reaches_the_file_through_the_writer_thread() {
     let rec = Recorder::new(create(&path, false).unwrap(), &info).unwrap();
     // Room for every cycle: the unpaced loop may outrun the writer (a full ring is tested in pm_core).
     let ring = Arc::new(SampleRing::new(4096));
-    let writer = RingWriter::spawn(ring.clone(), rec).unwrap();
+    let writer = RingWriter::spawn(ring.clone(), Some(rec), None, 0).unwrap();
     let shared = Shared::with_recording(ring.clone());
     let lc = LoopConfig {
         period: dt,

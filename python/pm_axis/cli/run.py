@@ -9,6 +9,7 @@ import sys
 from collections.abc import Callable
 from typing import Any, TypeVar
 
+from .. import _core
 from .common import SCENARIO_HELP, CliError, add_command, bounded_float, bounded_int, dump, load_scenario, progress
 
 __all__ = ["RUN_SECONDS", "add_parser", "cmd_run"]
@@ -17,6 +18,8 @@ T = TypeVar("T")
 
 #: `run --seconds` bounds, s.
 RUN_SECONDS = (1e-3, 86400.0)
+# The live view's address without one (pm_record::live::DEFAULT_ADDR).
+LIVE_DEFAULT = _core.Runner.LIVE_DEFAULT_ADDR
 
 
 #: An argparse type: a SCHED_FIFO priority 0..99 (0: the default policy).
@@ -74,6 +77,14 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
         help="record every cycle into an MCAP file as the loop runs (docs/recording.md)",
     )
     rn.add_argument("--force", action="store_true", help="with --record: replace an existing file")
+    rn.add_argument(
+        "--live",
+        nargs="?",
+        const=LIVE_DEFAULT,
+        metavar="HOST:PORT",
+        help="serve the run live to Foxglove or Lichtblick (Foxglove WebSocket) on HOST:PORT "
+        f"(default {LIVE_DEFAULT}; port 0 picks a free one; docs/runner.md)",
+    )
     rn.add_argument("--json", action="store_true", help="machine-readable output")
     rn.add_argument("--quiet", action="store_true", help="no progress messages or live status")
     rn.set_defaults(func=cmd_run)
@@ -137,6 +148,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         priority=args.priority,
         record=args.record,
         force=args.force,
+        live=args.live,
     )
     live = sys.stderr.isatty() and not args.quiet and not args.json
     interrupted = False
@@ -150,6 +162,14 @@ def cmd_run(args: argparse.Namespace) -> int:
             )
             if args.record:
                 progress(f"recording: {args.record}")
+        if args.live:
+            # Printed even with --quiet: the address is what a viewer needs (port 0 picks one).
+            print(
+                f"live view: ws://{runner.live_address()} (Foxglove or Lichtblick: Open connection, Foxglove "
+                "WebSocket; layout docs/foxglove/pm_axis_layout.json)",
+                file=sys.stderr,
+                flush=True,
+            )
         _warning_lines(lambda: runner.start(args.seconds))
         while runner.running:
             if live:
@@ -166,6 +186,10 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(stats_table(stats))
         if args.record:
             print(f"recorded {args.record} ({stats['recording_dropped']} samples dropped)")
+        if args.live:
+            viewers = stats.get("live_viewers", [])
+            sent, dropped = sum(v["sent"] for v in viewers), sum(v["dropped"] for v in viewers)
+            print(f"live view: {len(viewers)} viewers, {sent} messages sent, {dropped} dropped for slow viewers")
     if interrupted:  # the statistics gathered until Ctrl-C are printed, then exit code 130
         raise KeyboardInterrupt
     return 0
