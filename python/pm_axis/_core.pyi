@@ -66,6 +66,8 @@ __all__ = [
     "read_toml",
     "check_pressures",
     "SimRig",
+    "fmu_model_description",
+    "fmu_variables",
 ]
 
 __version__: str
@@ -480,3 +482,5 @@ def read_toml(path: str, label: str | None = None) -> dict[str, Any]: ...
 def check_pressures(
     trajectory: dict[str, Any], model: dict[str, Any], limits: tuple[float, float], dt: float, key: str
 ) -> None: ...
+def fmu_model_description(kind: str, toml: str) -> str: ...
+def fmu_variables(kind: str) -> list[tuple[str, int, str, str, str, str, str]]: ...

@@ -5,6 +5,7 @@ mod args;
 mod config;
 mod errors;
 mod fault_matrix;
+mod fmu;
 mod identify;
 mod io;
 mod learning;
@@ -86,6 +87,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(scenario_file::read_toml, m)?)?;
     m.add_function(wrap_pyfunction!(scenario_file::check_pressures, m)?)?;
     m.add_class::<sim_rig::PySimRig>()?;
+    m.add_function(wrap_pyfunction!(fmu::fmu_model_description, m)?)?;
+    m.add_function(wrap_pyfunction!(fmu::fmu_variables, m)?)?;
     // Further modules register here, one line each.
     Ok(())
 }
