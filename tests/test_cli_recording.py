@@ -122,9 +122,7 @@ def _damaged(data: bytes) -> dict[str, bytes]:
     return {"bad_crc": bytes(bad), "truncated_chunk": bytes(short), "huge_chunk": bytes(huge)}
 
 
-def test_a_damaged_recording_is_one_line_and_exit_2_also_under_1_gib_of_address_space(
-    recorded, tmp_path: Path
-) -> None:
+def test_a_damaged_recording_is_one_line_and_exit_2_also_under_1_gib_of_address_space(recorded, tmp_path: Path) -> None:
     import resource
     import shutil
     import subprocess
@@ -136,7 +134,11 @@ def test_a_damaged_recording_is_one_line_and_exit_2_also_under_1_gib_of_address_
     def limit() -> None:
         resource.setrlimit(resource.RLIMIT_AS, (1 << 30, 1 << 30))
 
-    whys = {"bad_crc": "CRC-32 does not match", "truncated_chunk": "chunk is truncated", "huge_chunk": "declares 68719476736 bytes"}
+    whys = {
+        "bad_crc": "CRC-32 does not match",
+        "truncated_chunk": "chunk is truncated",
+        "huge_chunk": "declares 68719476736 bytes",
+    }
     for name, data in _damaged(out.read_bytes()).items():
         path = tmp_path / f"{name}.mcap"
         path.write_bytes(data)

@@ -50,7 +50,8 @@ def _stalled_viewer(addr: str, channel_ids: list[int]) -> socket.socket:
     key = base64.b64encode(os.urandom(16)).decode()
     sock.sendall(
         f"GET / HTTP/1.1\r\nHost: {addr}\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
-        f"Sec-WebSocket-Key: {key}\r\nSec-WebSocket-Version: 13\r\nSec-WebSocket-Protocol: {SUBPROTOCOL}\r\n\r\n".encode()
+        f"Sec-WebSocket-Key: {key}\r\nSec-WebSocket-Version: 13\r\n"
+        f"Sec-WebSocket-Protocol: {SUBPROTOCOL}\r\n\r\n".encode()
     )
     head = b""
     while b"\r\n\r\n" not in head:
@@ -76,7 +77,11 @@ def _channels(ws: Any) -> dict[str, dict[str, Any]]:
 
 def _subscribe(ws: Any, channels: dict[str, dict[str, Any]], topics: tuple[str, ...]) -> dict[int, str]:
     subs = {i: t for i, t in enumerate(topics)}
-    ws.send(json.dumps({"op": "subscribe", "subscriptions": [{"id": i, "channelId": channels[t]["id"]} for i, t in subs.items()]}))
+    ws.send(
+        json.dumps(
+            {"op": "subscribe", "subscriptions": [{"id": i, "channelId": channels[t]["id"]} for i, t in subs.items()]}
+        )
+    )
     return subs
 
 
@@ -104,7 +109,19 @@ def _start_cli(tmp: Path, seconds: float, *extra: str) -> tuple[subprocess.Popen
     # The rig with its supervisor on (so that its topic has messages).
     scenario = tmp / "rig_supervised.toml"
     scenario.write_text('base = "rig"\n\n[supervisor]\nenabled = true\n')
-    cmd = [exe, "run", str(scenario), "--realtime", "--seconds", str(seconds), "--live", "127.0.0.1:0", "--record", str(rec), *extra]
+    cmd = [
+        exe,
+        "run",
+        str(scenario),
+        "--realtime",
+        "--seconds",
+        str(seconds),
+        "--live",
+        "127.0.0.1:0",
+        "--record",
+        str(rec),
+        *extra,
+    ]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     assert proc.stderr is not None
     for line in proc.stderr:
@@ -147,14 +164,19 @@ def test_a_foxglove_client_watches_a_realtime_run_and_sees_the_recordings_values
     t = [m["t"] for _, m in got["/pm_axis/measurement"]]
     rate = (len(t) - 1) / (t[-1] - t[0])
     assert rate >= 100.0, rate
-    assert all(b > a for a, b in zip(t, t[1:])), "in order, none twice"
+    assert all(b > a for a, b in zip(t[:-1], t[1:], strict=True)), "in order, none twice"
 
 
 def _runner(tmp: Path, name: str, seconds: float) -> tuple[pm_axis.Runner, str]:
     sc = pm_axis.Scenario.builtin("rig")
     ctrl = pm_axis.Supervisor(sc) if sc["supervisor"]["enabled"] else pm_axis.AxisController(sc)
     runner = pm_axis.Runner(
-        ctrl, pm_axis.SimIO(sc, realtime=True), ctrl.inner_sample_time, record=tmp / name, live="127.0.0.1:0", priority=0
+        ctrl,
+        pm_axis.SimIO(sc, realtime=True),
+        ctrl.inner_sample_time,
+        record=tmp / name,
+        live="127.0.0.1:0",
+        priority=0,
     )
     addr = runner.live_address()
     assert addr is not None and not addr.endswith(":0")

@@ -157,29 +157,64 @@ def _start_recording_run(path: Path) -> subprocess.Popen[str]:
     return p
 
 
-def test_a_killed_run_leaves_every_second_but_the_last(tmp_path: Path) -> None:
-    path = tmp_path / "killed.mcap"
-    p = _start_recording_run(path)
-    # Wait until 4 s of the run are on disk, read by the run's own clock (a loaded machine starts and runs
-    # the loop late; its log time, not the test's sleep, says how far it got), then kill it mid-chunk.
-    deadline = time.monotonic() + 120.0
-    seen = 0.0
-    while seen < 4.0 - 1e-9:
-        assert time.monotonic() < deadline, f"the run recorded only {seen} s"
-        time.sleep(0.2)
+_KILLED_CHILD = """
+import sys, time
+import pm_axis
+sc = pm_axis.Scenario.builtin("rig")
+ctrl = pm_axis.AxisController(sc)
+r = pm_axis.Runner(ctrl, pm_axis.SimIO(sc, realtime=True), ctrl.inner_sample_time, record=sys.argv[1], priority=0)
+r.start(30.0)
+while True:
+    # The loop's own time, then this process's monotonic clock (the test's is the same clock).
+    print(r.status()["t"], time.monotonic(), flush=True)
+    time.sleep(0.02)
+"""
+
+
+def _chunk_ends(path: Path) -> list[float]:
+    """The log times (s from the first message) at which the file's whole chunks end."""
+    from mcap.records import Chunk
+    from mcap.stream_reader import StreamReader
+
+    ends = []
+    with path.open("rb") as fh:
         try:
-            seen = float(recording.read(path).frame("measurement").index[-1])
-        except InvalidInput:  # no chunk closed yet
+            for r in StreamReader(fh, emit_chunks=True).records:
+                if isinstance(r, Chunk) and r.message_end_time:
+                    ends.append(r.message_end_time)
+        except Exception:  # the file ends inside its last chunk: the whole ones are read
             pass
-    time.sleep(0.5)
+    return [(e - ends[0]) * 1e-9 for e in ends]
+
+
+def test_a_killed_run_loses_at_most_the_last_second(tmp_path: Path) -> None:
+    """SIGKILL mid-run: the last recorded time is within one second (plus what the chunk interval measured
+    in the file exceeds it by) of the loop's time at the kill. The loop's time at the kill is bounded from
+    the loop's own status, printed by the child with its monotonic clock: a real-time loop's time cannot
+    run ahead of the wall clock, so at the kill it is at most the status's time plus the monotonic time
+    elapsed since that status was taken."""
+    path = tmp_path / "killed.mcap"
+    p = subprocess.Popen([sys.executable, "-c", _KILLED_CHILD, str(path)], stdout=subprocess.PIPE, text=True)
+    assert p.stdout is not None
+    deadline = time.monotonic() + 120.0
+    t_loop = 0.0
+    while t_loop < 4.5:
+        assert time.monotonic() < deadline and p.poll() is None, "the run did not get to 4.5 s"
+        t_status, when = (float(x) for x in p.stdout.readline().split())
+        t_loop = t_status
     p.kill()
+    killed_at = time.monotonic()
     p.communicate(timeout=60)
+    t_kill_max = t_status + (killed_at - when) + 1e-3  # one cycle: the status is the last cycle's
     rec = recording.read(path)
     assert rec.truncated
     meas = rec.frame("measurement")
-    # Chunks close every second of the run: what was on disk before the kill still is, in order.
-    assert meas.index[-1] >= max(seen, 4.0 - 1e-9)
     np.testing.assert_array_equal(meas["k"].to_numpy(), np.arange(len(meas)))
+    ends = _chunk_ends(path)
+    interval = max(b - a for a, b in zip(ends[:-1], ends[1:], strict=True))
+    assert 0.99 <= interval < 1.5, ends  # chunks close every second of the run
+    lost = t_kill_max - float(meas.index[-1])
+    assert lost <= 1.0 + max(0.0, interval - 1.0) + 0.01, (lost, interval, t_kill_max, ends)
 
 
 def test_a_run_stopped_with_ctrl_c_leaves_every_sample_and_the_summary(tmp_path: Path) -> None:

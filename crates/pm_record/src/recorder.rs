@@ -204,11 +204,7 @@ impl Recorder {
 
     /// [`Recorder::write_cycle`], handing each message's topic index, log time and JSON to `tap` as well
     /// (the live view: the very bytes of the file).
-    pub fn write_cycle_tap(
-        &mut self,
-        s: &LoopSample,
-        tap: &mut Tap<'_>,
-    ) -> io::Result<()> {
+    pub fn write_cycle_tap(&mut self, s: &LoopSample, tap: &mut Tap<'_>) -> io::Result<()> {
         self.write_row(s, Extra::Timing, Some(tap))
     }
 

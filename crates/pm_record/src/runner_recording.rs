@@ -143,7 +143,7 @@ impl RunnerRecording {
         if let Some(l) = &self.live {
             for v in l.viewers().iter().filter(|v| v.dropped > 0) {
                 warnings.push(format!(
-                    "live: the viewer at {} read too slowly: {} of its messages were dropped ({} sent); the recording lost none",
+                    "live: the viewer at {} read too slowly: {} of its messages were dropped for it ({} sent; the loop and the recording do not wait for viewers)",
                     v.peer, v.dropped, v.sent
                 ));
             }
