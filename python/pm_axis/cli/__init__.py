@@ -17,13 +17,13 @@ from typing import NoReturn
 
 from .. import __version__
 from ..errors import InvalidInput, PmAxisError, SolverError
-from . import campaign, faults, findings, identify, recording, reproduce, rig_server, run, schema, simulate
+from . import campaign, faults, findings, fmu, identify, recording, reproduce, rig_server, run, schema, simulate
 from .common import EXIT_CODES, CliError, Formatter, exit_codes_text
 
 __all__ = ["EXIT_CODES", "CliError", "build_parser", "main"]
 
 #: The command groups, in the order of ``pm-axis --help``.
-GROUPS = (reproduce, findings, simulate, recording, run, rig_server, schema, faults, identify, campaign)
+GROUPS = (reproduce, findings, simulate, recording, run, rig_server, fmu, schema, faults, identify, campaign)
 
 
 class _Parser(argparse.ArgumentParser):

@@ -41,6 +41,8 @@ PAGES: dict[str, str] = {
     "identify.md": "rig identification: the standard errors, flagged fits, what closed-loop recordings determine",
     "learning.md": "the controller that learns its rig: what is learned and what a closed loop cannot determine, "
     "the friction and hysteresis feedforward, when it does not help",
+    "fmu.md": "FMI 3.0 FMUs of the controller and the simulated rig: variables, step rule, FMPy, Simulink, "
+    "OpenModelica",
     "c_api.md": "the C and C++ interface: every function, status codes, real-time rules, a periodic task "
     "(its status and function tables are generated from include/pm_axis.h by `cargo test -p pm_capi`)",
 }
