@@ -45,6 +45,8 @@ if [ -n "$glibc" ]; then
 fi
 install -d "$stage/$name/share/pm_axis"
 cp -r examples "$stage/$name/share/pm_axis/examples"
+# The FMU importer (examples/fmu, docs/fmu.md) is an example of the FMUs, not of the C interface.
+rm -rf "$stage/$name/share/pm_axis/examples/fmu"
 install -m 644 docs/c_api.md "$stage/$name/share/pm_axis/c_api.md"
 install -m 644 LICENSE "$stage/$name/LICENSE"
 mkdir -p "$out"
