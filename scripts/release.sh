@@ -100,7 +100,7 @@ fi
 # The FMUs, by the wheel's own `pm-axis fmu` (installed into the release tools' environment): the controller
 # of `rig` and the rig of every built-in scenario.
 if [ "$target" = x86_64-unknown-linux-gnu ] && [ "$target" = "$host" ]; then
-    python -m zipfile -l "$wheel" | grep -q "pm_axis/libpm_axis_fmu.so" || {
+    python -c 'import sys, zipfile; sys.exit("pm_axis/libpm_axis_fmu.so" not in zipfile.ZipFile(sys.argv[1]).namelist())' "$wheel" || {
         echo "release.sh: $wheel has no pm_axis/libpm_axis_fmu.so" >&2
         exit 1
     }
