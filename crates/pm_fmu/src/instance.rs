@@ -143,8 +143,10 @@ pub struct Running {
     pub start_time: f64,
     /// Inner samples done.
     pub k: u64,
-    /// The inputs of every sample done (`kind.inputs()` each), within the reserved capacity.
+    /// The inputs of every sample done (`kind.inputs()` each), up to `reserved` samples.
     pub log: Vec<f64>,
+    /// The samples whose inputs `log` has room for (reserved at the initialisation).
+    pub reserved: usize,
     /// True once a sample did not fit into `log` (no serialisation then).
     pub log_full: bool,
 }
@@ -311,6 +313,7 @@ impl Instance {
             start_time,
             k: 0,
             log: Vec::with_capacity(samples * self.kind.inputs()),
+            reserved: samples,
             log_full: false,
         };
         self.state.running = Some(running);
@@ -489,7 +492,7 @@ impl Instance {
                     break;
                 }
                 r.k += 1;
-                if !r.log_full && r.log.len() + n_in <= r.log.capacity() {
+                if !r.log_full && r.log.len() + n_in <= r.reserved * n_in {
                     r.log.extend_from_slice(&u[..n_in]);
                 } else {
                     r.log_full = true;
@@ -521,18 +524,23 @@ impl Instance {
                 self.kind.name()
             )));
         }
-        // Keep the reserved capacity of the log (a restore does not shrink it).
+        // The log keeps room for its reserved samples (the instance's own buffer if it is large enough),
+        // so that the steps after a restore allocate nothing either.
         let log = self
             .state
             .running
             .as_mut()
             .map(|r| std::mem::take(&mut r.log));
         self.state = s.state.clone();
-        if let (Some(mut old), Some(r)) = (log, self.state.running.as_mut()) {
-            if old.capacity() > r.log.capacity() {
-                old.clear();
-                old.extend_from_slice(&r.log);
-                r.log = old;
+        if let Some(r) = self.state.running.as_mut() {
+            let want = r.reserved * self.kind.inputs();
+            match log {
+                Some(mut old) if old.capacity() >= want => {
+                    old.clear();
+                    old.extend_from_slice(&r.log);
+                    r.log = old;
+                }
+                _ => r.log.reserve_exact(want.saturating_sub(r.log.len())),
             }
         }
         Ok(())
@@ -588,7 +596,6 @@ fn put_bytes(b: &mut Vec<u8>, v: &[u8]) {
 /// done and their inputs. Numbers little-endian, floats as their bits.
 fn serialize(s: &Snapshot) -> Result<Vec<u8>, String> {
     let st = &s.state;
-    let n_in = s.kind.inputs();
     let mut b = Vec::new();
     b.extend_from_slice(MAGIC);
     put_bytes(&mut b, VERSION.as_bytes());
@@ -608,11 +615,12 @@ fn serialize(s: &Snapshot) -> Result<Vec<u8>, String> {
             if r.log_full {
                 return Err(format!(
                     "the run is past the {} samples whose inputs the FMU keeps (the stop time given to fmi3EnterInitializationMode, else the scenario's duration, at most {MAX_LOGGED_SAMPLES}): save and restore it with fmi3GetFMUState and fmi3SetFMUState instead",
-                    r.log.capacity() / n_in
+                    r.reserved
                 ));
             }
             b.push(1);
             put_f64(&mut b, r.start_time);
+            put_u64(&mut b, r.reserved as u64);
             put_u64(&mut b, r.k);
             for v in &r.log {
                 put_f64(&mut b, *v);
@@ -696,6 +704,8 @@ fn deserialize(kind: Kind, bytes: &[u8]) -> Result<Snapshot, String> {
         0 => None,
         1 => {
             let start_time = r.f64()?;
+            let reserved =
+                usize::try_from(r.u64()?).map_err(|_| "the serialized state is damaged")?;
             let k = r.u64()?;
             let n_in = kind.inputs();
             let n = usize::try_from(k).map_err(|_| "the serialized state is damaged")?;
@@ -705,14 +715,10 @@ fn deserialize(kind: Kind, bytes: &[u8]) -> Result<Snapshot, String> {
             let file = scenario_of(&scenario)?;
             let reference = reference_of(&file)?;
             let mut model = Model::new(kind, &file.sim, &reference).map_err(|e| e.to_string())?;
-            let horizon = file
-                .sim
-                .duration
-                .max(k as f64 * file.sim.controller.inner_sample_time);
-            let cap = ((horizon / file.sim.controller.inner_sample_time).ceil() as usize + 1)
-                .min(MAX_LOGGED_SAMPLES)
-                .max(n);
-            let mut log = Vec::with_capacity(cap * n_in);
+            if reserved > MAX_LOGGED_SAMPLES || n > reserved {
+                return Err("the serialized state is damaged (its sample counts)".into());
+            }
+            let mut log = Vec::with_capacity(reserved * n_in);
             for i in 0..n {
                 let mut u = [0.0; 4];
                 for x in u.iter_mut().take(n_in) {
@@ -729,6 +735,7 @@ fn deserialize(kind: Kind, bytes: &[u8]) -> Result<Snapshot, String> {
                 start_time,
                 k,
                 log,
+                reserved,
                 log_full: false,
             })
         }

@@ -226,6 +226,21 @@ fn a_saved_state_replays_bit_for_bit_restored_and_deserialized() {
     let third = run(&mut y, &mut u);
     assert_eq!(first, second);
     assert_eq!(first, third);
+    // Into instances reset since: the same samples, and the state after them still serializes.
+    // SAFETY: live instances and states.
+    unsafe {
+        assert_eq!(fmi3Reset(c), FMI3_OK);
+        assert_eq!(fmi3Reset(r), FMI3_OK);
+        assert_eq!(fmi3SetFMUState(c, cs), FMI3_OK);
+        assert_eq!(fmi3SetFMUState(r, rs), FMI3_OK);
+    }
+    assert_eq!(run(&mut y, &mut u), first);
+    let mut after = std::ptr::null_mut();
+    // SAFETY: a live instance, a writable state pointer.
+    unsafe { assert_eq!(fmi3GetFMUState(c, &mut after), FMI3_OK) };
+    assert!(serialize(c, after).len() > cb.len());
+    // SAFETY: a state of `c`.
+    unsafe { assert_eq!(fmi3FreeFMUState(c, &mut after), FMI3_OK) };
     let x: Vec<f64> = first.iter().map(|b| f64::from_bits(*b)).collect();
     let span =
         x.iter().cloned().fold(f64::MIN, f64::max) - x.iter().cloned().fold(f64::MAX, f64::min);
