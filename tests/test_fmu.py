@@ -44,9 +44,9 @@ FAULTS = [
 ]
 
 
-def faulty_supervised() -> pm_axis.Scenario:
-    """``rig`` with the supervisor on and `FAULTS`."""
-    return pm_axis.Scenario.builtin("rig").replace(supervisor={"enabled": True}, faults=FAULTS, name="faulty")
+def faulty(supervisor: bool) -> pm_axis.Scenario:
+    """``rig`` with `FAULTS`, the supervisor on or off (off: a refused measurement keeps the command)."""
+    return pm_axis.Scenario.builtin("rig").replace(supervisor={"enabled": supervisor}, faults=FAULTS, name="faulty")
 
 
 @pytest.fixture(scope="session")
@@ -91,9 +91,10 @@ class Slave:
         def logger(env: Any, status: int, category: bytes, message: bytes) -> None:
             self.messages.append((status, message.decode()))
 
+        self.dir = extract(str(path))
         self.s = FMU3Slave(
             guid=md.guid,
-            unzipDirectory=extract(str(path)),
+            unzipDirectory=self.dir,
             modelIdentifier=md.coSimulation.modelIdentifier,
             instanceName=name,
         )
@@ -112,6 +113,7 @@ class Slave:
     def free(self) -> None:
         self.s.terminate()
         self.s.freeInstance()
+        shutil.rmtree(self.dir, ignore_errors=True)
 
 
 def gauss_seidel(c: Slave, r: Slave, k0: int, k1: int, out: tuple[str, ...] = ("x_true",)) -> np.ndarray:
@@ -181,9 +183,9 @@ def test_fmpy_simulates_each_fmu_alone(fmus: dict[str, Path]) -> None:
 # ---- the co-simulation against pm_axis.simulate -------------------------------------------------------
 
 
-@pytest.mark.parametrize("name", ["rig", "rig_hard", "faulty_supervised"])
+@pytest.mark.parametrize("name", ["rig", "rig_hard", "faulty_supervised", "faulty_plain"])
 def test_gauss_seidel_cosimulation_reproduces_simulate(fmu_binary: Path, tmp_path: Path, name: str) -> None:
-    sc = faulty_supervised() if name == "faulty_supervised" else pm_axis.Scenario.builtin(name)
+    sc = faulty(name == "faulty_supervised") if name.startswith("faulty") else pm_axis.Scenario.builtin(name)
     c = Slave(fmu.export("controller", sc, tmp_path / "c.fmu"), "controller")
     r = Slave(fmu.export("rig", sc, tmp_path / "r.fmu"), "rig")
     n = round(sc.duration / c.dt)
