@@ -1018,6 +1018,18 @@ pmx_status pmx_runner_stats(const pmx_runner *h, pmx_runner_timing *out);
 pmx_status pmx_runner_learned_toml(const pmx_runner *h, const pmx_config *c, char *buf, size_t len, size_t *needed);
 
 /**
+ * Writes into `buf` the `HOST:PORT` the runner's live view listens on (`pmx_runner_options.live`, with
+ * the port the system chose when it was 0), NUL-terminated; `*needed` gets its length without the NUL.
+ *
+ * Returns `PMX_OK`; `PMX_BUFFER_TOO_SMALL` (`len` <= `*needed`; nothing written but `*needed`);
+ * `PMX_INVALID_INPUT` (the runner has no live view); `PMX_NULL_ARGUMENT`.
+ *
+ * # Safety
+ * `h` is NULL or live; `buf` is NULL or `len` writable bytes; `needed` is NULL or writable.
+ */
+pmx_status pmx_runner_live_address(const pmx_runner *h, char *buf, size_t len, size_t *needed);
+
+/**
  * Fills `*out` with what learning does in the runner's controller (`pmx_learning_report`, as
  * `pmx_controller_learning`; set `out->size` first). Only between runs.
  *

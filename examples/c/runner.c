@@ -94,6 +94,9 @@ int main(int argc, char **argv) {
         io.close(io.user); /* refused: the driver is still ours */
         return fail("runner", err);
     }
+    size_t need = 0;
+    if (live && pmx_runner_live_address(run, err, sizeof err, &need) == PMX_OK)
+        fprintf(stderr, "live view: ws://%s (Foxglove or Lichtblick: Open connection, Foxglove WebSocket)\n", err);
     running_runner = run;
     struct sigaction sa;
     memset(&sa, 0, sizeof sa);

@@ -9,6 +9,8 @@ from typing_extensions import disjoint_base
 
 __all__ = [
     "__version__",
+    "LIVE_DEFAULT_ADDR",
+    "LIVE_RATE_HZ",
     "Plant",
     "check_plant",
     "check_sensors",
@@ -71,6 +73,9 @@ __all__ = [
 ]
 
 __version__: str
+# The live view's address unless told, and its most messages per second per topic (pm_record::live).
+LIVE_DEFAULT_ADDR: str
+LIVE_RATE_HZ: float
 
 @final
 class Plant:
@@ -445,8 +450,6 @@ class Runner:
         record_meta: dict[str, str] | None = None,
         live: str | None = None,
     ) -> Runner: ...
-    LIVE_DEFAULT_ADDR: str
-    LIVE_RATE_HZ: float
     def live_address(self) -> str | None: ...
     def start(self, seconds: float | None = None) -> None: ...
     def run(self, seconds: float) -> dict[str, Any]: ...

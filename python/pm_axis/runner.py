@@ -26,6 +26,11 @@ from .scenario import Scenario, as_scenario
 
 __all__ = ["CallbackIO", "NativeIO", "RigServer", "Runner", "SimIO", "UdpIO", "stats_table"]
 
+#: The address ``Runner(live=...)`` and ``pm-axis run --live`` listen on unless told (pm_record::live).
+LIVE_DEFAULT_ADDR: str = _core.LIVE_DEFAULT_ADDR
+#: The most messages per second per topic that the live view sends (the cycles are decimated to it).
+LIVE_RATE_HZ: float = _core.LIVE_RATE_HZ
+
 
 def _scenario_of(controller: object, io: object) -> Scenario:
     for owner in (controller, io):

@@ -257,6 +257,10 @@ int main(void) {
         ob = o;
         ob.record_meta = "no equals sign";
         EXPECT(pmx_runner_new(NULL, sv, &io, &ob, &rn, err, sizeof err) == PMX_INVALID_INPUT && contains(err, "record_meta"));
+        ob = o;
+        ob.live = "not an address";
+        EXPECT(pmx_runner_new(NULL, sv, &io, &ob, &rn, err, sizeof err) == PMX_INVALID_INPUT &&
+               contains(err, "live: cannot listen on"));
         EXPECT(d.closed == 0);
 
         /* a driver that fails: closed valves last, its error, closed once at free */
@@ -286,6 +290,10 @@ int main(void) {
         EXPECT(pmx_runner_learned_toml(rn, NULL, err, sizeof err, &need) == PMX_NULL_ARGUMENT);
         EXPECT(pmx_runner_learned_toml(NULL, c, err, sizeof err, &need) == PMX_NULL_ARGUMENT);
         EXPECT(pmx_runner_learned_toml(rn, c, NULL, 0, &need) == PMX_NULL_ARGUMENT);
+        EXPECT(pmx_runner_live_address(rn, err, sizeof err, &need) == PMX_INVALID_INPUT); /* no live view */
+        EXPECT(pmx_runner_live_address(NULL, err, sizeof err, &need) == PMX_NULL_ARGUMENT);
+        EXPECT(pmx_runner_live_address(rn, NULL, 0, &need) == PMX_NULL_ARGUMENT);
+        EXPECT(pmx_runner_live_address(rn, err, sizeof err, NULL) == PMX_NULL_ARGUMENT);
         EXPECT(!pmx_runner_running(rn) && !pmx_runner_running(NULL));
         pmx_learning_report lr;
         memset(&lr, 0, sizeof lr);

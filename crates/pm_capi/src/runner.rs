@@ -444,6 +444,49 @@ pub unsafe extern "C" fn pmx_runner_learned_toml(
     res.map_or_else(|Failure(s, _)| s, |()| PMX_OK)
 }
 
+/// Writes into `buf` the `HOST:PORT` the runner's live view listens on (`pmx_runner_options.live`, with
+/// the port the system chose when it was 0), NUL-terminated; `*needed` gets its length without the NUL.
+///
+/// Returns `PMX_OK`; `PMX_BUFFER_TOO_SMALL` (`len` <= `*needed`; nothing written but `*needed`);
+/// `PMX_INVALID_INPUT` (the runner has no live view); `PMX_NULL_ARGUMENT`.
+///
+/// # Safety
+/// `h` is NULL or live; `buf` is NULL or `len` writable bytes; `needed` is NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn pmx_runner_live_address(
+    h: *const pmx_runner,
+    buf: *mut c_char,
+    len: usize,
+    needed: *mut usize,
+) -> pmx_status {
+    // SAFETY: `h` is NULL or live (caller).
+    let Some(r) = (unsafe { h.as_ref() }) else {
+        return PMX_NULL_ARGUMENT;
+    };
+    let res = catch(|| {
+        if needed.is_null() || buf.is_null() {
+            return Err(null("buf, needed: must not be NULL"));
+        }
+        let (addr, _) = r
+            .session
+            .live()
+            .ok_or_else(|| invalid("runner: it has no live view (options.live was NULL)".into()))?;
+        let text = addr.to_string();
+        // SAFETY: `needed` is not NULL and writable (caller).
+        unsafe { *needed = text.len() };
+        if len <= text.len() {
+            return Err(Failure(
+                PMX_BUFFER_TOO_SMALL,
+                LastError::Static("buf: shorter than the address and its NUL (see *needed)"),
+            ));
+        }
+        // SAFETY: `buf` has `len` writable bytes, more than the text (caller; checked).
+        unsafe { write_text(&text, buf, len) };
+        Ok(())
+    });
+    res.map_or_else(|Failure(s, _)| s, |()| PMX_OK)
+}
+
 /// Fills `*out` with what learning does in the runner's controller (`pmx_learning_report`, as
 /// `pmx_controller_learning`; set `out->size` first). Only between runs.
 ///

@@ -462,3 +462,106 @@ fn a_driver_that_owns_the_clock_paces_the_loop() {
         pmx_config_free(c);
     }
 }
+
+/// One server frame (unmasked): its opcode and payload.
+fn ws_frame(s: &mut std::net::TcpStream) -> (u8, Vec<u8>) {
+    use std::io::Read;
+    let mut h = [0u8; 2];
+    s.read_exact(&mut h).unwrap();
+    let mut n = u64::from(h[1] & 0x7F);
+    if n == 126 {
+        let mut b = [0u8; 2];
+        s.read_exact(&mut b).unwrap();
+        n = u64::from(u16::from_be_bytes(b));
+    } else if n == 127 {
+        let mut b = [0u8; 8];
+        s.read_exact(&mut b).unwrap();
+        n = u64::from_be_bytes(b);
+    }
+    let mut p = vec![0u8; n as usize];
+    s.read_exact(&mut p).unwrap();
+    (h[0] & 0x0F, p)
+}
+
+#[test]
+fn a_c_runner_serves_its_run_live() {
+    use std::io::{Read, Write};
+    let (s, c, e) = from_toml(TOML);
+    assert_eq!(s, pmx_status::PMX_OK, "{e}");
+    let sup = supervisor(c);
+    let io = sim_io(c);
+    // SAFETY: live config.
+    let dt = unsafe { pmx_config_inner_sample_time(c) };
+    let live = CString::new("127.0.0.1:0").unwrap();
+    let mut o = options(dt);
+    o.live = live.as_ptr();
+    let (s, r, e) = runner(sup, &io, &o);
+    assert_eq!(s, pmx_status::PMX_OK, "{e}");
+    let mut buf = [0 as c_char; 64];
+    let mut need = 0usize;
+    // SAFETY: live runner, writable buffer and length.
+    let st = unsafe { pmx_runner_live_address(r, buf.as_mut_ptr(), buf.len(), &mut need) };
+    assert_eq!(st, pmx_status::PMX_OK);
+    let addr = text(&buf);
+    assert_eq!(addr.len(), need);
+    assert!(
+        addr.starts_with("127.0.0.1:") && !addr.ends_with(":0"),
+        "{addr}"
+    );
+    // SAFETY: as above, one byte too short.
+    let short = unsafe { pmx_runner_live_address(r, buf.as_mut_ptr(), need, &mut need) };
+    assert_eq!(short, pmx_status::PMX_BUFFER_TOO_SMALL);
+
+    let mut ws = std::net::TcpStream::connect(&addr).unwrap();
+    ws.set_read_timeout(Some(std::time::Duration::from_secs(10)))
+        .unwrap();
+    write!(
+        ws,
+        "GET / HTTP/1.1\r\nHost: {addr}\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n\
+         Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: 13\r\n\
+         Sec-WebSocket-Protocol: foxglove.websocket.v1\r\n\r\n"
+    )
+    .unwrap();
+    let mut head = Vec::new();
+    let mut b = [0u8; 1];
+    while !head.ends_with(b"\r\n\r\n") {
+        ws.read_exact(&mut b).unwrap();
+        head.push(b[0]);
+    }
+    let head = String::from_utf8(head).unwrap();
+    assert!(head.starts_with("HTTP/1.1 101"), "{head}");
+    assert!(head.contains("Sec-WebSocket-Accept: s3pPLMBiTxaQ9kYGzzhZRbK+xOo="));
+    assert!(head.contains("Sec-WebSocket-Protocol: foxglove.websocket.v1"));
+    let (op, info) = ws_frame(&mut ws);
+    assert_eq!(op, 1);
+    assert!(String::from_utf8(info)
+        .unwrap()
+        .contains("\"op\":\"serverInfo\""));
+    let (_, adv) = ws_frame(&mut ws);
+    let adv = String::from_utf8(adv).unwrap();
+    assert!(
+        adv.contains("\"id\":1,\"topic\":\"/pm_axis/measurement\""),
+        "{adv}"
+    );
+    // Subscribe (a masked client frame, mask 0: the payload as is) and wait for the subscription to be
+    // served: the server answers a ping only after it has handled the text before it.
+    let sub = br#"{"op":"subscribe","subscriptions":[{"id":7,"channelId":1}]}"#;
+    let mut f = vec![0x81, 0x80 | sub.len() as u8, 0, 0, 0, 0];
+    f.extend_from_slice(sub);
+    f.extend_from_slice(&[0x89, 0x80, 0, 0, 0, 0]);
+    ws.write_all(&f).unwrap();
+    assert_eq!(ws_frame(&mut ws).0, 0xA);
+    // SAFETY: live runner.
+    assert_eq!(unsafe { pmx_runner_run(r, 0.5) }, pmx_status::PMX_OK);
+    let (op, m) = ws_frame(&mut ws);
+    assert_eq!((op, m[0]), (2, 1));
+    assert_eq!(u32::from_le_bytes(m[1..5].try_into().unwrap()), 7);
+    let json = String::from_utf8(m[13..].to_vec()).unwrap();
+    assert!(json.starts_with("{\"t\":0.0,\"k\":0,\"x_s\":"), "{json}");
+    // SAFETY: live handles, freed once.
+    unsafe {
+        pmx_runner_free(r);
+        pmx_supervisor_free(sup);
+        pmx_config_free(c);
+    }
+}

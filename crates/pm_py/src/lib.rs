@@ -30,6 +30,8 @@ use pyo3::prelude::*;
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add("LIVE_DEFAULT_ADDR", pm_record::live::DEFAULT_ADDR)?;
+    m.add("LIVE_RATE_HZ", pm_record::live::LIVE_RATE_HZ)?;
     m.add_class::<plant::PyPlant>()?;
     m.add_function(wrap_pyfunction!(check_plant, m)?)?;
     m.add_function(wrap_pyfunction!(check_sensors, m)?)?;

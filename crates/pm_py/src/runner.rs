@@ -271,20 +271,6 @@ impl PyRunner {
         Ok(d)
     }
 
-    /// The address a live view listens on unless told (`pm_record::live::DEFAULT_ADDR`).
-    #[classattr]
-    #[allow(non_snake_case)]
-    fn LIVE_DEFAULT_ADDR() -> &'static str {
-        pm_record::live::DEFAULT_ADDR
-    }
-
-    /// The most messages per second per topic the live view sends (`pm_record::live::LIVE_RATE_HZ`).
-    #[classattr]
-    #[allow(non_snake_case)]
-    fn LIVE_RATE_HZ() -> f64 {
-        pm_record::live::LIVE_RATE_HZ
-    }
-
     /// The live view's `HOST:PORT` (None without one).
     fn live_address(&self) -> Option<String> {
         self.session.live().map(|(a, _)| a.to_string())

@@ -9,7 +9,7 @@ import sys
 from collections.abc import Callable
 from typing import Any, TypeVar
 
-from .. import _core
+from ..runner import LIVE_DEFAULT_ADDR
 from .common import SCENARIO_HELP, CliError, add_command, bounded_float, bounded_int, dump, load_scenario, progress
 
 __all__ = ["RUN_SECONDS", "add_parser", "cmd_run"]
@@ -19,7 +19,7 @@ T = TypeVar("T")
 #: `run --seconds` bounds, s.
 RUN_SECONDS = (1e-3, 86400.0)
 # The live view's address without one (pm_record::live::DEFAULT_ADDR).
-LIVE_DEFAULT = _core.Runner.LIVE_DEFAULT_ADDR
+LIVE_DEFAULT = LIVE_DEFAULT_ADDR
 
 
 #: An argparse type: a SCHED_FIFO priority 0..99 (0: the default policy).

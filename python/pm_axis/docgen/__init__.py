@@ -47,6 +47,12 @@ FILES: dict[str, tuple[str, Callable[[], str]]] = {
 }
 
 
+# Folders of files for other programs, written by hand and checked by their own tests.
+FOLDERS: dict[str, str] = {
+    "foxglove": "the Foxglove and Lichtblick layout of a run, live or recorded (`pm_axis_layout.json`, docs/runner.md)",
+}
+
+
 def index_md() -> str:
     """docs/README.md: the index of every page and figure of docs/."""
     rows = [(f"[{f}]({f})", title) for f, (title, _) in FILES.items()]
@@ -62,7 +68,10 @@ def index_md() -> str:
         "sections (between `<!-- begin: ... -->` and `<!-- end -->`):\n\n"
         + table(("file", "what"), pages)
         + "\nFigures, drawn by `python -m pm_axis.docgen` with the numbers each shows (the test compares "
-        "those with a fresh run):\n\n" + table(("figure", "what"), figs)
+        "those with a fresh run):\n\n"
+        + table(("figure", "what"), figs)
+        + "\nFor other programs:\n\n"
+        + table(("folder", "what"), [(f"[{f}]({f})", w) for f, w in FOLDERS.items()])
     )
 
 
