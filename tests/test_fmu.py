@@ -263,7 +263,13 @@ def test_a_step_of_n_samples_runs_n_samples_and_another_step_is_an_error_with_a_
     a.set(COMMAND, [1.5, 0.0])
     with pytest.raises(FMICallException):
         a.s.doStep(0.01, a.dt)
-    assert "command[0]" in a.messages[-1][1]
+    # The same text as the Python and C interfaces' error for that command (the core's message).
+    sim = pm_axis._core.SimRig(
+        pm_axis.Scenario.builtin("rig").resolved(), list(pm_axis.AxisController("rig").start_state())
+    )
+    with pytest.raises(pm_axis.InvalidInput) as refused:
+        sim.advance(1.5, 0.0)
+    assert a.messages[-1][1] == f"fmi3DoStep: at t = 0.01 s: {refused.value}"
     a.set(COMMAND, [0.0, 0.0])
     with pytest.raises(FMICallException):
         a.s.doStep(0.01, a.dt)
