@@ -211,8 +211,11 @@ def test_a_killed_run_loses_at_most_the_last_second(tmp_path: Path) -> None:
     meas = rec.frame("measurement")
     np.testing.assert_array_equal(meas["k"].to_numpy(), np.arange(len(meas)))
     ends = _chunk_ends(path)
-    interval = max(b - a for a, b in zip(ends[:-1], ends[1:], strict=True))
-    assert 0.99 <= interval < 1.5, ends  # chunks close every second of the run
+    intervals = [b - a for a, b in zip(ends[:-1], ends[1:], strict=True)]
+    interval = max(intervals)
+    # Chunks close every second of the run (none of a few samples between them: the wall-time close is
+    # only for a stalled loop).
+    assert 0.99 <= interval < 1.5 and min(intervals) > 0.5, ends
     lost = t_kill_max - float(meas.index[-1])
     assert lost <= 1.0 + max(0.0, interval - 1.0) + 0.01, (lost, interval, t_kill_max, ends)
 

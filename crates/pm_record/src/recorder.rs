@@ -72,6 +72,7 @@ pub struct Recorder {
     error: Option<String>,
     samples: u64,
     in_chunk: u64,
+    chunks: u64,
     real_time: bool,
 }
 
@@ -133,6 +134,7 @@ impl Recorder {
             error: None,
             samples: 0,
             in_chunk: 0,
+            chunks: 0,
             real_time: false,
         })
     }
@@ -152,7 +154,13 @@ impl Recorder {
         }
         self.w.close_chunk()?;
         self.in_chunk = 0;
+        self.chunks += 1;
         Ok(())
+    }
+
+    /// The chunks closed so far.
+    pub fn chunks_closed(&self) -> u64 {
+        self.chunks
     }
 
     /// The samples written so far.

@@ -77,18 +77,29 @@ impl Outputs {
     }
 
     fn run(&mut self, ring: &SampleRing, stop: &AtomicBool) -> Result<(), RecordError> {
-        let mut closed = Instant::now();
+        // A chunk closes after a second of log time (the recorder), or after a second of wall time since
+        // its first sample while the loop is stalled (here): `open` is when the open chunk got its first
+        // sample and how many chunks were closed then.
+        let mut open: Option<(Instant, u64)> = None;
         loop {
             let stopping = stop.load(Ordering::Acquire);
             let n = self.drain(ring)?;
             if stopping {
                 return Ok(());
             }
-            if closed.elapsed() >= CHUNK_WALL {
-                if let Some(r) = self.rec.as_mut() {
-                    r.close_chunk().map_err(write_err)?;
+            if let Some(r) = self.rec.as_mut() {
+                let has_samples = r.samples() > r.samples_in_file();
+                match open {
+                    Some((_, c)) if c != r.chunks_closed() || !has_samples => open = None,
+                    Some((since, _)) if since.elapsed() >= CHUNK_WALL => {
+                        r.close_chunk().map_err(write_err)?;
+                        open = None;
+                    }
+                    _ => {}
                 }
-                closed = Instant::now();
+                if open.is_none() && r.samples() > r.samples_in_file() {
+                    open = Some((Instant::now(), r.chunks_closed()));
+                }
             }
             if n == 0 {
                 std::thread::sleep(POLL);
