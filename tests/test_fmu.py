@@ -318,7 +318,8 @@ def test_a_wrong_instantiation_token_is_refused_with_a_message(fmus: dict[str, P
 
 
 def test_the_export_is_reproducible_and_refuses_bad_kinds(fmu_binary: Path, tmp_path: Path) -> None:
-    a = fmu.export("controller", "rig", tmp_path / "a.fmu").read_bytes()
+    assert (fmu.export("controller", "rig", tmp_path / "a.fmu").stat().st_mode & 0o777) == 0o644
+    a = (tmp_path / "a.fmu").read_bytes()
     b = fmu.export("controller", "rig", tmp_path / "b.fmu").read_bytes()
     assert a == b
     with pytest.raises(pm_axis.InvalidInput, match="kind"):

@@ -114,6 +114,7 @@ def export(kind: str, scenario: Scenario | str | Path | Mapping[str, Any], path:
                 info.external_attr = (0o100000 | mode) << 16
                 info.compress_type = zipfile.ZIP_DEFLATED
                 z.writestr(info, data)
+        os.chmod(tmp, 0o644)  # mkstemp's 0o600 is no mode for a file to hand on
         os.replace(tmp, out)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
