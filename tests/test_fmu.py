@@ -378,6 +378,9 @@ def test_the_variable_table_is_the_model_descriptions() -> None:
             (v["name"], v["value_reference"], v["causality"], v["unit"], v["description"]) for v in fmu.variables(kind)
         ]
         assert xml == table
+        (scenario,) = md.find("ModelVariables").iter("String")  # type: ignore[union-attr]
+        assert (scenario.get("name"), scenario.get("valueReference")) == ("scenario", "1000")
+        assert md.find("ModelVariables").find("Float64").get("valueReference") == "0"  # type: ignore[union-attr]
     assert fmu.variables_markdown() in (ROOT / "docs" / "fmu.md").read_text(encoding="utf-8")
 
 

@@ -55,6 +55,10 @@ fn resources(kind: Kind, scenario: &str, tag: &str) -> (PathBuf, String) {
 }
 
 fn instantiate(kind: Kind, scenario: &str, tag: &str) -> fmi3Instance {
+    instantiate_at(kind, scenario, tag, 0.0)
+}
+
+fn instantiate_at(kind: Kind, scenario: &str, tag: &str, start: f64) -> fmi3Instance {
     let (dir, tok) = resources(kind, scenario, tag);
     let dir = CString::new(format!("{}/", dir.display())).unwrap();
     let tok = CString::new(tok).unwrap();
@@ -79,7 +83,7 @@ fn instantiate(kind: Kind, scenario: &str, tag: &str) -> fmi3Instance {
     // SAFETY: a live instance.
     unsafe {
         assert_eq!(
-            fmi3EnterInitializationMode(inst, false, 0.0, 0.0, true, 5.0),
+            fmi3EnterInitializationMode(inst, false, 0.0, start, true, start + 5.0),
             FMI3_OK
         );
         assert_eq!(fmi3ExitInitializationMode(inst), FMI3_OK);
@@ -309,6 +313,16 @@ fn a_step_of_n_samples_is_n_steps_of_one_and_other_steps_are_refused() {
         assert_eq!(step(a, t, h), FMI3_ERROR, "t {t} h {h}");
     }
     assert_eq!(get(a, &[0]), vec![6e-3], "a refused step changes nothing");
+    // A start time other than 0: the FMU's time starts there, the model's sample 0 with it.
+    let c = instantiate_at(Kind::Rig, &text, "rule_c", 2.0);
+    set(c, &[1, 2], &[0.3, -0.2]);
+    assert_eq!(step(c, 0.0, 1e-3), FMI3_ERROR);
+    assert_eq!(step(c, 2.0, 5e-3), FMI3_OK);
+    assert_eq!(get(c, &[0]), vec![2.005]);
+    assert_eq!(
+        get(c, &out).iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+        ya.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+    );
     // SAFETY: NULL instances are refused; the instances are live and freed once.
     unsafe {
         assert_eq!(step(std::ptr::null_mut(), 0.0, 1e-3), FMI3_ERROR);
@@ -319,5 +333,6 @@ fn a_step_of_n_samples_is_n_steps_of_one_and_other_steps_are_refused() {
         assert_eq!(CStr::from_ptr(v).to_str().unwrap(), pm_axis_fmu::VERSION);
         fmi3FreeInstance(a);
         fmi3FreeInstance(b);
+        fmi3FreeInstance(c);
     }
 }
