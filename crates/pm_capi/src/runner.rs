@@ -397,6 +397,30 @@ pub unsafe extern "C" fn pmx_runner_stats(
     res.map_or_else(|Failure(s, _)| s, |()| PMX_OK)
 }
 
+/// Writes `text` and its NUL into `buf` whole, or nothing (`PMX_BUFFER_TOO_SMALL`); `*needed` gets its
+/// length without the NUL either way.
+///
+/// # Safety
+/// `buf` is `len` writable bytes; `needed` is writable.
+unsafe fn write_whole(
+    text: &str,
+    buf: *mut c_char,
+    len: usize,
+    needed: *mut usize,
+) -> Result<(), Failure> {
+    // SAFETY: `needed` is writable (caller).
+    unsafe { *needed = text.len() };
+    if len <= text.len() {
+        return Err(Failure(
+            PMX_BUFFER_TOO_SMALL,
+            LastError::Static("buf: shorter than the text and its NUL (see *needed)"),
+        ));
+    }
+    // SAFETY: `buf` has `len` writable bytes, more than the text (caller; checked).
+    unsafe { write_text(&text, buf, len) };
+    Ok(())
+}
+
 /// Writes into `buf` the learned model of the runner's controller as one self-contained scenario TOML:
 /// the scenario `c` (the one the controller was made from) with `[controller.model]` the learned one,
 /// no `base` (the text `pm-axis simulate --save-model` writes). `*needed` gets the text's length in
@@ -429,17 +453,8 @@ pub unsafe extern "C" fn pmx_runner_learned_toml(
             .session
             .with_controller(|ctrl| crate::learning::learned_toml(&c.file, ctrl.cascade()))
             .ok_or_else(|| invalid("runner: the learned model is read between runs".into()))??;
-        // SAFETY: `needed` is not NULL and writable (caller).
-        unsafe { *needed = text.len() };
-        if len <= text.len() {
-            return Err(Failure(
-                PMX_BUFFER_TOO_SMALL,
-                LastError::Static("buf: shorter than the text and its NUL (see *needed)"),
-            ));
-        }
-        // SAFETY: `buf` has `len` writable bytes, more than the text (caller; checked).
-        unsafe { write_text(&text, buf, len) };
-        Ok(())
+        // SAFETY: `buf` is `len` writable bytes and `needed` writable, neither NULL (caller; checked).
+        unsafe { write_whole(&text, buf, len, needed) }
     });
     res.map_or_else(|Failure(s, _)| s, |()| PMX_OK)
 }
@@ -471,18 +486,8 @@ pub unsafe extern "C" fn pmx_runner_live_address(
             .session
             .live()
             .ok_or_else(|| invalid("runner: it has no live view (options.live was NULL)".into()))?;
-        let text = addr.to_string();
-        // SAFETY: `needed` is not NULL and writable (caller).
-        unsafe { *needed = text.len() };
-        if len <= text.len() {
-            return Err(Failure(
-                PMX_BUFFER_TOO_SMALL,
-                LastError::Static("buf: shorter than the address and its NUL (see *needed)"),
-            ));
-        }
-        // SAFETY: `buf` has `len` writable bytes, more than the text (caller; checked).
-        unsafe { write_text(&text, buf, len) };
-        Ok(())
+        // SAFETY: `buf` is `len` writable bytes and `needed` writable, neither NULL (caller; checked).
+        unsafe { write_whole(&addr.to_string(), buf, len, needed) }
     });
     res.map_or_else(|Failure(s, _)| s, |()| PMX_OK)
 }
