@@ -360,6 +360,15 @@ public:
         }
         throw Error(s, detail::query_failed("pmx_runner_learned_toml", s));
     }
+    /// The live view's HOST:PORT (`pmx_runner_options.live`, the port chosen for 0); throws Error
+    /// without a live view.
+    std::string live_address() const {
+        char buf[128] = {0};
+        std::size_t need = 0;
+        pmx_status s = pmx_runner_live_address(h_.get(), buf, sizeof buf, &need);
+        if (s == PMX_OK) return std::string(buf, need);
+        throw Error(s, detail::query_failed("pmx_runner_live_address", s));
+    }
     std::string last_error() const { return detail::last_error(h_.get(), pmx_runner_last_error); }
     pmx_runner* get() const noexcept { return h_.get(); }
 

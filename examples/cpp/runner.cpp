@@ -2,7 +2,8 @@
 // (here one that drives the simulated rig through pmx::Rig: put your DAQ's read and write in its place).
 // Records the run, logs the tracking error from the runner's status and the reference, saves the learned
 // model; with --udp HOST:PORT the driver is the rig of a `pm-axis rig-server` in another process instead.
-// Usage: runner_cpp [--realtime | --udp HOST:PORT] [--seconds S] [--record FILE.mcap] [--save-model FILE.toml]
+// Usage: runner_cpp [--realtime | --udp HOST:PORT] [--seconds S] [--record FILE.mcap] [--live HOST:PORT]
+//                   [--save-model FILE.toml]
 #include <pm_axis.hpp>
 
 #include <chrono>
@@ -44,7 +45,7 @@ extern "C" void on_signal(int) {
 int main(int argc, char** argv) {
     bool realtime = false;
     double seconds = 3.0;
-    std::string record, save_model, udp;
+    std::string record, save_model, udp, live;
     const std::vector<std::string> args(argv + 1, argv + argc);
     for (std::size_t i = 0; i < args.size(); ++i) {
         if (args[i] == "--realtime") {
@@ -57,8 +58,11 @@ int main(int argc, char** argv) {
             record = args[++i];
         } else if (args[i] == "--save-model" && i + 1 < args.size()) {
             save_model = args[++i];
+        } else if (args[i] == "--live" && i + 1 < args.size()) {
+            live = args[++i];
         } else {
-            std::fprintf(stderr, "usage: runner_cpp [--realtime] [--seconds S] [--record FILE] [--save-model FILE]\n");
+            std::fprintf(stderr, "usage: runner_cpp [--realtime] [--seconds S] [--record FILE] [--live HOST:PORT] "
+                                 "[--save-model FILE]\n");
             return 2;
         }
     }
@@ -70,6 +74,7 @@ int main(int argc, char** argv) {
         opt.record_path = record.empty() ? nullptr : record.c_str();
         opt.record_force = true;
         opt.record_scenario = kLearnToml;
+        opt.live = live.empty() ? nullptr : live.c_str();
         auto make = [&]() {
             if (udp.empty()) return pmx::Runner(sup, driver, opt);
             const auto colon = udp.rfind(':');
@@ -83,6 +88,7 @@ int main(int argc, char** argv) {
             }
         };
         pmx::Runner runner = make();
+        if (!live.empty()) std::fprintf(stderr, "live view: ws://%s\n", runner.live_address().c_str());
         g_runner = &runner;
         std::signal(SIGINT, on_signal);
         if (runner.start(seconds) != PMX_OK) throw pmx::Error(PMX_INVALID_INPUT, runner.last_error());
