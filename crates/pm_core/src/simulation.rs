@@ -23,19 +23,21 @@
 
 use crate::cancel::{Cancel, PROGRESS_EVERY};
 use crate::cascade::{AxisController, Diagnostics};
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::histogram::Histogram;
 use crate::learning::{GuardStatus, LearningCounts, OnlineEstimator, N_SLOTS};
 use crate::metrics::{errors, Metrics};
 use crate::params::{AxisModel, FrictionParams, HysteresisParams};
 use crate::scenario::SimConfig;
-use crate::supervisor::{Status, Supervisor};
+use crate::supervisor::Status;
 use crate::trajectory::{RefSample, Reference};
+pub use host::ControllerHost;
 pub use rig::ScenarioRig;
 pub use sink::{NoSink, Sample, SampleSink};
 use std::time::Instant;
 
 pub mod fault_matrix;
+mod host;
 mod rig;
 mod sink;
 
@@ -146,7 +148,7 @@ pub fn simulate(cfg: &SimConfig, reference: Reference) -> Result<SimOutput> {
     simulate_cancellable(cfg, reference, &Cancel::new())
 }
 
-/// [`simulate`], stopping with [`Error::Cancelled`] at the first inner sample after `cancel` is set.
+/// [`simulate`], stopping with [`crate::error::Error::Cancelled`] at the first inner sample after `cancel` is set.
 pub fn simulate_cancellable(
     cfg: &SimConfig,
     reference: Reference,
@@ -170,10 +172,7 @@ pub fn simulate_with(
     let dt = cfg.controller.inner_sample_time;
     let ratio = cfg.controller.ratio()?;
     let mut rig = ScenarioRig::new(cfg, &reference)?;
-    let mut ctrl = AxisController::new(cfg.controller.clone(), reference)?;
-    calibrate(cfg, &rig, &mut ctrl)?;
-    let faulty = !rig.faults().is_empty();
-    let mut driver = Driver::new(cfg, ctrl, faulty)?;
+    let mut host = ControllerHost::new(cfg, reference, &rig)?;
     let kept = if every == 0 || !keep_arrays {
         0
     } else {
@@ -183,8 +182,7 @@ pub fn simulate_with(
     let (mut steps, mut nmpc_steps) = (Histogram::new(), Histogram::new());
     let mut level_max = 0u8;
 
-    driver.reset(rig.measure()?)?;
-    let mut timing = StepTiming::default();
+    host.reset(rig.measure()?)?;
     for k in 0..n {
         cancel.check()?;
         if k % PROGRESS_EVERY == 0 {
@@ -193,28 +191,22 @@ pub fn simulate_with(
         let t = k as f64 * dt;
         let s = rig.plant().state();
         let meas = rig.measure()?;
-        timing.deliver(k);
-        if faulty {
-            driver.set_nmpc_fault(rig.faults().nmpc_failure(t));
-        }
-        if timing.free(k) {
-            let (c, el) = driver.step(k, t, meas, timing.cmd)?;
+        if let Some(el) = host.sample(k, meas)? {
             steps.add(el);
             if k % ratio == 0 {
                 nmpc_steps.add(el);
             }
-            timing.issue(k, c, rig.faults().overrun(t), dt);
         }
-        let level = driver.level();
+        let level = host.level();
         level_max = level_max.max(level);
         if every != 0 && k % every == 0 {
-            let ctrl = driver.controller();
+            let ctrl = host.controller();
             let r = ctrl.reference().at(k);
             let row = Row {
                 t,
                 s,
                 r,
-                cmd: timing.cmd,
+                cmd: host.command(),
                 e: errors(&s, r.x, r.p_mean),
                 level,
             };
@@ -234,23 +226,23 @@ pub fn simulate_with(
                 k: k as u64,
                 t,
                 measurement: meas,
-                command: timing.cmd,
+                command: host.command(),
                 reference: r,
                 diagnostics: ctrl.diagnostics(),
-                supervisor: driver.supervisor(),
+                supervisor: host.supervisor(),
                 learning: ctrl.learning().map(OnlineEstimator::sample),
                 truth: s,
                 end_stop_hit: rig.plant().end_stop_hit(),
             })?;
         }
-        rig.advance(timing.cmd)?;
+        rig.advance(host.command())?;
     }
     cancel.report(n, n);
     out.metrics = rig.metrics();
     out.metrics.supervisor_level_max = level_max;
     out.metrics.safe_state_entered = level_max == 3;
-    out.supervisor = driver.status();
-    out.learned = Learned::of(driver.controller());
+    out.supervisor = host.status();
+    out.learned = Learned::of(host.controller());
     out.timing = Timing::of(
         cfg.duration,
         wall.elapsed().as_secs_f64(),
@@ -258,66 +250,6 @@ pub fn simulate_with(
         &nmpc_steps,
     );
     Ok(out)
-}
-
-/// Readings averaged by the start-up calibration (0.1 s at 1 kHz).
-const CALIBRATION_READINGS: usize = 100;
-
-/// The start-up calibration of the pressure sensors (`[controller.learning] calibrate`): before the
-/// run the muscles are vented and the sensors read, with the faults in force at t = 0. A reading that
-/// is not finite (a sensor out at the start) calibrates nothing; one more than 1 bar off is the
-/// controller's `InvalidInput`.
-fn calibrate(cfg: &SimConfig, rig: &ScenarioRig, ctrl: &mut AxisController) -> Result<()> {
-    let l = &cfg.controller.learning;
-    if !(l.enabled && l.calibrate) {
-        return Ok(());
-    }
-    let p_atm = cfg.plant.atmospheric_pressure;
-    match rig.vented_reading(CALIBRATION_READINGS, p_atm) {
-        Some(p) => ctrl.calibrate_pressure_offsets(p, p_atm),
-        None => Ok(()),
-    }
-}
-
-/// The command in effect and the overrun fault's timing: a late step's command reaches the valves late,
-/// and the next step comes when the host is free again (on the inner grid).
-#[derive(Debug, Default)]
-struct StepTiming {
-    /// The command in effect.
-    cmd: [f64; 2],
-    /// A late command and the inner index it takes effect at.
-    pending: Option<([f64; 2], usize)>,
-    /// The first inner index at which the host can step again.
-    free_at: usize,
-}
-
-impl StepTiming {
-    /// A pending command that is due at inner index `k` takes effect.
-    fn deliver(&mut self, k: usize) {
-        if let Some((c, at)) = self.pending {
-            if k >= at {
-                self.cmd = c;
-                self.pending = None;
-            }
-        }
-    }
-
-    /// True if the host is free to step at inner index `k`.
-    fn free(&self, k: usize) -> bool {
-        k >= self.free_at
-    }
-
-    /// The command `c` of the step at inner index `k`, delayed by `delay` s (an overrun fault; 0: none).
-    fn issue(&mut self, k: usize, c: [f64; 2], delay: f64, dt: f64) {
-        if delay > 0.0 {
-            let q = ((delay / dt) - 1e-9).ceil().max(1.0) as usize;
-            self.pending = Some((c, k + q));
-            self.free_at = k + q;
-        } else {
-            self.cmd = c;
-            self.free_at = k + 1;
-        }
-    }
 }
 
 /// One recorded sample: time, true state, reference, command in effect, errors, supervisor level.
@@ -340,96 +272,6 @@ impl Timing {
             step_p99_us: steps.quantile(0.99) * 1e-3,
             step_max_us: steps.max() * 1e-3,
             nmpc_step_p50_us: nmpc_steps.quantile(0.5) * 1e-3,
-        }
-    }
-}
-
-/// What steps the loop: the cascade alone, or the supervisor around it.
-enum Driver {
-    /// The plain cascade; `true` when faults are injected: a refused measurement then keeps the previous
-    /// command (what a loop without the supervisor does) instead of ending the run.
-    Plain(Box<AxisController>, bool),
-    Supervised(Box<Supervisor>),
-}
-
-impl Driver {
-    /// The supervisor around `ctrl` when `cfg` enables it, else `ctrl` alone (`faults`: faults are
-    /// injected).
-    fn new(cfg: &SimConfig, ctrl: AxisController, faults: bool) -> Result<Self> {
-        Ok(if cfg.supervisor.enabled {
-            Driver::Supervised(Box::new(Supervisor::with_controller(cfg.supervisor, ctrl)?))
-        } else {
-            Driver::Plain(Box::new(ctrl), faults)
-        })
-    }
-
-    fn reset(&mut self, meas: [f64; 4]) -> Result<()> {
-        match self {
-            Driver::Plain(c, _) => c.reset(meas),
-            Driver::Supervised(s) => s.reset(meas),
-        }
-    }
-
-    /// One step at inner index `k`; returns the command and the step's wall-clock time, ns.
-    fn step(
-        &mut self,
-        k: usize,
-        t: f64,
-        meas: [f64; 4],
-        last: [f64; 2],
-    ) -> Result<([f64; 2], u64)> {
-        let clock = Instant::now();
-        let cmd = match self {
-            Driver::Plain(c, tolerant) => {
-                c.skip_to(k as u64);
-                match c.step(t, meas) {
-                    Ok(cmd) => cmd,
-                    Err(Error::InvalidInput { .. }) | Err(Error::Solver { .. }) if *tolerant => {
-                        last
-                    }
-                    Err(e) => return Err(e),
-                }
-            }
-            Driver::Supervised(s) => s.step(t, meas)?,
-        };
-        Ok((cmd, clock.elapsed().as_nanos() as u64))
-    }
-
-    /// Fault injection: the NMPC fails while `on`.
-    fn set_nmpc_fault(&mut self, on: bool) {
-        match self {
-            Driver::Plain(c, _) => c.set_nmpc_fault(on),
-            Driver::Supervised(s) => s.set_nmpc_fault(on),
-        }
-    }
-
-    /// The supervisor's status (None without it).
-    fn status(&self) -> Option<Status> {
-        match self {
-            Driver::Plain(..) => None,
-            Driver::Supervised(s) => Some(s.status()),
-        }
-    }
-
-    /// The supervisor (None without it).
-    fn supervisor(&self) -> Option<&Supervisor> {
-        match self {
-            Driver::Plain(..) => None,
-            Driver::Supervised(s) => Some(s),
-        }
-    }
-
-    fn level(&self) -> u8 {
-        match self {
-            Driver::Plain(..) => 0,
-            Driver::Supervised(s) => s.level(),
-        }
-    }
-
-    fn controller(&self) -> &AxisController {
-        match self {
-            Driver::Plain(c, _) => c,
-            Driver::Supervised(s) => s.controller(),
         }
     }
 }

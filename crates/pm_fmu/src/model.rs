@@ -10,64 +10,17 @@
 //! outputs after a step are the measurement of the next sample.
 
 use crate::variables::Kind;
-use pm_core::cascade::AxisController;
-use pm_core::error::{Error, Result};
-use pm_core::faults::FaultInjector;
+use pm_core::error::Result;
 use pm_core::scenario::SimConfig;
-use pm_core::simulation::ScenarioRig;
-use pm_core::supervisor::Supervisor;
+use pm_core::simulation::{ControllerHost, ScenarioRig};
 use pm_core::trajectory::Reference;
 
-/// Readings averaged by the start-up calibration (as `simulate`: 0.1 s at 1 kHz).
-const CALIBRATION_READINGS: usize = 100;
-
-/// The controller, or the supervisor around it (as `simulate`'s driver).
-#[derive(Debug, Clone)]
-enum Driver {
-    /// The cascade; `true`: the scenario injects faults, so a refused measurement keeps the previous
-    /// command instead of failing.
-    Plain(Box<AxisController>, bool),
-    Supervised(Box<Supervisor>),
-}
-
-/// The command in effect and the overrun fault's timing (as `simulate`'s).
-#[derive(Debug, Clone, Copy, Default)]
-struct StepTiming {
-    cmd: [f64; 2],
-    pending: Option<([f64; 2], usize)>,
-    free_at: usize,
-}
-
-impl StepTiming {
-    fn deliver(&mut self, k: usize) {
-        if let Some((c, at)) = self.pending {
-            if k >= at {
-                self.cmd = c;
-                self.pending = None;
-            }
-        }
-    }
-
-    fn issue(&mut self, k: usize, c: [f64; 2], delay: f64, dt: f64) {
-        if delay > 0.0 {
-            let q = ((delay / dt) - 1e-9).ceil().max(1.0) as usize;
-            self.pending = Some((c, k + q));
-            self.free_at = k + q;
-        } else {
-            self.cmd = c;
-            self.free_at = k + 1;
-        }
-    }
-}
-
 /// The controller FMU's model: the scenario's cascade (with its supervisor when enabled), the
-/// controller's own faults (`nmpc_failure`, `overrun`) of the scenario, the command timing.
+/// controller's own faults (`nmpc_failure`, `overrun`) of the scenario and the command timing, all
+/// `pm_core::simulation::ControllerHost`, the one `simulate` runs.
 #[derive(Debug, Clone)]
 pub struct ControllerModel {
-    driver: Driver,
-    faults: FaultInjector,
-    timing: StepTiming,
-    dt: f64,
+    host: ControllerHost,
     k: usize,
 }
 
@@ -76,77 +29,20 @@ impl ControllerModel {
     /// sensors (with `[controller.learning] calibrate`) reads the scenario's own simulated rig, as
     /// `simulate` does.
     pub fn new(cfg: &SimConfig, reference: &Reference) -> Result<Self> {
-        let dt = cfg.controller.inner_sample_time;
-        let faults = FaultInjector::new(&cfg.faults, dt, cfg.plant)?;
-        let mut ctrl = AxisController::new(cfg.controller.clone(), reference.clone())?;
-        let l = &cfg.controller.learning;
-        if l.enabled && l.calibrate {
-            let rig = ScenarioRig::new(cfg, reference)?;
-            let p_atm = cfg.plant.atmospheric_pressure;
-            if let Some(p) = rig.vented_reading(CALIBRATION_READINGS, p_atm) {
-                ctrl.calibrate_pressure_offsets(p, p_atm)?;
-            }
-        }
-        let driver = if cfg.supervisor.enabled {
-            Driver::Supervised(Box::new(Supervisor::with_controller(cfg.supervisor, ctrl)?))
-        } else {
-            Driver::Plain(Box::new(ctrl), !faults.is_empty())
-        };
+        let rig = ScenarioRig::new(cfg, reference)?;
         Ok(ControllerModel {
-            driver,
-            faults,
-            timing: StepTiming::default(),
-            dt,
+            host: ControllerHost::new(cfg, reference.clone(), &rig)?,
             k: 0,
         })
-    }
-
-    fn controller(&self) -> &AxisController {
-        match &self.driver {
-            Driver::Plain(c, _) => c,
-            Driver::Supervised(s) => s.controller(),
-        }
     }
 
     /// The inner sample `k` with the measurement `meas`. On an error the model is as it was, but for
     /// the reset at k = 0 and the cascade's own rule (an error leaves it as it was).
     pub fn sample(&mut self, meas: [f64; 4]) -> Result<()> {
-        let k = self.k;
-        let t = k as f64 * self.dt;
-        if k == 0 {
-            match &mut self.driver {
-                Driver::Plain(c, _) => c.reset(meas)?,
-                Driver::Supervised(s) => s.reset(meas)?,
-            }
+        if self.k == 0 {
+            self.host.reset(meas)?;
         }
-        let mut timing = self.timing;
-        timing.deliver(k);
-        if !self.faults.is_empty() {
-            let on = self.faults.nmpc_failure(t);
-            match &mut self.driver {
-                Driver::Plain(c, _) => c.set_nmpc_fault(on),
-                Driver::Supervised(s) => s.set_nmpc_fault(on),
-            }
-        }
-        if k >= timing.free_at {
-            let c = match &mut self.driver {
-                Driver::Plain(c, tolerant) => {
-                    c.skip_to(k as u64);
-                    match c.step(t, meas) {
-                        Ok(cmd) => cmd,
-                        Err(Error::InvalidInput { .. }) | Err(Error::Solver { .. })
-                            if *tolerant =>
-                        {
-                            timing.cmd
-                        }
-                        Err(e) => return Err(e),
-                    }
-                }
-                Driver::Supervised(s) => s.step(t, meas)?,
-            };
-            timing.issue(k, c, self.faults.overrun(t), self.dt);
-        }
-        self.timing = timing;
+        self.host.sample(self.k, meas)?;
         self.k += 1;
         Ok(())
     }
@@ -154,19 +50,16 @@ impl ControllerModel {
     /// The outputs (the order of `variables::CONTROLLER` after the inputs): the command in effect, the
     /// reference, the level and the diagnostics of the last sample stepped (of sample 0 before any).
     pub fn outputs(&self, out: &mut [f64]) {
-        let ctrl = self.controller();
+        let ctrl = self.host.controller();
         let r = ctrl.reference_at(self.k.saturating_sub(1));
         let d = ctrl.diagnostics();
-        let level = match &self.driver {
-            Driver::Plain(..) => 0,
-            Driver::Supervised(s) => s.level(),
-        };
+        let cmd = self.host.command();
         let v = [
-            self.timing.cmd[0],
-            self.timing.cmd[1],
+            cmd[0],
+            cmd[1],
             r.x,
             r.p_mean,
-            f64::from(level),
+            f64::from(self.host.level()),
             d.f_hat,
             d.f_hat_observer,
             d.p_desired[0],
