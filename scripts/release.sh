@@ -63,13 +63,13 @@ mkdir -p "$out"
 # The FMU binary, into the package before maturin packs the wheel ([tool.maturin] include): the fmi3
 # functions without Python (the extension needs libpython's symbols, so it cannot be an FMU's binary),
 # linked by zig for glibc 2.17 as the wheel. x86_64 only (the FMUs' platform, x86_64-linux).
-fmu_lib="python/pm_axis/libpm_axis_fmu.so"
+fmu_lib="python/pm_axis/_fmu/libpm_axis_fmu.so"
 rm -f "$fmu_lib"
 if [ "$target" = x86_64-unknown-linux-gnu ]; then
     env PMX_ZIG_TARGET="$arch.2.17" PMX_ZIG_PYTHON="$PWD/.venv-release/bin/python" \
         CARGO_TARGET_X86_64_UNKNOWN_LINUX_GNU_LINKER="$PWD/scripts/zig-cc" \
         cargo build --release --locked -p pm_fmu --target "$target"
-    install -m 755 "target/$target/release/libpm_axis_fmu.so" "$fmu_lib"
+    install -D -m 755 "target/$target/release/libpm_axis_fmu.so" "$fmu_lib"
     top="$(objdump -T "$fmu_lib" | grep -o 'GLIBC_[0-9.]*' | sed 's/GLIBC_//' | sort -V | tail -1)"
     if [ "$(printf '%s\n%s\n' "$top" 2.17 | sort -V | tail -1)" != 2.17 ]; then
         echo "release.sh: libpm_axis_fmu.so needs GLIBC_$top, newer than 2.17" >&2
@@ -100,8 +100,8 @@ fi
 # The FMUs, by the wheel's own `pm-axis fmu` (installed into the release tools' environment): the controller
 # of `rig` and the rig of every built-in scenario.
 if [ "$target" = x86_64-unknown-linux-gnu ] && [ "$target" = "$host" ]; then
-    python -c 'import sys, zipfile; sys.exit("pm_axis/libpm_axis_fmu.so" not in zipfile.ZipFile(sys.argv[1]).namelist())' "$wheel" || {
-        echo "release.sh: $wheel has no pm_axis/libpm_axis_fmu.so" >&2
+    python -c 'import sys, zipfile; sys.exit("pm_axis/_fmu/libpm_axis_fmu.so" not in zipfile.ZipFile(sys.argv[1]).namelist())' "$wheel" || {
+        echo "release.sh: $wheel has no pm_axis/_fmu/libpm_axis_fmu.so" >&2
         exit 1
     }
     .venv-release/bin/python -m pip install --quiet "$wheel"

@@ -5,7 +5,7 @@ Gauss-Seidel order at the inner sample time is compared with the reference outpu
 against a rig the controller was not built for, the step rule, the String parameter, and a C importer
 under AddressSanitizer and UndefinedBehaviorSanitizer with bad calls.
 
-The FMU binary is the wheel's (``pm_axis/libpm_axis_fmu.so``, which scripts/release.sh puts there). In a
+The FMU binary is the wheel's (``pm_axis/_fmu/libpm_axis_fmu.so``, which scripts/release.sh puts there). In a
 checkout without it the tests build it with cargo (``cargo build --release -p pm_fmu``); with neither they
 fail, in CI and elsewhere, unless ``PM_AXIS_FMU_SKIP=1`` says to skip them (never set in CI).
 """

@@ -1,7 +1,7 @@
 """FMI 3.0 co-simulation FMUs of a scenario's controller and of its simulated rig (docs/fmu.md).
 
 `export` writes an FMU for x86_64-linux: ``modelDescription.xml`` (from the Rust core's variable table),
-the Python-free shared library ``libpm_axis_fmu.so`` of the wheel as
+the Python-free shared library ``_fmu/libpm_axis_fmu.so`` of the wheel as
 ``binaries/x86_64-linux/<modelIdentifier>.so``, and the scenario as ``resources/scenario.toml`` (also the
 FMU's String parameter ``scenario``). The same library serves both kinds; ``resources/kind`` says which.
 The files are written with fixed timestamps, so that the same scenario gives the same FMU bytes.
@@ -26,6 +26,7 @@ from .scenario import Scenario, as_scenario
 __all__ = [
     "KINDS",
     "LIBRARY_ENV",
+    "LIBRARY_FOLDER",
     "LIBRARY_NAME",
     "PLATFORM",
     "export",
@@ -39,6 +40,8 @@ __all__ = [
 KINDS = ("controller", "rig")
 #: The FMU binary's file name inside the package.
 LIBRARY_NAME = "libpm_axis_fmu.so"
+#: The folder of the package that holds it.
+LIBRARY_FOLDER = "_fmu"
 #: An environment variable naming another FMU binary (a build of ``cargo build --release -p pm_fmu``).
 LIBRARY_ENV = "PM_AXIS_FMU_LIBRARY"
 #: The FMI platform tuple of the binary.
@@ -48,7 +51,7 @@ _STAMP = (1980, 1, 1, 0, 0, 0)
 
 
 def library_path() -> Path:
-    """The FMU binary: `LIBRARY_ENV` if set, else the wheel's ``pm_axis/libpm_axis_fmu.so``. `PmAxisError`
+    """The FMU binary: `LIBRARY_ENV` if set, else the wheel's ``pm_axis/_fmu/libpm_axis_fmu.so``. `PmAxisError`
     when there is none (an install from the sources without scripts/release.sh), saying how to build it."""
     env = os.environ.get(LIBRARY_ENV)
     if env:
@@ -56,7 +59,8 @@ def library_path() -> Path:
         if not p.is_file():
             raise PmAxisError(f"{LIBRARY_ENV}={env!r}: no such file (the FMU binary, libpm_axis_fmu.so)")
         return p
-    p = Path(__file__).with_name(LIBRARY_NAME)
+    # In a folder that is not a package, so that nothing that walks the package takes it for a module.
+    p = Path(__file__).with_name(LIBRARY_FOLDER) / LIBRARY_NAME
     if p.is_file():
         return p
     raise PmAxisError(
