@@ -463,29 +463,10 @@ fn a_driver_that_owns_the_clock_paces_the_loop() {
     }
 }
 
-/// One server frame (unmasked): its opcode and payload.
-fn ws_frame(s: &mut std::net::TcpStream) -> (u8, Vec<u8>) {
-    use std::io::Read;
-    let mut h = [0u8; 2];
-    s.read_exact(&mut h).unwrap();
-    let mut n = u64::from(h[1] & 0x7F);
-    if n == 126 {
-        let mut b = [0u8; 2];
-        s.read_exact(&mut b).unwrap();
-        n = u64::from(u16::from_be_bytes(b));
-    } else if n == 127 {
-        let mut b = [0u8; 8];
-        s.read_exact(&mut b).unwrap();
-        n = u64::from_be_bytes(b);
-    }
-    let mut p = vec![0u8; n as usize];
-    s.read_exact(&mut p).unwrap();
-    (h[0] & 0x0F, p)
-}
-
 #[test]
 fn a_c_runner_serves_its_run_live() {
-    use std::io::{Read, Write};
+    use pm_record::live::ws::{self, client_frame, client_handshake, read_message};
+    use std::io::Write;
     let (s, c, e) = from_toml(TOML);
     assert_eq!(s, pmx_status::PMX_OK, "{e}");
     let sup = supervisor(c);
@@ -515,46 +496,33 @@ fn a_c_runner_serves_its_run_live() {
     let mut ws = std::net::TcpStream::connect(&addr).unwrap();
     ws.set_read_timeout(Some(std::time::Duration::from_secs(10)))
         .unwrap();
-    write!(
-        ws,
-        "GET / HTTP/1.1\r\nHost: {addr}\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n\
-         Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: 13\r\n\
-         Sec-WebSocket-Protocol: foxglove.websocket.v1\r\n\r\n"
-    )
-    .unwrap();
-    let mut head = Vec::new();
-    let mut b = [0u8; 1];
-    while !head.ends_with(b"\r\n\r\n") {
-        ws.read_exact(&mut b).unwrap();
-        head.push(b[0]);
-    }
-    let head = String::from_utf8(head).unwrap();
+    let head = client_handshake(&mut ws, &addr).unwrap();
     assert!(head.starts_with("HTTP/1.1 101"), "{head}");
     assert!(head.contains("Sec-WebSocket-Accept: s3pPLMBiTxaQ9kYGzzhZRbK+xOo="));
     assert!(head.contains("Sec-WebSocket-Protocol: foxglove.websocket.v1"));
-    let (op, info) = ws_frame(&mut ws);
-    assert_eq!(op, 1);
+    let (op, info) = read_message(&mut ws).unwrap();
+    assert_eq!(op, ws::TEXT);
     assert!(String::from_utf8(info)
         .unwrap()
         .contains("\"op\":\"serverInfo\""));
-    let (_, adv) = ws_frame(&mut ws);
+    let (_, adv) = read_message(&mut ws).unwrap();
     let adv = String::from_utf8(adv).unwrap();
     assert!(
         adv.contains("\"id\":1,\"topic\":\"/pm_axis/measurement\""),
         "{adv}"
     );
-    // Subscribe (a masked client frame, mask 0: the payload as is) and wait for the subscription to be
-    // served: the server answers a ping only after it has handled the text before it.
-    let sub = br#"{"op":"subscribe","subscriptions":[{"id":7,"channelId":1}]}"#;
-    let mut f = vec![0x81, 0x80 | sub.len() as u8, 0, 0, 0, 0];
-    f.extend_from_slice(sub);
-    f.extend_from_slice(&[0x89, 0x80, 0, 0, 0, 0]);
+    // Subscribe, and wait for the subscription to be served: the server answers a ping only after it
+    // has handled the text before it.
+    let mut f = Vec::new();
+    let sub = r#"{"op":"subscribe","subscriptions":[{"id":7,"channelId":1}]}"#;
+    client_frame(&mut f, ws::TEXT, sub.as_bytes());
+    client_frame(&mut f, ws::PING, b"");
     ws.write_all(&f).unwrap();
-    assert_eq!(ws_frame(&mut ws).0, 0xA);
+    assert_eq!(read_message(&mut ws).unwrap().0, ws::PONG);
     // SAFETY: live runner.
     assert_eq!(unsafe { pmx_runner_run(r, 0.5) }, pmx_status::PMX_OK);
-    let (op, m) = ws_frame(&mut ws);
-    assert_eq!((op, m[0]), (2, 1));
+    let (op, m) = read_message(&mut ws).unwrap();
+    assert_eq!((op, m[0]), (ws::BINARY, 1));
     assert_eq!(u32::from_le_bytes(m[1..5].try_into().unwrap()), 7);
     let json = String::from_utf8(m[13..].to_vec()).unwrap();
     assert!(json.starts_with("{\"t\":0.0,\"k\":0,\"x_s\":"), "{json}");

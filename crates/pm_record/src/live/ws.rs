@@ -151,6 +151,42 @@ pub fn handshake<S: Read + Write>(s: &mut S, refuse: Option<&str>) -> io::Result
     s.flush()
 }
 
+/// A client's side of the opening handshake (for tests and tools: what a viewer sends): the request
+/// for `host` with the Foxglove subprotocol, then the server's answer up to its blank line, returned.
+pub fn client_handshake<S: Read + Write>(s: &mut S, host: &str) -> io::Result<String> {
+    write!(
+        s,
+        "GET / HTTP/1.1\r\nHost: {host}\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n\
+         Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: 13\r\n\
+         Sec-WebSocket-Protocol: {SUBPROTOCOL}\r\n\r\n"
+    )?;
+    let mut head = Vec::new();
+    let mut b = [0u8; 1];
+    while !head.ends_with(b"\r\n\r\n") {
+        if head.len() >= MAX_REQUEST || s.read(&mut b)? == 0 {
+            return Err(io::Error::other("the server's answer is cut short"));
+        }
+        head.push(b[0]);
+    }
+    Ok(String::from_utf8_lossy(&head).into_owned())
+}
+
+/// Appends a client frame (FIN, masked with the key 0, which leaves the payload as is) of `opcode`.
+pub fn client_frame(out: &mut Vec<u8>, opcode: u8, payload: &[u8]) {
+    let at = out.len();
+    frame(out, opcode, payload);
+    // The mask bit and a zero key after the length.
+    out[at + 1] |= 0x80;
+    let key_at = at
+        + 2
+        + match payload.len() {
+            n if n < 126 => 0,
+            n if n <= 0xFFFF => 2,
+            _ => 8,
+        };
+    out.splice(key_at..key_at, [0u8; 4]);
+}
+
 /// Appends a server frame (FIN, unmasked) of `opcode` with `payload` to `out`.
 pub fn frame(out: &mut Vec<u8>, opcode: u8, payload: &[u8]) {
     out.push(0x80 | opcode);
