@@ -81,6 +81,10 @@ fn a_lockstep_run_over_udp_is_the_in_process_run_also_under_random_datagrams() {
     // Another peer: garbage, truncated datagrams, and well-formed commands that are not the client's.
     let noise_stop = Cancel::new();
     let quiet = noise_stop.clone();
+    // Rounds sent so far: the client starts once 150 are out, so that the counts below do not depend on
+    // how fast the run is (the noise goes on during it).
+    let rounds = std::sync::Arc::new(std::sync::atomic::AtomicU64::new(0));
+    let sent = rounds.clone();
     let noise = std::thread::spawn(move || {
         let sock = UdpSocket::bind("127.0.0.1:0").unwrap();
         let mut buf = [0u8; MAX_LEN];
@@ -98,9 +102,13 @@ fn a_lockstep_run_over_udp_is_the_in_process_run_also_under_random_datagrams() {
             let _ = sock.send_to(&buf[..n], addr);
             let _ = sock.send_to(&buf[..n - 3], addr);
             let _ = sock.send_to(&i.to_le_bytes(), addr);
+            sent.store(i, std::sync::atomic::Ordering::Release);
             std::thread::sleep(Duration::from_micros(300));
         }
     });
+    while rounds.load(std::sync::atomic::Ordering::Acquire) < 150 {
+        std::thread::sleep(Duration::from_millis(1));
+    }
     let udp = UdpIo::connect(&addr.to_string(), Duration::from_secs(2)).unwrap();
     assert!(udp.lockstep() && !udp.paced());
     let (over_udp, end) = run(udp, &s, &r, N);
