@@ -455,7 +455,7 @@ def test_the_release_writes_the_fmus_and_the_wheel_carries_a_binary_for_glibc_2_
     dist = Path(d)
     (wheel,) = dist.glob("pm_axis-*.whl")
     with zipfile.ZipFile(wheel) as z:
-        binary = z.read(f"pm_axis/{fmu.LIBRARY_NAME}")
+        binary = z.read(f"pm_axis/{fmu.LIBRARY_FOLDER}/{fmu.LIBRARY_NAME}")
     (tmp_path / fmu.LIBRARY_NAME).write_bytes(binary)
     out = subprocess.run(
         ["readelf", "--dyn-syms", "-W", str(tmp_path / fmu.LIBRARY_NAME)], capture_output=True, text=True, check=True
