@@ -7,7 +7,7 @@
 //! a live view without a recording.
 
 use crate::file::RecordError;
-use crate::live::LiveServer;
+use crate::live::{Batch, LiveServer};
 use crate::recorder::Recorder;
 use crate::rows::{self, Extra};
 use pm_core::runner::SampleRing;
@@ -49,11 +49,9 @@ impl Outputs {
         let mut n = 0;
         while let Some(s) = ring.pop() {
             let live = self.live.as_deref().filter(|l| s.k % l.every() == 0);
-            let mut publish = |topic: usize, log: u64, json: &str| {
-                if let Some(l) = live {
-                    l.publish(topic, log, json);
-                }
-            };
+            // The cycle's live messages, handed to the viewers together once it is encoded.
+            let mut batch = Batch::default();
+            let mut publish = |topic: usize, log: u64, json: &str| batch.push(topic, log, json);
             match self.rec.as_mut() {
                 Some(r) if live.is_some() => r.write_cycle_tap(&s, &mut publish),
                 Some(r) => r.write_cycle(&s),
@@ -70,6 +68,9 @@ impl Outputs {
                 None => Ok(()),
             }
             .map_err(write_err)?;
+            if let Some(l) = live.filter(|_| !batch.is_empty()) {
+                l.publish_batch(batch);
+            }
             n += 1;
             self.drained += 1;
         }

@@ -1,11 +1,12 @@
 //! The live view of a run (docs/runner.md, "Watching a run live"): a Foxglove WebSocket server
-//! (`foxglove.websocket.v1`, what Foxglove, Lichtblick and PlotJuggler connect to) that advertises the
+//! (`foxglove.websocket.v1`, what Foxglove and Lichtblick connect to) that advertises the
 //! recording's topics with their JSON schemas and streams their messages while the loop runs.
 //!
 //! The loop is untouched: it copies each cycle into its ring as before. The ring's writer thread encodes
 //! a cycle's messages (the very bytes of the recording) and hands those of every [`LiveServer::every`]-th
-//! cycle (at most [`LIVE_RATE_HZ`] per topic) to each viewer's bounded queue without waiting; a viewer
-//! whose queue is full (it reads too slowly, or not at all) loses that message, counted for it. Each
+//! cycle (at most [`LIVE_RATE_HZ`] per topic), together as one [`Batch`], to each viewer's bounded
+//! queue without waiting; a viewer whose queue is full (it reads too slowly, or not at all) loses that
+//! cycle's messages, counted for it. Each
 //! viewer has two threads of its own (its requests, its socket's writes): a stalled viewer stalls only
 //! them. At most [`MAX_VIEWERS`] at once.
 
@@ -29,8 +30,9 @@ pub const DEFAULT_ADDR: &str = "127.0.0.1:8765";
 pub const LIVE_RATE_HZ: f64 = 200.0;
 /// Viewers served at once (one more is answered 503).
 pub const MAX_VIEWERS: usize = 32;
-/// The messages a viewer's queue holds (1.7 s of the runner's six topics at 200 Hz, some 350 kB).
-pub const QUEUE: usize = 2048;
+/// The cycles a viewer's queue holds (1.7 s at 200 Hz: some 2000 messages of the runner's six topics,
+/// 350 kB).
+pub const QUEUE: usize = 340;
 /// The kernel's send buffer of a viewer's socket, bytes: with the queue, what a stalled viewer may hold
 /// back before its messages are dropped (set, it also stops the kernel from growing it to megabytes).
 pub const SOCKET_BUFFER: i32 = 64 << 10;
@@ -59,6 +61,29 @@ struct Message {
     json: Box<[u8]>,
 }
 
+/// The messages of one cycle, handed to the viewers together: one queue entry, one wake-up and one
+/// socket write per viewer and cycle, not per message.
+#[derive(Default)]
+pub struct Batch {
+    messages: Vec<Message>,
+}
+
+impl Batch {
+    /// Adds a message on the topic of index `topic` of [`TOPICS`] at log time `log` (ns).
+    pub fn push(&mut self, topic: usize, log: u64, json: &str) {
+        self.messages.push(Message {
+            topic,
+            log,
+            json: json.as_bytes().into(),
+        });
+    }
+
+    /// True when it holds no message.
+    pub fn is_empty(&self) -> bool {
+        self.messages.is_empty()
+    }
+}
+
 /// What a viewer got: its address, the messages sent to it and those dropped for it.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct ViewerStats {
@@ -72,7 +97,7 @@ pub struct ViewerStats {
 
 struct Viewer {
     peer: String,
-    tx: SyncSender<Arc<Message>>,
+    tx: SyncSender<Arc<Batch>>,
     /// Per topic: the viewer's subscription id (None: not subscribed).
     subs: Arc<Mutex<Vec<Option<u32>>>>,
     sent: Arc<AtomicU64>,
@@ -241,24 +266,15 @@ fn requests(
     }
 }
 
-/// A viewer's writes: its queue's messages on the topics it subscribes to, as Message Data frames
-/// (opcode 1, subscription id, log time, the JSON).
-fn send_loop(
-    rx: &Receiver<Arc<Message>>,
-    writer: &Mutex<TcpStream>,
-    subs: &Mutex<Vec<Option<u32>>>,
-    sent: &AtomicU64,
-    shared: &Shared,
-) {
-    let mut payload = Vec::with_capacity(1024);
-    let mut f = Vec::with_capacity(1024);
-    loop {
-        let m = match rx.recv_timeout(Duration::from_millis(200)) {
-            Ok(m) => m,
-            Err(RecvTimeoutError::Timeout) if !shared.stop.load(Ordering::Acquire) => continue,
-            Err(_) => return,
-        };
-        let Some(id) = lock(subs)[m.topic] else {
+/// The most bytes a viewer's thread gathers from its queue into one socket write.
+const WRITE_BYTES: usize = 64 << 10;
+
+/// Appends to `f` the Message Data frames (opcode 1, subscription id, log time, the JSON) of the
+/// messages of `b` on the topics of `subs`; returns how many.
+fn frames(f: &mut Vec<u8>, payload: &mut Vec<u8>, b: &Batch, subs: &[Option<u32>]) -> u64 {
+    let mut n = 0;
+    for m in &b.messages {
+        let Some(id) = subs[m.topic] else {
             continue;
         };
         payload.clear();
@@ -266,12 +282,45 @@ fn send_loop(
         payload.extend_from_slice(&id.to_le_bytes());
         payload.extend_from_slice(&m.log.to_le_bytes());
         payload.extend_from_slice(&m.json);
+        ws::frame(f, ws::BINARY, payload);
+        n += 1;
+    }
+    n
+}
+
+/// A viewer's writes: the messages of its queue's cycles on the topics it subscribes to, what has
+/// queued up gathered into one write (up to [`WRITE_BYTES`]).
+fn send_loop(
+    rx: &Receiver<Arc<Batch>>,
+    writer: &Mutex<TcpStream>,
+    subs: &Mutex<Vec<Option<u32>>>,
+    sent: &AtomicU64,
+    shared: &Shared,
+) {
+    let mut payload = Vec::with_capacity(1024);
+    let mut f = Vec::with_capacity(WRITE_BYTES + 4096);
+    loop {
+        let b = match rx.recv_timeout(Duration::from_millis(200)) {
+            Ok(b) => b,
+            Err(RecvTimeoutError::Timeout) if !shared.stop.load(Ordering::Acquire) => continue,
+            Err(_) => return,
+        };
         f.clear();
-        ws::frame(&mut f, ws::BINARY, &payload);
+        let subs_now = lock(subs).clone();
+        let mut n = frames(&mut f, &mut payload, &b, &subs_now);
+        while f.len() < WRITE_BYTES {
+            match rx.try_recv() {
+                Ok(b) => n += frames(&mut f, &mut payload, &b, &subs_now),
+                Err(_) => break,
+            }
+        }
+        if n == 0 {
+            continue;
+        }
         if lock(writer).write_all(&f).is_err() {
             return;
         }
-        sent.fetch_add(1, Ordering::Relaxed);
+        sent.fetch_add(n, Ordering::Relaxed);
     }
 }
 
@@ -322,24 +371,35 @@ impl LiveServer {
         self.every.load(Ordering::Relaxed)
     }
 
-    /// Hands one message to every viewer subscribed to its topic, without waiting: a full queue drops
-    /// it (counted for that viewer).
+    /// Hands one message to every viewer subscribed to its topic (a batch of one, see
+    /// [`LiveServer::publish_batch`]).
     pub fn publish(&self, topic: usize, log: u64, json: &str) {
+        let mut b = Batch::default();
+        b.push(topic, log, json);
+        self.publish_batch(b);
+    }
+
+    /// Hands the messages of one cycle to every viewer subscribed to any of their topics, without
+    /// waiting: a full queue drops them (the messages on the viewer's topics counted for it).
+    pub fn publish_batch(&self, b: Batch) {
         let viewers = lock(&self.shared.viewers);
-        let mut msg: Option<Arc<Message>> = None;
+        let mut batch: Option<Arc<Batch>> = None;
+        let mut b = Some(b);
         for v in viewers.iter() {
-            if lock(&v.subs).get(topic).copied().flatten().is_none() {
+            let wanted = {
+                let subs = lock(&v.subs);
+                let msgs = batch
+                    .as_deref()
+                    .or(b.as_ref())
+                    .map_or(&[][..], |x| &x.messages[..]);
+                msgs.iter().filter(|m| subs[m.topic].is_some()).count() as u64
+            };
+            if wanted == 0 {
                 continue;
             }
-            let m = msg.get_or_insert_with(|| {
-                Arc::new(Message {
-                    topic,
-                    log,
-                    json: json.as_bytes().into(),
-                })
-            });
-            if let Err(TrySendError::Full(_)) = v.tx.try_send(m.clone()) {
-                v.dropped.fetch_add(1, Ordering::Relaxed);
+            let shared = batch.get_or_insert_with(|| Arc::new(b.take().unwrap_or_default()));
+            if let Err(TrySendError::Full(_)) = v.tx.try_send(shared.clone()) {
+                v.dropped.fetch_add(wanted, Ordering::Relaxed);
             }
         }
     }
