@@ -7,7 +7,7 @@
 //! a live view without a recording.
 
 use crate::file::RecordError;
-use crate::live::{Batch, LiveServer};
+use crate::live::{Batch, LiveServer, BATCH_CYCLES};
 use crate::recorder::Recorder;
 use crate::rows::{self, Extra};
 use pm_core::runner::SampleRing;
@@ -32,6 +32,8 @@ struct Outputs {
     start_ns: u64,
     buf: String,
     drained: u64,
+    /// The live messages of the cycles since the last hand-over, and how many cycles.
+    pending: (Batch, u32),
 }
 
 /// The writer thread of one recording.
@@ -49,9 +51,8 @@ impl Outputs {
         let mut n = 0;
         while let Some(s) = ring.pop() {
             let live = self.live.as_deref().filter(|l| s.k % l.every() == 0);
-            // The cycle's live messages, handed to the viewers together once it is encoded.
-            let mut batch = Batch::default();
-            let mut publish = |topic: usize, log: u64, json: &str| batch.push(topic, log, json);
+            let pending = &mut self.pending;
+            let mut publish = |topic: usize, log: u64, json: &str| pending.0.push(topic, log, json);
             match self.rec.as_mut() {
                 Some(r) if live.is_some() => r.write_cycle_tap(&s, &mut publish),
                 Some(r) => r.write_cycle(&s),
@@ -68,8 +69,13 @@ impl Outputs {
                 None => Ok(()),
             }
             .map_err(write_err)?;
-            if let Some(l) = live.filter(|_| !batch.is_empty()) {
-                l.publish_batch(batch);
+            if let Some(l) = live {
+                // The viewers get [`BATCH_CYCLES`] live cycles at a time (20 ms at 1 kHz).
+                self.pending.1 += 1;
+                if self.pending.1 >= BATCH_CYCLES {
+                    l.publish_batch(std::mem::take(&mut self.pending.0));
+                    self.pending.1 = 0;
+                }
             }
             n += 1;
             self.drained += 1;
@@ -86,6 +92,10 @@ impl Outputs {
             let stopping = stop.load(Ordering::Acquire);
             let n = self.drain(ring)?;
             if stopping {
+                // What the viewers have not had yet.
+                if let Some(l) = self.live.as_deref().filter(|_| !self.pending.0.is_empty()) {
+                    l.publish_batch(std::mem::take(&mut self.pending.0));
+                }
                 return Ok(());
             }
             if let Some(r) = self.rec.as_mut() {
@@ -132,6 +142,7 @@ impl RingWriter {
                     start_ns,
                     buf: String::with_capacity(512),
                     drained: 0,
+                    pending: (Batch::default(), 0),
                 };
                 let r = out.run(&ring, &flag);
                 if r.is_err() {

@@ -4,9 +4,9 @@
 //!
 //! The loop is untouched: it copies each cycle into its ring as before. The ring's writer thread encodes
 //! a cycle's messages (the very bytes of the recording) and hands those of every [`LiveServer::every`]-th
-//! cycle (at most [`LIVE_RATE_HZ`] per topic), together as one [`Batch`], to each viewer's bounded
-//! queue without waiting; a viewer whose queue is full (it reads too slowly, or not at all) loses that
-//! cycle's messages, counted for it. Each
+//! cycle (at most [`LIVE_RATE_HZ`] per topic), [`BATCH_CYCLES`] of them together as one [`Batch`], to
+//! each viewer's bounded queue without waiting; a viewer whose queue is full (it reads too slowly, or not
+//! at all) loses that batch's messages, counted for it. Each
 //! viewer has two threads of its own (its requests, its socket's writes): a stalled viewer stalls only
 //! them. At most [`MAX_VIEWERS`] at once.
 
@@ -30,9 +30,11 @@ pub const DEFAULT_ADDR: &str = "127.0.0.1:8765";
 pub const LIVE_RATE_HZ: f64 = 200.0;
 /// Viewers served at once (one more is answered 503).
 pub const MAX_VIEWERS: usize = 32;
-/// The cycles a viewer's queue holds (1.7 s at 200 Hz: some 2000 messages of the runner's six topics,
-/// 350 kB).
-pub const QUEUE: usize = 340;
+/// The live cycles the ring's writer hands over at a time, as one [`Batch`] (20 ms at 200 Hz): one queue
+/// entry, one wake-up of a viewer's thread and one socket write per viewer and batch.
+pub const BATCH_CYCLES: u32 = 4;
+/// The batches a viewer's queue holds (1.7 s: some 2000 messages of the runner's six topics, 350 kB).
+pub const QUEUE: usize = 85;
 /// The kernel's send buffer of a viewer's socket, bytes: with the queue, what a stalled viewer may hold
 /// back before its messages are dropped (set, it also stops the kernel from growing it to megabytes).
 pub const SOCKET_BUFFER: i32 = 64 << 10;
@@ -61,8 +63,8 @@ struct Message {
     json: Box<[u8]>,
 }
 
-/// The messages of one cycle, handed to the viewers together: one queue entry, one wake-up and one
-/// socket write per viewer and cycle, not per message.
+/// Messages handed to the viewers together ([`BATCH_CYCLES`] cycles' worth from the ring's writer): one
+/// queue entry, one wake-up and one socket write per viewer and batch, not per message.
 #[derive(Default)]
 pub struct Batch {
     messages: Vec<Message>,
@@ -379,7 +381,7 @@ impl LiveServer {
         self.publish_batch(b);
     }
 
-    /// Hands the messages of one cycle to every viewer subscribed to any of their topics, without
+    /// Hands a batch of messages to every viewer subscribed to any of their topics, without
     /// waiting: a full queue drops them (the messages on the viewer's topics counted for it).
     pub fn publish_batch(&self, b: Batch) {
         let viewers = lock(&self.shared.viewers);
