@@ -102,6 +102,14 @@ def run(config: str, seconds: float, tmp: Path) -> dict[str, Any]:
     return stats
 
 
+def _spread(values: list[float]) -> str:
+    """Every value (up to five rounds), else the quartiles and the extremes."""
+    if len(values) <= 5:
+        return " / ".join(f"{v:.2f}" for v in values)
+    q = statistics.quantiles(values, n=4)
+    return f"min {min(values):.2f}, quartiles {q[0]:.2f} / {q[2]:.2f}, max {max(values):.2f}"
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seconds", type=float, default=10.0)
@@ -120,7 +128,7 @@ def main() -> None:
 
     head = (
         "viewers", "lateness p99 us", "ratio", "compute p99 us", "ratio", "missed", "recording dropped",
-        "cycles = samples in file", "live sent", "live dropped", "lateness p99 per round us",
+        "cycles = samples in file", "live sent", "live dropped", "lateness p99 of the rounds us",
     )  # fmt: skip
     rows = []
     for c in configs:
@@ -137,7 +145,7 @@ def main() -> None:
                 str(all(s["cycles"] == s["in_file"] for s in got[c])),
                 str(sum(v["sent"] for v in viewers)),
                 str(sum(v["dropped"] for v in viewers)),
-                " / ".join(f"{s['lateness_us']['p99']:.2f}" for s in got[c]),
+                _spread([s["lateness_us"]["p99"] for s in got[c]]),
             )
         )
     print(
