@@ -6,6 +6,36 @@ use super::*;
 // ---------------------------------------------------------------------------------------------------
 // Getting and setting variable values
 
+/// A getter's work: the scalars' rule, the value references and the values as slices (`what`: their
+/// names in messages), then `get` of each value reference; none written past the first failure.
+///
+/// # Safety
+/// `instance` is NULL or live; the arrays NULL or of their lengths.
+#[allow(clippy::too_many_arguments)]
+unsafe fn get_each<T>(
+    instance: fmi3Instance,
+    function: &'static str,
+    what: [&'static str; 2],
+    value_references: *const fmi3ValueReference,
+    n_value_references: usize,
+    values: *mut T,
+    n_values: usize,
+    get: fn(&mut Instance, u32) -> Res<T>,
+) -> fmi3Status {
+    // SAFETY: the caller's guarantees.
+    unsafe {
+        with(instance, function, |h| {
+            scalars(h, function, n_value_references, n_values)?;
+            let vrs = slice(h, value_references, n_value_references, what[0])?;
+            let out = slice_mut(h, values, n_values, what[1])?;
+            for (o, vr) in out.iter_mut().zip(vrs) {
+                *o = get(&mut h.inst, *vr)?;
+            }
+            Ok(())
+        })
+    }
+}
+
 /// `fmi3GetFloat64`: `time` (0), the inputs as set and the outputs of the last communication point.
 ///
 /// # Safety
@@ -18,23 +48,19 @@ pub unsafe extern "C" fn fmi3GetFloat64(
     values: *mut fmi3Float64,
     n_values: usize,
 ) -> fmi3Status {
-    const F: &str = "fmi3GetFloat64";
+    const WHAT: [&str; 2] = ["fmi3GetFloat64: valueReferences", "fmi3GetFloat64: values"];
     // SAFETY: the caller's guarantees.
     unsafe {
-        with(instance, F, |h| {
-            scalars(h, F, n_value_references, n_values)?;
-            let vrs = slice(
-                h,
-                value_references,
-                n_value_references,
-                "fmi3GetFloat64: valueReferences",
-            )?;
-            let out = slice_mut(h, values, n_values, "fmi3GetFloat64: values")?;
-            for (o, vr) in out.iter_mut().zip(vrs) {
-                *o = h.inst.get_float64(*vr)?;
-            }
-            Ok(())
-        })
+        get_each(
+            instance,
+            "fmi3GetFloat64",
+            WHAT,
+            value_references,
+            n_value_references,
+            values,
+            n_values,
+            Instance::get_float64,
+        )
     }
 }
 
@@ -86,23 +112,19 @@ pub unsafe extern "C" fn fmi3GetString(
     values: *mut fmi3String,
     n_values: usize,
 ) -> fmi3Status {
-    const F: &str = "fmi3GetString";
+    const WHAT: [&str; 2] = ["fmi3GetString: valueReferences", "fmi3GetString: values"];
     // SAFETY: the caller's guarantees.
     unsafe {
-        with(instance, F, |h| {
-            scalars(h, F, n_value_references, n_values)?;
-            let vrs = slice(
-                h,
-                value_references,
-                n_value_references,
-                "fmi3GetString: valueReferences",
-            )?;
-            let out = slice_mut(h, values, n_values, "fmi3GetString: values")?;
-            for (o, vr) in out.iter_mut().zip(vrs) {
-                *o = h.inst.get_string(*vr)?;
-            }
-            Ok(())
-        })
+        get_each(
+            instance,
+            "fmi3GetString",
+            WHAT,
+            value_references,
+            n_value_references,
+            values,
+            n_values,
+            Instance::get_string,
+        )
     }
 }
 
