@@ -109,7 +109,7 @@ pub fn encode(m: &Message, seq: u64, buf: &mut [u8; MAX_LEN]) -> usize {
             }
         }
     }
-    let crc = pm_record::crc32::crc32(&buf[..at]);
+    let crc = crc32fast::hash(&buf[..at]);
     buf[at..at + 4].copy_from_slice(&crc.to_le_bytes());
     at + 4
 }
@@ -130,7 +130,7 @@ pub fn decode(b: &[u8]) -> Result<(Message, u64), Refused> {
     }
     let n = b.len() - 4;
     let crc = u32::from_le_bytes([b[n], b[n + 1], b[n + 2], b[n + 3]]);
-    if pm_record::crc32::crc32(&b[..n]) != crc {
+    if crc32fast::hash(&b[..n]) != crc {
         return Err(Refused::Checksum);
     }
     let kind = u16::from_le_bytes([b[6], b[7]]);

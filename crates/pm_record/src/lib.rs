@@ -6,7 +6,6 @@
 //! least every second of log time and flushed, the run's scenario, version and start time as Metadata at
 //! the start, the run's own metrics as Metadata at a clean end, then the summary and index.
 
-pub mod crc32;
 mod file;
 pub mod json;
 pub mod live;
