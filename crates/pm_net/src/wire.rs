@@ -201,4 +201,15 @@ mod tests {
         }
         assert_eq!(decode(b"hello world, not ours"), Err(Refused::NotOurs));
     }
+
+    #[test]
+    fn the_trailer_is_zlibs_crc32_of_the_bytes_before_it() {
+        // docs/udp.md promises zlib's CRC-32, so that a driver in any language can check a datagram:
+        // the standard check value, and a Hello's trailer over its 16 header bytes.
+        assert_eq!(crc32fast::hash(b"123456789"), 0xCBF4_3926);
+        let mut buf = [0u8; MAX_LEN];
+        let n = encode(&Message::Hello, 1, &mut buf);
+        let trailer = u32::from_le_bytes([buf[n - 4], buf[n - 3], buf[n - 2], buf[n - 1]]);
+        assert_eq!(trailer, crc32fast::hash(&buf[..n - 4]));
+    }
 }
