@@ -119,8 +119,8 @@ impl<W: Write> McapWriter<W> {
         (span, self.chunk_bytes)
     }
 
-    /// Compresses and writes the open chunk and its message index, then flushes `W` (which syncs a
-    /// real-time recording's file, see the recorder).
+    /// Compresses and writes the open chunk and its message index, then flushes `W` (the recorder then
+    /// syncs a real-time recording's file).
     pub fn close_chunk(&mut self) -> io::Result<()> {
         self.writer()?.flush().map_err(io_err)?;
         self.chunk_times = None;

@@ -10,9 +10,7 @@ use pm_core::runner::{LoopSample, NmpcSample, SupervisorSample};
 use pm_core::simulation::{Sample, SampleSink};
 use pm_core::Error;
 use std::fs::File;
-use std::io::{self, BufWriter, Write};
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
+use std::io::{self, BufWriter};
 
 /// A runner's chunk is closed once its messages span this much log time, ns (or at [`CHUNK_BYTES`]).
 pub const CHUNK_SPAN_NS: u64 = 1_000_000_000;
@@ -42,30 +40,11 @@ pub struct RunInfo {
     pub user: Vec<(String, String)>,
 }
 
-/// The recording's file: buffered; a flush (the writer's, at each closed chunk) also syncs it to the
-/// disk when `sync` is set (a real-time run).
-struct Output {
-    file: BufWriter<File>,
-    sync: Arc<AtomicBool>,
-}
-
-impl Write for Output {
-    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
-        self.file.write(buf)
-    }
-    fn flush(&mut self) -> io::Result<()> {
-        self.file.flush()?;
-        if self.sync.load(Ordering::Relaxed) {
-            self.file.get_ref().sync_data()?;
-        }
-        Ok(())
-    }
-}
-
 /// Writes the samples of a run into an MCAP file.
 pub struct Recorder {
-    w: McapWriter<Output>,
-    sync: Arc<AtomicBool>,
+    w: McapWriter<BufWriter<File>>,
+    /// The same file, for `fsync` after a real-time run's chunk is written.
+    file: File,
     ids: Vec<u16>,
     buf: String,
     start_ns: u64,
@@ -85,12 +64,10 @@ impl Recorder {
     /// metadata.
     pub fn new(file: File, info: &RunInfo) -> Result<Self, RecordError> {
         let library = format!("pm-axis {}", info.version);
-        let sync = Arc::new(AtomicBool::new(false));
-        let out = Output {
-            file: BufWriter::new(file),
-            sync: sync.clone(),
-        };
-        let mut w = McapWriter::new(out, &library).map_err(io_err)?;
+        let handle = file
+            .try_clone()
+            .map_err(|e| RecordError(format!("record: cannot open the file twice: {e}")))?;
+        let mut w = McapWriter::new(BufWriter::new(file), &library).map_err(io_err)?;
         let (dt, ratio, start) = (
             format!("{:?}", info.inner_sample_time),
             info.nmpc_ratio.to_string(),
@@ -127,7 +104,7 @@ impl Recorder {
         }
         Ok(Recorder {
             w,
-            sync,
+            file: handle,
             ids,
             buf: String::with_capacity(512),
             start_ns: info.start_ns,
@@ -144,7 +121,6 @@ impl Recorder {
     /// only handed to the operating system: what a recording of a real rig needs to survive a power cut.
     pub fn real_time(&mut self) {
         self.real_time = true;
-        self.sync.store(true, Ordering::Relaxed);
     }
 
     /// Closes the open chunk, if it holds messages (flushed; synced in real time).
@@ -153,6 +129,9 @@ impl Recorder {
             return Ok(());
         }
         self.w.close_chunk()?;
+        if self.real_time {
+            self.file.sync_data()?;
+        }
         self.in_chunk = 0;
         self.chunks += 1;
         Ok(())
