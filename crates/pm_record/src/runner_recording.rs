@@ -71,9 +71,8 @@ impl RunnerRecording {
         self.live.as_deref()
     }
 
-    /// Creates the file and starts the writer thread of the run about to start (its start time now),
-    /// for a loop of `period` s.
-    pub fn start(&mut self, period: f64) -> Result<(), String> {
+    /// Creates the file and starts the writer thread of the run about to start (its start time now).
+    pub fn start(&mut self) -> Result<(), String> {
         if self.used {
             return Err(
                 "runner: its recording holds one run (make a new runner with another recording file)"
@@ -92,9 +91,6 @@ impl RunnerRecording {
             }
             None => None,
         };
-        if let Some(l) = &self.live {
-            l.set_period(period);
-        }
         let w = RingWriter::spawn(
             self.ring.clone(),
             rec,

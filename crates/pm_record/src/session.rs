@@ -172,7 +172,7 @@ impl Session {
         let live = match &o.live {
             Some(addr) => {
                 let name = format!("pm-axis {}", env!("CARGO_PKG_VERSION"));
-                Some(Arc::new(LiveServer::start(addr, &name)?))
+                Some(Arc::new(LiveServer::start(addr, &name, period)?))
             }
             None => None,
         };
@@ -246,7 +246,7 @@ impl Session {
             let started = rec
                 .lock()
                 .map_err(|_| "runner: its recording was lost".to_string())
-                .and_then(|mut r| r.start(self.cfg.period));
+                .and_then(|mut r| r.start());
             if let Err(e) = started {
                 if let Ok(mut p) = self.parts.lock() {
                     *p = Some((ctrl, io));

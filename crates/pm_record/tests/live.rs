@@ -5,7 +5,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
 
 use pm_record::live::ws::{self, client_frame, client_handshake, read_message};
-use pm_record::live::{LiveServer, MAX_VIEWERS};
+use pm_record::live::{LiveServer, LIVE_RATE_HZ, MAX_VIEWERS};
 use pm_record::topics::TOPICS;
 use std::io::{Read, Write};
 use std::net::TcpStream;
@@ -30,7 +30,10 @@ fn request(s: &mut TcpStream, text: &str) {
 
 #[test]
 fn a_viewer_gets_what_it_subscribes_to_and_nothing_else() {
-    let server = LiveServer::start("127.0.0.1:0", "pm-axis test").unwrap();
+    let server = LiveServer::start("127.0.0.1:0", "pm-axis test", 1e-3).unwrap();
+    // A 1 kHz loop goes live every 5th cycle: 200 Hz, LIVE_RATE_HZ.
+    assert_eq!(server.every(), 5);
+    assert_eq!(LIVE_RATE_HZ, 200.0);
     let addr = server.addr().to_string();
     let (mut s, head) = viewer(&addr);
     assert!(
@@ -74,7 +77,7 @@ fn a_viewer_gets_what_it_subscribes_to_and_nothing_else() {
 
 #[test]
 fn a_request_that_is_not_websocket_and_one_viewer_too_many_are_refused() {
-    let mut server = LiveServer::start("127.0.0.1:0", "pm-axis test").unwrap();
+    let mut server = LiveServer::start("127.0.0.1:0", "pm-axis test", 1e-3).unwrap();
     let addr = server.addr().to_string();
     let mut plain = TcpStream::connect(&addr).unwrap();
     plain

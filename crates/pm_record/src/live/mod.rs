@@ -134,7 +134,7 @@ pub struct LiveServer {
     addr: SocketAddr,
     shared: Arc<Shared>,
     accept: Option<JoinHandle<()>>,
-    every: AtomicU64,
+    every: u64,
 }
 
 /// A JSON string literal of `s`.
@@ -327,8 +327,10 @@ fn send_loop(
 }
 
 impl LiveServer {
-    /// Listens on `addr` (`HOST:PORT`; port 0 picks a free one) and serves viewers in the background.
-    pub fn start(addr: &str, name: &str) -> Result<Self, String> {
+    /// Listens on `addr` (`HOST:PORT`; port 0 picks a free one) and serves viewers in the background,
+    /// for a loop of `period` s: every cycle whose index is a multiple of [`LiveServer::every`] goes live,
+    /// at most [`LIVE_RATE_HZ`].
+    pub fn start(addr: &str, name: &str, period: f64) -> Result<Self, String> {
         let listener =
             TcpListener::bind(addr).map_err(|e| format!("live: cannot listen on {addr}: {e}"))?;
         let local = listener
@@ -352,7 +354,7 @@ impl LiveServer {
             addr: local,
             shared,
             accept: Some(accept),
-            every: AtomicU64::new(1),
+            every: (1.0 / (period * LIVE_RATE_HZ)).round().max(1.0) as u64,
         })
     }
 
@@ -361,16 +363,9 @@ impl LiveServer {
         self.addr
     }
 
-    /// Sets the decimation for a loop of `period` s: every cycle whose index is a multiple of
-    /// `every` goes live, at most [`LIVE_RATE_HZ`].
-    pub fn set_period(&self, period: f64) {
-        let every = (1.0 / (period * LIVE_RATE_HZ)).round().max(1.0);
-        self.every.store(every as u64, Ordering::Relaxed);
-    }
-
     /// The decimation: a cycle `k` goes live when `k % every == 0`.
     pub fn every(&self) -> u64 {
-        self.every.load(Ordering::Relaxed)
+        self.every
     }
 
     /// Hands one message to every viewer subscribed to its topic (a batch of one, see
