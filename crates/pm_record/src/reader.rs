@@ -104,11 +104,9 @@ impl State {
     }
 }
 
-/// What an error of the upstream reader means for a pm-axis recording: the file ends inside a record (a
-/// killed run: read up to there), or it is damaged (one line naming why).
-fn damaged(e: &McapError) -> Option<String> {
+/// The one line that says why a file is damaged, for an error of the upstream reader.
+fn damaged(e: &McapError) -> String {
     let why = match e {
-        McapError::UnexpectedEof => return None,
         McapError::BadChunkCrc { saved, calculated } => format!(
             "a chunk's CRC-32 does not match its records ({saved:#010x} written, {calculated:#010x} read)"
         ),
@@ -131,7 +129,7 @@ fn damaged(e: &McapError) -> Option<String> {
         McapError::DecompressionError(e) => format!("a chunk does not decompress ({e})"),
         other => other.to_string(),
     };
-    Some(format!("is damaged: {why}"))
+    format!("is damaged: {why}")
 }
 
 /// Parses a flat JSON object of pm-axis's writer into the topic's columns (a field missing from the
@@ -231,13 +229,12 @@ pub fn read(bytes: &[u8]) -> Result<Contents, RecordError> {
             Ok(LinearReadEvent::Record { opcode, data }) => {
                 match mcap::parse_record(opcode, data) {
                     Ok(r) => st.record(r),
-                    Err(e) => return Err(RecordError(damaged(&e).unwrap_or_default())),
+                    Err(e) => return Err(RecordError(damaged(&e))),
                 }
             }
-            Err(e) => match damaged(&e) {
-                Some(why) => return Err(RecordError(why)),
-                None => break,
-            },
+            // The file ends inside a record: a killed run, read up to there.
+            Err(McapError::UnexpectedEof) => break,
+            Err(e) => return Err(RecordError(damaged(&e))),
         }
     }
     // Complete only with the footer and the closing magic, whole, and nothing after it.
