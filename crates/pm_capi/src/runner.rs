@@ -397,28 +397,41 @@ pub unsafe extern "C" fn pmx_runner_stats(
     res.map_or_else(|Failure(s, _)| s, |()| PMX_OK)
 }
 
-/// Writes `text` and its NUL into `buf` whole, or nothing (`PMX_BUFFER_TOO_SMALL`); `*needed` gets its
-/// length without the NUL either way.
+/// A query that writes a text into the caller's `buf`: NULL `h`, `buf` or `needed` first
+/// (`PMX_NULL_ARGUMENT`), then `text` of the runner; `*needed` gets its length without the NUL, and the
+/// text and its NUL go into `buf` whole, or nothing does (`PMX_BUFFER_TOO_SMALL`).
 ///
 /// # Safety
-/// `buf` is `len` writable bytes; `needed` is writable.
-unsafe fn write_whole(
-    text: &str,
+/// `h` is NULL or live; `buf` is NULL or `len` writable bytes; `needed` is NULL or writable.
+unsafe fn text_out(
+    h: *const pmx_runner,
     buf: *mut c_char,
     len: usize,
     needed: *mut usize,
-) -> Result<(), Failure> {
-    // SAFETY: `needed` is writable (caller).
-    unsafe { *needed = text.len() };
-    if len <= text.len() {
-        return Err(Failure(
-            PMX_BUFFER_TOO_SMALL,
-            LastError::Static("buf: shorter than the text and its NUL (see *needed)"),
-        ));
-    }
-    // SAFETY: `buf` has `len` writable bytes, more than the text (caller; checked).
-    unsafe { write_text(&text, buf, len) };
-    Ok(())
+    text: impl FnOnce(&pmx_runner) -> Result<String, Failure>,
+) -> pmx_status {
+    // SAFETY: `h` is NULL or live (caller).
+    let Some(r) = (unsafe { h.as_ref() }) else {
+        return PMX_NULL_ARGUMENT;
+    };
+    let res = catch(|| {
+        if needed.is_null() || buf.is_null() {
+            return Err(null("buf, needed: must not be NULL"));
+        }
+        let text = text(r)?;
+        // SAFETY: `needed` is not NULL and writable (caller).
+        unsafe { *needed = text.len() };
+        if len <= text.len() {
+            return Err(Failure(
+                PMX_BUFFER_TOO_SMALL,
+                LastError::Static("buf: shorter than the text and its NUL (see *needed)"),
+            ));
+        }
+        // SAFETY: `buf` has `len` writable bytes, more than the text (caller; checked).
+        unsafe { write_text(&text, buf, len) };
+        Ok(())
+    });
+    res.map_or_else(|Failure(s, _)| s, |()| PMX_OK)
 }
 
 /// Writes into `buf` the learned model of the runner's controller as one self-contained scenario TOML:
@@ -439,24 +452,15 @@ pub unsafe extern "C" fn pmx_runner_learned_toml(
     len: usize,
     needed: *mut usize,
 ) -> pmx_status {
-    // SAFETY: `h` is NULL or live (caller).
-    let Some(r) = (unsafe { h.as_ref() }) else {
-        return PMX_NULL_ARGUMENT;
-    };
-    let res = catch(|| {
-        // SAFETY: `c` is NULL or live (caller).
-        let c = unsafe { config_ref(c) }?;
-        if needed.is_null() || buf.is_null() {
-            return Err(null("buf, needed: must not be NULL"));
-        }
-        let text = r
-            .session
-            .with_controller(|ctrl| crate::learning::learned_toml(&c.file, ctrl.cascade()))
-            .ok_or_else(|| invalid("runner: the learned model is read between runs".into()))??;
-        // SAFETY: `buf` is `len` writable bytes and `needed` writable, neither NULL (caller; checked).
-        unsafe { write_whole(&text, buf, len, needed) }
-    });
-    res.map_or_else(|Failure(s, _)| s, |()| PMX_OK)
+    // SAFETY: `h` is NULL or live, `c` NULL or live; `buf`, `len` and `needed` as above (caller).
+    unsafe {
+        text_out(h, buf, len, needed, |r| {
+            let c = config_ref(c)?;
+            r.session
+                .with_controller(|ctrl| crate::learning::learned_toml(&c.file, ctrl.cascade()))
+                .ok_or_else(|| invalid("runner: the learned model is read between runs".into()))?
+        })
+    }
 }
 
 /// Writes into `buf` the `HOST:PORT` the runner's live view listens on (`pmx_runner_options.live`, with
@@ -474,22 +478,15 @@ pub unsafe extern "C" fn pmx_runner_live_address(
     len: usize,
     needed: *mut usize,
 ) -> pmx_status {
-    // SAFETY: `h` is NULL or live (caller).
-    let Some(r) = (unsafe { h.as_ref() }) else {
-        return PMX_NULL_ARGUMENT;
-    };
-    let res = catch(|| {
-        if needed.is_null() || buf.is_null() {
-            return Err(null("buf, needed: must not be NULL"));
-        }
-        let (addr, _) = r
-            .session
-            .live()
-            .ok_or_else(|| invalid("runner: it has no live view (options.live was NULL)".into()))?;
-        // SAFETY: `buf` is `len` writable bytes and `needed` writable, neither NULL (caller; checked).
-        unsafe { write_whole(&addr.to_string(), buf, len, needed) }
-    });
-    res.map_or_else(|Failure(s, _)| s, |()| PMX_OK)
+    // SAFETY: `h` is NULL or live; `buf`, `len` and `needed` as above (caller).
+    unsafe {
+        text_out(h, buf, len, needed, |r| {
+            let (addr, _) = r.session.live().ok_or_else(|| {
+                invalid("runner: it has no live view (options.live was NULL)".into())
+            })?;
+            Ok(addr.to_string())
+        })
+    }
 }
 
 /// Fills `*out` with what learning does in the runner's controller (`pmx_learning_report`, as
