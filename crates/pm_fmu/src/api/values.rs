@@ -6,6 +6,24 @@ use super::*;
 // ---------------------------------------------------------------------------------------------------
 // Getting and setting variable values
 
+/// The scalars' rule (one value per value reference), then the value references as a slice (`what`:
+/// their name in messages).
+///
+/// # Safety
+/// `value_references` is NULL or of its length.
+unsafe fn references<'a>(
+    h: &mut Handle,
+    function: &str,
+    what: &str,
+    value_references: *const fmi3ValueReference,
+    n_value_references: usize,
+    n_values: usize,
+) -> Res<&'a [fmi3ValueReference]> {
+    scalars(h, function, n_value_references, n_values)?;
+    // SAFETY: the caller's guarantees.
+    unsafe { slice(h, value_references, n_value_references, what) }
+}
+
 /// A getter's work: the scalars' rule, the value references and the values as slices (`what`: their
 /// names in messages), then `get` of each value reference; none written past the first failure.
 ///
@@ -25,8 +43,14 @@ unsafe fn get_each<T>(
     // SAFETY: the caller's guarantees.
     unsafe {
         with(instance, function, |h| {
-            scalars(h, function, n_value_references, n_values)?;
-            let vrs = slice(h, value_references, n_value_references, what[0])?;
+            let vrs = references(
+                h,
+                function,
+                what[0],
+                value_references,
+                n_value_references,
+                n_values,
+            )?;
             let out = slice_mut(h, values, n_values, what[1])?;
             for (o, vr) in out.iter_mut().zip(vrs) {
                 *o = get(&mut h.inst, *vr)?;
@@ -80,13 +104,8 @@ pub unsafe extern "C" fn fmi3SetFloat64(
     // SAFETY: the caller's guarantees.
     unsafe {
         with(instance, F, |h| {
-            scalars(h, F, n_value_references, n_values)?;
-            let vrs = slice(
-                h,
-                value_references,
-                n_value_references,
-                "fmi3SetFloat64: valueReferences",
-            )?;
+            let what = "fmi3SetFloat64: valueReferences";
+            let vrs = references(h, F, what, value_references, n_value_references, n_values)?;
             let vals = slice(h, values, n_values, "fmi3SetFloat64: values")?;
             let saved = h.inst.state.values;
             for (vr, v) in vrs.iter().zip(vals) {
@@ -144,13 +163,8 @@ pub unsafe extern "C" fn fmi3SetString(
     // SAFETY: the caller's guarantees.
     unsafe {
         with(instance, F, |h| {
-            scalars(h, F, n_value_references, n_values)?;
-            let vrs = slice(
-                h,
-                value_references,
-                n_value_references,
-                "fmi3SetString: valueReferences",
-            )?;
+            let what = "fmi3SetString: valueReferences";
+            let vrs = references(h, F, what, value_references, n_value_references, n_values)?;
             let vals = slice(h, values, n_values, "fmi3SetString: values")?;
             for (vr, v) in vrs.iter().zip(vals) {
                 let Some(t) = text(*v) else {
