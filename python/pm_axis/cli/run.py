@@ -18,8 +18,6 @@ T = TypeVar("T")
 
 #: `run --seconds` bounds, s.
 RUN_SECONDS = (1e-3, 86400.0)
-# The live view's address without one (pm_record::live::DEFAULT_ADDR).
-LIVE_DEFAULT = LIVE_DEFAULT_ADDR
 
 
 #: An argparse type: a SCHED_FIFO priority 0..99 (0: the default policy).
@@ -80,10 +78,10 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
     rn.add_argument(
         "--live",
         nargs="?",
-        const=LIVE_DEFAULT,
+        const=LIVE_DEFAULT_ADDR,
         metavar="HOST:PORT",
         help="serve the run live to Foxglove or Lichtblick (Foxglove WebSocket) on HOST:PORT "
-        f"(default {LIVE_DEFAULT}; port 0 picks a free one; docs/runner.md)",
+        f"(default {LIVE_DEFAULT_ADDR}; port 0 picks a free one; docs/runner.md)",
     )
     rn.add_argument("--json", action="store_true", help="machine-readable output")
     rn.add_argument("--quiet", action="store_true", help="no progress messages or live status")
